@@ -1,0 +1,46 @@
+//! spacehil's multibody library: URDF -> an immutable [`Model`] (a kinematic tree with a
+//! floating base), a preallocated [`Data`] workspace, and algorithms as plain functions
+//! `fn(&Model, &mut Data, ...)` that never allocate.
+//!
+//! Conventions are SPART's (see [`state`]): `u = [omega_B; r0_dot_I; um]`,
+//! `tau = [n_B; f_I; taum]`, twists `[omega; v]` and wrenches `[n; f]` in the inertial frame
+//! I, external link wrenches applied at link CoMs. No gravity, no time, no orbit.
+//!
+//! | algorithm | function |
+//! |---|---|
+//! | forward kinematics | [`forward_kinematics`], [`link_pose`], [`link_com`] |
+//! | twists | [`velocities`], [`link_twist`], [`link_com_twist`] |
+//! | Jacobian of a point | [`point_jacobian`] |
+//! | H (GIM) | [`crba`] |
+//! | C (CIM) | [`cim`] |
+//! | inverse dynamics, C u | [`rnea`], [`bias_forces`] |
+//! | forward dynamics | [`aba`] |
+//! | energy, momentum, CoM | [`system_momentum`] |
+
+pub mod aba;
+pub mod cim;
+pub mod crba;
+pub mod data;
+pub mod error;
+pub mod jacobian;
+pub mod kinematics;
+pub mod model;
+pub mod momentum;
+pub mod rnea;
+pub mod spatial;
+pub mod state;
+mod urdf;
+
+pub use aba::aba;
+pub use cim::cim;
+pub use crba::crba;
+pub use data::Data;
+pub use error::{ModelError, ModelErrorKind, Subject};
+pub use jacobian::{link_jacobian, point_jacobian};
+pub use kinematics::{
+    forward_kinematics, link_com, link_com_twist, link_pose, link_twist, point_twist, velocities,
+};
+pub use model::{Joint, JointId, JointLimits, JointType, Link, LinkId, Model};
+pub use momentum::{system_momentum, SystemMomentum};
+pub use rnea::{bias_forces, rnea};
+pub use state::{Configuration, GenAcceleration, GenForce, GenVec, GenVelocity, LinkWrench};
