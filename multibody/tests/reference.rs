@@ -5,6 +5,8 @@ use nalgebra::{DMatrix, Matrix3, Quaternion, UnitQuaternion, Vector3};
 use serde_json::Value;
 use spacehil_multibody as mb;
 
+mod common;
+
 const REL: f64 = 1e-9;
 
 fn reference() -> Value {
@@ -250,14 +252,6 @@ fn all_cases_match_reference() {
     }
 }
 
-/// RK4 state: base attitude quaternion (B -> I), r0, u, qm.
-struct Rk4State {
-    quat: UnitQuaternion<f64>,
-    r0: Vector3<f64>,
-    qm: nalgebra::DVector<f64>,
-    u: mb::GenVelocity,
-}
-
 fn quat_from_wxyz(v: &[f64]) -> UnitQuaternion<f64> {
     UnitQuaternion::from_quaternion(Quaternion::new(v[0], v[1], v[2], v[3]))
 }
@@ -285,28 +279,11 @@ fn trajectories_match_reference() {
             mb::GenForce::from_slice(&v)
         };
         let init = &traj["initial_state"];
-        let mut s = Rk4State {
+        let mut s = common::FreeState {
             quat: quat_from_wxyz(&vec(&init["quat_wxyz"])),
             r0: v3(&init["r0"]),
             qm: nalgebra::DVector::from_vec(vec(&init["qm"])),
             u: gen(&init["u0"], &init["um"]),
-        };
-        // Derivative of the state: (quat_dot, r0_dot, qm_dot, u_dot).
-        let deriv = |s: &Rk4State, t: f64, d: &mut mb::Data| {
-            let q = mb::Configuration {
-                base_com_inertial: s.r0,
-                rot_base_to_inertial: s.quat.to_rotation_matrix().into_inner(),
-                joint_positions: s.qm.clone(),
-            };
-            let udot = mb::aba(&m, d, &q, &s.u, &tau_at(t), None).clone();
-            let w = s.u.base_angular();
-            let qd = s.quat.quaternion() * Quaternion::new(0.0, w.x, w.y, w.z) * 0.5;
-            (
-                qd,
-                s.u.base_linear(),
-                nalgebra::DVector::from_column_slice(s.u.joints()),
-                udot,
-            )
         };
         let samples = &traj["samples"];
         let times = vec(&samples["t"]);
@@ -317,11 +294,7 @@ fn trajectories_match_reference() {
             if step % every == 0 {
                 let k = step / every;
                 assert!((times[k] - step as f64 * dt).abs() < 1e-12);
-                let q = mb::Configuration {
-                    base_com_inertial: s.r0,
-                    rot_base_to_inertial: s.quat.to_rotation_matrix().into_inner(),
-                    joint_positions: s.qm.clone(),
-                };
+                let q = s.configuration();
                 mb::forward_kinematics(&m, &mut d, &q);
                 let (rot, pos) = mb::link_pose(&m, &d, ee);
                 let row = |key: &str| vec(&samples[key].as_array().unwrap()[k]);
@@ -346,38 +319,7 @@ fn trajectories_match_reference() {
             if step == steps {
                 break;
             }
-            let t = step as f64 * dt;
-            let add = |s: &Rk4State,
-                       k: &(
-                Quaternion<f64>,
-                Vector3<f64>,
-                nalgebra::DVector<f64>,
-                mb::GenAcceleration,
-            ),
-                       h: f64| Rk4State {
-                quat: UnitQuaternion::new_unchecked(s.quat.quaternion() + k.0 * h),
-                r0: s.r0 + k.1 * h,
-                qm: &s.qm + &k.2 * h,
-                u: mb::GenVec::from_vector(s.u.as_vector() + k.3.as_vector() * h),
-            };
-            let k1 = deriv(&s, t, &mut d);
-            let k2 = deriv(&add(&s, &k1, dt / 2.0), t + dt / 2.0, &mut d);
-            let k3 = deriv(&add(&s, &k2, dt / 2.0), t + dt / 2.0, &mut d);
-            let k4 = deriv(&add(&s, &k3, dt), t + dt, &mut d);
-            let quat = s.quat.quaternion() + (k1.0 + k2.0 * 2.0 + k3.0 * 2.0 + k4.0) * (dt / 6.0);
-            s = Rk4State {
-                quat: UnitQuaternion::from_quaternion(quat),
-                r0: s.r0 + (k1.1 + k2.1 * 2.0 + k3.1 * 2.0 + k4.1) * (dt / 6.0),
-                qm: &s.qm + (&k1.2 + &k2.2 * 2.0 + &k3.2 * 2.0 + &k4.2) * (dt / 6.0),
-                u: mb::GenVec::from_vector(
-                    s.u.as_vector()
-                        + (k1.3.as_vector()
-                            + k2.3.as_vector() * 2.0
-                            + k3.3.as_vector() * 2.0
-                            + k4.3.as_vector())
-                            * (dt / 6.0),
-                ),
-            };
+            s = common::rk4_step(&m, &mut d, &s, step as f64 * dt, dt, &tau_at);
         }
         eprintln!(
             "{name}: max |ee pos| {:.2e} m, ee angle {:.2e} rad, r0 {:.2e} m, qm {:.2e}, u {:.2e}, momentum rel {:.2e}",
