@@ -1,0 +1,216 @@
+//! The `spacehil` command line as a user runs it: `model`, `dynamics`, `bench dynamics`,
+//! and the errors for bad state files.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+fn bin() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_spacehil"))
+}
+
+fn data(name: &str) -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("multibody/tests/data")
+        .join(name)
+}
+
+fn run(args: &[&str]) -> Output {
+    bin().args(args).output().expect("spacehil runs")
+}
+
+fn stdout(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stdout).to_string()
+}
+
+fn stderr(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stderr).to_string()
+}
+
+fn reference_inputs() -> serde_json::Value {
+    let r: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(data("servicer_7dof.json")).unwrap())
+            .unwrap();
+    r["cases"][0]["inputs"].clone()
+}
+
+fn write_state(dir: &Path, name: &str, text: &str) -> PathBuf {
+    let p = dir.join(name);
+    std::fs::write(&p, text).unwrap();
+    p
+}
+
+#[test]
+fn every_command_has_help() {
+    for args in [
+        vec!["--help"],
+        vec!["model", "--help"],
+        vec!["dynamics", "--help"],
+        vec!["bench", "dynamics", "--help"],
+    ] {
+        let o = run(&args);
+        assert!(o.status.success(), "{args:?}");
+        assert!(stdout(&o).contains("Usage"), "{args:?}");
+    }
+}
+
+#[test]
+fn model_prints_tree_and_json() {
+    let urdf = data("servicer_7dof.urdf");
+    let o = run(&["model", urdf.to_str().unwrap()]);
+    assert!(o.status.success());
+    let text = stdout(&o);
+    assert!(text.contains("6 + 7 = 13 DOF"), "{text}");
+    assert!(
+        text.contains("ee_link") && text.contains("(fixed)"),
+        "{text}"
+    );
+    let o = run(&["model", urdf.to_str().unwrap(), "--json"]);
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!(v["n_dof"], 13);
+    assert_eq!(v["joint_order"][0], "joint1");
+    assert_eq!(v["links"].as_array().unwrap().len(), 9);
+    assert_eq!(v["total_mass"], 585.0);
+}
+
+#[test]
+fn dynamics_prints_every_quantity() {
+    let dir = tempdir();
+    let state = write_state(&dir, "s.json", &reference_inputs().to_string());
+    let urdf = data("servicer_7dof.urdf");
+    let o = run(&[
+        "dynamics",
+        urdf.to_str().unwrap(),
+        "--state",
+        state.to_str().unwrap(),
+        "--link",
+        "ee_link",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    for k in [
+        "H",
+        "C",
+        "C_u",
+        "udot_fd",
+        "tau_id",
+        "kinetic_energy",
+        "momentum",
+        "system_com",
+        "links",
+    ] {
+        assert!(!v[k].is_null(), "missing {k}");
+    }
+    assert_eq!(v["H"].as_array().unwrap().len(), 13);
+    assert_eq!(v["links"]["ee_link"]["J"].as_array().unwrap().len(), 6);
+    assert_eq!(v["links"]["ee_link"]["J"][0].as_array().unwrap().len(), 13);
+    assert!(v["links"]["link3"]["J"].is_null(), "J only for --link");
+    assert_eq!(v["links"].as_object().unwrap().len(), 9);
+}
+
+fn tempdir() -> PathBuf {
+    let d = std::env::temp_dir().join(format!(
+        "spacehil-cli-{}-{:?}",
+        std::process::id(),
+        std::thread::current().id()
+    ));
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+#[test]
+fn bad_state_files_get_clear_errors() {
+    let dir = tempdir();
+    let urdf = data("servicer_7dof.urdf");
+    let base = reference_inputs();
+    let mut short = base.clone();
+    short["qm"].as_array_mut().unwrap().pop();
+    let mut skewed = base.clone();
+    skewed["R0"][0][0] = serde_json::json!(0.9);
+    let mut typo = base.clone();
+    typo["qdot"] = serde_json::json!([0.0]);
+    let mut missing = base.clone();
+    missing.as_object_mut().unwrap().remove("u0");
+    let mut string = base.clone();
+    string["r0"][1] = serde_json::json!("x");
+    let nan_text = base.to_string().replacen("\"r0\":[", "\"r0\":[NaN,", 1);
+    let cases: Vec<(&str, String, &str)> = vec![
+        (
+            "short.json",
+            short.to_string(),
+            "key \"qm\": expected 7 numbers (joint order: joint1, joint2",
+        ),
+        (
+            "skewed.json",
+            skewed.to_string(),
+            "key \"R0\": not a rotation matrix",
+        ),
+        ("typo.json", typo.to_string(), "unknown key \"qdot\""),
+        ("missing.json", missing.to_string(), "missing key \"u0\""),
+        (
+            "string.json",
+            string.to_string(),
+            "key \"r0\"[1]: expected a finite number",
+        ),
+        ("nan.json", nan_text, "nan.json:1: not valid JSON"),
+    ];
+    for (name, text, want) in cases {
+        let p = write_state(&dir, name, &text);
+        let o = run(&[
+            "dynamics",
+            urdf.to_str().unwrap(),
+            "--state",
+            p.to_str().unwrap(),
+        ]);
+        assert!(!o.status.success(), "{name} accepted");
+        let err = stderr(&o);
+        assert!(err.contains(want), "{name}: {err}");
+        assert!(
+            err.contains(name),
+            "{name}: error does not name the file: {err}"
+        );
+        assert_eq!(err.lines().count(), 1, "{name}: one-line error: {err}");
+    }
+    let p = write_state(&dir, "ok.json", &base.to_string());
+    let o = run(&[
+        "dynamics",
+        urdf.to_str().unwrap(),
+        "--state",
+        p.to_str().unwrap(),
+        "--link",
+        "hand",
+    ]);
+    assert!(
+        stderr(&o).contains("--link hand: no such link"),
+        "{}",
+        stderr(&o)
+    );
+    let o = run(&[
+        "dynamics",
+        "/nonexistent.urdf",
+        "--state",
+        p.to_str().unwrap(),
+    ]);
+    assert!(
+        stderr(&o).contains("/nonexistent.urdf: cannot read the URDF file"),
+        "{}",
+        stderr(&o)
+    );
+}
+
+#[test]
+fn bench_reports_ns_per_call() {
+    let urdf = data("servicer_7dof.urdf");
+    let o = run(&[
+        "bench",
+        "dynamics",
+        urdf.to_str().unwrap(),
+        "--json",
+        "--repeats",
+        "1",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    for k in ["fd_ns", "id_ns", "h_ns", "cu_ns"] {
+        assert!(v[k].as_f64().unwrap() > 0.0, "{k}");
+    }
+}

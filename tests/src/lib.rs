@@ -1,1 +1,0 @@
-//! Cross-process integration tests live in tests/.
