@@ -380,3 +380,26 @@ fn momentum_is_conserved_along_free_floating_rk4_motion() {
         );
     }
 }
+
+#[test]
+fn energy_is_conserved_without_actuation() {
+    let mut rng = ChaCha8Rng::seed_from_u64(6);
+    for (seed, m) in models().into_iter().take(12) {
+        let mut d = mb::Data::new(&m);
+        let s = random_state(&m, &mut rng);
+        let zero = mb::GenForce::zeros(&m);
+        let mut st = common::FreeState {
+            quat: UnitQuaternion::from_matrix(&s.q.rot_base_to_inertial),
+            r0: s.q.base_com_inertial,
+            qm: s.q.joint_positions.clone(),
+            u: s.u.clone(),
+        };
+        let e0 = mb::system_momentum(&m, &mut d, &st.configuration(), &st.u).kinetic_energy;
+        for step in 0..500 {
+            st = common::rk4_step(&m, &mut d, &st, step as f64 * 1e-3, 1e-3, &|_| zero.clone());
+        }
+        let e1 = mb::system_momentum(&m, &mut d, &st.configuration(), &st.u).kinetic_energy;
+        let drift = (e1 - e0).abs() / e0;
+        assert!(drift < 1e-9, "seed {seed}: kinetic energy drift {drift:e}");
+    }
+}
