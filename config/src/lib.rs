@@ -1,1 +1,424 @@
-//! placeholder
+//! spacehil's scenario configuration: the TOML schema ([`schema`]), validation, defaults
+//! and errors that name the file, the line and the key and say what was expected.
+//! No physics here: checks that need the robot (joint names) are made by whoever loads it,
+//! with [`Scenario::error_at`] to point at the offending key.
+
+pub mod schema;
+
+use std::fmt;
+use std::path::{Path, PathBuf};
+
+pub use schema::*;
+
+/// A configuration error: where (file, line, key) and what was expected.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ConfigError {
+    pub file: String,
+    pub line: Option<usize>,
+    /// Dotted key path, e.g. `run.dt_ns` or `disturbances[1].link`.
+    pub key: Option<String>,
+    pub message: String,
+}
+
+impl fmt::Display for ConfigError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "{}", self.file)?;
+        if let Some(l) = self.line {
+            write!(f, ":{l}")?;
+        }
+        write!(f, ": ")?;
+        if let Some(k) = &self.key {
+            write!(f, "key `{k}`: ")?;
+        }
+        write!(f, "{}", self.message)
+    }
+}
+
+impl std::error::Error for ConfigError {}
+
+/// A validated scenario with its source kept for error reporting and for logs.
+#[derive(Clone, Debug)]
+pub struct Scenario {
+    pub spec: ScenarioFile,
+    /// The scenario file as given.
+    pub path: PathBuf,
+    /// Its text, verbatim (recorded in logs).
+    pub text: String,
+    /// The robot URDF, resolved against the scenario's folder.
+    pub robot_path: PathBuf,
+}
+
+fn line_of(text: &str, byte: usize) -> usize {
+    text.as_bytes()[..byte.min(text.len())]
+        .iter()
+        .filter(|&&b| b == b'\n')
+        .count()
+        + 1
+}
+
+/// One segment of a key path.
+#[derive(Clone, Copy, Debug)]
+pub enum Seg<'a> {
+    Key(&'a str),
+    Index(usize),
+}
+
+fn path_string(path: &[Seg]) -> String {
+    let mut s = String::new();
+    for seg in path {
+        match seg {
+            Seg::Key(k) => {
+                if !s.is_empty() {
+                    s.push('.');
+                }
+                s.push_str(k);
+            }
+            Seg::Index(i) => s.push_str(&format!("[{i}]")),
+        }
+    }
+    s
+}
+
+/// Byte offset of the key at `path` (or of the deepest part of it that exists).
+fn locate(text: &str, path: &[Seg]) -> Option<usize> {
+    let doc = toml_edit::Document::parse(text).ok()?;
+    find_in_table(doc.as_table(), path, None)
+}
+
+fn find_in_table(t: &toml_edit::Table, path: &[Seg], best: Option<usize>) -> Option<usize> {
+    let Some((Seg::Key(k), rest)) = path.split_first() else {
+        return best;
+    };
+    let best = t
+        .key(k)
+        .and_then(|key| key.span())
+        .map(|s| s.start)
+        .or(best);
+    match t.get(k) {
+        Some(item) => find_in_item(item, rest, best),
+        None => best,
+    }
+}
+
+fn find_in_item(item: &toml_edit::Item, path: &[Seg], best: Option<usize>) -> Option<usize> {
+    use toml_edit::{Item, Value};
+    let Some((seg, rest)) = path.split_first() else {
+        return best;
+    };
+    match (*seg, item) {
+        (Seg::Key(_), Item::Table(t)) => find_in_table(t, path, best),
+        (Seg::Key(k), Item::Value(Value::InlineTable(t))) => {
+            let best = t
+                .key(k)
+                .and_then(|key| key.span())
+                .map(|s| s.start)
+                .or(best);
+            match t.get(k) {
+                Some(v) => find_in_item(&Item::Value(v.clone()), rest, best),
+                None => best,
+            }
+        }
+        (Seg::Index(i), Item::ArrayOfTables(a)) => match a.get(i) {
+            Some(t) => find_in_table(t, rest, t.span().map(|s| s.start).or(best)),
+            None => best,
+        },
+        _ => best,
+    }
+}
+
+impl Scenario {
+    /// Reads, parses and validates a scenario file.
+    pub fn from_file(path: impl AsRef<Path>) -> Result<Scenario, ConfigError> {
+        let path = path.as_ref();
+        let text = std::fs::read_to_string(path).map_err(|e| ConfigError {
+            file: path.display().to_string(),
+            line: None,
+            key: None,
+            message: format!("cannot read the scenario file: {e}"),
+        })?;
+        Self::from_str_at(&text, path)
+    }
+
+    /// Parses and validates scenario text that came from `path` (for messages and for
+    /// resolving the robot path).
+    pub fn from_str_at(text: &str, path: &Path) -> Result<Scenario, ConfigError> {
+        let file = path.display().to_string();
+        let spec: ScenarioFile = toml::from_str(text).map_err(|e| ConfigError {
+            file: file.clone(),
+            line: e.span().map(|s| line_of(text, s.start)),
+            key: None,
+            message: e.message().trim().replace('\n', "; ") + expected_hint(e.message()),
+        })?;
+        let dir = path.parent().unwrap_or(Path::new("."));
+        let robot_path = dir.join(&spec.run.robot);
+        let s = Scenario {
+            spec,
+            path: path.to_path_buf(),
+            text: text.to_string(),
+            robot_path,
+        };
+        s.validate()?;
+        Ok(s)
+    }
+
+    /// An error pointing at the key `path` of this scenario's file.
+    pub fn error_at(&self, path: &[Seg], message: impl Into<String>) -> ConfigError {
+        ConfigError {
+            file: self.path.display().to_string(),
+            line: locate(&self.text, path).map(|b| line_of(&self.text, b)),
+            key: Some(path_string(path)),
+            message: message.into(),
+        }
+    }
+
+    /// Number of plant steps per control period.
+    pub fn steps_per_control(&self) -> u64 {
+        self.spec.run.control_period_ns / self.spec.run.dt_ns
+    }
+
+    /// Number of control periods in the run.
+    pub fn control_ticks(&self) -> u64 {
+        let period_s = self.spec.run.control_period_ns as f64 * 1e-9;
+        (self.spec.run.duration_s / period_s).round() as u64
+    }
+
+    fn validate(&self) -> Result<(), ConfigError> {
+        use Seg::Key as K;
+        let s = &self.spec;
+        let positive = |v: f64, path: &[Seg], what: &str| -> Result<(), ConfigError> {
+            if v.is_finite() && v > 0.0 {
+                Ok(())
+            } else {
+                Err(self.error_at(path, format!("is {v}; expected {what} > 0")))
+            }
+        };
+        let finite3 = |v: &[f64; 3], path: &[Seg]| -> Result<(), ConfigError> {
+            if v.iter().all(|x| x.is_finite()) {
+                Ok(())
+            } else {
+                Err(self.error_at(path, "contains NaN or infinity; expected finite numbers"))
+            }
+        };
+        if s.run.dt_ns == 0 {
+            return Err(self.error_at(
+                &[K("run"), K("dt_ns")],
+                "is 0; expected a plant step > 0 ns",
+            ));
+        }
+        if s.run.control_period_ns == 0 || s.run.control_period_ns % s.run.dt_ns != 0 {
+            return Err(self.error_at(
+                &[K("run"), K("control_period_ns")],
+                format!(
+                    "is {} ns; expected a positive integer multiple of run.dt_ns = {} ns",
+                    s.run.control_period_ns, s.run.dt_ns
+                ),
+            ));
+        }
+        positive(
+            s.run.duration_s,
+            &[K("run"), K("duration_s")],
+            "a duration in seconds",
+        )?;
+        positive(
+            s.orbit.mu_m3_s2,
+            &[K("orbit"), K("mu_m3_s2")],
+            "a gravitational parameter",
+        )?;
+        positive(
+            s.orbit.body_radius_m,
+            &[K("orbit"), K("body_radius_m")],
+            "a radius",
+        )?;
+        positive(
+            s.orbit.perigee_altitude_m,
+            &[K("orbit"), K("perigee_altitude_m")],
+            "an altitude",
+        )?;
+        if !(0.0..1.0).contains(&s.orbit.eccentricity) {
+            return Err(self.error_at(
+                &[K("orbit"), K("eccentricity")],
+                format!(
+                    "is {}; expected 0 <= e < 1 (a closed orbit)",
+                    s.orbit.eccentricity
+                ),
+            ));
+        }
+        if !s.orbit.true_anomaly_deg.is_finite() {
+            return Err(self.error_at(
+                &[K("orbit"), K("true_anomaly_deg")],
+                "expected a finite angle",
+            ));
+        }
+        finite3(
+            &s.servicer.position_lvlh_m,
+            &[K("servicer"), K("position_lvlh_m")],
+        )?;
+        finite3(
+            &s.servicer.velocity_lvlh_m_s,
+            &[K("servicer"), K("velocity_lvlh_m_s")],
+        )?;
+        finite3(
+            &s.servicer.attitude_lvlh_rpy_deg,
+            &[K("servicer"), K("attitude_lvlh_rpy_deg")],
+        )?;
+        finite3(
+            &s.servicer.angular_velocity_body_deg_s,
+            &[K("servicer"), K("angular_velocity_body_deg_s")],
+        )?;
+        for (table, map) in [
+            ("joint_positions", &s.servicer.joint_positions),
+            ("joint_rates", &s.servicer.joint_rates),
+        ] {
+            for (name, v) in map {
+                if !v.is_finite() {
+                    return Err(self.error_at(
+                        &[K("servicer"), K(table), K(name)],
+                        "expected a finite number",
+                    ));
+                }
+            }
+        }
+        positive(s.target.radius_m, &[K("target"), K("radius_m")], "a radius")?;
+        positive(s.target.length_m, &[K("target"), K("length_m")], "a length")?;
+        positive(s.target.mass_kg, &[K("target"), K("mass_kg")], "a mass")?;
+        if let Some(i) = s.target.inertia_kg_m2 {
+            let ok = i.iter().all(|x| x.is_finite() && *x > 0.0)
+                && i[0] + i[1] >= i[2]
+                && i[1] + i[2] >= i[0]
+                && i[0] + i[2] >= i[1];
+            if !ok {
+                return Err(self.error_at(
+                    &[K("target"), K("inertia_kg_m2")],
+                    format!(
+                        "{i:?} is not a physical inertia; expected three positive principal moments, \
+                         each at most the sum of the other two"
+                    ),
+                ));
+            }
+        }
+        finite3(
+            &s.target.attitude_lvlh_rpy_deg,
+            &[K("target"), K("attitude_lvlh_rpy_deg")],
+        )?;
+        finite3(
+            &s.target.angular_velocity_body_deg_s,
+            &[K("target"), K("angular_velocity_body_deg_s")],
+        )?;
+        finite3(
+            &s.target.capture.position_m,
+            &[K("target"), K("capture"), K("position_m")],
+        )?;
+        finite3(
+            &s.target.capture.rpy_deg,
+            &[K("target"), K("capture"), K("rpy_deg")],
+        )?;
+        for (key, v) in [
+            ("joint_effort_max", s.actuators.joint_effort_max),
+            ("base_force_max_n", s.actuators.base_force_max_n),
+            ("base_torque_max_nm", s.actuators.base_torque_max_nm),
+        ] {
+            if let Some(v) = v {
+                positive(v, &[K("actuators"), K(key)], "a limit")?;
+            }
+        }
+        for (name, v) in &s.actuators.joint_effort_max_by_joint {
+            positive(
+                *v,
+                &[K("actuators"), K("joint_effort_max_by_joint"), K(name)],
+                "a limit",
+            )?;
+        }
+        for (key, v) in [
+            ("position_stiffness", s.limits.position_stiffness),
+            ("position_damping", s.limits.position_damping),
+            ("velocity_damping", s.limits.velocity_damping),
+        ] {
+            if !(v.is_finite() && v >= 0.0) {
+                return Err(self.error_at(&[K("limits"), K(key)], format!("is {v}; expected >= 0")));
+            }
+        }
+        let sensors = &s.sensors;
+        for (name, spec) in [
+            ("joint_encoders", &sensors.joint_encoders),
+            ("joint_rates", &sensors.joint_rates),
+            ("star_tracker", &sensors.star_tracker),
+            ("gyro", &sensors.gyro),
+            ("base_position", &sensors.base_position),
+            ("base_velocity", &sensors.base_velocity),
+            ("target_position", &sensors.target_position),
+            ("target_attitude", &sensors.target_attitude),
+        ] {
+            for (key, v) in [
+                ("noise_std", spec.noise_std),
+                ("bias_random_walk", spec.bias_random_walk),
+                ("quantization", spec.quantization),
+                ("rate_hz", spec.rate_hz),
+            ] {
+                if !(v.is_finite() && v >= 0.0) {
+                    return Err(self.error_at(
+                        &[K("sensors"), K(name), K(key)],
+                        format!("is {v}; expected a finite value >= 0"),
+                    ));
+                }
+            }
+            if !spec.bias.is_finite() {
+                return Err(self.error_at(
+                    &[K("sensors"), K(name), K("bias")],
+                    "expected a finite number",
+                ));
+            }
+            if spec.rate_hz > 0.0 {
+                let period_ns = 1e9 / spec.rate_hz;
+                let steps = period_ns / s.run.dt_ns as f64;
+                if (steps - steps.round()).abs() > 1e-6 || steps.round() < 1.0 {
+                    return Err(self.error_at(
+                        &[K("sensors"), K(name), K("rate_hz")],
+                        format!(
+                            "{} Hz gives a sample period of {period_ns} ns; expected a whole number of \
+                             plant steps (run.dt_ns = {} ns)",
+                            spec.rate_hz, s.run.dt_ns
+                        ),
+                    ));
+                }
+            }
+        }
+        for (i, d) in s.disturbances.iter().enumerate() {
+            let p = |k: &'static str| [K("disturbances"), Seg::Index(i), K(k)];
+            finite3(&d.force_n, &p("force_n"))?;
+            finite3(&d.torque_nm, &p("torque_nm"))?;
+            if !(d.start_s.is_finite() && d.start_s >= 0.0) {
+                return Err(self.error_at(
+                    &p("start_s"),
+                    format!("is {}; expected a time >= 0 s", d.start_s),
+                ));
+            }
+            if let Some(e) = d.end_s {
+                if !(e.is_finite() && e > d.start_s) {
+                    return Err(self.error_at(
+                        &p("end_s"),
+                        format!("is {e}; expected a time after start_s = {}", d.start_s),
+                    ));
+                }
+            }
+        }
+        if !self.robot_path.exists() {
+            return Err(self.error_at(
+                &[K("run"), K("robot")],
+                format!(
+                    "robot file {} does not exist (paths are relative to the scenario file)",
+                    self.robot_path.display()
+                ),
+            ));
+        }
+        Ok(())
+    }
+}
+
+/// A short hint for the commonest TOML mistakes.
+fn expected_hint(message: &str) -> &'static str {
+    if message.contains("unknown field") {
+        " (check the spelling; unknown keys are errors)"
+    } else {
+        ""
+    }
+}

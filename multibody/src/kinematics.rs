@@ -131,3 +131,10 @@ pub fn link_com_twist(model: &Model, data: &Data, link: LinkId) -> Motion {
     let l = &model.links[link.0];
     point_twist(model, data, link, &l.com_in_link)
 }
+
+/// Inertia of a link about its own CoM, in inertial axes [kg m^2] (needs [`forward_kinematics`]).
+pub fn link_inertia_inertial(model: &Model, data: &Data, link: LinkId) -> Matrix3<f64> {
+    let l = &model.links[link.0];
+    let b = &data.bodies[l.body];
+    b.rot * l.inertia_com_body * b.rot.transpose()
+}

@@ -38,7 +38,8 @@ pub use data::Data;
 pub use error::{ModelError, ModelErrorKind, Subject};
 pub use jacobian::{link_jacobian, point_jacobian};
 pub use kinematics::{
-    forward_kinematics, link_com, link_com_twist, link_pose, link_twist, point_twist, velocities,
+    forward_kinematics, link_com, link_com_twist, link_inertia_inertial, link_pose, link_twist,
+    point_twist, velocities,
 };
 pub use model::{Joint, JointId, JointLimits, JointType, Link, LinkId, Model};
 pub use momentum::{system_momentum, SystemMomentum};

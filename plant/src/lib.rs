@@ -1,1 +1,42 @@
-//! placeholder
+//! spacehil's plant: the simulated world (the truth). A free-floating servicer and a
+//! tumbling target in frame O, stepped deterministically with RK4, seen by the flight
+//! software only through sensor models. Knows nothing of IPC or logs.
+
+pub mod orbit;
+mod plant;
+pub mod rng;
+pub mod sensors;
+
+pub use plant::{Plant, PlantState};
+
+use std::fmt;
+
+/// Why a plant could not be built.
+#[derive(Debug)]
+pub enum PlantError {
+    Robot(spacehil_multibody::ModelError),
+    Scenario(spacehil_config::ConfigError),
+}
+
+impl fmt::Display for PlantError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            PlantError::Robot(e) => write!(f, "{e}"),
+            PlantError::Scenario(e) => write!(f, "{e}"),
+        }
+    }
+}
+
+impl std::error::Error for PlantError {}
+
+impl From<spacehil_multibody::ModelError> for PlantError {
+    fn from(e: spacehil_multibody::ModelError) -> Self {
+        PlantError::Robot(e)
+    }
+}
+
+impl From<spacehil_config::ConfigError> for PlantError {
+    fn from(e: spacehil_config::ConfigError) -> Self {
+        PlantError::Scenario(e)
+    }
+}

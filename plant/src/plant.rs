@@ -1,0 +1,820 @@
+//! The plant: servicer multibody + tumbling target + reference orbit, integrated with a
+//! fixed-step RK4 in frame O; actuator saturation, joint limits, disturbances, sensors.
+//!
+//! State: servicer `(q_B->O, r0, qm, u)` in SPART coordinates relative to O, target
+//! `(q_T->O, omega_T)` (its CoM is O's origin by definition), reference orbit `(r, r', th,
+//! th')`. Time is integer nanoseconds, `t_ns = step * dt_ns`.
+
+use nalgebra::{DVector, Matrix3, Quaternion, Rotation3, UnitQuaternion, Vector3};
+use spacehil_bridge::msg::{Command, Event, EventKind, Measurement, Truth, MAX_JOINTS};
+use spacehil_config::{Scenario, Seg, WrenchFrame};
+use spacehil_multibody as mb;
+
+use crate::orbit::{gravity_gradient_torque, tidal_acceleration, OrbitState};
+use crate::rng::stream;
+use crate::sensors::Channel;
+use crate::PlantError;
+
+/// The integrated state.
+#[derive(Clone, Debug)]
+pub struct PlantState {
+    /// Base attitude B -> O (unit quaternion; renormalised after each step).
+    pub base_quat: Quaternion<f64>,
+    /// Base CoM in O [m].
+    pub r0: Vector3<f64>,
+    pub qm: DVector<f64>,
+    /// `u = [omega_B; r0_dot_O; um]`.
+    pub u: mb::GenVelocity,
+    /// Target attitude T -> O.
+    pub target_quat: Quaternion<f64>,
+    /// Target angular velocity (inertial), in T [rad/s].
+    pub target_omega: Vector3<f64>,
+    pub orbit: OrbitState,
+}
+
+#[derive(Clone, Debug)]
+struct Deriv {
+    base_quat: Quaternion<f64>,
+    r0: Vector3<f64>,
+    qm: DVector<f64>,
+    u: DVector<f64>,
+    target_quat: Quaternion<f64>,
+    target_omega: Vector3<f64>,
+    orbit: OrbitState,
+}
+
+impl Deriv {
+    fn zeros(n: usize) -> Self {
+        Self {
+            base_quat: Quaternion::new(0.0, 0.0, 0.0, 0.0),
+            r0: Vector3::zeros(),
+            qm: DVector::zeros(n),
+            u: DVector::zeros(6 + n),
+            target_quat: Quaternion::new(0.0, 0.0, 0.0, 0.0),
+            target_omega: Vector3::zeros(),
+            orbit: OrbitState {
+                r: 0.0,
+                r_dot: 0.0,
+                theta: 0.0,
+                theta_dot: 0.0,
+            },
+        }
+    }
+}
+
+/// `out = s + h k`, in place.
+fn add_scaled(out: &mut PlantState, s: &PlantState, k: &Deriv, h: f64) {
+    out.base_quat = s.base_quat + k.base_quat * h;
+    out.r0 = s.r0 + k.r0 * h;
+    out.qm.copy_from(&s.qm);
+    out.qm.axpy(h, &k.qm, 1.0);
+    out.u.as_vector_mut().copy_from(s.u.as_vector());
+    out.u.as_vector_mut().axpy(h, &k.u, 1.0);
+    out.target_quat = s.target_quat + k.target_quat * h;
+    out.target_omega = s.target_omega + k.target_omega * h;
+    out.orbit = s.orbit.add_scaled(&k.orbit, h);
+}
+
+/// A disturbance wrench, resolved.
+#[derive(Clone, Debug)]
+struct Disturbance {
+    link: mb::LinkId,
+    body_frame: bool,
+    force: Vector3<f64>,
+    torque: Vector3<f64>,
+    start_ns: i64,
+    end_ns: i64,
+}
+
+/// Per-joint limits in force.
+#[derive(Clone, Copy, Debug)]
+struct JointLimit {
+    effort: f64,
+    lower: f64,
+    upper: f64,
+    velocity: f64,
+}
+
+/// The sensor suite.
+#[derive(Clone, Debug)]
+struct Sensors {
+    joint_encoders: Channel,
+    joint_rates: Channel,
+    star_tracker: Channel,
+    gyro: Channel,
+    base_position: Channel,
+    base_velocity: Channel,
+    target_position: Channel,
+    target_attitude: Channel,
+}
+
+/// Everything the derivative needs: the model, its workspace, parameters, held command.
+struct Dynamics {
+    model: mb::Model,
+    data: mb::Data,
+    cfg: mb::Configuration,
+    tau: mb::GenForce,
+    ext: Vec<mb::LinkWrench>,
+    mu: f64,
+    theta0: f64,
+    orbit_dynamics: bool,
+    target_inertia: Matrix3<f64>,
+    target_inertia_inv: Matrix3<f64>,
+    limits: Vec<JointLimit>,
+    position_limits: bool,
+    velocity_limits: bool,
+    limit_k: f64,
+    limit_c: f64,
+    brake_c: f64,
+    disturbances: Vec<Disturbance>,
+    held_effort: [f64; MAX_JOINTS],
+    held_force_b: Vector3<f64>,
+    held_torque_b: Vector3<f64>,
+}
+
+/// The simulated world.
+pub struct Plant {
+    dy: Dynamics,
+    state: PlantState,
+    tmp: PlantState,
+    k: [Deriv; 4],
+    dt_ns: u64,
+    steps_per_control: u64,
+    base_force_max: f64,
+    base_torque_max: f64,
+    ee_link: mb::LinkId,
+    sensors: Sensors,
+    step: u64,
+    tick: u64,
+    in_position_limit: Vec<bool>,
+    in_velocity_limit: Vec<bool>,
+    events: Vec<Event>,
+    event_count: u64,
+    truth: Truth,
+    measurement: Measurement,
+}
+
+/// `acc += w k`, in place.
+fn accumulate(acc: &mut PlantState, k: &Deriv, w: f64) {
+    acc.base_quat += k.base_quat * w;
+    acc.r0 += k.r0 * w;
+    acc.qm.axpy(w, &k.qm, 1.0);
+    acc.u.as_vector_mut().axpy(w, &k.u, 1.0);
+    acc.target_quat += k.target_quat * w;
+    acc.target_omega += k.target_omega * w;
+    acc.orbit = acc.orbit.add_scaled(&k.orbit, w);
+}
+
+fn rpy_deg(v: &[f64; 3]) -> Matrix3<f64> {
+    Rotation3::from_euler_angles(v[0].to_radians(), v[1].to_radians(), v[2].to_radians())
+        .into_inner()
+}
+
+fn quat_xyzw(q: &Quaternion<f64>) -> [f64; 4] {
+    [q.i, q.j, q.k, q.w]
+}
+
+fn v3(v: &Vector3<f64>) -> [f64; 3] {
+    [v.x, v.y, v.z]
+}
+
+/// `0.5 q (0, w)`.
+#[inline]
+fn quat_rate(q: &Quaternion<f64>, w: &Vector3<f64>) -> Quaternion<f64> {
+    q * Quaternion::new(0.0, w.x, w.y, w.z) * 0.5
+}
+
+/// `q exp(dtheta / 2)`: a body-frame error rotation applied to `q`.
+fn perturb(q: &Quaternion<f64>, dtheta: &Vector3<f64>) -> Quaternion<f64> {
+    (UnitQuaternion::new_unchecked(*q) * UnitQuaternion::new(*dtheta)).into_inner()
+}
+
+impl Plant {
+    /// Builds the plant from a validated scenario: loads the robot, resolves joints and
+    /// links by name (errors point at the scenario key), sets the initial state.
+    pub fn new(scenario: &Scenario) -> Result<Plant, PlantError> {
+        use Seg::Key as K;
+        let spec = &scenario.spec;
+        let model = mb::Model::from_urdf_file(&scenario.robot_path)?;
+        let n = model.n_joints();
+        if n > MAX_JOINTS {
+            return Err(scenario
+                .error_at(
+                    &[K("run"), K("robot")],
+                    format!("the robot has {n} joints; the interface carries at most {MAX_JOINTS}"),
+                )
+                .into());
+        }
+        let joint = |table: &str, name: &str| -> Result<mb::JointId, PlantError> {
+            model.joint_id(name).ok_or_else(|| {
+                let names: Vec<&str> = model.joint_names().collect();
+                scenario
+                    .error_at(
+                        &[K("servicer"), K(table), K(name)],
+                        format!(
+                            "no joint of that name; the robot's joints are {}",
+                            names.join(", ")
+                        ),
+                    )
+                    .into()
+            })
+        };
+        let to_si = |id: mb::JointId, v: f64| {
+            if model.joint(id).joint_type == mb::JointType::Prismatic {
+                v
+            } else {
+                v.to_radians()
+            }
+        };
+        let mut qm = DVector::zeros(n);
+        for (name, v) in &spec.servicer.joint_positions {
+            let id = joint("joint_positions", name)?;
+            qm[id.0] = to_si(id, *v);
+        }
+        let mut um = DVector::zeros(n);
+        for (name, v) in &spec.servicer.joint_rates {
+            let id = joint("joint_rates", name)?;
+            um[id.0] = to_si(id, *v);
+        }
+        let o = &spec.orbit;
+        let orbit = OrbitState::from_elements(
+            o.mu_m3_s2,
+            o.body_radius_m + o.perigee_altitude_m,
+            o.eccentricity,
+            o.true_anomaly_deg.to_radians(),
+        );
+        // O = LVLH at t = 0: positions carry over; LVLH-relative velocity gains w x rho.
+        let omega_lvlh = Vector3::new(0.0, 0.0, orbit.theta_dot);
+        let sv = &spec.servicer;
+        let r0 = Vector3::from(sv.position_lvlh_m);
+        let v0 = Vector3::from(sv.velocity_lvlh_m_s) + omega_lvlh.cross(&r0);
+        let base_rot = rpy_deg(&sv.attitude_lvlh_rpy_deg);
+        let base_quat = UnitQuaternion::from_matrix(&base_rot).into_inner();
+        let mut u = mb::GenVelocity::zeros(&model);
+        u.set_base_angular(&Vector3::from(sv.angular_velocity_body_deg_s).map(f64::to_radians));
+        u.set_base_linear(&v0);
+        u.joints_mut().copy_from_slice(um.as_slice());
+        let t = &spec.target;
+        let (rad, len, m) = (t.radius_m, t.length_m, t.mass_kg);
+        let principal = t.inertia_kg_m2.unwrap_or([
+            m * (3.0 * rad * rad + len * len) / 12.0,
+            m * (3.0 * rad * rad + len * len) / 12.0,
+            m * rad * rad / 2.0,
+        ]);
+        let target_inertia = Matrix3::from_diagonal(&Vector3::from(principal));
+        let state = PlantState {
+            base_quat,
+            r0,
+            qm: qm.clone(),
+            u,
+            target_quat: UnitQuaternion::from_matrix(&rpy_deg(&t.attitude_lvlh_rpy_deg))
+                .into_inner(),
+            target_omega: Vector3::from(t.angular_velocity_body_deg_s).map(f64::to_radians),
+            orbit,
+        };
+        let act = &spec.actuators;
+        let mut limits = Vec::with_capacity(n);
+        for j in model.joints() {
+            let effort = act
+                .joint_effort_max_by_joint
+                .get(&j.name)
+                .copied()
+                .or(act.joint_effort_max)
+                .unwrap_or(j.limits.effort);
+            limits.push(JointLimit {
+                effort,
+                lower: j.limits.lower,
+                upper: j.limits.upper,
+                velocity: j.limits.velocity,
+            });
+        }
+        for name in act.joint_effort_max_by_joint.keys() {
+            if model.joint_id(name).is_none() {
+                return Err(scenario
+                    .error_at(
+                        &[K("actuators"), K("joint_effort_max_by_joint"), K(name)],
+                        "no joint of that name",
+                    )
+                    .into());
+            }
+        }
+        let mut disturbances = Vec::new();
+        for (i, d) in spec.disturbances.iter().enumerate() {
+            let link = model.link_id(&d.link).ok_or_else(|| {
+                let names: Vec<&str> = model.links().iter().map(|l| l.name.as_str()).collect();
+                PlantError::from(scenario.error_at(
+                    &[K("disturbances"), Seg::Index(i), K("link")],
+                    format!(
+                        "no link \"{}\"; the robot's links are {}",
+                        d.link,
+                        names.join(", ")
+                    ),
+                ))
+            })?;
+            disturbances.push(Disturbance {
+                link,
+                body_frame: d.frame == WrenchFrame::Body,
+                force: Vector3::from(d.force_n),
+                torque: Vector3::from(d.torque_nm),
+                start_ns: (d.start_s * 1e9).round() as i64,
+                end_ns: d
+                    .end_s
+                    .map(|e| (e * 1e9).round() as i64)
+                    .unwrap_or(i64::MAX),
+            });
+        }
+        let ee_link = match &spec.servicer.end_effector {
+            Some(name) => model.link_id(name).ok_or_else(|| {
+                PlantError::from(scenario.error_at(
+                    &[K("servicer"), K("end_effector")],
+                    format!("no link \"{name}\" in the robot"),
+                ))
+            })?,
+            None => model
+                .link_id("ee_link")
+                .unwrap_or(mb::LinkId(model.links().len() - 1)),
+        };
+        let seed = spec.run.seed;
+        let cp = spec.run.control_period_ns;
+        let ss = &spec.sensors;
+        let sensors = Sensors {
+            joint_encoders: Channel::new(&ss.joint_encoders, n, cp, stream(seed, "joint_encoders")),
+            joint_rates: Channel::new(&ss.joint_rates, n, cp, stream(seed, "joint_rates")),
+            star_tracker: Channel::new(&ss.star_tracker, 3, cp, stream(seed, "star_tracker")),
+            gyro: Channel::new(&ss.gyro, 3, cp, stream(seed, "gyro")),
+            base_position: Channel::new(&ss.base_position, 3, cp, stream(seed, "base_position")),
+            base_velocity: Channel::new(&ss.base_velocity, 3, cp, stream(seed, "base_velocity")),
+            target_position: Channel::new(
+                &ss.target_position,
+                3,
+                cp,
+                stream(seed, "target_position"),
+            ),
+            target_attitude: Channel::new(
+                &ss.target_attitude,
+                3,
+                cp,
+                stream(seed, "target_attitude"),
+            ),
+        };
+        let data = mb::Data::new(&model);
+        let nl = model.links().len();
+        let dy = Dynamics {
+            cfg: mb::Configuration::neutral(&model),
+            tau: mb::GenForce::zeros(&model),
+            ext: vec![mb::LinkWrench::default(); nl],
+            mu: o.mu_m3_s2,
+            theta0: orbit.theta,
+            orbit_dynamics: o.dynamics,
+            target_inertia,
+            target_inertia_inv: target_inertia.try_inverse().expect("positive inertia"),
+            limits,
+            position_limits: spec.limits.joint_position,
+            velocity_limits: spec.limits.joint_velocity,
+            limit_k: spec.limits.position_stiffness,
+            limit_c: spec.limits.position_damping,
+            brake_c: spec.limits.velocity_damping,
+            disturbances,
+            held_effort: [0.0; MAX_JOINTS],
+            held_force_b: Vector3::zeros(),
+            held_torque_b: Vector3::zeros(),
+            data,
+            model,
+        };
+        let mut plant = Plant {
+            tmp: state.clone(),
+            k: [
+                Deriv::zeros(n),
+                Deriv::zeros(n),
+                Deriv::zeros(n),
+                Deriv::zeros(n),
+            ],
+            state,
+            dt_ns: spec.run.dt_ns,
+            steps_per_control: scenario.steps_per_control(),
+            base_force_max: act.base_force_max_n.unwrap_or(f64::INFINITY),
+            base_torque_max: act.base_torque_max_nm.unwrap_or(f64::INFINITY),
+            ee_link,
+            sensors,
+            step: 0,
+            tick: 0,
+            in_position_limit: vec![false; n],
+            in_velocity_limit: vec![false; n],
+            events: Vec::with_capacity(4 * MAX_JOINTS + 8),
+            event_count: 0,
+            truth: zero_truth(n),
+            measurement: zero_measurement(n),
+            dy,
+        };
+        plant.sample_sensors();
+        plant.publish();
+        Ok(plant)
+    }
+
+    /// The robot model the plant integrates.
+    pub fn model(&self) -> &mb::Model {
+        &self.dy.model
+    }
+
+    pub fn state(&self) -> &PlantState {
+        &self.state
+    }
+
+    /// Replaces the state (tests, replay).
+    pub fn set_state(&mut self, s: &PlantState) {
+        self.state.clone_from(s);
+    }
+
+    /// Current control tick.
+    pub fn tick(&self) -> u64 {
+        self.tick
+    }
+
+    /// Simulation time [ns].
+    pub fn t_ns(&self) -> i64 {
+        (self.step * self.dt_ns) as i64
+    }
+
+    pub fn truth(&self) -> &Truth {
+        &self.truth
+    }
+
+    pub fn measurement(&self) -> &Measurement {
+        &self.measurement
+    }
+
+    /// Limit events of the last control period.
+    pub fn events(&self) -> &[Event] {
+        &self.events
+    }
+
+    /// Limit events since the start.
+    pub fn event_count(&self) -> u64 {
+        self.event_count
+    }
+
+    pub fn steps_per_control(&self) -> u64 {
+        self.steps_per_control
+    }
+
+    fn push_event(&mut self, kind: EventKind, index: usize, value: f64, limit: f64) {
+        self.event_count += 1;
+        if self.events.len() < self.events.capacity() {
+            self.events.push(Event {
+                tick: self.tick,
+                kind: kind as u32,
+                index: index as u32,
+                value,
+                limit,
+            });
+        }
+    }
+
+    /// Saturates and holds a command for the next control period.
+    fn hold(&mut self, cmd: &Command) {
+        let n = self.dy.model.n_joints();
+        for i in 0..n {
+            let lim = self.dy.limits[i].effort;
+            let c = cmd.joint_effort[i];
+            let s = c.clamp(-lim, lim);
+            if s != c {
+                self.push_event(EventKind::JointEffortSaturated, i, c, lim);
+            }
+            self.dy.held_effort[i] = s;
+        }
+        for a in 0..3 {
+            let f = cmd.base_force_b[a];
+            let fs = f.clamp(-self.base_force_max, self.base_force_max);
+            if fs != f {
+                self.push_event(EventKind::BaseForceSaturated, a, f, self.base_force_max);
+            }
+            self.dy.held_force_b[a] = fs;
+            let t = cmd.base_torque_b[a];
+            let ts = t.clamp(-self.base_torque_max, self.base_torque_max);
+            if ts != t {
+                self.push_event(EventKind::BaseTorqueSaturated, a, t, self.base_torque_max);
+            }
+            self.dy.held_torque_b[a] = ts;
+        }
+    }
+
+    /// Advances one control period under `cmd` (zero-order hold over the period's plant
+    /// steps) and publishes truth and measurement for the new tick.
+    pub fn step(&mut self, cmd: &Command) {
+        self.events.clear();
+        self.hold(cmd);
+        for _ in 0..self.steps_per_control {
+            self.substep();
+        }
+        self.tick += 1;
+        self.publish();
+    }
+
+    /// One RK4 plant step of `dt` with the held command.
+    pub fn substep(&mut self) {
+        let dt = self.dt_ns as f64 * 1e-9;
+        let t0 = self.t_ns();
+        let half = t0 + (self.dt_ns / 2) as i64;
+        let t1 = t0 + self.dt_ns as i64;
+        let (s, tmp, k, dy) = (&mut self.state, &mut self.tmp, &mut self.k, &mut self.dy);
+        dy.derivative(s, t0, &mut k[0]);
+        add_scaled(tmp, s, &k[0], dt / 2.0);
+        dy.derivative(tmp, half, &mut k[1]);
+        add_scaled(tmp, s, &k[1], dt / 2.0);
+        dy.derivative(tmp, half, &mut k[2]);
+        add_scaled(tmp, s, &k[2], dt);
+        dy.derivative(tmp, t1, &mut k[3]);
+        add_scaled(tmp, s, &k[0], dt / 6.0);
+        accumulate(tmp, &k[1], dt / 3.0);
+        accumulate(tmp, &k[2], dt / 3.0);
+        accumulate(tmp, &k[3], dt / 6.0);
+        tmp.base_quat = tmp.base_quat.normalize();
+        tmp.target_quat = tmp.target_quat.normalize();
+        std::mem::swap(s, tmp);
+        self.step += 1;
+        self.check_limits();
+        self.sample_sensors();
+    }
+}
+
+impl Dynamics {
+    /// Joint efforts from the held command and the limit reactions at a state.
+    fn joint_efforts(&self, qm: &DVector<f64>, um: &[f64], out: &mut [f64]) {
+        for i in 0..out.len() {
+            let l = &self.limits[i];
+            let mut e = self.held_effort[i];
+            if self.position_limits {
+                if qm[i] > l.upper {
+                    e += -self.limit_k * (qm[i] - l.upper) - self.limit_c * um[i].max(0.0);
+                } else if qm[i] < l.lower {
+                    e += -self.limit_k * (qm[i] - l.lower) - self.limit_c * um[i].min(0.0);
+                }
+            }
+            if self.velocity_limits && um[i].abs() > l.velocity {
+                e -= self.brake_c * (um[i] - l.velocity.copysign(um[i]));
+            }
+            out[i] = e;
+        }
+    }
+
+    fn derivative(&mut self, s: &PlantState, t_ns: i64, k: &mut Deriv) {
+        let rot0 = UnitQuaternion::new_unchecked(s.base_quat)
+            .to_rotation_matrix()
+            .into_inner();
+        self.cfg.base_com_inertial = s.r0;
+        self.cfg.rot_base_to_inertial = rot0;
+        self.cfg.joint_positions.copy_from(&s.qm);
+        let n = self.model.n_joints();
+        // External wrenches: tidal forces, gravity gradient, disturbances.
+        mb::forward_kinematics(&self.model, &mut self.data, &self.cfg);
+        let big_r = s.orbit.position_o(self.theta0);
+        for (li, w) in self.ext.iter_mut().enumerate() {
+            let id = mb::LinkId(li);
+            let mass = self.model.link(id).mass;
+            *w = mb::LinkWrench::default();
+            if self.orbit_dynamics && mass > 0.0 {
+                let c = mb::link_com(&self.model, &self.data, id);
+                w.force_inertial = tidal_acceleration(self.mu, &big_r, &c) * mass;
+                let i = mb::link_inertia_inertial(&self.model, &self.data, id);
+                w.torque_inertial = gravity_gradient_torque(self.mu, &(big_r + c), &i);
+            }
+        }
+        for d in &self.disturbances {
+            if t_ns >= d.start_ns && t_ns < d.end_ns {
+                let (f, t) = if d.body_frame {
+                    let (r, _) = mb::link_pose(&self.model, &self.data, d.link);
+                    (r * d.force, r * d.torque)
+                } else {
+                    (d.force, d.torque)
+                };
+                self.ext[d.link.0].force_inertial += f;
+                self.ext[d.link.0].torque_inertial += t;
+            }
+        }
+        let mut efforts = [0.0; MAX_JOINTS];
+        self.joint_efforts(&s.qm, s.u.joints(), &mut efforts[..n]);
+        self.tau.set_base_angular(&self.held_torque_b);
+        self.tau.set_base_linear(&(rot0 * self.held_force_b));
+        self.tau.joints_mut().copy_from_slice(&efforts[..n]);
+        let udot = mb::aba(
+            &self.model,
+            &mut self.data,
+            &self.cfg,
+            &s.u,
+            &self.tau,
+            Some(&self.ext),
+        );
+        k.u.copy_from(udot.as_vector());
+        k.base_quat = quat_rate(&s.base_quat, &s.u.base_angular());
+        k.r0 = s.u.base_linear();
+        k.qm.copy_from_slice(s.u.joints());
+        // Target: Euler's equations with the gravity-gradient torque.
+        let w = s.target_omega;
+        let iw = self.target_inertia * w;
+        let mut torque = Vector3::zeros();
+        if self.orbit_dynamics {
+            let rt = UnitQuaternion::new_unchecked(s.target_quat).to_rotation_matrix();
+            let r_body = rt.inverse() * big_r;
+            torque = gravity_gradient_torque(self.mu, &r_body, &self.target_inertia);
+        }
+        k.target_omega = self.target_inertia_inv * (torque - w.cross(&iw));
+        k.target_quat = quat_rate(&s.target_quat, &w);
+        k.orbit = s.orbit.derivative(self.mu);
+    }
+}
+
+impl Plant {
+    /// Counts entries into position and velocity limits.
+    fn check_limits(&mut self) {
+        for i in 0..self.dy.model.n_joints() {
+            let l = self.dy.limits[i];
+            let q = self.state.qm[i];
+            let qd = self.state.u.joints()[i];
+            let beyond = self.dy.position_limits && (q > l.upper || q < l.lower);
+            if beyond && !self.in_position_limit[i] {
+                let lim = if q > l.upper { l.upper } else { l.lower };
+                self.push_event(EventKind::JointPositionLimit, i, q, lim);
+            }
+            self.in_position_limit[i] = beyond;
+            let fast = self.dy.velocity_limits && qd.abs() > l.velocity;
+            if fast && !self.in_velocity_limit[i] {
+                self.push_event(EventKind::JointVelocityLimit, i, qd, l.velocity);
+            }
+            self.in_velocity_limit[i] = fast;
+        }
+    }
+
+    fn sample_sensors(&mut self) {
+        let t = self.t_ns();
+        let s = &self.state;
+        let n = self.dy.model.n_joints();
+        let ss = &mut self.sensors;
+        let none = [0.0; 4];
+        if ss.joint_encoders.due(t) {
+            ss.joint_encoders.record(t, &s.qm.as_slice()[..n], none);
+        }
+        if ss.joint_rates.due(t) {
+            ss.joint_rates.record(t, s.u.joints(), none);
+        }
+        if ss.star_tracker.due(t) {
+            ss.star_tracker
+                .record(t, &[0.0; 3], quat_xyzw(&s.base_quat));
+        }
+        if ss.gyro.due(t) {
+            ss.gyro.record(t, s.u.base_angular().as_slice(), none);
+        }
+        if ss.base_position.due(t) {
+            ss.base_position.record(t, s.r0.as_slice(), none);
+        }
+        if ss.base_velocity.due(t) {
+            ss.base_velocity
+                .record(t, s.u.base_linear().as_slice(), none);
+        }
+        let qb = UnitQuaternion::new_unchecked(s.base_quat);
+        if ss.target_position.due(t) {
+            let p = qb.inverse() * (-s.r0);
+            ss.target_position.record(t, p.as_slice(), none);
+        }
+        if ss.target_attitude.due(t) {
+            let q = qb.inverse() * UnitQuaternion::new_unchecked(s.target_quat);
+            ss.target_attitude
+                .record(t, &[0.0; 3], quat_xyzw(q.quaternion()));
+        }
+    }
+
+    /// Fills truth and measurement for the current tick.
+    fn publish(&mut self) {
+        let t = self.t_ns();
+        let n = self.dy.model.n_joints();
+        let s = &self.state;
+        let tr = &mut self.truth;
+        tr.tick = self.tick;
+        tr.t_ns = t;
+        tr.base_q_b_to_o = quat_xyzw(&s.base_quat);
+        tr.base_position_o = v3(&s.r0);
+        tr.base_rate_b = v3(&s.u.base_angular());
+        tr.base_velocity_o = v3(&s.u.base_linear());
+        tr.joint_position[..n].copy_from_slice(&s.qm.as_slice()[..n]);
+        tr.joint_rate[..n].copy_from_slice(s.u.joints());
+        let mut efforts = [0.0; MAX_JOINTS];
+        self.dy
+            .joint_efforts(&s.qm, s.u.joints(), &mut efforts[..n]);
+        tr.joint_effort_applied = efforts;
+        tr.base_force_applied_b = v3(&self.dy.held_force_b);
+        tr.base_torque_applied_b = v3(&self.dy.held_torque_b);
+        tr.target_q_t_to_o = quat_xyzw(&s.target_quat);
+        tr.target_rate_t = v3(&s.target_omega);
+        tr.orbit_radius_m = s.orbit.r;
+        tr.orbit_radius_rate_m_s = s.orbit.r_dot;
+        tr.orbit_theta_rad = s.orbit.theta;
+        tr.orbit_theta_rate_rad_s = s.orbit.theta_dot;
+        let dy = &mut self.dy;
+        dy.cfg.base_com_inertial = s.r0;
+        dy.cfg.rot_base_to_inertial = UnitQuaternion::new_unchecked(s.base_quat)
+            .to_rotation_matrix()
+            .into_inner();
+        dy.cfg.joint_positions.copy_from(&s.qm);
+        let mom = mb::system_momentum(&dy.model, &mut dy.data, &dy.cfg, &s.u);
+        tr.kinetic_energy = mom.kinetic_energy;
+        tr.linear_momentum_o = v3(&mom.linear);
+        tr.angular_momentum_o = v3(&mom.angular_about_origin);
+        let (r_ee, p_ee) = mb::link_pose(&dy.model, &dy.data, self.ee_link);
+        tr.ee_position_o = v3(&p_ee);
+        tr.ee_q_to_o = quat_xyzw(UnitQuaternion::from_matrix(&r_ee).quaternion());
+        tr.limit_events = self.event_count;
+
+        let m = &mut self.measurement;
+        m.tick = self.tick;
+        m.t_ns = t;
+        let ss = &mut self.sensors;
+        if let Some(x) = ss.joint_encoders.available(t) {
+            m.joint_position[..n].copy_from_slice(&x.v[..n]);
+            m.joint_position_t_ns = x.t_ns;
+        }
+        if let Some(x) = ss.joint_rates.available(t) {
+            m.joint_rate[..n].copy_from_slice(&x.v[..n]);
+            m.joint_rate_t_ns = x.t_ns;
+        }
+        if let Some(x) = ss.star_tracker.available(t) {
+            let q = Quaternion::new(x.exact[3], x.exact[0], x.exact[1], x.exact[2]);
+            m.base_q_b_to_o = quat_xyzw(&perturb(&q, &Vector3::new(x.v[0], x.v[1], x.v[2])));
+            m.base_q_t_ns = x.t_ns;
+        }
+        if let Some(x) = ss.gyro.available(t) {
+            m.base_rate_b = [x.v[0], x.v[1], x.v[2]];
+            m.base_rate_t_ns = x.t_ns;
+        }
+        if let Some(x) = ss.base_position.available(t) {
+            m.base_position_o = [x.v[0], x.v[1], x.v[2]];
+            m.base_position_t_ns = x.t_ns;
+        }
+        if let Some(x) = ss.base_velocity.available(t) {
+            m.base_velocity_o = [x.v[0], x.v[1], x.v[2]];
+            m.base_velocity_t_ns = x.t_ns;
+        }
+        if let Some(x) = ss.target_position.available(t) {
+            m.target_position_b = [x.v[0], x.v[1], x.v[2]];
+            m.target_position_t_ns = x.t_ns;
+        }
+        if let Some(x) = ss.target_attitude.available(t) {
+            let q = Quaternion::new(x.exact[3], x.exact[0], x.exact[1], x.exact[2]);
+            m.target_q_t_to_b = quat_xyzw(&perturb(&q, &Vector3::new(x.v[0], x.v[1], x.v[2])));
+            m.target_q_t_ns = x.t_ns;
+        }
+    }
+}
+
+fn zero_truth(n: usize) -> Truth {
+    Truth {
+        tick: 0,
+        t_ns: 0,
+        n_joints: n as u32,
+        _pad: 0,
+        base_q_b_to_o: [0.0; 4],
+        base_position_o: [0.0; 3],
+        base_rate_b: [0.0; 3],
+        base_velocity_o: [0.0; 3],
+        joint_position: [0.0; MAX_JOINTS],
+        joint_rate: [0.0; MAX_JOINTS],
+        joint_effort_applied: [0.0; MAX_JOINTS],
+        base_force_applied_b: [0.0; 3],
+        base_torque_applied_b: [0.0; 3],
+        target_q_t_to_o: [0.0; 4],
+        target_rate_t: [0.0; 3],
+        ee_position_o: [0.0; 3],
+        ee_q_to_o: [0.0; 4],
+        orbit_radius_m: 0.0,
+        orbit_radius_rate_m_s: 0.0,
+        orbit_theta_rad: 0.0,
+        orbit_theta_rate_rad_s: 0.0,
+        kinetic_energy: 0.0,
+        linear_momentum_o: [0.0; 3],
+        angular_momentum_o: [0.0; 3],
+        limit_events: 0,
+    }
+}
+
+fn zero_measurement(n: usize) -> Measurement {
+    Measurement {
+        tick: 0,
+        t_ns: 0,
+        n_joints: n as u32,
+        _pad: 0,
+        joint_position: [0.0; MAX_JOINTS],
+        joint_position_t_ns: -1,
+        joint_rate: [0.0; MAX_JOINTS],
+        joint_rate_t_ns: -1,
+        base_q_b_to_o: [0.0, 0.0, 0.0, 1.0],
+        base_q_t_ns: -1,
+        base_rate_b: [0.0; 3],
+        base_rate_t_ns: -1,
+        base_position_o: [0.0; 3],
+        base_position_t_ns: -1,
+        base_velocity_o: [0.0; 3],
+        base_velocity_t_ns: -1,
+        target_position_b: [0.0; 3],
+        target_position_t_ns: -1,
+        target_q_t_to_b: [0.0, 0.0, 0.0, 1.0],
+        target_q_t_ns: -1,
+    }
+}
