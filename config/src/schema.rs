@@ -185,11 +185,11 @@ fn default_limit_k() -> f64 {
 }
 
 fn default_limit_c() -> f64 {
-    2.0e2
+    5.0
 }
 
 fn default_brake() -> f64 {
-    5.0e2
+    5.0
 }
 
 /// The error model of one sensor. All zero = perfect; `rate_hz` 0 = every control tick.

@@ -357,7 +357,8 @@ impl Plant {
                 stream(seed, "target_attitude"),
             ),
         };
-        let data = mb::Data::new(&model);
+        let mut data = mb::Data::new(&model);
+        check_limit_stiffness(scenario, &model, &mut data, &state)?;
         let nl = model.links().len();
         let dy = Dynamics {
             cfg: mb::Configuration::neutral(&model),
@@ -762,6 +763,69 @@ impl Plant {
             m.target_q_t_ns = x.t_ns;
         }
     }
+}
+
+/// Refuses limit springs and dampers that explicit RK4 cannot integrate at this `dt`:
+/// `sqrt(k / I) dt` and `c dt / I` must stay below 1 for the smallest effective joint
+/// inertia `I = 1 / (H^-1)_ii` at the initial configuration.
+fn check_limit_stiffness(
+    scenario: &Scenario,
+    model: &mb::Model,
+    data: &mut mb::Data,
+    state: &PlantState,
+) -> Result<(), PlantError> {
+    use Seg::Key as K;
+    let l = &scenario.spec.limits;
+    if model.n_joints() == 0 || !(l.joint_position || l.joint_velocity) {
+        return Ok(());
+    }
+    let q = mb::Configuration {
+        base_com_inertial: state.r0,
+        rot_base_to_inertial: UnitQuaternion::new_unchecked(state.base_quat)
+            .to_rotation_matrix()
+            .into_inner(),
+        joint_positions: state.qm.clone(),
+    };
+    let h = mb::crba(model, data, &q).clone();
+    let h_inv = h.cholesky().expect("H is positive definite").inverse();
+    let i_min = (0..model.n_joints())
+        .map(|i| 1.0 / h_inv[(6 + i, 6 + i)])
+        .fold(f64::INFINITY, f64::min);
+    let dt = scenario.spec.run.dt_ns as f64 * 1e-9;
+    let checks = [
+        (
+            l.joint_position,
+            "position_stiffness",
+            (l.position_stiffness / i_min).sqrt() * dt,
+            i_min / (dt * dt),
+        ),
+        (
+            l.joint_position,
+            "position_damping",
+            l.position_damping * dt / i_min,
+            i_min / dt,
+        ),
+        (
+            l.joint_velocity,
+            "velocity_damping",
+            l.velocity_damping * dt / i_min,
+            i_min / dt,
+        ),
+    ];
+    for (on, key, ratio, max) in checks {
+        if on && ratio > 1.0 {
+            return Err(scenario
+                .error_at(
+                    &[K("limits"), K(key)],
+                    format!(
+                        "too stiff for run.dt_ns: the lightest joint (effective inertia {i_min:.3e}) \
+                         would make RK4 unstable; expected at most {max:.3e}, or a smaller dt"
+                    ),
+                )
+                .into());
+        }
+    }
+    Ok(())
 }
 
 fn zero_truth(n: usize) -> Truth {

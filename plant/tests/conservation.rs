@@ -1,0 +1,88 @@
+//! Conservation with orbital dynamics off and no actuation (100 s of the default
+//! scenario): servicer momentum and energy, target energy and angular momentum.
+
+mod common;
+
+use nalgebra::{Matrix3, Quaternion, UnitQuaternion, Vector3};
+use spacehil_bridge::msg::Command;
+use spacehil_plant::Plant;
+
+fn free_default(tag: &str) -> spacehil_config::Scenario {
+    common::default_scenario(tag, &|t| {
+        t.replace("dynamics = true", "dynamics = false")
+            .replace("base_force_max_n = 50.0", "base_force_max_n = 50.0\n")
+            .replace("[servicer.joint_positions]", "[servicer.joint_rates]\njoint1 = 1.0\njoint2 = -1.0\njoint4 = 1.0\njoint7 = 1.0\n\n[servicer.joint_positions]")
+            .replace("angular_velocity_body_deg_s = [0.0, 0.0, 0.0]", "angular_velocity_body_deg_s = [0.5, -0.3, 0.2]")
+            .replace("mass_kg = 1000.0", "mass_kg = 1000.0\ninertia_kg_m2 = [1200.0, 900.0, 500.0]")
+    })
+}
+
+#[test]
+fn momentum_and_energy_are_conserved_for_100_s() {
+    let s = free_default("conserve");
+    let mut plant = Plant::new(&s).unwrap();
+    let n = plant.model().n_joints();
+    let t0 = *plant.truth();
+    let cmd = Command::zero(0, n);
+    let ticks = (100.0 / 0.01) as usize;
+    let (mut dp, mut dl, mut de): (f64, f64, f64) = (0.0, 0.0, 0.0);
+    let inertia = Matrix3::from_diagonal(&Vector3::new(1200.0, 900.0, 500.0));
+    let target = |tr: &spacehil_bridge::msg::Truth| {
+        let w = Vector3::from(tr.target_rate_t);
+        let q = tr.target_q_t_to_o;
+        let r = UnitQuaternion::from_quaternion(Quaternion::new(q[3], q[0], q[1], q[2]));
+        (0.5 * w.dot(&(inertia * w)), r * (inertia * w))
+    };
+    let (te0, tl0) = target(&t0);
+    let (mut dte, mut dtl): (f64, f64) = (0.0, 0.0);
+    for _ in 0..ticks {
+        plant.step(&cmd);
+        let tr = plant.truth();
+        let p = Vector3::from(tr.linear_momentum_o) - Vector3::from(t0.linear_momentum_o);
+        let l = Vector3::from(tr.angular_momentum_o) - Vector3::from(t0.angular_momentum_o);
+        dp = dp.max(p.norm() / Vector3::from(t0.linear_momentum_o).norm().max(1.0));
+        dl = dl.max(l.norm() / Vector3::from(t0.angular_momentum_o).norm().max(1.0));
+        de = de.max((tr.kinetic_energy - t0.kinetic_energy).abs() / t0.kinetic_energy);
+        let (te, tl) = target(tr);
+        dte = dte.max((te - te0).abs() / te0);
+        dtl = dtl.max((tl - tl0).norm() / tl0.norm());
+    }
+    eprintln!("100 s free: servicer P {dp:.2e}, L {dl:.2e}, KE {de:.2e}; target KE {dte:.2e}, L {dtl:.2e} (relative drift)");
+    assert_eq!(plant.event_count(), 0, "no limit was touched");
+    for (what, d) in [
+        ("P", dp),
+        ("L", dl),
+        ("KE", de),
+        ("target KE", dte),
+        ("target L", dtl),
+    ] {
+        assert!(d < 1e-9, "{what} drifts by {d:e} relative");
+    }
+    // The asymmetric target really tumbles (polhode motion): its body rate changes.
+    let w0 = Vector3::from(t0.target_rate_t);
+    let w1 = Vector3::from(plant.truth().target_rate_t);
+    assert!(
+        (w1 - w0).norm() > 1e-3 * w0.norm(),
+        "body rate should wander: {w0} -> {w1}"
+    );
+}
+
+#[test]
+fn scheduled_inertial_force_changes_momentum_by_impulse() {
+    let s = common::default_scenario("impulse", &|t| {
+        t.replace("dynamics = true", "dynamics = false")
+            + "\n[[disturbances]]\nlink = \"base_link\"\nframe = \"inertial\"\nforce_n = [3.0, -2.0, 1.0]\nstart_s = 1.0\nend_s = 3.0\n\n[[disturbances]]\nlink = \"link4\"\nframe = \"body\"\nforce_n = [0.0, 0.5, 0.0]\nstart_s = 10.0\n"
+    });
+    let mut plant = Plant::new(&s).unwrap();
+    let n = plant.model().n_joints();
+    let p0 = Vector3::from(plant.truth().linear_momentum_o);
+    for _ in 0..500 {
+        plant.step(&Command::zero(0, n));
+    }
+    let p = Vector3::from(plant.truth().linear_momentum_o);
+    let expect = p0 + Vector3::new(3.0, -2.0, 1.0) * 2.0;
+    assert!(
+        (p - expect).norm() < 1e-9 * expect.norm(),
+        "P = {p}, expected {expect}"
+    );
+}
