@@ -146,7 +146,7 @@ impl Scenario {
         let spec: ScenarioFile = toml::from_str(text).map_err(|e| ConfigError {
             file: file.clone(),
             line: e.span().map(|s| line_of(text, s.start)),
-            key: None,
+            key: e.span().and_then(|s| key_at(text, s.start)),
             message: e.message().trim().replace('\n', "; ") + expected_hint(e.message()),
         })?;
         let dir = path.parent().unwrap_or(Path::new("."));
@@ -412,6 +412,31 @@ impl Scenario {
         }
         Ok(())
     }
+}
+
+/// The dotted key written on the line holding byte `at` (or the table it heads).
+fn key_at(text: &str, at: usize) -> Option<String> {
+    let line_start = text[..at.min(text.len())].rfind('\n').map_or(0, |i| i + 1);
+    let line = text[line_start..].lines().next().unwrap_or("");
+    let code = line.split('#').next().unwrap_or("").trim();
+    let table_of = |l: &str| l.trim().trim_start_matches('[').trim_end_matches(']').trim().to_string();
+    if code.starts_with('[') {
+        return Some(table_of(code));
+    }
+    let key = code.split('=').next()?.trim();
+    if key.is_empty() {
+        return None;
+    }
+    let table = text[..line_start]
+        .lines()
+        .rev()
+        .map(|l| l.split('#').next().unwrap_or("").trim())
+        .find(|l| l.starts_with('['))
+        .map(table_of);
+    Some(match table {
+        Some(t) => format!("{t}.{key}"),
+        None => key.to_string(),
+    })
 }
 
 /// A short hint for the commonest TOML mistakes.

@@ -221,3 +221,54 @@ fn orbit_switch_off_means_free_space() {
         "straight line without orbital dynamics"
     );
 }
+
+#[test]
+fn default_scenario_end_effector_drift_without_orbital_dynamics() {
+    // Same start, zero commands, 60 s: how far apart do the end-effectors end up with the
+    // orbital (tidal) dynamics on and off? In the non-rotating frame O the servicer's CoM
+    // feels the tidal acceleration n^2 (2x, -y, -z) (the 3x of Hill's equations includes
+    // LVLH's centrifugal term), so it moves by 0.5 a t^2.
+    let com = |plant: &Plant| {
+        let st = plant.state();
+        let q = spacehil_multibody::Configuration {
+            base_com_inertial: st.r0,
+            rot_base_to_inertial: nalgebra::UnitQuaternion::new_unchecked(st.base_quat)
+                .to_rotation_matrix()
+                .into_inner(),
+            joint_positions: st.qm.clone(),
+        };
+        let mut d = spacehil_multibody::Data::new(plant.model());
+        spacehil_multibody::system_momentum(plant.model(), &mut d, &q, &st.u).com
+    };
+    let run = |on: bool| {
+        let s = common::default_scenario(&format!("drift{on}"), &|t| {
+            if on {
+                t
+            } else {
+                t.replace("dynamics = true", "dynamics = false")
+            }
+        });
+        let mut plant = Plant::new(&s).unwrap();
+        let n = plant.model().n_joints();
+        let c0 = com(&plant);
+        for _ in 0..6000 {
+            plant.step(&Command::zero(0, n));
+        }
+        (c0, com(&plant), Vector3::from(plant.truth().ee_position_o), plant.truth().orbit_radius_m)
+    };
+    let (c0, c_on, ee_on, r) = run(true);
+    let (_, c_off, ee_off, _) = run(false);
+    let ee_drift = ee_on - ee_off;
+    let com_drift = c_on - c_off;
+    let n2 = MU / (r * r * r);
+    let predicted = Vector3::new(2.0 * c0.x, -c0.y, -c0.z) * n2 * 0.5 * 60.0 * 60.0;
+    eprintln!(
+        "orbital dynamics over 60 s: end-effector drift {:.2} mm {:?}, servicer CoM drift {:.2} mm, tidal estimate {:.2} mm",
+        ee_drift.norm() * 1e3,
+        ee_drift.as_slice(),
+        com_drift.norm() * 1e3,
+        predicted.norm() * 1e3
+    );
+    assert!((com_drift - predicted).norm() < 0.05 * predicted.norm(), "CoM drift {com_drift} vs tidal estimate {predicted}");
+    assert!(ee_drift.norm() > 1e-3, "a passive arm drifts by millimetres to centimetres");
+}
