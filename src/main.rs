@@ -41,6 +41,11 @@ enum Command {
         #[arg(long = "link", value_name = "NAME")]
         links: Vec<String>,
     },
+    /// Validate a scenario (and its robot) and print what it sets up.
+    Check {
+        /// Scenario TOML file.
+        scenario: PathBuf,
+    },
     /// Benchmarks.
     Bench {
         #[command(subcommand)]
@@ -55,6 +60,17 @@ enum BenchCommand {
         /// URDF file of the robot.
         urdf: PathBuf,
         /// Print JSON (`fd_ns`, `id_ns`, `h_ns`, `cu_ns`) instead of text.
+        #[arg(long)]
+        json: bool,
+        /// Number of timed repeats (the median is reported).
+        #[arg(long, default_value_t = 15)]
+        repeats: usize,
+    },
+    /// Nanoseconds per plant step (RK4, servicer + target + orbit) of a scenario.
+    Plant {
+        /// Scenario TOML file.
+        scenario: PathBuf,
+        /// Print JSON (`step_ns`, `control_period_ns_wall`) instead of text.
         #[arg(long)]
         json: bool,
         /// Number of timed repeats (the median is reported).
@@ -76,6 +92,15 @@ fn main() -> ExitCode {
                     repeats,
                 },
         } => commands::bench::dynamics(&urdf, json, repeats),
+        Command::Check { scenario } => commands::check::run(&scenario),
+        Command::Bench {
+            what:
+                BenchCommand::Plant {
+                    scenario,
+                    json,
+                    repeats,
+                },
+        } => commands::bench::plant(&scenario, json, repeats),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -46,6 +46,8 @@ fn every_command_has_help() {
         vec!["model", "--help"],
         vec!["dynamics", "--help"],
         vec!["bench", "dynamics", "--help"],
+        vec!["bench", "plant", "--help"],
+        vec!["check", "--help"],
     ] {
         let o = run(&args);
         assert!(o.status.success(), "{args:?}");
@@ -213,4 +215,45 @@ fn bench_reports_ns_per_call() {
     for k in ["fd_ns", "id_ns", "h_ns", "cu_ns"] {
         assert!(v[k].as_f64().unwrap() > 0.0, "{k}");
     }
+}
+
+fn repo(p: &str) -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join(p)
+}
+
+#[test]
+fn check_accepts_shipped_scenarios_and_names_bad_lines() {
+    for sc in [
+        "config/scenarios/motion_sync.toml",
+        "config/scenarios/gripper_sync.toml",
+    ] {
+        let o = run(&["check", repo(sc).to_str().unwrap()]);
+        assert!(o.status.success(), "{sc}: {}", stderr(&o));
+        assert!(stdout(&o).contains(": ok"), "{}", stdout(&o));
+    }
+    let bad = repo("config/tests/bad_scenarios/unknown_key.toml");
+    let o = run(&["check", bad.to_str().unwrap()]);
+    assert!(!o.status.success());
+    let err = stderr(&o);
+    assert!(
+        err.contains("unknown_key.toml:4: key `run.dt`: unknown field `dt`"),
+        "{err}"
+    );
+}
+
+#[test]
+fn bench_plant_reports_ns_per_step() {
+    let sc = repo("config/scenarios/gripper_sync.toml");
+    let o = run(&[
+        "bench",
+        "plant",
+        sc.to_str().unwrap(),
+        "--json",
+        "--repeats",
+        "1",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert!(v["step_ns"].as_f64().unwrap() > 0.0);
+    assert_eq!(v["n_dof"], 15, "the gripper robot: 6 + 7 + 2 fingers");
 }

@@ -205,7 +205,7 @@ impl Scenario {
                 "is 0; expected a plant step > 0 ns",
             ));
         }
-        if s.run.control_period_ns == 0 || s.run.control_period_ns % s.run.dt_ns != 0 {
+        if s.run.control_period_ns == 0 || !s.run.control_period_ns.is_multiple_of(s.run.dt_ns) {
             return Err(self.error_at(
                 &[K("run"), K("control_period_ns")],
                 format!(
@@ -419,7 +419,13 @@ fn key_at(text: &str, at: usize) -> Option<String> {
     let line_start = text[..at.min(text.len())].rfind('\n').map_or(0, |i| i + 1);
     let line = text[line_start..].lines().next().unwrap_or("");
     let code = line.split('#').next().unwrap_or("").trim();
-    let table_of = |l: &str| l.trim().trim_start_matches('[').trim_end_matches(']').trim().to_string();
+    let table_of = |l: &str| {
+        l.trim()
+            .trim_start_matches('[')
+            .trim_end_matches(']')
+            .trim()
+            .to_string()
+    };
     if code.starts_with('[') {
         return Some(table_of(code));
     }

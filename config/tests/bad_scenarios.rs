@@ -11,12 +11,30 @@ fn each_bad_scenario_names_file_line_and_expectation() {
     for entry in std::fs::read_dir(&dir).unwrap() {
         let path = entry.unwrap().path();
         let text = std::fs::read_to_string(&path).unwrap();
-        let expect = text.lines().next().unwrap().strip_prefix("# expect: ").expect("expect line");
-        let line = text.lines().position(|l| l.contains("# ERROR")).expect("ERROR marker") + 1;
-        let err = Scenario::from_file(&path).err().unwrap_or_else(|| panic!("{} accepted", path.display()));
+        let expect = text
+            .lines()
+            .next()
+            .unwrap()
+            .strip_prefix("# expect: ")
+            .expect("expect line");
+        let line = text
+            .lines()
+            .position(|l| l.contains("# ERROR"))
+            .expect("ERROR marker")
+            + 1;
+        let err = Scenario::from_file(&path)
+            .err()
+            .unwrap_or_else(|| panic!("{} accepted", path.display()));
         let shown = err.to_string();
-        assert!(shown.starts_with(&format!("{}:{line}: ", path.display())), "wrong place: {shown}");
-        assert!(shown.contains(expect), "{}: {shown}\nlacks: {expect}", path.display());
+        assert!(
+            shown.starts_with(&format!("{}:{line}: ", path.display())),
+            "wrong place: {shown}"
+        );
+        assert!(
+            shown.contains(expect),
+            "{}: {shown}\nlacks: {expect}",
+            path.display()
+        );
         assert_eq!(shown.lines().count(), 1, "one line: {shown}");
         count += 1;
     }

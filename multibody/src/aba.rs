@@ -24,6 +24,18 @@ pub fn aba<'d>(
     ext: Option<&[LinkWrench]>,
 ) -> &'d GenAcceleration {
     forward_kinematics(model, data, q);
+    aba_from_kinematics(model, data, u, tau, ext)
+}
+
+/// [`aba`] at the configuration of the last [`forward_kinematics`] call (saves redoing
+/// it when the caller needed link frames first, e.g. for external wrenches).
+pub fn aba_from_kinematics<'d>(
+    model: &Model,
+    data: &'d mut Data,
+    u: &GenVelocity,
+    tau: &GenForce,
+    ext: Option<&[LinkWrench]>,
+) -> &'d GenAcceleration {
     update_inertias(model, data);
     let v0 = crate::kinematics::base_twist(data, u);
     {

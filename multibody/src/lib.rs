@@ -31,7 +31,7 @@ pub mod spatial;
 pub mod state;
 mod urdf;
 
-pub use aba::aba;
+pub use aba::{aba, aba_from_kinematics};
 pub use cim::cim;
 pub use crba::crba;
 pub use data::Data;

@@ -71,7 +71,7 @@ pub fn tidal_acceleration(mu: f64, big_r: &Vector3<f64>, rho: &Vector3<f64>) -> 
     let r2 = r.norm_squared();
     let rn = r2.sqrt();
     let q = rho.dot(&(big_r * 2.0 + rho)) / big_r.norm_squared();
-    let s = (1.0 + q).powf(1.5);
+    let s = (1.0 + q) * (1.0 + q).sqrt();
     let f = q * (3.0 + 3.0 * q + q * q) / (1.0 + s);
     -(rho - big_r * f) * (mu / (r2 * rn))
 }

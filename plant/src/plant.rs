@@ -597,10 +597,10 @@ impl Dynamics {
         self.tau.set_base_angular(&self.held_torque_b);
         self.tau.set_base_linear(&(rot0 * self.held_force_b));
         self.tau.joints_mut().copy_from_slice(&efforts[..n]);
-        let udot = mb::aba(
+        // Kinematics were computed above for the external wrenches.
+        let udot = mb::aba_from_kinematics(
             &self.model,
             &mut self.data,
-            &self.cfg,
             &s.u,
             &self.tau,
             Some(&self.ext),

@@ -65,7 +65,7 @@ impl Channel {
     /// Whether a sample is taken at `t_ns`.
     #[inline]
     pub fn due(&self, t_ns: i64) -> bool {
-        t_ns as u64 % self.period_ns == 0
+        (t_ns as u64).is_multiple_of(self.period_ns)
     }
 
     /// Takes a sample of `truth` at `t_ns`, carrying `exact` along unchanged.

@@ -87,10 +87,24 @@ fn too_stiff_limits_for_the_step_are_refused() {
 #[test]
 fn names_the_scenario_does_not_match_are_refused_with_their_line() {
     for (edit, key) in [
-        ("joint2 = 30.0", ("joint_two = 30.0", "key `servicer.joint_positions.joint_two`: no joint of that name")),
-        ("end_effector = \"ee_link\"", ("end_effector = \"hand\"", "key `servicer.end_effector`: no link \"hand\"")),
+        (
+            "joint2 = 30.0",
+            (
+                "joint_two = 30.0",
+                "key `servicer.joint_positions.joint_two`: no joint of that name",
+            ),
+        ),
+        (
+            "end_effector = \"ee_link\"",
+            (
+                "end_effector = \"hand\"",
+                "key `servicer.end_effector`: no link \"hand\"",
+            ),
+        ),
     ] {
-        let text = std::fs::read_to_string(common::repo().join("config/scenarios/motion_sync.toml")).unwrap();
+        let text =
+            std::fs::read_to_string(common::repo().join("config/scenarios/motion_sync.toml"))
+                .unwrap();
         let text = text.replace(edit, key.0);
         let line = text.lines().position(|l| l.starts_with(key.0)).unwrap() + 1;
         let s = common::default_scenario("names", &|_| text.clone());
@@ -98,7 +112,12 @@ fn names_the_scenario_does_not_match_are_refused_with_their_line() {
         assert!(err.contains(key.1), "{err}");
         assert!(err.contains(&format!(":{line}: ")), "line {line}: {err}");
     }
-    let s = common::default_scenario("dist", &|t| t + "\n[[disturbances]]\nlink = \"link9\"\nframe = \"body\"\n");
+    let s = common::default_scenario("dist", &|t| {
+        t + "\n[[disturbances]]\nlink = \"link9\"\nframe = \"body\"\n"
+    });
     let err = Plant::new(&s).err().expect("refused").to_string();
-    assert!(err.contains("key `disturbances[0].link`: no link \"link9\""), "{err}");
+    assert!(
+        err.contains("key `disturbances[0].link`: no link \"link9\""),
+        "{err}"
+    );
 }

@@ -254,7 +254,12 @@ fn default_scenario_end_effector_drift_without_orbital_dynamics() {
         for _ in 0..6000 {
             plant.step(&Command::zero(0, n));
         }
-        (c0, com(&plant), Vector3::from(plant.truth().ee_position_o), plant.truth().orbit_radius_m)
+        (
+            c0,
+            com(&plant),
+            Vector3::from(plant.truth().ee_position_o),
+            plant.truth().orbit_radius_m,
+        )
     };
     let (c0, c_on, ee_on, r) = run(true);
     let (_, c_off, ee_off, _) = run(false);
@@ -269,6 +274,12 @@ fn default_scenario_end_effector_drift_without_orbital_dynamics() {
         com_drift.norm() * 1e3,
         predicted.norm() * 1e3
     );
-    assert!((com_drift - predicted).norm() < 0.05 * predicted.norm(), "CoM drift {com_drift} vs tidal estimate {predicted}");
-    assert!(ee_drift.norm() > 1e-3, "a passive arm drifts by millimetres to centimetres");
+    assert!(
+        (com_drift - predicted).norm() < 0.05 * predicted.norm(),
+        "CoM drift {com_drift} vs tidal estimate {predicted}"
+    );
+    assert!(
+        ee_drift.norm() > 1e-3,
+        "a passive arm drifts by millimetres to centimetres"
+    );
 }

@@ -30,8 +30,8 @@ fn noise_and_bias_have_the_configured_statistics() {
         let t = k as i64 * 1_000_000;
         c.record(t, &[1.0, -2.0, 0.0], [0.0; 4]);
         let s = c.available(t).unwrap();
-        for a in 0..3 {
-            xs[a].push(s.v[a]);
+        for (a, x) in xs.iter_mut().enumerate() {
+            x.push(s.v[a]);
         }
     }
     for (a, truth) in [1.0, -2.0, 0.0].iter().enumerate() {

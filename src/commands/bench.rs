@@ -97,3 +97,53 @@ pub fn dynamics(urdf: &Path, as_json: bool, repeats: usize) -> Result<()> {
     }
     Ok(())
 }
+
+pub fn plant(scenario: &Path, as_json: bool, repeats: usize) -> Result<()> {
+    let s = spacehil_config::Scenario::from_file(scenario)?;
+    let mut plant = spacehil_plant::Plant::new(&s)?;
+    let n = plant.model().n_joints();
+    let cmd = spacehil_bridge::msg::Command::zero(0, n);
+    plant.step(&cmd);
+    let steps = 2000;
+    let mut per_step: Vec<f64> = (0..repeats.max(1))
+        .map(|_| {
+            let t = Instant::now();
+            for _ in 0..steps {
+                plant.substep();
+            }
+            t.elapsed().as_nanos() as f64 / steps as f64
+        })
+        .collect();
+    per_step.sort_by(f64::total_cmp);
+    let step_ns = per_step[per_step.len() / 2];
+    let t = Instant::now();
+    let periods = 200;
+    for _ in 0..periods {
+        plant.step(&cmd);
+    }
+    let period_ns = t.elapsed().as_nanos() as f64 / periods as f64;
+    if as_json {
+        let out = json!({
+            "robot": plant.model().name(),
+            "n_dof": plant.model().n_dof(),
+            "dt_ns": s.spec.run.dt_ns,
+            "repeats": repeats,
+            "step_ns": step_ns,
+            "control_period_wall_ns": period_ns,
+        });
+        println!("{}", serde_json::to_string_pretty(&out)?);
+    } else {
+        println!(
+            "{} ({} DOF) + target + orbit, RK4 at dt = {} ns:",
+            plant.model().name(),
+            plant.model().n_dof(),
+            s.spec.run.dt_ns
+        );
+        println!("  one plant step                {step_ns:>9.0} ns (median of {repeats})");
+        println!(
+            "  one control period ({} steps, sensors, truth) {period_ns:>9.0} ns",
+            plant.steps_per_control()
+        );
+    }
+    Ok(())
+}

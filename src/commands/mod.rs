@@ -1,3 +1,4 @@
 pub mod bench;
+pub mod check;
 pub mod dynamics;
 pub mod model;

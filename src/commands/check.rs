@@ -1,0 +1,47 @@
+//! `spacehil check`: validate a scenario and its robot, and say what it sets up.
+
+use std::path::Path;
+
+use anyhow::Result;
+use spacehil_config::Scenario;
+use spacehil_plant::Plant;
+
+pub fn run(path: &Path) -> Result<()> {
+    let s = Scenario::from_file(path)?;
+    let plant = Plant::new(&s)?;
+    let r = &s.spec.run;
+    let m = plant.model();
+    println!("{}: ok", path.display());
+    println!(
+        "  robot      {} ({}): {} joints, {:.1} kg",
+        s.robot_path.display(),
+        m.name(),
+        m.n_joints(),
+        m.total_mass()
+    );
+    println!(
+        "  time       dt {} ns, control period {} ns ({} steps), {} s = {} ticks, seed {}",
+        r.dt_ns,
+        r.control_period_ns,
+        s.steps_per_control(),
+        r.duration_s,
+        s.control_ticks(),
+        r.seed
+    );
+    let tr = plant.truth();
+    println!(
+        "  orbit      radius {:.1} km, rate {:.4e} rad/s, orbital dynamics {}",
+        tr.orbit_radius_m * 1e-3,
+        tr.orbit_theta_rate_rad_s,
+        if s.spec.orbit.dynamics { "on" } else { "off" }
+    );
+    println!(
+        "  servicer   base at {:?} m, end-effector at [{:.3}, {:.3}, {:.3}] m (frame O)",
+        tr.base_position_o, tr.ee_position_o[0], tr.ee_position_o[1], tr.ee_position_o[2]
+    );
+    println!(
+        "  target     {:.0} kg cylinder r {} m, L {} m, rate {:?} rad/s",
+        s.spec.target.mass_kg, s.spec.target.radius_m, s.spec.target.length_m, tr.target_rate_t
+    );
+    Ok(())
+}
