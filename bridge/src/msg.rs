@@ -1,20 +1,161 @@
-//! Message layouts. Frames: O is the simulation frame (centred on the target CoM, axes
-//! fixed in inertial space, parallel to LVLH at t = 0); B the servicer base frame (base
-//! CoM, the base link's inertial axes); T the target body frame. Quaternions are Hamilton
-//! `[x, y, z, w]` rotating the named body frame into its parent (`q_b_to_o` maps B vectors
-//! into O). Joint arrays are in the robot's joint order, the first `n_joints` entries used.
+//! Message layouts of the flight-computer interface (mirrored in `include/spacehil.h`).
+//!
+//! Every message is `#[repr(C)]`, fixed size, pointer-free and starts with a [`Header`].
+//! Frames: O is the simulation frame (centred on the target CoM, axes fixed in inertial
+//! space, parallel to LVLH at t = 0); B the servicer base frame (base CoM, the base link's
+//! inertial axes); T the target body frame. Quaternions are Hamilton `[x, y, z, w]`
+//! rotating the named body frame into its parent (`q_b_to_o` maps B vectors into O).
+//! Joint arrays are in the robot's joint order; the first `header.n` entries are used.
+
+use iceoryx2::prelude::ZeroCopySend;
 
 /// Most joints a robot may have on this interface.
 pub const MAX_JOINTS: usize = 16;
+/// `"SHIL"` in little-endian.
+pub const MAGIC: u32 = 0x4C49_4853;
+/// Bumped on any change of meaning or layout.
+pub const INTERFACE_VERSION: u32 = 1;
+/// Length of names (run id, joint names, texts are longer), NUL-padded UTF-8.
+pub const NAME_LEN: usize = 32;
 
-/// A command from the flight software, held by the plant for one control period.
-#[derive(Clone, Copy, Debug, PartialEq)]
+/// What a message is.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[repr(u32)]
+pub enum Kind {
+    Hello = 1,
+    Ready = 2,
+    Measurement = 3,
+    Truth = 4,
+    Command = 5,
+    Event = 6,
+    End = 7,
+}
+
+/// Who a participant is.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[repr(u32)]
+pub enum Role {
+    Plant = 1,
+    Gnc = 2,
+    Recorder = 3,
+}
+
+impl Role {
+    pub fn from_u32(v: u32) -> Option<Role> {
+        match v {
+            1 => Some(Role::Plant),
+            2 => Some(Role::Gnc),
+            3 => Some(Role::Recorder),
+            _ => None,
+        }
+    }
+
+    pub fn as_str(&self) -> &'static str {
+        match self {
+            Role::Plant => "plant",
+            Role::Gnc => "gnc",
+            Role::Recorder => "recorder",
+        }
+    }
+}
+
+/// The first field of every message.
+#[derive(Clone, Copy, Debug, PartialEq, ZeroCopySend)]
+#[type_name("spacehil_Header")]
+#[repr(C)]
+pub struct Header {
+    /// [`MAGIC`].
+    pub magic: u32,
+    /// [`INTERFACE_VERSION`] of the sender.
+    pub interface_version: u32,
+    /// [`Kind`].
+    pub kind: u32,
+    /// Number of joints used in the joint arrays.
+    pub n: u32,
+    /// Run id, NUL-padded.
+    pub run_id: [u8; NAME_LEN],
+    /// Control tick the message belongs to.
+    pub tick: u64,
+    /// Simulation time of that tick [ns] (`tick * control_period_ns`).
+    pub t_ns: i64,
+}
+
+impl Header {
+    pub fn new(kind: Kind, run_id: &str, n: usize, tick: u64, t_ns: i64) -> Self {
+        Self {
+            magic: MAGIC,
+            interface_version: INTERFACE_VERSION,
+            kind: kind as u32,
+            n: n as u32,
+            run_id: name_bytes(run_id),
+            tick,
+            t_ns,
+        }
+    }
+}
+
+/// `s` as a NUL-padded fixed array (truncated at a char boundary if too long).
+pub fn name_bytes<const N: usize>(s: &str) -> [u8; N] {
+    let mut out = [0u8; N];
+    let mut end = s.len().min(N - 1);
+    while !s.is_char_boundary(end) {
+        end -= 1;
+    }
+    out[..end].copy_from_slice(&s.as_bytes()[..end]);
+    out
+}
+
+/// A NUL-padded fixed array as a string.
+pub fn name_str(b: &[u8]) -> String {
+    let end = b.iter().position(|&c| c == 0).unwrap_or(b.len());
+    String::from_utf8_lossy(&b[..end]).to_string()
+}
+
+/// Published by the plant until every required participant is ready.
+#[derive(Clone, Copy, Debug, PartialEq, ZeroCopySend)]
+#[type_name("spacehil_Hello")]
+#[repr(C)]
+pub struct Hello {
+    pub header: Header,
+    /// [`layout_hash`] of the sender.
+    pub layout_hash: u64,
+    /// Plant step [ns].
+    pub dt_ns: u64,
+    /// Control period [ns].
+    pub control_period_ns: u64,
+    /// Control ticks in the run.
+    pub ticks: u64,
+    pub seed: u64,
+    /// Plant process id.
+    pub pid: u32,
+    /// 0 lockstep, 1 realtime.
+    pub realtime: u32,
+    /// Ticks between a command's tick and the tick it is applied at.
+    pub command_latency_ticks: u32,
+    /// Bit 0: a recorder is required.
+    pub flags: u32,
+    /// Joint names in joint order.
+    pub joint_names: [[u8; NAME_LEN]; MAX_JOINTS],
+}
+
+/// A participant's answer to [`Hello`].
+#[derive(Clone, Copy, Debug, PartialEq, ZeroCopySend)]
+#[type_name("spacehil_Ready")]
+#[repr(C)]
+pub struct Ready {
+    pub header: Header,
+    pub layout_hash: u64,
+    /// [`Role`].
+    pub role: u32,
+    pub pid: u32,
+}
+
+/// A command from the flight software for `header.tick`, held for one control period.
+#[derive(Clone, Copy, Debug, PartialEq, ZeroCopySend)]
+#[type_name("spacehil_Command")]
 #[repr(C)]
 pub struct Command {
-    /// Control tick this command answers.
-    pub tick: u64,
-    pub n_joints: u32,
-    pub _pad: u32,
+    pub header: Header,
     /// Joint torques [N m] or forces [N].
     pub joint_effort: [f64; MAX_JOINTS],
     /// Base force, in B [N].
@@ -24,12 +165,10 @@ pub struct Command {
 }
 
 impl Command {
-    /// A zero command for `n_joints` joints.
+    /// A zero command for `n_joints` joints (run id left empty).
     pub fn zero(tick: u64, n_joints: usize) -> Self {
         Self {
-            tick,
-            n_joints: n_joints as u32,
-            _pad: 0,
+            header: Header::new(Kind::Command, "", n_joints, tick, 0),
             joint_effort: [0.0; MAX_JOINTS],
             base_force_b: [0.0; 3],
             base_torque_b: [0.0; 3],
@@ -39,14 +178,11 @@ impl Command {
 
 /// What the sensors report at a control tick (after noise, quantization, rate and delay).
 /// Each `*_t_ns` is the time the value was sampled; -1 means no sample yet.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq, ZeroCopySend)]
+#[type_name("spacehil_Measurement")]
 #[repr(C)]
 pub struct Measurement {
-    pub tick: u64,
-    /// Simulation time of this tick [ns].
-    pub t_ns: i64,
-    pub n_joints: u32,
-    pub _pad: u32,
+    pub header: Header,
     /// Joint encoders [rad or m].
     pub joint_position: [f64; MAX_JOINTS],
     pub joint_position_t_ns: i64,
@@ -74,13 +210,11 @@ pub struct Measurement {
 }
 
 /// The true state at a control tick, for logging and analysis only (never for the GNC).
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq, ZeroCopySend)]
+#[type_name("spacehil_Truth")]
 #[repr(C)]
 pub struct Truth {
-    pub tick: u64,
-    pub t_ns: i64,
-    pub n_joints: u32,
-    pub _pad: u32,
+    pub header: Header,
     /// Base attitude B -> O, `[x, y, z, w]`.
     pub base_q_b_to_o: [f64; 4],
     /// Base CoM position in O [m].
@@ -91,7 +225,7 @@ pub struct Truth {
     pub base_velocity_o: [f64; 3],
     pub joint_position: [f64; MAX_JOINTS],
     pub joint_rate: [f64; MAX_JOINTS],
-    /// Efforts applied over the last period (after saturation, plus limit reactions).
+    /// Efforts applied at this tick (held command after saturation, plus limit reactions).
     pub joint_effort_applied: [f64; MAX_JOINTS],
     pub base_force_applied_b: [f64; 3],
     pub base_torque_applied_b: [f64; 3],
@@ -99,11 +233,10 @@ pub struct Truth {
     pub target_q_t_to_o: [f64; 4],
     /// Target angular velocity (inertial) in T [rad/s].
     pub target_rate_t: [f64; 3],
-    /// End-effector (last link) frame origin in O [m] and attitude -> O `[x, y, z, w]`.
+    /// End-effector frame origin in O [m] and its attitude -> O `[x, y, z, w]`.
     pub ee_position_o: [f64; 3],
     pub ee_q_to_o: [f64; 4],
-    /// Reference orbit: radius [m], radial rate [m/s], argument of latitude from perigee
-    /// [rad] and its rate [rad/s].
+    /// Reference orbit: radius [m], radial rate [m/s], angle from perigee [rad], its rate.
     pub orbit_radius_m: f64,
     pub orbit_radius_rate_m_s: f64,
     pub orbit_theta_rad: f64,
@@ -112,11 +245,11 @@ pub struct Truth {
     pub kinetic_energy: f64,
     pub linear_momentum_o: [f64; 3],
     pub angular_momentum_o: [f64; 3],
-    /// Limit hits counted since the start (see `EventKind`).
+    /// Limit hits counted since the start.
     pub limit_events: u64,
 }
 
-/// Kinds of plant events (limit hits).
+/// Kinds of [`Event`].
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 #[repr(u32)]
 pub enum EventKind {
@@ -125,13 +258,19 @@ pub enum EventKind {
     BaseTorqueSaturated = 3,
     JointPositionLimit = 4,
     JointVelocityLimit = 5,
+    /// A command was rejected (wrong tick, NaN/Inf, wrong length, wrong version).
+    CommandRejected = 10,
+    /// Realtime: the command was not there by its deadline; the last one was held.
+    DeadlineMiss = 11,
 }
 
-/// One event: what, which joint or axis, at which tick.
-#[derive(Clone, Copy, Debug, PartialEq)]
+/// A limit hit or a fault, at a tick.
+#[derive(Clone, Copy, Debug, PartialEq, ZeroCopySend)]
+#[type_name("spacehil_Event")]
 #[repr(C)]
 pub struct Event {
-    pub tick: u64,
+    pub header: Header,
+    /// [`EventKind`].
     pub kind: u32,
     /// Joint index, or base axis 0..3.
     pub index: u32,
@@ -139,4 +278,79 @@ pub struct Event {
     pub value: f64,
     /// The limit.
     pub limit: f64,
+    /// A sentence for people, NUL-padded.
+    pub text: [u8; 96],
+}
+
+/// Why a run ended.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[repr(u32)]
+pub enum EndReason {
+    Completed = 0,
+    Fault = 1,
+    PeerLost = 2,
+}
+
+/// Published by the plant when the run ends.
+#[derive(Clone, Copy, Debug, PartialEq, ZeroCopySend)]
+#[type_name("spacehil_End")]
+#[repr(C)]
+pub struct End {
+    pub header: Header,
+    /// [`EndReason`].
+    pub reason: u32,
+    pub _pad: u32,
+    pub text: [u8; 128],
+}
+
+/// `(type, size, [(field, offset)])` of every message, in a fixed order: what the layout
+/// hash covers and what the C header must reproduce.
+pub fn layouts() -> Vec<(&'static str, usize, Vec<(&'static str, usize)>)> {
+    use std::mem::{offset_of, size_of};
+    macro_rules! layout {
+        ($t:ident, $($f:ident),*) => {
+            (stringify!($t), size_of::<$t>(), vec![$((stringify!($f), offset_of!($t, $f))),*])
+        };
+    }
+    vec![
+        layout!(Header, magic, interface_version, kind, n, run_id, tick, t_ns),
+        layout!(Hello, header, layout_hash, dt_ns, control_period_ns, ticks, seed, pid, realtime,
+                command_latency_ticks, flags, joint_names),
+        layout!(Ready, header, layout_hash, role, pid),
+        layout!(Command, header, joint_effort, base_force_b, base_torque_b),
+        layout!(Measurement, header, joint_position, joint_position_t_ns, joint_rate,
+                joint_rate_t_ns, base_q_b_to_o, base_q_t_ns, base_rate_b, base_rate_t_ns,
+                base_position_o, base_position_t_ns, base_velocity_o, base_velocity_t_ns,
+                target_position_b, target_position_t_ns, target_q_t_to_b, target_q_t_ns),
+        layout!(Truth, header, base_q_b_to_o, base_position_o, base_rate_b, base_velocity_o,
+                joint_position, joint_rate, joint_effort_applied, base_force_applied_b,
+                base_torque_applied_b, target_q_t_to_o, target_rate_t, ee_position_o, ee_q_to_o,
+                orbit_radius_m, orbit_radius_rate_m_s, orbit_theta_rad, orbit_theta_rate_rad_s,
+                kinetic_energy, linear_momentum_o, angular_momentum_o, limit_events),
+        layout!(Event, header, kind, index, value, limit, text),
+        layout!(End, header, reason, _pad, text),
+    ]
+}
+
+/// FNV-1a over [`INTERFACE_VERSION`], [`MAX_JOINTS`] and every message's size and field
+/// offsets: equal hashes mean peers agree on every byte.
+pub fn layout_hash() -> u64 {
+    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+    let mut eat = |bytes: &[u8]| {
+        for &b in bytes {
+            h ^= b as u64;
+            h = h.wrapping_mul(0x0000_0100_0000_01b3);
+        }
+    };
+    eat(&INTERFACE_VERSION.to_le_bytes());
+    eat(&(MAX_JOINTS as u64).to_le_bytes());
+    for (name, size, fields) in layouts() {
+        eat(name.as_bytes());
+        eat(&(size as u64).to_le_bytes());
+        for (f, off) in fields {
+            eat(f.as_bytes());
+            eat(&(off as u64).to_le_bytes());
+        }
+    }
+    h
 }

@@ -6,7 +6,7 @@
 //! th')`. Time is integer nanoseconds, `t_ns = step * dt_ns`.
 
 use nalgebra::{DVector, Matrix3, Quaternion, Rotation3, UnitQuaternion, Vector3};
-use spacehil_bridge::msg::{Command, Event, EventKind, Measurement, Truth, MAX_JOINTS};
+use spacehil_bridge::msg::{Command, Event, EventKind, Header, Kind, Measurement, Truth, MAX_JOINTS};
 use spacehil_config::{Scenario, Seg, WrenchFrame};
 use spacehil_multibody as mb;
 
@@ -462,11 +462,12 @@ impl Plant {
         self.event_count += 1;
         if self.events.len() < self.events.capacity() {
             self.events.push(Event {
-                tick: self.tick,
+                header: Header::new(Kind::Event, "", self.dy.model.n_joints(), self.tick, self.t_ns()),
                 kind: kind as u32,
                 index: index as u32,
                 value,
                 limit,
+                text: [0; 96],
             });
         }
     }
@@ -689,8 +690,8 @@ impl Plant {
         let n = self.dy.model.n_joints();
         let s = &self.state;
         let tr = &mut self.truth;
-        tr.tick = self.tick;
-        tr.t_ns = t;
+        tr.header.tick = self.tick;
+        tr.header.t_ns = t;
         tr.base_q_b_to_o = quat_xyzw(&s.base_quat);
         tr.base_position_o = v3(&s.r0);
         tr.base_rate_b = v3(&s.u.base_angular());
@@ -725,8 +726,8 @@ impl Plant {
         tr.limit_events = self.event_count;
 
         let m = &mut self.measurement;
-        m.tick = self.tick;
-        m.t_ns = t;
+        m.header.tick = self.tick;
+        m.header.t_ns = t;
         let ss = &mut self.sensors;
         if let Some(x) = ss.joint_encoders.available(t) {
             m.joint_position[..n].copy_from_slice(&x.v[..n]);
@@ -830,10 +831,7 @@ fn check_limit_stiffness(
 
 fn zero_truth(n: usize) -> Truth {
     Truth {
-        tick: 0,
-        t_ns: 0,
-        n_joints: n as u32,
-        _pad: 0,
+        header: Header::new(Kind::Truth, "", n, 0, 0),
         base_q_b_to_o: [0.0; 4],
         base_position_o: [0.0; 3],
         base_rate_b: [0.0; 3],
@@ -860,10 +858,7 @@ fn zero_truth(n: usize) -> Truth {
 
 fn zero_measurement(n: usize) -> Measurement {
     Measurement {
-        tick: 0,
-        t_ns: 0,
-        n_joints: n as u32,
-        _pad: 0,
+        header: Header::new(Kind::Measurement, "", n, 0, 0),
         joint_position: [0.0; MAX_JOINTS],
         joint_position_t_ns: -1,
         joint_rate: [0.0; MAX_JOINTS],

@@ -36,7 +36,7 @@ fn plant_step_does_not_allocate() {
     plant.step(&cmd);
     let before = ALLOCS.load(Ordering::SeqCst);
     for k in 0..200 {
-        cmd.tick = k;
+        cmd.header.tick = k;
         plant.step(&cmd);
         std::hint::black_box(plant.measurement());
     }

@@ -214,7 +214,7 @@ fn orbit_switch_off_means_free_space() {
     for _ in 0..1000 {
         plant.step(&Command::zero(0, 0));
     }
-    let t = plant.truth().t_ns as f64 * 1e-9;
+    let t = plant.truth().header.t_ns as f64 * 1e-9;
     let p = Vector3::from(plant.truth().base_position_o);
     assert!(
         (p - (p0 + v0 * t)).norm() < 1e-9,

@@ -123,18 +123,18 @@ fn plant_measurements_scatter_around_truth() {
         plant.step(&Command::zero(0, n));
         let (m, tr) = (plant.measurement(), plant.truth());
         assert_eq!(
-            m.joint_position_t_ns, tr.t_ns,
+            m.joint_position_t_ns, tr.header.t_ns,
             "encoders sample every tick without delay"
         );
         enc.push(m.joint_position[2] - tr.joint_position[2]);
         gyro_err.push(m.base_rate_b[0] - tr.base_rate_b[0]);
         if m.target_position_t_ns >= 0 {
             assert!(
-                tr.t_ns - m.target_position_t_ns >= 50_000_000,
+                tr.header.t_ns - m.target_position_t_ns >= 50_000_000,
                 "camera latency 50 ms"
             );
         } else {
-            assert!(tr.t_ns < 50_000_000, "no camera sample before its latency");
+            assert!(tr.header.t_ns < 50_000_000, "no camera sample before its latency");
         }
     }
     let (mean, std) = stats(&enc);
