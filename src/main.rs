@@ -41,6 +41,49 @@ enum Command {
         #[arg(long = "link", value_name = "NAME")]
         links: Vec<String>,
     },
+    /// Run a scenario: plant and flight software as two processes over iceoryx2 (or one).
+    ///
+    /// Prints progress and a summary; exits 0 when the run completed, non-zero with the
+    /// reason when it did not. `--gnc-cmd` runs another controller in place of ours: it is
+    /// run with `sh -c`, `{run_id}` and `{scenario}` in it are replaced, and the
+    /// environment carries SPACEHIL_RUN_ID and SPACEHIL_SCENARIO.
+    Run {
+        /// Scenario TOML file.
+        scenario: PathBuf,
+        #[command(flatten)]
+        opts: commands::node::RunOptions,
+        /// Run id (default: a fresh one); services are named spacehil/<run_id>/<topic>.
+        #[arg(long)]
+        run_id: Option<String>,
+        /// Plant and flight software in this process, messages by function call.
+        #[arg(long)]
+        in_process: bool,
+        /// Flight software to run instead of `spacehil gnc`.
+        #[arg(long, value_name = "CMD")]
+        gnc_cmd: Option<String>,
+    },
+    /// The plant side of a run, as a process (normally started by `spacehil run`).
+    Plant {
+        #[arg(long)]
+        scenario: PathBuf,
+        #[arg(long)]
+        run_id: String,
+        #[command(flatten)]
+        opts: commands::node::RunOptions,
+        /// Print `progress K N` and `summary {json}` lines on stdout.
+        #[arg(long)]
+        progress: bool,
+    },
+    /// The flight-software side of a run, as a process: a joint-space PD hold of the
+    /// initial joint positions (a placeholder until the GNC lands).
+    Gnc {
+        #[arg(long)]
+        scenario: PathBuf,
+        #[arg(long)]
+        run_id: String,
+        #[command(flatten)]
+        opts: commands::node::RunOptions,
+    },
     /// Validate a scenario (and its robot) and print what it sets up.
     Check {
         /// Scenario TOML file.
@@ -93,6 +136,24 @@ fn main() -> ExitCode {
                 },
         } => commands::bench::dynamics(&urdf, json, repeats),
         Command::Check { scenario } => commands::check::run(&scenario),
+        Command::Run {
+            scenario,
+            opts,
+            run_id,
+            in_process,
+            gnc_cmd,
+        } => commands::run::run(&scenario, &opts, run_id, in_process, gnc_cmd),
+        Command::Plant {
+            scenario,
+            run_id,
+            opts,
+            progress,
+        } => commands::node::plant(&scenario, &run_id, &opts, progress),
+        Command::Gnc {
+            scenario,
+            run_id,
+            opts,
+        } => commands::node::gnc(&scenario, &run_id, &opts),
         Command::Bench {
             what:
                 BenchCommand::Plant {

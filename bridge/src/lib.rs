@@ -1,6 +1,12 @@
 //! spacehil's flight-computer interface: the message layouts exchanged between the plant
-//! and the flight software. Fixed capacity, `#[repr(C)]`, no pointers, so that they can
-//! cross a process boundary as they are. (Transports and the lockstep protocol come with
-//! the bridge issue.)
+//! and the flight software (fixed capacity, `#[repr(C)]`, no pointers; mirrored in
+//! `include/spacehil.h`), the iceoryx2 and in-process transports and the lockstep
+//! protocol's checks. Knows nothing of physics or scenarios.
 
+pub mod check;
+pub mod error;
+pub mod ipc;
 pub mod msg;
+pub mod ports;
+
+pub use error::{BridgeError, Peer};

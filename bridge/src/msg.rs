@@ -313,20 +313,77 @@ pub fn layouts() -> Vec<(&'static str, usize, Vec<(&'static str, usize)>)> {
         };
     }
     vec![
-        layout!(Header, magic, interface_version, kind, n, run_id, tick, t_ns),
-        layout!(Hello, header, layout_hash, dt_ns, control_period_ns, ticks, seed, pid, realtime,
-                command_latency_ticks, flags, joint_names),
+        layout!(
+            Header,
+            magic,
+            interface_version,
+            kind,
+            n,
+            run_id,
+            tick,
+            t_ns
+        ),
+        layout!(
+            Hello,
+            header,
+            layout_hash,
+            dt_ns,
+            control_period_ns,
+            ticks,
+            seed,
+            pid,
+            realtime,
+            command_latency_ticks,
+            flags,
+            joint_names
+        ),
         layout!(Ready, header, layout_hash, role, pid),
         layout!(Command, header, joint_effort, base_force_b, base_torque_b),
-        layout!(Measurement, header, joint_position, joint_position_t_ns, joint_rate,
-                joint_rate_t_ns, base_q_b_to_o, base_q_t_ns, base_rate_b, base_rate_t_ns,
-                base_position_o, base_position_t_ns, base_velocity_o, base_velocity_t_ns,
-                target_position_b, target_position_t_ns, target_q_t_to_b, target_q_t_ns),
-        layout!(Truth, header, base_q_b_to_o, base_position_o, base_rate_b, base_velocity_o,
-                joint_position, joint_rate, joint_effort_applied, base_force_applied_b,
-                base_torque_applied_b, target_q_t_to_o, target_rate_t, ee_position_o, ee_q_to_o,
-                orbit_radius_m, orbit_radius_rate_m_s, orbit_theta_rad, orbit_theta_rate_rad_s,
-                kinetic_energy, linear_momentum_o, angular_momentum_o, limit_events),
+        layout!(
+            Measurement,
+            header,
+            joint_position,
+            joint_position_t_ns,
+            joint_rate,
+            joint_rate_t_ns,
+            base_q_b_to_o,
+            base_q_t_ns,
+            base_rate_b,
+            base_rate_t_ns,
+            base_position_o,
+            base_position_t_ns,
+            base_velocity_o,
+            base_velocity_t_ns,
+            target_position_b,
+            target_position_t_ns,
+            target_q_t_to_b,
+            target_q_t_ns
+        ),
+        layout!(
+            Truth,
+            header,
+            base_q_b_to_o,
+            base_position_o,
+            base_rate_b,
+            base_velocity_o,
+            joint_position,
+            joint_rate,
+            joint_effort_applied,
+            base_force_applied_b,
+            base_torque_applied_b,
+            target_q_t_to_o,
+            target_rate_t,
+            ee_position_o,
+            ee_q_to_o,
+            orbit_radius_m,
+            orbit_radius_rate_m_s,
+            orbit_theta_rad,
+            orbit_theta_rate_rad_s,
+            kinetic_energy,
+            linear_momentum_o,
+            angular_momentum_o,
+            limit_events
+        ),
         layout!(Event, header, kind, index, value, limit, text),
         layout!(End, header, reason, _pad, text),
     ]
@@ -354,3 +411,30 @@ pub fn layout_hash() -> u64 {
     }
     h
 }
+
+/// The bytes of a message (all message types are padding-free `#[repr(C)]`).
+pub fn bytes_of<T: Copy + 'static>(m: &T) -> &[u8] {
+    // SAFETY: every message type is `repr(C)` with no padding (checked by the layout
+    // test), so all `size_of::<T>()` bytes are initialised.
+    unsafe { std::slice::from_raw_parts(m as *const T as *const u8, std::mem::size_of::<T>()) }
+}
+
+/// FNV-1a, continued from `h`, over `bytes`: a digest of a message stream.
+pub fn digest(mut h: u64, bytes: &[u8]) -> u64 {
+    for &b in bytes {
+        h ^= b as u64;
+        h = h.wrapping_mul(0x0000_0100_0000_01b3);
+    }
+    h
+}
+
+/// [`digest`] over a message's bytes except the run id (so runs of the same stream under
+/// different ids agree).
+pub fn digest_message<T: Copy + 'static>(h: u64, m: &T) -> u64 {
+    let b = bytes_of(m);
+    let run_id = std::mem::offset_of!(Header, run_id);
+    digest(digest(h, &b[..run_id]), &b[run_id + NAME_LEN..])
+}
+
+/// The digest of an empty stream.
+pub const DIGEST_START: u64 = 0xcbf2_9ce4_8422_2325;

@@ -10,14 +10,20 @@ use spacehil_bridge::msg::{layout_hash, layouts};
 fn c_header_matches_rust_layouts() {
     let dir = std::env::temp_dir().join(format!("spacehil-c-layout-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
-    let mut c = String::from("#include <stdio.h>\n#include <stddef.h>\n#include \"spacehil.h\"\nint main(void) {\n");
+    let mut c = String::from(
+        "#include <stdio.h>\n#include <stddef.h>\n#include \"spacehil.h\"\nint main(void) {\n",
+    );
     c.push_str("    printf(\"hash %llx\\n\", (unsigned long long)SPACEHIL_LAYOUT_HASH);\n");
     let mut expected = vec![format!("hash {:x}", layout_hash())];
     for (name, size, fields) in layouts() {
-        c.push_str(&format!("    printf(\"{name} %zu\\n\", sizeof(spacehil_{name}));\n"));
+        c.push_str(&format!(
+            "    printf(\"{name} %zu\\n\", sizeof(spacehil_{name}));\n"
+        ));
         expected.push(format!("{name} {size}"));
         for (f, off) in fields {
-            c.push_str(&format!("    printf(\"{name}.{f} %zu\\n\", offsetof(spacehil_{name}, {f}));\n"));
+            c.push_str(&format!(
+                "    printf(\"{name}.{f} %zu\\n\", offsetof(spacehil_{name}, {f}));\n"
+            ));
             expected.push(format!("{name}.{f} {off}"));
         }
     }
@@ -33,11 +39,53 @@ fn c_header_matches_rust_layouts() {
         .arg(&src)
         .output()
         .expect("a C compiler (cc)");
-    assert!(out.status.success(), "cc failed: {}", String::from_utf8_lossy(&out.stderr));
+    assert!(
+        out.status.success(),
+        "cc failed: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     let run = Command::new(&exe).output().unwrap();
-    let got: Vec<String> = String::from_utf8(run.stdout).unwrap().lines().map(String::from).collect();
+    let got: Vec<String> = String::from_utf8(run.stdout)
+        .unwrap()
+        .lines()
+        .map(String::from)
+        .collect();
     for (g, e) in got.iter().zip(&expected) {
-        assert_eq!(g, e, "C and Rust disagree (C first); update include/spacehil.h");
+        assert_eq!(
+            g, e,
+            "C and Rust disagree (C first); update include/spacehil.h"
+        );
     }
     assert_eq!(got.len(), expected.len());
+}
+
+#[test]
+fn messages_have_no_padding() {
+    // Each field ends where the next begins (and the last at the end): no padding bytes,
+    // so a digest over a message's bytes is well defined.
+    use spacehil_bridge::msg::*;
+    let field_sizes: Vec<(&str, Vec<usize>)> = vec![
+        ("Header", vec![4, 4, 4, 4, 32, 8, 8]),
+        (
+            "Hello",
+            vec![64, 8, 8, 8, 8, 8, 4, 4, 4, 4, 32 * MAX_JOINTS],
+        ),
+        ("Ready", vec![64, 8, 4, 4]),
+        ("Command", vec![64, 8 * MAX_JOINTS, 24, 24]),
+        ("Event", vec![64, 4, 4, 8, 8, 96]),
+        ("End", vec![64, 4, 4, 128]),
+    ];
+    for (name, size, fields) in layouts() {
+        if let Some((_, sizes)) = field_sizes.iter().find(|(n, _)| *n == name) {
+            let mut end = 0;
+            for ((f, off), s) in fields.iter().zip(sizes) {
+                assert_eq!(*off, end, "{name}.{f} does not follow the previous field");
+                end = off + s;
+            }
+            assert_eq!(end, size, "{name} has trailing padding");
+        } else {
+            // All-8-byte payloads after the 64-byte header.
+            assert_eq!(size % 8, 0, "{name}");
+        }
+    }
 }

@@ -2,6 +2,7 @@
 //! tumbling target in frame O, stepped deterministically with RK4, seen by the flight
 //! software only through sensor models. Knows nothing of IPC or logs.
 
+pub mod node;
 pub mod orbit;
 mod plant;
 pub mod rng;

@@ -6,7 +6,9 @@
 //! th')`. Time is integer nanoseconds, `t_ns = step * dt_ns`.
 
 use nalgebra::{DVector, Matrix3, Quaternion, Rotation3, UnitQuaternion, Vector3};
-use spacehil_bridge::msg::{Command, Event, EventKind, Header, Kind, Measurement, Truth, MAX_JOINTS};
+use spacehil_bridge::msg::{
+    Command, Event, EventKind, Header, Kind, Measurement, Truth, MAX_JOINTS,
+};
 use spacehil_config::{Scenario, Seg, WrenchFrame};
 use spacehil_multibody as mb;
 
@@ -152,6 +154,7 @@ pub struct Plant {
     event_count: u64,
     truth: Truth,
     measurement: Measurement,
+    run_id: [u8; 32],
 }
 
 /// `acc += w k`, in place.
@@ -405,11 +408,19 @@ impl Plant {
             event_count: 0,
             truth: zero_truth(n),
             measurement: zero_measurement(n),
+            run_id: [0; 32],
             dy,
         };
         plant.sample_sensors();
         plant.publish();
         Ok(plant)
+    }
+
+    /// Stamps every message the plant produces with `run_id`.
+    pub fn set_run_id(&mut self, run_id: &str) {
+        self.run_id = spacehil_bridge::msg::name_bytes(run_id);
+        self.truth.header.run_id = self.run_id;
+        self.measurement.header.run_id = self.run_id;
     }
 
     /// The robot model the plant integrates.
@@ -462,7 +473,16 @@ impl Plant {
         self.event_count += 1;
         if self.events.len() < self.events.capacity() {
             self.events.push(Event {
-                header: Header::new(Kind::Event, "", self.dy.model.n_joints(), self.tick, self.t_ns()),
+                header: Header {
+                    run_id: self.run_id,
+                    ..Header::new(
+                        Kind::Event,
+                        "",
+                        self.dy.model.n_joints(),
+                        self.tick,
+                        self.t_ns(),
+                    )
+                },
                 kind: kind as u32,
                 index: index as u32,
                 value,

@@ -134,7 +134,10 @@ fn plant_measurements_scatter_around_truth() {
                 "camera latency 50 ms"
             );
         } else {
-            assert!(tr.header.t_ns < 50_000_000, "no camera sample before its latency");
+            assert!(
+                tr.header.t_ns < 50_000_000,
+                "no camera sample before its latency"
+            );
         }
     }
     let (mean, std) = stats(&enc);

@@ -1,0 +1,58 @@
+//! Bridge errors: one line each, naming the peer where there is one.
+
+use std::fmt;
+
+/// A participant as seen by the other side.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Peer {
+    pub role: &'static str,
+    pub pid: u32,
+    /// Last tick received from (or sent to) it.
+    pub last_tick: u64,
+}
+
+impl fmt::Display for Peer {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(
+            f,
+            "{} (pid {}, last tick {})",
+            self.role, self.pid, self.last_tick
+        )
+    }
+}
+
+#[derive(Clone, Debug, PartialEq)]
+pub enum BridgeError {
+    /// iceoryx2 refused something.
+    Ipc(String),
+    /// The peer process is gone.
+    PeerDied(Peer),
+    /// The peer is alive but did not answer in time.
+    Stalled { peer: Peer, waited_ms: u64 },
+    /// Nobody answered the handshake.
+    NoPeer { role: &'static str, waited_ms: u64 },
+    /// Interface version or layout mismatch at the handshake.
+    Mismatch(String),
+    /// A command was rejected and the policy is to abort.
+    BadCommand(String),
+}
+
+impl fmt::Display for BridgeError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            BridgeError::Ipc(m) => write!(f, "iceoryx2: {m}"),
+            BridgeError::PeerDied(p) => write!(f, "peer {p} died"),
+            BridgeError::Stalled { peer, waited_ms } => {
+                write!(f, "peer {peer} stalled: no answer for {waited_ms} ms")
+            }
+            BridgeError::NoPeer { role, waited_ms } => write!(
+                f,
+                "no {role} joined the run within {waited_ms} ms (is it running with the same --run-id?)"
+            ),
+            BridgeError::Mismatch(m) => write!(f, "interface mismatch: {m}"),
+            BridgeError::BadCommand(m) => write!(f, "command rejected: {m}"),
+        }
+    }
+}
+
+impl std::error::Error for BridgeError {}

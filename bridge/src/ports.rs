@@ -1,0 +1,354 @@
+//! The two sides of the lockstep protocol behind one interface, over iceoryx2
+//! ([`IpcPlantPort`], [`IpcGncPort`]) or in memory ([`InProcessPort`]).
+
+use std::time::{Duration, Instant};
+
+use crate::check::{check_header, check_layout};
+use crate::error::{BridgeError, Peer};
+use crate::ipc::{wait_until, Participant, Rx, Tx, WaitPolicy};
+use crate::msg::{
+    layout_hash, name_str, Command, End, Event, Header, Hello, Kind, Measurement, Ready, Role,
+    Truth,
+};
+
+/// Flight software as the plant sees it: answers Hello, turns measurements into commands.
+pub trait Controller {
+    /// Called once with the plant's Hello; an error refuses the run.
+    fn on_hello(&mut self, hello: &Hello) -> Result<(), String>;
+    /// One cycle: fill `cmd`'s payload (its header is set by the caller).
+    fn on_measurement(&mut self, m: &Measurement, cmd: &mut Command);
+}
+
+/// The plant's side of a run.
+pub trait PlantPort {
+    /// Publishes `hello` until every required participant answered Ready (or `timeout`).
+    fn handshake(
+        &mut self,
+        hello: &Hello,
+        require_recorder: bool,
+        timeout: Duration,
+    ) -> Result<(), BridgeError>;
+    fn publish(&mut self, m: &Measurement, t: &Truth, events: &[Event]) -> Result<(), BridgeError>;
+    fn publish_events(&mut self, events: &[Event]) -> Result<(), BridgeError>;
+    /// The next command received, waiting until `deadline`; `Ok(None)` if none came.
+    fn command(&mut self, deadline: Instant) -> Result<Option<Command>, BridgeError>;
+    fn end(&mut self, end: &End) -> Result<(), BridgeError>;
+    /// The flight software peer, once known.
+    fn gnc(&self) -> Option<Peer>;
+}
+
+/// Buffer sizes: commands and measurements are one per tick; Hello is kept for late joiners.
+const CMD_BUFFER: usize = 16;
+const TICK_BUFFER: usize = 16;
+
+/// The plant's ports on iceoryx2.
+pub struct IpcPlantPort {
+    part: Participant,
+    policy: WaitPolicy,
+    hello: Tx<Hello>,
+    ready: Rx<Ready>,
+    measurement: Tx<Measurement>,
+    truth: Tx<Truth>,
+    event: Tx<Event>,
+    end: Tx<End>,
+    command: Rx<Command>,
+    gnc: Option<Peer>,
+}
+
+impl IpcPlantPort {
+    pub fn new(run_id: &str, policy: WaitPolicy) -> Result<Self, BridgeError> {
+        let part = Participant::new("plant", run_id)?;
+        Ok(Self {
+            hello: part.sender("hello", 1, 1)?,
+            ready: part.receiver("ready", CMD_BUFFER, 0)?,
+            measurement: part.sender("measurement", TICK_BUFFER, 0)?,
+            truth: part.sender("truth", TICK_BUFFER, 0)?,
+            event: part.sender("event", 64, 0)?,
+            end: part.sender("end", 1, 1)?,
+            command: part.receiver("command", CMD_BUFFER, 0)?,
+            part,
+            policy,
+            gnc: None,
+        })
+    }
+}
+
+impl PlantPort for IpcPlantPort {
+    fn handshake(
+        &mut self,
+        hello: &Hello,
+        require_recorder: bool,
+        timeout: Duration,
+    ) -> Result<(), BridgeError> {
+        let start = Instant::now();
+        let run_id = self.part.run_id().to_string();
+        let mut gnc: Option<Peer> = None;
+        let mut recorder = !require_recorder;
+        let mut last_hello = Instant::now() - Duration::from_secs(1);
+        while gnc.is_none() || !recorder {
+            if last_hello.elapsed() > Duration::from_millis(100) {
+                self.hello.send(hello)?;
+                last_hello = Instant::now();
+            }
+            let deadline = (Instant::now() + Duration::from_millis(100)).min(start + timeout);
+            let got = wait_until(&self.ready, &self.policy, deadline, None, || {
+                self.ready.try_recv()
+            })?;
+            if let Some(r) = got {
+                check_header(&r.header, Kind::Ready, &run_id).map_err(BridgeError::Mismatch)?;
+                check_layout(r.layout_hash).map_err(BridgeError::Mismatch)?;
+                match Role::from_u32(r.role) {
+                    Some(Role::Gnc) => {
+                        gnc = Some(Peer {
+                            role: "gnc",
+                            pid: r.pid,
+                            last_tick: 0,
+                        })
+                    }
+                    Some(Role::Recorder) => recorder = true,
+                    _ => {}
+                }
+            }
+            if start.elapsed() >= timeout {
+                let role = if gnc.is_none() { "gnc" } else { "recorder" };
+                return Err(BridgeError::NoPeer {
+                    role,
+                    waited_ms: timeout.as_millis() as u64,
+                });
+            }
+        }
+        self.gnc = gnc;
+        Ok(())
+    }
+
+    fn publish(&mut self, m: &Measurement, t: &Truth, events: &[Event]) -> Result<(), BridgeError> {
+        for e in events {
+            self.event.send(e)?;
+        }
+        self.truth.send(t)?;
+        self.measurement.send(m)
+    }
+
+    fn publish_events(&mut self, events: &[Event]) -> Result<(), BridgeError> {
+        for e in events {
+            self.event.send(e)?;
+        }
+        Ok(())
+    }
+
+    fn command(&mut self, deadline: Instant) -> Result<Option<Command>, BridgeError> {
+        let peer = self.gnc.clone();
+        let got = wait_until(&self.command, &self.policy, deadline, peer.as_ref(), || {
+            self.command.try_recv()
+        })?;
+        if let (Some(c), Some(p)) = (&got, self.gnc.as_mut()) {
+            p.last_tick = c.header.tick;
+        }
+        Ok(got)
+    }
+
+    fn end(&mut self, end: &End) -> Result<(), BridgeError> {
+        self.end.send(end)
+    }
+
+    fn gnc(&self) -> Option<Peer> {
+        self.gnc.clone()
+    }
+}
+
+/// Plant and flight software in one process: messages pass by function call.
+pub struct InProcessPort<C: Controller> {
+    pub controller: C,
+    last: Option<Measurement>,
+    cmd: Command,
+    run_id: String,
+}
+
+impl<C: Controller> InProcessPort<C> {
+    pub fn new(controller: C, run_id: &str) -> Self {
+        Self {
+            controller,
+            last: None,
+            cmd: Command::zero(0, 0),
+            run_id: run_id.to_string(),
+        }
+    }
+}
+
+impl<C: Controller> PlantPort for InProcessPort<C> {
+    fn handshake(
+        &mut self,
+        hello: &Hello,
+        _require_recorder: bool,
+        _timeout: Duration,
+    ) -> Result<(), BridgeError> {
+        self.controller
+            .on_hello(hello)
+            .map_err(BridgeError::Mismatch)
+    }
+
+    fn publish(
+        &mut self,
+        m: &Measurement,
+        _t: &Truth,
+        _events: &[Event],
+    ) -> Result<(), BridgeError> {
+        self.last = Some(*m);
+        Ok(())
+    }
+
+    fn publish_events(&mut self, _events: &[Event]) -> Result<(), BridgeError> {
+        Ok(())
+    }
+
+    fn command(&mut self, _deadline: Instant) -> Result<Option<Command>, BridgeError> {
+        let Some(m) = self.last.take() else {
+            return Ok(None);
+        };
+        self.cmd.header = Header::new(
+            Kind::Command,
+            &self.run_id,
+            m.header.n as usize,
+            m.header.tick,
+            m.header.t_ns,
+        );
+        self.controller.on_measurement(&m, &mut self.cmd);
+        Ok(Some(self.cmd))
+    }
+
+    fn end(&mut self, _end: &End) -> Result<(), BridgeError> {
+        Ok(())
+    }
+
+    fn gnc(&self) -> Option<Peer> {
+        Some(Peer {
+            role: "gnc (in-process)",
+            pid: std::process::id(),
+            last_tick: 0,
+        })
+    }
+}
+
+/// The flight software's ports on iceoryx2.
+pub struct IpcGncPort {
+    part: Participant,
+    policy: WaitPolicy,
+    hello: Rx<Hello>,
+    ready: Tx<Ready>,
+    measurement: Rx<Measurement>,
+    end: Rx<End>,
+    command: Tx<Command>,
+}
+
+/// How a flight-software run ended.
+#[derive(Clone, Debug, PartialEq)]
+pub struct GncOutcome {
+    pub ticks: u64,
+    pub end: End,
+}
+
+impl IpcGncPort {
+    pub fn new(run_id: &str, policy: WaitPolicy) -> Result<Self, BridgeError> {
+        let part = Participant::new("gnc", run_id)?;
+        Ok(Self {
+            hello: part.receiver("hello", 1, 1)?,
+            ready: part.sender("ready", CMD_BUFFER, 0)?,
+            measurement: part.receiver("measurement", TICK_BUFFER, 0)?,
+            end: part.receiver("end", 1, 1)?,
+            command: part.sender("command", CMD_BUFFER, 0)?,
+            part,
+            policy,
+        })
+    }
+
+    /// Runs `controller` until the plant ends the run: waits for Hello (up to
+    /// `startup`), answers Ready, then one command per measurement.
+    pub fn serve(
+        &mut self,
+        controller: &mut dyn Controller,
+        startup: Duration,
+    ) -> Result<GncOutcome, BridgeError> {
+        let run_id = self.part.run_id().to_string();
+        let deadline = Instant::now() + startup;
+        let hello = wait_until(&self.hello, &self.policy, deadline, None, || {
+            self.hello.try_recv()
+        })?
+        .ok_or(BridgeError::NoPeer {
+            role: "plant",
+            waited_ms: startup.as_millis() as u64,
+        })?;
+        let mut ready = Ready {
+            header: Header::new(Kind::Ready, &run_id, hello.header.n as usize, 0, 0),
+            layout_hash: layout_hash(),
+            role: Role::Gnc as u32,
+            pid: std::process::id(),
+        };
+        let mismatch = check_header(&hello.header, Kind::Hello, &run_id)
+            .and_then(|_| check_layout(hello.layout_hash));
+        if let Err(m) = mismatch {
+            // Answer anyway so that the plant names the mismatch too.
+            ready.header.interface_version = crate::msg::INTERFACE_VERSION;
+            self.ready.send(&ready)?;
+            return Err(BridgeError::Mismatch(m));
+        }
+        controller.on_hello(&hello).map_err(BridgeError::Mismatch)?;
+        self.ready.send(&ready)?;
+        let mut plant = Peer {
+            role: "plant",
+            pid: hello.pid,
+            last_tick: 0,
+        };
+        let mut cmd = Command::zero(0, hello.header.n as usize);
+        let mut ticks = 0;
+        loop {
+            // Realtime runs pace ticks to the wall clock; allow a period on top of the bound.
+            let wait = self.policy.stall_timeout + Duration::from_nanos(hello.control_period_ns);
+            let deadline = Instant::now() + wait;
+            enum Got {
+                M(Measurement),
+                E(End),
+            }
+            let got = wait_until(
+                &self.measurement,
+                &self.policy,
+                deadline,
+                Some(&plant),
+                || {
+                    if let Some(e) = self.end.try_recv()? {
+                        return Ok(Some(Got::E(e)));
+                    }
+                    Ok(self.measurement.try_recv()?.map(Got::M))
+                },
+            )?;
+            match got {
+                None => {
+                    return Err(BridgeError::Stalled {
+                        peer: plant,
+                        waited_ms: wait.as_millis() as u64,
+                    });
+                }
+                Some(Got::E(end)) => return Ok(GncOutcome { ticks, end }),
+                Some(Got::M(m)) => {
+                    check_header(&m.header, Kind::Measurement, &run_id)
+                        .map_err(BridgeError::Mismatch)?;
+                    plant.last_tick = m.header.tick;
+                    cmd.header = Header::new(
+                        Kind::Command,
+                        &run_id,
+                        m.header.n as usize,
+                        m.header.tick,
+                        m.header.t_ns,
+                    );
+                    controller.on_measurement(&m, &mut cmd);
+                    self.command.send(&cmd)?;
+                    ticks += 1;
+                }
+            }
+        }
+    }
+}
+
+/// The text of an End message.
+pub fn end_text(e: &End) -> String {
+    name_str(&e.text)
+}

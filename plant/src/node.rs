@@ -1,0 +1,303 @@
+//! The plant behind the bridge: handshake, then per control tick k publish Measurement k and
+//! Truth k, take Command k (tick-matched, checked), hold it over the period, step, repeat;
+//! finally End. Lockstep waits for every command (a silent peer is a fault after the stall
+//! bound); realtime paces ticks to the wall clock and holds the last command on a miss.
+
+use std::time::{Duration, Instant};
+
+use spacehil_bridge::check::check_command;
+use spacehil_bridge::msg::{
+    digest_message, layout_hash, name_bytes, Command, End, EndReason, Event, EventKind, Header,
+    Hello, Kind, DIGEST_START, MAX_JOINTS,
+};
+use spacehil_bridge::ports::PlantPort;
+use spacehil_bridge::BridgeError;
+use spacehil_config::Scenario;
+
+use crate::Plant;
+
+/// What to do with a rejected command.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum BadCommandPolicy {
+    /// End the run with an error (default).
+    Abort,
+    /// Keep applying the last good command.
+    HoldLast,
+    /// Apply zero efforts.
+    ZeroTorque,
+}
+
+/// How the plant runs behind the bridge.
+#[derive(Clone, Debug)]
+pub struct NodeOptions {
+    pub run_id: String,
+    /// Control ticks to run.
+    pub ticks: u64,
+    pub realtime: bool,
+    /// A command computed at tick k is applied at tick k + latency.
+    pub command_latency_ticks: u32,
+    pub on_bad_command: BadCommandPolicy,
+    pub require_recorder: bool,
+    /// How long to wait for participants at start.
+    pub startup_timeout: Duration,
+    /// Longest silence from the flight software before it counts as stalled.
+    pub stall_timeout: Duration,
+}
+
+/// What happened in a run.
+#[derive(Clone, Debug, Default)]
+pub struct RunSummary {
+    pub ticks_done: u64,
+    pub ticks_total: u64,
+    pub sim_s: f64,
+    pub wall_s: f64,
+    pub deadline_misses: u64,
+    pub rejected_commands: u64,
+    pub limit_events: u64,
+    pub ee_position_o: [f64; 3],
+    /// Why it ended, for people.
+    pub end: String,
+    pub completed: bool,
+    /// FNV-1a over the bytes of every Measurement, Truth and applied Command, in order:
+    /// equal digests mean identical tick streams.
+    pub stream_digest: u64,
+}
+
+const LATENCY_RING: usize = 64;
+
+fn end_msg(run_id: &str, n: usize, tick: u64, t_ns: i64, reason: EndReason, text: &str) -> End {
+    End {
+        header: Header::new(Kind::End, run_id, n, tick, t_ns),
+        reason: reason as u32,
+        _pad: 0,
+        text: name_bytes(text),
+    }
+}
+
+/// Runs `plant` over `port` until the end or a fault. On a fault the End message has been
+/// sent (when the transport still works) and the error says why.
+pub fn run_node(
+    plant: &mut Plant,
+    scenario: &Scenario,
+    port: &mut dyn PlantPort,
+    opts: &NodeOptions,
+    progress: &mut dyn FnMut(u64, u64),
+) -> Result<RunSummary, (BridgeError, RunSummary)> {
+    let n = plant.model().n_joints();
+    let run = &scenario.spec.run;
+    if opts.command_latency_ticks as usize >= LATENCY_RING {
+        let e = BridgeError::BadCommand(format!(
+            "command latency must be below {LATENCY_RING} ticks"
+        ));
+        return Err((e, RunSummary::default()));
+    }
+    plant.set_run_id(&opts.run_id);
+    let mut hello = Hello {
+        header: Header::new(Kind::Hello, &opts.run_id, n, 0, 0),
+        layout_hash: layout_hash(),
+        dt_ns: run.dt_ns,
+        control_period_ns: run.control_period_ns,
+        ticks: opts.ticks,
+        seed: run.seed,
+        pid: std::process::id(),
+        realtime: opts.realtime as u32,
+        command_latency_ticks: opts.command_latency_ticks,
+        flags: opts.require_recorder as u32,
+        joint_names: [[0; 32]; MAX_JOINTS],
+    };
+    for (i, j) in plant.model().joints().iter().enumerate() {
+        hello.joint_names[i] = name_bytes(&j.name);
+    }
+    let mut summary = RunSummary {
+        ticks_total: opts.ticks,
+        stream_digest: DIGEST_START,
+        ..Default::default()
+    };
+    if let Err(e) = port.handshake(&hello, opts.require_recorder, opts.startup_timeout) {
+        summary.end = e.to_string();
+        return Err((e, summary));
+    }
+    let period = Duration::from_nanos(run.control_period_ns);
+    let start = Instant::now();
+    let zero = Command::zero(0, n);
+    let mut last_good = zero;
+    let mut queue = [zero; LATENCY_RING];
+    let mut fault_events = [Event {
+        header: Header::new(Kind::Event, &opts.run_id, n, 0, 0),
+        kind: 0,
+        index: 0,
+        value: 0.0,
+        limit: 0.0,
+        text: [0; 96],
+    }; 1];
+    let mut last_answer = Instant::now();
+    let finish = |summary: &mut RunSummary, plant: &Plant, start: Instant| {
+        summary.ticks_done = plant.tick();
+        summary.sim_s = plant.t_ns() as f64 * 1e-9;
+        summary.wall_s = start.elapsed().as_secs_f64();
+        summary.limit_events = plant.event_count();
+        summary.ee_position_o = plant.truth().ee_position_o;
+    };
+    for k in 0..opts.ticks {
+        summary.stream_digest = digest_message(summary.stream_digest, plant.measurement());
+        summary.stream_digest = digest_message(summary.stream_digest, plant.truth());
+        let published = port.publish(plant.measurement(), plant.truth(), plant.events());
+        if let Err(e) = published {
+            finish(&mut summary, plant, start);
+            summary.end = e.to_string();
+            return Err((e, summary));
+        }
+        // The command for tick k.
+        let deadline = if opts.realtime {
+            start + period * (k as u32 + 1)
+        } else {
+            Instant::now() + opts.stall_timeout
+        };
+        let mut rejected: Option<String> = None;
+        let cmd = loop {
+            match port.command(deadline) {
+                Err(e) => {
+                    finish(&mut summary, plant, start);
+                    let text = format!("plant: {e}");
+                    let _ = port.end(&end_msg(
+                        &opts.run_id,
+                        n,
+                        k,
+                        plant.t_ns(),
+                        EndReason::PeerLost,
+                        &text,
+                    ));
+                    summary.end = e.to_string();
+                    return Err((e, summary));
+                }
+                Ok(None) => break None,
+                Ok(Some(c)) if opts.realtime && c.header.tick < k => continue, // late: already a miss
+                Ok(Some(c)) => {
+                    last_answer = Instant::now();
+                    match check_command(&c, k, n, &opts.run_id) {
+                        Ok(()) => break Some(c),
+                        Err(why) => {
+                            rejected = Some(why);
+                            break None;
+                        }
+                    }
+                }
+            }
+        };
+        let t_ns = plant.t_ns();
+        let mut extra: &[Event] = &[];
+        let chosen = match (cmd, &rejected) {
+            (Some(c), _) => {
+                last_good = c;
+                c
+            }
+            (None, Some(why)) => {
+                summary.rejected_commands += 1;
+                fault_events[0].header.tick = k;
+                fault_events[0].header.t_ns = t_ns;
+                fault_events[0].kind = EventKind::CommandRejected as u32;
+                fault_events[0].text = name_bytes(why);
+                extra = &fault_events;
+                match opts.on_bad_command {
+                    BadCommandPolicy::Abort => {
+                        let _ = port.publish(plant.measurement(), plant.truth(), extra);
+                        let text = format!("command rejected at tick {k}: {why}");
+                        let _ =
+                            port.end(&end_msg(&opts.run_id, n, k, t_ns, EndReason::Fault, &text));
+                        finish(&mut summary, plant, start);
+                        summary.end = text.clone();
+                        return Err((
+                            BridgeError::BadCommand(format!("{why} (policy: abort)")),
+                            summary,
+                        ));
+                    }
+                    BadCommandPolicy::HoldLast => last_good,
+                    BadCommandPolicy::ZeroTorque => zero,
+                }
+            }
+            (None, None) if opts.realtime => {
+                summary.deadline_misses += 1;
+                fault_events[0].header.tick = k;
+                fault_events[0].header.t_ns = t_ns;
+                fault_events[0].kind = EventKind::DeadlineMiss as u32;
+                fault_events[0].text = name_bytes("no command by the deadline; last command held");
+                extra = &fault_events;
+                if last_answer.elapsed() > opts.stall_timeout {
+                    let peer = port.gnc().expect("known after the handshake");
+                    let e = BridgeError::Stalled {
+                        peer,
+                        waited_ms: last_answer.elapsed().as_millis() as u64,
+                    };
+                    let text = format!("plant: {e}");
+                    let _ = port.end(&end_msg(
+                        &opts.run_id,
+                        n,
+                        k,
+                        t_ns,
+                        EndReason::PeerLost,
+                        &text,
+                    ));
+                    finish(&mut summary, plant, start);
+                    summary.end = e.to_string();
+                    return Err((e, summary));
+                }
+                last_good
+            }
+            (None, None) => {
+                let mut peer = port.gnc().expect("known after the handshake");
+                peer.last_tick = k.saturating_sub(1);
+                let e = BridgeError::Stalled {
+                    peer,
+                    waited_ms: opts.stall_timeout.as_millis() as u64,
+                };
+                let text = format!("plant: {e}");
+                let _ = port.end(&end_msg(
+                    &opts.run_id,
+                    n,
+                    k,
+                    t_ns,
+                    EndReason::PeerLost,
+                    &text,
+                ));
+                finish(&mut summary, plant, start);
+                summary.end = e.to_string();
+                return Err((e, summary));
+            }
+        };
+        if !extra.is_empty() {
+            // Fault events go out right away (limit events go with the next tick).
+            let _ = port.publish_events(extra);
+        }
+        queue[(k as usize) % LATENCY_RING] = chosen;
+        let d = opts.command_latency_ticks as u64;
+        let applied = if k >= d {
+            queue[((k - d) as usize) % LATENCY_RING]
+        } else {
+            zero
+        };
+        summary.stream_digest = digest_message(summary.stream_digest, &applied);
+        plant.step(&applied);
+        progress(k + 1, opts.ticks);
+        if opts.realtime {
+            let next = start + period * (k as u32 + 1);
+            let now = Instant::now();
+            if next > now {
+                std::thread::sleep(next - now);
+            }
+        }
+    }
+    let _ = port.publish(plant.measurement(), plant.truth(), plant.events());
+    finish(&mut summary, plant, start);
+    summary.completed = true;
+    summary.end = "completed".into();
+    let end = end_msg(
+        &opts.run_id,
+        n,
+        plant.tick(),
+        plant.t_ns(),
+        EndReason::Completed,
+        "completed",
+    );
+    port.end(&end).map_err(|e| (e, summary.clone()))?;
+    Ok(summary)
+}

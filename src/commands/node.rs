@@ -1,0 +1,156 @@
+//! `spacehil plant` and `spacehil gnc`: the two sides of a run as standalone processes.
+
+use std::path::Path;
+use std::time::Duration;
+
+use anyhow::{anyhow, Result};
+use serde_json::json;
+use spacehil_bridge::ipc::WaitPolicy;
+use spacehil_bridge::ports::{end_text, IpcGncPort, IpcPlantPort};
+use spacehil_config::Scenario;
+use spacehil_plant::node::{run_node, BadCommandPolicy, NodeOptions, RunSummary};
+use spacehil_plant::Plant;
+
+/// Options shared by the plant process and the in-process runner.
+#[derive(Clone, Debug, clap::Args)]
+pub struct RunOptions {
+    /// Override the scenario's duration [s].
+    #[arg(long)]
+    pub duration: Option<f64>,
+    /// Override the scenario's seed.
+    #[arg(long)]
+    pub seed: Option<u64>,
+    /// Pace ticks to the wall clock (late commands are deadline misses; the last is held).
+    #[arg(long)]
+    pub realtime: bool,
+    /// Apply each command this many control ticks after the tick it was computed for.
+    #[arg(long, default_value_t = 0)]
+    pub latency_ticks: u32,
+    /// What to do with a rejected command (wrong tick, NaN/Inf, wrong length or version).
+    #[arg(long, value_enum, default_value_t = BadCommand::Abort)]
+    pub on_bad_command: BadCommand,
+    /// Longest silence of a peer before it counts as stalled [ms].
+    #[arg(long, default_value_t = 1000)]
+    pub peer_timeout_ms: u64,
+    /// How long to wait for the other participants to join at start [ms].
+    #[arg(long, default_value_t = 10_000)]
+    pub startup_timeout_ms: u64,
+    /// Busy-wait this long before blocking when waiting for a peer [us].
+    #[arg(long, default_value_t = 50)]
+    pub spin_us: u64,
+}
+
+#[derive(Clone, Copy, Debug, clap::ValueEnum)]
+pub enum BadCommand {
+    Abort,
+    HoldLast,
+    Zero,
+}
+
+impl RunOptions {
+    pub fn policy(&self) -> WaitPolicy {
+        WaitPolicy {
+            spin: Duration::from_micros(self.spin_us),
+            stall_timeout: Duration::from_millis(self.peer_timeout_ms),
+        }
+    }
+
+    /// The scenario with the overrides applied.
+    pub fn scenario(&self, path: &Path) -> Result<Scenario> {
+        let mut s = Scenario::from_file(path)?;
+        if let Some(d) = self.duration {
+            if !(d.is_finite() && d > 0.0) {
+                return Err(anyhow!(
+                    "--duration {d}: expected a positive number of seconds"
+                ));
+            }
+            s.spec.run.duration_s = d;
+        }
+        if let Some(seed) = self.seed {
+            s.spec.run.seed = seed;
+        }
+        Ok(s)
+    }
+
+    pub fn node_options(&self, s: &Scenario, run_id: &str) -> NodeOptions {
+        NodeOptions {
+            run_id: run_id.to_string(),
+            ticks: s.control_ticks(),
+            realtime: self.realtime,
+            command_latency_ticks: self.latency_ticks,
+            on_bad_command: match self.on_bad_command {
+                BadCommand::Abort => BadCommandPolicy::Abort,
+                BadCommand::HoldLast => BadCommandPolicy::HoldLast,
+                BadCommand::Zero => BadCommandPolicy::ZeroTorque,
+            },
+            require_recorder: false,
+            startup_timeout: Duration::from_millis(self.startup_timeout_ms),
+            stall_timeout: Duration::from_millis(self.peer_timeout_ms),
+        }
+    }
+}
+
+pub fn summary_json(s: &RunSummary) -> serde_json::Value {
+    json!({
+        "completed": s.completed,
+        "end": s.end,
+        "ticks_done": s.ticks_done,
+        "ticks_total": s.ticks_total,
+        "sim_s": s.sim_s,
+        "wall_s": s.wall_s,
+        "deadline_misses": s.deadline_misses,
+        "rejected_commands": s.rejected_commands,
+        "limit_events": s.limit_events,
+        "ee_position_o": s.ee_position_o,
+        "stream_digest": format!("{:016x}", s.stream_digest),
+    })
+}
+
+/// The plant process. With `progress`, prints `progress K N` lines and a final
+/// `summary {json}` line on stdout for the launcher.
+pub fn plant(scenario: &Path, run_id: &str, opts: &RunOptions, progress: bool) -> Result<()> {
+    let s = opts.scenario(scenario)?;
+    let mut plant = Plant::new(&s)?;
+    let mut port = IpcPlantPort::new(run_id, opts.policy()).map_err(|e| anyhow!("plant: {e}"))?;
+    let node_opts = opts.node_options(&s, run_id);
+    let step = (node_opts.ticks / 100).max(1);
+    let mut report = |k: u64, n: u64| {
+        if progress && (k % step == 0 || k == n) {
+            println!("progress {k} {n}");
+        }
+    };
+    let result = run_node(&mut plant, &s, &mut port, &node_opts, &mut report);
+    let (summary, err) = match result {
+        Ok(s) => (s, None),
+        Err((e, s)) => (s, Some(e)),
+    };
+    if progress {
+        println!("summary {}", summary_json(&summary));
+    }
+    match err {
+        None => Ok(()),
+        Some(e) => Err(anyhow!("plant: {e}")),
+    }
+}
+
+/// The flight-software process: the joint-space PD hold until the GNC issue lands.
+pub fn gnc(scenario: &Path, run_id: &str, opts: &RunOptions) -> Result<()> {
+    let s = opts.scenario(scenario)?;
+    let mut port = IpcGncPort::new(run_id, opts.policy()).map_err(|e| anyhow!("gnc: {e}"))?;
+    let mut controller = spacehil_gnc::pd_hold::PdHold::new(
+        &spacehil_multibody::Model::from_urdf_file(&s.robot_path)?,
+    );
+    let outcome = port
+        .serve(
+            &mut controller,
+            Duration::from_millis(opts.startup_timeout_ms),
+        )
+        .map_err(|e| anyhow!("gnc: {e}"))?;
+    if outcome.end.reason != spacehil_bridge::msg::EndReason::Completed as u32 {
+        return Err(anyhow!(
+            "gnc: the plant ended the run: {}",
+            end_text(&outcome.end)
+        ));
+    }
+    Ok(())
+}

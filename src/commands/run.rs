@@ -1,0 +1,369 @@
+//! `spacehil run`: plant and flight software as two child processes (or in one process),
+//! with a progress bar, a summary, and one-line reasons when something fails.
+
+use std::io::{BufRead, BufReader, IsTerminal, Write};
+use std::path::Path;
+use std::process::{Child, Command as Proc, ExitStatus, Stdio};
+use std::sync::mpsc;
+use std::time::{Duration, Instant};
+
+use anyhow::{anyhow, Result};
+use serde_json::Value;
+use spacehil_bridge::ports::InProcessPort;
+use spacehil_plant::node::run_node;
+use spacehil_plant::Plant;
+
+use super::node::{summary_json, RunOptions};
+
+/// A run id unique on this host: `r<pid>-<ms since epoch, base 36>`.
+pub fn fresh_run_id() -> String {
+    let ms = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map(|d| d.as_millis())
+        .unwrap_or(0);
+    let mut x = ms;
+    let mut s = String::new();
+    while x > 0 {
+        let d = (x % 36) as u32;
+        s.insert(0, std::char::from_digit(d, 36).unwrap_or('0'));
+        x /= 36;
+    }
+    format!("r{}-{s}", std::process::id())
+}
+
+/// Draws `[####----] 42%  tick k/n  ETA` on stderr.
+struct Progress {
+    start: Instant,
+    last_draw: Instant,
+    tty: bool,
+    last_pct: u64,
+}
+
+impl Progress {
+    fn new() -> Self {
+        Self {
+            start: Instant::now(),
+            last_draw: Instant::now() - Duration::from_secs(1),
+            tty: std::io::stderr().is_terminal(),
+            last_pct: u64::MAX,
+        }
+    }
+
+    fn update(&mut self, k: u64, n: u64) {
+        let pct = if n == 0 { 100 } else { k * 100 / n };
+        let due = if self.tty {
+            self.last_draw.elapsed() > Duration::from_millis(100) || k == n
+        } else {
+            pct / 25 != self.last_pct / 25 || self.last_pct == u64::MAX
+        };
+        if !due || pct == self.last_pct {
+            return;
+        }
+        self.last_pct = pct;
+        self.last_draw = Instant::now();
+        let width = 30;
+        let filled = (pct as usize * width) / 100;
+        let elapsed = self.start.elapsed().as_secs_f64();
+        let eta = if k > 0 {
+            elapsed * (n - k) as f64 / k as f64
+        } else {
+            0.0
+        };
+        let bar = format!(
+            "  [{}{}] {pct:>3}%  tick {k}/{n}  elapsed {elapsed:.1} s  ETA {eta:.1} s",
+            "#".repeat(filled),
+            "-".repeat(width - filled)
+        );
+        let mut err = std::io::stderr();
+        if self.tty {
+            let _ = write!(err, "\r{bar}");
+            if k == n {
+                let _ = writeln!(err);
+            }
+        } else {
+            let _ = writeln!(err, "{bar}");
+        }
+        let _ = err.flush();
+    }
+}
+
+fn print_summary(run_id: &str, v: &Value) {
+    let f = |k: &str| v[k].as_f64().unwrap_or(0.0);
+    let u = |k: &str| v[k].as_u64().unwrap_or(0);
+    let sim = f("sim_s");
+    let wall = f("wall_s");
+    println!("run {run_id}: {}", v["end"].as_str().unwrap_or("?"));
+    println!(
+        "  ticks      {}/{} ({sim:.2} s simulated in {wall:.2} s wall, {:.1}x real time)",
+        u("ticks_done"),
+        u("ticks_total"),
+        if wall > 0.0 { sim / wall } else { 0.0 }
+    );
+    println!(
+        "  faults     {} rejected commands, {} deadline misses; {} limit events",
+        u("rejected_commands"),
+        u("deadline_misses"),
+        u("limit_events")
+    );
+    println!(
+        "  stream digest {}",
+        v["stream_digest"].as_str().unwrap_or("?")
+    );
+    let ee = &v["ee_position_o"];
+    println!(
+        "  end-effector at [{:.4}, {:.4}, {:.4}] m in O",
+        ee[0].as_f64().unwrap_or(0.0),
+        ee[1].as_f64().unwrap_or(0.0),
+        ee[2].as_f64().unwrap_or(0.0)
+    );
+}
+
+fn last_line(lines: &mpsc::Receiver<String>, keep: &mut Vec<String>) -> Option<String> {
+    while let Ok(l) = lines.try_recv() {
+        keep.push(l);
+    }
+    keep.iter().rev().find(|l| !l.trim().is_empty()).cloned()
+}
+
+fn spawn_lines(child: &mut Child, stdout: bool) -> mpsc::Receiver<String> {
+    let (tx, rx) = mpsc::channel();
+    let reader: Box<dyn std::io::Read + Send> = if stdout {
+        Box::new(child.stdout.take().expect("piped stdout"))
+    } else {
+        Box::new(child.stderr.take().expect("piped stderr"))
+    };
+    std::thread::spawn(move || {
+        for line in BufReader::new(reader).lines().map_while(Result::ok) {
+            if tx.send(line).is_err() {
+                break;
+            }
+        }
+    });
+    rx
+}
+
+fn kill(child: &mut Child) {
+    let _ = child.kill();
+    let _ = child.wait();
+}
+
+pub fn run(
+    scenario: &Path,
+    opts: &RunOptions,
+    run_id: Option<String>,
+    in_process: bool,
+    gnc_cmd: Option<String>,
+) -> Result<()> {
+    let s = opts.scenario(scenario)?;
+    let run_id = run_id.unwrap_or_else(fresh_run_id);
+    let ticks = s.control_ticks();
+    eprintln!(
+        "spacehil run {run_id}: {} ({} ticks of {} ms, {}{})",
+        scenario.display(),
+        ticks,
+        s.spec.run.control_period_ns as f64 * 1e-6,
+        if opts.realtime {
+            "realtime"
+        } else {
+            "lockstep"
+        },
+        if in_process { ", in-process" } else { "" }
+    );
+    if in_process {
+        let mut plant = Plant::new(&s)?;
+        let controller = spacehil_gnc::pd_hold::PdHold::new(
+            &spacehil_multibody::Model::from_urdf_file(&s.robot_path)?,
+        );
+        let mut port = InProcessPort::new(controller, &run_id);
+        let node_opts = opts.node_options(&s, &run_id);
+        let mut bar = Progress::new();
+        let result = run_node(&mut plant, &s, &mut port, &node_opts, &mut |k, n| {
+            bar.update(k, n)
+        });
+        return match result {
+            Ok(summary) => {
+                print_summary(&run_id, &summary_json(&summary));
+                Ok(())
+            }
+            Err((e, summary)) => {
+                print_summary(&run_id, &summary_json(&summary));
+                Err(anyhow!("{e}"))
+            }
+        };
+    }
+    let exe = std::env::current_exe()?;
+    let scenario_abs = std::fs::canonicalize(scenario)?;
+    let mut plant_args: Vec<String> = vec![
+        "plant".into(),
+        "--scenario".into(),
+        scenario_abs.display().to_string(),
+        "--run-id".into(),
+        run_id.clone(),
+        "--progress".into(),
+        "--latency-ticks".into(),
+        opts.latency_ticks.to_string(),
+        "--peer-timeout-ms".into(),
+        opts.peer_timeout_ms.to_string(),
+        "--spin-us".into(),
+        opts.spin_us.to_string(),
+        "--on-bad-command".into(),
+        match opts.on_bad_command {
+            super::node::BadCommand::Abort => "abort",
+            super::node::BadCommand::HoldLast => "hold-last",
+            super::node::BadCommand::Zero => "zero",
+        }
+        .into(),
+    ];
+    if let Some(d) = opts.duration {
+        plant_args.extend(["--duration".into(), d.to_string()]);
+    }
+    if let Some(seed) = opts.seed {
+        plant_args.extend(["--seed".into(), seed.to_string()]);
+    }
+    if opts.realtime {
+        plant_args.push("--realtime".into());
+    }
+    let mut plant = Proc::new(&exe)
+        .args(&plant_args)
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .stdin(Stdio::null())
+        .spawn()
+        .map_err(|e| anyhow!("cannot start the plant: {e}"))?;
+    let gnc_spawn = match &gnc_cmd {
+        Some(cmd) => {
+            let cmd = cmd
+                .replace("{run_id}", &run_id)
+                .replace("{scenario}", &scenario_abs.display().to_string());
+            Proc::new("sh")
+                .arg("-c")
+                .arg(cmd)
+                .env("SPACEHIL_RUN_ID", &run_id)
+                .env("SPACEHIL_SCENARIO", &scenario_abs)
+                .stdout(Stdio::null())
+                .stderr(Stdio::piped())
+                .stdin(Stdio::null())
+                .spawn()
+        }
+        None => Proc::new(&exe)
+            .args([
+                "gnc",
+                "--scenario",
+                &scenario_abs.display().to_string(),
+                "--run-id",
+                &run_id,
+                "--peer-timeout-ms",
+                &opts.peer_timeout_ms.to_string(),
+                "--spin-us",
+                &opts.spin_us.to_string(),
+            ])
+            .stdout(Stdio::null())
+            .stderr(Stdio::piped())
+            .stdin(Stdio::null())
+            .spawn(),
+    };
+    let mut gnc = match gnc_spawn {
+        Ok(c) => c,
+        Err(e) => {
+            kill(&mut plant);
+            return Err(anyhow!("cannot start the flight software: {e}"));
+        }
+    };
+    eprintln!("  plant pid {}, gnc pid {}", plant.id(), gnc.id());
+    let plant_out = spawn_lines(&mut plant, true);
+    let plant_err = spawn_lines(&mut plant, false);
+    let gnc_err = spawn_lines(&mut gnc, false);
+    let mut bar = Progress::new();
+    let mut summary: Option<Value> = None;
+    let (mut plant_log, mut gnc_log) = (Vec::new(), Vec::new());
+    let mut plant_status: Option<ExitStatus> = None;
+    let mut gnc_status: Option<ExitStatus> = None;
+    let mut first_exit: Option<Instant> = None;
+    loop {
+        while let Ok(line) = plant_out.try_recv() {
+            if let Some(rest) = line.strip_prefix("progress ") {
+                let mut it = rest
+                    .split_whitespace()
+                    .filter_map(|x| x.parse::<u64>().ok());
+                if let (Some(k), Some(n)) = (it.next(), it.next()) {
+                    bar.update(k, n);
+                }
+            } else if let Some(rest) = line.strip_prefix("summary ") {
+                summary = serde_json::from_str(rest).ok();
+            }
+        }
+        if plant_status.is_none() {
+            plant_status = plant.try_wait()?;
+        }
+        if gnc_status.is_none() {
+            gnc_status = gnc.try_wait()?;
+        }
+        if (plant_status.is_some() || gnc_status.is_some()) && first_exit.is_none() {
+            first_exit = Some(Instant::now());
+        }
+        if plant_status.is_some() && gnc_status.is_some() {
+            break;
+        }
+        // One side ended: the other must follow within the fault bound, else it is stopped.
+        if let Some(t) = first_exit {
+            if t.elapsed() > Duration::from_millis(opts.peer_timeout_ms) + Duration::from_secs(2) {
+                if plant_status.is_none() {
+                    kill(&mut plant);
+                    plant_status = plant.try_wait()?;
+                    plant_log.push(
+                        "plant: stopped by the launcher (did not exit after its peer)".into(),
+                    );
+                }
+                if gnc_status.is_none() {
+                    kill(&mut gnc);
+                    gnc_status = gnc.try_wait()?;
+                    gnc_log
+                        .push("gnc: stopped by the launcher (did not exit after the plant)".into());
+                }
+                break;
+            }
+        }
+        std::thread::sleep(Duration::from_millis(10));
+    }
+    std::thread::sleep(Duration::from_millis(20));
+    while let Ok(line) = plant_out.try_recv() {
+        if let Some(rest) = line.strip_prefix("summary ") {
+            summary = serde_json::from_str(rest).ok();
+        }
+    }
+    let plant_last = last_line(&plant_err, &mut plant_log);
+    let gnc_last = last_line(&gnc_err, &mut gnc_log);
+    if let Some(v) = &summary {
+        print_summary(&run_id, v);
+    }
+    let plant_ok = plant_status.is_some_and(|s| s.success());
+    let gnc_ok = gnc_status.is_some_and(|s| s.success());
+    let describe = |s: Option<ExitStatus>| match s {
+        Some(s) if s.code().is_some() => format!("exit code {}", s.code().unwrap_or(-1)),
+        Some(_) => "killed by a signal".to_string(),
+        None => "still running".to_string(),
+    };
+    match (plant_ok, gnc_ok) {
+        (true, true) => Ok(()),
+        (false, _) => Err(anyhow!(
+            "{}",
+            plant_last
+                .map(|l| l.trim_start_matches("error: ").to_string())
+                .unwrap_or_else(|| format!(
+                    "plant (pid {}) ended with {}",
+                    plant.id(),
+                    describe(plant_status)
+                ))
+        )),
+        (true, false) => Err(anyhow!(
+            "{}",
+            gnc_last
+                .map(|l| l.trim_start_matches("error: ").to_string())
+                .unwrap_or_else(|| format!(
+                    "gnc (pid {}) ended with {}",
+                    gnc.id(),
+                    describe(gnc_status)
+                ))
+        )),
+    }
+}

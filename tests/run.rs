@@ -1,0 +1,384 @@
+//! Runs with real processes over real iceoryx2 shared memory: completion, determinism,
+//! isolation of run ids, peers killed mid-run, interface mismatch, bad commands.
+
+use std::io::{BufRead, BufReader};
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Stdio};
+use std::sync::mpsc;
+use std::time::{Duration, Instant};
+
+use spacehil_bridge::ipc::{wait_until, Participant, WaitPolicy};
+use spacehil_bridge::msg::{
+    layout_hash, Command as Cmd, End, Header, Hello, Kind, Measurement, Ready, Role,
+};
+
+fn exe() -> &'static str {
+    env!("CARGO_BIN_EXE_spacehil")
+}
+
+fn scenario() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("config/scenarios/motion_sync.toml")
+}
+
+fn unique(tag: &str) -> String {
+    let t = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .unwrap()
+        .as_micros()
+        % 1_000_000_000;
+    format!("t{tag}{}-{t}", std::process::id())
+}
+
+fn run(args: &[&str]) -> std::process::Output {
+    Command::new(exe())
+        .args(args)
+        .output()
+        .expect("spacehil runs")
+}
+
+fn digest(out: &std::process::Output) -> String {
+    let text = String::from_utf8_lossy(&out.stdout);
+    text.lines()
+        .find_map(|l| l.trim().strip_prefix("stream digest "))
+        .unwrap_or_else(|| {
+            panic!(
+                "no digest in: {text}\n{}",
+                String::from_utf8_lossy(&out.stderr)
+            )
+        })
+        .to_string()
+}
+
+#[test]
+fn runs_complete_and_same_seed_gives_the_same_stream() {
+    let sc = scenario();
+    let sc = sc.to_str().unwrap();
+    let a = run(&["run", sc, "--duration", "2", "--seed", "3"]);
+    assert!(a.status.success(), "{}", String::from_utf8_lossy(&a.stderr));
+    let text = String::from_utf8_lossy(&a.stdout);
+    assert!(
+        text.contains(": completed") && text.contains("ticks      200/200"),
+        "{text}"
+    );
+    let b = run(&["run", sc, "--duration", "2", "--seed", "3"]);
+    let inproc = run(&["run", sc, "--duration", "2", "--seed", "3", "--in-process"]);
+    let other = run(&["run", sc, "--duration", "2", "--seed", "4"]);
+    assert_eq!(digest(&a), digest(&b), "same seed, same stream");
+    assert_eq!(
+        digest(&a),
+        digest(&inproc),
+        "two processes and one process give the same stream"
+    );
+    assert_ne!(digest(&a), digest(&other), "another seed, another stream");
+}
+
+#[test]
+fn parallel_runs_with_different_ids_do_not_interfere() {
+    let sc = scenario();
+    let sc = sc.to_str().unwrap();
+    let reference = digest(&run(&[
+        "run",
+        sc,
+        "--duration",
+        "3",
+        "--seed",
+        "5",
+        "--in-process",
+    ]));
+    let children: Vec<Child> = (0..2)
+        .map(|i| {
+            Command::new(exe())
+                .args([
+                    "run",
+                    sc,
+                    "--duration",
+                    "3",
+                    "--seed",
+                    "5",
+                    "--run-id",
+                    &unique(&format!("par{i}")),
+                ])
+                .stdout(Stdio::piped())
+                .stderr(Stdio::piped())
+                .spawn()
+                .unwrap()
+        })
+        .collect();
+    for c in children {
+        let out = c.wait_with_output().unwrap();
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        assert_eq!(digest(&out), reference);
+    }
+}
+
+/// Starts a long run; returns the launcher, its stderr lines, and the (plant, gnc) pids.
+fn start_long_run(tag: &str, extra: &[&str]) -> (Child, mpsc::Receiver<String>, u32, u32) {
+    let sc = scenario();
+    let id = unique(tag);
+    let mut args = vec![
+        "run",
+        sc.to_str().unwrap(),
+        "--duration",
+        "3000",
+        "--run-id",
+        &id,
+    ];
+    args.extend_from_slice(extra);
+    let mut child = Command::new(exe())
+        .args(&args)
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let (tx, rx) = mpsc::channel();
+    let stderr = child.stderr.take().unwrap();
+    std::thread::spawn(move || {
+        for l in BufReader::new(stderr).lines().map_while(Result::ok) {
+            let _ = tx.send(l);
+        }
+    });
+    let deadline = Instant::now() + Duration::from_secs(20);
+    loop {
+        let l = rx
+            .recv_timeout(deadline - Instant::now())
+            .expect("launcher prints the pids");
+        if let Some(rest) = l.trim().strip_prefix("plant pid ") {
+            let mut it = rest.split(", gnc pid ");
+            let plant = it.next().unwrap().parse().unwrap();
+            let gnc = it.next().unwrap().parse().unwrap();
+            return (child, rx, plant, gnc);
+        }
+    }
+}
+
+fn kill9(pid: u32) {
+    let ok = Command::new("kill")
+        .args(["-9", &pid.to_string()])
+        .status()
+        .unwrap()
+        .success();
+    assert!(ok);
+}
+
+/// Waits for the launcher to exit, at most `bound`; returns its status and stderr.
+fn wait_bounded(
+    mut child: Child,
+    rx: &mpsc::Receiver<String>,
+    bound: Duration,
+) -> (std::process::ExitStatus, String, Duration) {
+    let start = Instant::now();
+    loop {
+        if let Some(s) = child.try_wait().unwrap() {
+            std::thread::sleep(Duration::from_millis(50));
+            let text: Vec<String> = rx.try_iter().collect();
+            return (s, text.join("\n"), start.elapsed());
+        }
+        if start.elapsed() > bound {
+            let _ = child.kill();
+            panic!("the run did not stop within {bound:?} after the peer died");
+        }
+        std::thread::sleep(Duration::from_millis(10));
+    }
+}
+
+fn pseudo_random_ms(seed: u32) -> u64 {
+    let t = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .unwrap()
+        .subsec_nanos();
+    200 + ((t ^ seed.wrapping_mul(2_654_435_761)) % 800) as u64
+}
+
+#[test]
+fn killing_the_gnc_stops_the_run_and_names_it() {
+    let (child, rx, _plant, gnc) = start_long_run("kg", &[]);
+    std::thread::sleep(Duration::from_millis(pseudo_random_ms(gnc)));
+    kill9(gnc);
+    let (status, err, took) = wait_bounded(child, &rx, Duration::from_secs(5));
+    assert!(!status.success());
+    assert!(
+        err.contains(&format!("peer gnc (pid {gnc}, last tick")) && err.contains("died"),
+        "{err}"
+    );
+    eprintln!("gnc killed: run stopped after {took:?}");
+}
+
+#[test]
+fn killing_the_plant_stops_the_run_and_names_it() {
+    let (child, rx, plant, _gnc) = start_long_run("kp", &[]);
+    std::thread::sleep(Duration::from_millis(pseudo_random_ms(plant)));
+    kill9(plant);
+    let (status, err, took) = wait_bounded(child, &rx, Duration::from_secs(5));
+    assert!(!status.success());
+    assert!(err.contains(&format!("plant (pid {plant})")), "{err}");
+    eprintln!("plant killed: run stopped after {took:?}");
+}
+
+#[test]
+fn killing_a_peer_of_a_realtime_run_stops_it() {
+    let (child, rx, _plant, gnc) = start_long_run("rt", &["--realtime"]);
+    std::thread::sleep(Duration::from_millis(500));
+    kill9(gnc);
+    let (status, err, _) = wait_bounded(child, &rx, Duration::from_secs(5));
+    assert!(!status.success());
+    assert!(err.contains(&format!("gnc (pid {gnc}")), "{err}");
+}
+
+/// A hand-written flight software on the bridge API: answers Hello with `version`, then
+/// sends zero commands, with NaN in joint 0 at tick `nan_at`.
+fn fake_gnc(
+    run_id: &str,
+    version: u32,
+    nan_at: Option<u64>,
+) -> std::thread::JoinHandle<Result<(), String>> {
+    let run_id = run_id.to_string();
+    std::thread::spawn(move || {
+        let p = Participant::new("gnc", &run_id).map_err(|e| e.to_string())?;
+        let hello_rx = p
+            .receiver::<Hello>("hello", 1, 1)
+            .map_err(|e| e.to_string())?;
+        let ready_tx = p
+            .sender::<Ready>("ready", 16, 0)
+            .map_err(|e| e.to_string())?;
+        let meas_rx = p
+            .receiver::<Measurement>("measurement", 16, 0)
+            .map_err(|e| e.to_string())?;
+        let end_rx = p.receiver::<End>("end", 1, 1).map_err(|e| e.to_string())?;
+        let cmd_tx = p
+            .sender::<Cmd>("command", 16, 0)
+            .map_err(|e| e.to_string())?;
+        let policy = WaitPolicy::default();
+        let hello = wait_until(
+            &hello_rx,
+            &policy,
+            Instant::now() + Duration::from_secs(10),
+            None,
+            || hello_rx.try_recv(),
+        )
+        .map_err(|e| e.to_string())?
+        .ok_or("no hello")?;
+        let mut header = Header::new(Kind::Ready, &run_id, hello.header.n as usize, 0, 0);
+        header.interface_version = version;
+        ready_tx
+            .send(&Ready {
+                header,
+                layout_hash: layout_hash(),
+                role: Role::Gnc as u32,
+                pid: std::process::id(),
+            })
+            .map_err(|e| e.to_string())?;
+        let start = Instant::now();
+        loop {
+            if end_rx.try_recv().map_err(|e| e.to_string())?.is_some() {
+                return Ok(());
+            }
+            let Some(m) = meas_rx.try_recv().map_err(|e| e.to_string())? else {
+                if start.elapsed() > Duration::from_secs(30) {
+                    return Err("timeout".into());
+                }
+                std::thread::sleep(Duration::from_micros(50));
+                continue;
+            };
+            let mut c = Cmd::zero(m.header.tick, m.header.n as usize);
+            c.header = Header::new(
+                Kind::Command,
+                &run_id,
+                m.header.n as usize,
+                m.header.tick,
+                m.header.t_ns,
+            );
+            if Some(m.header.tick) == nan_at {
+                c.joint_effort[0] = f64::NAN;
+            }
+            cmd_tx.send(&c).map_err(|e| e.to_string())?;
+        }
+    })
+}
+
+fn plant_alone(run_id: &str, extra: &[&str]) -> std::process::Output {
+    let sc = scenario();
+    let mut args = vec![
+        "plant",
+        "--scenario",
+        sc.to_str().unwrap(),
+        "--run-id",
+        run_id,
+        "--duration",
+        "0.3",
+        "--progress",
+    ];
+    args.extend_from_slice(extra);
+    Command::new(exe()).args(&args).output().unwrap()
+}
+
+#[test]
+fn a_peer_with_another_interface_version_is_refused() {
+    let id = unique("ver");
+    let fake = fake_gnc(&id, 99, None);
+    let out = plant_alone(&id, &[]);
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("peer speaks interface version 99, this side speaks version 1"),
+        "{err}"
+    );
+    drop(fake);
+}
+
+#[test]
+fn a_nan_command_triggers_the_fault_policy() {
+    let id = unique("nan");
+    let fake = fake_gnc(&id, 1, Some(5));
+    let out = plant_alone(&id, &[]);
+    assert!(!out.status.success(), "abort is the default");
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("command rejected: joint_effort[0] is NaN at tick 5 (policy: abort)"),
+        "{err}"
+    );
+    let _ = fake.join();
+
+    let id = unique("nanhold");
+    let fake = fake_gnc(&id, 1, Some(5));
+    let out = plant_alone(&id, &["--on-bad-command", "hold-last"]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let text = String::from_utf8_lossy(&out.stdout);
+    let summary: serde_json::Value = serde_json::from_str(
+        text.lines()
+            .find_map(|l| l.strip_prefix("summary "))
+            .unwrap(),
+    )
+    .unwrap();
+    assert_eq!(summary["rejected_commands"], 1);
+    assert_eq!(summary["completed"], true);
+    assert!(fake.join().unwrap().is_ok());
+}
+
+#[test]
+fn a_plant_without_peer_says_who_is_missing() {
+    let out = Command::new(exe())
+        .args([
+            "plant",
+            "--scenario",
+            scenario().to_str().unwrap(),
+            "--run-id",
+            &unique("alone"),
+            "--duration",
+            "0.1",
+            "--startup-timeout-ms",
+            "300",
+        ])
+        .output()
+        .unwrap();
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("no gnc joined the run"), "{err}");
+}
