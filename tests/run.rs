@@ -382,3 +382,71 @@ fn a_plant_without_peer_says_who_is_missing() {
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(err.contains("no gnc joined the run"), "{err}");
 }
+
+fn foreign_run(gnc_cmd: &str) -> std::process::Output {
+    let out = Command::new(exe())
+        .args([
+            "run",
+            scenario().to_str().unwrap(),
+            "--duration",
+            "1",
+            "--gnc-cmd",
+            gnc_cmd,
+        ])
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{gnc_cmd}: {}\n{}",
+        String::from_utf8_lossy(&out.stdout),
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let text = String::from_utf8_lossy(&out.stdout).to_string();
+    assert!(
+        text.contains(": completed") && text.contains("0 rejected commands"),
+        "{text}"
+    );
+    out
+}
+
+#[test]
+fn a_rust_controller_built_on_the_bridge_alone_drives_the_plant() {
+    let example =
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("target/debug/examples/damping_controller");
+    if !example.exists() {
+        let ok = Command::new(env!("CARGO"))
+            .args([
+                "build",
+                "-q",
+                "-p",
+                "spacehil-gnc",
+                "--example",
+                "damping_controller",
+            ])
+            .status()
+            .unwrap()
+            .success();
+        assert!(ok, "building the example");
+    }
+    foreign_run(example.to_str().unwrap());
+}
+
+#[test]
+fn a_python_controller_with_ctypes_drives_the_plant() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let python = root.join(".venv/bin/python");
+    let has_iceoryx2 = Command::new(&python)
+        .args(["-c", "import iceoryx2"])
+        .status()
+        .is_ok_and(|s| s.success());
+    if !has_iceoryx2 {
+        assert!(
+            std::env::var("CI").is_err(),
+            "CI installs iceoryx2 in .venv (scripts/requirements.txt)"
+        );
+        eprintln!("skipped: no .venv with iceoryx2 (run scripts/test.sh once)");
+        return;
+    }
+    let script = root.join("gnc/examples/python_damping_controller.py");
+    foreign_run(&format!("{} {}", python.display(), script.display()));
+}

@@ -1,0 +1,155 @@
+#!/usr/bin/env python3
+"""A foreign flight software in Python: PyPI `iceoryx2` and ctypes structs that mirror
+bridge/include/spacehil.h. It answers the plant's Hello, then commands joint damping
+(tau = -c q_dot) for every measurement until the plant ends the run.
+
+Run it through the launcher:  spacehil run SCENARIO --gnc-cmd "python3 python_damping_controller.py"
+(the run id comes in SPACEHIL_RUN_ID)."""
+
+import ctypes
+import os
+import sys
+import time
+
+import iceoryx2 as iox
+
+MAX_JOINTS, NAME_LEN = 16, 32
+MAGIC, VERSION = 0x4C494853, 1
+LAYOUT_HASH = None  # read from spacehil.h below
+KIND_READY, KIND_COMMAND, ROLE_GNC = 2, 5, 2
+
+
+def read_layout_hash():
+    here = os.path.dirname(os.path.abspath(__file__))
+    header = os.path.join(here, "..", "..", "bridge", "include", "spacehil.h")
+    for line in open(header):
+        if line.startswith("#define SPACEHIL_LAYOUT_HASH"):
+            return int(line.split()[2].rstrip("ULL").rstrip("U"), 16)
+    raise RuntimeError("SPACEHIL_LAYOUT_HASH not found in spacehil.h")
+
+
+def named(name, fields):
+    cls = type(name, (ctypes.Structure,), {"_fields_": fields})
+    cls.type_name = staticmethod(lambda: "spacehil_" + name)
+    return cls
+
+
+Header = named("Header", [("magic", ctypes.c_uint32), ("interface_version", ctypes.c_uint32),
+                          ("kind", ctypes.c_uint32), ("n", ctypes.c_uint32),
+                          ("run_id", ctypes.c_uint8 * NAME_LEN), ("tick", ctypes.c_uint64),
+                          ("t_ns", ctypes.c_int64)])
+Hello = named("Hello", [("header", Header), ("layout_hash", ctypes.c_uint64), ("dt_ns", ctypes.c_uint64),
+                        ("control_period_ns", ctypes.c_uint64), ("ticks", ctypes.c_uint64),
+                        ("seed", ctypes.c_uint64), ("pid", ctypes.c_uint32), ("realtime", ctypes.c_uint32),
+                        ("command_latency_ticks", ctypes.c_uint32), ("flags", ctypes.c_uint32),
+                        ("joint_names", (ctypes.c_uint8 * NAME_LEN) * MAX_JOINTS)])
+Ready = named("Ready", [("header", Header), ("layout_hash", ctypes.c_uint64), ("role", ctypes.c_uint32),
+                        ("pid", ctypes.c_uint32)])
+Command = named("Command", [("header", Header), ("joint_effort", ctypes.c_double * MAX_JOINTS),
+                            ("base_force_b", ctypes.c_double * 3), ("base_torque_b", ctypes.c_double * 3)])
+J = ctypes.c_double * MAX_JOINTS
+V3, V4 = ctypes.c_double * 3, ctypes.c_double * 4
+T = ctypes.c_int64
+Measurement = named("Measurement", [("header", Header), ("joint_position", J), ("joint_position_t_ns", T),
+                                    ("joint_rate", J), ("joint_rate_t_ns", T), ("base_q_b_to_o", V4),
+                                    ("base_q_t_ns", T), ("base_rate_b", V3), ("base_rate_t_ns", T),
+                                    ("base_position_o", V3), ("base_position_t_ns", T),
+                                    ("base_velocity_o", V3), ("base_velocity_t_ns", T),
+                                    ("target_position_b", V3), ("target_position_t_ns", T),
+                                    ("target_q_t_to_b", V4), ("target_q_t_ns", T)])
+End = named("End", [("header", Header), ("reason", ctypes.c_uint32), ("_pad", ctypes.c_uint32),
+                    ("text", ctypes.c_uint8 * 128)])
+
+MAX_PORTS = 8
+
+
+class Run:
+    """The services of one run, configured as the Rust side configures them."""
+
+    def __init__(self, run_id):
+        self.run_id = run_id
+        self.node = iox.NodeBuilder.new().create(iox.ServiceType.Ipc)
+
+    def _ps(self, topic, t, buffer, history):
+        name = iox.ServiceName.new(f"spacehil/{self.run_id}/{topic}")
+        return (self.node.service_builder(name).publish_subscribe(t).max_publishers(2)
+                .max_subscribers(MAX_PORTS).max_nodes(MAX_PORTS + 2).subscriber_max_buffer_size(buffer)
+                .history_size(history).enable_safe_overflow(True).open_or_create())
+
+    def _ev(self, topic):
+        name = iox.ServiceName.new(f"spacehil/{self.run_id}/{topic}/wake")
+        return (self.node.service_builder(name).event().max_notifiers(MAX_PORTS).max_listeners(MAX_PORTS)
+                .max_nodes(MAX_PORTS + 2).open_or_create())
+
+    def receiver(self, topic, t, buffer, history):
+        return self._ps(topic, t, buffer, history).subscriber_builder().create()
+
+    def sender(self, topic, t, buffer, history):
+        return (self._ps(topic, t, buffer, history).publisher_builder().create(),
+                self._ev(topic).notifier_builder().create())
+
+
+def send(tx, value):
+    pub, notifier = tx
+    sample = pub.loan_uninit()
+    sample = sample.write_payload(value)
+    sample.send()
+    notifier.notify()
+
+
+def receive(sub):
+    sample = sub.receive()
+    return None if sample is None else sample.payload().contents
+
+
+def main():
+    run_id = os.environ.get("SPACEHIL_RUN_ID") or (sys.argv[1] if len(sys.argv) > 1 else None)
+    if not run_id:
+        sys.exit("error: python gnc: no run id (set SPACEHIL_RUN_ID)")
+    iox.set_log_level(iox.LogLevel.Error)
+    layout_hash = read_layout_hash()
+    run = Run(run_id)
+    hello_rx = run.receiver("hello", Hello, 1, 1)
+    ready_tx = run.sender("ready", Ready, 16, 0)
+    meas_rx = run.receiver("measurement", Measurement, 16, 0)
+    end_rx = run.receiver("end", End, 1, 1)
+    cmd_tx = run.sender("command", Command, 16, 0)
+
+    deadline = time.monotonic() + 10.0
+    hello = None
+    while hello is None:
+        hello = receive(hello_rx)
+        if hello is None:
+            if time.monotonic() > deadline:
+                sys.exit("error: python gnc: no plant joined the run within 10 s")
+            time.sleep(0.001)
+    if hello.header.interface_version != VERSION or hello.layout_hash != layout_hash:
+        sys.exit(f"error: python gnc: plant speaks interface {hello.header.interface_version}, "
+                 f"layout 0x{hello.layout_hash:016x}; this controller {VERSION}, 0x{layout_hash:016x}")
+    n = hello.header.n
+    header = Header(MAGIC, VERSION, KIND_READY, n, (ctypes.c_uint8 * NAME_LEN)(*run_id.encode()), 0, 0)
+    send(ready_tx, Ready(header, layout_hash, ROLE_GNC, os.getpid()))
+    damping = 0.5  # N m s/rad: small enough for the lightest wrist joint at 100 Hz
+    last = time.monotonic()
+    ticks = 0
+    while True:
+        if receive(end_rx) is not None:
+            print(f"python gnc: {ticks} commands sent", file=sys.stderr)
+            return
+        m = receive(meas_rx)
+        if m is None:
+            if time.monotonic() - last > 5.0:
+                sys.exit("error: python gnc: the plant went silent for 5 s")
+            time.sleep(0.00005)
+            continue
+        last = time.monotonic()
+        cmd = Command()
+        cmd.header = Header(MAGIC, VERSION, KIND_COMMAND, m.header.n, m.header.run_id, m.header.tick, m.header.t_ns)
+        for i in range(n):
+            cmd.joint_effort[i] = -damping * m.joint_rate[i]
+        send(cmd_tx, cmd)
+        ticks += 1
+
+
+if __name__ == "__main__":
+    main()
