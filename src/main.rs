@@ -109,6 +109,21 @@ enum BenchCommand {
         #[arg(long, default_value_t = 15)]
         repeats: usize,
     },
+    /// Round trip per tick of the bare transport (Measurement out, Command back) to a
+    /// `spacehil gnc` process over iceoryx2, next to the in-process transport.
+    Bridge {
+        /// Scenario TOML file (sets the robot for the PD-hold peer).
+        scenario: PathBuf,
+        /// Round trips to time.
+        #[arg(long, default_value_t = 20_000)]
+        ticks: u64,
+        /// Print JSON.
+        #[arg(long)]
+        json: bool,
+        /// Busy-wait budget before blocking [us].
+        #[arg(long, default_value_t = 50)]
+        spin_us: u64,
+    },
     /// Nanoseconds per plant step (RK4, servicer + target + orbit) of a scenario.
     Plant {
         /// Scenario TOML file.
@@ -162,6 +177,15 @@ fn main() -> ExitCode {
                     repeats,
                 },
         } => commands::bench::plant(&scenario, json, repeats),
+        Command::Bench {
+            what:
+                BenchCommand::Bridge {
+                    scenario,
+                    ticks,
+                    json,
+                    spin_us,
+                },
+        } => commands::bench::bridge(&scenario, ticks, json, spin_us),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -116,6 +116,7 @@ fn parallel_runs_with_different_ids_do_not_interfere() {
 }
 
 /// Starts a long run; returns the launcher, its stderr lines, and the (plant, gnc) pids.
+#[allow(clippy::zombie_processes)] // the callers wait for (or kill) the launcher
 fn start_long_run(tag: &str, extra: &[&str]) -> (Child, mpsc::Receiver<String>, u32, u32) {
     let sc = scenario();
     let id = unique(tag);
@@ -449,4 +450,37 @@ fn a_python_controller_with_ctypes_drives_the_plant() {
     }
     let script = root.join("gnc/examples/python_damping_controller.py");
     foreign_run(&format!("{} {}", python.display(), script.display()));
+}
+
+#[test]
+fn realtime_runs_are_paced_and_latency_shifts_commands() {
+    let sc = scenario();
+    let sc = sc.to_str().unwrap();
+    let t0 = Instant::now();
+    let rt = run(&["run", sc, "--duration", "0.5", "--realtime"]);
+    assert!(
+        rt.status.success(),
+        "{}",
+        String::from_utf8_lossy(&rt.stderr)
+    );
+    assert!(
+        t0.elapsed() >= Duration::from_millis(500),
+        "paced to the wall clock"
+    );
+    let text = String::from_utf8_lossy(&rt.stdout);
+    assert!(text.contains("deadline misses"), "{text}");
+    let base = digest(&run(&["run", sc, "--duration", "1", "--in-process"]));
+    let late = run(&["run", sc, "--duration", "1", "--latency-ticks", "3"]);
+    assert!(late.status.success());
+    let late_in = run(&[
+        "run",
+        sc,
+        "--duration",
+        "1",
+        "--latency-ticks",
+        "3",
+        "--in-process",
+    ]);
+    assert_ne!(digest(&late), base, "delayed commands change the run");
+    assert_eq!(digest(&late), digest(&late_in), "and deterministically so");
 }

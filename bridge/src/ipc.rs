@@ -29,7 +29,7 @@ pub struct WaitPolicy {
 impl Default for WaitPolicy {
     fn default() -> Self {
         Self {
-            spin: Duration::from_micros(50),
+            spin: Duration::from_micros(300),
             stall_timeout: Duration::from_secs(1),
         }
     }
@@ -54,6 +54,11 @@ pub fn pid_alive(pid: u32) -> bool {
         Err(_) => false,
     }
 }
+
+type Services<M> = (
+    iceoryx2::service::port_factory::publish_subscribe::PortFactory<ipc::Service, M, ()>,
+    iceoryx2::service::port_factory::event::PortFactory<ipc::Service>,
+);
 
 /// The process's iceoryx2 node; removes what crashed runs left behind.
 pub struct Participant {
@@ -98,13 +103,7 @@ impl Participant {
         topic: &str,
         buffer: usize,
         history: usize,
-    ) -> Result<
-        (
-            iceoryx2::service::port_factory::publish_subscribe::PortFactory<ipc::Service, M, ()>,
-            iceoryx2::service::port_factory::event::PortFactory<ipc::Service>,
-        ),
-        BridgeError,
-    > {
+    ) -> Result<Services<M>, BridgeError> {
         let name = service_name(&self.run_id, topic);
         let sn = ServiceName::new(&name).map_err(|e| ipc_err("service name", e))?;
         let ps = self

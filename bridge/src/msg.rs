@@ -303,9 +303,12 @@ pub struct End {
     pub text: [u8; 128],
 }
 
+/// `(type, size, [(field, offset)])` of one message.
+pub type Layout = (&'static str, usize, Vec<(&'static str, usize)>);
+
 /// `(type, size, [(field, offset)])` of every message, in a fixed order: what the layout
 /// hash covers and what the C header must reproduce.
-pub fn layouts() -> Vec<(&'static str, usize, Vec<(&'static str, usize)>)> {
+pub fn layouts() -> Vec<Layout> {
     use std::mem::{offset_of, size_of};
     macro_rules! layout {
         ($t:ident, $($f:ident),*) => {

@@ -304,6 +304,8 @@ impl IpcGncPort {
             // Realtime runs pace ticks to the wall clock; allow a period on top of the bound.
             let wait = self.policy.stall_timeout + Duration::from_nanos(hello.control_period_ns);
             let deadline = Instant::now() + wait;
+            // On the stack: boxing the larger variant would allocate every cycle.
+            #[allow(clippy::large_enum_variant)]
             enum Got {
                 M(Measurement),
                 E(End),

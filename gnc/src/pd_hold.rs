@@ -55,9 +55,9 @@ impl Controller for PdHold {
         let n = m.header.n as usize;
         let hold = *self.hold.get_or_insert(m.joint_position);
         let (kp, kd) = (self.omega * self.omega, 2.0 * self.zeta * self.omega);
-        for i in 0..n {
+        for (i, effort) in cmd.joint_effort[..n].iter_mut().enumerate() {
             let e = m.joint_position[i] - hold[i];
-            cmd.joint_effort[i] = -self.inertia[i] * (kp * e + kd * m.joint_rate[i]);
+            *effort = -self.inertia[i] * (kp * e + kd * m.joint_rate[i]);
         }
         cmd.base_force_b = [0.0; 3];
         cmd.base_torque_b = [0.0; 3];

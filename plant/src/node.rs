@@ -82,14 +82,14 @@ pub fn run_node(
     port: &mut dyn PlantPort,
     opts: &NodeOptions,
     progress: &mut dyn FnMut(u64, u64),
-) -> Result<RunSummary, (BridgeError, RunSummary)> {
+) -> Result<RunSummary, Box<(BridgeError, RunSummary)>> {
     let n = plant.model().n_joints();
     let run = &scenario.spec.run;
     if opts.command_latency_ticks as usize >= LATENCY_RING {
         let e = BridgeError::BadCommand(format!(
             "command latency must be below {LATENCY_RING} ticks"
         ));
-        return Err((e, RunSummary::default()));
+        return Err(Box::new((e, RunSummary::default())));
     }
     plant.set_run_id(&opts.run_id);
     let mut hello = Hello {
@@ -115,7 +115,7 @@ pub fn run_node(
     };
     if let Err(e) = port.handshake(&hello, opts.require_recorder, opts.startup_timeout) {
         summary.end = e.to_string();
-        return Err((e, summary));
+        return Err(Box::new((e, summary)));
     }
     let period = Duration::from_nanos(run.control_period_ns);
     let start = Instant::now();
@@ -145,7 +145,7 @@ pub fn run_node(
         if let Err(e) = published {
             finish(&mut summary, plant, start);
             summary.end = e.to_string();
-            return Err((e, summary));
+            return Err(Box::new((e, summary)));
         }
         // The command for tick k.
         let deadline = if opts.realtime {
@@ -168,7 +168,7 @@ pub fn run_node(
                         &text,
                     ));
                     summary.end = e.to_string();
-                    return Err((e, summary));
+                    return Err(Box::new((e, summary)));
                 }
                 Ok(None) => break None,
                 Ok(Some(c)) if opts.realtime && c.header.tick < k => continue, // late: already a miss
@@ -206,10 +206,8 @@ pub fn run_node(
                             port.end(&end_msg(&opts.run_id, n, k, t_ns, EndReason::Fault, &text));
                         finish(&mut summary, plant, start);
                         summary.end = text.clone();
-                        return Err((
-                            BridgeError::BadCommand(format!("{why} (policy: abort)")),
-                            summary,
-                        ));
+                        let e = BridgeError::BadCommand(format!("{why} (policy: abort)"));
+                        return Err(Box::new((e, summary)));
                     }
                     BadCommandPolicy::HoldLast => last_good,
                     BadCommandPolicy::ZeroTorque => zero,
@@ -239,7 +237,7 @@ pub fn run_node(
                     ));
                     finish(&mut summary, plant, start);
                     summary.end = e.to_string();
-                    return Err((e, summary));
+                    return Err(Box::new((e, summary)));
                 }
                 last_good
             }
@@ -261,7 +259,7 @@ pub fn run_node(
                 ));
                 finish(&mut summary, plant, start);
                 summary.end = e.to_string();
-                return Err((e, summary));
+                return Err(Box::new((e, summary)));
             }
         };
         if !extra.is_empty() {
@@ -298,6 +296,6 @@ pub fn run_node(
         EndReason::Completed,
         "completed",
     );
-    port.end(&end).map_err(|e| (e, summary.clone()))?;
+    port.end(&end).map_err(|e| Box::new((e, summary.clone())))?;
     Ok(summary)
 }

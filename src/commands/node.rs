@@ -35,8 +35,10 @@ pub struct RunOptions {
     /// How long to wait for the other participants to join at start [ms].
     #[arg(long, default_value_t = 10_000)]
     pub startup_timeout_ms: u64,
-    /// Busy-wait this long before blocking when waiting for a peer [us].
-    #[arg(long, default_value_t = 50)]
+    /// Busy-wait this long before blocking when waiting for a peer [us]. Longer than a
+    /// control period's plant work keeps both sides awake in lockstep (no wake-up cost);
+    /// 0 saves CPU when many runs share the cores.
+    #[arg(long, default_value_t = 300)]
     pub spin_us: u64,
 }
 
@@ -115,14 +117,17 @@ pub fn plant(scenario: &Path, run_id: &str, opts: &RunOptions, progress: bool) -
     let node_opts = opts.node_options(&s, run_id);
     let step = (node_opts.ticks / 100).max(1);
     let mut report = |k: u64, n: u64| {
-        if progress && (k % step == 0 || k == n) {
+        if progress && (k.is_multiple_of(step) || k == n) {
             println!("progress {k} {n}");
         }
     };
     let result = run_node(&mut plant, &s, &mut port, &node_opts, &mut report);
     let (summary, err) = match result {
         Ok(s) => (s, None),
-        Err((e, s)) => (s, Some(e)),
+        Err(b) => {
+            let (e, s) = *b;
+            (s, Some(e))
+        }
     };
     if progress {
         println!("summary {}", summary_json(&summary));

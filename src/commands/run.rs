@@ -50,7 +50,7 @@ impl Progress {
     }
 
     fn update(&mut self, k: u64, n: u64) {
-        let pct = if n == 0 { 100 } else { k * 100 / n };
+        let pct = (k * 100).checked_div(n).unwrap_or(100);
         let due = if self.tty {
             self.last_draw.elapsed() > Duration::from_millis(100) || k == n
         } else {
@@ -185,7 +185,8 @@ pub fn run(
                 print_summary(&run_id, &summary_json(&summary));
                 Ok(())
             }
-            Err((e, summary)) => {
+            Err(b) => {
+                let (e, summary) = *b;
                 print_summary(&run_id, &summary_json(&summary));
                 Err(anyhow!("{e}"))
             }
