@@ -117,7 +117,7 @@ fn parallel_runs_with_different_ids_do_not_interfere() {
 
 /// Starts a long run; returns the launcher, its stderr lines, and the (plant, gnc) pids.
 #[allow(clippy::zombie_processes)] // the callers wait for (or kill) the launcher
-fn start_long_run(tag: &str, extra: &[&str]) -> (Child, mpsc::Receiver<String>, u32, u32) {
+fn start_long_run(tag: &str, extra: &[&str]) -> (Child, mpsc::Receiver<String>, u32, u32, String) {
     let sc = scenario();
     let id = unique(tag);
     let mut args = vec![
@@ -151,7 +151,7 @@ fn start_long_run(tag: &str, extra: &[&str]) -> (Child, mpsc::Receiver<String>, 
             let mut it = rest.split(", gnc pid ");
             let plant = it.next().unwrap().parse().unwrap();
             let gnc = it.next().unwrap().parse().unwrap();
-            return (child, rx, plant, gnc);
+            return (child, rx, plant, gnc, id);
         }
     }
 }
@@ -196,7 +196,7 @@ fn pseudo_random_ms(seed: u32) -> u64 {
 
 #[test]
 fn killing_the_gnc_stops_the_run_and_names_it() {
-    let (child, rx, _plant, gnc) = start_long_run("kg", &[]);
+    let (child, rx, _plant, gnc, _) = start_long_run("kg", &[]);
     std::thread::sleep(Duration::from_millis(pseudo_random_ms(gnc)));
     kill9(gnc);
     let (status, err, took) = wait_bounded(child, &rx, Duration::from_secs(5));
@@ -210,18 +210,32 @@ fn killing_the_gnc_stops_the_run_and_names_it() {
 
 #[test]
 fn killing_the_plant_stops_the_run_and_names_it() {
-    let (child, rx, plant, _gnc) = start_long_run("kp", &[]);
+    let (child, rx, plant, _gnc, id) = start_long_run("kp", &[]);
     std::thread::sleep(Duration::from_millis(pseudo_random_ms(plant)));
     kill9(plant);
     let (status, err, took) = wait_bounded(child, &rx, Duration::from_secs(5));
     assert!(!status.success());
     assert!(err.contains(&format!("plant (pid {plant})")), "{err}");
     eprintln!("plant killed: run stopped after {took:?}");
+    // The killed plant's shared memory is reclaimed: the same run id works again.
+    let again = run(&[
+        "run",
+        scenario().to_str().unwrap(),
+        "--duration",
+        "0.5",
+        "--run-id",
+        &id,
+    ]);
+    assert!(
+        again.status.success(),
+        "{}",
+        String::from_utf8_lossy(&again.stderr)
+    );
 }
 
 #[test]
 fn killing_a_peer_of_a_realtime_run_stops_it() {
-    let (child, rx, _plant, gnc) = start_long_run("rt", &["--realtime"]);
+    let (child, rx, _plant, gnc, _) = start_long_run("rt", &["--realtime"]);
     std::thread::sleep(Duration::from_millis(500));
     kill9(gnc);
     let (status, err, _) = wait_bounded(child, &rx, Duration::from_secs(5));
@@ -483,4 +497,114 @@ fn realtime_runs_are_paced_and_latency_shifts_commands() {
     ]);
     assert_ne!(digest(&late), base, "delayed commands change the run");
     assert_eq!(digest(&late), digest(&late_in), "and deterministically so");
+}
+
+/// A recorder stand-in: joins the handshake, then drains the lossless `rec/truth` topic,
+/// sleeping `delay` per sample, and stops draining (but stays alive) after `stop_after`.
+fn fake_recorder(
+    run_id: &str,
+    delay: Duration,
+    stop_after: Option<usize>,
+) -> std::thread::JoinHandle<usize> {
+    use spacehil_bridge::msg::Truth;
+    let run_id = run_id.to_string();
+    std::thread::spawn(move || {
+        let p = Participant::new("recorder", &run_id).unwrap();
+        let hello_rx = p.receiver::<Hello>("hello", 1, 1).unwrap();
+        let truth_rx = p
+            .lossless_receiver::<Truth>("rec/truth", spacehil_bridge::ports::RECORDER_BUFFER)
+            .unwrap();
+        let end_rx = p
+            .lossless_receiver::<End>("rec/end", spacehil_bridge::ports::RECORDER_BUFFER)
+            .unwrap();
+        let policy = WaitPolicy::default();
+        let hello = wait_until(
+            &hello_rx,
+            &policy,
+            Instant::now() + Duration::from_secs(10),
+            None,
+            || hello_rx.try_recv(),
+        )
+        .unwrap()
+        .unwrap();
+        let ready_tx = p.sender::<Ready>("ready", 16, 0).unwrap();
+        let header = Header::new(Kind::Ready, &run_id, hello.header.n as usize, 0, 0);
+        ready_tx
+            .send(&Ready {
+                header,
+                layout_hash: layout_hash(),
+                role: Role::Recorder as u32,
+                pid: std::process::id(),
+            })
+            .unwrap();
+        let mut count = 0;
+        let start = Instant::now();
+        while start.elapsed() < Duration::from_secs(30) {
+            if stop_after.is_some_and(|n| count >= n) {
+                std::thread::sleep(Duration::from_secs(3));
+                return count;
+            }
+            if let Some(_t) = truth_rx.try_recv().unwrap() {
+                count += 1;
+                std::thread::sleep(delay);
+                continue;
+            }
+            if end_rx.try_recv().unwrap().is_some() {
+                while truth_rx.try_recv().unwrap().is_some() {
+                    count += 1;
+                }
+                return count;
+            }
+            std::thread::sleep(Duration::from_micros(100));
+        }
+        count
+    })
+}
+
+#[test]
+fn a_slow_recorder_slows_the_run_and_loses_nothing() {
+    let id = unique("slowrec");
+    let gnc = fake_gnc(&id, 1, None);
+    let rec = fake_recorder(&id, Duration::from_millis(1), None);
+    let t0 = Instant::now();
+    let out = plant_alone(&id, &["--require-recorder"]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let got = rec.join().unwrap();
+    assert_eq!(got, 31, "every Truth of the 30 ticks, plus the final one");
+    assert!(
+        t0.elapsed() >= Duration::from_millis(31),
+        "the recorder's pace set the run's"
+    );
+    assert!(gnc.join().unwrap().is_ok());
+}
+
+#[test]
+fn a_recorder_that_stops_draining_stops_the_run() {
+    let id = unique("stuckrec");
+    let _gnc = fake_gnc(&id, 1, None);
+    let _rec = fake_recorder(&id, Duration::ZERO, Some(0));
+    let sc = scenario();
+    let out = Command::new(exe())
+        .args([
+            "plant",
+            "--scenario",
+            sc.to_str().unwrap(),
+            "--run-id",
+            &id,
+            "--duration",
+            "5",
+        ])
+        .args(["--require-recorder", "--recorder-timeout-ms", "300"])
+        .output()
+        .unwrap();
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("recorder stopped draining") && err.contains("300 ms"),
+        "{err}"
+    );
 }

@@ -33,6 +33,8 @@ pub enum BridgeError {
     NoPeer { role: &'static str, waited_ms: u64 },
     /// Interface version or layout mismatch at the handshake.
     Mismatch(String),
+    /// A lossless receiver (the recorder) did not drain its buffer in time.
+    NotDraining { topic: String, waited_ms: u64 },
     /// A command was rejected and the policy is to abort.
     BadCommand(String),
 }
@@ -50,6 +52,10 @@ impl fmt::Display for BridgeError {
                 "no {role} joined the run within {waited_ms} ms (is it running with the same --run-id?)"
             ),
             BridgeError::Mismatch(m) => write!(f, "interface mismatch: {m}"),
+            BridgeError::NotDraining { topic, waited_ms } => write!(
+                f,
+                "recorder stopped draining \"{topic}\": its buffer stayed full for {waited_ms} ms"
+            ),
             BridgeError::BadCommand(m) => write!(f, "command rejected: {m}"),
         }
     }

@@ -6,10 +6,13 @@
 
 use std::time::{Duration, Instant};
 
+use iceoryx2::port::backpressure_strategy::BackpressureStrategy;
 use iceoryx2::port::listener::Listener;
 use iceoryx2::port::notifier::Notifier;
 use iceoryx2::port::publisher::Publisher;
 use iceoryx2::port::subscriber::Subscriber;
+use iceoryx2::port::update_connections::UpdateConnections;
+use iceoryx2::port::{BackpressureAction, BackpressureInfo};
 use iceoryx2::prelude::*;
 
 use crate::error::{BridgeError, Peer};
@@ -104,6 +107,16 @@ impl Participant {
         buffer: usize,
         history: usize,
     ) -> Result<Services<M>, BridgeError> {
+        self.services_with(topic, buffer, history, true)
+    }
+
+    fn services_with<M: ZeroCopySend + Copy + std::fmt::Debug + 'static>(
+        &self,
+        topic: &str,
+        buffer: usize,
+        history: usize,
+        safe_overflow: bool,
+    ) -> Result<Services<M>, BridgeError> {
         let name = service_name(&self.run_id, topic);
         let sn = ServiceName::new(&name).map_err(|e| ipc_err("service name", e))?;
         let ps = self
@@ -115,7 +128,7 @@ impl Participant {
             .max_nodes(MAX_PORTS + 2)
             .subscriber_max_buffer_size(buffer)
             .history_size(history)
-            .enable_safe_overflow(true)
+            .enable_safe_overflow(safe_overflow)
             .open_or_create()
             .map_err(|e| ipc_err(&format!("service {name}"), e))?;
         let en =
@@ -149,6 +162,61 @@ impl Participant {
                 .notifier_builder()
                 .create()
                 .map_err(|e| ipc_err(&format!("notifier on {topic}"), e))?,
+            lossless: None,
+        })
+    }
+
+    /// A lossless sender on `topic`: a full receiver buffer blocks the sender (the run
+    /// slows down) for at most `timeout`, after which `send` fails with
+    /// [`BridgeError::NotDraining`]. Receivers must be connected (see [`Tx::connect`]).
+    pub fn lossless_sender<M: ZeroCopySend + Copy + std::fmt::Debug + 'static>(
+        &self,
+        topic: &str,
+        buffer: usize,
+        timeout: Duration,
+    ) -> Result<Tx<M>, BridgeError> {
+        let (ps, ev) = self.services_with::<M>(topic, buffer, 0, false)?;
+        let publisher = ps
+            .publisher_builder()
+            .backpressure_strategy(BackpressureStrategy::RetryUntilDelivered)
+            .set_backpressure_handler(move |info: &BackpressureInfo| {
+                if info.elapsed_time > timeout {
+                    BackpressureAction::DiscardDataAndFail
+                } else {
+                    if info.retries > 64 {
+                        std::thread::sleep(Duration::from_micros(50));
+                    }
+                    BackpressureAction::Retry
+                }
+            })
+            .create()
+            .map_err(|e| ipc_err(&format!("publisher on {topic}"), e))?;
+        Ok(Tx {
+            publisher,
+            notifier: ev
+                .notifier_builder()
+                .create()
+                .map_err(|e| ipc_err(&format!("notifier on {topic}"), e))?,
+            lossless: Some((topic.to_string(), timeout)),
+        })
+    }
+
+    /// A receiver for a [`Participant::lossless_sender`] on `topic`.
+    pub fn lossless_receiver<M: ZeroCopySend + Copy + std::fmt::Debug + 'static>(
+        &self,
+        topic: &str,
+        buffer: usize,
+    ) -> Result<Rx<M>, BridgeError> {
+        let (ps, ev) = self.services_with::<M>(topic, buffer, 0, false)?;
+        Ok(Rx {
+            subscriber: ps
+                .subscriber_builder()
+                .create()
+                .map_err(|e| ipc_err(&format!("subscriber on {topic}"), e))?,
+            listener: ev
+                .listener_builder()
+                .create()
+                .map_err(|e| ipc_err(&format!("listener on {topic}"), e))?,
         })
     }
 
@@ -177,15 +245,30 @@ impl Participant {
 pub struct Tx<M: ZeroCopySend + Copy + std::fmt::Debug + 'static> {
     publisher: Publisher<ipc::Service, M, ()>,
     notifier: Notifier<ipc::Service>,
+    /// For lossless senders: topic and backpressure time limit.
+    lossless: Option<(String, Duration)>,
 }
 
 impl<M: ZeroCopySend + Copy + std::fmt::Debug + 'static> Tx<M> {
     pub fn send(&self, m: &M) -> Result<(), BridgeError> {
         self.publisher
             .send_copy(*m)
-            .map_err(|e| ipc_err("send", e))?;
+            .map_err(|e| match &self.lossless {
+                Some((topic, timeout)) => BridgeError::NotDraining {
+                    topic: topic.clone(),
+                    waited_ms: timeout.as_millis() as u64,
+                },
+                None => ipc_err("send", e),
+            })?;
         self.notifier.notify().map_err(|e| ipc_err("notify", e))?;
         Ok(())
+    }
+
+    /// Connects to the receivers that exist now (lossless delivery reaches only these).
+    pub fn connect(&self) -> Result<(), BridgeError> {
+        self.publisher
+            .update_connections()
+            .map_err(|e| ipc_err("update connections", e))
     }
 }
 

@@ -41,6 +41,38 @@ pub trait PlantPort {
 const CMD_BUFFER: usize = 16;
 const TICK_BUFFER: usize = 16;
 
+/// Lossless copies of every tick's messages for the recorder, under `rec/<topic>`.
+pub struct RecorderPorts {
+    pub measurement: Tx<Measurement>,
+    pub truth: Tx<Truth>,
+    pub command: Tx<Command>,
+    pub event: Tx<Event>,
+    pub end: Tx<End>,
+}
+
+/// Subscriber buffer of the recorder's topics.
+pub const RECORDER_BUFFER: usize = 64;
+
+impl RecorderPorts {
+    fn new(part: &Participant, timeout: Duration) -> Result<Self, BridgeError> {
+        Ok(Self {
+            measurement: part.lossless_sender("rec/measurement", RECORDER_BUFFER, timeout)?,
+            truth: part.lossless_sender("rec/truth", RECORDER_BUFFER, timeout)?,
+            command: part.lossless_sender("rec/command", RECORDER_BUFFER, timeout)?,
+            event: part.lossless_sender("rec/event", RECORDER_BUFFER, timeout)?,
+            end: part.lossless_sender("rec/end", RECORDER_BUFFER, timeout)?,
+        })
+    }
+
+    fn connect(&self) -> Result<(), BridgeError> {
+        self.measurement.connect()?;
+        self.truth.connect()?;
+        self.command.connect()?;
+        self.event.connect()?;
+        self.end.connect()
+    }
+}
+
 /// The plant's ports on iceoryx2.
 pub struct IpcPlantPort {
     part: Participant,
@@ -53,12 +85,28 @@ pub struct IpcPlantPort {
     end: Tx<End>,
     command: Rx<Command>,
     gnc: Option<Peer>,
+    recorder: Option<RecorderPorts>,
+    recorder_peer: Option<Peer>,
+    recorder_checked: Instant,
 }
 
 impl IpcPlantPort {
-    pub fn new(run_id: &str, policy: WaitPolicy) -> Result<Self, BridgeError> {
+    /// The plant's ports; with `recorder_timeout`, also lossless ports for a recorder
+    /// (which then must join the handshake) with that backpressure time limit.
+    pub fn new(
+        run_id: &str,
+        policy: WaitPolicy,
+        recorder_timeout: Option<Duration>,
+    ) -> Result<Self, BridgeError> {
         let part = Participant::new("plant", run_id)?;
+        let recorder = match recorder_timeout {
+            Some(t) => Some(RecorderPorts::new(&part, t)?),
+            None => None,
+        };
         Ok(Self {
+            recorder,
+            recorder_peer: None,
+            recorder_checked: Instant::now(),
             hello: part.sender("hello", 1, 1)?,
             ready: part.receiver("ready", CMD_BUFFER, 0)?,
             measurement: part.sender("measurement", TICK_BUFFER, 0)?,
@@ -105,7 +153,14 @@ impl PlantPort for IpcPlantPort {
                             last_tick: 0,
                         })
                     }
-                    Some(Role::Recorder) => recorder = true,
+                    Some(Role::Recorder) => {
+                        recorder = true;
+                        self.recorder_peer = Some(Peer {
+                            role: "recorder",
+                            pid: r.pid,
+                            last_tick: 0,
+                        });
+                    }
                     _ => {}
                 }
             }
@@ -118,12 +173,31 @@ impl PlantPort for IpcPlantPort {
             }
         }
         self.gnc = gnc;
+        if require_recorder && self.recorder.is_none() {
+            return Err(BridgeError::Ipc(
+                "a recorder is required but the plant has no recorder ports".into(),
+            ));
+        }
+        if let Some(rec) = &self.recorder {
+            rec.connect()?;
+        }
         Ok(())
     }
 
     fn publish(&mut self, m: &Measurement, t: &Truth, events: &[Event]) -> Result<(), BridgeError> {
-        for e in events {
-            self.event.send(e)?;
+        self.publish_events(events)?;
+        if let Some(rec) = &self.recorder {
+            if self.recorder_checked.elapsed() > Duration::from_millis(10) {
+                self.recorder_checked = Instant::now();
+                if let Some(p) = &mut self.recorder_peer {
+                    p.last_tick = t.header.tick;
+                    if !crate::ipc::pid_alive(p.pid) {
+                        return Err(BridgeError::PeerDied(p.clone()));
+                    }
+                }
+            }
+            rec.truth.send(t)?;
+            rec.measurement.send(m)?;
         }
         self.truth.send(t)?;
         self.measurement.send(m)
@@ -132,6 +206,9 @@ impl PlantPort for IpcPlantPort {
     fn publish_events(&mut self, events: &[Event]) -> Result<(), BridgeError> {
         for e in events {
             self.event.send(e)?;
+            if let Some(rec) = &self.recorder {
+                rec.event.send(e)?;
+            }
         }
         Ok(())
     }
@@ -144,10 +221,17 @@ impl PlantPort for IpcPlantPort {
         if let (Some(c), Some(p)) = (&got, self.gnc.as_mut()) {
             p.last_tick = c.header.tick;
         }
+        if let (Some(c), Some(rec)) = (&got, &self.recorder) {
+            rec.command.send(c)?;
+        }
         Ok(got)
     }
 
     fn end(&mut self, end: &End) -> Result<(), BridgeError> {
+        if let Some(rec) = &self.recorder {
+            // The recorder closes its log on End; a dead one must not keep the End from the rest.
+            let _ = rec.end.send(end);
+        }
         self.end.send(end)
     }
 

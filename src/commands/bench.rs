@@ -165,7 +165,7 @@ pub fn bridge(scenario: &Path, ticks: u64, as_json: bool, spin_us: u64) -> Resul
         spin: Duration::from_micros(spin_us),
         stall_timeout: Duration::from_secs(2),
     };
-    let mut port = IpcPlantPort::new(&run_id, policy)?;
+    let mut port = IpcPlantPort::new(&run_id, policy, None)?;
     let mut peer = std::process::Command::new(std::env::current_exe()?)
         .args([
             "gnc",

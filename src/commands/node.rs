@@ -32,6 +32,12 @@ pub struct RunOptions {
     /// Longest silence of a peer before it counts as stalled [ms].
     #[arg(long, default_value_t = 1000)]
     pub peer_timeout_ms: u64,
+    /// Require a recorder in the handshake and send it every sample losslessly.
+    #[arg(long)]
+    pub require_recorder: bool,
+    /// Longest a full recorder buffer may block the plant before the run fails [ms].
+    #[arg(long, default_value_t = 1000)]
+    pub recorder_timeout_ms: u64,
     /// How long to wait for the other participants to join at start [ms].
     #[arg(long, default_value_t = 10_000)]
     pub startup_timeout_ms: u64,
@@ -85,7 +91,7 @@ impl RunOptions {
                 BadCommand::HoldLast => BadCommandPolicy::HoldLast,
                 BadCommand::Zero => BadCommandPolicy::ZeroTorque,
             },
-            require_recorder: false,
+            require_recorder: self.require_recorder,
             startup_timeout: Duration::from_millis(self.startup_timeout_ms),
             stall_timeout: Duration::from_millis(self.peer_timeout_ms),
         }
@@ -113,7 +119,11 @@ pub fn summary_json(s: &RunSummary) -> serde_json::Value {
 pub fn plant(scenario: &Path, run_id: &str, opts: &RunOptions, progress: bool) -> Result<()> {
     let s = opts.scenario(scenario)?;
     let mut plant = Plant::new(&s)?;
-    let mut port = IpcPlantPort::new(run_id, opts.policy()).map_err(|e| anyhow!("plant: {e}"))?;
+    let recorder = opts
+        .require_recorder
+        .then(|| Duration::from_millis(opts.recorder_timeout_ms));
+    let mut port =
+        IpcPlantPort::new(run_id, opts.policy(), recorder).map_err(|e| anyhow!("plant: {e}"))?;
     let node_opts = opts.node_options(&s, run_id);
     let step = (node_opts.ticks / 100).max(1);
     let mut report = |k: u64, n: u64| {
