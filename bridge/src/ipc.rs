@@ -163,6 +163,7 @@ impl Participant {
                 .create()
                 .map_err(|e| ipc_err(&format!("notifier on {topic}"), e))?,
             lossless: None,
+            wake: true,
         })
     }
 
@@ -198,6 +199,7 @@ impl Participant {
                 .create()
                 .map_err(|e| ipc_err(&format!("notifier on {topic}"), e))?,
             lossless: Some((topic.to_string(), timeout)),
+            wake: true,
         })
     }
 
@@ -247,6 +249,8 @@ pub struct Tx<M: ZeroCopySend + Copy + std::fmt::Debug + 'static> {
     notifier: Notifier<ipc::Service>,
     /// For lossless senders: topic and backpressure time limit.
     lossless: Option<(String, Duration)>,
+    /// Whether `send` fires the wake-up event.
+    wake: bool,
 }
 
 impl<M: ZeroCopySend + Copy + std::fmt::Debug + 'static> Tx<M> {
@@ -260,8 +264,16 @@ impl<M: ZeroCopySend + Copy + std::fmt::Debug + 'static> Tx<M> {
                 },
                 None => ipc_err("send", e),
             })?;
-        self.notifier.notify().map_err(|e| ipc_err("notify", e))?;
+        if self.wake {
+            self.notifier.notify().map_err(|e| ipc_err("notify", e))?;
+        }
         Ok(())
+    }
+
+    /// Sends without waking blocked receivers (they still find the sample when they look).
+    pub fn quiet(mut self) -> Self {
+        self.wake = false;
+        self
     }
 
     /// Connects to the receivers that exist now (lossless delivery reaches only these).

@@ -110,7 +110,8 @@ impl IpcPlantPort {
             hello: part.sender("hello", 1, 1)?,
             ready: part.receiver("ready", CMD_BUFFER, 0)?,
             measurement: part.sender("measurement", TICK_BUFFER, 0)?,
-            truth: part.sender("truth", TICK_BUFFER, 0)?,
+            // Nobody blocks on truth: observers poll, the recorder reads rec/truth.
+            truth: part.sender("truth", TICK_BUFFER, 0)?.quiet(),
             event: part.sender("event", 64, 0)?,
             end: part.sender("end", 1, 1)?,
             command: part.receiver("command", CMD_BUFFER, 0)?,
