@@ -138,3 +138,36 @@ pub fn link_inertia_inertial(model: &Model, data: &Data, link: LinkId) -> Matrix
     let b = &data.bodies[l.body];
     b.rot * l.inertia_com_body * b.rot.transpose()
 }
+
+/// Body spatial accelerations at `o` for `udot` (needs [`forward_kinematics`] and
+/// [`velocities`]); with `udot = 0` they are the velocity-product terms `J_dot u`.
+pub fn accelerations(model: &Model, data: &mut Data, udot: &crate::state::GenAcceleration) {
+    let v0 = data.bodies[0].v;
+    data.bodies[0].a = Motion::new(
+        data.rot0 * udot.base_angular(),
+        udot.base_linear() - v0.ang.cross(&v0.lin),
+    );
+    let umd = udot.joints();
+    for k in 1..model.n_bodies() {
+        let p = &data.bodies[model.bodies[k].parent];
+        let (vp, ap) = (p.v, p.a);
+        let b = &mut data.bodies[k];
+        // s qdot = v - v_parent.
+        let sq = Motion::new(b.v.ang - vp.ang, b.v.lin - vp.lin);
+        b.a = ap + b.s.scale(umd[k - 1]) + vp.cross_motion(&sq);
+    }
+}
+
+/// Classical acceleration `[alpha_I; a_I]` of the point `p_link` (in the link's URDF
+/// frame) of a link (needs [`accelerations`]): `a_p = a_o + alpha x p + omega x v_p`.
+pub fn point_acceleration(
+    model: &Model,
+    data: &Data,
+    link: LinkId,
+    p_link: &Vector3<f64>,
+) -> Motion {
+    let b = &data.bodies[model.links[link.0].body];
+    let p = point_rel(model, data, link, p_link);
+    let vp = b.v.point_velocity(&p);
+    Motion::new(b.a.ang, b.a.lin + b.a.ang.cross(&p) + b.v.ang.cross(&vp))
+}

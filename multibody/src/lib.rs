@@ -10,6 +10,7 @@
 //! |---|---|
 //! | forward kinematics | [`forward_kinematics`], [`link_pose`], [`link_com`] |
 //! | twists | [`velocities`], [`link_twist`], [`link_com_twist`] |
+//! | accelerations, `J_dot u` | [`accelerations`], [`point_acceleration`] |
 //! | Jacobian of a point | [`point_jacobian`] |
 //! | H (GIM) | [`crba`] |
 //! | C (CIM) | [`cim`] |
@@ -38,8 +39,8 @@ pub use data::Data;
 pub use error::{ModelError, ModelErrorKind, Subject};
 pub use jacobian::{link_jacobian, point_jacobian};
 pub use kinematics::{
-    forward_kinematics, link_com, link_com_twist, link_inertia_inertial, link_pose, link_twist,
-    point_twist, velocities,
+    accelerations, forward_kinematics, link_com, link_com_twist, link_inertia_inertial, link_pose,
+    link_twist, point_acceleration, point_twist, velocities,
 };
 pub use model::{Joint, JointId, JointLimits, JointType, Link, LinkId, Model};
 pub use momentum::{system_momentum, SystemMomentum};

@@ -53,6 +53,13 @@ fn algorithms_do_not_allocate() {
         mb::forward_kinematics(&m, &mut d, &q);
         mb::velocities(&m, &mut d, &u);
         mb::link_jacobian(&m, &d, ee, &mut jac);
+        mb::accelerations(&m, &mut d, &udot);
+        std::hint::black_box(mb::point_acceleration(
+            &m,
+            &d,
+            ee,
+            &nalgebra::Vector3::zeros(),
+        ));
         std::hint::black_box(mb::link_pose(&m, &d, ee));
     }
     let after = ALLOCS.load(Ordering::SeqCst);

@@ -403,3 +403,39 @@ fn energy_is_conserved_without_actuation() {
         assert!(drift < 1e-9, "seed {seed}: kinetic energy drift {drift:e}");
     }
 }
+
+#[test]
+fn point_acceleration_is_j_udot_plus_jdot_u() {
+    let mut rng = ChaCha8Rng::seed_from_u64(7);
+    for (seed, m) in models() {
+        let mut d = mb::Data::new(&m);
+        let s = random_state(&m, &mut rng);
+        let last = mb::LinkId(m.links().len() - 1);
+        let p = Vector3::new(0.05, 0.1, -0.2);
+        let mut jac = DMatrix::zeros(6, m.n_dof());
+        // J_dot u by finite differences of J(q(t)) u along q(t) = advance(q, u, t).
+        let mut ju = |h: f64| {
+            mb::forward_kinematics(&m, &mut d, &advance(&s.q, &s.u, h));
+            mb::point_jacobian(&m, &d, last, &p, &mut jac);
+            &jac * s.u.as_vector()
+        };
+        let eps = 1e-4;
+        let jdot_u =
+            (ju(-2.0 * eps) - ju(-eps) * 8.0 + ju(eps) * 8.0 - ju(2.0 * eps)) / (12.0 * eps);
+        let udot = mb::GenAcceleration::from_vector(DVector::from_fn(m.n_dof(), |_, _| {
+            rng.random_range(-2.0..2.0)
+        }));
+        mb::forward_kinematics(&m, &mut d, &s.q);
+        mb::velocities(&m, &mut d, &s.u);
+        mb::point_jacobian(&m, &d, last, &p, &mut jac);
+        mb::accelerations(&m, &mut d, &udot);
+        let a = mb::point_acceleration(&m, &d, last, &p);
+        let expect = &jac * udot.as_vector() + &jdot_u;
+        let got = DVector::from_iterator(6, a.ang.iter().chain(a.lin.iter()).copied());
+        let err = (&got - &expect).amax() / expect.amax().max(1.0);
+        assert!(
+            err < 1e-8,
+            "seed {seed}: point acceleration vs J udot + J_dot u: {err:e}"
+        );
+    }
+}
