@@ -243,12 +243,31 @@ fn killing_a_peer_of_a_realtime_run_stops_it() {
     assert!(err.contains(&format!("gnc (pid {gnc}")), "{err}");
 }
 
+/// What a misbehaving flight software does at one tick.
+#[derive(Clone, Copy)]
+enum Fault {
+    Nan(u64),
+    WrongTick(u64),
+    WrongLength(u64),
+    /// Answers this tick only after sleeping this long.
+    Late(u64, Duration),
+}
+
 /// A hand-written flight software on the bridge API: answers Hello with `version`, then
 /// sends zero commands, with NaN in joint 0 at tick `nan_at`.
 fn fake_gnc(
     run_id: &str,
     version: u32,
     nan_at: Option<u64>,
+) -> std::thread::JoinHandle<Result<(), String>> {
+    fake_gnc_with(run_id, version, nan_at.map(Fault::Nan))
+}
+
+/// Like [`fake_gnc`], misbehaving as `fault` says.
+fn fake_gnc_with(
+    run_id: &str,
+    version: u32,
+    fault: Option<Fault>,
 ) -> std::thread::JoinHandle<Result<(), String>> {
     let run_id = run_id.to_string();
     std::thread::spawn(move || {
@@ -292,8 +311,10 @@ fn fake_gnc(
                 return Ok(());
             }
             let Some(m) = meas_rx.try_recv().map_err(|e| e.to_string())? else {
-                if start.elapsed() > Duration::from_secs(30) {
-                    return Err("timeout".into());
+                if start.elapsed() > Duration::from_secs(30)
+                    || !spacehil_bridge::ipc::pid_alive(hello.pid)
+                {
+                    return Err("the plant left without an End".into());
                 }
                 std::thread::sleep(Duration::from_micros(50));
                 continue;
@@ -306,8 +327,12 @@ fn fake_gnc(
                 m.header.tick,
                 m.header.t_ns,
             );
-            if Some(m.header.tick) == nan_at {
-                c.joint_effort[0] = f64::NAN;
+            match fault {
+                Some(Fault::Nan(k)) if k == m.header.tick => c.joint_effort[0] = f64::NAN,
+                Some(Fault::WrongTick(k)) if k == m.header.tick => c.header.tick += 1,
+                Some(Fault::WrongLength(k)) if k == m.header.tick => c.header.n -= 1,
+                Some(Fault::Late(k, d)) if k == m.header.tick => std::thread::sleep(d),
+                _ => {}
             }
             cmd_tx.send(&c).map_err(|e| e.to_string())?;
         }
@@ -527,6 +552,9 @@ fn fake_recorder(
         )
         .unwrap()
         .unwrap();
+        // Lossless delivery reaches only connected receivers: connect before answering.
+        truth_rx.connect().unwrap();
+        end_rx.connect().unwrap();
         let ready_tx = p.sender::<Ready>("ready", 16, 0).unwrap();
         let header = Header::new(Kind::Ready, &run_id, hello.header.n as usize, 0, 0);
         ready_tx
@@ -541,7 +569,12 @@ fn fake_recorder(
         let start = Instant::now();
         while start.elapsed() < Duration::from_secs(30) {
             if stop_after.is_some_and(|n| count >= n) {
-                std::thread::sleep(Duration::from_secs(3));
+                // Stay alive but stop draining until the plant gives up.
+                while spacehil_bridge::ipc::pid_alive(hello.pid)
+                    && start.elapsed() < Duration::from_secs(20)
+                {
+                    std::thread::sleep(Duration::from_millis(5));
+                }
                 return count;
             }
             if let Some(_t) = truth_rx.try_recv().unwrap() {
@@ -607,4 +640,63 @@ fn a_recorder_that_stops_draining_stops_the_run() {
         err.contains("recorder stopped draining") && err.contains("300 ms"),
         "{err}"
     );
+}
+
+#[test]
+fn wrong_tick_and_wrong_length_commands_are_rejected() {
+    for (fault, want) in [
+        (Fault::WrongTick(4), "command for tick 5 at tick 4"),
+        (
+            Fault::WrongLength(2),
+            "command for 6 joints; the robot has 7",
+        ),
+    ] {
+        let id = unique("bad");
+        let _fake = fake_gnc_with(&id, 1, Some(fault));
+        let out = plant_alone(&id, &[]);
+        assert!(!out.status.success());
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(
+            err.contains(want) && err.contains("(policy: abort)"),
+            "{err}"
+        );
+    }
+    let id = unique("badzero");
+    let fake = fake_gnc_with(&id, 1, Some(Fault::WrongTick(4)));
+    let out = plant_alone(&id, &["--on-bad-command", "zero"]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let _ = fake.join();
+}
+
+#[test]
+fn a_late_command_in_realtime_is_a_counted_deadline_miss() {
+    let id = unique("late");
+    let fake = fake_gnc_with(&id, 1, Some(Fault::Late(3, Duration::from_millis(25))));
+    let out = plant_alone(&id, &["--realtime"]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let text = String::from_utf8_lossy(&out.stdout);
+    let summary: serde_json::Value = serde_json::from_str(
+        text.lines()
+            .find_map(|l| l.strip_prefix("summary "))
+            .unwrap(),
+    )
+    .unwrap();
+    assert!(
+        summary["deadline_misses"].as_u64().unwrap() >= 1,
+        "{summary}"
+    );
+    assert_eq!(
+        summary["rejected_commands"], 0,
+        "the late command is dropped, not rejected"
+    );
+    assert_eq!(summary["completed"], true);
+    let _ = fake.join();
 }

@@ -300,6 +300,14 @@ impl<M: ZeroCopySend + Copy + std::fmt::Debug + 'static> Rx<M> {
         }
     }
 
+    /// Connects to the senders that exist now. A lossless receiver must do this after the
+    /// sender exists (after Hello) and before answering Ready.
+    pub fn connect(&self) -> Result<(), BridgeError> {
+        self.subscriber
+            .update_connections()
+            .map_err(|e| ipc_err("update connections", e))
+    }
+
     /// Blocks up to `slice` for a wake-up.
     pub fn block(&self, slice: Duration) -> Result<(), BridgeError> {
         self.listener

@@ -37,6 +37,9 @@ pub trait PlantPort {
     fn gnc(&self) -> Option<Peer>;
 }
 
+/// Longest the plant waits after End for its peers to exit.
+const END_LINGER: Duration = Duration::from_millis(300);
+
 /// Buffer sizes: commands and measurements are one per tick; Hello is kept for late joiners.
 const CMD_BUFFER: usize = 16;
 const TICK_BUFFER: usize = 16;
@@ -233,7 +236,20 @@ impl PlantPort for IpcPlantPort {
             // The recorder closes its log on End; a dead one must not keep the End from the rest.
             let _ = rec.end.send(end);
         }
-        self.end.send(end)
+        self.end.send(end)?;
+        // Samples live in the sender's shared memory: linger (bounded) until the peers,
+        // having read End, are gone, so that none misses it.
+        let deadline = Instant::now() + END_LINGER;
+        let peers = [self.gnc.as_ref(), self.recorder_peer.as_ref()];
+        while Instant::now() < deadline
+            && peers
+                .iter()
+                .flatten()
+                .any(|p| crate::ipc::pid_alive(p.pid) && p.pid != std::process::id())
+        {
+            std::thread::sleep(Duration::from_millis(1));
+        }
+        Ok(())
     }
 
     fn gnc(&self) -> Option<Peer> {
