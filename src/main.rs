@@ -74,8 +74,8 @@ enum Command {
         #[arg(long)]
         progress: bool,
     },
-    /// The flight-software side of a run, as a process: a joint-space PD hold of the
-    /// initial joint positions (a placeholder until the GNC lands).
+    /// The flight-software side of a run, as a process: navigation, motion-synchronization
+    /// guidance and computed-torque control (the scenario's [gnc] table).
     Gnc {
         #[arg(long)]
         scenario: PathBuf,

@@ -453,7 +453,8 @@ fn foreign_run(gnc_cmd: &str) -> std::process::Output {
 fn a_rust_controller_built_on_the_bridge_alone_drives_the_plant() {
     let example =
         Path::new(env!("CARGO_MANIFEST_DIR")).join("target/debug/examples/damping_controller");
-    if !example.exists() {
+    {
+        // Always (re)build: a stale example would be refused for its layout hash.
         let ok = Command::new(env!("CARGO"))
             .args([
                 "build",
@@ -699,4 +700,18 @@ fn a_late_command_in_realtime_is_a_counted_deadline_miss() {
     );
     assert_eq!(summary["completed"], true);
     let _ = fake.join();
+}
+
+#[test]
+fn the_default_scenario_passes_eq7_as_two_processes() {
+    let out = run(&["run", scenario().to_str().unwrap()]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(text.contains("): PASS"), "{text}");
+    assert!(text.contains("settled at "), "{text}");
+    assert!(text.contains("0 limit events"), "{text}");
 }

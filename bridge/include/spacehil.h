@@ -20,11 +20,11 @@
 #define SPACEHIL_INTERFACE_VERSION 1u
 #define SPACEHIL_NAME_LEN 32
 /* Hash of every layout below (see layout_hash() in msg.rs); sent in Hello and Ready. */
-#define SPACEHIL_LAYOUT_HASH 0xd5d098c563544b90ULL
+#define SPACEHIL_LAYOUT_HASH 0x2cdbffcdea737820ULL
 
 enum spacehil_kind {
     SPACEHIL_HELLO = 1, SPACEHIL_READY = 2, SPACEHIL_MEASUREMENT = 3, SPACEHIL_TRUTH = 4,
-    SPACEHIL_COMMAND = 5, SPACEHIL_EVENT = 6, SPACEHIL_END = 7
+    SPACEHIL_COMMAND = 5, SPACEHIL_EVENT = 6, SPACEHIL_END = 7, SPACEHIL_TELEMETRY = 8
 };
 enum spacehil_role { SPACEHIL_ROLE_PLANT = 1, SPACEHIL_ROLE_GNC = 2, SPACEHIL_ROLE_RECORDER = 3 };
 enum spacehil_end_reason { SPACEHIL_END_COMPLETED = 0, SPACEHIL_END_FAULT = 1, SPACEHIL_END_PEER_LOST = 2 };
@@ -117,7 +117,28 @@ typedef struct {
     double linear_momentum_o[3];
     double angular_momentum_o[3];
     uint64_t limit_events;
+    double ee_error_axial_m;    /* true EE error along the capture axis [m] */
+    double ee_error_normal_m;   /* ... normal to it [m] */
+    double ee_error_attitude_rad;
+    double ee_desired_position_o[3]; /* capture frame + standoff, in O */
+    double ee_desired_q_to_o[4];
 } spacehil_Truth;
+
+/* "spacehil_Telemetry", topic "telemetry": the flight software's estimated errors, with
+ * every command. */
+typedef struct {
+    spacehil_Header header;
+    double ee_error_axial_m;
+    double ee_error_normal_m;
+    double ee_error_attitude_rad;
+    double settle_time_s;       /* -1 while not settled */
+    uint32_t within_tolerance;  /* 1 while within tolerance since the settle time */
+    uint32_t _pad;
+    double target_q_t_to_o[4];  /* estimated */
+    double target_rate_t[3];    /* estimated [rad/s] */
+    double ee_desired_position_o[3];
+    double ee_desired_q_to_o[4];
+} spacehil_Telemetry;
 
 /* "spacehil_Event", topic "event": a limit hit or a fault. kind: 1 joint effort saturated,
  * 2 base force saturated, 3 base torque saturated, 4 joint position limit, 5 joint velocity

@@ -29,6 +29,7 @@ pub enum Kind {
     Command = 5,
     Event = 6,
     End = 7,
+    Telemetry = 8,
 }
 
 /// Who a participant is.
@@ -247,6 +248,37 @@ pub struct Truth {
     pub angular_momentum_o: [f64; 3],
     /// Limit hits counted since the start.
     pub limit_events: u64,
+    /// True end-effector error against the desired pose (capture frame + standoff): along
+    /// the capture axis [m], normal to it [m], attitude angle [rad].
+    pub ee_error_axial_m: f64,
+    pub ee_error_normal_m: f64,
+    pub ee_error_attitude_rad: f64,
+    /// The desired end-effector pose in O.
+    pub ee_desired_position_o: [f64; 3],
+    pub ee_desired_q_to_o: [f64; 4],
+}
+
+/// Flight-software telemetry, with every command: its own (estimated) view of the errors.
+#[derive(Clone, Copy, Debug, PartialEq, ZeroCopySend)]
+#[type_name("spacehil_Telemetry")]
+#[repr(C)]
+pub struct Telemetry {
+    pub header: Header,
+    /// Estimated end-effector error: along the capture axis [m], normal [m], attitude [rad].
+    pub ee_error_axial_m: f64,
+    pub ee_error_normal_m: f64,
+    pub ee_error_attitude_rad: f64,
+    /// Settle time per the success criterion [s], -1 while not settled.
+    pub settle_time_s: f64,
+    /// 1 while the errors have stayed within tolerance since the settle time.
+    pub within_tolerance: u32,
+    pub _pad: u32,
+    /// Estimated target attitude T -> O and rate in T [rad/s].
+    pub target_q_t_to_o: [f64; 4],
+    pub target_rate_t: [f64; 3],
+    /// Desired end-effector pose in O.
+    pub ee_desired_position_o: [f64; 3],
+    pub ee_desired_q_to_o: [f64; 4],
 }
 
 /// Kinds of [`Event`].

@@ -8,7 +8,7 @@ use crate::error::{BridgeError, Peer};
 use crate::ipc::{wait_until, Participant, Rx, Tx, WaitPolicy};
 use crate::msg::{
     layout_hash, name_str, Command, End, Event, Header, Hello, Kind, Measurement, Ready, Role,
-    Truth,
+    Telemetry, Truth,
 };
 
 /// Flight software as the plant sees it: answers Hello, turns measurements into commands.
@@ -17,6 +17,10 @@ pub trait Controller {
     fn on_hello(&mut self, hello: &Hello) -> Result<(), String>;
     /// One cycle: fill `cmd`'s payload (its header is set by the caller).
     fn on_measurement(&mut self, m: &Measurement, cmd: &mut Command);
+    /// Telemetry of the last cycle, published with every command (none by default).
+    fn telemetry(&self) -> Option<&Telemetry> {
+        None
+    }
 }
 
 /// The plant's side of a run.
@@ -339,6 +343,7 @@ pub struct IpcGncPort {
     measurement: Rx<Measurement>,
     end: Rx<End>,
     command: Tx<Command>,
+    telemetry: Tx<Telemetry>,
 }
 
 /// How a flight-software run ended.
@@ -357,6 +362,7 @@ impl IpcGncPort {
             measurement: part.receiver("measurement", TICK_BUFFER, 0)?,
             end: part.receiver("end", 1, 1)?,
             command: part.sender("command", CMD_BUFFER, 0)?,
+            telemetry: part.sender("telemetry", TICK_BUFFER, 0)?.quiet(),
             part,
             policy,
         })
@@ -444,6 +450,9 @@ impl IpcGncPort {
                     );
                     controller.on_measurement(&m, &mut cmd);
                     self.command.send(&cmd)?;
+                    if let Some(t) = controller.telemetry() {
+                        self.telemetry.send(t)?;
+                    }
                     ticks += 1;
                 }
             }

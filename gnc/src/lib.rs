@@ -1,5 +1,18 @@
-//! spacehil's flight software. Until the GNC chain lands, [`pd_hold::PdHold`] (a joint-space
-//! PD hold of the first measured joint positions, base uncontrolled) stands in for it.
-//! It sees only measurements, never the plant's truth.
+//! spacehil's flight software: navigation ([`nav`]), motion-synchronization guidance and
+//! computed-torque control ([`gnc::Gnc`]). It sees only measurements, never the plant's
+//! truth, and its model of the robot is its own (`multibody::Model` from its own URDF,
+//! optionally mis-scaled). [`pd_hold::PdHold`] is a minimal joint-space controller kept for
+//! interface checks.
 
+#[allow(clippy::module_inception)]
+pub mod gnc;
+pub mod nav;
 pub mod pd_hold;
+
+pub use gnc::Gnc;
+
+use nalgebra::{Matrix3, Vector3};
+
+pub(crate) fn skew(a: &Vector3<f64>) -> Matrix3<f64> {
+    Matrix3::new(0.0, -a.z, a.y, a.z, 0.0, -a.x, -a.y, a.x, 0.0)
+}

@@ -27,6 +27,7 @@ pub mod jacobian;
 pub mod kinematics;
 pub mod model;
 pub mod momentum;
+pub mod pose_error;
 pub mod rnea;
 pub mod spatial;
 pub mod state;
@@ -44,5 +45,6 @@ pub use kinematics::{
 };
 pub use model::{Joint, JointId, JointLimits, JointType, Link, LinkId, Model};
 pub use momentum::{system_momentum, SystemMomentum};
+pub use pose_error::{PoseError, SettleTracker};
 pub use rnea::{bias_forces, rnea};
 pub use state::{Configuration, GenAcceleration, GenForce, GenVec, GenVelocity, LinkWrench};

@@ -613,21 +613,39 @@ fn build(robot: &urdf_rs::Robot, scan: &Scan) -> Result<Model, ModelError> {
         l.com_in_body = l.pos_in_body + l.rot_in_body * l.com_in_link;
         l.inertia_com_body = l.rot_in_body * l.inertia_com_link * l.rot_in_body.transpose();
     }
+    if let Some(b) = merge_mass_properties(&links, &mut bodies) {
+        let l = links
+            .iter()
+            .find(|l| l.body == b)
+            .expect("every body has a link");
+        return Err(link_err(
+            scan,
+            K::MissingInertial,
+            &l.name,
+            format!(
+                "is moved by joint \"{}\" but has no <inertial> and nothing with mass is fixed \
+                 to it; expected a mass > 0 on every moving body",
+                l.parent_joint.as_deref().unwrap_or("")
+            ),
+        ));
+    }
+    let total_mass = bodies.iter().map(|b| b.mass).sum();
+    Ok(Model {
+        name: robot.name.clone(),
+        links,
+        joints,
+        bodies,
+        total_mass,
+    })
+}
+
+/// Mass, CoM and inertia of every body from its links. Returns a body without mass.
+pub(crate) fn merge_mass_properties(links: &[Link], bodies: &mut [Body]) -> Option<usize> {
     for (b, body) in bodies.iter_mut().enumerate() {
         let members: Vec<&Link> = links.iter().filter(|l| l.body == b).collect();
         let mass: f64 = members.iter().map(|l| l.mass).sum();
         if mass <= 0.0 {
-            let l = members[0];
-            return Err(link_err(
-                scan,
-                K::MissingInertial,
-                &l.name,
-                format!(
-                    "is moved by joint \"{}\" but has no <inertial> and nothing with mass is fixed \
-                     to it; expected a mass > 0 on every moving body",
-                    l.parent_joint.as_deref().unwrap_or("")
-                ),
-            ));
+            return Some(b);
         }
         let com = members
             .iter()
@@ -643,12 +661,26 @@ fn build(robot: &urdf_rs::Robot, scan: &Scan) -> Result<Model, ModelError> {
         body.com = com;
         body.inertia_com = inertia;
     }
-    let total_mass = bodies.iter().map(|b| b.mass).sum();
-    Ok(Model {
-        name: robot.name.clone(),
-        links,
-        joints,
-        bodies,
-        total_mass,
-    })
+    None
+}
+
+impl Model {
+    /// The same robot with every link mass scaled by `mass_scale` and every link's
+    /// inertia about its CoM by `inertia_scale` (to study model mismatch).
+    pub fn scaled(&self, mass_scale: f64, inertia_scale: f64) -> Model {
+        assert!(
+            mass_scale > 0.0 && inertia_scale > 0.0,
+            "scales must be positive"
+        );
+        let mut m = self.clone();
+        for l in m.links.iter_mut() {
+            l.mass *= mass_scale;
+            l.inertia_com_link *= inertia_scale;
+            l.inertia_com_body *= inertia_scale;
+        }
+        let massless = merge_mass_properties(&m.links, &mut m.bodies);
+        debug_assert!(massless.is_none());
+        m.total_mass = m.bodies.iter().map(|b| b.mass).sum();
+        m
+    }
 }

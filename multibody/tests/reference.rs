@@ -336,3 +336,24 @@ fn trajectories_match_reference() {
         }
     }
 }
+
+#[test]
+fn scaled_model_scales_masses_and_inertias() {
+    let m = model();
+    let s = m.scaled(1.1, 0.9);
+    assert!((s.total_mass() - 1.1 * m.total_mass()).abs() < 1e-9);
+    let r = reference();
+    let inp = &r["cases"][0]["inputs"];
+    let q = configuration(&m, inp);
+    let mut d = mb::Data::new(&m);
+    let h = mb::crba(&m, &mut d, &q).clone();
+    let mut ds = mb::Data::new(&s);
+    let hs = mb::crba(&s, &mut ds, &q).clone();
+    // The translational block is the total mass.
+    assert!((hs[(3, 3)] - 1.1 * h[(3, 3)]).abs() < 1e-9);
+    // Scaling masses by a and inertias by a too scales H by a exactly.
+    let both = m.scaled(1.2, 1.2);
+    let mut db = mb::Data::new(&both);
+    let hb = mb::crba(&both, &mut db, &q).clone();
+    assert!((&hb - &h * 1.2).amax() < 1e-9 * h.amax());
+}

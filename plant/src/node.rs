@@ -58,6 +58,13 @@ pub struct RunSummary {
     /// Why it ended, for people.
     pub end: String,
     pub completed: bool,
+    /// True end-effector errors at the end: axial, normal [m], attitude [rad].
+    pub final_error: [f64; 3],
+    /// Settle time of the true errors [s] (None: not within tolerance at the end).
+    pub settle_time_s: Option<f64>,
+    /// The seed's Eq. 7 on the true errors: settled by `success.settle_by_s` and within
+    /// tolerance to the end.
+    pub success: bool,
     /// FNV-1a over the bytes of every Measurement, Truth and applied Command, in order:
     /// equal digests mean identical tick streams.
     pub stream_digest: u64,
@@ -131,7 +138,13 @@ pub fn run_node(
         text: [0; 96],
     }; 1];
     let mut last_answer = Instant::now();
+    let sp = &scenario.spec.success;
+    let mut settle =
+        spacehil_multibody::SettleTracker::new(sp.position_m, sp.attitude_deg.to_radians());
+    let period_s = run.control_period_ns as f64 * 1e-9;
     let finish = |summary: &mut RunSummary, plant: &Plant, start: Instant| {
+        let e = plant.ee_error();
+        summary.final_error = [e.axial, e.normal, e.angle];
         summary.ticks_done = plant.tick();
         summary.sim_s = plant.t_ns() as f64 * 1e-9;
         summary.wall_s = start.elapsed().as_secs_f64();
@@ -139,6 +152,7 @@ pub fn run_node(
         summary.ee_position_o = plant.truth().ee_position_o;
     };
     for k in 0..opts.ticks {
+        settle.update(plant.t_ns() as f64 * 1e-9, plant.ee_error());
         summary.stream_digest = digest_message(summary.stream_digest, plant.measurement());
         summary.stream_digest = digest_message(summary.stream_digest, plant.truth());
         let published = port.publish(plant.measurement(), plant.truth(), plant.events());
@@ -285,7 +299,10 @@ pub fn run_node(
         }
     }
     let _ = port.publish(plant.measurement(), plant.truth(), plant.events());
+    settle.update(plant.t_ns() as f64 * 1e-9, plant.ee_error());
     finish(&mut summary, plant, start);
+    summary.settle_time_s = settle.settle_time(period_s);
+    summary.success = summary.settle_time_s.is_some_and(|t| t <= sp.settle_by_s);
     summary.completed = true;
     summary.end = "completed".into();
     let end = end_msg(

@@ -155,6 +155,11 @@ pub struct Plant {
     truth: Truth,
     measurement: Measurement,
     run_id: [u8; 32],
+    /// Desired end-effector frame in T: capture frame composed with the standoff.
+    ee_des_rot_t: Matrix3<f64>,
+    ee_des_pos_t: Vector3<f64>,
+    /// The true end-effector pose error of the last published tick.
+    ee_error: mb::PoseError,
 }
 
 /// `acc += w k`, in place.
@@ -337,6 +342,10 @@ impl Plant {
                 .link_id("ee_link")
                 .unwrap_or(mb::LinkId(model.links().len() - 1)),
         };
+        let cap = &spec.target.capture;
+        let cap_rot = rpy_deg(&cap.rpy_deg);
+        let ee_des_rot_t = cap_rot * rpy_deg(&cap.standoff_rpy_deg);
+        let ee_des_pos_t = Vector3::from(cap.position_m) + cap_rot * Vector3::from(cap.standoff_m);
         let seed = spec.run.seed;
         let cp = spec.run.control_period_ns;
         let ss = &spec.sensors;
@@ -409,6 +418,9 @@ impl Plant {
             truth: zero_truth(n),
             measurement: zero_measurement(n),
             run_id: [0; 32],
+            ee_des_rot_t,
+            ee_des_pos_t,
+            ee_error: mb::PoseError::default(),
             dy,
         };
         plant.sample_sensors();
@@ -453,6 +465,11 @@ impl Plant {
 
     pub fn measurement(&self) -> &Measurement {
         &self.measurement
+    }
+
+    /// The true end-effector pose error at the current tick.
+    pub fn ee_error(&self) -> &mb::PoseError {
+        &self.ee_error
     }
 
     /// Limit events of the last control period.
@@ -744,6 +761,17 @@ impl Plant {
         tr.ee_position_o = v3(&p_ee);
         tr.ee_q_to_o = quat_xyzw(UnitQuaternion::from_matrix(&r_ee).quaternion());
         tr.limit_events = self.event_count;
+        let r_t = UnitQuaternion::new_unchecked(s.target_quat)
+            .to_rotation_matrix()
+            .into_inner();
+        let r_des = r_t * self.ee_des_rot_t;
+        let p_des = r_t * self.ee_des_pos_t;
+        self.ee_error = mb::PoseError::new(&r_ee, &p_ee, &r_des, &p_des);
+        tr.ee_error_axial_m = self.ee_error.axial;
+        tr.ee_error_normal_m = self.ee_error.normal;
+        tr.ee_error_attitude_rad = self.ee_error.angle;
+        tr.ee_desired_position_o = v3(&p_des);
+        tr.ee_desired_q_to_o = quat_xyzw(UnitQuaternion::from_matrix(&r_des).quaternion());
 
         let m = &mut self.measurement;
         m.header.tick = self.tick;
@@ -873,6 +901,11 @@ fn zero_truth(n: usize) -> Truth {
         linear_momentum_o: [0.0; 3],
         angular_momentum_o: [0.0; 3],
         limit_events: 0,
+        ee_error_axial_m: 0.0,
+        ee_error_normal_m: 0.0,
+        ee_error_attitude_rad: 0.0,
+        ee_desired_position_o: [0.0; 3],
+        ee_desired_q_to_o: [0.0, 0.0, 0.0, 1.0],
     }
 }
 

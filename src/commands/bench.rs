@@ -122,6 +122,20 @@ pub fn plant(scenario: &Path, as_json: bool, repeats: usize) -> Result<()> {
         plant.step(&cmd);
     }
     let period_ns = t.elapsed().as_nanos() as f64 / periods as f64;
+    // One GNC cycle (navigation, guidance, control) on measurements of a closed-loop run.
+    let mut plant = spacehil_plant::Plant::new(&s)?;
+    let mut gnc = spacehil_gnc::Gnc::new(&s).map_err(|e| anyhow::anyhow!("gnc: {e}"))?;
+    let mut c = cmd;
+    let mut cycles: Vec<f64> = Vec::with_capacity(2000);
+    for _ in 0..2000 {
+        let m = *plant.measurement();
+        let t = Instant::now();
+        spacehil_bridge::ports::Controller::on_measurement(&mut gnc, &m, &mut c);
+        cycles.push(t.elapsed().as_nanos() as f64);
+        plant.step(&c);
+    }
+    cycles.sort_by(f64::total_cmp);
+    let gnc_ns = cycles[cycles.len() / 2];
     if as_json {
         let out = json!({
             "robot": plant.model().name(),
@@ -130,6 +144,7 @@ pub fn plant(scenario: &Path, as_json: bool, repeats: usize) -> Result<()> {
             "repeats": repeats,
             "step_ns": step_ns,
             "control_period_wall_ns": period_ns,
+            "gnc_cycle_ns": gnc_ns,
         });
         println!("{}", serde_json::to_string_pretty(&out)?);
     } else {
@@ -144,6 +159,7 @@ pub fn plant(scenario: &Path, as_json: bool, repeats: usize) -> Result<()> {
             "  one control period ({} steps, sensors, truth) {period_ns:>9.0} ns",
             plant.steps_per_control()
         );
+        println!("  one GNC cycle (navigation, guidance, control) {gnc_ns:>9.0} ns (median)");
     }
     Ok(())
 }

@@ -111,6 +111,9 @@ pub fn summary_json(s: &RunSummary) -> serde_json::Value {
         "limit_events": s.limit_events,
         "ee_position_o": s.ee_position_o,
         "stream_digest": format!("{:016x}", s.stream_digest),
+        "final_error": {"axial_m": s.final_error[0], "normal_m": s.final_error[1], "attitude_deg": s.final_error[2].to_degrees()},
+        "settle_time_s": s.settle_time_s,
+        "success": s.success,
     })
 }
 
@@ -152,9 +155,7 @@ pub fn plant(scenario: &Path, run_id: &str, opts: &RunOptions, progress: bool) -
 pub fn gnc(scenario: &Path, run_id: &str, opts: &RunOptions) -> Result<()> {
     let s = opts.scenario(scenario)?;
     let mut port = IpcGncPort::new(run_id, opts.policy()).map_err(|e| anyhow!("gnc: {e}"))?;
-    let mut controller = spacehil_gnc::pd_hold::PdHold::new(
-        &spacehil_multibody::Model::from_urdf_file(&s.robot_path)?,
-    );
+    let mut controller = spacehil_gnc::Gnc::new(&s).map_err(|e| anyhow!("gnc: {e}"))?;
     let outcome = port
         .serve(
             &mut controller,

@@ -105,6 +105,32 @@ fn print_summary(run_id: &str, v: &Value) {
         u("deadline_misses"),
         u("limit_events")
     );
+    let fe = &v["final_error"];
+    if u("ticks_done") == 0 {
+        println!(
+            "  stream digest {}",
+            v["stream_digest"].as_str().unwrap_or("?")
+        );
+        return;
+    }
+    println!(
+        "  final error axial {:+.4} m, normal {:.4} m, attitude {:.3} deg (true)",
+        fe["axial_m"].as_f64().unwrap_or(f64::NAN),
+        fe["normal_m"].as_f64().unwrap_or(f64::NAN),
+        fe["attitude_deg"].as_f64().unwrap_or(f64::NAN)
+    );
+    match v["settle_time_s"].as_f64() {
+        Some(t) => println!("  settled at {t:.2} s"),
+        None => println!("  not settled (errors out of tolerance at the end)"),
+    }
+    println!(
+        "  Eq. 7 (e_pos < tolerance and e_att < tolerance from the settle time on): {}",
+        if v["success"].as_bool().unwrap_or(false) {
+            "PASS"
+        } else {
+            "FAIL"
+        }
+    );
     println!(
         "  stream digest {}",
         v["stream_digest"].as_str().unwrap_or("?")
@@ -171,9 +197,7 @@ pub fn run(
     );
     if in_process {
         let mut plant = Plant::new(&s)?;
-        let controller = spacehil_gnc::pd_hold::PdHold::new(
-            &spacehil_multibody::Model::from_urdf_file(&s.robot_path)?,
-        );
+        let controller = spacehil_gnc::Gnc::new(&s).map_err(|e| anyhow!("gnc: {e}"))?;
         let mut port = InProcessPort::new(controller, &run_id);
         let node_opts = opts.node_options(&s, &run_id);
         let mut bar = Progress::new();

@@ -1,0 +1,504 @@
+//! The flight software: navigation -> guidance (motion synchronization) -> computed-torque
+//! control, one cycle per measurement, no heap allocation per cycle.
+//!
+//! Guidance: the desired end-effector frame is the capture frame composed with the standoff,
+//! moving rigidly with the estimated target (twist `omega x p`, acceleration from Euler's
+//! equations with the target's nominal inertia). Control: a task-space PD on the
+//! end-effector error (clipped, which bounds the approach speed) plus the desired
+//! acceleration gives the task acceleration; damped least squares maps it to joint
+//! accelerations, with a posture task in the null space; the base holds its initial pose
+//! (flying base) or is left free (free-floating, through the generalized Jacobian). The
+//! computed torque is `tau = H u_dot_ref + C u` on the flight software's own model.
+
+use nalgebra::{DMatrix, DVector, Matrix3, Matrix6, UnitQuaternion, Vector3, Vector6};
+use spacehil_bridge::msg::{
+    name_str, Command, Header, Hello, Kind, Measurement, Telemetry, MAX_JOINTS,
+};
+use spacehil_bridge::ports::Controller;
+use spacehil_config::{BaseMode, Scenario, TaskMode};
+use spacehil_multibody as mb;
+
+use crate::nav::{Nav, TargetFilter};
+
+fn rpy_deg(v: &[f64; 3]) -> Matrix3<f64> {
+    nalgebra::Rotation3::from_euler_angles(v[0].to_radians(), v[1].to_radians(), v[2].to_radians())
+        .into_inner()
+}
+
+fn clip(v: Vector3<f64>, max: f64) -> Vector3<f64> {
+    let n = v.norm();
+    if n > max {
+        v * (max / n)
+    } else {
+        v
+    }
+}
+
+/// Rotation vector of `r` (axis * angle).
+fn log(r: &Matrix3<f64>) -> Vector3<f64> {
+    UnitQuaternion::from_matrix(r).scaled_axis()
+}
+
+fn xyzw(q: &UnitQuaternion<f64>) -> [f64; 4] {
+    [q.i, q.j, q.k, q.w]
+}
+
+/// The GNC.
+pub struct Gnc {
+    model: mb::Model,
+    data: mb::Data,
+    cfg: mb::Configuration,
+    u: mb::GenVelocity,
+    udot: mb::GenAcceleration,
+    zero: mb::GenAcceleration,
+    jac: DMatrix<f64>,
+    jm: DMatrix<f64>,
+    jpinv: DMatrix<f64>,
+    null: DMatrix<f64>,
+    qdd: DVector<f64>,
+    posture: DVector<f64>,
+    h: DMatrix<f64>,
+    bias: DVector<f64>,
+    nav: Nav,
+    ee: mb::LinkId,
+    base_mode: BaseMode,
+    task: TaskMode,
+    /// (kp, kd) of the task, base, null space and joint laws.
+    task_gains: (f64, f64),
+    base_gains: (f64, f64),
+    null_gains: (f64, f64),
+    joint_gains: (f64, f64),
+    dls: f64,
+    max_pos: f64,
+    max_att: f64,
+    joint_target: [Option<f64>; MAX_JOINTS],
+    ee_des_rot_t: Matrix3<f64>,
+    ee_des_pos_t: Vector3<f64>,
+    effort_max: [f64; MAX_JOINTS],
+    base_force_max: f64,
+    base_torque_max: f64,
+    period_s: f64,
+    /// Initial base pose and joint positions (held / posture).
+    hold: Option<(Vector3<f64>, Matrix3<f64>, [f64; MAX_JOINTS])>,
+    settle: mb::SettleTracker,
+    saturations: u64,
+    tracking_since: Option<f64>,
+    ramp_s: f64,
+    run_id: String,
+    pub telemetry: Telemetry,
+}
+
+fn gains(bandwidth_hz: f64, zeta: f64) -> (f64, f64) {
+    let w = 2.0 * std::f64::consts::PI * bandwidth_hz;
+    (w * w, 2.0 * zeta * w)
+}
+
+impl Gnc {
+    /// The GNC for a scenario: its own model (`[gnc] robot`, scaled by `mass_scale` and
+    /// `inertia_scale`), gains, limits and the capture task.
+    pub fn new(s: &Scenario) -> Result<Gnc, String> {
+        let g = &s.spec.gnc;
+        let path = match &g.robot {
+            Some(r) => s.path.parent().unwrap_or(std::path::Path::new(".")).join(r),
+            None => s.robot_path.clone(),
+        };
+        let model = mb::Model::from_urdf_file(&path).map_err(|e| e.to_string())?;
+        let model = model.scaled(g.mass_scale, g.inertia_scale);
+        let n = model.n_joints();
+        if n > MAX_JOINTS {
+            return Err(format!("{n} joints is more than {MAX_JOINTS}"));
+        }
+        let ee = match &s.spec.servicer.end_effector {
+            Some(name) => model
+                .link_id(name)
+                .ok_or(format!("no link {name} in the GNC's robot"))?,
+            None => model
+                .link_id("ee_link")
+                .unwrap_or(mb::LinkId(model.links().len() - 1)),
+        };
+        let mut joint_target = [None; MAX_JOINTS];
+        for (name, v) in &g.joint_target {
+            let id = model
+                .joint_id(name)
+                .ok_or(format!("[gnc] joint_target: no joint {name}"))?;
+            let si = if model.joint(id).joint_type == mb::JointType::Prismatic {
+                *v
+            } else {
+                v.to_radians()
+            };
+            joint_target[id.0] = Some(si);
+        }
+        let t = &s.spec.target;
+        let (r, l, m) = (t.radius_m, t.length_m, t.mass_kg);
+        let principal = t.inertia_kg_m2.unwrap_or([
+            m * (3.0 * r * r + l * l) / 12.0,
+            m * (3.0 * r * r + l * l) / 12.0,
+            m * r * r / 2.0,
+        ]);
+        let filter = TargetFilter::new(
+            Matrix3::from_diagonal(&Vector3::from(principal)),
+            g.target_attitude_noise_rad,
+            g.target_rate_process_noise,
+        );
+        let cap = &t.capture;
+        let cap_rot = rpy_deg(&cap.rpy_deg);
+        let mut effort_max = [f64::INFINITY; MAX_JOINTS];
+        for (i, j) in model.joints().iter().enumerate() {
+            effort_max[i] = s
+                .spec
+                .actuators
+                .joint_effort_max_by_joint
+                .get(&j.name)
+                .copied()
+                .or(s.spec.actuators.joint_effort_max)
+                .unwrap_or(j.limits.effort);
+        }
+        let nd = model.n_dof();
+        let sp = &s.spec.success;
+        Ok(Gnc {
+            data: mb::Data::new(&model),
+            cfg: mb::Configuration::neutral(&model),
+            u: mb::GenVelocity::zeros(&model),
+            udot: mb::GenAcceleration::zeros(&model),
+            zero: mb::GenAcceleration::zeros(&model),
+            jac: DMatrix::zeros(6, nd),
+            jm: DMatrix::zeros(6, n),
+            jpinv: DMatrix::zeros(n, 6),
+            null: DMatrix::zeros(n, n),
+            qdd: DVector::zeros(n),
+            posture: DVector::zeros(n),
+            h: DMatrix::zeros(nd, nd),
+            bias: DVector::zeros(nd),
+            nav: Nav::new(filter),
+            ee,
+            base_mode: g.base,
+            task: g.task,
+            task_gains: gains(g.task_bandwidth_hz, g.damping_ratio),
+            base_gains: gains(g.base_bandwidth_hz, 1.0),
+            null_gains: gains(g.null_bandwidth_hz, 1.0),
+            joint_gains: gains(g.joint_bandwidth_hz, g.damping_ratio),
+            dls: g.dls_damping,
+            max_pos: g.max_position_error_m,
+            max_att: g.max_attitude_error_deg.to_radians(),
+            joint_target,
+            ee_des_rot_t: cap_rot * rpy_deg(&cap.standoff_rpy_deg),
+            ee_des_pos_t: Vector3::from(cap.position_m) + cap_rot * Vector3::from(cap.standoff_m),
+            effort_max,
+            base_force_max: s.spec.actuators.base_force_max_n.unwrap_or(f64::INFINITY),
+            base_torque_max: s.spec.actuators.base_torque_max_nm.unwrap_or(f64::INFINITY),
+            period_s: s.spec.run.control_period_ns as f64 * 1e-9,
+            hold: None,
+            settle: mb::SettleTracker::new(sp.position_m, sp.attitude_deg.to_radians()),
+            saturations: 0,
+            tracking_since: None,
+            ramp_s: g.approach_ramp_s,
+            run_id: String::new(),
+            telemetry: Telemetry {
+                header: Header::new(Kind::Telemetry, "", n, 0, 0),
+                ee_error_axial_m: 0.0,
+                ee_error_normal_m: 0.0,
+                ee_error_attitude_rad: 0.0,
+                settle_time_s: -1.0,
+                within_tolerance: 0,
+                _pad: 0,
+                target_q_t_to_o: [0.0, 0.0, 0.0, 1.0],
+                target_rate_t: [0.0; 3],
+                ee_desired_position_o: [0.0; 3],
+                ee_desired_q_to_o: [0.0, 0.0, 0.0, 1.0],
+            },
+            model,
+        })
+    }
+
+    /// Commands that had to be clipped at an actuator limit so far.
+    pub fn saturations(&self) -> u64 {
+        self.saturations
+    }
+
+    /// The estimated target rate in T [rad/s].
+    pub fn target_rate_estimate(&self) -> Vector3<f64> {
+        self.nav.target.w
+    }
+
+    /// Damped least squares: `jpinv = J^T (J J^T + lambda^2 I)^-1`, `null = I - jpinv J`.
+    fn dls(&mut self) {
+        let n = self.jm.ncols();
+        let mut jjt = Matrix6::<f64>::identity() * (self.dls * self.dls);
+        for r in 0..6 {
+            for c in 0..6 {
+                let mut acc = 0.0;
+                for k in 0..n {
+                    acc += self.jm[(r, k)] * self.jm[(c, k)];
+                }
+                jjt[(r, c)] += acc;
+            }
+        }
+        let inv = jjt.try_inverse().unwrap_or_else(Matrix6::zeros);
+        for k in 0..n {
+            for c in 0..6 {
+                let mut acc = 0.0;
+                for r in 0..6 {
+                    acc += self.jm[(r, k)] * inv[(r, c)];
+                }
+                self.jpinv[(k, c)] = acc;
+            }
+        }
+        for i in 0..n {
+            for j in 0..n {
+                let mut acc = 0.0;
+                for r in 0..6 {
+                    acc += self.jpinv[(i, r)] * self.jm[(r, j)];
+                }
+                self.null[(i, j)] = if i == j { 1.0 } else { 0.0 } - acc;
+            }
+        }
+    }
+
+    fn cycle(&mut self, m: &Measurement, cmd: &mut Command) {
+        let n = self.model.n_joints();
+        self.nav.update(m, self.period_s);
+        let base_rot = self.nav.base_q.to_rotation_matrix().into_inner();
+        self.cfg.base_com_inertial = self.nav.base_position_o;
+        self.cfg.rot_base_to_inertial = base_rot;
+        self.cfg
+            .joint_positions
+            .as_mut_slice()
+            .copy_from_slice(&m.joint_position[..n]);
+        self.u.set_base_angular(&self.nav.base_rate_b);
+        self.u.set_base_linear(&self.nav.base_velocity_o);
+        self.u.joints_mut().copy_from_slice(&m.joint_rate[..n]);
+        let (r0_hold, rot_hold, q_rest) =
+            *self
+                .hold
+                .get_or_insert((self.nav.base_position_o, base_rot, m.joint_position));
+        let d = &mut self.data;
+        mb::forward_kinematics(&self.model, d, &self.cfg);
+        mb::velocities(&self.model, d, &self.u);
+        mb::accelerations(&self.model, d, &self.zero);
+        let (r_ee, p_ee) = mb::link_pose(&self.model, d, self.ee);
+        let tw = mb::link_twist(&self.model, d, self.ee);
+        let jdot_u = mb::point_acceleration(&self.model, d, self.ee, &Vector3::zeros());
+        mb::link_jacobian(&self.model, d, self.ee, &mut self.jac);
+        for r in 0..6 {
+            for c in 0..n {
+                self.jm[(r, c)] = self.jac[(r, 6 + c)];
+            }
+        }
+        // Base: hold the initial pose (flying).
+        let (kb, db) = self.base_gains;
+        let e_rot_b = log(&(base_rot.transpose() * rot_hold));
+        let base_ang = e_rot_b * kb - self.nav.base_rate_b * db;
+        let base_lin = (r0_hold - self.nav.base_position_o) * kb - self.nav.base_velocity_o * db;
+        // Guidance from the estimated target.
+        let f = &self.nav.target;
+        let (target_q, target_w, initialised) = (f.q, f.w, f.initialised);
+        let r_t = target_q.to_rotation_matrix().into_inner();
+        let w_o = r_t * target_w;
+        let a_o = r_t * f.alpha();
+        let r_des = r_t * self.ee_des_rot_t;
+        let p_des = r_t * self.ee_des_pos_t;
+        let v_des = w_o.cross(&p_des);
+        let acc_des = a_o.cross(&p_des) + w_o.cross(&v_des);
+        let tracking = initialised && self.task == TaskMode::MotionSync;
+        let (kp, kd) = self.task_gains;
+        let e_p = clip(p_des - p_ee, self.max_pos);
+        let e_r = clip(log(&(r_des * r_ee.transpose())), self.max_att);
+        let mut a_ref = Vector6::zeros();
+        let t_s = m.header.t_ns as f64 * 1e-9;
+        if tracking && self.tracking_since.is_none() {
+            self.tracking_since = Some(t_s);
+        }
+        if tracking {
+            let ang = a_o + (w_o - tw.ang) * kd + e_r * kp;
+            let lin = acc_des + (v_des - tw.lin) * kd + e_p * kp;
+            // Smooth start: the task acceleration fades in over `ramp_s` (smoothstep).
+            let x = ((t_s - self.tracking_since.unwrap_or(t_s)) / self.ramp_s).clamp(0.0, 1.0);
+            let ramp = x * x * (3.0 - 2.0 * x);
+            a_ref = Vector6::new(ang.x, ang.y, ang.z, lin.x, lin.y, lin.z) * ramp;
+        }
+        // Posture (null space) toward the initial joints, or the joint task.
+        let (kn, dn) = self.null_gains;
+        let (kj, dj) = self.joint_gains;
+        for (i, rest) in q_rest.iter().enumerate().take(n) {
+            let q = m.joint_position[i];
+            let qd = m.joint_rate[i];
+            self.posture[i] = match (self.task, self.joint_target[i]) {
+                (TaskMode::Joint, Some(t)) => (t - q) * kj - qd * dj,
+                (TaskMode::Joint, None) => (rest - q) * kj - qd * dj,
+                _ => (rest - q) * kn - qd * dn,
+            };
+        }
+        let mut u0dot = Vector6::new(
+            base_ang.x, base_ang.y, base_ang.z, base_lin.x, base_lin.y, base_lin.z,
+        );
+        let a_bias = Vector6::new(
+            jdot_u.ang.x,
+            jdot_u.ang.y,
+            jdot_u.ang.z,
+            jdot_u.lin.x,
+            jdot_u.lin.y,
+            jdot_u.lin.z,
+        );
+        match (self.base_mode, tracking) {
+            (_, false) => {
+                // Joint-space law (joint task, or hold before the target is seen).
+                self.qdd.copy_from(&self.posture);
+                if self.base_mode == BaseMode::FreeFloating {
+                    u0dot = self.free_base_accel();
+                }
+            }
+            (BaseMode::Flying, true) => {
+                let mut rhs = a_ref - a_bias;
+                for r in 0..6 {
+                    for c in 0..6 {
+                        rhs[r] -= self.jac[(r, c)] * u0dot[c];
+                    }
+                }
+                self.dls();
+                self.project(&rhs);
+            }
+            (BaseMode::FreeFloating, true) => {
+                // Generalized Jacobian J* = Jm - J0 H0^-1 H0m; u0_dot = -H0^-1 (H0m qdd + c0).
+                mb::crba(&self.model, &mut self.data, &self.cfg);
+                self.h.copy_from(&self.data.h);
+                let c =
+                    mb::bias_forces(&self.model, &mut self.data, &self.cfg, &self.u, &self.zero);
+                self.bias.copy_from(c.as_vector());
+                let h0 = self.h.fixed_view::<6, 6>(0, 0).into_owned();
+                let h0_inv = h0.try_inverse().unwrap_or_else(Matrix6::zeros);
+                let c0 = Vector6::from_iterator(self.bias.iter().take(6).copied());
+                let j0 = self.jac.fixed_view::<6, 6>(0, 0).into_owned();
+                let j0_h0inv = j0 * h0_inv;
+                for r in 0..6 {
+                    for col in 0..n {
+                        let mut acc = 0.0;
+                        for k in 0..6 {
+                            acc += j0_h0inv[(r, k)] * self.h[(k, 6 + col)];
+                        }
+                        self.jm[(r, col)] = self.jac[(r, 6 + col)] - acc;
+                    }
+                }
+                let rhs = a_ref - a_bias + j0_h0inv * c0;
+                self.dls();
+                self.project(&rhs);
+                u0dot = self.free_base_accel();
+            }
+        }
+        // Computed torque on the model: tau = H u_dot_ref + C u.
+        let ud = self.udot.as_mut_slice();
+        ud[..6].copy_from_slice(u0dot.as_slice());
+        ud[6..].copy_from_slice(self.qdd.as_slice());
+        let tau = mb::rnea(
+            &self.model,
+            &mut self.data,
+            &self.cfg,
+            &self.u,
+            &self.udot,
+            None,
+        );
+        let mut sat = false;
+        for i in 0..n {
+            let lim = self.effort_max[i];
+            let v = tau.joints()[i];
+            cmd.joint_effort[i] = v.clamp(-lim, lim);
+            sat |= v.abs() > lim;
+        }
+        if self.base_mode == BaseMode::Flying {
+            let nb = tau.base_angular();
+            let fb = base_rot.transpose() * tau.base_linear();
+            for a in 0..3 {
+                cmd.base_torque_b[a] = nb[a].clamp(-self.base_torque_max, self.base_torque_max);
+                cmd.base_force_b[a] = fb[a].clamp(-self.base_force_max, self.base_force_max);
+                sat |= nb[a].abs() > self.base_torque_max || fb[a].abs() > self.base_force_max;
+            }
+        } else {
+            cmd.base_torque_b = [0.0; 3];
+            cmd.base_force_b = [0.0; 3];
+        }
+        self.saturations += sat as u64;
+        // Telemetry: the estimated errors and Eq. 7 on them.
+        let e = mb::PoseError::new(&r_ee, &p_ee, &r_des, &p_des);
+        if tracking {
+            self.settle.update(t_s, &e);
+        }
+        let tel = &mut self.telemetry;
+        tel.header = Header::new(
+            Kind::Telemetry,
+            &self.run_id,
+            n,
+            m.header.tick,
+            m.header.t_ns,
+        );
+        tel.ee_error_axial_m = e.axial;
+        tel.ee_error_normal_m = e.normal;
+        tel.ee_error_attitude_rad = e.angle;
+        tel.settle_time_s = self.settle.settle_time(self.period_s).unwrap_or(-1.0);
+        tel.within_tolerance = self.settle.within as u32;
+        tel.target_q_t_to_o = xyzw(&target_q);
+        tel.target_rate_t = [target_w.x, target_w.y, target_w.z];
+        tel.ee_desired_position_o = [p_des.x, p_des.y, p_des.z];
+        tel.ee_desired_q_to_o = xyzw(&UnitQuaternion::from_matrix(&r_des));
+    }
+
+    /// `qdd = J# rhs + N posture`.
+    fn project(&mut self, rhs: &Vector6<f64>) {
+        let n = self.qdd.len();
+        for i in 0..n {
+            let mut acc = 0.0;
+            for r in 0..6 {
+                acc += self.jpinv[(i, r)] * rhs[r];
+            }
+            for j in 0..n {
+                acc += self.null[(i, j)] * self.posture[j];
+            }
+            self.qdd[i] = acc;
+        }
+    }
+
+    /// Base acceleration of the unactuated base for the current `qdd` (needs `h`, `bias`).
+    fn free_base_accel(&mut self) -> Vector6<f64> {
+        mb::crba(&self.model, &mut self.data, &self.cfg);
+        self.h.copy_from(&self.data.h);
+        let c = mb::bias_forces(&self.model, &mut self.data, &self.cfg, &self.u, &self.zero);
+        self.bias.copy_from(c.as_vector());
+        let h0 = self.h.fixed_view::<6, 6>(0, 0).into_owned();
+        let mut rhs = Vector6::from_iterator(self.bias.iter().take(6).copied());
+        for r in 0..6 {
+            for c in 0..self.qdd.len() {
+                rhs[r] += self.h[(r, 6 + c)] * self.qdd[c];
+            }
+        }
+        -(h0.try_inverse().unwrap_or_else(Matrix6::zeros) * rhs)
+    }
+}
+
+impl Controller for Gnc {
+    fn on_hello(&mut self, hello: &Hello) -> Result<(), String> {
+        let n = hello.header.n as usize;
+        if n != self.model.n_joints() {
+            return Err(format!(
+                "the plant's robot has {n} joints, the GNC's model {}",
+                self.model.n_joints()
+            ));
+        }
+        for (i, j) in self.model.joints().iter().enumerate() {
+            let theirs = name_str(&hello.joint_names[i]);
+            if theirs != j.name {
+                return Err(format!(
+                    "joint {i} is \"{theirs}\" on the plant and \"{}\" in the GNC's model",
+                    j.name
+                ));
+            }
+        }
+        self.run_id = name_str(&hello.header.run_id);
+        Ok(())
+    }
+
+    fn on_measurement(&mut self, m: &Measurement, cmd: &mut Command) {
+        self.cycle(m, cmd);
+    }
+
+    fn telemetry(&self) -> Option<&Telemetry> {
+        Some(&self.telemetry)
+    }
+}

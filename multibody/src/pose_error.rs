@@ -1,0 +1,88 @@
+//! End-effector pose error against a desired frame, split as in the seed's Fig. 4:
+//! position error along the desired frame's z axis (axial), normal to it, and the
+//! attitude error angle.
+
+use nalgebra::{Matrix3, UnitQuaternion, Vector3};
+
+/// Pose error of `(r_ee, p_ee)` against `(r_des, p_des)`, all in one frame.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct PoseError {
+    /// Along the desired z axis [m] (signed).
+    pub axial: f64,
+    /// Normal to it [m] (>= 0).
+    pub normal: f64,
+    /// Rotation angle between the frames [rad], in [0, pi].
+    pub angle: f64,
+}
+
+impl PoseError {
+    pub fn new(
+        r_ee: &Matrix3<f64>,
+        p_ee: &Vector3<f64>,
+        r_des: &Matrix3<f64>,
+        p_des: &Vector3<f64>,
+    ) -> Self {
+        let e = p_ee - p_des;
+        let z = r_des.column(2).into_owned();
+        let axial = e.dot(&z);
+        let normal = (e - z * axial).norm();
+        let rel = r_des.transpose() * r_ee;
+        // angle from the trace, robust near 0 and pi through the quaternion.
+        let angle = UnitQuaternion::from_matrix(&rel).angle();
+        Self {
+            axial,
+            normal,
+            angle,
+        }
+    }
+
+    /// Position error magnitude [m].
+    pub fn position(&self) -> f64 {
+        (self.axial * self.axial + self.normal * self.normal).sqrt()
+    }
+}
+
+/// Tracks the seed's Eq. 7: errors within tolerance held from a settle time to the end.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SettleTracker {
+    pub position_tol: f64,
+    pub angle_tol: f64,
+    /// Time of the last sample out of tolerance [s] (None: never was).
+    last_out: Option<f64>,
+    /// Time of the first sample [s].
+    first: Option<f64>,
+    /// Whether the last sample was within tolerance.
+    pub within: bool,
+}
+
+impl SettleTracker {
+    pub fn new(position_tol: f64, angle_tol: f64) -> Self {
+        Self {
+            position_tol,
+            angle_tol,
+            last_out: None,
+            first: None,
+            within: false,
+        }
+    }
+
+    pub fn update(&mut self, t_s: f64, e: &PoseError) {
+        self.first.get_or_insert(t_s);
+        self.within = e.position() < self.position_tol && e.angle < self.angle_tol;
+        if !self.within {
+            self.last_out = Some(t_s);
+        }
+    }
+
+    /// The settle time [s]: the first sample after the last one out of tolerance; None
+    /// while out of tolerance.
+    pub fn settle_time(&self, period_s: f64) -> Option<f64> {
+        if !self.within {
+            return None;
+        }
+        Some(
+            self.last_out
+                .map_or(self.first.unwrap_or(0.0), |t| t + period_s),
+        )
+    }
+}

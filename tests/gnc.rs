@@ -1,0 +1,179 @@
+//! The GNC in closed loop with the plant (in-process): the control law's analytic response,
+//! convergence from several initial conditions and tumble rates, noise and model mismatch,
+//! actuator limits never needed, both base modes; all judged on the plant's truth.
+
+#[path = "common/gnc_run.rs"]
+mod common;
+
+use spacehil_bridge::msg::Command;
+use spacehil_bridge::ports::Controller;
+
+fn check_success(tag: &str, edit: &dyn Fn(String) -> String) {
+    let s = common::scenario(tag, edit);
+    let (summary, gnc) = common::run(&s);
+    eprintln!(
+        "{tag}: success {} settle {:?} final axial {:+.4} normal {:.4} m att {:.3} deg, saturations {}, limit events {}",
+        summary.success,
+        summary.settle_time_s,
+        summary.final_error[0],
+        summary.final_error[1],
+        summary.final_error[2].to_degrees(),
+        gnc.saturations(),
+        summary.limit_events
+    );
+    assert!(summary.success, "{tag}: Eq. 7 not met: {summary:?}");
+    assert_eq!(
+        gnc.saturations(),
+        0,
+        "{tag}: a command had to be clipped at an actuator limit"
+    );
+    assert_eq!(summary.limit_events, 0, "{tag}: the plant saw a limit hit");
+}
+
+#[test]
+fn default_scenario_meets_eq7() {
+    check_success("default", &|t| t);
+}
+
+#[test]
+fn converges_from_other_initial_conditions_and_tumble_rates() {
+    type Edit = Box<dyn Fn(String) -> String>;
+    let cases: Vec<(&str, Edit)> = vec![
+        // At 3 deg/s the capture frame rolls 120 deg in 40 s: within the wrist's range.
+        (
+            "spin3",
+            Box::new(|t: String| {
+                t.replace(
+                    "angular_velocity_body_deg_s = [0.3, -0.2, 2.0]",
+                    "angular_velocity_body_deg_s = [0.5, -0.5, 3.0]",
+                )
+                .replace("duration_s = 60.0", "duration_s = 40.0")
+            }),
+        ),
+        (
+            "tumble3",
+            Box::new(|t: String| {
+                t.replace(
+                    "angular_velocity_body_deg_s = [0.3, -0.2, 2.0]",
+                    "angular_velocity_body_deg_s = [-0.4, 0.45, 2.9]",
+                )
+                .replace("duration_s = 60.0", "duration_s = 40.0")
+            }),
+        ),
+        (
+            "joints",
+            Box::new(|t: String| {
+                t.replace("joint2 = 30.0", "joint2 = 20.0")
+                    .replace("joint4 = -60.0", "joint4 = -75.0")
+                    .replace("joint7 = 0.0", "joint7 = -40.0")
+            }),
+        ),
+        (
+            "base",
+            Box::new(|t: String| {
+                t.replace(
+                    "position_lvlh_m = [-4.6, 0.0, 0.0]",
+                    "position_lvlh_m = [-4.8, 0.3, -0.2]",
+                )
+                .replace(
+                    "attitude_lvlh_rpy_deg = [0.0, 0.0, 0.0]",
+                    "attitude_lvlh_rpy_deg = [3.0, -2.0, 5.0]",
+                )
+            }),
+        ),
+    ];
+    for (tag, edit) in cases {
+        check_success(tag, &*edit);
+    }
+}
+
+#[test]
+fn meets_eq7_with_noise_and_ten_percent_model_mismatch() {
+    check_success("mismatch", &|t| {
+        t.replace("mass_scale = 1.0", "mass_scale = 1.1")
+            .replace("inertia_scale = 1.0", "inertia_scale = 0.9")
+    });
+}
+
+#[test]
+fn free_floating_base_meets_eq7() {
+    check_success("free", &|t| {
+        t.replace("base = \"flying\"", "base = \"free_floating\"")
+    });
+}
+
+#[test]
+fn joint_error_follows_the_analytic_second_order_response() {
+    // Perfect sensors and model, no orbital dynamics, control at the plant step: the
+    // computed-torque law makes every joint error obey e'' + 2 zeta w e' + w^2 e = 0; with
+    // zeta = 1, e(t) = e0 (1 + w t) exp(-w t).
+    let s = common::scenario("analytic", &|t| {
+        let t = t[..t.find("[sensors.joint_encoders]").unwrap()].to_string();
+        t.replace("dynamics = true", "dynamics = false")
+            .replace("base_force_max_n = 50.0\n", "")
+            .replace("base_torque_max_nm = 20.0\n", "")
+            .replace(
+                "control_period_ns = 10_000_000",
+                "control_period_ns = 1_000_000",
+            )
+            .replace("duration_s = 60.0", "duration_s = 4.0")
+            .replace(
+                "base = \"flying\"",
+                "base = \"flying\"\ntask = \"joint\"\njoint_bandwidth_hz = 0.5\n\
+                 joint_target = { joint2 = 35.0, joint4 = -55.0, joint6 = 25.0 }",
+            )
+    });
+    let mut plant = spacehil_plant::Plant::new(&s).unwrap();
+    let mut gnc = spacehil_gnc::Gnc::new(&s).unwrap();
+    let n = plant.model().n_joints();
+    let w = std::f64::consts::PI;
+    let targets = [
+        (1usize, 35f64.to_radians()),
+        (3, (-55f64).to_radians()),
+        (5, 25f64.to_radians()),
+    ];
+    let e0: Vec<f64> = targets
+        .iter()
+        .map(|(i, q)| plant.truth().joint_position[*i] - q)
+        .collect();
+    let mut cmd = Command::zero(0, n);
+    let mut worst: f64 = 0.0;
+    for k in 0..4000u64 {
+        let m = *plant.measurement();
+        cmd.header.tick = k;
+        gnc.on_measurement(&m, &mut cmd);
+        let t = k as f64 * 1e-3;
+        for (j, (i, q)) in targets.iter().enumerate() {
+            let e = plant.truth().joint_position[*i] - q;
+            let analytic = e0[j] * (1.0 + w * t) * (-w * t).exp();
+            worst = worst.max((e - analytic).abs() / e0[j].abs());
+        }
+        plant.step(&cmd);
+    }
+    eprintln!(
+        "largest deviation from the analytic response: {:.3}% of the initial error",
+        worst * 100.0
+    );
+    assert_eq!(gnc.saturations(), 0, "the law needed no clipping");
+    assert!(
+        worst < 0.01,
+        "joint error departs from e0 (1 + wt) exp(-wt) by {worst} of e0"
+    );
+}
+
+#[test]
+fn a_gnc_cycle_does_not_allocate() {
+    let s = common::scenario("alloc", &|t| t);
+    let mut plant = spacehil_plant::Plant::new(&s).unwrap();
+    let mut gnc = spacehil_gnc::Gnc::new(&s).unwrap();
+    let n = plant.model().n_joints();
+    let mut cmd = Command::zero(0, n);
+    for k in 0..300u64 {
+        let m = *plant.measurement();
+        let before = common::allocations();
+        gnc.on_measurement(&m, &mut cmd);
+        let after = common::allocations();
+        assert_eq!(after - before, 0, "heap allocations in GNC cycle {k}");
+        plant.step(&cmd);
+    }
+}
