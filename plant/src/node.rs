@@ -151,6 +151,25 @@ pub fn run_node(
         summary.limit_events = plant.event_count();
         summary.ee_position_o = plant.truth().ee_position_o;
     };
+    // A lost or silent peer: End (peer lost) to whoever still listens, then the error.
+    let lost = |port: &mut dyn PlantPort,
+                plant: &Plant,
+                summary: &mut RunSummary,
+                e: BridgeError,
+                k: u64| {
+        let text = format!("plant: {e}");
+        let _ = port.end(&end_msg(
+            &opts.run_id,
+            n,
+            k,
+            plant.t_ns(),
+            EndReason::PeerLost,
+            &text,
+        ));
+        finish(summary, plant, start);
+        summary.end = e.to_string();
+        Err(Box::new((e, summary.clone())))
+    };
     for k in 0..opts.ticks {
         settle.update(plant.t_ns() as f64 * 1e-9, plant.ee_error());
         summary.stream_digest = digest_message(summary.stream_digest, plant.measurement());
@@ -170,20 +189,7 @@ pub fn run_node(
         let mut rejected: Option<String> = None;
         let cmd = loop {
             match port.command(deadline) {
-                Err(e) => {
-                    finish(&mut summary, plant, start);
-                    let text = format!("plant: {e}");
-                    let _ = port.end(&end_msg(
-                        &opts.run_id,
-                        n,
-                        k,
-                        plant.t_ns(),
-                        EndReason::PeerLost,
-                        &text,
-                    ));
-                    summary.end = e.to_string();
-                    return Err(Box::new((e, summary)));
-                }
+                Err(e) => return lost(port, plant, &mut summary, e, k),
                 Ok(None) => break None,
                 Ok(Some(c)) if opts.realtime && c.header.tick < k => continue, // late: already a miss
                 Ok(Some(c)) => {
@@ -240,18 +246,7 @@ pub fn run_node(
                         peer,
                         waited_ms: last_answer.elapsed().as_millis() as u64,
                     };
-                    let text = format!("plant: {e}");
-                    let _ = port.end(&end_msg(
-                        &opts.run_id,
-                        n,
-                        k,
-                        t_ns,
-                        EndReason::PeerLost,
-                        &text,
-                    ));
-                    finish(&mut summary, plant, start);
-                    summary.end = e.to_string();
-                    return Err(Box::new((e, summary)));
+                    return lost(port, plant, &mut summary, e, k);
                 }
                 last_good
             }
@@ -262,18 +257,7 @@ pub fn run_node(
                     peer,
                     waited_ms: opts.stall_timeout.as_millis() as u64,
                 };
-                let text = format!("plant: {e}");
-                let _ = port.end(&end_msg(
-                    &opts.run_id,
-                    n,
-                    k,
-                    t_ns,
-                    EndReason::PeerLost,
-                    &text,
-                ));
-                finish(&mut summary, plant, start);
-                summary.end = e.to_string();
-                return Err(Box::new((e, summary)));
+                return lost(port, plant, &mut summary, e, k);
             }
         };
         if !extra.is_empty() {
