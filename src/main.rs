@@ -83,6 +83,9 @@ enum Command {
         run_id: String,
         #[command(flatten)]
         opts: commands::node::RunOptions,
+        /// Answer every measurement with a zero command at once (for transport benchmarks).
+        #[arg(long)]
+        echo: bool,
     },
     /// Validate a scenario (and its robot) and print what it sets up.
     Check {
@@ -168,7 +171,8 @@ fn main() -> ExitCode {
             scenario,
             run_id,
             opts,
-        } => commands::node::gnc(&scenario, &run_id, &opts),
+            echo,
+        } => commands::node::gnc(&scenario, &run_id, &opts, echo),
         Command::Bench {
             what:
                 BenchCommand::Plant {

@@ -190,9 +190,9 @@ pub fn bridge(scenario: &Path, ticks: u64, as_json: bool, spin_us: u64) -> Resul
             "--run-id",
             &run_id,
         ])
-        .args(["--spin-us", &spin_us.to_string()])
+        .args(["--spin-us", &spin_us.to_string(), "--echo"])
         .spawn()?;
-    let hello = spacehil_bridge::msg::Hello {
+    let mut hello = spacehil_bridge::msg::Hello {
         header: spacehil_bridge::msg::Header::new(
             spacehil_bridge::msg::Kind::Hello,
             &run_id,
@@ -211,6 +211,9 @@ pub fn bridge(scenario: &Path, ticks: u64, as_json: bool, spin_us: u64) -> Resul
         flags: 0,
         joint_names: [[0; 32]; spacehil_bridge::msg::MAX_JOINTS],
     };
+    for (i, j) in model.joints().iter().enumerate() {
+        hello.joint_names[i] = spacehil_bridge::msg::name_bytes(&j.name);
+    }
     port.handshake(&hello, false, Duration::from_secs(10))?;
     let mut m = *plant.measurement();
     let t = *plant.truth();

@@ -152,15 +152,35 @@ pub fn plant(scenario: &Path, run_id: &str, opts: &RunOptions, progress: bool) -
 }
 
 /// The flight-software process: the joint-space PD hold until the GNC issue lands.
-pub fn gnc(scenario: &Path, run_id: &str, opts: &RunOptions) -> Result<()> {
+/// Zero commands, no computation: the peer for transport benchmarks.
+struct Echo;
+
+impl spacehil_bridge::ports::Controller for Echo {
+    fn on_hello(&mut self, _hello: &spacehil_bridge::msg::Hello) -> Result<(), String> {
+        Ok(())
+    }
+
+    fn on_measurement(
+        &mut self,
+        _m: &spacehil_bridge::msg::Measurement,
+        _cmd: &mut spacehil_bridge::msg::Command,
+    ) {
+    }
+}
+
+pub fn gnc(scenario: &Path, run_id: &str, opts: &RunOptions, echo: bool) -> Result<()> {
     let s = opts.scenario(scenario)?;
     let mut port = IpcGncPort::new(run_id, opts.policy()).map_err(|e| anyhow!("gnc: {e}"))?;
-    let mut controller = spacehil_gnc::Gnc::new(&s).map_err(|e| anyhow!("gnc: {e}"))?;
+    let mut gnc_controller;
+    let mut echo_controller = Echo;
+    let controller: &mut dyn spacehil_bridge::ports::Controller = if echo {
+        &mut echo_controller
+    } else {
+        gnc_controller = spacehil_gnc::Gnc::new(&s).map_err(|e| anyhow!("gnc: {e}"))?;
+        &mut gnc_controller
+    };
     let outcome = port
-        .serve(
-            &mut controller,
-            Duration::from_millis(opts.startup_timeout_ms),
-        )
+        .serve(controller, Duration::from_millis(opts.startup_timeout_ms))
         .map_err(|e| anyhow!("gnc: {e}"))?;
     if outcome.end.reason != spacehil_bridge::msg::EndReason::Completed as u32 {
         return Err(anyhow!(
