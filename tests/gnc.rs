@@ -39,7 +39,6 @@ fn default_scenario_meets_eq7() {
 fn converges_from_other_initial_conditions_and_tumble_rates() {
     type Edit = Box<dyn Fn(String) -> String>;
     let cases: Vec<(&str, Edit)> = vec![
-        // At 3 deg/s the capture frame rolls 120 deg in 40 s: within the wrist's range.
         (
             "spin3",
             Box::new(|t: String| {
@@ -47,7 +46,6 @@ fn converges_from_other_initial_conditions_and_tumble_rates() {
                     "angular_velocity_body_deg_s = [0.3, -0.2, 2.0]",
                     "angular_velocity_body_deg_s = [0.5, -0.5, 3.0]",
                 )
-                .replace("duration_s = 60.0", "duration_s = 40.0")
             }),
         ),
         (
@@ -57,7 +55,15 @@ fn converges_from_other_initial_conditions_and_tumble_rates() {
                     "angular_velocity_body_deg_s = [0.3, -0.2, 2.0]",
                     "angular_velocity_body_deg_s = [-0.4, 0.45, 2.9]",
                 )
-                .replace("duration_s = 60.0", "duration_s = 40.0")
+            }),
+        ),
+        (
+            "nutating",
+            Box::new(|t: String| {
+                t.replace(
+                    "angular_velocity_body_deg_s = [0.3, -0.2, 2.0]",
+                    "angular_velocity_body_deg_s = [0.8, -0.6, 2.5]",
+                )
             }),
         ),
         (

@@ -6,8 +6,9 @@
 //! equations with the target's nominal inertia). Control: a task-space PD on the
 //! end-effector error (clipped, which bounds the approach speed) plus the desired
 //! acceleration gives the task acceleration; damped least squares maps it to joint
-//! accelerations, with a posture task in the null space; the base holds its initial pose
-//! (flying base) or is left free (free-floating, through the generalized Jacobian). The
+//! accelerations, with a posture task in the null space. A flying base holds its initial
+//! attitude and follows the capture point's translation (so the arm's reach stays what it
+//! was when tracking began); a free-floating base is left free (generalized Jacobian). The
 //! computed torque is `tau = H u_dot_ref + C u` on the flight software's own model.
 
 use nalgebra::{DMatrix, DVector, Matrix3, Matrix6, UnitQuaternion, Vector3, Vector6};
@@ -84,6 +85,7 @@ pub struct Gnc {
     saturations: u64,
     tracking_since: Option<f64>,
     ramp_s: f64,
+    p_des_start: Option<Vector3<f64>>,
     run_id: String,
     pub telemetry: Telemetry,
 }
@@ -192,6 +194,7 @@ impl Gnc {
             saturations: 0,
             tracking_since: None,
             ramp_s: g.approach_ramp_s,
+            p_des_start: None,
             run_id: String::new(),
             telemetry: Telemetry {
                 header: Header::new(Kind::Telemetry, "", n, 0, 0),
@@ -288,7 +291,8 @@ impl Gnc {
         let (kb, db) = self.base_gains;
         let e_rot_b = log(&(base_rot.transpose() * rot_hold));
         let base_ang = e_rot_b * kb - self.nav.base_rate_b * db;
-        let base_lin = (r0_hold - self.nav.base_position_o) * kb - self.nav.base_velocity_o * db;
+        let mut base_lin =
+            (r0_hold - self.nav.base_position_o) * kb - self.nav.base_velocity_o * db;
         // Guidance from the estimated target.
         let f = &self.nav.target;
         let (target_q, target_w, initialised) = (f.q, f.w, f.initialised);
@@ -315,6 +319,15 @@ impl Gnc {
             let x = ((t_s - self.tracking_since.unwrap_or(t_s)) / self.ramp_s).clamp(0.0, 1.0);
             let ramp = x * x * (3.0 - 2.0 * x);
             a_ref = Vector6::new(ang.x, ang.y, ang.z, lin.x, lin.y, lin.z) * ramp;
+            // Flying base: follow the capture point's translation so the arm's reach stays
+            // what it was when tracking began.
+            if self.base_mode == BaseMode::Flying {
+                let p0 = *self.p_des_start.get_or_insert(p_des);
+                let r_ref = r0_hold + (p_des - p0) * ramp;
+                base_lin = acc_des * ramp
+                    + (r_ref - self.nav.base_position_o) * kb
+                    + (v_des * ramp - self.nav.base_velocity_o) * db;
+            }
         }
         // Posture (null space) toward the initial joints, or the joint task.
         let (kn, dn) = self.null_gains;
