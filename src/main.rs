@@ -61,6 +61,24 @@ enum Command {
         /// Flight software to run instead of `spacehil gnc`.
         #[arg(long, value_name = "CMD")]
         gnc_cmd: Option<String>,
+        #[command(flatten)]
+        log: commands::run::LogArgs,
+    },
+    /// The recorder side of a run, as a process (normally started by `spacehil run --log`):
+    /// joins the handshake and writes every sample to MCAP.
+    Recorder {
+        #[command(flatten)]
+        args: commands::log::RecorderArgs,
+    },
+    /// Inspect or export an MCAP log.
+    Log {
+        #[command(subcommand)]
+        what: LogCommand,
+    },
+    /// Re-run one side of a logged run and compare it with the log, field by field.
+    Replay {
+        #[command(subcommand)]
+        what: ReplayCommand,
     },
     /// The plant side of a run, as a process (normally started by `spacehil run`).
     Plant {
@@ -96,6 +114,71 @@ enum Command {
     Bench {
         #[command(subcommand)]
         what: BenchCommand,
+    },
+}
+
+#[derive(Subcommand)]
+enum LogCommand {
+    /// Channels, message counts, duration, run metadata and the run's pass/fail summary;
+    /// a truncated log (a killed recorder) is read up to its last flushed chunk.
+    Info {
+        /// MCAP file.
+        file: PathBuf,
+        /// Print JSON.
+        #[arg(long)]
+        json: bool,
+    },
+    /// Export one interface topic as CSV (one row per message, one column per number).
+    Export {
+        /// MCAP file.
+        file: PathBuf,
+        /// Topic: /measurement, /truth, /command, /telemetry, /event, /end or /hello.
+        #[arg(long)]
+        topic: String,
+        /// CSV output (the only format; the flag states it).
+        #[arg(long)]
+        csv: bool,
+        /// Write to this file instead of stdout.
+        #[arg(short, long)]
+        output: Option<PathBuf>,
+    },
+}
+
+#[derive(Subcommand)]
+enum ReplayCommand {
+    /// Feed the logged Hello and Measurements to a flight-software process tick by tick and
+    /// compare its commands with the logged ones; exits non-zero if any differ.
+    ///
+    /// Without --gnc-cmd it runs `spacehil gnc` on the log's own scenario and robot files.
+    /// In CMD, `{run_id}` and `{scenario}` (the log's scenario, extracted) are replaced; the
+    /// environment carries SPACEHIL_RUN_ID and SPACEHIL_SCENARIO.
+    Gnc {
+        /// MCAP file of the run.
+        file: PathBuf,
+        /// Flight software to replay against (default: `spacehil gnc`).
+        #[arg(long, value_name = "CMD")]
+        gnc_cmd: Option<String>,
+        /// Largest difference that still counts as equal (default 0: bit for bit).
+        #[arg(long, default_value_t = 0.0)]
+        tolerance: f64,
+        /// Longest wait for a command [ms].
+        #[arg(long, default_value_t = 5000)]
+        peer_timeout_ms: u64,
+        /// Print JSON.
+        #[arg(long)]
+        json: bool,
+    },
+    /// Re-run the plant from the logged scenario and seed with the logged commands, and
+    /// check that every Truth and Measurement matches the log bit for bit.
+    Plant {
+        /// MCAP file of the run.
+        file: PathBuf,
+        /// Largest difference that still counts as equal (default 0: bit for bit).
+        #[arg(long, default_value_t = 0.0)]
+        tolerance: f64,
+        /// Print JSON.
+        #[arg(long)]
+        json: bool,
     },
 }
 
@@ -160,7 +243,39 @@ fn main() -> ExitCode {
             run_id,
             in_process,
             gnc_cmd,
-        } => commands::run::run(&scenario, &opts, run_id, in_process, gnc_cmd),
+            log,
+        } => commands::run::run(&scenario, &opts, run_id, in_process, gnc_cmd, &log),
+        Command::Replay {
+            what:
+                ReplayCommand::Gnc {
+                    file,
+                    gnc_cmd,
+                    tolerance,
+                    peer_timeout_ms,
+                    json,
+                },
+        } => commands::replay::gnc(&file, gnc_cmd.as_deref(), tolerance, peer_timeout_ms, json),
+        Command::Replay {
+            what:
+                ReplayCommand::Plant {
+                    file,
+                    tolerance,
+                    json,
+                },
+        } => commands::replay::plant(&file, tolerance, json),
+        Command::Recorder { args } => commands::log::recorder(&args),
+        Command::Log {
+            what: LogCommand::Info { file, json },
+        } => commands::log::info(&file, json),
+        Command::Log {
+            what:
+                LogCommand::Export {
+                    file,
+                    topic,
+                    csv: _,
+                    output,
+                },
+        } => commands::log::export(&file, &topic, output.as_deref()),
         Command::Plant {
             scenario,
             run_id,

@@ -417,7 +417,26 @@ pub fn layouts() -> Vec<Layout> {
             kinetic_energy,
             linear_momentum_o,
             angular_momentum_o,
-            limit_events
+            limit_events,
+            ee_error_axial_m,
+            ee_error_normal_m,
+            ee_error_attitude_rad,
+            ee_desired_position_o,
+            ee_desired_q_to_o
+        ),
+        layout!(
+            Telemetry,
+            header,
+            ee_error_axial_m,
+            ee_error_normal_m,
+            ee_error_attitude_rad,
+            settle_time_s,
+            within_tolerance,
+            _pad,
+            target_q_t_to_o,
+            target_rate_t,
+            ee_desired_position_o,
+            ee_desired_q_to_o
         ),
         layout!(Event, header, kind, index, value, limit, text),
         layout!(End, header, reason, _pad, text),

@@ -48,7 +48,9 @@ const END_LINGER: Duration = Duration::from_millis(300);
 const CMD_BUFFER: usize = 16;
 const TICK_BUFFER: usize = 16;
 
-/// Lossless copies of every tick's messages for the recorder, under `rec/<topic>`.
+/// Lossless copies of every tick's messages for the recorder, under `rec/<topic>`. Only
+/// Truth and End wake the recorder (it reads the rest when Truth arrives); the flight
+/// software sends `rec/telemetry` itself, before each command.
 pub struct RecorderPorts {
     pub measurement: Tx<Measurement>,
     pub truth: Tx<Truth>,
@@ -63,10 +65,16 @@ pub const RECORDER_BUFFER: usize = 64;
 impl RecorderPorts {
     fn new(part: &Participant, timeout: Duration) -> Result<Self, BridgeError> {
         Ok(Self {
-            measurement: part.lossless_sender("rec/measurement", RECORDER_BUFFER, timeout)?,
+            measurement: part
+                .lossless_sender("rec/measurement", RECORDER_BUFFER, timeout)?
+                .quiet(),
             truth: part.lossless_sender("rec/truth", RECORDER_BUFFER, timeout)?,
-            command: part.lossless_sender("rec/command", RECORDER_BUFFER, timeout)?,
-            event: part.lossless_sender("rec/event", RECORDER_BUFFER, timeout)?,
+            command: part
+                .lossless_sender("rec/command", RECORDER_BUFFER, timeout)?
+                .quiet(),
+            event: part
+                .lossless_sender("rec/event", RECORDER_BUFFER, timeout)?
+                .quiet(),
             end: part.lossless_sender("rec/end", RECORDER_BUFFER, timeout)?,
         })
     }
@@ -204,8 +212,9 @@ impl PlantPort for IpcPlantPort {
                     }
                 }
             }
-            rec.truth.send(t)?;
+            // Truth last: once the recorder has Truth k, everything before it is queued.
             rec.measurement.send(m)?;
+            rec.truth.send(t)?;
         }
         self.truth.send(t)?;
         self.measurement.send(m)
@@ -399,6 +408,18 @@ impl IpcGncPort {
             return Err(BridgeError::Mismatch(m));
         }
         controller.on_hello(&hello).map_err(BridgeError::Mismatch)?;
+        // With a recorder, telemetry also goes to it losslessly, before each command (so
+        // that it is queued before the plant forwards that command).
+        let rec_telemetry = if hello.flags & 1 != 0 {
+            Some(self.part.lossless_sender::<Telemetry>(
+                "rec/telemetry",
+                RECORDER_BUFFER,
+                self.policy.stall_timeout,
+            )?)
+        } else {
+            None
+        };
+        let mut rec_connected = false;
         self.ready.send(&ready)?;
         let mut plant = Peer {
             role: "plant",
@@ -449,6 +470,14 @@ impl IpcGncPort {
                         m.header.t_ns,
                     );
                     controller.on_measurement(&m, &mut cmd);
+                    if let (Some(tx), Some(t)) = (&rec_telemetry, controller.telemetry()) {
+                        // The recorder is ready by the first measurement.
+                        if !rec_connected {
+                            tx.connect()?;
+                            rec_connected = true;
+                        }
+                        tx.send(t)?;
+                    }
                     self.command.send(&cmd)?;
                     if let Some(t) = controller.telemetry() {
                         self.telemetry.send(t)?;

@@ -1,1 +1,13 @@
-//! placeholder
+//! The recorder: MCAP logs of runs (every interface message as CDR, plus Foxglove's
+//! frame transforms and scene), reading them back, and what replay needs.
+
+pub mod json;
+pub mod node;
+pub mod reader;
+pub mod replay;
+pub mod scene;
+pub mod schema;
+pub mod writer;
+
+pub use reader::Log;
+pub use writer::{LogOptions, LogSummary, LogWriter};

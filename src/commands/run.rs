@@ -2,7 +2,7 @@
 //! with a progress bar, a summary, and one-line reasons when something fails.
 
 use std::io::{BufRead, BufReader, IsTerminal, Write};
-use std::path::Path;
+use std::path::{Path, PathBuf};
 use std::process::{Child, Command as Proc, ExitStatus, Stdio};
 use std::sync::mpsc;
 use std::time::{Duration, Instant};
@@ -173,15 +173,49 @@ fn kill(child: &mut Child) {
     let _ = child.wait();
 }
 
+/// Where and how `run --log` records.
+#[derive(Clone, Debug, clap::Args)]
+pub struct LogArgs {
+    /// Record the run into this MCAP file (a recorder process joins the run).
+    #[arg(long, value_name = "FILE.mcap")]
+    pub log: Option<PathBuf>,
+    /// With --log: close and flush a chunk every this many simulated seconds.
+    #[arg(long, default_value_t = 1.0)]
+    pub flush_every_s: f64,
+}
+
+fn bad_command_name(b: super::node::BadCommand) -> &'static str {
+    match b {
+        super::node::BadCommand::Abort => "abort",
+        super::node::BadCommand::HoldLast => "hold-last",
+        super::node::BadCommand::Zero => "zero",
+    }
+}
+
 pub fn run(
     scenario: &Path,
     opts: &RunOptions,
     run_id: Option<String>,
     in_process: bool,
     gnc_cmd: Option<String>,
+    log: &LogArgs,
 ) -> Result<()> {
     let s = opts.scenario(scenario)?;
+    // The log names the run by the id given, else by scenario and seed: the IPC run id
+    // of an unnamed run is fresh each time and stays out of the (reproducible) log.
+    let log_run_id = run_id.clone().unwrap_or_else(|| {
+        let stem = scenario
+            .file_stem()
+            .map(|f| f.to_string_lossy().to_string())
+            .unwrap_or_else(|| "run".into());
+        format!("{stem}-seed{}", s.spec.run.seed)
+    });
     let run_id = run_id.unwrap_or_else(fresh_run_id);
+    if in_process && log.log.is_some() {
+        return Err(anyhow!(
+            "--log records through the recorder process, which talks over iceoryx2: drop --in-process"
+        ));
+    }
     let ticks = s.control_ticks();
     eprintln!(
         "spacehil run {run_id}: {} ({} ticks of {} ms, {}{})",
@@ -232,13 +266,53 @@ pub fn run(
         "--spin-us".into(),
         opts.spin_us.to_string(),
         "--on-bad-command".into(),
-        match opts.on_bad_command {
-            super::node::BadCommand::Abort => "abort",
-            super::node::BadCommand::HoldLast => "hold-last",
-            super::node::BadCommand::Zero => "zero",
-        }
-        .into(),
+        bad_command_name(opts.on_bad_command).into(),
     ];
+    let mut recorder = match &log.log {
+        None => None,
+        Some(path) => {
+            plant_args.push("--require-recorder".into());
+            plant_args.extend([
+                "--recorder-timeout-ms".into(),
+                opts.recorder_timeout_ms.to_string(),
+            ]);
+            let mut args: Vec<String> = vec![
+                "recorder".into(),
+                "--scenario".into(),
+                scenario_abs.display().to_string(),
+                "--run-id".into(),
+                run_id.clone(),
+                "--log-run-id".into(),
+                log_run_id.clone(),
+                "--out".into(),
+                path.display().to_string(),
+                "--flush-every-s".into(),
+                log.flush_every_s.to_string(),
+                "--startup-timeout-ms".into(),
+                opts.startup_timeout_ms.to_string(),
+                "--stall-timeout-ms".into(),
+                (2 * opts.peer_timeout_ms + 1000).to_string(),
+                "--meta".into(),
+                format!("on_bad_command={}", bad_command_name(opts.on_bad_command)),
+                "--meta".into(),
+                format!(
+                    "flight_software={}",
+                    gnc_cmd.clone().unwrap_or_else(|| "spacehil gnc".into())
+                ),
+            ];
+            if let Some(d) = opts.duration {
+                args.extend(["--meta".into(), format!("duration_s={d}")]);
+            }
+            let child = Proc::new(&exe)
+                .args(&args)
+                .stdout(Stdio::piped())
+                .stderr(Stdio::piped())
+                .stdin(Stdio::null())
+                .spawn()
+                .map_err(|e| anyhow!("cannot start the recorder: {e}"))?;
+            Some(child)
+        }
+    };
     if let Some(d) = opts.duration {
         plant_args.extend(["--duration".into(), d.to_string()]);
     }
@@ -248,13 +322,21 @@ pub fn run(
     if opts.realtime {
         plant_args.push("--realtime".into());
     }
-    let mut plant = Proc::new(&exe)
+    let mut plant = match Proc::new(&exe)
         .args(&plant_args)
         .stdout(Stdio::piped())
         .stderr(Stdio::piped())
         .stdin(Stdio::null())
         .spawn()
-        .map_err(|e| anyhow!("cannot start the plant: {e}"))?;
+    {
+        Ok(c) => c,
+        Err(e) => {
+            if let Some(r) = recorder.as_mut() {
+                kill(r);
+            }
+            return Err(anyhow!("cannot start the plant: {e}"));
+        }
+    };
     let gnc_spawn = match &gnc_cmd {
         Some(cmd) => {
             let cmd = cmd
@@ -291,10 +373,26 @@ pub fn run(
         Ok(c) => c,
         Err(e) => {
             kill(&mut plant);
+            if let Some(r) = recorder.as_mut() {
+                kill(r);
+            }
             return Err(anyhow!("cannot start the flight software: {e}"));
         }
     };
-    eprintln!("  plant pid {}, gnc pid {}", plant.id(), gnc.id());
+    match &recorder {
+        Some(r) => eprintln!(
+            "  plant pid {}, gnc pid {}, recorder pid {}",
+            plant.id(),
+            gnc.id(),
+            r.id()
+        ),
+        None => eprintln!("  plant pid {}, gnc pid {}", plant.id(), gnc.id()),
+    }
+    let mut rec_out = recorder.as_mut().map(|r| spawn_lines(r, true));
+    let rec_err = recorder.as_mut().map(|r| spawn_lines(r, false));
+    let mut rec_status: Option<ExitStatus> = None;
+    let mut rec_log: Vec<String> = Vec::new();
+    let mut recorded: Option<Value> = None;
     let plant_out = spawn_lines(&mut plant, true);
     let plant_err = spawn_lines(&mut plant, false);
     let gnc_err = spawn_lines(&mut gnc, false);
@@ -323,6 +421,14 @@ pub fn run(
         if gnc_status.is_none() {
             gnc_status = gnc.try_wait()?;
         }
+        if let (Some(r), None) = (recorder.as_mut(), rec_status) {
+            rec_status = r.try_wait()?;
+            if rec_status.is_some_and(|s| !s.success()) && plant_status.is_none() {
+                // A recorder that failed to start: the run cannot be recorded, stop it now.
+                kill(&mut plant);
+                plant_status = plant.try_wait()?;
+            }
+        }
         if (plant_status.is_some() || gnc_status.is_some()) && first_exit.is_none() {
             first_exit = Some(Instant::now());
         }
@@ -350,6 +456,30 @@ pub fn run(
         }
         std::thread::sleep(Duration::from_millis(10));
     }
+    if let Some(r) = recorder.as_mut() {
+        // It closes the log on End, or on noticing the plant is gone.
+        let bound = Duration::from_millis(2 * opts.peer_timeout_ms + 3000);
+        let t = Instant::now();
+        while rec_status.is_none() {
+            rec_status = r.try_wait()?;
+            if rec_status.is_none() && t.elapsed() > bound {
+                kill(r);
+                rec_status = r.try_wait()?;
+                rec_log.push(
+                    "recorder: stopped by the launcher (did not exit after the plant)".into(),
+                );
+            }
+            std::thread::sleep(Duration::from_millis(5));
+        }
+    }
+    if let Some(rx) = rec_out.as_mut() {
+        std::thread::sleep(Duration::from_millis(20));
+        while let Ok(line) = rx.try_recv() {
+            if let Some(rest) = line.strip_prefix("recorded ") {
+                recorded = serde_json::from_str(rest).ok();
+            }
+        }
+    }
     std::thread::sleep(Duration::from_millis(20));
     while let Ok(line) = plant_out.try_recv() {
         if let Some(rest) = line.strip_prefix("summary ") {
@@ -361,6 +491,25 @@ pub fn run(
     if let Some(v) = &summary {
         print_summary(&run_id, v);
     }
+    let rec_last = rec_err.as_ref().and_then(|rx| last_line(rx, &mut rec_log));
+    if let Some(path) = &log.log {
+        match &recorded {
+            Some(r) => println!(
+                "  log        {} ({} messages, {:.1} MB{}); view it in Foxglove, inspect with `spacehil log info {}`",
+                path.display(),
+                r["messages"].as_u64().unwrap_or(0),
+                r["bytes"].as_f64().unwrap_or(0.0) / 1e6,
+                if r["lost"].is_null() { String::new() } else { format!(", {}", r["lost"].as_str().unwrap_or("")) },
+                path.display()
+            ),
+            None => println!(
+                "  log        {} was not closed by the recorder ({}); `spacehil log info` reads what was flushed",
+                path.display(),
+                rec_last.clone().unwrap_or_else(|| "no reason given".into())
+            ),
+        }
+    }
+    let rec_ok = recorder.is_none() || rec_status.is_some_and(|s| s.success());
     let plant_ok = plant_status.is_some_and(|s| s.success());
     let gnc_ok = gnc_status.is_some_and(|s| s.success());
     let describe = |s: Option<ExitStatus>| match s {
@@ -368,7 +517,18 @@ pub fn run(
         Some(_) => "killed by a signal".to_string(),
         None => "still running".to_string(),
     };
+    if !rec_ok && !plant_ok {
+        if let Some(l) = &rec_last {
+            return Err(anyhow!("{}", l.trim_start_matches("error: ")));
+        }
+    }
     match (plant_ok, gnc_ok) {
+        (true, true) if !rec_ok => Err(anyhow!(
+            "{}",
+            rec_last
+                .map(|l| l.trim_start_matches("error: ").to_string())
+                .unwrap_or_else(|| format!("the recorder ended with {}", describe(rec_status)))
+        )),
         (true, true) => Ok(()),
         (false, _) => Err(anyhow!(
             "{}",

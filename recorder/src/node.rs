@@ -1,0 +1,220 @@
+//! The recorder process: joins the handshake, receives every sample losslessly on the
+//! `rec/*` topics (the plant's copies, and the flight software's telemetry), and writes
+//! the log. Tick k is written once Truth k+1 (or End) has arrived: everything of tick k
+//! was sent before it (the plant sends a tick's messages in order; the flight software
+//! sends its telemetry before its command), so the file's order never depends on
+//! scheduling. A dead or silent plant is noticed in bounded time; the log is then closed
+//! with an End that says so.
+
+use std::collections::BTreeMap;
+use std::path::PathBuf;
+use std::time::{Duration, Instant};
+
+use spacehil_bridge::check::{check_header, check_layout};
+use spacehil_bridge::ipc::{pid_alive, wait_until, Participant, Rx, WaitPolicy};
+use spacehil_bridge::msg::{
+    layout_hash, name_bytes, Command, End, EndReason, Event, Header, Hello, Kind, Measurement,
+    Ready, Role, Telemetry, Truth,
+};
+use spacehil_bridge::ports::RECORDER_BUFFER;
+use spacehil_config::Scenario;
+
+use crate::writer::{run_metadata, LogOptions, LogSummary, LogWriter};
+
+/// How the recorder runs.
+#[derive(Clone, Debug)]
+pub struct RecorderOptions {
+    pub run_id: String,
+    /// The run id written into the log (the IPC run id changes from run to run).
+    pub log_run_id: String,
+    pub out: PathBuf,
+    pub log: LogOptions,
+    /// Extra run metadata (launcher options).
+    pub metadata: BTreeMap<String, String>,
+    /// How long to wait for the plant's Hello.
+    pub startup_timeout: Duration,
+    /// Longest silence of a live plant before the log is closed.
+    pub stall_timeout: Duration,
+}
+
+/// What the recorder did.
+#[derive(Clone, Debug)]
+pub struct Recorded {
+    pub summary: LogSummary,
+    /// Why the log ended early (the plant died or went silent), if it did.
+    pub lost: Option<String>,
+    pub bytes: u64,
+}
+
+struct Inputs {
+    measurement: Rx<Measurement>,
+    truth: Rx<Truth>,
+    command: Rx<Command>,
+    telemetry: Rx<Telemetry>,
+    event: Rx<Event>,
+    end: Rx<End>,
+}
+
+/// Records one run into `opts.out`.
+pub fn run_recorder(scenario: &Scenario, opts: &RecorderOptions) -> Result<Recorded, String> {
+    let part = Participant::new("recorder", &opts.run_id).map_err(|e| e.to_string())?;
+    let hello_rx: Rx<Hello> = part.receiver("hello", 1, 1).map_err(|e| e.to_string())?;
+    let ready_tx = part
+        .sender::<Ready>("ready", 16, 0)
+        .map_err(|e| e.to_string())?;
+    let rec = |t: &str| format!("rec/{t}");
+    let inputs = Inputs {
+        measurement: part
+            .lossless_receiver(&rec("measurement"), RECORDER_BUFFER)
+            .map_err(|e| e.to_string())?,
+        truth: part
+            .lossless_receiver(&rec("truth"), RECORDER_BUFFER)
+            .map_err(|e| e.to_string())?,
+        command: part
+            .lossless_receiver(&rec("command"), RECORDER_BUFFER)
+            .map_err(|e| e.to_string())?,
+        telemetry: part
+            .lossless_receiver(&rec("telemetry"), RECORDER_BUFFER)
+            .map_err(|e| e.to_string())?,
+        event: part
+            .lossless_receiver(&rec("event"), RECORDER_BUFFER)
+            .map_err(|e| e.to_string())?,
+        end: part
+            .lossless_receiver(&rec("end"), RECORDER_BUFFER)
+            .map_err(|e| e.to_string())?,
+    };
+    let policy = WaitPolicy {
+        spin: Duration::ZERO,
+        stall_timeout: opts.stall_timeout,
+    };
+    let deadline = Instant::now() + opts.startup_timeout;
+    let hello = wait_until(&hello_rx, &policy, deadline, None, || hello_rx.try_recv())
+        .map_err(|e| e.to_string())?
+        .ok_or_else(|| {
+            format!(
+                "no plant published Hello on run {} within {} ms (is the plant running with --require-recorder?)",
+                opts.run_id,
+                opts.startup_timeout.as_millis()
+            )
+        })?;
+    check_header(&hello.header, Kind::Hello, &opts.run_id)?;
+    check_layout(hello.layout_hash)?;
+    if hello.flags & 1 == 0 {
+        return Err(
+            "the plant does not expect a recorder (start it with --require-recorder)".into(),
+        );
+    }
+    let metadata = run_metadata(&hello, scenario, &opts.log_run_id, &opts.metadata);
+    let mut log = LogWriter::create(&opts.out, scenario, &hello, &metadata, opts.log.clone())?;
+    inputs.measurement.connect().map_err(|e| e.to_string())?;
+    inputs.truth.connect().map_err(|e| e.to_string())?;
+    inputs.command.connect().map_err(|e| e.to_string())?;
+    inputs.telemetry.connect().map_err(|e| e.to_string())?;
+    inputs.event.connect().map_err(|e| e.to_string())?;
+    inputs.end.connect().map_err(|e| e.to_string())?;
+    let ready = Ready {
+        header: Header::new(Kind::Ready, &opts.run_id, hello.header.n as usize, 0, 0),
+        layout_hash: layout_hash(),
+        role: Role::Recorder as u32,
+        pid: std::process::id(),
+    };
+    ready_tx.send(&ready).map_err(|e| e.to_string())?;
+    let mut last_heard = Instant::now();
+    let mut top_truth: Option<u64> = None;
+    loop {
+        let mut got = 0usize;
+        // Truth first: whatever the plant sent before the newest Truth is queued by now.
+        while let Some(t) = inputs.truth.try_recv().map_err(|e| e.to_string())? {
+            top_truth = Some(t.header.tick);
+            log.push_truth(t);
+            got += 1;
+        }
+        let end = inputs.end.try_recv().map_err(|e| e.to_string())?;
+        if end.is_some() {
+            while let Some(t) = inputs.truth.try_recv().map_err(|e| e.to_string())? {
+                log.push_truth(t);
+            }
+        }
+        while let Some(m) = inputs.measurement.try_recv().map_err(|e| e.to_string())? {
+            log.push_measurement(m);
+            got += 1;
+        }
+        while let Some(c) = inputs.command.try_recv().map_err(|e| e.to_string())? {
+            log.push_command(c);
+            got += 1;
+        }
+        while let Some(t) = inputs.telemetry.try_recv().map_err(|e| e.to_string())? {
+            log.push_telemetry(t);
+            got += 1;
+        }
+        while let Some(e) = inputs.event.try_recv().map_err(|e| e.to_string())? {
+            log.push_event(e);
+            got += 1;
+        }
+        if let Some(end) = end {
+            let summary = log.finish(&end)?;
+            return Ok(Recorded {
+                summary,
+                lost: None,
+                bytes: file_len(&opts.out),
+            });
+        }
+        if let Some(k) = top_truth {
+            log.release_below(k)?;
+        }
+        if got > 0 {
+            last_heard = Instant::now();
+            continue;
+        }
+        let lost = if !pid_alive(hello.pid) {
+            Some(format!(
+                "the plant (pid {}) died after tick {}",
+                hello.pid,
+                log.last_tick()
+            ))
+        } else if last_heard.elapsed() > opts.stall_timeout {
+            Some(format!(
+                "the plant (pid {}) sent nothing for {} ms after tick {}",
+                hello.pid,
+                opts.stall_timeout.as_millis(),
+                log.last_tick()
+            ))
+        } else {
+            None
+        };
+        if let Some(why) = lost {
+            // One last look: it may have sent its End just before going.
+            if let Some(end) = inputs.end.try_recv().map_err(|e| e.to_string())? {
+                let summary = log.finish(&end)?;
+                return Ok(Recorded {
+                    summary,
+                    lost: None,
+                    bytes: file_len(&opts.out),
+                });
+            }
+            let tick = top_truth.unwrap_or(0);
+            let end = End {
+                header: Header::new(Kind::End, "", hello.header.n as usize, tick, 0),
+                reason: EndReason::PeerLost as u32,
+                _pad: 0,
+                text: name_bytes(&format!("recorder: {why}; the log ends there")),
+            };
+            let summary = log.finish(&end)?;
+            return Ok(Recorded {
+                summary,
+                lost: Some(why),
+                bytes: file_len(&opts.out),
+            });
+        }
+        // Keep up with late publishers (the flight software's telemetry), then wait.
+        inputs.telemetry.connect().map_err(|e| e.to_string())?;
+        inputs
+            .truth
+            .block(Duration::from_millis(20))
+            .map_err(|e| e.to_string())?;
+    }
+}
+
+fn file_len(p: &std::path::Path) -> u64 {
+    std::fs::metadata(p).map(|m| m.len()).unwrap_or(0)
+}

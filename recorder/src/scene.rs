@@ -1,0 +1,407 @@
+//! The Foxglove view of a run: every URDF link frame, the target, the capture frame and
+//! the desired end-effector pose as `foxglove.FrameTransforms` (parent frame `O`), and the
+//! robot's visual geometry, the target cylinder and axes for both frames as a
+//! `foxglove.SceneUpdate` whose entities are locked to those frames.
+
+use std::path::Path;
+
+use nalgebra::{Matrix3, Rotation3, UnitQuaternion, Vector3};
+use spacehil_bridge::msg::Truth;
+use spacehil_config::Scenario;
+use spacehil_multibody::{self as mb, Configuration, Data, LinkId, Model};
+
+use crate::json::Json;
+
+/// The root frame: the simulation frame O (target CoM, inertial axes).
+pub const ROOT_FRAME: &str = "O";
+pub const TARGET_FRAME: &str = "target";
+pub const CAPTURE_FRAME: &str = "capture";
+pub const DESIRED_FRAME: &str = "ee_desired";
+
+/// Builds the visualisation messages of one run.
+pub struct Scene {
+    model: Model,
+    data: Data,
+    q: Configuration,
+    links: Vec<(LinkId, String)>,
+    capture_position_t: [f64; 3],
+    capture_q_t: [f64; 4],
+    /// The SceneUpdate without its timestamps: entities, in order.
+    entities: Vec<Entity>,
+    json: Json,
+    /// Warnings met while building (a mesh that could not be read, say).
+    pub warnings: Vec<String>,
+}
+
+/// One visual primitive in a frame.
+#[derive(Clone, Debug)]
+enum Shape {
+    Cube([f64; 3]),
+    Cylinder {
+        diameter: f64,
+        length: f64,
+    },
+    Sphere(f64),
+    Model {
+        media_type: String,
+        data_b64: String,
+        scale: [f64; 3],
+    },
+    Arrow {
+        length: f64,
+        diameter: f64,
+    },
+}
+
+#[derive(Clone, Debug)]
+struct Primitive {
+    position: [f64; 3],
+    q: [f64; 4],
+    shape: Shape,
+    color: [f64; 4],
+}
+
+#[derive(Clone, Debug)]
+struct Entity {
+    id: String,
+    frame: String,
+    primitives: Vec<Primitive>,
+}
+
+fn quat_xyzw(r: &Matrix3<f64>) -> [f64; 4] {
+    let q = UnitQuaternion::from_rotation_matrix(&Rotation3::from_matrix_unchecked(*r));
+    [q.i, q.j, q.k, q.w]
+}
+
+fn rpy_quat(rpy: [f64; 3]) -> [f64; 4] {
+    let q = UnitQuaternion::from_euler_angles(rpy[0], rpy[1], rpy[2]);
+    [q.i, q.j, q.k, q.w]
+}
+
+fn base64(bytes: &[u8]) -> String {
+    const A: &[u8; 64] = b"ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
+    let mut out = String::with_capacity(bytes.len().div_ceil(3) * 4);
+    for c in bytes.chunks(3) {
+        let n = (c[0] as u32) << 16
+            | (*c.get(1).unwrap_or(&0) as u32) << 8
+            | *c.get(2).unwrap_or(&0) as u32;
+        for i in 0..4 {
+            if i <= c.len() {
+                out.push(A[(n >> (18 - 6 * i) & 63) as usize] as char);
+            } else {
+                out.push('=');
+            }
+        }
+    }
+    out
+}
+
+/// Red, green, blue arrows along x, y, z of a frame.
+fn axes(length: f64) -> Vec<Primitive> {
+    let h = std::f64::consts::FRAC_PI_2;
+    [
+        ([0.0, 0.0, 0.0], [1.0, 0.2, 0.2, 1.0]),
+        ([0.0, 0.0, h], [0.2, 0.9, 0.2, 1.0]),
+        ([0.0, -h, 0.0], [0.2, 0.4, 1.0, 1.0]),
+    ]
+    .into_iter()
+    .map(|(rpy, color)| Primitive {
+        position: [0.0; 3],
+        q: rpy_quat(rpy),
+        shape: Shape::Arrow {
+            length,
+            diameter: length * 0.06,
+        },
+        color,
+    })
+    .collect()
+}
+
+fn mesh_media_type(file: &str) -> Option<&'static str> {
+    let ext = Path::new(file).extension()?.to_str()?.to_ascii_lowercase();
+    match ext.as_str() {
+        "stl" => Some("model/stl"),
+        "obj" => Some("model/obj"),
+        "dae" => Some("model/vnd.collada+xml"),
+        "glb" => Some("model/gltf-binary"),
+        _ => None,
+    }
+}
+
+fn link_entities(urdf: &Path, warnings: &mut Vec<String>) -> Result<Vec<Entity>, String> {
+    let robot =
+        urdf_rs::read_file(urdf).map_err(|e| format!("{}: cannot read: {e}", urdf.display()))?;
+    let dir = urdf.parent().unwrap_or(Path::new("."));
+    let named_color = |name: &str| {
+        robot
+            .materials
+            .iter()
+            .find(|m| m.name == name)
+            .and_then(|m| m.color.as_ref())
+            .map(|c| c.rgba.0)
+    };
+    let mut entities = Vec::new();
+    for link in &robot.links {
+        let mut primitives = Vec::new();
+        for v in &link.visual {
+            let color = v
+                .material
+                .as_ref()
+                .and_then(|m| {
+                    m.color
+                        .as_ref()
+                        .map(|c| c.rgba.0)
+                        .or_else(|| named_color(&m.name))
+                })
+                .unwrap_or([0.7, 0.7, 0.75, 1.0]);
+            let shape = match &v.geometry {
+                urdf_rs::Geometry::Box { size } => Shape::Cube(size.0),
+                urdf_rs::Geometry::Cylinder { radius, length }
+                | urdf_rs::Geometry::Capsule { radius, length } => Shape::Cylinder {
+                    diameter: 2.0 * radius,
+                    length: *length,
+                },
+                urdf_rs::Geometry::Sphere { radius } => Shape::Sphere(2.0 * radius),
+                urdf_rs::Geometry::Mesh { filename, scale } => {
+                    let path = dir.join(filename.trim_start_matches("file://"));
+                    let media = mesh_media_type(filename);
+                    match (std::fs::read(&path), media) {
+                        (Ok(bytes), Some(media_type)) => Shape::Model {
+                            media_type: media_type.to_string(),
+                            data_b64: base64(&bytes),
+                            scale: scale.as_ref().map(|s| s.0).unwrap_or([1.0; 3]),
+                        },
+                        (Err(e), _) => {
+                            warnings.push(format!(
+                                "link {}: mesh {} not shown: {e}",
+                                link.name,
+                                path.display()
+                            ));
+                            continue;
+                        }
+                        (_, None) => {
+                            warnings.push(format!(
+                                "link {}: mesh {filename} not shown: expected .stl, .obj, .dae or .glb",
+                                link.name
+                            ));
+                            continue;
+                        }
+                    }
+                }
+            };
+            primitives.push(Primitive {
+                position: v.origin.xyz.0,
+                q: rpy_quat(v.origin.rpy.0),
+                shape,
+                color,
+            });
+        }
+        if !primitives.is_empty() {
+            entities.push(Entity {
+                id: format!("link/{}", link.name),
+                frame: link.name.clone(),
+                primitives,
+            });
+        }
+    }
+    Ok(entities)
+}
+
+impl Scene {
+    /// The scene of `scenario`'s robot and target.
+    pub fn new(scenario: &Scenario) -> Result<Scene, String> {
+        let model = Model::from_urdf_file(&scenario.robot_path).map_err(|e| e.to_string())?;
+        let mut warnings = Vec::new();
+        let mut entities = link_entities(&scenario.robot_path, &mut warnings)?;
+        let tgt = &scenario.spec.target;
+        let cap = &tgt.capture;
+        let deg = |v: [f64; 3]| [v[0].to_radians(), v[1].to_radians(), v[2].to_radians()];
+        let capture_q_t = rpy_quat(deg(cap.rpy_deg));
+        entities.push(Entity {
+            id: "target".into(),
+            frame: TARGET_FRAME.into(),
+            primitives: vec![Primitive {
+                position: [0.0; 3],
+                q: [0.0, 0.0, 0.0, 1.0],
+                shape: Shape::Cylinder {
+                    diameter: 2.0 * tgt.radius_m,
+                    length: tgt.length_m,
+                },
+                color: [0.85, 0.65, 0.2, 0.8],
+            }],
+        });
+        let size = tgt.radius_m.max(0.2) * 0.5;
+        entities.push(Entity {
+            id: "capture".into(),
+            frame: CAPTURE_FRAME.into(),
+            primitives: axes(size),
+        });
+        entities.push(Entity {
+            id: "ee_desired".into(),
+            frame: DESIRED_FRAME.into(),
+            primitives: axes(size * 0.6),
+        });
+        let links = model
+            .links()
+            .iter()
+            .enumerate()
+            .map(|(i, l)| (LinkId(i), l.name.clone()))
+            .collect();
+        Ok(Scene {
+            data: Data::new(&model),
+            q: Configuration::neutral(&model),
+            model,
+            links,
+            capture_position_t: cap.position_m,
+            capture_q_t,
+            entities,
+            json: Json::default(),
+            warnings,
+        })
+    }
+
+    fn transform(&mut self, t_ns: i64, parent: &str, child: &str, p: [f64; 3], q: [f64; 4]) {
+        let j = &mut self.json;
+        j.open();
+        j.time("timestamp", t_ns);
+        j.string("parent_frame_id", parent);
+        j.string("child_frame_id", child);
+        j.vec3("translation", p);
+        j.quat("rotation", q);
+        j.close();
+    }
+
+    /// `foxglove.FrameTransforms` JSON for a Truth sample at `t_ns`.
+    pub fn frame_transforms(&mut self, truth: &Truth, t_ns: i64) -> &[u8] {
+        let n = truth.header.n as usize;
+        let qb = truth.base_q_b_to_o;
+        let rot =
+            UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(qb[3], qb[0], qb[1], qb[2]));
+        self.q.rot_base_to_inertial = *rot.to_rotation_matrix().matrix();
+        self.q.base_com_inertial = Vector3::from(truth.base_position_o);
+        let m = self.q.joint_positions.len().min(n);
+        self.q.joint_positions.as_mut_slice()[..m].copy_from_slice(&truth.joint_position[..m]);
+        mb::forward_kinematics(&self.model, &mut self.data, &self.q);
+        self.json.clear();
+        self.json.open();
+        self.json.array_key("transforms");
+        self.transform(
+            t_ns,
+            ROOT_FRAME,
+            TARGET_FRAME,
+            [0.0; 3],
+            truth.target_q_t_to_o,
+        );
+        let (cp, cq) = (self.capture_position_t, self.capture_q_t);
+        self.transform(t_ns, TARGET_FRAME, CAPTURE_FRAME, cp, cq);
+        let (dp, dq) = (truth.ee_desired_position_o, truth.ee_desired_q_to_o);
+        self.transform(t_ns, ROOT_FRAME, DESIRED_FRAME, dp, dq);
+        for i in 0..self.links.len() {
+            let (r, p) = mb::link_pose(&self.model, &self.data, self.links[i].0);
+            let q = quat_xyzw(&r);
+            let name = std::mem::take(&mut self.links[i].1);
+            self.transform(t_ns, ROOT_FRAME, &name, [p.x, p.y, p.z], q);
+            self.links[i].1 = name;
+        }
+        self.json.close_array();
+        self.json.close();
+        self.json.buf.as_bytes()
+    }
+
+    /// `foxglove.SceneUpdate` JSON of every entity, stamped `t_ns`.
+    pub fn scene_update(&mut self, t_ns: i64) -> &[u8] {
+        let j = &mut self.json;
+        j.clear();
+        j.open();
+        j.array_key("deletions");
+        j.close_array();
+        j.array_key("entities");
+        for e in &self.entities {
+            j.open();
+            j.time("timestamp", t_ns);
+            j.string("frame_id", &e.frame);
+            j.string("id", &e.id);
+            j.time("lifetime", 0);
+            j.bool("frame_locked", true);
+            j.array_key("metadata");
+            j.close_array();
+            for kind in ["arrows", "cubes", "spheres", "cylinders", "models"] {
+                j.array_key(kind);
+                for p in &e.primitives {
+                    let matches = matches!(
+                        (kind, &p.shape),
+                        ("arrows", Shape::Arrow { .. })
+                            | ("cubes", Shape::Cube(_))
+                            | ("spheres", Shape::Sphere(_))
+                            | ("cylinders", Shape::Cylinder { .. })
+                            | ("models", Shape::Model { .. })
+                    );
+                    if !matches {
+                        continue;
+                    }
+                    j.open();
+                    j.pose(p.position, p.q);
+                    match &p.shape {
+                        Shape::Cube(s) => j.vec3("size", *s),
+                        Shape::Sphere(d) => j.vec3("size", [*d; 3]),
+                        Shape::Cylinder { diameter, length } => {
+                            j.vec3("size", [*diameter, *diameter, *length]);
+                            j.num("bottom_scale", 1.0);
+                            j.num("top_scale", 1.0);
+                        }
+                        Shape::Arrow { length, diameter } => {
+                            j.num("shaft_length", length * 0.8);
+                            j.num("shaft_diameter", *diameter);
+                            j.num("head_length", length * 0.2);
+                            j.num("head_diameter", diameter * 2.0);
+                        }
+                        Shape::Model {
+                            media_type,
+                            data_b64,
+                            scale,
+                        } => {
+                            j.vec3("scale", *scale);
+                            j.bool("override_color", false);
+                            j.string("url", "");
+                            j.string("media_type", media_type);
+                            j.string("data", data_b64);
+                        }
+                    }
+                    j.color("color", p.color);
+                    j.close();
+                }
+                j.close_array();
+            }
+            j.close();
+        }
+        j.close_array();
+        j.close();
+        j.buf.as_bytes()
+    }
+
+    /// The frames the transforms name, root first.
+    pub fn frames(&self) -> Vec<String> {
+        let mut f = vec![
+            ROOT_FRAME.to_string(),
+            TARGET_FRAME.into(),
+            CAPTURE_FRAME.into(),
+            DESIRED_FRAME.into(),
+        ];
+        f.extend(self.links.iter().map(|(_, n)| n.clone()));
+        f
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::base64;
+
+    #[test]
+    fn base64_pads() {
+        assert_eq!(base64(b""), "");
+        assert_eq!(base64(b"f"), "Zg==");
+        assert_eq!(base64(b"fo"), "Zm8=");
+        assert_eq!(base64(b"foo"), "Zm9v");
+        assert_eq!(base64(b"foobar"), "Zm9vYmFy");
+    }
+}

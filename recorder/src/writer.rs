@@ -1,0 +1,523 @@
+//! The MCAP log of a run. Messages are written in a canonical order that does not depend
+//! on how the processes were scheduled: tick by tick, and within a tick Measurement,
+//! Truth, FrameTransforms, Command(s), Telemetry, Event(s). Log time is simulation time
+//! (`tick * control_period_ns`); no wall clock reaches the file, and the IPC run id and
+//! the plant's pid are blanked, so the same binary, scenario and seed give the same bytes.
+//! A chunk is closed and flushed to the OS at every multiple of the flush period of
+//! simulated time, so a killed recorder leaves a file readable up to the last one.
+
+use std::collections::{BTreeMap, VecDeque};
+use std::fs::File;
+use std::io::BufWriter;
+use std::path::Path;
+
+use spacehil_bridge::msg::{
+    name_str, Command, End, EndReason, Event, Hello, Measurement, Telemetry, Truth, NAME_LEN,
+};
+use spacehil_config::Scenario;
+use spacehil_multibody::{PoseError, SettleTracker};
+
+use crate::scene::Scene;
+use crate::schema::{self, encode_cdr};
+
+/// How a log is written.
+#[derive(Clone, Debug)]
+pub struct LogOptions {
+    /// Close a chunk at every multiple of this much simulated time [ns].
+    pub flush_every_ns: i64,
+    /// zstd level (1 fast .. 19 small).
+    pub zstd_level: u32,
+}
+
+impl Default for LogOptions {
+    fn default() -> Self {
+        Self {
+            flush_every_ns: 1_000_000_000,
+            zstd_level: 3,
+        }
+    }
+}
+
+/// Names of the metadata records.
+pub const RUN_METADATA: &str = "spacehil.run";
+pub const SUMMARY_METADATA: &str = "spacehil.summary";
+
+/// Channel ids, in the order they are created.
+struct Channels {
+    hello: u16,
+    measurement: u16,
+    truth: u16,
+    command: u16,
+    telemetry: u16,
+    event: u16,
+    end: u16,
+    tf: u16,
+    scene: u16,
+    log: u16,
+}
+
+/// What a finished log holds.
+#[derive(Clone, Debug, Default)]
+pub struct LogSummary {
+    pub messages: u64,
+    pub ticks: u64,
+    pub end_reason: String,
+    pub end_text: String,
+    pub final_error: [f64; 3],
+    pub settle_time_s: Option<f64>,
+    pub success: bool,
+}
+
+/// Writes one run's MCAP file.
+pub struct LogWriter {
+    mcap: mcap::Writer<BufWriter<File>>,
+    ch: Channels,
+    sequence: BTreeMap<u16, u32>,
+    scene: Scene,
+    opts: LogOptions,
+    control_period_ns: i64,
+    next_flush_ns: i64,
+    cdr: Vec<u8>,
+    settle: SettleTracker,
+    settle_by_s: f64,
+    last_truth: Option<Truth>,
+    summary: LogSummary,
+    pending: Pending,
+}
+
+fn mcap_err(e: mcap::McapError) -> String {
+    format!("MCAP: {e}")
+}
+
+/// The metadata of a run from its Hello and scenario, plus `extra` (launcher options).
+pub fn run_metadata(
+    hello: &Hello,
+    scenario: &Scenario,
+    run_id: &str,
+    extra: &BTreeMap<String, String>,
+) -> BTreeMap<String, String> {
+    let file_name = |p: &Path| {
+        p.file_name()
+            .map(|f| f.to_string_lossy().to_string())
+            .unwrap_or_default()
+    };
+    let mut m = BTreeMap::new();
+    let mut put = |k: &str, v: String| {
+        m.insert(k.to_string(), v);
+    };
+    put("run_id", run_id.to_string());
+    put("seed", hello.seed.to_string());
+    put(
+        "interface_version",
+        spacehil_bridge::msg::INTERFACE_VERSION.to_string(),
+    );
+    put("layout_hash", format!("{:016x}", hello.layout_hash));
+    put("spacehil_version", env!("CARGO_PKG_VERSION").to_string());
+    put("scenario", file_name(&scenario.path));
+    put("robot", scenario.spec.run.robot.clone());
+    if let Some(r) = &scenario.spec.gnc.robot {
+        put("gnc_robot", r.clone());
+    }
+    put("dt_ns", hello.dt_ns.to_string());
+    put("control_period_ns", hello.control_period_ns.to_string());
+    put("ticks", hello.ticks.to_string());
+    put("realtime", (hello.realtime != 0).to_string());
+    put(
+        "command_latency_ticks",
+        hello.command_latency_ticks.to_string(),
+    );
+    let joints: Vec<String> = hello.joint_names[..hello.header.n as usize]
+        .iter()
+        .map(|j| name_str(j))
+        .collect();
+    put("joints", joints.join(","));
+    for (k, v) in extra {
+        m.insert(k.clone(), v.clone());
+    }
+    m
+}
+
+impl LogWriter {
+    /// Creates the file, its channels, the run metadata and the attachments (scenario
+    /// and robot files), and writes the Hello.
+    pub fn create(
+        path: &Path,
+        scenario: &Scenario,
+        hello: &Hello,
+        metadata: &BTreeMap<String, String>,
+        opts: LogOptions,
+    ) -> Result<LogWriter, String> {
+        let scene = Scene::new(scenario)?;
+        let file = File::create(path).map_err(|e| format!("{}: {e}", path.display()))?;
+        let mut mcap = mcap::WriteOptions::new()
+            .compression(Some(mcap::Compression::Zstd))
+            .compression_level(opts.zstd_level)
+            .compression_threads(0)
+            .chunk_size(Some(8 << 20))
+            .profile("")
+            .create(BufWriter::with_capacity(1 << 20, file))
+            .map_err(mcap_err)?;
+        let none = BTreeMap::new();
+        let cdr_channel = |mcap: &mut mcap::Writer<_>, type_name: &str| {
+            let s = schema::message_schemas()
+                .into_iter()
+                .find(|s| s.type_name == type_name)
+                .expect("a known message");
+            let id = mcap
+                .add_schema(s.schema_name, "ros2msg", s.ros2msg().as_bytes())
+                .map_err(mcap_err)?;
+            mcap.add_channel(id, s.topic, "cdr", &none)
+                .map_err(mcap_err)
+        };
+        let hello_ch = cdr_channel(&mut mcap, "Hello")?;
+        let measurement = cdr_channel(&mut mcap, "Measurement")?;
+        let truth = cdr_channel(&mut mcap, "Truth")?;
+        let command = cdr_channel(&mut mcap, "Command")?;
+        let telemetry = cdr_channel(&mut mcap, "Telemetry")?;
+        let event = cdr_channel(&mut mcap, "Event")?;
+        let end = cdr_channel(&mut mcap, "End")?;
+        let json_channel = |mcap: &mut mcap::Writer<_>, name: &str, text: String, topic| {
+            let id = mcap
+                .add_schema(name, "jsonschema", text.as_bytes())
+                .map_err(mcap_err)?;
+            mcap.add_channel(id, topic, "json", &none).map_err(mcap_err)
+        };
+        let tf = json_channel(
+            &mut mcap,
+            schema::FRAME_TRANSFORMS,
+            schema::frame_transforms_jsonschema(),
+            "/tf",
+        )?;
+        let scene_ch = json_channel(
+            &mut mcap,
+            schema::SCENE_UPDATE,
+            schema::scene_update_jsonschema(),
+            "/scene",
+        )?;
+        let log = json_channel(&mut mcap, schema::LOG, schema::log_jsonschema(), "/log")?;
+        mcap.write_metadata(&mcap::records::Metadata {
+            name: RUN_METADATA.into(),
+            metadata: metadata.clone(),
+        })
+        .map_err(mcap_err)?;
+        let attach = |mcap: &mut mcap::Writer<_>, name: &str, media: &str, data: &[u8]| {
+            mcap.attach(&mcap::Attachment {
+                log_time: 0,
+                create_time: 0,
+                name: name.into(),
+                media_type: media.into(),
+                data: std::borrow::Cow::Borrowed(data),
+            })
+            .map_err(mcap_err)
+        };
+        let scenario_name = metadata.get("scenario").cloned().unwrap_or_default();
+        attach(
+            &mut mcap,
+            &scenario_name,
+            "application/toml",
+            scenario.text.as_bytes(),
+        )?;
+        let dir = scenario.path.parent().unwrap_or(Path::new("."));
+        let mut robots = vec![scenario.spec.run.robot.clone()];
+        if let Some(r) = &scenario.spec.gnc.robot {
+            if !robots.contains(r) {
+                robots.push(r.clone());
+            }
+        }
+        for r in robots {
+            let data = std::fs::read(dir.join(&r)).map_err(|e| format!("robot {r}: {e}"))?;
+            attach(&mut mcap, &r, "application/xml", &data)?;
+        }
+        let sp = &scenario.spec.success;
+        let mut w = LogWriter {
+            mcap,
+            ch: Channels {
+                hello: hello_ch,
+                measurement,
+                truth,
+                command,
+                telemetry,
+                event,
+                end,
+                tf,
+                scene: scene_ch,
+                log,
+            },
+            sequence: BTreeMap::new(),
+            scene,
+            control_period_ns: hello.control_period_ns as i64,
+            next_flush_ns: opts.flush_every_ns,
+            opts,
+            cdr: Vec::with_capacity(4096),
+            settle: SettleTracker::new(sp.position_m, sp.attitude_deg.to_radians()),
+            settle_by_s: sp.settle_by_s,
+            last_truth: None,
+            summary: LogSummary::default(),
+            pending: Pending::default(),
+        };
+        let mut h = *hello;
+        h.pid = 0;
+        h.header.run_id = [0; NAME_LEN];
+        w.cdr_message(w.ch.hello, 0, &h)?;
+        let scene = w.scene.scene_update(0).to_vec();
+        w.raw(w.ch.scene, 0, &scene)?;
+        for warning in std::mem::take(&mut w.scene.warnings) {
+            w.log(0, 3, &format!("recorder: {warning}"))?;
+        }
+        Ok(w)
+    }
+
+    fn raw(&mut self, channel: u16, t_ns: i64, data: &[u8]) -> Result<(), String> {
+        let seq = self.sequence.entry(channel).or_insert(0);
+        *seq += 1;
+        let t = t_ns.max(0) as u64;
+        self.summary.messages += 1;
+        self.mcap
+            .write_to_known_channel(
+                &mcap::records::MessageHeader {
+                    channel_id: channel,
+                    sequence: *seq,
+                    log_time: t,
+                    publish_time: t,
+                },
+                data,
+            )
+            .map_err(mcap_err)
+    }
+
+    fn cdr_message<T: Copy + 'static>(
+        &mut self,
+        channel: u16,
+        t_ns: i64,
+        m: &T,
+    ) -> Result<(), String> {
+        let mut buf = std::mem::take(&mut self.cdr);
+        encode_cdr(m, &mut buf);
+        // The IPC run id is not part of the data (it changes from run to run).
+        let run_id = 4 + std::mem::offset_of!(spacehil_bridge::msg::Header, run_id);
+        buf[run_id..run_id + NAME_LEN].fill(0);
+        let r = self.raw(channel, t_ns, &buf);
+        self.cdr = buf;
+        r
+    }
+
+    /// A `foxglove.Log` line (level 2 info, 3 warning, 4 error).
+    pub fn log(&mut self, t_ns: i64, level: i64, text: &str) -> Result<(), String> {
+        let mut j = crate::json::Json::default();
+        j.open();
+        j.time("timestamp", t_ns);
+        j.int("level", level);
+        j.string("message", text);
+        j.string("name", "spacehil");
+        j.string("file", "");
+        j.int("line", 0);
+        j.close();
+        self.raw(self.ch.log, t_ns, j.buf.as_bytes())
+    }
+
+    fn t_of(&self, tick: u64) -> i64 {
+        tick as i64 * self.control_period_ns
+    }
+
+    /// Before writing at `t_ns`: close the chunk at each flush boundary passed, and
+    /// repeat the scene so that every chunk can be viewed on its own.
+    fn flush_due(&mut self, t_ns: i64) -> Result<(), String> {
+        if t_ns < self.next_flush_ns {
+            return Ok(());
+        }
+        while self.next_flush_ns <= t_ns {
+            self.next_flush_ns += self.opts.flush_every_ns;
+        }
+        self.mcap.flush().map_err(mcap_err)?;
+        let scene = self.scene.scene_update(t_ns).to_vec();
+        self.raw(self.ch.scene, t_ns, &scene)
+    }
+
+    pub fn push_measurement(&mut self, m: Measurement) {
+        self.pending.measurement.push_back(m);
+    }
+    pub fn push_truth(&mut self, t: Truth) {
+        self.pending.truth.push_back(t);
+    }
+    pub fn push_command(&mut self, c: Command) {
+        self.pending.command.push_back(c);
+    }
+    pub fn push_telemetry(&mut self, t: Telemetry) {
+        self.pending.telemetry.push_back(t);
+    }
+    pub fn push_event(&mut self, e: Event) {
+        self.pending.event.push_back(e);
+    }
+
+    /// Writes every pending message of ticks below `tick`, tick by tick, in canonical order.
+    pub fn release_below(&mut self, tick: u64) -> Result<(), String> {
+        while let Some(k) = self.pending.min_tick().filter(|&k| k < tick) {
+            let t_ns = self.t_of(k);
+            self.flush_due(t_ns)?;
+            while let Some(m) = self.pending.measurement.pop_through(k) {
+                self.cdr_message(self.ch.measurement, t_ns, &m)?;
+            }
+            while let Some(t) = self.pending.truth.pop_through(k) {
+                self.cdr_message(self.ch.truth, t_ns, &t)?;
+                let tf = self.scene.frame_transforms(&t, t_ns).to_vec();
+                self.raw(self.ch.tf, t_ns, &tf)?;
+                self.settle.update(
+                    t_ns as f64 * 1e-9,
+                    &PoseError {
+                        axial: t.ee_error_axial_m,
+                        normal: t.ee_error_normal_m,
+                        angle: t.ee_error_attitude_rad,
+                    },
+                );
+                self.summary.ticks = k;
+                self.last_truth = Some(t);
+            }
+            while let Some(c) = self.pending.command.pop_through(k) {
+                self.cdr_message(self.ch.command, t_ns, &c)?;
+            }
+            while let Some(t) = self.pending.telemetry.pop_through(k) {
+                self.cdr_message(self.ch.telemetry, t_ns, &t)?;
+            }
+            while let Some(e) = self.pending.event.pop_through(k) {
+                self.cdr_message(self.ch.event, t_ns, &e)?;
+                let text = format!("tick {k}: {}", name_str(&e.text));
+                self.log(t_ns, 3, &text)?;
+            }
+        }
+        Ok(())
+    }
+
+    /// Writes what is pending, the End, the summary metadata, and closes the file.
+    pub fn finish(mut self, end: &End) -> Result<LogSummary, String> {
+        // Telemetry belongs with its command: the flight software's answer to the last
+        // measurement of a completed run may or may not have arrived, so it is not kept.
+        let commands: Vec<u64> = self.pending.command.iter().map(|c| c.tick()).collect();
+        let end_tick = end.header.tick;
+        self.pending
+            .telemetry
+            .retain(|t| t.tick() < end_tick || commands.contains(&t.tick()));
+        self.release_below(u64::MAX)?;
+        let t_ns = self.t_of(end.header.tick);
+        self.flush_due(t_ns)?;
+        self.cdr_message(self.ch.end, t_ns, end)?;
+        let reason = match end.reason {
+            r if r == EndReason::Completed as u32 => "completed",
+            r if r == EndReason::Fault as u32 => "fault",
+            r if r == EndReason::PeerLost as u32 => "peer lost",
+            _ => "unknown",
+        };
+        let text = name_str(&end.text);
+        let level = if end.reason == EndReason::Completed as u32 {
+            2
+        } else {
+            4
+        };
+        self.log(t_ns, level, &format!("end: {reason}: {text}"))?;
+        let s = &mut self.summary;
+        s.end_reason = reason.into();
+        s.end_text = text;
+        if let Some(t) = &self.last_truth {
+            s.final_error = [
+                t.ee_error_axial_m,
+                t.ee_error_normal_m,
+                t.ee_error_attitude_rad,
+            ];
+        }
+        let period_s = self.control_period_ns as f64 * 1e-9;
+        s.settle_time_s = self.settle.settle_time(period_s);
+        s.success = end.reason == EndReason::Completed as u32
+            && s.settle_time_s.is_some_and(|t| t <= self.settle_by_s);
+        let summary = s.clone();
+        let mut m = BTreeMap::new();
+        m.insert("end_reason".into(), summary.end_reason.clone());
+        m.insert("end_text".into(), summary.end_text.clone());
+        m.insert("ticks".into(), summary.ticks.to_string());
+        m.insert("final_axial_m".into(), summary.final_error[0].to_string());
+        m.insert("final_normal_m".into(), summary.final_error[1].to_string());
+        m.insert(
+            "final_attitude_deg".into(),
+            summary.final_error[2].to_degrees().to_string(),
+        );
+        m.insert(
+            "settle_time_s".into(),
+            summary
+                .settle_time_s
+                .map(|t| t.to_string())
+                .unwrap_or_else(|| "none".into()),
+        );
+        m.insert(
+            "success".into(),
+            if summary.success { "PASS" } else { "FAIL" }.into(),
+        );
+        self.mcap.flush().map_err(mcap_err)?;
+        self.mcap
+            .write_metadata(&mcap::records::Metadata {
+                name: SUMMARY_METADATA.into(),
+                metadata: m,
+            })
+            .map_err(mcap_err)?;
+        self.mcap.finish().map_err(mcap_err)?;
+        let mut inner = self.mcap.into_inner();
+        use std::io::Write;
+        inner.flush().map_err(|e| format!("flush: {e}"))?;
+        inner
+            .into_inner()
+            .map_err(|e| format!("flush: {e}"))?
+            .sync_all()
+            .map_err(|e| format!("sync: {e}"))?;
+        Ok(summary)
+    }
+
+    /// The last tick whose Truth was written.
+    pub fn last_tick(&self) -> u64 {
+        self.summary.ticks
+    }
+}
+
+trait PopIf<T> {
+    fn pop_through(&mut self, tick: u64) -> Option<T>;
+}
+
+trait Ticked {
+    fn tick(&self) -> u64;
+}
+
+macro_rules! ticked {
+    ($($t:ty),*) => {$(impl Ticked for $t { fn tick(&self) -> u64 { self.header.tick } })*};
+}
+ticked!(Measurement, Truth, Command, Telemetry, Event);
+
+impl<T: Ticked> PopIf<T> for VecDeque<T> {
+    fn pop_through(&mut self, tick: u64) -> Option<T> {
+        if self.front().is_some_and(|m| m.tick() <= tick) {
+            self.pop_front()
+        } else {
+            None
+        }
+    }
+}
+
+/// Received messages not yet written, per topic in arrival order.
+#[derive(Default)]
+struct Pending {
+    measurement: VecDeque<Measurement>,
+    truth: VecDeque<Truth>,
+    command: VecDeque<Command>,
+    telemetry: VecDeque<Telemetry>,
+    event: VecDeque<Event>,
+}
+
+impl Pending {
+    fn min_tick(&self) -> Option<u64> {
+        [
+            self.measurement.front().map(|m| m.tick()),
+            self.truth.front().map(|m| m.tick()),
+            self.command.front().map(|m| m.tick()),
+            self.telemetry.front().map(|m| m.tick()),
+            self.event.front().map(|m| m.tick()),
+        ]
+        .into_iter()
+        .flatten()
+        .min()
+    }
+}

@@ -1,0 +1,339 @@
+//! `spacehil recorder`, `spacehil log info` and `spacehil log export`.
+
+use std::collections::BTreeMap;
+use std::io::Write;
+use std::path::{Path, PathBuf};
+use std::time::Duration;
+
+use anyhow::{anyhow, Result};
+use serde_json::json;
+use spacehil_bridge::msg::{name_str, Hello, MAX_JOINTS, NAME_LEN};
+use spacehil_config::Scenario;
+use spacehil_recorder::node::{run_recorder, RecorderOptions};
+use spacehil_recorder::reader::interface_schema;
+use spacehil_recorder::schema::{read_number, Prim, Value};
+use spacehil_recorder::{Log, LogOptions};
+
+/// Options of the recorder process.
+#[derive(Clone, Debug, clap::Args)]
+pub struct RecorderArgs {
+    /// Scenario TOML file of the run (attached to the log; sets the scene).
+    #[arg(long)]
+    pub scenario: PathBuf,
+    /// Run id of the processes to record (services spacehil/<run_id>/...).
+    #[arg(long)]
+    pub run_id: String,
+    /// MCAP file to write.
+    #[arg(long)]
+    pub out: PathBuf,
+    /// Run id written into the log (default: the run id).
+    #[arg(long)]
+    pub log_run_id: Option<String>,
+    /// Close and flush a chunk every this many simulated seconds.
+    #[arg(long, default_value_t = 1.0)]
+    pub flush_every_s: f64,
+    /// zstd compression level of the chunks.
+    #[arg(long, default_value_t = 3)]
+    pub zstd_level: u32,
+    /// Extra run metadata, KEY=VALUE (repeatable).
+    #[arg(long = "meta", value_name = "KEY=VALUE")]
+    pub meta: Vec<String>,
+    /// How long to wait for the plant's Hello [ms].
+    #[arg(long, default_value_t = 10_000)]
+    pub startup_timeout_ms: u64,
+    /// Longest silence of a live plant before the log is closed [ms].
+    #[arg(long, default_value_t = 5_000)]
+    pub stall_timeout_ms: u64,
+}
+
+/// The recorder process. Prints `recorded {json}` on stdout at the end.
+pub fn recorder(a: &RecorderArgs) -> Result<()> {
+    let scenario = Scenario::from_file(&a.scenario)?;
+    if !(a.flush_every_s.is_finite() && a.flush_every_s > 0.0) {
+        return Err(anyhow!(
+            "--flush-every-s {}: expected a positive number of seconds",
+            a.flush_every_s
+        ));
+    }
+    let mut metadata = BTreeMap::new();
+    for kv in &a.meta {
+        let (k, v) = kv
+            .split_once('=')
+            .ok_or_else(|| anyhow!("--meta {kv}: expected KEY=VALUE"))?;
+        metadata.insert(k.to_string(), v.to_string());
+    }
+    let opts = RecorderOptions {
+        run_id: a.run_id.clone(),
+        log_run_id: a.log_run_id.clone().unwrap_or_else(|| a.run_id.clone()),
+        out: a.out.clone(),
+        log: LogOptions {
+            flush_every_ns: (a.flush_every_s * 1e9).round() as i64,
+            zstd_level: a.zstd_level,
+        },
+        metadata,
+        startup_timeout: Duration::from_millis(a.startup_timeout_ms),
+        stall_timeout: Duration::from_millis(a.stall_timeout_ms),
+    };
+    let rec = run_recorder(&scenario, &opts).map_err(|e| anyhow!("recorder: {e}"))?;
+    let s = &rec.summary;
+    println!(
+        "recorded {}",
+        json!({
+            "file": a.out.display().to_string(),
+            "bytes": rec.bytes,
+            "messages": s.messages,
+            "ticks": s.ticks,
+            "end": s.end_reason,
+            "lost": rec.lost,
+        })
+    );
+    match rec.lost {
+        Some(why) => Err(anyhow!(
+            "recorder: {why}; {} closed properly with an End saying so",
+            a.out.display()
+        )),
+        None => Ok(()),
+    }
+}
+
+fn seconds(ns: u64) -> f64 {
+    ns as f64 * 1e-9
+}
+
+/// `spacehil log info`.
+pub fn info(path: &Path, as_json: bool) -> Result<()> {
+    let log = Log::read(path).map_err(|e| anyhow!("{e}"))?;
+    let counts = log.counts();
+    let (t0, t1) = log.messages.iter().fold((u64::MAX, 0), |(a, b), m| {
+        (a.min(m.log_time_ns), b.max(m.log_time_ns))
+    });
+    let t0 = if t0 == u64::MAX { 0 } else { t0 };
+    let run = log.run().cloned().unwrap_or_default();
+    let summary = log.summary().cloned();
+    let expected_ticks: Option<u64> = run.get("ticks").and_then(|t| t.parse().ok());
+    let truths = log
+        .channel("/truth")
+        .map(|c| counts.get(&c.id).copied().unwrap_or(0))
+        .unwrap_or(0);
+    let lost = log.truncated.as_ref().map(|why| {
+        let upto = seconds(t1);
+        match expected_ticks {
+            Some(n) => format!(
+                "{why}: read up to t = {upto:.3} s ({truths} of {} ticks); everything after the last flushed chunk is lost",
+                n + 1
+            ),
+            None => format!("{why}: read up to t = {upto:.3} s; everything after is lost"),
+        }
+    });
+    if as_json {
+        let channels: Vec<_> = log
+            .channels
+            .values()
+            .map(|c| {
+                json!({"topic": c.topic, "schema": c.schema_name, "encoding": c.message_encoding,
+                       "messages": counts.get(&c.id).copied().unwrap_or(0)})
+            })
+            .collect();
+        let attachments: Vec<_> = log
+            .attachments
+            .iter()
+            .map(|a| json!({"name": a.name, "media_type": a.media_type, "bytes": a.data.len()}))
+            .collect();
+        println!(
+            "{}",
+            serde_json::to_string_pretty(&json!({
+                "file": path.display().to_string(),
+                "bytes": log.file_bytes,
+                "complete": log.truncated.is_none(),
+                "lost": lost,
+                "start_s": seconds(t0),
+                "end_s": seconds(t1),
+                "messages": log.messages.len(),
+                "channels": channels,
+                "attachments": attachments,
+                "run": run,
+                "summary": summary,
+            }))?
+        );
+        return Ok(());
+    }
+    println!("{}: {:.1} kB", path.display(), log.file_bytes as f64 / 1e3);
+    match &lost {
+        None => println!("  complete (summary and footer present)"),
+        Some(l) => println!("  TRUNCATED: {l}"),
+    }
+    println!(
+        "  {} messages from {:.3} s to {:.3} s (simulation time)",
+        log.messages.len(),
+        seconds(t0),
+        seconds(t1)
+    );
+    println!("  channels:");
+    for c in log.channels.values() {
+        println!(
+            "    {:<14} {:>8}  {} ({})",
+            c.topic,
+            counts.get(&c.id).copied().unwrap_or(0),
+            c.schema_name,
+            c.message_encoding
+        );
+    }
+    println!("  attachments:");
+    for a in &log.attachments {
+        println!("    {} ({}, {} bytes)", a.name, a.media_type, a.data.len());
+    }
+    println!("  run:");
+    for (k, v) in &run {
+        println!("    {k:<22} {v}");
+    }
+    match summary {
+        Some(s) => {
+            let g = |k: &str| s.get(k).cloned().unwrap_or_default();
+            println!("  summary:");
+            println!("    end            {} ({})", g("end_reason"), g("end_text"));
+            println!(
+                "    final error    axial {} m, normal {} m, attitude {} deg",
+                g("final_axial_m"),
+                g("final_normal_m"),
+                g("final_attitude_deg")
+            );
+            println!("    settle time    {} s", g("settle_time_s"));
+            println!("    Eq. 7          {}", g("success"));
+        }
+        None => println!("  summary: none (the log was not closed; see above)"),
+    }
+    Ok(())
+}
+
+fn cell(v: Value, out: &mut String) {
+    use std::fmt::Write as _;
+    let _ = match v {
+        Value::U(x) => write!(out, "{x}"),
+        Value::I(x) => write!(out, "{x}"),
+        Value::F(x) => write!(out, "{x:?}"),
+    };
+}
+
+/// `spacehil log export --csv`: one row per message, one column per number (arrays as
+/// `name[i]`, joint arrays cut to the robot's joints, names as text).
+pub fn export(path: &Path, topic: &str, out: Option<&Path>) -> Result<()> {
+    let log = Log::read(path).map_err(|e| anyhow!("{e}"))?;
+    let Some(ch) = log.channel(topic) else {
+        let topics: Vec<_> = log.channels.values().map(|c| c.topic.as_str()).collect();
+        return Err(anyhow!(
+            "{}: no topic {topic}; the log has {}",
+            path.display(),
+            topics.join(", ")
+        ));
+    };
+    let Some(schema) = interface_schema(topic) else {
+        return Err(anyhow!(
+            "{topic} is JSON ({}); export covers the interface messages: /hello /measurement /truth /command /telemetry /event /end",
+            ch.schema_name
+        ));
+    };
+    if ch.schema_text != schema.ros2msg() {
+        return Err(anyhow!(
+            "{topic}: the log's schema differs from this build's (another interface version?)"
+        ));
+    }
+    let hello: Option<Hello> = log
+        .decoded::<Hello>("/hello")
+        .ok()
+        .and_then(|h| h.first().copied());
+    let n_joints = hello.map(|h| h.header.n as usize).unwrap_or(MAX_JOINTS);
+    let joint_names: Vec<String> = hello
+        .map(|h| {
+            h.joint_names[..n_joints]
+                .iter()
+                .map(|j| name_str(j))
+                .collect()
+        })
+        .unwrap_or_default();
+    let mut w: Box<dyn Write> = match out {
+        Some(p) => Box::new(std::io::BufWriter::new(
+            std::fs::File::create(p).map_err(|e| anyhow!("{}: {e}", p.display()))?,
+        )),
+        None => Box::new(std::io::BufWriter::new(std::io::stdout().lock())),
+    };
+    let header = spacehil_recorder::schema::header_fields();
+    let text_fields = ["text", "run_id", "joint_names"];
+    let mut columns = vec!["t_s".to_string()];
+    for f in header.iter().filter(|f| f.name != "run_id") {
+        columns.push(f.public_name().to_string());
+    }
+    let body: Vec<_> = schema
+        .fields
+        .iter()
+        .filter(|f| f.prim != Prim::Header)
+        .collect();
+    let width = |f: &spacehil_recorder::schema::Field| {
+        if f.count == MAX_JOINTS && f.prim == Prim::F64 {
+            n_joints
+        } else {
+            f.count
+        }
+    };
+    for f in &body {
+        if text_fields.contains(&f.name) {
+            columns.push(f.public_name().to_string());
+        } else if f.count == 0 {
+            columns.push(f.public_name().to_string());
+        } else {
+            for i in 0..width(f) {
+                let label = match joint_names.get(i) {
+                    Some(j) if f.count == MAX_JOINTS => format!("{}[{j}]", f.public_name()),
+                    _ => format!("{}[{i}]", f.public_name()),
+                };
+                columns.push(label);
+            }
+        }
+    }
+    writeln!(w, "{}", columns.join(","))?;
+    let mut row = String::new();
+    for m in log.on(topic) {
+        let bytes = &m.data[4..];
+        if bytes.len() != schema.size {
+            return Err(anyhow!(
+                "{topic}: a message of {} bytes (expected {})",
+                bytes.len(),
+                schema.size
+            ));
+        }
+        row.clear();
+        row.push_str(&format!("{:?}", m.log_time_ns as f64 * 1e-9));
+        for f in header.iter().filter(|f| f.name != "run_id") {
+            row.push(',');
+            cell(read_number(bytes, f, 0), &mut row);
+        }
+        for f in &body {
+            if text_fields.contains(&f.name) {
+                let raw = &bytes[f.offset..f.offset + f.size()];
+                let text = if f.name == "joint_names" {
+                    raw.chunks(NAME_LEN)
+                        .take(n_joints)
+                        .map(name_str)
+                        .collect::<Vec<_>>()
+                        .join(" ")
+                } else {
+                    name_str(raw)
+                };
+                row.push_str(&format!(",\"{}\"", text.replace('"', "\"\"")));
+            } else {
+                for i in 0..width(f).max(1) {
+                    row.push(',');
+                    cell(read_number(bytes, f, i), &mut row);
+                }
+            }
+        }
+        writeln!(w, "{row}")?;
+    }
+    w.flush()?;
+    if let Some(why) = &log.truncated {
+        eprintln!(
+            "warning: {}: {why}; exported what was readable",
+            path.display()
+        );
+    }
+    Ok(())
+}
