@@ -39,9 +39,21 @@ pub struct Comparison {
     pub fields: Vec<FieldDiff>,
     /// Ticks logged but not reproduced (or reproduced but not logged).
     pub missing: Vec<String>,
+    /// Joints compared in joint arrays.
+    pub n_joints: usize,
+    /// Largest float difference that counts as equal (0: bit for bit).
+    pub tolerance: f64,
 }
 
 impl Comparison {
+    pub fn new(n_joints: usize, tolerance: f64) -> Self {
+        Self {
+            n_joints,
+            tolerance,
+            ..Default::default()
+        }
+    }
+
     pub fn identical(&self) -> bool {
         self.fields.is_empty() && self.missing.is_empty()
     }
@@ -54,16 +66,8 @@ impl Comparison {
     /// Compares two messages of `schema` (bytes without CDR header) at `tick`: floats
     /// differ when `|a - b| > tolerance` (bit-for-bit when tolerance is 0), everything
     /// else when unequal. The run id, the pid and joint-array entries past `n` are skipped.
-    pub fn compare(
-        &mut self,
-        schema: &MessageSchema,
-        a: &[u8],
-        b: &[u8],
-        n_joints: usize,
-        tick: u64,
-        tolerance: f64,
-        prefix: &str,
-    ) {
+    pub fn compare(&mut self, schema: &MessageSchema, a: &[u8], b: &[u8], tick: u64, prefix: &str) {
+        let (n_joints, tolerance) = (self.n_joints, self.tolerance);
         self.compared += 1;
         let mut record =
             |name: String, d: f64| match self.fields.iter_mut().find(|f| f.field == name) {
@@ -112,7 +116,11 @@ impl Comparison {
                         let differs = if tolerance == 0.0 {
                             x.to_bits() != y.to_bits()
                         } else {
-                            !((x - y).abs() <= tolerance)
+                            {
+                                use std::cmp::Ordering::{Equal, Less};
+                                // NaN differences count as different.
+                                !matches!((x - y).abs().partial_cmp(&tolerance), Some(Less | Equal))
+                            }
                         };
                         if differs {
                             record(name(), (x - y).abs());
@@ -219,7 +227,7 @@ pub fn replay_gnc(
     }
     let n = hello.header.n as usize;
     let schema = schema_of("Command");
-    let mut cmp = Comparison::default();
+    let mut cmp = Comparison::new(n, tolerance);
     // The flight software never reads Truth; the port publishes a blank one.
     let mut truth: Truth = crate::schema::zeroed();
     let total = logged.len() as u64;
@@ -257,7 +265,7 @@ pub fn replay_gnc(
                 got.header.tick
             ));
         }
-        cmp.compare(&schema, bytes_of(&got), bytes_of(want), n, k, tolerance, "");
+        cmp.compare(&schema, bytes_of(&got), bytes_of(want), k, "");
         done += 1;
         progress(done, total);
     }
@@ -281,8 +289,6 @@ pub struct ReplayPlantPort {
     truths: BTreeMap<u64, Truth>,
     measurements: BTreeMap<u64, Measurement>,
     run_id: [u8; NAME_LEN],
-    n: usize,
-    tolerance: f64,
     pub comparison: Comparison,
     truth_schema: MessageSchema,
     measurement_schema: MessageSchema,
@@ -299,9 +305,7 @@ impl ReplayPlantPort {
                 .map(|m| (m.header.tick, *m))
                 .collect(),
             run_id: [0; NAME_LEN],
-            n: rec.hello.header.n as usize,
-            tolerance,
-            comparison: Comparison::default(),
+            comparison: Comparison::new(rec.hello.header.n as usize, tolerance),
             truth_schema: schema_of("Truth"),
             measurement_schema: schema_of("Measurement"),
         }
@@ -338,9 +342,7 @@ impl PlantPort for ReplayPlantPort {
                 &self.truth_schema,
                 bytes_of(t),
                 bytes_of(want),
-                self.n,
                 k,
-                self.tolerance,
                 "truth.",
             ),
             None => self
@@ -353,9 +355,7 @@ impl PlantPort for ReplayPlantPort {
                 &self.measurement_schema,
                 bytes_of(m),
                 bytes_of(want),
-                self.n,
                 k,
-                self.tolerance,
                 "measurement.",
             );
         }
