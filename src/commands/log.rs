@@ -275,9 +275,7 @@ pub fn export(path: &Path, topic: &str, out: Option<&Path>) -> Result<()> {
         }
     };
     for f in &body {
-        if text_fields.contains(&f.name) {
-            columns.push(f.public_name().to_string());
-        } else if f.count == 0 {
+        if text_fields.contains(&f.name) || f.count == 0 {
             columns.push(f.public_name().to_string());
         } else {
             for i in 0..width(f) {
