@@ -393,3 +393,54 @@ pub fn log_jsonschema() -> String {
         r#"{{"title":"foxglove.Log","description":"A log message","type":"object","properties":{{"timestamp":{TIME},"level":{{"type":"integer","description":"1 debug, 2 info, 3 warning, 4 error, 5 fatal"}},"message":{{"type":"string"}},"name":{{"type":"string"}},"file":{{"type":"string"}},"line":{{"type":"integer","minimum":0}}}}}}"#
     )
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The tables cover every byte of every message, in order, with no gap: the schema
+    /// texts describe the Rust (and C) layouts exactly.
+    #[test]
+    fn field_tables_tile_the_layouts() {
+        let mut all = vec![("Header", std::mem::size_of::<Header>(), header_fields())];
+        for s in message_schemas() {
+            all.push((s.type_name, s.size, s.fields.clone()));
+        }
+        for (name, size, fields) in all {
+            let mut at = 0;
+            for f in &fields {
+                assert_eq!(
+                    f.offset, at,
+                    "{name}.{} starts where the previous ends",
+                    f.name
+                );
+                at += f.size();
+            }
+            assert_eq!(at, size, "{name}: the fields add up to the struct");
+        }
+    }
+
+    #[test]
+    fn cdr_round_trips_and_rejects_wrong_sizes() {
+        let mut t: Truth = zeroed();
+        t.header.tick = 42;
+        t.ee_error_axial_m = -0.0;
+        t.joint_position[3] = f64::MIN_POSITIVE;
+        let mut buf = Vec::new();
+        encode_cdr(&t, &mut buf);
+        let back: Truth = decode_cdr(&buf).unwrap();
+        assert!(bytes_of_eq(&back, &t));
+        assert!(decode_cdr::<Truth>(&buf[..buf.len() - 1]).is_none());
+        assert!(decode_cdr::<Command>(&buf).is_none());
+        let s = message_schemas();
+        let truth = s.iter().find(|s| s.type_name == "Truth").unwrap();
+        let f = truth.field("joint_position").unwrap();
+        assert_eq!(read_number(&buf[4..], f, 3), Value::F(f64::MIN_POSITIVE));
+        assert!(truth.ros2msg().contains("float64[16] joint_position\n"));
+        assert!(truth.ros2msg().contains("MSG: spacehil/Header\n"));
+    }
+
+    fn bytes_of_eq<T: Copy + 'static>(a: &T, b: &T) -> bool {
+        spacehil_bridge::msg::bytes_of(a) == spacehil_bridge::msg::bytes_of(b)
+    }
+}

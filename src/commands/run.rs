@@ -423,8 +423,11 @@ pub fn run(
         }
         if let (Some(r), None) = (recorder.as_mut(), rec_status) {
             rec_status = r.try_wait()?;
-            if rec_status.is_some_and(|s| !s.success()) && plant_status.is_none() {
-                // A recorder that failed to start: the run cannot be recorded, stop it now.
+            if rec_status.is_some_and(|s| !s.success() && s.code().is_some())
+                && plant_status.is_none()
+            {
+                // A recorder that gave up with an error (it could not create the file, say):
+                // the run cannot be recorded, stop it now. A killed one the plant notices.
                 kill(&mut plant);
                 plant_status = plant.try_wait()?;
             }
