@@ -1,0 +1,149 @@
+"""Logs of `spacehil run --log` read by an independent reader: the Python `mcap` package,
+with `mcap-ros2-support` decoding the CDR interface messages from the schemas stored in
+the file, and plain `json` for the Foxglove channels. Checks the Foxglove schemas, the
+attachments, the metadata, and a truncated file read by the streaming reader.
+"""
+
+import json
+import os
+import subprocess
+import tempfile
+
+import pytest
+from mcap.reader import make_reader
+from mcap.stream_reader import StreamReader
+from mcap.records import Message, Channel
+from mcap_ros2.decoder import DecoderFactory
+
+ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+BIN = os.environ.get("SPACEHIL_BIN", os.path.join(ROOT, "target", "debug", "spacehil"))
+SCENARIO = os.path.join(ROOT, "config", "scenarios", "motion_sync.toml")
+
+
+@pytest.fixture(scope="module")
+def log_path():
+    d = tempfile.mkdtemp(prefix="spacehil-py-log-")
+    path = os.path.join(d, "run.mcap")
+    out = subprocess.run(
+        [BIN, "run", SCENARIO, "--duration", "2.5", "--seed", "7", "--log", path],
+        capture_output=True,
+        text=True,
+    )
+    assert out.returncode == 0, out.stdout + out.stderr
+    return path
+
+
+def test_summary_schemas_and_counts(log_path):
+    with open(log_path, "rb") as f:
+        reader = make_reader(f)
+        summary = reader.get_summary()
+        schemas = {s.name: s.encoding for s in summary.schemas.values()}
+        assert schemas["foxglove.FrameTransforms"] == "jsonschema"
+        assert schemas["foxglove.SceneUpdate"] == "jsonschema"
+        assert schemas["foxglove.Log"] == "jsonschema"
+        for t in ["Hello", "Measurement", "Truth", "Command", "Telemetry", "Event", "End"]:
+            assert schemas[f"spacehil/msg/{t}"] == "ros2msg"
+        counts = {
+            c.topic: summary.statistics.channel_message_counts.get(c.id, 0)
+            for c in summary.channels.values()
+        }
+        assert counts["/truth"] == 251 and counts["/measurement"] == 251
+        assert counts["/command"] == 250 and counts["/tf"] == 251
+        assert counts["/end"] == 1 and counts["/hello"] == 1
+        assert summary.statistics.message_start_time == 0
+        assert summary.statistics.message_end_time == 2_500_000_000
+        assert len(summary.chunk_indexes) >= 3, "a chunk per simulated second"
+        for ci in summary.chunk_indexes:
+            assert ci.compression == "zstd"
+
+
+def test_interface_messages_decode_from_their_own_schemas(log_path):
+    with open(log_path, "rb") as f:
+        reader = make_reader(f, decoder_factories=[DecoderFactory()])
+        truths, commands = [], []
+        for schema, channel, message, m in reader.iter_decoded_messages(
+            topics=["/hello", "/truth", "/command", "/end"]
+        ):
+            if channel.topic == "/hello":
+                hello = m
+            elif channel.topic == "/truth":
+                truths.append((message.log_time, m))
+            elif channel.topic == "/command":
+                commands.append(m)
+            else:
+                end = m
+    assert hello.header.magic == 0x4C494853 and hello.seed == 7 and hello.ticks == 250
+    assert hello.control_period_ns == 10_000_000 and hello.header.n == 7
+    names = bytes(hello.joint_names)
+    assert names[:6] == b"joint1" and names[32:38] == b"joint2"
+    assert [t.header.tick for _, t in truths] == list(range(251))
+    for log_time, t in truths:
+        assert log_time == t.header.t_ns == t.header.tick * 10_000_000
+        q = t.base_q_b_to_o
+        assert abs(sum(x * x for x in q) - 1.0) < 1e-12
+        assert len(t.joint_position) == 16
+    assert [c.header.tick for c in commands] == list(range(250))
+    assert end.reason == 0 and bytes(end.text).rstrip(b"\0") == b"completed"
+
+
+def test_foxglove_channels_are_valid_json_of_their_schemas(log_path):
+    with open(log_path, "rb") as f:
+        reader = make_reader(f)
+        tfs, scenes = [], []
+        for schema, channel, message in reader.iter_messages(topics=["/tf", "/scene"]):
+            doc = json.loads(message.data)
+            (tfs if channel.topic == "/tf" else scenes).append((message.log_time, doc))
+            assert schema.name in ("foxglove.FrameTransforms", "foxglove.SceneUpdate")
+            json.loads(schema.data)
+    t0, first = tfs[0]
+    frames = {t["child_frame_id"]: t for t in first["transforms"]}
+    for name in ["target", "capture", "ee_desired", "base_link", "link1", "ee_link"]:
+        assert name in frames, name
+    assert frames["capture"]["parent_frame_id"] == "target"
+    for t in first["transforms"]:
+        r = t["rotation"]
+        assert abs(r["x"] ** 2 + r["y"] ** 2 + r["z"] ** 2 + r["w"] ** 2 - 1) < 1e-9
+        assert t["timestamp"] == {"sec": 0, "nsec": 0}
+    _, scene = scenes[0]
+    ids = {e["id"]: e for e in scene["entities"]}
+    assert ids["target"]["cylinders"][0]["size"]["z"] > 0
+    assert ids["link/base_link"]["cubes"], "the base box from the URDF"
+    assert len(ids["capture"]["arrows"]) == 3 and len(ids["ee_desired"]["arrows"]) == 3
+    for e in scene["entities"]:
+        assert e["frame_locked"] is True and e["frame_id"]
+
+
+def test_attachments_and_metadata(log_path):
+    with open(log_path, "rb") as f:
+        reader = make_reader(f)
+        atts = {a.name: a for a in reader.iter_attachments()}
+        meta = {m.name: m.metadata for m in reader.iter_metadata()}
+    with open(SCENARIO, "rb") as s:
+        assert atts["motion_sync.toml"].data == s.read()
+    assert b"<robot" in atts["../robots/servicer.urdf"].data
+    run = meta["spacehil.run"]
+    assert run["seed"] == "7" and run["interface_version"] == "1"
+    assert run["run_id"] == "motion_sync-seed7" and run["spacehil_version"]
+    assert meta["spacehil.summary"]["end_reason"] == "completed"
+    assert meta["spacehil.summary"]["success"] in ("PASS", "FAIL")
+
+
+def test_a_truncated_log_streams_up_to_its_last_whole_chunk(log_path):
+    with open(log_path, "rb") as f:
+        data = f.read()
+    cut = log_path + ".cut"
+    with open(cut, "wb") as f:
+        f.write(data[: len(data) // 2])
+    channels, ticks = {}, []
+    with open(cut, "rb") as f:
+        try:
+            for record in StreamReader(f, skip_magic=False).records:
+                if isinstance(record, Channel):
+                    channels[record.id] = record.topic
+                elif isinstance(record, Message) and channels[record.channel_id] == "/truth":
+                    ticks.append(record.log_time // 10_000_000)
+        except Exception:
+            pass  # the torn last chunk
+    assert ticks == list(range(len(ticks))) and len(ticks) >= 100
+    out = subprocess.run([BIN, "log", "info", cut], capture_output=True, text=True)
+    assert out.returncode == 0 and "TRUNCATED" in out.stdout, out.stdout + out.stderr
