@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
-# The default scenario run as two processes over iceoryx2 vs in one process, same
-# machine, same run: wall time of each (median of REPEATS) and the ratio. Also the bare
-# transport's round trip per tick.
+# The default scenario run as two processes over iceoryx2 vs in one process, and with vs
+# without the recorder (--log), same machine, same script: wall time of each (median of
+# REPEATS, interleaved) and the ratios. Also the bare transport's round trip per tick and
+# the recorder's write throughput.
 #   scripts/bench_run.sh [SCENARIO.toml] [REPEATS]
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -17,10 +18,23 @@ wall() { # prints the command's whole wall time [s], process start-up included
   awk -v a="$t0" -v b="$t1" 'BEGIN {printf "%.4f\n", b - a}'
 }
 median() { sort -g | awk '{a[NR] = $1} END {print a[int((NR + 1) / 2)]}'; }
-two=$(for _ in $(seq "$repeats"); do wall; done | median)
-one=$(for _ in $(seq "$repeats"); do wall --in-process; done | median)
+log=$(mktemp -d)/bench.mcap
+: >"$log.two" >"$log.one" >"$log.rec"
+for _ in $(seq "$repeats"); do
+  wall >>"$log.two"
+  wall --in-process >>"$log.one"
+  wall --log "$log" >>"$log.rec"
+done
+two=$(median <"$log.two")
+one=$(median <"$log.one")
+rec=$(median <"$log.rec")
 echo "$scenario, median of $repeats runs, wall seconds:"
 echo "  two processes (plant + gnc over iceoryx2)  $two"
 echo "  in-process                                 $one"
+echo "  two processes + recorder (--log)           $rec"
 awk -v a="$two" -v b="$one" 'BEGIN {printf "  ratio two-process / in-process             %.3f\n", a / b}'
+awk -v a="$rec" -v b="$two" 'BEGIN {printf "  ratio with / without --log                 %.3f\n", a / b}'
+echo "  cores: $(nproc)"
+rm -rf "$(dirname "$log")"
 "$bin" bench bridge "$scenario"
+"$bin" bench recorder "$scenario"

@@ -210,6 +210,17 @@ enum BenchCommand {
         #[arg(long, default_value_t = 50)]
         spin_us: u64,
     },
+    /// Throughput of the recorder's write path (messages/s, MB/s) on a real run's messages.
+    Recorder {
+        /// Scenario TOML file.
+        scenario: PathBuf,
+        /// Print JSON.
+        #[arg(long)]
+        json: bool,
+        /// Number of timed repeats (the median is reported).
+        #[arg(long, default_value_t = 3)]
+        repeats: usize,
+    },
     /// Nanoseconds per plant step (RK4, servicer + target + orbit) of a scenario.
     Plant {
         /// Scenario TOML file.
@@ -263,6 +274,14 @@ fn main() -> ExitCode {
                     json,
                 },
         } => commands::replay::plant(&file, tolerance, json),
+        Command::Bench {
+            what:
+                BenchCommand::Recorder {
+                    scenario,
+                    json,
+                    repeats,
+                },
+        } => commands::bench::recorder(&scenario, json, repeats),
         Command::Recorder { args } => commands::log::recorder(&args),
         Command::Log {
             what: LogCommand::Info { file, json },

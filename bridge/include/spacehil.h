@@ -20,7 +20,7 @@
 #define SPACEHIL_INTERFACE_VERSION 1u
 #define SPACEHIL_NAME_LEN 32
 /* Hash of every layout below (see layout_hash() in msg.rs); sent in Hello and Ready. */
-#define SPACEHIL_LAYOUT_HASH 0x2cdbffcdea737820ULL
+#define SPACEHIL_LAYOUT_HASH 0xcbec580d4c0605d6ULL
 
 enum spacehil_kind {
     SPACEHIL_HELLO = 1, SPACEHIL_READY = 2, SPACEHIL_MEASUREMENT = 3, SPACEHIL_TRUTH = 4,

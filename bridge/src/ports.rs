@@ -48,9 +48,9 @@ const END_LINGER: Duration = Duration::from_millis(300);
 const CMD_BUFFER: usize = 16;
 const TICK_BUFFER: usize = 16;
 
-/// Lossless copies of every tick's messages for the recorder, under `rec/<topic>`. Only
-/// Truth and End wake the recorder (it reads the rest when Truth arrives); the flight
-/// software sends `rec/telemetry` itself, before each command.
+/// Lossless copies of every tick's messages for the recorder, under `rec/<topic>`. None
+/// wakes the recorder: it polls in batches (no wake-up syscall per tick on the plant's
+/// path); the flight software sends `rec/telemetry` itself, before each command.
 pub struct RecorderPorts {
     pub measurement: Tx<Measurement>,
     pub truth: Tx<Truth>,
@@ -68,14 +68,18 @@ impl RecorderPorts {
             measurement: part
                 .lossless_sender("rec/measurement", RECORDER_BUFFER, timeout)?
                 .quiet(),
-            truth: part.lossless_sender("rec/truth", RECORDER_BUFFER, timeout)?,
+            truth: part
+                .lossless_sender("rec/truth", RECORDER_BUFFER, timeout)?
+                .quiet(),
             command: part
                 .lossless_sender("rec/command", RECORDER_BUFFER, timeout)?
                 .quiet(),
             event: part
                 .lossless_sender("rec/event", RECORDER_BUFFER, timeout)?
                 .quiet(),
-            end: part.lossless_sender("rec/end", RECORDER_BUFFER, timeout)?,
+            end: part
+                .lossless_sender("rec/end", RECORDER_BUFFER, timeout)?
+                .quiet(),
         })
     }
 
@@ -411,11 +415,15 @@ impl IpcGncPort {
         // With a recorder, telemetry also goes to it losslessly, before each command (so
         // that it is queued before the plant forwards that command).
         let rec_telemetry = if hello.flags & 1 != 0 {
-            Some(self.part.lossless_sender::<Telemetry>(
-                "rec/telemetry",
-                RECORDER_BUFFER,
-                self.policy.stall_timeout,
-            )?)
+            Some(
+                self.part
+                    .lossless_sender::<Telemetry>(
+                        "rec/telemetry",
+                        RECORDER_BUFFER,
+                        self.policy.stall_timeout,
+                    )?
+                    .quiet(),
+            )
         } else {
             None
         };

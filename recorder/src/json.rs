@@ -32,6 +32,11 @@ impl Json {
 
     fn str_raw(&mut self, s: &str) {
         self.buf.push('"');
+        if !s.bytes().any(|b| b == b'"' || b == b'\\' || b < 0x20) {
+            self.buf.push_str(s);
+            self.buf.push('"');
+            return;
+        }
         for c in s.chars() {
             match c {
                 '"' => self.buf.push_str("\\\""),

@@ -21,6 +21,9 @@ use spacehil_config::Scenario;
 
 use crate::writer::{run_metadata, LogOptions, LogSummary, LogWriter};
 
+/// How long the recorder sleeps between polls of its inputs.
+const POLL: Duration = Duration::from_micros(500);
+
 /// How the recorder runs.
 #[derive(Clone, Debug)]
 pub struct RecorderOptions {
@@ -164,6 +167,9 @@ pub fn run_recorder(scenario: &Scenario, opts: &RecorderOptions) -> Result<Recor
         }
         if got > 0 {
             last_heard = Instant::now();
+            if got < RECORDER_BUFFER {
+                std::thread::sleep(POLL);
+            }
             continue;
         }
         let lost = if !pid_alive(hello.pid) {
@@ -206,12 +212,11 @@ pub fn run_recorder(scenario: &Scenario, opts: &RecorderOptions) -> Result<Recor
                 bytes: file_len(&opts.out),
             });
         }
-        // Keep up with late publishers (the flight software's telemetry), then wait.
+        // Keep up with late publishers (the flight software's telemetry), then poll again
+        // in a while: the senders do not wake the recorder (that would cost the plant a
+        // syscall per tick); the buffers hold far more than one poll period of ticks.
         inputs.telemetry.connect().map_err(|e| e.to_string())?;
-        inputs
-            .truth
-            .block(Duration::from_millis(20))
-            .map_err(|e| e.to_string())?;
+        std::thread::sleep(POLL);
     }
 }
 

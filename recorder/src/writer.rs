@@ -33,7 +33,7 @@ impl Default for LogOptions {
     fn default() -> Self {
         Self {
             flush_every_ns: 1_000_000_000,
-            zstd_level: 3,
+            zstd_level: 1,
         }
     }
 }
@@ -60,6 +60,8 @@ struct Channels {
 #[derive(Clone, Debug, Default)]
 pub struct LogSummary {
     pub messages: u64,
+    /// Bytes of message data written (before compression).
+    pub payload_bytes: u64,
     pub ticks: u64,
     pub end_reason: String,
     pub end_text: String,
@@ -272,6 +274,7 @@ impl LogWriter {
         *seq += 1;
         let t = t_ns.max(0) as u64;
         self.summary.messages += 1;
+        self.summary.payload_bytes += data.len() as u64;
         self.mcap
             .write_to_known_channel(
                 &mcap::records::MessageHeader {
@@ -457,14 +460,11 @@ impl LogWriter {
             })
             .map_err(mcap_err)?;
         self.mcap.finish().map_err(mcap_err)?;
+        // Into the OS's hands (it survives the recorder; fsync would guard only against a
+        // machine crash, at the cost of the run's wall time).
         let mut inner = self.mcap.into_inner();
         use std::io::Write;
         inner.flush().map_err(|e| format!("flush: {e}"))?;
-        inner
-            .into_inner()
-            .map_err(|e| format!("flush: {e}"))?
-            .sync_all()
-            .map_err(|e| format!("sync: {e}"))?;
         Ok(summary)
     }
 

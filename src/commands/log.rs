@@ -32,8 +32,8 @@ pub struct RecorderArgs {
     /// Close and flush a chunk every this many simulated seconds.
     #[arg(long, default_value_t = 1.0)]
     pub flush_every_s: f64,
-    /// zstd compression level of the chunks.
-    #[arg(long, default_value_t = 3)]
+    /// zstd compression level of the chunks (1 is fast and, on these logs, as small as 3).
+    #[arg(long, default_value_t = 1)]
     pub zstd_level: u32,
     /// Extra run metadata, KEY=VALUE (repeatable).
     #[arg(long = "meta", value_name = "KEY=VALUE")]
