@@ -149,7 +149,11 @@ pub fn gnc(
         let _ = child.kill();
         let _ = child.wait();
     }
-    let cmp = result.map_err(|e| anyhow!("replay gnc: {e}"))?;
+    let status = child.try_wait()?;
+    let cmp = result.map_err(|e| match status {
+        Some(s) if !s.success() => anyhow!("replay gnc: {e}; the flight software exited with {s}"),
+        _ => anyhow!("replay gnc: {e}"),
+    })?;
     finish(&cmp, "commands", as_json)
 }
 

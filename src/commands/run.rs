@@ -211,6 +211,19 @@ pub fn run(
         format!("{stem}-seed{}", s.spec.run.seed)
     });
     let run_id = run_id.unwrap_or_else(fresh_run_id);
+    if let Some(path) = &log.log {
+        let dir = path
+            .parent()
+            .filter(|d| !d.as_os_str().is_empty())
+            .unwrap_or(Path::new("."));
+        if !dir.is_dir() {
+            return Err(anyhow!(
+                "--log {}: the folder {} does not exist",
+                path.display(),
+                dir.display()
+            ));
+        }
+    }
     if in_process && log.log.is_some() {
         return Err(anyhow!(
             "--log records through the recorder process, which talks over iceoryx2: drop --in-process"
@@ -393,6 +406,9 @@ pub fn run(
     let mut rec_status: Option<ExitStatus> = None;
     let mut rec_log: Vec<String> = Vec::new();
     let mut recorded: Option<Value> = None;
+    let mut rec_failed_first = false;
+    let mut gnc_failed_first = false;
+    let mut plant_stopped_by_launcher = false;
     let plant_out = spawn_lines(&mut plant, true);
     let plant_err = spawn_lines(&mut plant, false);
     let gnc_err = spawn_lines(&mut gnc, false);
@@ -420,12 +436,16 @@ pub fn run(
         }
         if gnc_status.is_none() {
             gnc_status = gnc.try_wait()?;
+            if gnc_status.is_some_and(|s| !s.success()) && plant_status.is_none() {
+                gnc_failed_first = true;
+            }
         }
         if let (Some(r), None) = (recorder.as_mut(), rec_status) {
             rec_status = r.try_wait()?;
             if rec_status.is_some_and(|s| !s.success() && s.code().is_some())
                 && plant_status.is_none()
             {
+                rec_failed_first = true;
                 // A recorder that gave up with an error (it could not create the file, say):
                 // the run cannot be recorded, stop it now. A killed one the plant notices.
                 kill(&mut plant);
@@ -447,6 +467,7 @@ pub fn run(
                     plant_log.push(
                         "plant: stopped by the launcher (did not exit after its peer)".into(),
                     );
+                    plant_stopped_by_launcher = true;
                 }
                 if gnc_status.is_none() {
                     kill(&mut gnc);
@@ -520,10 +541,21 @@ pub fn run(
         Some(_) => "killed by a signal".to_string(),
         None => "still running".to_string(),
     };
-    if !rec_ok && !plant_ok {
+    if rec_failed_first {
         if let Some(l) = &rec_last {
             return Err(anyhow!("{}", l.trim_start_matches("error: ")));
         }
+    }
+    // The plant had nothing to say (it was still waiting for the flight software to join).
+    if gnc_failed_first && plant_stopped_by_launcher {
+        return Err(anyhow!(
+            "the flight software (pid {}) ended with {} before the plant: {}",
+            gnc.id(),
+            describe(gnc_status),
+            gnc_last
+                .map(|l| l.trim_start_matches("error: ").to_string())
+                .unwrap_or_else(|| "it printed nothing".into())
+        ));
     }
     match (plant_ok, gnc_ok) {
         (true, true) if !rec_ok => Err(anyhow!(
