@@ -76,6 +76,24 @@ fn a_logged_run_holds_every_sample_and_two_runs_give_identical_files() {
     logged_run(&b, "7", "3");
     let (ba, bb) = (std::fs::read(&a).unwrap(), std::fs::read(&b).unwrap());
     assert!(ba == bb, "same seed: byte-identical logs");
+    let inproc = d.join("inproc.mcap");
+    let sc = scenario();
+    let o = run(&[
+        "run",
+        sc.to_str().unwrap(),
+        "--duration",
+        "3",
+        "--seed",
+        "7",
+        "--in-process",
+        "--log",
+        inproc.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", text(&o));
+    assert!(
+        std::fs::read(&inproc).unwrap() == ba,
+        "in-process (recorder thread) and three processes give the same log"
+    );
     let c = d.join("c.mcap");
     logged_run(&c, "8", "3");
     assert_ne!(ba, std::fs::read(&c).unwrap(), "another seed, another log");

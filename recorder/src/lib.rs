@@ -1,6 +1,7 @@
 //! The recorder: MCAP logs of runs (every interface message as CDR, plus Foxglove's
 //! frame transforms and scene), reading them back, and what replay needs.
 
+pub mod in_process;
 pub mod json;
 pub mod node;
 pub mod reader;

@@ -1,6 +1,7 @@
 //! `spacehil run`: plant and flight software as two child processes (or in one process),
 //! with a progress bar, a summary, and one-line reasons when something fails.
 
+use std::collections::BTreeMap;
 use std::io::{BufRead, BufReader, IsTerminal, Write};
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command as Proc, ExitStatus, Stdio};
@@ -12,6 +13,8 @@ use serde_json::Value;
 use spacehil_bridge::ports::InProcessPort;
 use spacehil_plant::node::run_node;
 use spacehil_plant::Plant;
+use spacehil_recorder::in_process::{TeePort, ThreadLog};
+use spacehil_recorder::LogOptions;
 
 use super::node::{summary_json, RunOptions};
 
@@ -184,6 +187,23 @@ pub struct LogArgs {
     pub flush_every_s: f64,
 }
 
+/// Run metadata the launcher adds to a log (the recorder gets the rest from Hello).
+fn log_metadata(opts: &RunOptions, gnc_cmd: &Option<String>) -> BTreeMap<String, String> {
+    let mut m = BTreeMap::new();
+    m.insert(
+        "on_bad_command".to_string(),
+        bad_command_name(opts.on_bad_command).to_string(),
+    );
+    m.insert(
+        "flight_software".to_string(),
+        gnc_cmd.clone().unwrap_or_else(|| "spacehil gnc".into()),
+    );
+    if let Some(d) = opts.duration {
+        m.insert("duration_s".to_string(), d.to_string());
+    }
+    m
+}
+
 fn bad_command_name(b: super::node::BadCommand) -> &'static str {
     match b {
         super::node::BadCommand::Abort => "abort",
@@ -224,9 +244,9 @@ pub fn run(
             ));
         }
     }
-    if in_process && log.log.is_some() {
+    if in_process && gnc_cmd.is_some() {
         return Err(anyhow!(
-            "--log records through the recorder process, which talks over iceoryx2: drop --in-process"
+            "--gnc-cmd runs a separate flight-software process: drop --in-process"
         ));
     }
     let ticks = s.control_ticks();
@@ -245,23 +265,62 @@ pub fn run(
     if in_process {
         let mut plant = Plant::new(&s)?;
         let controller = spacehil_gnc::Gnc::new(&s).map_err(|e| anyhow!("gnc: {e}"))?;
-        let mut port = InProcessPort::new(controller, &run_id);
-        let node_opts = opts.node_options(&s, &run_id);
+        let inner = InProcessPort::new(controller, &run_id);
+        let mut node_opts = opts.node_options(&s, &run_id);
         let mut bar = Progress::new();
-        let result = run_node(&mut plant, &s, &mut port, &node_opts, &mut |k, n| {
-            bar.update(k, n)
-        });
-        return match result {
-            Ok(summary) => {
-                print_summary(&run_id, &summary_json(&summary));
-                Ok(())
+        let mut progress = |k, n| bar.update(k, n);
+        let (result, recorded) = match &log.log {
+            None => {
+                let mut port = inner;
+                (
+                    run_node(&mut plant, &s, &mut port, &node_opts, &mut progress),
+                    None,
+                )
             }
-            Err(b) => {
-                let (e, summary) = *b;
-                print_summary(&run_id, &summary_json(&summary));
-                Err(anyhow!("{e}"))
+            Some(path) => {
+                // The same Hello as with a recorder process, so the same log.
+                node_opts.require_recorder = true;
+                let thread_log = ThreadLog {
+                    out: path.clone(),
+                    log_run_id,
+                    metadata: log_metadata(opts, &gnc_cmd),
+                    options: LogOptions {
+                        flush_every_ns: (log.flush_every_s * 1e9).round() as i64,
+                        ..Default::default()
+                    },
+                };
+                let (mut port, writer) = TeePort::new(inner, &s, thread_log);
+                let r = run_node(&mut plant, &s, &mut port, &node_opts, &mut progress);
+                drop(port);
+                let w = writer
+                    .join()
+                    .map_err(|_| anyhow!("the recorder thread panicked"))?;
+                (r, Some(w))
             }
         };
+        let (summary, err) = match result {
+            Ok(summary) => (summary, None),
+            Err(b) => (b.1, Some(b.0)),
+        };
+        print_summary(&run_id, &summary_json(&summary));
+        if let (Some(path), Some(w)) = (&log.log, &recorded) {
+            match w {
+                Ok(l) => println!(
+                    "  log        {} ({} messages, {:.1} MB)",
+                    path.display(),
+                    l.messages,
+                    std::fs::metadata(path).map(|m| m.len()).unwrap_or(0) as f64 / 1e6
+                ),
+                Err(e) => println!("  log        {}: {e}", path.display()),
+            }
+        }
+        if let Some(e) = err {
+            return Err(anyhow!("{e}"));
+        }
+        if let Some(Err(e)) = recorded {
+            return Err(anyhow!("recorder: {e}"));
+        }
+        return Ok(());
     }
     let exe = std::env::current_exe()?;
     let scenario_abs = std::fs::canonicalize(scenario)?;
@@ -305,16 +364,9 @@ pub fn run(
                 opts.startup_timeout_ms.to_string(),
                 "--stall-timeout-ms".into(),
                 (2 * opts.peer_timeout_ms + 1000).to_string(),
-                "--meta".into(),
-                format!("on_bad_command={}", bad_command_name(opts.on_bad_command)),
-                "--meta".into(),
-                format!(
-                    "flight_software={}",
-                    gnc_cmd.clone().unwrap_or_else(|| "spacehil gnc".into())
-                ),
             ];
-            if let Some(d) = opts.duration {
-                args.extend(["--meta".into(), format!("duration_s={d}")]);
+            for (k, v) in log_metadata(opts, &gnc_cmd) {
+                args.extend(["--meta".into(), format!("{k}={v}")]);
             }
             let child = Proc::new(&exe)
                 .args(&args)
