@@ -5,6 +5,7 @@
 
 pub mod schema;
 
+use std::collections::BTreeMap;
 use std::fmt;
 use std::path::{Path, PathBuf};
 
@@ -35,6 +36,15 @@ impl fmt::Display for ConfigError {
 }
 
 impl std::error::Error for ConfigError {}
+
+/// A number to put at a key of a scenario ([`Scenario::with_overrides`]).
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(untagged)]
+pub enum Override {
+    Integer(i64),
+    Float(f64),
+    Floats(Vec<f64>),
+}
 
 /// A validated scenario with its source kept for error reporting and for logs.
 #[derive(Clone, Debug)]
@@ -159,6 +169,118 @@ impl Scenario {
         };
         s.validate()?;
         Ok(s)
+    }
+
+    fn validate_montecarlo(&self, mc: &MonteCarloSpec) -> Result<(), ConfigError> {
+        use Seg::Key as K;
+        if mc.runs == Some(0) {
+            return Err(self.error_at(
+                &[K("montecarlo"), K("runs")],
+                "is 0; expected at least one run",
+            ));
+        }
+        let d = &mc.dispersions;
+        let entries = [
+            ("joint_positions_deg", &d.joint_positions_deg),
+            ("base_attitude_deg", &d.base_attitude_deg),
+            ("base_position_m", &d.base_position_m),
+            ("target_rate_scale", &d.target_rate_scale),
+            ("target_axis_deg", &d.target_axis_deg),
+            ("sensor_noise_scale", &d.sensor_noise_scale),
+            ("gnc_mass_scale", &d.gnc_mass_scale),
+            ("gnc_inertia_scale", &d.gnc_inertia_scale),
+        ];
+        for (name, dist) in entries {
+            let Some(dist) = dist else { continue };
+            let at = |k: &'static str| [K("montecarlo"), K("dispersions"), K(name), K(k)];
+            let pair_ok = |p: &[f64; 2]| p.iter().all(|x| x.is_finite()) && p[0] <= p[1];
+            match (dist.uniform, dist.normal) {
+                (Some(u), None) if !pair_ok(&u) => {
+                    return Err(self.error_at(
+                        &at("uniform"),
+                        format!("is {u:?}; expected [lo, hi] with lo <= hi"),
+                    ))
+                }
+                (None, Some(n)) if !(n.iter().all(|x| x.is_finite()) && n[1] >= 0.0) => {
+                    return Err(self.error_at(
+                        &at("normal"),
+                        format!("is {n:?}; expected [mean, std] with std >= 0"),
+                    ))
+                }
+                (Some(_), None) | (None, Some(_)) => {}
+                _ => {
+                    return Err(self.error_at(
+                        &[K("montecarlo"), K("dispersions"), K(name)],
+                        "expected exactly one of uniform = [lo, hi] or normal = [mean, std]",
+                    ))
+                }
+            }
+            if let Some(c) = dist.clip {
+                if !pair_ok(&c) {
+                    return Err(self.error_at(
+                        &at("clip"),
+                        format!("is {c:?}; expected [lo, hi] with lo <= hi"),
+                    ));
+                }
+            }
+        }
+        Ok(())
+    }
+
+    /// This scenario with numbers replaced at dotted keys (`servicer.joint_positions.joint2`,
+    /// `target.angular_velocity_body_deg_s`, `run.seed`): the text is edited, keeping its
+    /// comments and layout, then parsed and validated again. Missing tables and keys are
+    /// created. Floats are written in their shortest exact form, so the result is exact.
+    pub fn with_overrides(
+        &self,
+        overrides: &BTreeMap<String, Override>,
+    ) -> Result<Scenario, ConfigError> {
+        let err = |key: &str, message: String| ConfigError {
+            file: self.path.display().to_string(),
+            line: None,
+            key: Some(key.to_string()),
+            message,
+        };
+        let mut doc: toml_edit::DocumentMut = self
+            .text
+            .parse()
+            .map_err(|e| err("", format!("cannot edit the scenario: {e}")))?;
+        for (key, value) in overrides {
+            let parts: Vec<&str> = key.split('.').collect();
+            let (last, tables) = parts
+                .split_last()
+                .ok_or_else(|| err(key, "empty key".into()))?;
+            let mut table = doc.as_table_mut();
+            for t in tables {
+                let item = table
+                    .entry(t)
+                    .or_insert_with(|| toml_edit::Item::Table(toml_edit::Table::new()));
+                table = match item {
+                    toml_edit::Item::Table(t) => t,
+                    _ => return Err(err(key, format!("`{t}` is not a table"))),
+                };
+            }
+            let v = match value {
+                Override::Float(x) => toml_edit::value(*x),
+                Override::Integer(i) => toml_edit::value(*i),
+                Override::Floats(xs) => {
+                    let mut a = toml_edit::Array::new();
+                    for x in xs {
+                        a.push(*x);
+                    }
+                    toml_edit::value(a)
+                }
+            };
+            let keep = table
+                .get(last)
+                .and_then(|i| i.as_value())
+                .map(|v| v.decor().clone());
+            table[*last] = v;
+            if let (Some(decor), Some(v)) = (keep, table[*last].as_value_mut()) {
+                *v.decor_mut() = decor;
+            }
+        }
+        Scenario::from_str_at(&doc.to_string(), &self.path)
     }
 
     /// An error pointing at the key `path` of this scenario's file.
@@ -400,6 +522,9 @@ impl Scenario {
                     ));
                 }
             }
+        }
+        if let Some(mc) = &s.montecarlo {
+            self.validate_montecarlo(mc)?;
         }
         if !self.robot_path.exists() {
             return Err(self.error_at(

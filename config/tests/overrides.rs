@@ -1,0 +1,63 @@
+//! Scenario overrides (what a Monte Carlo run changes): exact, in place, validated.
+
+use std::collections::BTreeMap;
+use std::path::Path;
+
+use spacehil_config::{Override, Scenario};
+
+fn default_scenario() -> Scenario {
+    Scenario::from_file(Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios/motion_sync.toml"))
+        .unwrap()
+}
+
+#[test]
+fn overrides_are_exact_keep_the_text_and_create_missing_keys() {
+    let s = default_scenario();
+    let x = 0.1 + 0.2; // not a short decimal
+    let mut o = BTreeMap::new();
+    o.insert(
+        "servicer.joint_positions.joint2".to_string(),
+        Override::Float(x),
+    );
+    o.insert(
+        "servicer.position_lvlh_m".to_string(),
+        Override::Floats(vec![-4.6, 1e-17, 3.0]),
+    );
+    o.insert(
+        "sensors.gyro.noise_std".to_string(),
+        Override::Float(2.5e-5),
+    );
+    o.insert(
+        "sensors.joint_rates.bias".to_string(),
+        Override::Float(1e-6),
+    );
+    o.insert("run.seed".to_string(), Override::Integer(123));
+    let d = s.with_overrides(&o).unwrap();
+    assert_eq!(
+        d.spec.servicer.joint_positions["joint2"].to_bits(),
+        x.to_bits()
+    );
+    assert_eq!(d.spec.servicer.position_lvlh_m, [-4.6, 1e-17, 3.0]);
+    assert_eq!(d.spec.sensors.gyro.noise_std, 2.5e-5);
+    assert_eq!(d.spec.sensors.joint_rates.bias, 1e-6);
+    assert_eq!(d.spec.run.seed, 123);
+    assert!(d.text.contains("# plant step: 1 ms"), "comments kept");
+    assert_eq!(d.spec.target, s.spec.target, "the rest unchanged");
+    assert_eq!(d.robot_path, s.robot_path);
+}
+
+#[test]
+fn an_override_that_breaks_the_scenario_is_refused_with_its_key() {
+    let s = default_scenario();
+    let mut o = BTreeMap::new();
+    o.insert("run.duration_s".to_string(), Override::Float(-1.0));
+    let e = s.with_overrides(&o).unwrap_err().to_string();
+    assert!(
+        e.contains("run.duration_s") && e.contains("expected"),
+        "{e}"
+    );
+    let mut o = BTreeMap::new();
+    o.insert("run.seed.x".to_string(), Override::Float(1.0));
+    let e = s.with_overrides(&o).unwrap_err().to_string();
+    assert!(e.contains("not a table"), "{e}");
+}
