@@ -68,7 +68,18 @@ pub struct RunSummary {
     /// FNV-1a over the bytes of every Measurement, Truth and applied Command, in order:
     /// equal digests mean identical tick streams.
     pub stream_digest: u64,
+    /// The true errors over time, every [`SERIES_PERIOD_NS`] of simulated time and at the
+    /// end: `[t_s, axial_m, normal_m, attitude_deg]`.
+    pub error_series: Vec<[f64; 4]>,
+    /// Largest applied effort of each joint [N m or N] (abs), and of the base force [N] and
+    /// torque [N m] (largest component).
+    pub peak_joint_effort: Vec<f64>,
+    pub peak_base_force_n: f64,
+    pub peak_base_torque_nm: f64,
 }
+
+/// Sampling period of [`RunSummary::error_series`].
+pub const SERIES_PERIOD_NS: u64 = 100_000_000;
 
 const LATENCY_RING: usize = 64;
 
@@ -115,9 +126,13 @@ pub fn run_node(
     for (i, j) in plant.model().joints().iter().enumerate() {
         hello.joint_names[i] = name_bytes(&j.name);
     }
+    let series_every = (SERIES_PERIOD_NS / run.control_period_ns).max(1);
     let mut summary = RunSummary {
         ticks_total: opts.ticks,
         stream_digest: DIGEST_START,
+        // Allocated here, once: the loop below only writes into them.
+        error_series: Vec::with_capacity((opts.ticks / series_every + 2) as usize),
+        peak_joint_effort: vec![0.0; n],
         ..Default::default()
     };
     if let Err(e) = port.handshake(&hello, opts.require_recorder, opts.startup_timeout) {
@@ -170,8 +185,29 @@ pub fn run_node(
         summary.end = e.to_string();
         Err(Box::new((e, summary.clone())))
     };
+    let track = |summary: &mut RunSummary, plant: &Plant, sample: bool| {
+        let t = plant.truth();
+        for (p, e) in summary.peak_joint_effort.iter_mut().zip(&t.joint_effort_applied) {
+            *p = p.max(e.abs());
+        }
+        for i in 0..3 {
+            summary.peak_base_force_n = summary.peak_base_force_n.max(t.base_force_applied_b[i].abs());
+            summary.peak_base_torque_nm =
+                summary.peak_base_torque_nm.max(t.base_torque_applied_b[i].abs());
+        }
+        if sample {
+            let e = plant.ee_error();
+            summary.error_series.push([
+                plant.t_ns() as f64 * 1e-9,
+                e.axial,
+                e.normal,
+                e.angle.to_degrees(),
+            ]);
+        }
+    };
     for k in 0..opts.ticks {
         settle.update(plant.t_ns() as f64 * 1e-9, plant.ee_error());
+        track(&mut summary, plant, k % series_every == 0);
         summary.stream_digest = digest_message(summary.stream_digest, plant.measurement());
         summary.stream_digest = digest_message(summary.stream_digest, plant.truth());
         let published = port.publish(plant.measurement(), plant.truth(), plant.events());
@@ -284,6 +320,7 @@ pub fn run_node(
     }
     let _ = port.publish(plant.measurement(), plant.truth(), plant.events());
     settle.update(plant.t_ns() as f64 * 1e-9, plant.ee_error());
+    track(&mut summary, plant, true);
     finish(&mut summary, plant, start);
     summary.settle_time_s = settle.settle_time(period_s);
     summary.success = summary.settle_time_s.is_some_and(|t| t <= sp.settle_by_s);

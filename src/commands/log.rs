@@ -26,6 +26,9 @@ pub struct RecorderArgs {
     /// MCAP file to write.
     #[arg(long)]
     pub out: PathBuf,
+    /// Scenario overrides of the run (see `spacehil run --help`).
+    #[arg(long, value_name = "FILE.json")]
+    pub overrides: Option<PathBuf>,
     /// Run id written into the log (default: the run id).
     #[arg(long)]
     pub log_run_id: Option<String>,
@@ -48,7 +51,10 @@ pub struct RecorderArgs {
 
 /// The recorder process. Prints `recorded {json}` on stdout at the end.
 pub fn recorder(a: &RecorderArgs) -> Result<()> {
-    let scenario = Scenario::from_file(&a.scenario)?;
+    let mut scenario = Scenario::from_file(&a.scenario)?;
+    if let Some(o) = &a.overrides {
+        scenario = scenario.with_overrides(&super::node::read_overrides(o)?)?;
+    }
     if !(a.flush_every_s.is_finite() && a.flush_every_s > 0.0) {
         return Err(anyhow!(
             "--flush-every-s {}: expected a positive number of seconds",

@@ -1,13 +1,14 @@
 //! `spacehil plant` and `spacehil gnc`: the two sides of a run as standalone processes.
 
-use std::path::Path;
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
 use std::time::Duration;
 
 use anyhow::{anyhow, Result};
 use serde_json::json;
 use spacehil_bridge::ipc::WaitPolicy;
 use spacehil_bridge::ports::{end_text, IpcGncPort, IpcPlantPort};
-use spacehil_config::Scenario;
+use spacehil_config::{Override, Scenario};
 use spacehil_plant::node::{run_node, BadCommandPolicy, NodeOptions, RunSummary};
 use spacehil_plant::Plant;
 
@@ -20,6 +21,11 @@ pub struct RunOptions {
     /// Override the scenario's seed.
     #[arg(long)]
     pub seed: Option<u64>,
+    /// Replace numbers in the scenario: a JSON object of dotted keys to values
+    /// (`{"servicer.joint_positions.joint2": 31.5, "run.seed": 7}`), or a Monte Carlo run
+    /// record with such an object under "overrides". Applied before --duration and --seed.
+    #[arg(long, value_name = "FILE.json")]
+    pub overrides: Option<PathBuf>,
     /// Pace ticks to the wall clock (late commands are deadline misses; the last is held).
     #[arg(long)]
     pub realtime: bool,
@@ -66,6 +72,9 @@ impl RunOptions {
     /// The scenario with the overrides applied.
     pub fn scenario(&self, path: &Path) -> Result<Scenario> {
         let mut s = Scenario::from_file(path)?;
+        if let Some(o) = &self.overrides {
+            s = s.with_overrides(&read_overrides(o)?)?;
+        }
         if let Some(d) = self.duration {
             if !(d.is_finite() && d > 0.0) {
                 return Err(anyhow!(
@@ -98,6 +107,22 @@ impl RunOptions {
     }
 }
 
+/// The overrides in a JSON file: an object of dotted keys to numbers (or arrays of them),
+/// or such an object under "overrides".
+pub fn read_overrides(path: &Path) -> Result<BTreeMap<String, Override>> {
+    let text =
+        std::fs::read_to_string(path).map_err(|e| anyhow!("{}: {e}", path.display()))?;
+    let v: serde_json::Value =
+        serde_json::from_str(&text).map_err(|e| anyhow!("{}: {e}", path.display()))?;
+    let obj = v.get("overrides").unwrap_or(&v);
+    serde_json::from_value(obj.clone()).map_err(|e| {
+        anyhow!(
+            "{}: expected an object of dotted scenario keys to numbers or arrays of numbers: {e}",
+            path.display()
+        )
+    })
+}
+
 pub fn summary_json(s: &RunSummary) -> serde_json::Value {
     json!({
         "completed": s.completed,
@@ -114,6 +139,10 @@ pub fn summary_json(s: &RunSummary) -> serde_json::Value {
         "final_error": {"axial_m": s.final_error[0], "normal_m": s.final_error[1], "attitude_deg": s.final_error[2].to_degrees()},
         "settle_time_s": s.settle_time_s,
         "success": s.success,
+        "peak_joint_effort": s.peak_joint_effort,
+        "peak_base_force_n": s.peak_base_force_n,
+        "peak_base_torque_nm": s.peak_base_torque_nm,
+        "error_series": s.error_series,
     })
 }
 

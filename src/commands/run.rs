@@ -185,6 +185,17 @@ pub struct LogArgs {
     /// With --log: close and flush a chunk every this many simulated seconds.
     #[arg(long, default_value_t = 1.0)]
     pub flush_every_s: f64,
+    /// Also write the run's summary (final errors, settle time, Eq. 7, peak efforts, the
+    /// error time series) to this JSON file.
+    #[arg(long, value_name = "FILE.json")]
+    pub summary_json: Option<PathBuf>,
+}
+
+fn write_summary(path: &Option<PathBuf>, v: &Value) -> Result<()> {
+    if let Some(p) = path {
+        std::fs::write(p, serde_json::to_string(v)?).map_err(|e| anyhow!("{}: {e}", p.display()))?;
+    }
+    Ok(())
 }
 
 /// Run metadata the launcher adds to a log (the recorder gets the rest from Hello).
@@ -302,7 +313,9 @@ pub fn run(
             Ok(summary) => (summary, None),
             Err(b) => (b.1, Some(b.0)),
         };
-        print_summary(&run_id, &summary_json(&summary));
+        let v = summary_json(&summary);
+        print_summary(&run_id, &v);
+        write_summary(&log.summary_json, &v)?;
         if let (Some(path), Some(w)) = (&log.log, &recorded) {
             match w {
                 Ok(l) => println!(
@@ -340,6 +353,14 @@ pub fn run(
         "--on-bad-command".into(),
         bad_command_name(opts.on_bad_command).into(),
     ];
+    let overrides_args: Vec<String> = match &opts.overrides {
+        Some(o) => vec![
+            "--overrides".into(),
+            std::fs::canonicalize(o)?.display().to_string(),
+        ],
+        None => vec![],
+    };
+    plant_args.extend(overrides_args.iter().cloned());
     let mut recorder = match &log.log {
         None => None,
         Some(path) => {
@@ -365,6 +386,7 @@ pub fn run(
                 "--stall-timeout-ms".into(),
                 (2 * opts.peer_timeout_ms + 1000).to_string(),
             ];
+            args.extend(overrides_args.iter().cloned());
             for (k, v) in log_metadata(opts, &gnc_cmd) {
                 args.extend(["--meta".into(), format!("{k}={v}")]);
             }
@@ -429,6 +451,7 @@ pub fn run(
                 "--spin-us",
                 &opts.spin_us.to_string(),
             ])
+            .args(&overrides_args)
             .stdout(Stdio::null())
             .stderr(Stdio::piped())
             .stdin(Stdio::null())
@@ -566,6 +589,7 @@ pub fn run(
     let gnc_last = last_line(&gnc_err, &mut gnc_log);
     if let Some(v) = &summary {
         print_summary(&run_id, v);
+        write_summary(&log.summary_json, v)?;
     }
     let rec_last = rec_err.as_ref().and_then(|rx| last_line(rx, &mut rec_log));
     if let Some(path) = &log.log {
