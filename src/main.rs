@@ -48,8 +48,15 @@ enum Command {
     /// run with `sh -c`, `{run_id}` and `{scenario}` in it are replaced, and the
     /// environment carries SPACEHIL_RUN_ID and SPACEHIL_SCENARIO.
     Run {
-        /// Scenario TOML file.
-        scenario: PathBuf,
+        /// Scenario TOML file (not with --from-mc).
+        #[arg(required_unless_present = "from_mc")]
+        scenario: Option<PathBuf>,
+        /// Re-run run K of the Monte Carlo campaign in DIR exactly (with --index K).
+        #[arg(long, value_name = "DIR", requires = "index", conflicts_with = "scenario")]
+        from_mc: Option<PathBuf>,
+        /// The run of --from-mc.
+        #[arg(long, value_name = "K", requires = "from_mc")]
+        index: Option<u64>,
         #[command(flatten)]
         opts: commands::node::RunOptions,
         /// Run id (default: a fresh one); services are named spacehil/<run_id>/<topic>.
@@ -63,6 +70,18 @@ enum Command {
         gnc_cmd: Option<String>,
         #[command(flatten)]
         log: commands::run::LogArgs,
+    },
+    /// A Monte Carlo campaign of a scenario: dispersed runs in parallel, success rate,
+    /// per-run CSV, plots (the seed's Fig. 4 and settle times) and a report.
+    ///
+    /// The scenario's [montecarlo] table says what varies (see README). `--shard i/N` runs a
+    /// deterministic subset, `spacehil montecarlo merge DIR... --out DIR` combines shards.
+    #[command(args_conflicts_with_subcommands = true, subcommand_negates_reqs = true)]
+    Montecarlo {
+        #[command(subcommand)]
+        sub: Option<commands::montecarlo::McCommand>,
+        #[command(flatten)]
+        args: commands::montecarlo::McArgs,
     },
     /// The recorder side of a run, as a process (normally started by `spacehil run --log`):
     /// joins the handshake and writes every sample to MCAP.
@@ -250,12 +269,45 @@ fn main() -> ExitCode {
         Command::Check { scenario } => commands::check::run(&scenario),
         Command::Run {
             scenario,
-            opts,
+            from_mc,
+            index,
+            mut opts,
             run_id,
             in_process,
             gnc_cmd,
-            log,
-        } => commands::run::run(&scenario, &opts, run_id, in_process, gnc_cmd, &log),
+            mut log,
+        } => (|| {
+            let mut scratch_summary = None;
+            if from_mc.is_some() && log.summary_json.is_none() {
+                let p = std::env::temp_dir().join(format!("spacehil-from-mc-{}.json", std::process::id()));
+                log.summary_json = Some(p.clone());
+                scratch_summary = Some(p);
+            }
+            let scenario = match (&from_mc, index) {
+                (Some(dir), Some(k)) => {
+                    let (s, overrides, duration) = commands::montecarlo::from_mc(dir, k)?;
+                    if opts.overrides.is_some() {
+                        return Err(anyhow::anyhow!("--from-mc sets the overrides: drop --overrides"));
+                    }
+                    opts.overrides = Some(overrides);
+                    opts.duration = opts.duration.or(duration);
+                    s
+                }
+                _ => scenario.expect("clap requires a scenario without --from-mc"),
+            };
+            let ran = commands::run::run(&scenario, &opts, run_id, in_process, gnc_cmd, &log);
+            let checked = match (&from_mc, index, &log.summary_json) {
+                (Some(dir), Some(k), Some(p)) if ran.is_ok() => {
+                    commands::montecarlo::campaign::check_rerun(dir, k, p)
+                }
+                _ => Ok(()),
+            };
+            if let Some(p) = scratch_summary {
+                let _ = std::fs::remove_file(p);
+            }
+            ran.and(checked)
+        })(),
+        Command::Montecarlo { sub, args } => commands::montecarlo::run(&args, &sub),
         Command::Replay {
             what:
                 ReplayCommand::Gnc {

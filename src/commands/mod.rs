@@ -3,6 +3,7 @@ pub mod check;
 pub mod dynamics;
 pub mod log;
 pub mod model;
+pub mod montecarlo;
 pub mod node;
 pub mod replay;
 pub mod run;

@@ -11,7 +11,9 @@ use std::time::{Duration, Instant};
 use anyhow::{anyhow, Result};
 use serde_json::Value;
 use spacehil_bridge::ports::InProcessPort;
-use spacehil_plant::node::run_node;
+use spacehil_config::Scenario;
+use spacehil_plant::node::{run_node, NodeOptions, RunSummary};
+use spacehil_recorder::LogSummary;
 use spacehil_plant::Plant;
 use spacehil_recorder::in_process::{TeePort, ThreadLog};
 use spacehil_recorder::LogOptions;
@@ -35,24 +37,34 @@ pub fn fresh_run_id() -> String {
 }
 
 /// Draws `[####----] 42%  tick k/n  ETA` on stderr.
-struct Progress {
+pub struct Progress {
     start: Instant,
     last_draw: Instant,
     tty: bool,
     last_pct: u64,
+    unit: &'static str,
+    /// Appended to the bar (e.g. a failure count).
+    pub note: String,
 }
 
 impl Progress {
-    fn new() -> Self {
+    pub fn new() -> Self {
+        Self::counting("tick")
+    }
+
+    /// A bar counting `unit`s.
+    pub fn counting(unit: &'static str) -> Self {
         Self {
             start: Instant::now(),
             last_draw: Instant::now() - Duration::from_secs(1),
             tty: std::io::stderr().is_terminal(),
             last_pct: u64::MAX,
+            unit,
+            note: String::new(),
         }
     }
 
-    fn update(&mut self, k: u64, n: u64) {
+    pub fn update(&mut self, k: u64, n: u64) {
         let pct = (k * 100).checked_div(n).unwrap_or(100);
         let due = if self.tty {
             self.last_draw.elapsed() > Duration::from_millis(100) || k == n
@@ -73,9 +85,11 @@ impl Progress {
             0.0
         };
         let bar = format!(
-            "  [{}{}] {pct:>3}%  tick {k}/{n}  elapsed {elapsed:.1} s  ETA {eta:.1} s",
+            "  [{}{}] {pct:>3}%  {} {k}/{n}  elapsed {elapsed:.1} s  ETA {eta:.1} s{}",
             "#".repeat(filled),
-            "-".repeat(width - filled)
+            "-".repeat(width - filled),
+            self.unit,
+            self.note
         );
         let mut err = std::io::stderr();
         if self.tty {
@@ -198,6 +212,53 @@ fn write_summary(path: &Option<PathBuf>, v: &Value) -> Result<()> {
     Ok(())
 }
 
+/// What an in-process run gave.
+pub struct InProcessOutcome {
+    pub summary: RunSummary,
+    /// Why it stopped early, if it did.
+    pub error: Option<String>,
+    /// The recorder thread's result, when logging.
+    pub log: Option<Result<LogSummary, String>>,
+}
+
+/// One run with plant and GNC in this thread and, with `log`, a recorder thread.
+pub fn run_in_process(
+    s: &Scenario,
+    node_opts: &mut NodeOptions,
+    log: Option<ThreadLog>,
+    progress: &mut dyn FnMut(u64, u64),
+) -> Result<InProcessOutcome> {
+    let mut plant = Plant::new(s)?;
+    let controller = spacehil_gnc::Gnc::new(s).map_err(|e| anyhow!("gnc: {e}"))?;
+    let inner = InProcessPort::new(controller, &node_opts.run_id);
+    let (result, recorded) = match log {
+        None => {
+            let mut port = inner;
+            (run_node(&mut plant, s, &mut port, node_opts, progress), None)
+        }
+        Some(thread_log) => {
+            // The same Hello as with a recorder process, so the same log.
+            node_opts.require_recorder = true;
+            let (mut port, writer) = TeePort::new(inner, s, thread_log);
+            let r = run_node(&mut plant, s, &mut port, node_opts, progress);
+            drop(port);
+            let w = writer
+                .join()
+                .map_err(|_| anyhow!("the recorder thread panicked"))?;
+            (r, Some(w))
+        }
+    };
+    let (summary, error) = match result {
+        Ok(summary) => (summary, None),
+        Err(b) => (b.1, Some(b.0.to_string())),
+    };
+    Ok(InProcessOutcome {
+        summary,
+        error,
+        log: recorded,
+    })
+}
+
 /// Run metadata the launcher adds to a log (the recorder gets the rest from Hello).
 fn log_metadata(opts: &RunOptions, gnc_cmd: &Option<String>) -> BTreeMap<String, String> {
     let mut m = BTreeMap::new();
@@ -274,45 +335,19 @@ pub fn run(
         if in_process { ", in-process" } else { "" }
     );
     if in_process {
-        let mut plant = Plant::new(&s)?;
-        let controller = spacehil_gnc::Gnc::new(&s).map_err(|e| anyhow!("gnc: {e}"))?;
-        let inner = InProcessPort::new(controller, &run_id);
         let mut node_opts = opts.node_options(&s, &run_id);
+        let thread_log = log.log.as_ref().map(|path| ThreadLog {
+            out: path.clone(),
+            log_run_id,
+            metadata: log_metadata(opts, &gnc_cmd),
+            options: LogOptions {
+                flush_every_ns: (log.flush_every_s * 1e9).round() as i64,
+                ..Default::default()
+            },
+        });
         let mut bar = Progress::new();
-        let mut progress = |k, n| bar.update(k, n);
-        let (result, recorded) = match &log.log {
-            None => {
-                let mut port = inner;
-                (
-                    run_node(&mut plant, &s, &mut port, &node_opts, &mut progress),
-                    None,
-                )
-            }
-            Some(path) => {
-                // The same Hello as with a recorder process, so the same log.
-                node_opts.require_recorder = true;
-                let thread_log = ThreadLog {
-                    out: path.clone(),
-                    log_run_id,
-                    metadata: log_metadata(opts, &gnc_cmd),
-                    options: LogOptions {
-                        flush_every_ns: (log.flush_every_s * 1e9).round() as i64,
-                        ..Default::default()
-                    },
-                };
-                let (mut port, writer) = TeePort::new(inner, &s, thread_log);
-                let r = run_node(&mut plant, &s, &mut port, &node_opts, &mut progress);
-                drop(port);
-                let w = writer
-                    .join()
-                    .map_err(|_| anyhow!("the recorder thread panicked"))?;
-                (r, Some(w))
-            }
-        };
-        let (summary, err) = match result {
-            Ok(summary) => (summary, None),
-            Err(b) => (b.1, Some(b.0)),
-        };
+        let out = run_in_process(&s, &mut node_opts, thread_log, &mut |k, n| bar.update(k, n))?;
+        let (summary, err, recorded) = (out.summary, out.error, out.log);
         let v = summary_json(&summary);
         print_summary(&run_id, &v);
         write_summary(&log.summary_json, &v)?;

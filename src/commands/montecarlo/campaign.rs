@@ -1,0 +1,406 @@
+//! Running a campaign: draw every run, run them J at a time (process groups or threads),
+//! record each result, then write the outputs.
+
+use std::io::{BufRead, BufReader};
+use std::os::unix::process::CommandExt;
+use std::path::{Path, PathBuf};
+use std::process::{Command as Proc, Stdio};
+use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::mpsc;
+use std::time::{Duration, Instant};
+
+use anyhow::{anyhow, Result};
+use serde_json::{json, Value};
+use spacehil_bridge::msg::digest;
+use spacehil_config::Scenario;
+use spacehil_multibody::Model;
+use spacehil_plant::node::{BadCommandPolicy, NodeOptions};
+use spacehil_recorder::in_process::ThreadLog;
+use spacehil_recorder::LogOptions;
+
+use super::dispersion::draw_run;
+use super::results::write_outputs;
+use super::{read_json, run_stem, write_json, McArgs};
+use crate::commands::node::summary_json;
+use crate::commands::run::{fresh_run_id, run_in_process, Progress};
+
+/// `i/N` into (i, N).
+fn parse_shard(s: &str) -> Result<(u64, u64)> {
+    let bad = || anyhow!("--shard {s}: expected I/N with 0 <= I < N, e.g. 0/4");
+    let (i, n) = s.split_once('/').ok_or_else(bad)?;
+    let (i, n): (u64, u64) = (i.trim().parse().map_err(|_| bad())?, n.trim().parse().map_err(|_| bad())?);
+    if n == 0 || i >= n {
+        return Err(bad());
+    }
+    Ok((i, n))
+}
+
+/// The identity of a campaign: equal for every shard of it.
+fn identity(s: &Scenario, scenario_abs: &Path, seed: u64, runs: u64, duration: Option<f64>) -> Value {
+    json!({
+        "scenario": scenario_abs.display().to_string(),
+        "scenario_name": s.path.file_name().map(|f| f.to_string_lossy().to_string()),
+        "scenario_digest": format!("{:016x}", digest(spacehil_bridge::msg::DIGEST_START, s.text.as_bytes())),
+        "seed": seed,
+        "runs": runs,
+        "duration_s": duration,
+    })
+}
+
+/// How one run went, as stored in `runs/NNNNN.result.json`.
+fn result_record(index: u64, seed: u64, summary: Option<Value>, reason: Option<String>, wall_s: f64, log: Option<&Path>) -> Value {
+    let completed = reason.is_none() && summary.as_ref().is_some_and(|s| s["completed"] == true);
+    json!({
+        "index": index,
+        "seed": seed,
+        "status": if completed { "completed" } else { "failed" },
+        "reason": reason,
+        "summary": summary,
+        "wall_s": wall_s,
+        "log": log.map(|p| p.display().to_string()),
+    })
+}
+
+/// A run as a process group: `spacehil run` with the run's overrides.
+#[allow(clippy::too_many_arguments)]
+fn run_process(
+    scenario_abs: &Path,
+    dir: &Path,
+    index: u64,
+    seed: u64,
+    campaign_id: &str,
+    duration: Option<f64>,
+    log: Option<&Path>,
+    spin_us: u64,
+) -> Value {
+    let t = Instant::now();
+    let stem = run_stem(index);
+    let summary_path = dir.join("runs").join(format!("{stem}.summary.json"));
+    let _ = std::fs::remove_file(&summary_path);
+    let exe = match std::env::current_exe() {
+        Ok(e) => e,
+        Err(e) => return result_record(index, seed, None, Some(e.to_string()), 0.0, None),
+    };
+    let mut cmd = Proc::new(exe);
+    cmd.arg("run")
+        .arg(scenario_abs)
+        .arg("--overrides")
+        .arg(dir.join("runs").join(format!("{stem}.json")))
+        .args(["--run-id", &format!("{campaign_id}-{index}")])
+        .arg("--summary-json")
+        .arg(&summary_path)
+        .args(["--spin-us", &spin_us.to_string()])
+        .stdin(Stdio::null())
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .process_group(0);
+    if let Some(d) = duration {
+        cmd.args(["--duration", &d.to_string()]);
+    }
+    if let Some(l) = log {
+        cmd.arg("--log").arg(l);
+    }
+    let mut child = match cmd.spawn() {
+        Ok(c) => c,
+        Err(e) => {
+            return result_record(index, seed, None, Some(format!("cannot start: {e}")), 0.0, None)
+        }
+    };
+    let mut last = String::new();
+    if let Some(err) = child.stderr.take() {
+        for l in BufReader::new(err).lines().map_while(Result::ok) {
+            if !l.trim().is_empty() && !l.contains('%') {
+                last = l;
+            }
+        }
+    }
+    let status = child.wait();
+    let summary = read_json(&summary_path).ok();
+    let _ = std::fs::remove_file(&summary_path);
+    let reason = match status {
+        Ok(s) if s.success() => None,
+        Ok(s) => Some(if last.is_empty() {
+            format!("spacehil run ended with {s}")
+        } else {
+            last.trim_start_matches("error: ").to_string()
+        }),
+        Err(e) => Some(e.to_string()),
+    };
+    result_record(index, seed, summary, reason, t.elapsed().as_secs_f64(), log)
+}
+
+/// A run in this process (a thread of the pool).
+fn run_thread(base: &Scenario, dir: &Path, index: u64, seed: u64, campaign_id: &str, duration: Option<f64>, log: Option<&Path>) -> Value {
+    let t = Instant::now();
+    let go = || -> Result<(Value, Option<String>)> {
+        let draw = read_json(&dir.join("runs").join(format!("{}.json", run_stem(index))))?;
+        let overrides = serde_json::from_value(draw["overrides"].clone())?;
+        let mut s = base.with_overrides(&overrides)?;
+        if let Some(d) = duration {
+            s.spec.run.duration_s = d;
+        }
+        let run_id = format!("{campaign_id}-{index}");
+        let mut opts = NodeOptions {
+            run_id: run_id.clone(),
+            ticks: s.control_ticks(),
+            realtime: false,
+            command_latency_ticks: 0,
+            on_bad_command: BadCommandPolicy::Abort,
+            require_recorder: false,
+            startup_timeout: Duration::from_secs(10),
+            stall_timeout: Duration::from_secs(1),
+        };
+        let thread_log = log.map(|p| {
+            let mut metadata = std::collections::BTreeMap::new();
+            metadata.insert("on_bad_command".to_string(), "abort".to_string());
+            metadata.insert("flight_software".to_string(), "spacehil gnc".to_string());
+            if let Some(d) = duration {
+                metadata.insert("duration_s".to_string(), d.to_string());
+            }
+            ThreadLog {
+                out: p.to_path_buf(),
+                log_run_id: run_id.clone(),
+                metadata,
+                options: LogOptions::default(),
+            }
+        });
+        let out = run_in_process(&s, &mut opts, thread_log, &mut |_, _| {})?;
+        let reason = out.error.or(match out.log {
+            Some(Err(e)) => Some(format!("recorder: {e}")),
+            _ => None,
+        });
+        Ok((summary_json(&out.summary), reason))
+    };
+    match go() {
+        Ok((summary, reason)) => result_record(index, seed, Some(summary), reason, t.elapsed().as_secs_f64(), log),
+        Err(e) => result_record(index, seed, None, Some(e.to_string()), t.elapsed().as_secs_f64(), None),
+    }
+}
+
+fn joint_names(s: &Scenario) -> Result<Vec<String>> {
+    let m = Model::from_urdf_file(&s.robot_path)?;
+    Ok(m.joint_names().map(String::from).collect())
+}
+
+/// Prepares the folder: new, or a campaign with the same identity (a shard re-run).
+fn prepare(dir: &Path, ident: &Value) -> Result<()> {
+    let c = dir.join("campaign.json");
+    if c.exists() {
+        let old = read_json(&c)?;
+        for k in ["scenario_digest", "seed", "runs", "duration_s"] {
+            if old[k] != ident[k] {
+                return Err(anyhow!(
+                    "{} holds another campaign ({k} differs: {} vs {}); use an empty folder",
+                    dir.display(),
+                    old[k],
+                    ident[k]
+                ));
+            }
+        }
+    } else if dir.exists() && std::fs::read_dir(dir)?.next().is_some() {
+        return Err(anyhow!(
+            "{} is not empty and holds no campaign; use an empty or new folder",
+            dir.display()
+        ));
+    }
+    std::fs::create_dir_all(dir.join("runs"))?;
+    Ok(())
+}
+
+pub fn campaign(a: &McArgs) -> Result<()> {
+    let scenario = a
+        .scenario
+        .as_ref()
+        .ok_or_else(|| anyhow!("give a scenario: spacehil montecarlo <scenario.toml> --out DIR"))?;
+    let dir = a
+        .out
+        .as_ref()
+        .ok_or_else(|| anyhow!("give the campaign folder with --out DIR"))?;
+    let base = Scenario::from_file(scenario)?;
+    let mc = base.spec.montecarlo.clone().unwrap_or_default();
+    if base.spec.montecarlo.is_none() {
+        eprintln!(
+            "warning: {} has no [montecarlo] table: the runs differ only in their seeds",
+            scenario.display()
+        );
+    }
+    if let Some(d) = a.duration {
+        if !(d.is_finite() && d > 0.0) {
+            return Err(anyhow!("--duration {d}: expected a positive number of seconds"));
+        }
+    }
+    let runs = a.runs.or(mc.runs).ok_or_else(|| {
+        anyhow!("how many runs? give --runs N or set runs in the scenario's [montecarlo] table")
+    })?;
+    if runs == 0 {
+        return Err(anyhow!("--runs 0: expected at least one run"));
+    }
+    let seed = a.seed.or(mc.seed).unwrap_or(base.spec.run.seed);
+    let jobs = a.jobs.max(1);
+    let (shard_i, shard_n) = match &a.shard {
+        Some(s) => parse_shard(s)?,
+        None => (0, 1),
+    };
+    let scenario_abs = std::fs::canonicalize(scenario)?;
+    let ident = identity(&base, &scenario_abs, seed, runs, a.duration);
+    prepare(dir, &ident)?;
+    let dir = std::fs::canonicalize(dir)?;
+    let mut c = ident.clone();
+    c["shard"] = json!(a.shard);
+    write_json(&dir.join("campaign.json"), &c)?;
+    let joints = joint_names(&base)?;
+    let indices: Vec<u64> = (0..runs).filter(|k| k % shard_n == shard_i).collect();
+    for &k in &indices {
+        let d = draw_run(&base, &joints, seed, k);
+        // The draw must make a valid scenario; say which run and why if not.
+        base.with_overrides(&d.overrides)
+            .map_err(|e| anyhow!("run {k}: its dispersed values break the scenario: {e}"))?;
+        write_json(&dir.join("runs").join(format!("{}.json", run_stem(k))), &d.to_json())?;
+    }
+    let logs = !a.no_logs;
+    if logs {
+        std::fs::create_dir_all(dir.join("logs"))?;
+    }
+    let mode = if a.in_process { "in-process" } else { "process groups" };
+    eprintln!(
+        "spacehil montecarlo: {} runs of {} (campaign seed {seed}{}), {jobs} at a time, {mode}, into {}",
+        indices.len(),
+        scenario.display(),
+        a.shard.as_ref().map(|s| format!(", shard {s} of {runs} runs")).unwrap_or_default(),
+        dir.display()
+    );
+    let campaign_id = fresh_run_id();
+    let cores = std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1);
+    // Spinning peers only pay when every process of every run has a core of its own.
+    let spin_us = if 2 * jobs <= cores { 300 } else { 0 };
+    let next = AtomicUsize::new(0);
+    let (tx, rx) = mpsc::channel::<Value>();
+    let start = Instant::now();
+    let mut bar = Progress::counting("run");
+    let mut failed = 0;
+    std::thread::scope(|scope| {
+        for _ in 0..jobs.min(indices.len()) {
+            let tx = tx.clone();
+            let (next, indices, dir, base, campaign_id, scenario_abs) =
+                (&next, &indices, &dir, &base, &campaign_id, &scenario_abs);
+            scope.spawn(move || loop {
+                let i = next.fetch_add(1, Ordering::Relaxed);
+                let Some(&k) = indices.get(i) else { break };
+                let seed_k = super::dispersion::run_seed(seed, k) & i64::MAX as u64;
+                let log = logs.then(|| dir.join("logs").join(format!("{}.mcap", run_stem(k))));
+                let r = if a.in_process {
+                    run_thread(base, dir, k, seed_k, campaign_id, a.duration, log.as_deref())
+                } else {
+                    run_process(scenario_abs, dir, k, seed_k, campaign_id, a.duration, log.as_deref(), spin_us)
+                };
+                if tx.send(r).is_err() {
+                    break;
+                }
+            });
+        }
+        drop(tx);
+        let mut done = 0;
+        bar.update(0, indices.len() as u64);
+        for r in rx {
+            let k = r["index"].as_u64().unwrap_or(0);
+            if r["status"] != "completed" {
+                failed += 1;
+                bar.note = format!("  ({failed} failed)");
+            }
+            let _ = write_json(&dir.join("runs").join(format!("{}.result.json", run_stem(k))), &r);
+            done += 1;
+            bar.update(done, indices.len() as u64);
+        }
+    });
+    let wall = start.elapsed().as_secs_f64();
+    let timing = json!({
+        "runs": indices.len(), "jobs": jobs, "mode": mode, "logs": logs, "wall_s": wall,
+        "runs_per_minute": indices.len() as f64 / wall * 60.0, "cores": cores,
+    });
+    write_json(&dir.join("timing.json"), &timing)?;
+    let agg = write_outputs(&dir, &ident, &base, a.shard.as_ref().map(|_| (shard_i, shard_n)))?;
+    agg.print(&dir);
+    println!(
+        "  took {wall:.1} s: {:.1} runs per minute ({jobs} at a time, {mode})",
+        indices.len() as f64 / wall * 60.0
+    );
+    Ok(())
+}
+
+/// `montecarlo merge`.
+pub fn merge(dirs: &[PathBuf], out: &Path) -> Result<()> {
+    let mut ident: Option<Value> = None;
+    let mut sources: Vec<(u64, PathBuf)> = Vec::new();
+    for d in dirs {
+        let c = read_json(&d.join("campaign.json"))
+            .map_err(|e| anyhow!("{e} (is {} a campaign folder?)", d.display()))?;
+        let mut id = c.clone();
+        if let Some(o) = id.as_object_mut() {
+            o.remove("shard");
+        }
+        match &ident {
+            None => ident = Some(id),
+            Some(first) if *first != id => {
+                return Err(anyhow!(
+                    "{} is a shard of another campaign (scenario, seed, runs or duration differ)",
+                    d.display()
+                ))
+            }
+            _ => {}
+        }
+        for e in std::fs::read_dir(d.join("runs"))? {
+            let p = e?.path();
+            let name = p.file_name().map(|f| f.to_string_lossy().to_string()).unwrap_or_default();
+            if let Some(stem) = name.strip_suffix(".result.json") {
+                let k: u64 = stem.parse().map_err(|_| anyhow!("{}: unexpected file", p.display()))?;
+                if sources.iter().any(|(j, _)| *j == k) {
+                    return Err(anyhow!("run {k} is in two of the folders"));
+                }
+                sources.push((k, d.clone()));
+            }
+        }
+    }
+    let ident = ident.ok_or_else(|| anyhow!("no folders to merge"))?;
+    let scenario = ident["scenario"].as_str().unwrap_or_default();
+    let base = Scenario::from_file(scenario)
+        .map_err(|e| anyhow!("the campaign's scenario: {e}"))?;
+    let want = ident["scenario_digest"].as_str().unwrap_or_default();
+    let have = format!("{:016x}", digest(spacehil_bridge::msg::DIGEST_START, base.text.as_bytes()));
+    if want != have {
+        return Err(anyhow!("{scenario} changed since the campaign ran (its digest differs)"));
+    }
+    prepare(out, &ident)?;
+    write_json(&out.join("campaign.json"), &ident)?;
+    sources.sort();
+    for (k, d) in &sources {
+        let stem = run_stem(*k);
+        for f in [format!("{stem}.json"), format!("{stem}.result.json")] {
+            std::fs::copy(d.join("runs").join(&f), out.join("runs").join(&f))?;
+        }
+    }
+    let agg = write_outputs(out, &ident, &base, None)?;
+    agg.print(out);
+    Ok(())
+}
+
+/// After `run --from-mc DIR --index K`: the re-run's stream digest against the campaign's.
+pub fn check_rerun(dir: &Path, index: u64, summary: &Path) -> Result<()> {
+    let now = read_json(summary)?;
+    let rec = dir.join("runs").join(format!("{}.result.json", run_stem(index)));
+    let Ok(then) = read_json(&rec) else {
+        println!("  (the campaign has no result for run {index} to compare with)");
+        return Ok(());
+    };
+    let (a, b) = (&now["stream_digest"], &then["summary"]["stream_digest"]);
+    if b.is_null() {
+        println!("  (run {index} of the campaign failed before it had a digest: {})", then["reason"]);
+        Ok(())
+    } else if a == b {
+        println!("  identical to run {index} of the campaign (stream digest {})", a.as_str().unwrap_or("?"));
+        Ok(())
+    } else {
+        Err(anyhow!(
+            "this re-run DIFFERS from run {index} of the campaign (stream digest {a} vs {b}): another binary or a changed scenario?"
+        ))
+    }
+}

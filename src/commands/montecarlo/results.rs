@@ -1,0 +1,351 @@
+//! A campaign's outputs from its run records: `summary.json`, `runs.csv`, the plots and
+//! `report.md`. Everything here depends only on the records, so a campaign run whole and
+//! the same campaign merged from shards give the same files.
+
+use std::fmt::Write as _;
+use std::path::Path;
+
+use anyhow::{anyhow, Result};
+use serde_json::{json, Value};
+use spacehil_config::Scenario;
+
+use super::plot::{plot_errors, plot_settle_times, RunSeries};
+use super::{read_json, write_json};
+
+/// One run's row.
+#[derive(Clone, Debug)]
+pub struct Row {
+    pub index: u64,
+    pub seed: u64,
+    pub status: String,
+    pub reason: Option<String>,
+    pub success: bool,
+    pub axial_m: f64,
+    pub normal_m: f64,
+    pub pos_m: f64,
+    pub att_deg: f64,
+    pub settle_s: Option<f64>,
+    pub peak_joint: Vec<f64>,
+    pub peak_force_n: f64,
+    pub peak_torque_nm: f64,
+    pub limit_events: u64,
+    pub series: Vec<[f64; 4]>,
+}
+
+fn f(v: &Value) -> f64 {
+    v.as_f64().unwrap_or(f64::NAN)
+}
+
+impl Row {
+    fn from_record(r: &Value) -> Row {
+        let s = &r["summary"];
+        let fe = &s["final_error"];
+        let (axial, normal) = (f(&fe["axial_m"]), f(&fe["normal_m"]));
+        Row {
+            index: r["index"].as_u64().unwrap_or(0),
+            seed: r["seed"].as_u64().unwrap_or(0),
+            status: r["status"].as_str().unwrap_or("failed").to_string(),
+            reason: r["reason"].as_str().map(String::from),
+            success: s["success"].as_bool().unwrap_or(false) && r["status"] == "completed",
+            axial_m: axial,
+            normal_m: normal,
+            pos_m: axial.hypot(normal),
+            att_deg: f(&fe["attitude_deg"]),
+            settle_s: s["settle_time_s"].as_f64(),
+            peak_joint: s["peak_joint_effort"]
+                .as_array()
+                .map(|a| a.iter().map(f).collect())
+                .unwrap_or_default(),
+            peak_force_n: f(&s["peak_base_force_n"]),
+            peak_torque_nm: f(&s["peak_base_torque_nm"]),
+            limit_events: s["limit_events"].as_u64().unwrap_or(0),
+            series: s["error_series"]
+                .as_array()
+                .map(|a| {
+                    a.iter()
+                        .map(|p| [f(&p[0]), f(&p[1]), f(&p[2]), f(&p[3])])
+                        .collect()
+                })
+                .unwrap_or_default(),
+        }
+    }
+
+    fn json(&self) -> Value {
+        json!({
+            "index": self.index, "seed": self.seed, "status": self.status, "reason": self.reason,
+            "success": self.success,
+            "final_e_axial_m": self.axial_m, "final_e_normal_m": self.normal_m,
+            "final_e_pos_m": self.pos_m, "final_e_att_deg": self.att_deg,
+            "settle_time_s": self.settle_s,
+            "peak_joint_effort": self.peak_joint,
+            "peak_joint_effort_max": self.peak_joint.iter().cloned().fold(0.0, f64::max),
+            "peak_base_force_n": self.peak_force_n, "peak_base_torque_nm": self.peak_torque_nm,
+            "limit_events": self.limit_events,
+        })
+    }
+}
+
+/// Mean, standard deviation, 95th percentile and maximum.
+fn stats(xs: &[f64]) -> Value {
+    let xs: Vec<f64> = xs.iter().copied().filter(|x| x.is_finite()).collect();
+    if xs.is_empty() {
+        return json!(null);
+    }
+    let n = xs.len() as f64;
+    let mean = xs.iter().sum::<f64>() / n;
+    let std = (xs.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / n).sqrt();
+    let mut s = xs.clone();
+    s.sort_by(f64::total_cmp);
+    let p95 = s[((0.95 * (s.len() - 1) as f64).round()) as usize];
+    json!({"mean": mean, "std": std, "p95": p95, "max": s[s.len() - 1], "min": s[0], "n": s.len()})
+}
+
+/// What a campaign came to.
+pub struct Aggregate {
+    pub summary: Value,
+    pub plots: Vec<String>,
+    pub plot_error: Option<String>,
+}
+
+impl Aggregate {
+    pub fn print(&self, dir: &Path) {
+        let s = &self.summary;
+        println!(
+            "campaign: {} of {} runs succeeded (success rate {:.3}), {} failed{}",
+            s["successes"],
+            s["runs"],
+            s["success_rate"].as_f64().unwrap_or(0.0),
+            s["failed"],
+            match s["missing"].as_array().map(|a| a.len()).unwrap_or(0) {
+                0 => String::new(),
+                m => format!(", {m} missing"),
+            }
+        );
+        let st = &s["statistics"];
+        let show = |name: &str, unit: &str, v: &Value| {
+            if !v.is_null() {
+                println!(
+                    "  {name:<24} mean {:.4} {unit}, p95 {:.4} {unit}, max {:.4} {unit}",
+                    f(&v["mean"]),
+                    f(&v["p95"]),
+                    f(&v["max"])
+                );
+            }
+        };
+        show("final e_pos", "m", &st["final_e_pos_m"]);
+        show("final e_att", "deg", &st["final_e_att_deg"]);
+        show("settle time", "s", &st["settle_time_s"]);
+        if let Some(failed) = s["failed_runs"].as_array() {
+            for r in failed {
+                println!("  run {} failed: {}", r["index"], r["reason"].as_str().unwrap_or("?"));
+            }
+        }
+        for m in s["missing"].as_array().into_iter().flatten() {
+            println!("  run {m} missing (its shard was not merged)");
+        }
+        println!(
+            "  outputs in {}: summary.json, runs.csv, report.md{}",
+            dir.display(),
+            if self.plots.is_empty() { String::new() } else { format!(", {}", self.plots.join(", ")) }
+        );
+        if let Some(e) = &self.plot_error {
+            println!("  no plots: {e}");
+        }
+    }
+}
+
+/// Reads `dir/runs/*.result.json` and writes the outputs.
+/// With `shard = (i, n)`, only the runs k with k mod n = i belong here.
+pub fn write_outputs(dir: &Path, ident: &Value, base: &Scenario, shard: Option<(u64, u64)>) -> Result<Aggregate> {
+    let runs = ident["runs"].as_u64().ok_or_else(|| anyhow!("campaign without runs"))?;
+    let mut rows = Vec::new();
+    let mut missing = Vec::new();
+    for k in 0..runs {
+        let p = dir.join("runs").join(format!("{}.result.json", super::run_stem(k)));
+        let ours = shard.is_none_or(|(i, n)| k % n == i);
+        if !p.exists() {
+            if ours {
+                missing.push(k);
+            }
+            continue;
+        }
+        rows.push(Row::from_record(&read_json(&p)?));
+    }
+    let sp = &base.spec.success;
+    let successes = rows.iter().filter(|r| r.success).count();
+    let failed: Vec<&Row> = rows.iter().filter(|r| r.status != "completed").collect();
+    let done: Vec<&Row> = rows.iter().filter(|r| r.status == "completed").collect();
+    let col = |g: &dyn Fn(&Row) -> Option<f64>| -> Vec<f64> { done.iter().filter_map(|r| g(r)).collect() };
+    let statistics = json!({
+        "final_e_pos_m": stats(&col(&|r| Some(r.pos_m))),
+        "final_e_axial_m": stats(&col(&|r| Some(r.axial_m))),
+        "final_e_normal_m": stats(&col(&|r| Some(r.normal_m))),
+        "final_e_att_deg": stats(&col(&|r| Some(r.att_deg))),
+        "settle_time_s": stats(&col(&|r| r.settle_s)),
+        "peak_joint_effort_max": stats(&col(&|r| Some(r.peak_joint.iter().cloned().fold(0.0, f64::max)))),
+        "peak_base_force_n": stats(&col(&|r| Some(r.peak_force_n))),
+        "peak_base_torque_nm": stats(&col(&|r| Some(r.peak_torque_nm))),
+    });
+    let mut summary = json!({
+        "campaign": ident,
+        "runs": runs,
+        "present": rows.len(),
+        "missing": missing,
+        "completed": done.len(),
+        "failed": failed.len(),
+        "successes": successes,
+        "success_rate": successes as f64 / shard.map_or(runs, |(i, n)| (0..runs).filter(|k| k % n == i).count() as u64) as f64,
+        "criterion": {"position_m": sp.position_m, "attitude_deg": sp.attitude_deg, "settle_by_s": sp.settle_by_s},
+        "statistics": statistics,
+        "failed_runs": failed.iter().map(|r| json!({"index": r.index, "reason": r.reason})).collect::<Vec<_>>(),
+        "per_run": rows.iter().map(Row::json).collect::<Vec<_>>(),
+    });
+    if let Some((i, n)) = shard {
+        summary["shard"] = json!(format!("{i}/{n}"));
+        summary["runs_in_shard"] = json!((0..runs).filter(|k| k % n == i).count());
+    }
+    write_json(&dir.join("summary.json"), &summary)?;
+    write_csv(&dir.join("runs.csv"), &rows)?;
+    let series: Vec<RunSeries> = done
+        .iter()
+        .map(|r| RunSeries {
+            points: r.series.clone(),
+            success: r.success,
+        })
+        .collect();
+    let mut plots = Vec::new();
+    let mut plot_error = None;
+    let title = format!(
+        "{} — {} runs, campaign seed {}",
+        ident["scenario_name"].as_str().unwrap_or("campaign"),
+        runs,
+        ident["seed"]
+    );
+    let settles: Vec<f64> = done.iter().filter_map(|r| r.settle_s).collect();
+    let drawn = plot_errors(dir, &series, sp.position_m, sp.attitude_deg, &title).and_then(|mut p| {
+        p.extend(plot_settle_times(dir, &settles, sp.settle_by_s, &title)?);
+        Ok(p)
+    });
+    match drawn {
+        Ok(p) => plots = p,
+        Err(e) => plot_error = Some(e.to_string()),
+    }
+    write_report(dir, &summary, &rows, &plots, &plot_error)?;
+    Ok(Aggregate {
+        summary,
+        plots,
+        plot_error,
+    })
+}
+
+fn opt(x: Option<f64>) -> String {
+    x.map(|v| format!("{v}")).unwrap_or_default()
+}
+
+fn write_csv(path: &Path, rows: &[Row]) -> Result<()> {
+    let n = rows.iter().map(|r| r.peak_joint.len()).max().unwrap_or(0);
+    let mut s = String::from(
+        "index,seed,status,success,final_e_axial_m,final_e_normal_m,final_e_pos_m,final_e_att_deg,settle_time_s,peak_base_force_n,peak_base_torque_nm,limit_events",
+    );
+    for j in 0..n {
+        let _ = write!(s, ",peak_joint_effort_{j}");
+    }
+    s.push_str(",reason\n");
+    for r in rows {
+        let _ = write!(
+            s,
+            "{},{},{},{},{:?},{:?},{:?},{:?},{},{:?},{:?},{}",
+            r.index, r.seed, r.status, r.success, r.axial_m, r.normal_m, r.pos_m, r.att_deg,
+            opt(r.settle_s), r.peak_force_n, r.peak_torque_nm, r.limit_events
+        );
+        for j in 0..n {
+            let _ = write!(s, ",{}", r.peak_joint.get(j).map(|x| format!("{x:?}")).unwrap_or_default());
+        }
+        let _ = writeln!(s, ",\"{}\"", r.reason.clone().unwrap_or_default().replace('"', "\"\""));
+    }
+    std::fs::write(path, s).map_err(|e| anyhow!("{}: {e}", path.display()))
+}
+
+fn write_report(dir: &Path, s: &Value, rows: &[Row], plots: &[String], plot_error: &Option<String>) -> Result<()> {
+    let c = &s["campaign"];
+    let cr = &s["criterion"];
+    let mut r = String::new();
+    let _ = writeln!(r, "# Monte Carlo campaign: {}\n", c["scenario_name"].as_str().unwrap_or("?"));
+    let _ = writeln!(
+        r,
+        "Scenario `{}` (digest {}), campaign seed {}, {} runs{}. Success is the seed's Eq. 7 on the true errors: e_pos < {} m and e_att < {} deg from a settle time no later than {} s to the end of the run.\n",
+        c["scenario"].as_str().unwrap_or("?"),
+        c["scenario_digest"].as_str().unwrap_or("?"),
+        c["seed"],
+        s["runs"],
+        c["duration_s"].as_f64().map(|d| format!(", {d} s each")).unwrap_or_default(),
+        cr["position_m"],
+        cr["attitude_deg"],
+        cr["settle_by_s"]
+    );
+    let _ = writeln!(
+        r,
+        "**Success rate {:.3}** ({} of {}); {} completed, {} failed{}.\n",
+        s["success_rate"].as_f64().unwrap_or(0.0),
+        s["successes"],
+        s["runs"],
+        s["completed"],
+        s["failed"],
+        match s["missing"].as_array().map(|a| a.len()).unwrap_or(0) {
+            0 => String::new(),
+            m => format!(", {m} missing"),
+        }
+    );
+    let _ = writeln!(r, "| quantity (completed runs) | mean | std | p95 | max |\n|---|---|---|---|---|");
+    for (k, label) in [
+        ("final_e_pos_m", "final e_pos [m]"),
+        ("final_e_axial_m", "final e_axial [m]"),
+        ("final_e_normal_m", "final e_normal [m]"),
+        ("final_e_att_deg", "final e_att [deg]"),
+        ("settle_time_s", "settle time [s]"),
+        ("peak_joint_effort_max", "peak joint effort [N m]"),
+        ("peak_base_force_n", "peak base force [N]"),
+        ("peak_base_torque_nm", "peak base torque [N m]"),
+    ] {
+        let v = &s["statistics"][k];
+        if v.is_null() {
+            continue;
+        }
+        let _ = writeln!(r, "| {label} | {:.4} | {:.4} | {:.4} | {:.4} |", f(&v["mean"]), f(&v["std"]), f(&v["p95"]), f(&v["max"]));
+    }
+    r.push('\n');
+    for p in plots.iter().filter(|p| p.ends_with(".png")) {
+        let _ = writeln!(r, "![{p}]({p})\n");
+    }
+    if let Some(e) = plot_error {
+        let _ = writeln!(r, "No plots: {e}\n");
+    }
+    if let Some(failed) = s["failed_runs"].as_array().filter(|a| !a.is_empty()) {
+        let _ = writeln!(r, "## Failed runs\n");
+        for f in failed {
+            let _ = writeln!(r, "- run {}: {}", f["index"], f["reason"].as_str().unwrap_or("?"));
+        }
+        r.push('\n');
+    }
+    let _ = writeln!(r, "## Runs\n\n| run | seed | status | Eq. 7 | e_pos [cm] | e_att [deg] | settle [s] | peak joint [N m] |\n|---|---|---|---|---|---|---|---|");
+    for row in rows {
+        let _ = writeln!(
+            r,
+            "| {} | {} | {} | {} | {:.2} | {:.3} | {} | {:.2} |",
+            row.index,
+            row.seed,
+            row.status,
+            if row.success { "PASS" } else { "FAIL" },
+            row.pos_m * 100.0,
+            row.att_deg,
+            row.settle_s.map(|t| format!("{t:.2}")).unwrap_or_else(|| "-".into()),
+            row.peak_joint.iter().cloned().fold(0.0, f64::max)
+        );
+    }
+    let _ = writeln!(
+        r,
+        "\nRe-run any of them exactly: `spacehil run --from-mc {} --index K` (add `--log run.mcap` to view it in Foxglove).",
+        dir.display()
+    );
+    std::fs::write(dir.join("report.md"), r).map_err(|e| anyhow!("report.md: {e}"))
+}
