@@ -52,7 +52,12 @@ enum Command {
         #[arg(required_unless_present = "from_mc")]
         scenario: Option<PathBuf>,
         /// Re-run run K of the Monte Carlo campaign in DIR exactly (with --index K).
-        #[arg(long, value_name = "DIR", requires = "index", conflicts_with = "scenario")]
+        #[arg(
+            long,
+            value_name = "DIR",
+            requires = "index",
+            conflicts_with = "scenario"
+        )]
         from_mc: Option<PathBuf>,
         /// The run of --from-mc.
         #[arg(long, value_name = "K", requires = "from_mc")]
@@ -279,7 +284,8 @@ fn main() -> ExitCode {
         } => (|| {
             let mut scratch_summary = None;
             if from_mc.is_some() && log.summary_json.is_none() {
-                let p = std::env::temp_dir().join(format!("spacehil-from-mc-{}.json", std::process::id()));
+                let p = std::env::temp_dir()
+                    .join(format!("spacehil-from-mc-{}.json", std::process::id()));
                 log.summary_json = Some(p.clone());
                 scratch_summary = Some(p);
             }
@@ -287,10 +293,18 @@ fn main() -> ExitCode {
                 (Some(dir), Some(k)) => {
                     let (s, overrides, duration) = commands::montecarlo::from_mc(dir, k)?;
                     if opts.overrides.is_some() {
-                        return Err(anyhow::anyhow!("--from-mc sets the overrides: drop --overrides"));
+                        return Err(anyhow::anyhow!(
+                            "--from-mc sets the overrides: drop --overrides"
+                        ));
                     }
                     opts.overrides = Some(overrides);
                     opts.duration = opts.duration.or(duration);
+                    if log.log_run_id.is_none() {
+                        let c = commands::montecarlo::read_json(&dir.join("campaign.json"))?;
+                        let seed = c["seed"].as_u64().unwrap_or(0);
+                        log.log_run_id =
+                            Some(commands::montecarlo::campaign::log_run_id(&s, seed, k));
+                    }
                     s
                 }
                 _ => scenario.expect("clap requires a scenario without --from-mc"),

@@ -187,13 +187,20 @@ pub fn run_node(
     };
     let track = |summary: &mut RunSummary, plant: &Plant, sample: bool| {
         let t = plant.truth();
-        for (p, e) in summary.peak_joint_effort.iter_mut().zip(&t.joint_effort_applied) {
+        for (p, e) in summary
+            .peak_joint_effort
+            .iter_mut()
+            .zip(&t.joint_effort_applied)
+        {
             *p = p.max(e.abs());
         }
         for i in 0..3 {
-            summary.peak_base_force_n = summary.peak_base_force_n.max(t.base_force_applied_b[i].abs());
-            summary.peak_base_torque_nm =
-                summary.peak_base_torque_nm.max(t.base_torque_applied_b[i].abs());
+            summary.peak_base_force_n = summary
+                .peak_base_force_n
+                .max(t.base_force_applied_b[i].abs());
+            summary.peak_base_torque_nm = summary
+                .peak_base_torque_nm
+                .max(t.base_torque_applied_b[i].abs());
         }
         if sample {
             let e = plant.ee_error();

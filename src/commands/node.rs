@@ -110,8 +110,7 @@ impl RunOptions {
 /// The overrides in a JSON file: an object of dotted keys to numbers (or arrays of them),
 /// or such an object under "overrides".
 pub fn read_overrides(path: &Path) -> Result<BTreeMap<String, Override>> {
-    let text =
-        std::fs::read_to_string(path).map_err(|e| anyhow!("{}: {e}", path.display()))?;
+    let text = std::fs::read_to_string(path).map_err(|e| anyhow!("{}: {e}", path.display()))?;
     let v: serde_json::Value =
         serde_json::from_str(&text).map_err(|e| anyhow!("{}: {e}", path.display()))?;
     let obj = v.get("overrides").unwrap_or(&v);

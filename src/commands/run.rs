@@ -13,10 +13,10 @@ use serde_json::Value;
 use spacehil_bridge::ports::InProcessPort;
 use spacehil_config::Scenario;
 use spacehil_plant::node::{run_node, NodeOptions, RunSummary};
-use spacehil_recorder::LogSummary;
 use spacehil_plant::Plant;
 use spacehil_recorder::in_process::{TeePort, ThreadLog};
 use spacehil_recorder::LogOptions;
+use spacehil_recorder::LogSummary;
 
 use super::node::{summary_json, RunOptions};
 
@@ -203,11 +203,16 @@ pub struct LogArgs {
     /// error time series) to this JSON file.
     #[arg(long, value_name = "FILE.json")]
     pub summary_json: Option<PathBuf>,
+    /// With --log: the run id written into the log (default: --run-id, else
+    /// `<scenario>-seed<seed>`).
+    #[arg(long, value_name = "ID")]
+    pub log_run_id: Option<String>,
 }
 
 fn write_summary(path: &Option<PathBuf>, v: &Value) -> Result<()> {
     if let Some(p) = path {
-        std::fs::write(p, serde_json::to_string(v)?).map_err(|e| anyhow!("{}: {e}", p.display()))?;
+        std::fs::write(p, serde_json::to_string(v)?)
+            .map_err(|e| anyhow!("{}: {e}", p.display()))?;
     }
     Ok(())
 }
@@ -234,7 +239,10 @@ pub fn run_in_process(
     let (result, recorded) = match log {
         None => {
             let mut port = inner;
-            (run_node(&mut plant, s, &mut port, node_opts, progress), None)
+            (
+                run_node(&mut plant, s, &mut port, node_opts, progress),
+                None,
+            )
         }
         Some(thread_log) => {
             // The same Hello as with a recorder process, so the same log.
@@ -295,13 +303,17 @@ pub fn run(
     let s = opts.scenario(scenario)?;
     // The log names the run by the id given, else by scenario and seed: the IPC run id
     // of an unnamed run is fresh each time and stays out of the (reproducible) log.
-    let log_run_id = run_id.clone().unwrap_or_else(|| {
-        let stem = scenario
-            .file_stem()
-            .map(|f| f.to_string_lossy().to_string())
-            .unwrap_or_else(|| "run".into());
-        format!("{stem}-seed{}", s.spec.run.seed)
-    });
+    let log_run_id = log
+        .log_run_id
+        .clone()
+        .or(run_id.clone())
+        .unwrap_or_else(|| {
+            let stem = scenario
+                .file_stem()
+                .map(|f| f.to_string_lossy().to_string())
+                .unwrap_or_else(|| "run".into());
+            format!("{stem}-seed{}", s.spec.run.seed)
+        });
     let run_id = run_id.unwrap_or_else(fresh_run_id);
     if let Some(path) = &log.log {
         let dir = path

@@ -24,11 +24,25 @@ use super::{read_json, run_stem, write_json, McArgs};
 use crate::commands::node::summary_json;
 use crate::commands::run::{fresh_run_id, run_in_process, Progress};
 
+/// The run id in run K's log: the same in every mode and in a `--from-mc` re-run.
+pub fn log_run_id(scenario: &Path, campaign_seed: u64, index: u64) -> String {
+    let stem = scenario
+        .file_stem()
+        .map(|s| s.to_string_lossy().to_string())
+        .unwrap_or_default();
+    let mut id = format!("{stem}-mc{campaign_seed}-{index}");
+    id.truncate(31);
+    id
+}
+
 /// `i/N` into (i, N).
 fn parse_shard(s: &str) -> Result<(u64, u64)> {
     let bad = || anyhow!("--shard {s}: expected I/N with 0 <= I < N, e.g. 0/4");
     let (i, n) = s.split_once('/').ok_or_else(bad)?;
-    let (i, n): (u64, u64) = (i.trim().parse().map_err(|_| bad())?, n.trim().parse().map_err(|_| bad())?);
+    let (i, n): (u64, u64) = (
+        i.trim().parse().map_err(|_| bad())?,
+        n.trim().parse().map_err(|_| bad())?,
+    );
     if n == 0 || i >= n {
         return Err(bad());
     }
@@ -36,7 +50,13 @@ fn parse_shard(s: &str) -> Result<(u64, u64)> {
 }
 
 /// The identity of a campaign: equal for every shard of it.
-fn identity(s: &Scenario, scenario_abs: &Path, seed: u64, runs: u64, duration: Option<f64>) -> Value {
+fn identity(
+    s: &Scenario,
+    scenario_abs: &Path,
+    seed: u64,
+    runs: u64,
+    duration: Option<f64>,
+) -> Value {
     json!({
         "scenario": scenario_abs.display().to_string(),
         "scenario_name": s.path.file_name().map(|f| f.to_string_lossy().to_string()),
@@ -48,7 +68,14 @@ fn identity(s: &Scenario, scenario_abs: &Path, seed: u64, runs: u64, duration: O
 }
 
 /// How one run went, as stored in `runs/NNNNN.result.json`.
-fn result_record(index: u64, seed: u64, summary: Option<Value>, reason: Option<String>, wall_s: f64, log: Option<&Path>) -> Value {
+fn result_record(
+    index: u64,
+    seed: u64,
+    summary: Option<Value>,
+    reason: Option<String>,
+    wall_s: f64,
+    log: Option<&Path>,
+) -> Value {
     let completed = reason.is_none() && summary.as_ref().is_some_and(|s| s["completed"] == true);
     json!({
         "index": index,
@@ -66,6 +93,7 @@ fn result_record(index: u64, seed: u64, summary: Option<Value>, reason: Option<S
 fn run_process(
     scenario_abs: &Path,
     dir: &Path,
+    campaign_seed: u64,
     index: u64,
     seed: u64,
     campaign_id: &str,
@@ -99,11 +127,22 @@ fn run_process(
     }
     if let Some(l) = log {
         cmd.arg("--log").arg(l);
+        cmd.args([
+            "--log-run-id",
+            &log_run_id(scenario_abs, campaign_seed, index),
+        ]);
     }
     let mut child = match cmd.spawn() {
         Ok(c) => c,
         Err(e) => {
-            return result_record(index, seed, None, Some(format!("cannot start: {e}")), 0.0, None)
+            return result_record(
+                index,
+                seed,
+                None,
+                Some(format!("cannot start: {e}")),
+                0.0,
+                None,
+            )
         }
     };
     let mut last = String::new();
@@ -130,7 +169,18 @@ fn run_process(
 }
 
 /// A run in this process (a thread of the pool).
-fn run_thread(base: &Scenario, dir: &Path, index: u64, seed: u64, campaign_id: &str, duration: Option<f64>, log: Option<&Path>) -> Value {
+#[allow(clippy::too_many_arguments)]
+fn run_thread(
+    base: &Scenario,
+    scenario_abs: &Path,
+    dir: &Path,
+    campaign_seed: u64,
+    index: u64,
+    seed: u64,
+    campaign_id: &str,
+    duration: Option<f64>,
+    log: Option<&Path>,
+) -> Value {
     let t = Instant::now();
     let go = || -> Result<(Value, Option<String>)> {
         let draw = read_json(&dir.join("runs").join(format!("{}.json", run_stem(index))))?;
@@ -159,7 +209,7 @@ fn run_thread(base: &Scenario, dir: &Path, index: u64, seed: u64, campaign_id: &
             }
             ThreadLog {
                 out: p.to_path_buf(),
-                log_run_id: run_id.clone(),
+                log_run_id: log_run_id(scenario_abs, campaign_seed, index),
                 metadata,
                 options: LogOptions::default(),
             }
@@ -172,8 +222,22 @@ fn run_thread(base: &Scenario, dir: &Path, index: u64, seed: u64, campaign_id: &
         Ok((summary_json(&out.summary), reason))
     };
     match go() {
-        Ok((summary, reason)) => result_record(index, seed, Some(summary), reason, t.elapsed().as_secs_f64(), log),
-        Err(e) => result_record(index, seed, None, Some(e.to_string()), t.elapsed().as_secs_f64(), None),
+        Ok((summary, reason)) => result_record(
+            index,
+            seed,
+            Some(summary),
+            reason,
+            t.elapsed().as_secs_f64(),
+            log,
+        ),
+        Err(e) => result_record(
+            index,
+            seed,
+            None,
+            Some(e.to_string()),
+            t.elapsed().as_secs_f64(),
+            None,
+        ),
     }
 }
 
@@ -226,7 +290,9 @@ pub fn campaign(a: &McArgs) -> Result<()> {
     }
     if let Some(d) = a.duration {
         if !(d.is_finite() && d > 0.0) {
-            return Err(anyhow!("--duration {d}: expected a positive number of seconds"));
+            return Err(anyhow!(
+                "--duration {d}: expected a positive number of seconds"
+            ));
         }
     }
     let runs = a.runs.or(mc.runs).ok_or_else(|| {
@@ -255,13 +321,20 @@ pub fn campaign(a: &McArgs) -> Result<()> {
         // The draw must make a valid scenario; say which run and why if not.
         base.with_overrides(&d.overrides)
             .map_err(|e| anyhow!("run {k}: its dispersed values break the scenario: {e}"))?;
-        write_json(&dir.join("runs").join(format!("{}.json", run_stem(k))), &d.to_json())?;
+        write_json(
+            &dir.join("runs").join(format!("{}.json", run_stem(k))),
+            &d.to_json(),
+        )?;
     }
     let logs = !a.no_logs;
     if logs {
         std::fs::create_dir_all(dir.join("logs"))?;
     }
-    let mode = if a.in_process { "in-process" } else { "process groups" };
+    let mode = if a.in_process {
+        "in-process"
+    } else {
+        "process groups"
+    };
     eprintln!(
         "spacehil montecarlo: {} runs of {} (campaign seed {seed}{}), {jobs} at a time, {mode}, into {}",
         indices.len(),
@@ -270,7 +343,9 @@ pub fn campaign(a: &McArgs) -> Result<()> {
         dir.display()
     );
     let campaign_id = fresh_run_id();
-    let cores = std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1);
+    let cores = std::thread::available_parallelism()
+        .map(|n| n.get())
+        .unwrap_or(1);
     // Spinning peers only pay when every process of every run has a core of its own.
     let spin_us = if 2 * jobs <= cores { 300 } else { 0 };
     let next = AtomicUsize::new(0);
@@ -289,9 +364,29 @@ pub fn campaign(a: &McArgs) -> Result<()> {
                 let seed_k = super::dispersion::run_seed(seed, k) & i64::MAX as u64;
                 let log = logs.then(|| dir.join("logs").join(format!("{}.mcap", run_stem(k))));
                 let r = if a.in_process {
-                    run_thread(base, dir, k, seed_k, campaign_id, a.duration, log.as_deref())
+                    run_thread(
+                        base,
+                        scenario_abs,
+                        dir,
+                        seed,
+                        k,
+                        seed_k,
+                        campaign_id,
+                        a.duration,
+                        log.as_deref(),
+                    )
                 } else {
-                    run_process(scenario_abs, dir, k, seed_k, campaign_id, a.duration, log.as_deref(), spin_us)
+                    run_process(
+                        scenario_abs,
+                        dir,
+                        seed,
+                        k,
+                        seed_k,
+                        campaign_id,
+                        a.duration,
+                        log.as_deref(),
+                        spin_us,
+                    )
                 };
                 if tx.send(r).is_err() {
                     break;
@@ -307,7 +402,11 @@ pub fn campaign(a: &McArgs) -> Result<()> {
                 failed += 1;
                 bar.note = format!("  ({failed} failed)");
             }
-            let _ = write_json(&dir.join("runs").join(format!("{}.result.json", run_stem(k))), &r);
+            let _ = write_json(
+                &dir.join("runs")
+                    .join(format!("{}.result.json", run_stem(k))),
+                &r,
+            );
             done += 1;
             bar.update(done, indices.len() as u64);
         }
@@ -318,7 +417,12 @@ pub fn campaign(a: &McArgs) -> Result<()> {
         "runs_per_minute": indices.len() as f64 / wall * 60.0, "cores": cores,
     });
     write_json(&dir.join("timing.json"), &timing)?;
-    let agg = write_outputs(&dir, &ident, &base, a.shard.as_ref().map(|_| (shard_i, shard_n)))?;
+    let agg = write_outputs(
+        &dir,
+        &ident,
+        &base,
+        a.shard.as_ref().map(|_| (shard_i, shard_n)),
+    )?;
     agg.print(&dir);
     println!(
         "  took {wall:.1} s: {:.1} runs per minute ({jobs} at a time, {mode})",
@@ -350,9 +454,14 @@ pub fn merge(dirs: &[PathBuf], out: &Path) -> Result<()> {
         }
         for e in std::fs::read_dir(d.join("runs"))? {
             let p = e?.path();
-            let name = p.file_name().map(|f| f.to_string_lossy().to_string()).unwrap_or_default();
+            let name = p
+                .file_name()
+                .map(|f| f.to_string_lossy().to_string())
+                .unwrap_or_default();
             if let Some(stem) = name.strip_suffix(".result.json") {
-                let k: u64 = stem.parse().map_err(|_| anyhow!("{}: unexpected file", p.display()))?;
+                let k: u64 = stem
+                    .parse()
+                    .map_err(|_| anyhow!("{}: unexpected file", p.display()))?;
                 if sources.iter().any(|(j, _)| *j == k) {
                     return Err(anyhow!("run {k} is in two of the folders"));
                 }
@@ -362,12 +471,17 @@ pub fn merge(dirs: &[PathBuf], out: &Path) -> Result<()> {
     }
     let ident = ident.ok_or_else(|| anyhow!("no folders to merge"))?;
     let scenario = ident["scenario"].as_str().unwrap_or_default();
-    let base = Scenario::from_file(scenario)
-        .map_err(|e| anyhow!("the campaign's scenario: {e}"))?;
+    let base =
+        Scenario::from_file(scenario).map_err(|e| anyhow!("the campaign's scenario: {e}"))?;
     let want = ident["scenario_digest"].as_str().unwrap_or_default();
-    let have = format!("{:016x}", digest(spacehil_bridge::msg::DIGEST_START, base.text.as_bytes()));
+    let have = format!(
+        "{:016x}",
+        digest(spacehil_bridge::msg::DIGEST_START, base.text.as_bytes())
+    );
     if want != have {
-        return Err(anyhow!("{scenario} changed since the campaign ran (its digest differs)"));
+        return Err(anyhow!(
+            "{scenario} changed since the campaign ran (its digest differs)"
+        ));
     }
     prepare(out, &ident)?;
     write_json(&out.join("campaign.json"), &ident)?;
@@ -386,17 +500,25 @@ pub fn merge(dirs: &[PathBuf], out: &Path) -> Result<()> {
 /// After `run --from-mc DIR --index K`: the re-run's stream digest against the campaign's.
 pub fn check_rerun(dir: &Path, index: u64, summary: &Path) -> Result<()> {
     let now = read_json(summary)?;
-    let rec = dir.join("runs").join(format!("{}.result.json", run_stem(index)));
+    let rec = dir
+        .join("runs")
+        .join(format!("{}.result.json", run_stem(index)));
     let Ok(then) = read_json(&rec) else {
         println!("  (the campaign has no result for run {index} to compare with)");
         return Ok(());
     };
     let (a, b) = (&now["stream_digest"], &then["summary"]["stream_digest"]);
     if b.is_null() {
-        println!("  (run {index} of the campaign failed before it had a digest: {})", then["reason"]);
+        println!(
+            "  (run {index} of the campaign failed before it had a digest: {})",
+            then["reason"]
+        );
         Ok(())
     } else if a == b {
-        println!("  identical to run {index} of the campaign (stream digest {})", a.as_str().unwrap_or("?"));
+        println!(
+            "  identical to run {index} of the campaign (stream digest {})",
+            a.as_str().unwrap_or("?")
+        );
         Ok(())
     } else {
         Err(anyhow!(

@@ -95,7 +95,11 @@ pub fn draw_run(s: &Scenario, joints: &[String], campaign_seed: u64, index: u64)
     }
     let mut vec3 = |name: &str, key: &str, base: [f64; 3], dist: &Distribution| {
         let mut rng = stream(campaign_seed, index, name);
-        let dx = [draw(dist, &mut rng), draw(dist, &mut rng), draw(dist, &mut rng)];
+        let dx = [
+            draw(dist, &mut rng),
+            draw(dist, &mut rng),
+            draw(dist, &mut rng),
+        ];
         o.insert(
             key.into(),
             Override::Floats(vec![base[0] + dx[0], base[1] + dx[1], base[2] + dx[2]]),
@@ -176,7 +180,11 @@ pub fn draw_run(s: &Scenario, joints: &[String], campaign_seed: u64, index: u64)
     }
     for (name, key, dist) in [
         ("gnc_mass_scale", "gnc.mass_scale", &d.gnc_mass_scale),
-        ("gnc_inertia_scale", "gnc.inertia_scale", &d.gnc_inertia_scale),
+        (
+            "gnc_inertia_scale",
+            "gnc.inertia_scale",
+            &d.gnc_inertia_scale,
+        ),
     ] {
         if let Some(dist) = dist {
             let mut rng = stream(campaign_seed, index, name);

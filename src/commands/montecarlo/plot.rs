@@ -121,7 +121,9 @@ where
                 RGBColor(214, 39, 40).mix(0.8)
             };
             chart.draw_series(LineSeries::new(
-                r.points.iter().map(|x| (x[0], x[p.column].abs().max(p.floor))),
+                r.points
+                    .iter()
+                    .map(|x| (x[0], x[p.column].abs().max(p.floor))),
                 color.stroke_width(1),
             ))?;
         }
@@ -154,8 +156,16 @@ where
 {
     root.fill(&WHITE)?;
     // The span of the data, a little wider; the settle-by limit only if it falls inside.
-    let (lo, hi) = settles.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &t| (a.min(t), b.max(t)));
-    let (lo, hi) = if lo.is_finite() { ((lo - 1.0).max(0.0), hi + 1.0) } else { (0.0, settle_by * 1.1) };
+    let (lo, hi) = settles
+        .iter()
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &t| {
+            (a.min(t), b.max(t))
+        });
+    let (lo, hi) = if lo.is_finite() {
+        ((lo - 1.0).max(0.0), hi + 1.0)
+    } else {
+        (0.0, settle_by * 1.1)
+    };
     let bins = 30usize;
     let width = (hi - lo) / bins as f64;
     let mut counts = vec![0u32; bins];
@@ -165,26 +175,44 @@ where
     let top = counts.iter().copied().max().unwrap_or(0).max(1) + 1;
     let limit_inside = settle_by <= hi;
     let caption = if limit_inside {
-        format!("Settle times of the {} settled runs — {title}", settles.len())
+        format!(
+            "Settle times of the {} settled runs — {title}",
+            settles.len()
+        )
     } else {
-        format!("Settle times of the {} settled runs, all before the {settle_by} s limit — {title}", settles.len())
+        format!(
+            "Settle times of the {} settled runs, all before the {settle_by} s limit — {title}",
+            settles.len()
+        )
     };
     let mut chart = ChartBuilder::on(&root)
         .caption(caption, ("sans-serif", 20))
         .margin(10)
         .x_label_area_size(40)
         .y_label_area_size(50)
-        .build_cartesian_2d(lo..hi.max(if limit_inside { settle_by * 1.02 } else { hi }), 0u32..top)?;
+        .build_cartesian_2d(
+            lo..hi.max(if limit_inside { settle_by * 1.02 } else { hi }),
+            0u32..top,
+        )?;
     chart
         .configure_mesh()
         .x_desc("settle time [s]")
         .y_desc("runs")
         .label_style(("sans-serif", 14))
         .draw()?;
-    chart.draw_series(counts.iter().enumerate().filter(|(_, c)| **c > 0).map(|(i, c)| {
-        let x0 = lo + i as f64 * width;
-        Rectangle::new([(x0, 0), (x0 + width * 0.92, *c)], RGBColor(31, 119, 180).filled())
-    }))?;
+    chart.draw_series(
+        counts
+            .iter()
+            .enumerate()
+            .filter(|(_, c)| **c > 0)
+            .map(|(i, c)| {
+                let x0 = lo + i as f64 * width;
+                Rectangle::new(
+                    [(x0, 0), (x0 + width * 0.92, *c)],
+                    RGBColor(31, 119, 180).filled(),
+                )
+            }),
+    )?;
     if !limit_inside {
         root.present()?;
         return Ok(());
@@ -214,7 +242,10 @@ fn both(
     svg: impl FnOnce(DrawingArea<SVGBackend, Shift>) -> DrawResult,
 ) -> Result<Vec<String>> {
     font()?;
-    let (p, s) = (dir.join(format!("{stem}.png")), dir.join(format!("{stem}.svg")));
+    let (p, s) = (
+        dir.join(format!("{stem}.png")),
+        dir.join(format!("{stem}.svg")),
+    );
     png(BitMapBackend::new(&p, size).into_drawing_area())
         .map_err(|e| anyhow!("{}: {e}", p.display()))?;
     svg(SVGBackend::new(&s, size).into_drawing_area())
@@ -240,7 +271,12 @@ pub fn plot_errors(
 }
 
 /// `settle_times.png` and `settle_times.svg`.
-pub fn plot_settle_times(dir: &Path, settles: &[f64], settle_by: f64, title: &str) -> Result<Vec<String>> {
+pub fn plot_settle_times(
+    dir: &Path,
+    settles: &[f64],
+    settle_by: f64,
+    title: &str,
+) -> Result<Vec<String>> {
     both(
         dir,
         "settle_times",

@@ -137,7 +137,11 @@ impl Aggregate {
         show("settle time", "s", &st["settle_time_s"]);
         if let Some(failed) = s["failed_runs"].as_array() {
             for r in failed {
-                println!("  run {} failed: {}", r["index"], r["reason"].as_str().unwrap_or("?"));
+                println!(
+                    "  run {} failed: {}",
+                    r["index"],
+                    r["reason"].as_str().unwrap_or("?")
+                );
             }
         }
         for m in s["missing"].as_array().into_iter().flatten() {
@@ -146,7 +150,11 @@ impl Aggregate {
         println!(
             "  outputs in {}: summary.json, runs.csv, report.md{}",
             dir.display(),
-            if self.plots.is_empty() { String::new() } else { format!(", {}", self.plots.join(", ")) }
+            if self.plots.is_empty() {
+                String::new()
+            } else {
+                format!(", {}", self.plots.join(", "))
+            }
         );
         if let Some(e) = &self.plot_error {
             println!("  no plots: {e}");
@@ -156,12 +164,21 @@ impl Aggregate {
 
 /// Reads `dir/runs/*.result.json` and writes the outputs.
 /// With `shard = (i, n)`, only the runs k with k mod n = i belong here.
-pub fn write_outputs(dir: &Path, ident: &Value, base: &Scenario, shard: Option<(u64, u64)>) -> Result<Aggregate> {
-    let runs = ident["runs"].as_u64().ok_or_else(|| anyhow!("campaign without runs"))?;
+pub fn write_outputs(
+    dir: &Path,
+    ident: &Value,
+    base: &Scenario,
+    shard: Option<(u64, u64)>,
+) -> Result<Aggregate> {
+    let runs = ident["runs"]
+        .as_u64()
+        .ok_or_else(|| anyhow!("campaign without runs"))?;
     let mut rows = Vec::new();
     let mut missing = Vec::new();
     for k in 0..runs {
-        let p = dir.join("runs").join(format!("{}.result.json", super::run_stem(k)));
+        let p = dir
+            .join("runs")
+            .join(format!("{}.result.json", super::run_stem(k)));
         let ours = shard.is_none_or(|(i, n)| k % n == i);
         if !p.exists() {
             if ours {
@@ -175,7 +192,9 @@ pub fn write_outputs(dir: &Path, ident: &Value, base: &Scenario, shard: Option<(
     let successes = rows.iter().filter(|r| r.success).count();
     let failed: Vec<&Row> = rows.iter().filter(|r| r.status != "completed").collect();
     let done: Vec<&Row> = rows.iter().filter(|r| r.status == "completed").collect();
-    let col = |g: &dyn Fn(&Row) -> Option<f64>| -> Vec<f64> { done.iter().filter_map(|r| g(r)).collect() };
+    let col = |g: &dyn Fn(&Row) -> Option<f64>| -> Vec<f64> {
+        done.iter().filter_map(|r| g(r)).collect()
+    };
     let statistics = json!({
         "final_e_pos_m": stats(&col(&|r| Some(r.pos_m))),
         "final_e_axial_m": stats(&col(&|r| Some(r.axial_m))),
@@ -222,10 +241,11 @@ pub fn write_outputs(dir: &Path, ident: &Value, base: &Scenario, shard: Option<(
         ident["seed"]
     );
     let settles: Vec<f64> = done.iter().filter_map(|r| r.settle_s).collect();
-    let drawn = plot_errors(dir, &series, sp.position_m, sp.attitude_deg, &title).and_then(|mut p| {
-        p.extend(plot_settle_times(dir, &settles, sp.settle_by_s, &title)?);
-        Ok(p)
-    });
+    let drawn =
+        plot_errors(dir, &series, sp.position_m, sp.attitude_deg, &title).and_then(|mut p| {
+            p.extend(plot_settle_times(dir, &settles, sp.settle_by_s, &title)?);
+            Ok(p)
+        });
     match drawn {
         Ok(p) => plots = p,
         Err(e) => plot_error = Some(e.to_string()),
@@ -255,22 +275,53 @@ fn write_csv(path: &Path, rows: &[Row]) -> Result<()> {
         let _ = write!(
             s,
             "{},{},{},{},{:?},{:?},{:?},{:?},{},{:?},{:?},{}",
-            r.index, r.seed, r.status, r.success, r.axial_m, r.normal_m, r.pos_m, r.att_deg,
-            opt(r.settle_s), r.peak_force_n, r.peak_torque_nm, r.limit_events
+            r.index,
+            r.seed,
+            r.status,
+            r.success,
+            r.axial_m,
+            r.normal_m,
+            r.pos_m,
+            r.att_deg,
+            opt(r.settle_s),
+            r.peak_force_n,
+            r.peak_torque_nm,
+            r.limit_events
         );
         for j in 0..n {
-            let _ = write!(s, ",{}", r.peak_joint.get(j).map(|x| format!("{x:?}")).unwrap_or_default());
+            let _ = write!(
+                s,
+                ",{}",
+                r.peak_joint
+                    .get(j)
+                    .map(|x| format!("{x:?}"))
+                    .unwrap_or_default()
+            );
         }
-        let _ = writeln!(s, ",\"{}\"", r.reason.clone().unwrap_or_default().replace('"', "\"\""));
+        let _ = writeln!(
+            s,
+            ",\"{}\"",
+            r.reason.clone().unwrap_or_default().replace('"', "\"\"")
+        );
     }
     std::fs::write(path, s).map_err(|e| anyhow!("{}: {e}", path.display()))
 }
 
-fn write_report(dir: &Path, s: &Value, rows: &[Row], plots: &[String], plot_error: &Option<String>) -> Result<()> {
+fn write_report(
+    dir: &Path,
+    s: &Value,
+    rows: &[Row],
+    plots: &[String],
+    plot_error: &Option<String>,
+) -> Result<()> {
     let c = &s["campaign"];
     let cr = &s["criterion"];
     let mut r = String::new();
-    let _ = writeln!(r, "# Monte Carlo campaign: {}\n", c["scenario_name"].as_str().unwrap_or("?"));
+    let _ = writeln!(
+        r,
+        "# Monte Carlo campaign: {}\n",
+        c["scenario_name"].as_str().unwrap_or("?")
+    );
     let _ = writeln!(
         r,
         "Scenario `{}` (digest {}), campaign seed {}, {} runs{}. Success is the seed's Eq. 7 on the true errors: e_pos < {} m and e_att < {} deg from a settle time no later than {} s to the end of the run.\n",
@@ -296,7 +347,10 @@ fn write_report(dir: &Path, s: &Value, rows: &[Row], plots: &[String], plot_erro
             m => format!(", {m} missing"),
         }
     );
-    let _ = writeln!(r, "| quantity (completed runs) | mean | std | p95 | max |\n|---|---|---|---|---|");
+    let _ = writeln!(
+        r,
+        "| quantity (completed runs) | mean | std | p95 | max |\n|---|---|---|---|---|"
+    );
     for (k, label) in [
         ("final_e_pos_m", "final e_pos [m]"),
         ("final_e_axial_m", "final e_axial [m]"),
@@ -311,7 +365,14 @@ fn write_report(dir: &Path, s: &Value, rows: &[Row], plots: &[String], plot_erro
         if v.is_null() {
             continue;
         }
-        let _ = writeln!(r, "| {label} | {:.4} | {:.4} | {:.4} | {:.4} |", f(&v["mean"]), f(&v["std"]), f(&v["p95"]), f(&v["max"]));
+        let _ = writeln!(
+            r,
+            "| {label} | {:.4} | {:.4} | {:.4} | {:.4} |",
+            f(&v["mean"]),
+            f(&v["std"]),
+            f(&v["p95"]),
+            f(&v["max"])
+        );
     }
     r.push('\n');
     for p in plots.iter().filter(|p| p.ends_with(".png")) {
@@ -323,7 +384,12 @@ fn write_report(dir: &Path, s: &Value, rows: &[Row], plots: &[String], plot_erro
     if let Some(failed) = s["failed_runs"].as_array().filter(|a| !a.is_empty()) {
         let _ = writeln!(r, "## Failed runs\n");
         for f in failed {
-            let _ = writeln!(r, "- run {}: {}", f["index"], f["reason"].as_str().unwrap_or("?"));
+            let _ = writeln!(
+                r,
+                "- run {}: {}",
+                f["index"],
+                f["reason"].as_str().unwrap_or("?")
+            );
         }
         r.push('\n');
     }
@@ -338,7 +404,9 @@ fn write_report(dir: &Path, s: &Value, rows: &[Row], plots: &[String], plot_erro
             if row.success { "PASS" } else { "FAIL" },
             row.pos_m * 100.0,
             row.att_deg,
-            row.settle_s.map(|t| format!("{t:.2}")).unwrap_or_else(|| "-".into()),
+            row.settle_s
+                .map(|t| format!("{t:.2}"))
+                .unwrap_or_else(|| "-".into()),
             row.peak_joint.iter().cloned().fold(0.0, f64::max)
         );
     }

@@ -1,0 +1,249 @@
+//! Monte Carlo campaigns end to end: every output written, a run re-run exactly from the
+//! campaign folder, shards merged equal to the whole campaign, process groups equal to
+//! threads, and bad input refused.
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+fn exe() -> &'static str {
+    env!("CARGO_BIN_EXE_spacehil")
+}
+
+fn scenario() -> String {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("config/scenarios/motion_sync.toml")
+        .display()
+        .to_string()
+}
+
+fn scratch(tag: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("spacehil-mc-{tag}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    d
+}
+
+fn run(args: &[&str]) -> std::process::Output {
+    Command::new(exe())
+        .args(args)
+        .output()
+        .expect("spacehil runs")
+}
+
+fn text(o: &std::process::Output) -> String {
+    format!(
+        "{}{}",
+        String::from_utf8_lossy(&o.stdout),
+        String::from_utf8_lossy(&o.stderr)
+    )
+}
+
+fn json(p: &Path) -> serde_json::Value {
+    serde_json::from_str(&std::fs::read_to_string(p).unwrap()).unwrap()
+}
+
+fn campaign(dir: &Path, extra: &[&str]) {
+    let sc = scenario();
+    let mut args = vec![
+        "montecarlo",
+        &sc,
+        "--runs",
+        "4",
+        "--seed",
+        "11",
+        "--duration",
+        "20",
+        "--out",
+        dir.to_str().unwrap(),
+    ];
+    args.extend_from_slice(extra);
+    let o = run(&args);
+    assert!(o.status.success(), "{}", text(&o));
+}
+
+#[test]
+fn a_small_in_process_campaign_writes_every_output_and_reruns_exactly() {
+    let d = scratch("small");
+    campaign(&d, &["--jobs", "2", "--in-process"]);
+    let s = json(&d.join("summary.json"));
+    assert_eq!(s["runs"], 4);
+    assert_eq!(s["completed"], 4);
+    assert_eq!(s["failed"], 0);
+    let rate = s["success_rate"].as_f64().unwrap();
+    assert!(
+        rate > 0.7,
+        "20 s runs of the default scenario settle: {rate}"
+    );
+    let per_run = s["per_run"].as_array().unwrap();
+    assert_eq!(per_run.len(), 4);
+    for (k, r) in per_run.iter().enumerate() {
+        assert_eq!(r["index"], k);
+        for f in [
+            "final_e_pos_m",
+            "final_e_att_deg",
+            "settle_time_s",
+            "success",
+            "peak_joint_effort_max",
+            "peak_base_force_n",
+        ] {
+            assert!(r.get(f).is_some(), "{f} in {r}");
+        }
+        assert!(r["peak_joint_effort_max"].as_f64().unwrap() > 0.0);
+    }
+    // The draws differ from run to run, and each is on file with its seed.
+    let d0 = json(&d.join("runs/00000.json"));
+    let d1 = json(&d.join("runs/00001.json"));
+    assert_ne!(d0["seed"], d1["seed"]);
+    assert_ne!(
+        d0["drawn"]["target_rate_scale"],
+        d1["drawn"]["target_rate_scale"]
+    );
+    assert_eq!(
+        d0["drawn"]["joint_positions_deg"].as_array().unwrap().len(),
+        7
+    );
+    let csv = std::fs::read_to_string(d.join("runs.csv")).unwrap();
+    assert_eq!(csv.lines().count(), 5);
+    assert!(csv.starts_with("index,seed,status,success,final_e_axial_m"));
+    for p in ["errors.png", "settle_times.png"] {
+        let b = std::fs::read(d.join(p)).unwrap();
+        assert_eq!(&b[..8], b"\x89PNG\r\n\x1a\n", "{p}");
+    }
+    for p in ["errors.svg", "settle_times.svg"] {
+        assert!(
+            std::fs::read_to_string(d.join(p)).unwrap().contains("<svg"),
+            "{p}"
+        );
+    }
+    let report = std::fs::read_to_string(d.join("report.md")).unwrap();
+    assert!(
+        report.contains("Success rate") && report.contains("errors.png"),
+        "{report}"
+    );
+    for k in 0..4 {
+        assert!(d.join(format!("logs/0000{k}.mcap")).exists());
+    }
+
+    // Run 2 again from the folder: the same stream, the same log bytes.
+    let again = d.join("again.mcap");
+    let o = run(&[
+        "run",
+        "--from-mc",
+        d.to_str().unwrap(),
+        "--index",
+        "2",
+        "--log",
+        again.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", text(&o));
+    assert!(
+        text(&o).contains("identical to run 2 of the campaign"),
+        "{}",
+        text(&o)
+    );
+    assert!(
+        std::fs::read(&again).unwrap() == std::fs::read(d.join("logs/00002.mcap")).unwrap(),
+        "the re-run's log equals the campaign's"
+    );
+    let o = run(&["run", "--from-mc", d.to_str().unwrap(), "--index", "9"]);
+    assert!(!o.status.success());
+    assert!(text(&o).contains("no run 9"), "{}", text(&o));
+    let _ = std::fs::remove_dir_all(&d);
+}
+
+#[test]
+fn shards_merged_equal_the_whole_campaign_and_process_groups_equal_threads() {
+    let whole = scratch("whole");
+    campaign(&whole, &["--jobs", "2", "--in-process", "--no-logs"]);
+    assert!(!whole.join("logs").exists());
+    let (a, b) = (scratch("shard0"), scratch("shard1"));
+    campaign(&a, &["--shard", "0/2", "--no-logs", "--jobs", "2"]);
+    campaign(&b, &["--shard", "1/2", "--no-logs"]);
+    let sa = json(&a.join("summary.json"));
+    assert_eq!(sa["shard"], "0/2");
+    assert_eq!(sa["per_run"].as_array().unwrap().len(), 2);
+    assert_eq!(sa["per_run"][1]["index"], 2);
+    let merged = scratch("merged");
+    let o = run(&[
+        "montecarlo",
+        "merge",
+        a.to_str().unwrap(),
+        b.to_str().unwrap(),
+        "--out",
+        merged.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", text(&o));
+    let (m, w) = (
+        std::fs::read_to_string(merged.join("summary.json")).unwrap(),
+        std::fs::read_to_string(whole.join("summary.json")).unwrap(),
+    );
+    assert!(
+        m == w,
+        "merged shards (process groups) equal the whole campaign (threads):\n{m}\n---\n{w}"
+    );
+    // A shard of another campaign is refused.
+    let other = scratch("other");
+    let sc = scenario();
+    let o = run(&[
+        "montecarlo",
+        &sc,
+        "--runs",
+        "2",
+        "--seed",
+        "12",
+        "--duration",
+        "1",
+        "--no-logs",
+        "--in-process",
+        "--out",
+        other.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", text(&o));
+    let o = run(&[
+        "montecarlo",
+        "merge",
+        a.to_str().unwrap(),
+        other.to_str().unwrap(),
+        "--out",
+        scratch("bad").to_str().unwrap(),
+    ]);
+    assert!(!o.status.success());
+    assert!(text(&o).contains("another campaign"), "{}", text(&o));
+    for p in [whole, a, b, merged, other] {
+        let _ = std::fs::remove_dir_all(p);
+    }
+}
+
+#[test]
+fn bad_campaign_input_is_refused_clearly() {
+    let sc = scenario();
+    let d = scratch("bad-input");
+    let ds = d.to_str().unwrap();
+    let o = run(&[
+        "montecarlo",
+        &sc,
+        "--runs",
+        "2",
+        "--shard",
+        "2/2",
+        "--out",
+        ds,
+    ]);
+    assert!(!o.status.success());
+    assert!(
+        text(&o).contains("--shard 2/2: expected I/N with 0 <= I < N"),
+        "{}",
+        text(&o)
+    );
+    let o = run(&["montecarlo", &sc, "--runs", "0", "--out", ds]);
+    assert!(!o.status.success());
+    assert!(text(&o).contains("at least one run"), "{}", text(&o));
+    let o = run(&["montecarlo", &sc, "--runs", "2"]);
+    assert!(!o.status.success());
+    assert!(text(&o).contains("--out DIR"), "{}", text(&o));
+    std::fs::create_dir_all(&d).unwrap();
+    std::fs::write(d.join("something"), "x").unwrap();
+    let o = run(&["montecarlo", &sc, "--runs", "2", "--out", ds]);
+    assert!(!o.status.success());
+    assert!(text(&o).contains("not empty"), "{}", text(&o));
+    let _ = std::fs::remove_dir_all(&d);
+}
