@@ -247,3 +247,63 @@ fn bad_campaign_input_is_refused_clearly() {
     assert!(text(&o).contains("not empty"), "{}", text(&o));
     let _ = std::fs::remove_dir_all(&d);
 }
+
+#[test]
+fn a_run_whose_draw_breaks_the_scenario_is_listed_as_failed_with_why() {
+    let d = scratch("breaks");
+    std::fs::create_dir_all(&d).unwrap();
+    let robot = Path::new(env!("CARGO_MANIFEST_DIR")).join("config/robots/servicer.urdf");
+    let wide: String = std::fs::read_to_string(scenario())
+        .unwrap()
+        .lines()
+        .map(|l| {
+            if l.starts_with("robot = ") {
+                format!("robot = \"{}\"", robot.display())
+            } else if l.starts_with("gnc_mass_scale") {
+                "gnc_mass_scale = { normal = [0.0, 1.0] }  # half the draws are negative".into()
+            } else {
+                l.to_string()
+            }
+        })
+        .collect::<Vec<_>>()
+        .join("\n");
+    let sc = d.join("wide.toml");
+    std::fs::write(&sc, wide).unwrap();
+    let out = d.join("out");
+    let o = run(&[
+        "montecarlo",
+        sc.to_str().unwrap(),
+        "--runs",
+        "6",
+        "--seed",
+        "11",
+        "--duration",
+        "1",
+        "--in-process",
+        "--no-logs",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", text(&o));
+    let s = json(&out.join("summary.json"));
+    let failed = s["failed_runs"].as_array().unwrap();
+    assert!(!failed.is_empty() && failed.len() < 6, "{s}");
+    assert_eq!(
+        s["per_run"].as_array().unwrap().len(),
+        6,
+        "failed runs are kept"
+    );
+    for f in failed {
+        let why = f["reason"].as_str().unwrap();
+        assert!(
+            why.contains("gnc.mass_scale") && why.contains("expected"),
+            "{why}"
+        );
+    }
+    assert!(
+        text(&o).contains("failed: its dispersed values break the scenario"),
+        "{}",
+        text(&o)
+    );
+    let _ = std::fs::remove_dir_all(&d);
+}

@@ -523,6 +523,16 @@ impl Scenario {
                 }
             }
         }
+        positive(
+            s.gnc.mass_scale,
+            &[K("gnc"), K("mass_scale")],
+            "a scale of the GNC model's masses",
+        )?;
+        positive(
+            s.gnc.inertia_scale,
+            &[K("gnc"), K("inertia_scale")],
+            "a scale of the GNC model's inertias",
+        )?;
         if let Some(mc) = &s.montecarlo {
             self.validate_montecarlo(mc)?;
         }

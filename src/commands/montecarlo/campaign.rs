@@ -315,16 +315,28 @@ pub fn campaign(a: &McArgs) -> Result<()> {
     c["shard"] = json!(a.shard);
     write_json(&dir.join("campaign.json"), &c)?;
     let joints = joint_names(&base)?;
-    let indices: Vec<u64> = (0..runs).filter(|k| k % shard_n == shard_i).collect();
-    for &k in &indices {
+    let mut indices: Vec<u64> = Vec::new();
+    let all: Vec<u64> = (0..runs).filter(|k| k % shard_n == shard_i).collect();
+    for &k in &all {
         let d = draw_run(&base, &joints, seed, k);
-        // The draw must make a valid scenario; say which run and why if not.
-        base.with_overrides(&d.overrides)
-            .map_err(|e| anyhow!("run {k}: its dispersed values break the scenario: {e}"))?;
         write_json(
             &dir.join("runs").join(format!("{}.json", run_stem(k))),
             &d.to_json(),
         )?;
+        // A draw that breaks the scenario is a failed run (with why), not a lost one.
+        match base.with_overrides(&d.overrides) {
+            Ok(_) => indices.push(k),
+            Err(e) => {
+                let why = format!("its dispersed values break the scenario: {e}");
+                eprintln!("  run {k}: {why}");
+                let r = result_record(k, d.seed, None, Some(why), 0.0, None);
+                write_json(
+                    &dir.join("runs")
+                        .join(format!("{}.result.json", run_stem(k))),
+                    &r,
+                )?;
+            }
+        }
     }
     let logs = !a.no_logs;
     if logs {
