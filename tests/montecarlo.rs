@@ -307,3 +307,76 @@ fn a_run_whose_draw_breaks_the_scenario_is_listed_as_failed_with_why() {
     );
     let _ = std::fs::remove_dir_all(&d);
 }
+
+#[test]
+fn an_interrupted_campaign_keeps_what_was_done_and_resumes() {
+    let d = scratch("interrupt");
+    let sc = scenario();
+    let args = [
+        "montecarlo",
+        &sc,
+        "--runs",
+        "6",
+        "--seed",
+        "5",
+        "--duration",
+        "20",
+        "--no-logs",
+        "--out",
+        d.to_str().unwrap(),
+    ];
+    let child = Command::new(exe())
+        .args(args)
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    let first = d.join("runs/00000.result.json");
+    let t = std::time::Instant::now();
+    while !first.exists() {
+        assert!(
+            t.elapsed() < std::time::Duration::from_secs(60),
+            "no run finished"
+        );
+        std::thread::sleep(std::time::Duration::from_millis(10));
+    }
+    assert!(Command::new("kill")
+        .args(["-INT", &child.id().to_string()])
+        .status()
+        .unwrap()
+        .success());
+    let out = child.wait_with_output().unwrap();
+    assert!(!out.status.success());
+    let t = text(&out);
+    assert!(t.contains("interrupted") && t.contains("resumes"), "{t}");
+    let s = json(&d.join("summary.json"));
+    assert!(s["successes"].as_u64().unwrap() >= 1, "{s}");
+    // The same command again finishes the campaign; it equals one run straight through.
+    let o = run(&args);
+    assert!(o.status.success(), "{}", text(&o));
+    let whole = scratch("straight");
+    let o = run(&[
+        "montecarlo",
+        &sc,
+        "--runs",
+        "6",
+        "--seed",
+        "5",
+        "--duration",
+        "20",
+        "--no-logs",
+        "--in-process",
+        "--jobs",
+        "2",
+        "--out",
+        whole.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", text(&o));
+    assert!(
+        std::fs::read(d.join("summary.json")).unwrap()
+            == std::fs::read(whole.join("summary.json")).unwrap(),
+        "resumed = straight through"
+    );
+    let _ = std::fs::remove_dir_all(&d);
+    let _ = std::fs::remove_dir_all(&whole);
+}

@@ -5,7 +5,7 @@ use std::io::{BufRead, BufReader};
 use std::os::unix::process::CommandExt;
 use std::path::{Path, PathBuf};
 use std::process::{Command as Proc, Stdio};
-use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use std::sync::mpsc;
 use std::time::{Duration, Instant};
 
@@ -23,6 +23,40 @@ use super::results::write_outputs;
 use super::{read_json, run_stem, write_json, McArgs};
 use crate::commands::node::summary_json;
 use crate::commands::run::{fresh_run_id, run_in_process, Progress};
+
+/// Set by SIGINT or SIGTERM: start no more runs, stop the running ones.
+static STOP: AtomicBool = AtomicBool::new(false);
+
+/// The reason recorded for a run stopped by an interrupt (it runs again on resumption).
+const INTERRUPTED: &str = "interrupted";
+
+extern "C" fn on_signal(_: libc::c_int) {
+    STOP.store(true, Ordering::Relaxed);
+}
+
+fn interrupted() -> bool {
+    STOP.load(Ordering::Relaxed)
+}
+
+/// Ctrl-C (or a batch system's SIGTERM) stops the campaign cleanly.
+fn catch_interrupts() {
+    // SAFETY: the handler only stores to an atomic, which is async-signal-safe.
+    unsafe {
+        libc::signal(libc::SIGINT, on_signal as *const () as libc::sighandler_t);
+        libc::signal(libc::SIGTERM, on_signal as *const () as libc::sighandler_t);
+    }
+}
+
+/// Whether run `index` already completed in this folder (a resumed campaign skips it).
+fn already_done(dir: &Path, index: u64) -> bool {
+    read_json(
+        &dir.join("runs")
+            .join(format!("{}.result.json", run_stem(index))),
+    )
+    .is_ok_and(|r| {
+        r["status"] == "completed" || (r["status"] == "failed" && r["reason"] != INTERRUPTED)
+    })
+}
 
 /// The run id in run K's log: the same in every mode and in a `--from-mc` re-run.
 pub fn log_run_id(scenario: &Path, campaign_seed: u64, index: u64) -> String {
@@ -145,15 +179,40 @@ fn run_process(
             )
         }
     };
-    let mut last = String::new();
+    let (tx, rx) = mpsc::channel::<String>();
     if let Some(err) = child.stderr.take() {
-        for l in BufReader::new(err).lines().map_while(Result::ok) {
-            if !l.trim().is_empty() && !l.contains('%') {
-                last = l;
+        std::thread::spawn(move || {
+            for l in BufReader::new(err).lines().map_while(Result::ok) {
+                if !l.trim().is_empty() && !l.contains('%') && tx.send(l).is_err() {
+                    break;
+                }
             }
-        }
+        });
     }
-    let status = child.wait();
+    let status = loop {
+        match child.try_wait() {
+            Ok(Some(s)) => break Ok(s),
+            Ok(None) if interrupted() => {
+                // The run's whole process group: launcher, plant, GNC, recorder.
+                // SAFETY: kill(2) on a process group we created; no memory is touched.
+                unsafe { libc::kill(-(child.id() as i32), libc::SIGKILL) };
+                let _ = child.wait();
+                let _ = std::fs::remove_file(&summary_path);
+                return result_record(
+                    index,
+                    seed,
+                    None,
+                    Some(INTERRUPTED.into()),
+                    t.elapsed().as_secs_f64(),
+                    None,
+                );
+            }
+            Ok(None) => std::thread::sleep(Duration::from_millis(5)),
+            Err(e) => break Err(e),
+        }
+    };
+    std::thread::sleep(Duration::from_millis(5));
+    let last = rx.try_iter().last().unwrap_or_default();
     let summary = read_json(&summary_path).ok();
     let _ = std::fs::remove_file(&summary_path);
     let reason = match status {
@@ -316,6 +375,7 @@ pub fn campaign(a: &McArgs) -> Result<()> {
     write_json(&dir.join("campaign.json"), &c)?;
     let joints = joint_names(&base)?;
     let mut indices: Vec<u64> = Vec::new();
+    let mut resumed = 0;
     let all: Vec<u64> = (0..runs).filter(|k| k % shard_n == shard_i).collect();
     for &k in &all {
         let d = draw_run(&base, &joints, seed, k);
@@ -325,6 +385,7 @@ pub fn campaign(a: &McArgs) -> Result<()> {
         )?;
         // A draw that breaks the scenario is a failed run (with why), not a lost one.
         match base.with_overrides(&d.overrides) {
+            Ok(_) if already_done(&dir, k) => resumed += 1,
             Ok(_) => indices.push(k),
             Err(e) => {
                 let why = format!("its dispersed values break the scenario: {e}");
@@ -354,6 +415,13 @@ pub fn campaign(a: &McArgs) -> Result<()> {
         a.shard.as_ref().map(|s| format!(", shard {s} of {runs} runs")).unwrap_or_default(),
         dir.display()
     );
+    if resumed > 0 {
+        eprintln!(
+            "  {resumed} runs already done in {} are kept",
+            dir.display()
+        );
+    }
+    catch_interrupts();
     let campaign_id = fresh_run_id();
     let cores = std::thread::available_parallelism()
         .map(|n| n.get())
@@ -371,6 +439,9 @@ pub fn campaign(a: &McArgs) -> Result<()> {
             let (next, indices, dir, base, campaign_id, scenario_abs) =
                 (&next, &indices, &dir, &base, &campaign_id, &scenario_abs);
             scope.spawn(move || loop {
+                if interrupted() {
+                    break;
+                }
                 let i = next.fetch_add(1, Ordering::Relaxed);
                 let Some(&k) = indices.get(i) else { break };
                 let seed_k = super::dispersion::run_seed(seed, k) & i64::MAX as u64;
@@ -424,6 +495,19 @@ pub fn campaign(a: &McArgs) -> Result<()> {
         }
     });
     let wall = start.elapsed().as_secs_f64();
+    if interrupted() {
+        let agg = write_outputs(
+            &dir,
+            &ident,
+            &base,
+            a.shard.as_ref().map(|_| (shard_i, shard_n)),
+        )?;
+        agg.print(&dir);
+        return Err(anyhow!(
+            "interrupted after {wall:.1} s: the outputs cover the runs done so far; the same command resumes the campaign in {}",
+            dir.display()
+        ));
+    }
     let timing = json!({
         "runs": indices.len(), "jobs": jobs, "mode": mode, "logs": logs, "wall_s": wall,
         "runs_per_minute": indices.len() as f64 / wall * 60.0, "cores": cores,

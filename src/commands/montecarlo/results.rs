@@ -145,7 +145,9 @@ impl Aggregate {
             }
         }
         for m in s["missing"].as_array().into_iter().flatten() {
-            println!("  run {m} missing (its shard was not merged)");
+            println!(
+                "  run {m} not run (the campaign was interrupted, or its shard is not merged)"
+            );
         }
         println!(
             "  outputs in {}: summary.json, runs.csv, report.md{}",
