@@ -3,7 +3,7 @@
 # (Pinocchio) against the built `spacehil` binary. Creates .venv on first use.
 set -euo pipefail
 cd "$(dirname "$0")/.."
-if ! .venv/bin/python -c "import pinocchio, pytest, numpy, iceoryx2, mcap, mcap_ros2, zstandard" 2>/dev/null; then
+if ! .venv/bin/python -c "import pinocchio, pytest, numpy, iceoryx2, mcap, mcap_ros2, zstandard, foxglove_schemas_protobuf" 2>/dev/null; then
   echo "== creating .venv with the test oracles (scripts/requirements.txt)"
   python3 -m venv .venv
   .venv/bin/pip install --disable-pip-version-check -q -r scripts/requirements.txt

@@ -4,6 +4,7 @@ the file, and plain `json` for the Foxglove channels. Checks the Foxglove schema
 attachments, the metadata, and a truncated file read by the streaming reader.
 """
 
+import datetime
 import json
 import os
 import subprocess
@@ -14,6 +15,10 @@ from mcap.reader import make_reader
 from mcap.stream_reader import StreamReader
 from mcap.records import Message, Channel
 from mcap_ros2.decoder import DecoderFactory
+from google.protobuf.json_format import Parse
+from foxglove_schemas_protobuf.FrameTransforms_pb2 import FrameTransforms
+from foxglove_schemas_protobuf.Log_pb2 import Log
+from foxglove_schemas_protobuf.SceneUpdate_pb2 import SceneUpdate
 
 ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 BIN = os.environ.get("SPACEHIL_BIN", os.path.join(ROOT, "target", "debug", "spacehil"))
@@ -147,3 +152,35 @@ def test_a_truncated_log_streams_up_to_its_last_whole_chunk(log_path):
     assert ticks == list(range(len(ticks))) and len(ticks) >= 100
     out = subprocess.run([BIN, "log", "info", cut], capture_output=True, text=True)
     assert out.returncode == 0 and "TRUNCATED" in out.stdout, out.stdout + out.stderr
+
+
+def foxglove_json_to_protobuf_json(v, key=None):
+    """Foxglove's JSON encoding writes times as {sec, nsec}; protobuf's JSON mapping wants
+    RFC 3339 timestamps and "1.5s" durations. Everything else maps one to one."""
+    if isinstance(v, dict):
+        if set(v) == {"sec", "nsec"}:
+            if key == "lifetime":
+                return f"{v['sec']}.{v['nsec']:09d}s"
+            t = datetime.datetime.fromtimestamp(v["sec"], datetime.timezone.utc)
+            return t.strftime("%Y-%m-%dT%H:%M:%S") + f".{v['nsec']:09d}Z"
+        return {k: foxglove_json_to_protobuf_json(x, k) for k, x in v.items()}
+    if isinstance(v, list):
+        return [foxglove_json_to_protobuf_json(x) for x in v]
+    return v
+
+
+def test_foxglove_messages_parse_strictly_with_foxglove_own_schemas(log_path):
+    """Every /tf, /scene and /log message is a valid foxglove.FrameTransforms,
+    foxglove.SceneUpdate or foxglove.Log by the schemas Foxglove publishes (protobuf
+    definitions from PyPI `foxglove-schemas-protobuf`): unknown or mistyped fields fail."""
+    classes = {"/tf": FrameTransforms, "/scene": SceneUpdate, "/log": Log}
+    counts = {t: 0 for t in classes}
+    with open(log_path, "rb") as f:
+        for schema, channel, message in make_reader(f).iter_messages(topics=list(classes)):
+            doc = foxglove_json_to_protobuf_json(json.loads(message.data))
+            msg = Parse(json.dumps(doc), classes[channel.topic]())
+            assert schema.name == "foxglove." + type(msg).__name__
+            counts[channel.topic] += 1
+            if channel.topic == "/tf":
+                assert len(msg.transforms) >= 12
+    assert counts["/tf"] == 251 and counts["/scene"] >= 3 and counts["/log"] >= 1
