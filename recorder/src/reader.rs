@@ -72,7 +72,9 @@ impl Log {
             let record = match record {
                 Ok(r) => r,
                 Err(e) => {
-                    log.truncated = Some(format!("unreadable after a point: {e}"));
+                    log.truncated = Some(format!(
+                        "the file stops inside a record, as a killed writer leaves it ({e})"
+                    ));
                     break;
                 }
             };

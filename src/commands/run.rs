@@ -638,6 +638,11 @@ pub fn run(
         print_summary(&run_id, v);
         write_summary(&log.summary_json, v)?;
     }
+    let describe = |s: Option<ExitStatus>| match s {
+        Some(s) if s.code().is_some() => format!("exit code {}", s.code().unwrap_or(-1)),
+        Some(_) => "killed by a signal".to_string(),
+        None => "still running".to_string(),
+    };
     let rec_last = rec_err.as_ref().and_then(|rx| last_line(rx, &mut rec_log));
     if let Some(path) = &log.log {
         match &recorded {
@@ -652,18 +657,15 @@ pub fn run(
             None => println!(
                 "  log        {} was not closed by the recorder ({}); `spacehil log info` reads what was flushed",
                 path.display(),
-                rec_last.clone().unwrap_or_else(|| "no reason given".into())
+                rec_last
+                    .clone()
+                    .unwrap_or_else(|| format!("recorder: {}", describe(rec_status)))
             ),
         }
     }
     let rec_ok = recorder.is_none() || rec_status.is_some_and(|s| s.success());
     let plant_ok = plant_status.is_some_and(|s| s.success());
     let gnc_ok = gnc_status.is_some_and(|s| s.success());
-    let describe = |s: Option<ExitStatus>| match s {
-        Some(s) if s.code().is_some() => format!("exit code {}", s.code().unwrap_or(-1)),
-        Some(_) => "killed by a signal".to_string(),
-        None => "still running".to_string(),
-    };
     if rec_failed_first {
         if let Some(l) = &rec_last {
             return Err(anyhow!("{}", l.trim_start_matches("error: ")));
@@ -685,7 +687,7 @@ pub fn run(
             "{}",
             rec_last
                 .map(|l| l.trim_start_matches("error: ").to_string())
-                .unwrap_or_else(|| format!("the recorder ended with {}", describe(rec_status)))
+                .unwrap_or_else(|| format!("recorder: {}", describe(rec_status)))
         )),
         (true, true) => Ok(()),
         (false, _) => Err(anyhow!(
