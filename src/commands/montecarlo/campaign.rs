@@ -385,7 +385,7 @@ pub fn campaign(a: &McArgs) -> Result<()> {
         )?;
         // A draw that breaks the scenario is a failed run (with why), not a lost one.
         match base.with_overrides(&d.overrides) {
-            Ok(_) if already_done(&dir, k) => resumed += 1,
+            Ok(_) if !a.restart && already_done(&dir, k) => resumed += 1,
             Ok(_) => indices.push(k),
             Err(e) => {
                 let why = format!("its dispersed values break the scenario: {e}");
@@ -409,7 +409,7 @@ pub fn campaign(a: &McArgs) -> Result<()> {
         "process groups"
     };
     eprintln!(
-        "spacehil montecarlo: {} runs of {} (campaign seed {seed}{}), {jobs} at a time, {mode}, into {}",
+        "spacehil montecarlo: {} runs to run of {} (campaign seed {seed}{}), {jobs} at a time, {mode}, into {}",
         indices.len(),
         scenario.display(),
         a.shard.as_ref().map(|s| format!(", shard {s} of {runs} runs")).unwrap_or_default(),
@@ -417,7 +417,7 @@ pub fn campaign(a: &McArgs) -> Result<()> {
     );
     if resumed > 0 {
         eprintln!(
-            "  {resumed} runs already done in {} are kept",
+            "  {resumed} runs already done in {} are kept (--restart runs them again)",
             dir.display()
         );
     }

@@ -29,7 +29,8 @@ pub struct McArgs {
     /// Campaign seed (default: montecarlo.seed, else run.seed of the scenario).
     #[arg(long)]
     pub seed: Option<u64>,
-    /// Campaign folder (created; must be empty or a campaign of the same scenario and seed).
+    /// Campaign folder (created; must be empty or hold the same campaign, which then
+    /// resumes: runs already done are kept, see --restart).
     #[arg(long)]
     pub out: Option<PathBuf>,
     /// Plant and GNC of every run in this process (threads), not as process groups.
@@ -44,6 +45,10 @@ pub struct McArgs {
     /// Override the scenario's duration [s].
     #[arg(long)]
     pub duration: Option<f64>,
+    /// Run every run again, even those an earlier (interrupted) call of the same campaign
+    /// finished in this folder.
+    #[arg(long)]
+    pub restart: bool,
 }
 
 /// `montecarlo merge`.
