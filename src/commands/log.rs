@@ -266,7 +266,7 @@ pub fn export(path: &Path, topic: &str, out: Option<&Path>) -> Result<()> {
     let text_fields = ["text", "run_id", "joint_names"];
     let mut columns = vec!["t_s".to_string()];
     for f in header.iter().filter(|f| f.name != "run_id") {
-        columns.push(f.public_name().to_string());
+        columns.push(format!("header.{}", f.public_name()));
     }
     let body: Vec<_> = schema
         .fields
