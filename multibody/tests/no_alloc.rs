@@ -1,17 +1,24 @@
 //! No algorithm allocates on the heap once `Data` exists (counted by a global allocator).
 
 use std::alloc::{GlobalAlloc, Layout, System};
-use std::sync::atomic::{AtomicUsize, Ordering};
 
 use nalgebra::{DMatrix, DVector, Rotation3, Vector3};
 use spacehil_multibody as mb;
 
 struct Counting;
-static ALLOCS: AtomicUsize = AtomicUsize::new(0);
+thread_local! {
+    /// Allocations of this thread only: the test harness's own threads may allocate
+    /// meanwhile (seen on a loaded CI machine).
+    static THREAD_ALLOCS: std::cell::Cell<usize> = const { std::cell::Cell::new(0) };
+}
+
+fn allocations() -> usize {
+    THREAD_ALLOCS.with(|c| c.get())
+}
 
 unsafe impl GlobalAlloc for Counting {
     unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        ALLOCS.fetch_add(1, Ordering::SeqCst);
+        let _ = THREAD_ALLOCS.try_with(|c| c.set(c.get() + 1));
         unsafe { System.alloc(layout) }
     }
     unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
@@ -42,7 +49,7 @@ fn algorithms_do_not_allocate() {
     let ext = vec![mb::LinkWrench::default(); m.links().len()];
     let mut jac = DMatrix::zeros(6, 13);
     let ee = m.link_id("ee_link").unwrap();
-    let before = ALLOCS.load(Ordering::SeqCst);
+    let before = allocations();
     for _ in 0..10 {
         mb::aba(&m, &mut d, &q, &u, &tau, Some(&ext));
         mb::rnea(&m, &mut d, &q, &u, &udot, Some(&ext));
@@ -62,6 +69,6 @@ fn algorithms_do_not_allocate() {
         ));
         std::hint::black_box(mb::link_pose(&m, &d, ee));
     }
-    let after = ALLOCS.load(Ordering::SeqCst);
+    let after = allocations();
     assert_eq!(after - before, 0, "heap allocations inside the algorithms");
 }

@@ -3,17 +3,24 @@
 mod common;
 
 use std::alloc::{GlobalAlloc, Layout, System};
-use std::sync::atomic::{AtomicUsize, Ordering};
 
 use spacehil_bridge::msg::Command;
 use spacehil_plant::Plant;
 
 struct Counting;
-static ALLOCS: AtomicUsize = AtomicUsize::new(0);
+thread_local! {
+    /// Allocations of this thread only: the test harness's own threads may allocate
+    /// meanwhile (seen on a loaded CI machine).
+    static THREAD_ALLOCS: std::cell::Cell<usize> = const { std::cell::Cell::new(0) };
+}
+
+fn allocations() -> usize {
+    THREAD_ALLOCS.with(|c| c.get())
+}
 
 unsafe impl GlobalAlloc for Counting {
     unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        ALLOCS.fetch_add(1, Ordering::SeqCst);
+        let _ = THREAD_ALLOCS.try_with(|c| c.set(c.get() + 1));
         unsafe { System.alloc(layout) }
     }
     unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
@@ -34,15 +41,11 @@ fn plant_step_does_not_allocate() {
     let mut cmd = Command::zero(0, n);
     cmd.joint_effort[0] = 500.0; // saturates: an event is recorded too
     plant.step(&cmd);
-    let before = ALLOCS.load(Ordering::SeqCst);
+    let before = allocations();
     for k in 0..200 {
         cmd.header.tick = k;
         plant.step(&cmd);
         std::hint::black_box(plant.measurement());
     }
-    assert_eq!(
-        ALLOCS.load(Ordering::SeqCst) - before,
-        0,
-        "heap allocations in Plant::step"
-    );
+    assert_eq!(allocations() - before, 0, "heap allocations in Plant::step");
 }
