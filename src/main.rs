@@ -41,7 +41,8 @@ enum Command {
         #[arg(long = "link", value_name = "NAME")]
         links: Vec<String>,
     },
-    /// Run a scenario: plant and flight software as two processes over iceoryx2 (or one).
+    /// Run a scenario: plant and flight software (with --log, a recorder too) as processes
+    /// over iceoryx2, or in one process.
     ///
     /// Prints progress and a summary; exits 0 when the run completed, non-zero with the
     /// reason when it did not. `--gnc-cmd` runs another controller in place of ours: it is

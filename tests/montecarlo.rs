@@ -114,7 +114,13 @@ fn a_small_in_process_campaign_writes_every_output_and_reruns_exactly() {
             "{p}"
         );
     }
+    let sens = s["sensitivity"].as_array().unwrap();
+    assert_eq!(sens.len(), 8, "one row per dispersion: {sens:?}");
+    assert!(sens
+        .iter()
+        .any(|x| x["dispersion"] == "target_rate_scale" && x["r_settle_time"].is_number()));
     let report = std::fs::read_to_string(d.join("report.md")).unwrap();
+    assert!(report.contains("Which draw drives the outcome"));
     assert!(
         report.contains("Success rate") && report.contains("errors.png"),
         "{report}"

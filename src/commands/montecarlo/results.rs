@@ -30,6 +30,8 @@ pub struct Row {
     pub peak_torque_nm: f64,
     pub limit_events: u64,
     pub series: Vec<[f64; 4]>,
+    /// What the run drew: each dispersion as one number (vectors by their norm).
+    pub drawn: Vec<(String, f64)>,
 }
 
 fn f(v: &Value) -> f64 {
@@ -59,6 +61,7 @@ impl Row {
             peak_force_n: f(&s["peak_base_force_n"]),
             peak_torque_nm: f(&s["peak_base_torque_nm"]),
             limit_events: s["limit_events"].as_u64().unwrap_or(0),
+            drawn: Vec::new(),
             series: s["error_series"]
                 .as_array()
                 .map(|a| {
@@ -83,6 +86,65 @@ impl Row {
             "limit_events": self.limit_events,
         })
     }
+}
+
+/// Each drawn dispersion as one number: scalars as drawn, vectors by their norm.
+fn scalar_draws(drawn: &Value) -> Vec<(String, f64)> {
+    let Some(m) = drawn.as_object() else {
+        return Vec::new();
+    };
+    m.iter()
+        .filter(|(k, _)| !k.ends_with("azimuth_rad"))
+        .filter_map(|(k, v)| match v {
+            Value::Array(a) => {
+                let n = a.iter().map(|x| f(x).powi(2)).sum::<f64>().sqrt();
+                Some((format!("{k} (norm)"), n))
+            }
+            v => v.as_f64().map(|x| (k.clone(), x)),
+        })
+        .collect()
+}
+
+/// Pearson's correlation of two equally long samples (None if either is constant).
+fn correlation(x: &[f64], y: &[f64]) -> Option<f64> {
+    let n = x.len() as f64;
+    if x.len() < 3 || x.len() != y.len() {
+        return None;
+    }
+    let (mx, my) = (x.iter().sum::<f64>() / n, y.iter().sum::<f64>() / n);
+    let sxy: f64 = x.iter().zip(y).map(|(a, b)| (a - mx) * (b - my)).sum();
+    let sxx: f64 = x.iter().map(|a| (a - mx).powi(2)).sum();
+    let syy: f64 = y.iter().map(|b| (b - my).powi(2)).sum();
+    (sxx > 0.0 && syy > 0.0).then(|| sxy / (sxx * syy).sqrt())
+}
+
+/// For every dispersion, its correlation with the settle time and the final errors over
+/// the completed runs: which draw drives the outcome.
+fn sensitivity(done: &[&Row]) -> Value {
+    let Some(first) = done.first() else {
+        return json!([]);
+    };
+    let names: Vec<String> = first.drawn.iter().map(|(k, _)| k.clone()).collect();
+    let mut out = Vec::new();
+    for name in names {
+        let pick = |r: &Row| r.drawn.iter().find(|(k, _)| *k == name).map(|(_, v)| *v);
+        let corr = |g: &dyn Fn(&Row) -> Option<f64>| {
+            let pairs: Vec<(f64, f64)> = done
+                .iter()
+                .filter_map(|r| Some((pick(r)?, g(r)?)))
+                .filter(|(a, b)| a.is_finite() && b.is_finite())
+                .collect();
+            let (x, y): (Vec<f64>, Vec<f64>) = pairs.into_iter().unzip();
+            correlation(&x, &y)
+        };
+        out.push(json!({
+            "dispersion": name,
+            "r_settle_time": corr(&|r| r.settle_s),
+            "r_final_e_pos": corr(&|r| Some(r.pos_m)),
+            "r_final_e_att": corr(&|r| Some(r.att_deg)),
+        }));
+    }
+    json!(out)
 }
 
 /// Mean, standard deviation, 95th percentile and maximum.
@@ -188,7 +250,14 @@ pub fn write_outputs(
             }
             continue;
         }
-        rows.push(Row::from_record(&read_json(&p)?));
+        let mut row = Row::from_record(&read_json(&p)?);
+        let draw = dir
+            .join("runs")
+            .join(format!("{}.json", super::run_stem(k)));
+        if let Ok(d) = read_json(&draw) {
+            row.drawn = scalar_draws(&d["drawn"]);
+        }
+        rows.push(row);
     }
     let sp = &base.spec.success;
     let successes = rows.iter().filter(|r| r.success).count();
@@ -218,6 +287,7 @@ pub fn write_outputs(
         "success_rate": successes as f64 / shard.map_or(runs, |(i, n)| (0..runs).filter(|k| k % n == i).count() as u64) as f64,
         "criterion": {"position_m": sp.position_m, "attitude_deg": sp.attitude_deg, "settle_by_s": sp.settle_by_s},
         "statistics": statistics,
+        "sensitivity": sensitivity(&done),
         "failed_runs": failed.iter().map(|r| json!({"index": r.index, "reason": r.reason})).collect::<Vec<_>>(),
         "per_run": rows.iter().map(Row::json).collect::<Vec<_>>(),
     });
@@ -377,6 +447,28 @@ fn write_report(
         );
     }
     r.push('\n');
+    if let Some(sens) = s["sensitivity"].as_array().filter(|a| !a.is_empty()) {
+        let _ = writeln!(
+            r,
+            "Which draw drives the outcome: Pearson's r over the completed runs (|r| near 1: strong; with few runs, read with care).\n\n| dispersion | r with settle time | r with final e_pos | r with final e_att |\n|---|---|---|---|"
+        );
+        let cell = |v: &Value| {
+            v.as_f64()
+                .map(|x| format!("{x:+.2}"))
+                .unwrap_or_else(|| "-".into())
+        };
+        for d in sens {
+            let _ = writeln!(
+                r,
+                "| {} | {} | {} | {} |",
+                d["dispersion"].as_str().unwrap_or("?"),
+                cell(&d["r_settle_time"]),
+                cell(&d["r_final_e_pos"]),
+                cell(&d["r_final_e_att"])
+            );
+        }
+        r.push('\n');
+    }
     for p in plots.iter().filter(|p| p.ends_with(".png")) {
         let _ = writeln!(r, "![{p}]({p})\n");
     }
