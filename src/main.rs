@@ -153,6 +153,15 @@ enum LogCommand {
         #[arg(long)]
         json: bool,
     },
+    /// Plot the run's true end-effector errors (axial, normal, attitude) against time with
+    /// the thresholds, as PNG and SVG.
+    Plot {
+        /// MCAP file.
+        file: PathBuf,
+        /// Folder for errors.png and errors.svg (default: <log>_plots next to the log).
+        #[arg(long)]
+        out: Option<PathBuf>,
+    },
     /// Export one interface topic as CSV (one row per message, one column per number).
     Export {
         /// MCAP file.
@@ -353,6 +362,9 @@ fn main() -> ExitCode {
         Command::Log {
             what: LogCommand::Info { file, json },
         } => commands::log::info(&file, json),
+        Command::Log {
+            what: LogCommand::Plot { file, out },
+        } => commands::log::plot(&file, out.as_deref()),
         Command::Log {
             what:
                 LogCommand::Export {

@@ -452,6 +452,18 @@ fn log_info_and_export_read_complete_and_truncated_files() {
         );
     }
 
+    // The errors as a picture.
+    let plots = d.join("plots");
+    let p = run(&["log", "plot", fs, "--out", plots.to_str().unwrap()]);
+    assert!(p.status.success(), "{}", text(&p));
+    assert_eq!(
+        &std::fs::read(plots.join("errors.png")).unwrap()[..4],
+        b"\x89PNG"
+    );
+    assert!(std::fs::read_to_string(plots.join("errors.svg"))
+        .unwrap()
+        .contains("<svg"));
+
     // A truncated copy: read up to its last whole chunk, with what was lost.
     let bytes = std::fs::read(&f).unwrap();
     let cut = d.join("cut.mcap");

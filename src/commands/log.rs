@@ -341,3 +341,70 @@ pub fn export(path: &Path, topic: &str, out: Option<&Path>) -> Result<()> {
     }
     Ok(())
 }
+
+/// `spacehil log plot`: the run's true end-effector errors against time, with the
+/// thresholds, as `errors.png` and `errors.svg` in `out` (default: `<log>_plots/`).
+pub fn plot(path: &Path, out: Option<&Path>) -> Result<()> {
+    use crate::commands::montecarlo::plot::{plot_errors, RunSeries};
+    let log = Log::read(path).map_err(|e| anyhow!("{e}"))?;
+    let truths: Vec<spacehil_bridge::msg::Truth> =
+        log.decoded("/truth").map_err(|e| anyhow!("{e}"))?;
+    if truths.is_empty() {
+        return Err(anyhow!("{}: no Truth samples to plot", path.display()));
+    }
+    let scratch = std::env::temp_dir().join(format!("spacehil-plot-{}", std::process::id()));
+    let scenario = spacehil_recorder::replay::extract_inputs(&log, &scratch)
+        .and_then(|p| Scenario::from_file(&p).map_err(|e| e.to_string()));
+    let _ = std::fs::remove_dir_all(&scratch);
+    let sp = scenario
+        .map_err(|e| anyhow!("the log's scenario: {e}"))?
+        .spec
+        .success;
+    let points: Vec<[f64; 4]> = truths
+        .iter()
+        .map(|t| {
+            [
+                t.header.t_ns as f64 * 1e-9,
+                t.ee_error_axial_m,
+                t.ee_error_normal_m,
+                t.ee_error_attitude_rad.to_degrees(),
+            ]
+        })
+        .collect();
+    let success = log
+        .summary()
+        .and_then(|s| s.get("success"))
+        .is_some_and(|s| s == "PASS");
+    let dir = match out {
+        Some(d) => d.to_path_buf(),
+        None => {
+            let stem = path
+                .file_stem()
+                .map(|s| s.to_string_lossy().to_string())
+                .unwrap_or_default();
+            path.with_file_name(format!("{stem}_plots"))
+        }
+    };
+    std::fs::create_dir_all(&dir).map_err(|e| anyhow!("{}: {e}", dir.display()))?;
+    let run_id = log
+        .run()
+        .and_then(|r| r.get("run_id").cloned())
+        .unwrap_or_default();
+    let files = plot_errors(
+        &dir,
+        &[RunSeries { points, success }],
+        sp.position_m,
+        sp.attitude_deg,
+        &run_id,
+    )?;
+    for f in files {
+        println!("{}", dir.join(f).display());
+    }
+    if let Some(why) = &log.truncated {
+        eprintln!(
+            "warning: {}: {why}; plotted what was readable",
+            path.display()
+        );
+    }
+    Ok(())
+}

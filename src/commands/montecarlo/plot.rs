@@ -67,8 +67,9 @@ where
     DB::ErrorType: 'static,
 {
     root.fill(&WHITE)?;
+    let whose = if runs.len() == 1 { "" } else { " of every run" };
     let root = root.titled(
-        &format!("End-effector errors of every run (log scale) — {title}"),
+        &format!("End-effector errors{whose} (log scale) — {title}"),
         ("sans-serif", 22),
     )?;
     let panels = [
