@@ -23,6 +23,8 @@ pub enum ModelErrorKind {
     InertiaNotPositiveDefinite,
     TriangleInequality,
     InvalidLimits,
+    /// A `[[flex]]` link that cannot be made a beam.
+    FlexibleLink,
 }
 
 /// The element an error is about.

@@ -17,12 +17,14 @@
 //! | inverse dynamics, C u | [`rnea`], [`bias_forces`] |
 //! | forward dynamics | [`aba`] |
 //! | energy, momentum, CoM | [`system_momentum`] |
+//! | flexible links (finite segments) | [`FlexibleModel`] |
 
 pub mod aba;
 pub mod cim;
 pub mod crba;
 pub mod data;
 pub mod error;
+pub mod flex;
 pub mod jacobian;
 pub mod kinematics;
 pub mod model;
@@ -38,6 +40,9 @@ pub use cim::cim;
 pub use crba::crba;
 pub use data::Data;
 pub use error::{ModelError, ModelErrorKind, Subject};
+pub use flex::{
+    BeamDamping, BeamSpec, ElasticDof, ElasticJoint, FlexLink, FlexibleModel, TipDeflection,
+};
 pub use jacobian::{link_jacobian, point_jacobian};
 pub use kinematics::{
     accelerations, forward_kinematics, link_com, link_com_twist, link_inertia_inertial, link_pose,

@@ -12,17 +12,17 @@ use crate::model::{AxisKind, Body, Joint, JointId, JointLimits, JointType, Link,
 
 /// Where each `<link>` / `<joint>` element starts, and which children it has.
 #[derive(Default)]
-struct ElementInfo {
-    line: usize,
-    has_inertial: bool,
-    has_limit: bool,
-    has_mimic: bool,
+pub(crate) struct ElementInfo {
+    pub(crate) line: usize,
+    pub(crate) has_inertial: bool,
+    pub(crate) has_limit: bool,
+    pub(crate) has_mimic: bool,
 }
 
 #[derive(Default)]
-struct Scan {
-    links: HashMap<String, ElementInfo>,
-    joints: HashMap<String, ElementInfo>,
+pub(crate) struct Scan {
+    pub(crate) links: HashMap<String, ElementInfo>,
+    pub(crate) joints: HashMap<String, ElementInfo>,
 }
 
 fn line_of(text: &str, byte: usize) -> usize {
@@ -133,26 +133,35 @@ impl Model {
     /// Reads and validates a URDF file.
     pub fn from_urdf_file(path: impl AsRef<Path>) -> Result<Model, ModelError> {
         let path = path.as_ref();
-        let shown = path.display().to_string();
-        let text = std::fs::read_to_string(path).map_err(|e| {
-            ModelError::new(
-                K::FileMissing,
-                Subject::Robot,
-                format!("cannot read the URDF file: {e}"),
-            )
-            .in_file(&shown)
-        })?;
-        Self::from_urdf_str(&text).map_err(|e| e.in_file(&shown))
+        let text = read_file(path)?;
+        Self::from_urdf_str(&text).map_err(|e| e.in_file(&path.display().to_string()))
     }
 
     /// Parses and validates URDF text.
     pub fn from_urdf_str(text: &str) -> Result<Model, ModelError> {
-        let scan = scan(text)?;
-        let robot = urdf_rs::read_from_string(text).map_err(|e| {
-            ModelError::new(K::Xml, Subject::Robot, format!("not a valid URDF: {e}"))
-        })?;
+        let (robot, scan) = parse(text)?;
         build(&robot, &scan)
     }
+}
+
+/// Reads a URDF file's text (errors name the file).
+pub(crate) fn read_file(path: &Path) -> Result<String, ModelError> {
+    std::fs::read_to_string(path).map_err(|e| {
+        ModelError::new(
+            K::FileMissing,
+            Subject::Robot,
+            format!("cannot read the URDF file: {e}"),
+        )
+        .in_file(&path.display().to_string())
+    })
+}
+
+/// Parses URDF text into urdf-rs's robot and the element lines.
+pub(crate) fn parse(text: &str) -> Result<(urdf_rs::Robot, Scan), ModelError> {
+    let scan = scan(text)?;
+    let robot = urdf_rs::read_from_string(text)
+        .map_err(|e| ModelError::new(K::Xml, Subject::Robot, format!("not a valid URDF: {e}")))?;
+    Ok((robot, scan))
 }
 
 fn link_err(scan: &Scan, kind: K, name: &str, msg: impl Into<String>) -> ModelError {
@@ -222,7 +231,7 @@ fn check_inertial(scan: &Scan, l: &urdf_rs::Link) -> Result<(), ModelError> {
     Ok(())
 }
 
-fn build(robot: &urdf_rs::Robot, scan: &Scan) -> Result<Model, ModelError> {
+pub(crate) fn build(robot: &urdf_rs::Robot, scan: &Scan) -> Result<Model, ModelError> {
     if robot.links.is_empty() {
         return Err(ModelError::new(
             K::NoLinks,
@@ -624,7 +633,7 @@ fn build(robot: &urdf_rs::Robot, scan: &Scan) -> Result<Model, ModelError> {
             &l.name,
             format!(
                 "is moved by joint \"{}\" but has no <inertial> and nothing with mass is fixed \
-                 to it; expected a mass > 0 on every moving body",
+                 to it or beyond it; expected a mass > 0 on every moving body or its descendants",
                 l.parent_joint.as_deref().unwrap_or("")
             ),
         ));
@@ -639,13 +648,29 @@ fn build(robot: &urdf_rs::Robot, scan: &Scan) -> Result<Model, ModelError> {
     })
 }
 
-/// Mass, CoM and inertia of every body from its links. Returns a body without mass.
+/// Mass, CoM and inertia of every body from its links. Returns a body that carries no
+/// mass, neither its own nor beyond it (a massless body with massive descendants, such as
+/// the frame between two joints at one point, is fine).
 pub(crate) fn merge_mass_properties(links: &[Link], bodies: &mut [Body]) -> Option<usize> {
+    let mut subtree_mass = vec![0.0; bodies.len()];
+    for l in links {
+        subtree_mass[l.body] += l.mass;
+    }
+    for b in (1..bodies.len()).rev() {
+        let p = bodies[b].parent;
+        subtree_mass[p] += subtree_mass[b];
+    }
+    if let Some(b) = subtree_mass.iter().position(|&m| m <= 0.0) {
+        return Some(b);
+    }
     for (b, body) in bodies.iter_mut().enumerate() {
         let members: Vec<&Link> = links.iter().filter(|l| l.body == b).collect();
         let mass: f64 = members.iter().map(|l| l.mass).sum();
         if mass <= 0.0 {
-            return Some(b);
+            body.mass = 0.0;
+            body.com = Vector3::zeros();
+            body.inertia_com = Matrix3::zeros();
+            continue;
         }
         let com = members
             .iter()
