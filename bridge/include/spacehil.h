@@ -16,11 +16,13 @@
 #include <stdint.h>
 
 #define SPACEHIL_MAX_JOINTS 16
+#define SPACEHIL_MAX_FLEX_LINKS 4
+#define SPACEHIL_MAX_ELASTIC 128
 #define SPACEHIL_MAGIC 0x4C494853u /* "SHIL" little-endian */
-#define SPACEHIL_INTERFACE_VERSION 1u
+#define SPACEHIL_INTERFACE_VERSION 2u
 #define SPACEHIL_NAME_LEN 32
 /* Hash of every layout below (see layout_hash() in msg.rs); sent in Hello and Ready. */
-#define SPACEHIL_LAYOUT_HASH 0xcbec580d4c0605d6ULL
+#define SPACEHIL_LAYOUT_HASH 0x11793f89363aa79bULL
 
 enum spacehil_kind {
     SPACEHIL_HELLO = 1, SPACEHIL_READY = 2, SPACEHIL_MEASUREMENT = 3, SPACEHIL_TRUTH = 4,
@@ -122,6 +124,17 @@ typedef struct {
     double ee_error_attitude_rad;
     double ee_desired_position_o[3]; /* capture frame + standoff, in O */
     double ee_desired_q_to_o[4];
+    /* flexible links: tip displacement [m] and rotation vector [rad] against the rigid
+     * tip, 3 per link, in the beam axes of the link's root (z along the beam) */
+    double flex_tip_deflection_m[3 * SPACEHIL_MAX_FLEX_LINKS];
+    double flex_tip_rotation_rad[3 * SPACEHIL_MAX_FLEX_LINKS];
+    double flex_elastic_energy_j[SPACEHIL_MAX_FLEX_LINKS];
+    double ee_flex_offset_m;    /* true EE vs the rigid arm at the same joint positions */
+    double ee_flex_offset_rad;
+    uint32_t n_flex_links;
+    uint32_t n_elastic;
+    double elastic_position[SPACEHIL_MAX_ELASTIC]; /* beam joint angles [rad], stretch [m] */
+    double elastic_rate[SPACEHIL_MAX_ELASTIC];
 } spacehil_Truth;
 
 /* "spacehil_Telemetry", topic "telemetry": the flight software's estimated errors, with

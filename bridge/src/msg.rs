@@ -11,10 +11,14 @@ use iceoryx2::prelude::ZeroCopySend;
 
 /// Most joints a robot may have on this interface.
 pub const MAX_JOINTS: usize = 16;
+/// Flexible links the truth stream carries.
+pub const MAX_FLEX_LINKS: usize = 4;
+/// Elastic coordinates the truth stream carries (all flexible links together).
+pub const MAX_ELASTIC: usize = 128;
 /// `"SHIL"` in little-endian.
 pub const MAGIC: u32 = 0x4C49_4853;
 /// Bumped on any change of meaning or layout.
-pub const INTERFACE_VERSION: u32 = 1;
+pub const INTERFACE_VERSION: u32 = 2;
 /// Length of names (run id, joint names, texts are longer), NUL-padded UTF-8.
 pub const NAME_LEN: usize = 32;
 
@@ -256,6 +260,23 @@ pub struct Truth {
     /// The desired end-effector pose in O.
     pub ee_desired_position_o: [f64; 3],
     pub ee_desired_q_to_o: [f64; 4],
+    /// Flexible links (in scenario order), 3 numbers each: the tip's displacement from
+    /// the rigid link's tip [m] and its rotation vector [rad] (z = twist), in the beam axes
+    /// of the link's root (z along the beam).
+    pub flex_tip_deflection_m: [f64; 3 * MAX_FLEX_LINKS],
+    pub flex_tip_rotation_rad: [f64; 3 * MAX_FLEX_LINKS],
+    /// Elastic energy of each flexible link [J].
+    pub flex_elastic_energy_j: [f64; MAX_FLEX_LINKS],
+    /// How far flexibility moves the end-effector: true pose against the rigid arm at the
+    /// same joint positions [m], [rad].
+    pub ee_flex_offset_m: f64,
+    pub ee_flex_offset_rad: f64,
+    /// Number of flexible links and of elastic coordinates in the arrays.
+    pub n_flex_links: u32,
+    pub n_elastic: u32,
+    /// Elastic coordinates (beam joint angles [rad], stretches [m]) and their rates.
+    pub elastic_position: [f64; MAX_ELASTIC],
+    pub elastic_rate: [f64; MAX_ELASTIC],
 }
 
 /// Flight-software telemetry, with every command: its own (estimated) view of the errors.
@@ -422,7 +443,16 @@ pub fn layouts() -> Vec<Layout> {
             ee_error_normal_m,
             ee_error_attitude_rad,
             ee_desired_position_o,
-            ee_desired_q_to_o
+            ee_desired_q_to_o,
+            flex_tip_deflection_m,
+            flex_tip_rotation_rad,
+            flex_elastic_energy_j,
+            ee_flex_offset_m,
+            ee_flex_offset_rad,
+            n_flex_links,
+            n_elastic,
+            elastic_position,
+            elastic_rate
         ),
         layout!(
             Telemetry,
@@ -455,6 +485,8 @@ pub fn layout_hash() -> u64 {
     };
     eat(&INTERFACE_VERSION.to_le_bytes());
     eat(&(MAX_JOINTS as u64).to_le_bytes());
+    eat(&(MAX_FLEX_LINKS as u64).to_le_bytes());
+    eat(&(MAX_ELASTIC as u64).to_le_bytes());
     for (name, size, fields) in layouts() {
         eat(name.as_bytes());
         eat(&(size as u64).to_le_bytes());

@@ -404,6 +404,20 @@ impl Scenario {
                 }
             }
         }
+        for (key, end) in [("root_mass", &f.root_mass), ("tip_mass", &f.tip_mass)] {
+            if let Some(e) = end {
+                positive(key, e.mass_kg, "mass_kg [kg]")?;
+                if !e.inertia_kg_m2.iter().all(|v| v.is_finite() && *v >= 0.0) {
+                    return err(
+                        key,
+                        format!(
+                            "has inertia_kg_m2 = {:?}; expected principal moments >= 0",
+                            e.inertia_kg_m2
+                        ),
+                    );
+                }
+            }
+        }
         match (f.damping_ratio, f.kelvin_voigt_s) {
             (Some(_), Some(_)) => err(
                 "kelvin_voigt_s",
@@ -412,9 +426,10 @@ impl Scenario {
             (Some(z), None) if !(z.is_finite() && z >= 0.0) => {
                 err("damping_ratio", format!("is {z}; expected a ratio >= 0"))
             }
-            (None, Some(b)) if !(b.is_finite() && b >= 0.0) => {
-                err("kelvin_voigt_s", format!("is {b}; expected a coefficient >= 0 s"))
-            }
+            (None, Some(b)) if !(b.is_finite() && b >= 0.0) => err(
+                "kelvin_voigt_s",
+                format!("is {b}; expected a coefficient >= 0 s"),
+            ),
             _ => Ok(()),
         }
     }
@@ -638,12 +653,23 @@ impl Scenario {
                 }
             }
         }
+        if let Some(rho) = s.run.rho_infinity {
+            if !(0.0..=1.0).contains(&rho) {
+                return Err(self.error_at(
+                    &[K("run"), K("rho_infinity")],
+                    format!("is {rho}; expected a spectral radius from 0 to 1"),
+                ));
+            }
+        }
         for (i, f) in s.flex.iter().enumerate() {
             self.validate_flex(i, f)?;
             if s.flex[..i].iter().any(|g| g.link == f.link) {
                 return Err(self.error_at(
                     &[K("flex"), Seg::Index(i), K("link")],
-                    format!("\"{}\" has two [[flex]] entries; expected one per link", f.link),
+                    format!(
+                        "\"{}\" has two [[flex]] entries; expected one per link",
+                        f.link
+                    ),
                 ));
             }
         }

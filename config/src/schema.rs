@@ -105,10 +105,15 @@ pub struct RunSpec {
     /// Run seed; every random stream derives from it.
     #[serde(default)]
     pub seed: u64,
-    /// How the servicer is integrated (default: RK4 when every link is rigid, the implicit
-    /// trapezoidal rule when a link is flexible).
+    /// How the servicer is integrated (default: RK4 when every link is rigid,
+    /// generalized-alpha when a link is flexible).
     #[serde(default)]
     pub integrator: Option<Integrator>,
+    /// Generalized-alpha's spectral radius at infinite frequency, in [0, 1]: how much of a
+    /// mode far above 1/dt is left after one step (1: none damped, the trapezoidal rule;
+    /// default 0.8).
+    #[serde(default)]
+    pub rho_infinity: Option<f64>,
 }
 
 /// The servicer's integrator.
@@ -118,9 +123,10 @@ pub enum Integrator {
     /// Classic explicit RK4 (4th order; stable only while the stiffest mode has
     /// `omega dt < 2.8`).
     Rk4,
-    /// The implicit trapezoidal rule, solved by Newton iterations (2nd order, A-stable,
-    /// no numerical damping).
-    Trapezoidal,
+    /// Implicit generalized-alpha (Chung and Hulbert 1993; Arnold and Bruls 2007 on the
+    /// rotation group), solved by Newton iterations: 2nd order, unconditionally stable,
+    /// damping modes far above 1/dt by `rho_infinity` per step and the slow ones hardly.
+    GeneralizedAlpha,
 }
 
 #[derive(Clone, Debug, Deserialize, PartialEq)]
@@ -553,6 +559,22 @@ pub struct FlexSpec {
     /// Also let the beam extend along its axis (default false: inextensible).
     #[serde(default)]
     pub extension: bool,
+    /// Rigid masses at the beam's ends (actuator housings): at the link's origin and at
+    /// its child joint. Without a density they are taken out of the URDF link's mass.
+    #[serde(default)]
+    pub root_mass: Option<EndMassSpec>,
+    #[serde(default)]
+    pub tip_mass: Option<EndMassSpec>,
+}
+
+/// A rigid mass at a beam end.
+#[derive(Clone, Debug, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct EndMassSpec {
+    pub mass_kg: f64,
+    /// Principal inertia about its centre in beam axes (z along the beam) [kg m^2].
+    #[serde(default)]
+    pub inertia_kg_m2: [f64; 3],
 }
 
 fn default_elements() -> usize {

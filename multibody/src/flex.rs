@@ -16,7 +16,7 @@
 
 use std::path::Path;
 
-use nalgebra::{Matrix3, Rotation3, Vector3};
+use nalgebra::{DMatrix, DVector, Matrix3, Rotation3, Vector3};
 
 use crate::data::Data;
 use crate::error::{ModelError, ModelErrorKind as K, Subject};
@@ -25,17 +25,30 @@ use crate::model::{JointId, LinkId, Model};
 use crate::urdf::{build, parse, read_file, ElementInfo};
 
 /// Eigenvalue parameters `lambda_k L` of a clamped-free Euler-Bernoulli beam.
-pub const CANTILEVER_LAMBDA: [f64; 3] = [1.875_104_068_711_961, 4.694_091_132_974_175, 7.854_757_438_237_613];
+pub const CANTILEVER_LAMBDA: [f64; 3] = [
+    1.875_104_068_711_961,
+    4.694_091_132_974_175,
+    7.854_757_438_237_613,
+];
 
 /// How a flexible link is damped.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum BeamDamping {
-    /// Damping ratio of the first cantilever mode of each kind (bending about x and y,
-    /// twist, stretch), stiffness-proportional within each kind.
+    /// Damping ratio of the link's first mode of each kind (bending about x and y, twist,
+    /// stretch) as mounted: with the rest of the arm held rigid at zero joint positions.
+    /// Stiffness-proportional within each kind, so higher modes damp more.
     Ratio(f64),
     /// Kelvin-Voigt coefficient beta [s]: every elastic joint's damping is beta times its
     /// stiffness.
     KelvinVoigt(f64),
+}
+
+/// A rigid mass at one end of a beam (an actuator housing, a fitting).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct EndMass {
+    pub mass_kg: f64,
+    /// Principal inertia about its own centre, in beam axes [kg m^2].
+    pub inertia_kg_m2: [f64; 3],
 }
 
 /// A flexible link's beam: section stiffnesses in the beam frame, mass, discretisation.
@@ -50,9 +63,14 @@ pub struct BeamSpec {
     pub ei_y_n_m2: f64,
     /// Torsion stiffness GJ [N m^2].
     pub gj_n_m2: f64,
-    /// Mass per length [kg/m] (None: the URDF link's mass over its length). The rotary
-    /// inertias per length follow as `mu EI / EA` (homogeneous section).
+    /// Mass per length [kg/m] (None: the URDF link's mass, less the end masses, over its
+    /// length). The rotary inertias per length follow as `mu EI / EA` (homogeneous
+    /// section).
     pub mass_per_length_kg_m: Option<f64>,
+    /// Rigid masses at the root (on the link's frame origin) and at the tip (on the child
+    /// joint), carried by the root and tip segments.
+    pub root_mass: Option<EndMass>,
+    pub tip_mass: Option<EndMass>,
     pub damping: BeamDamping,
     /// Whether the beam can stretch along its axis.
     pub extension: bool,
@@ -95,12 +113,24 @@ pub struct FlexLink {
     /// Indices into [`FlexibleModel::elastic`].
     pub elastic: std::ops::Range<usize>,
     pub mass_per_length_kg_m: f64,
-    /// First cantilever frequencies of the beam alone [rad/s]: bending about x and y
-    /// (Euler-Bernoulli), twist (Saint-Venant), stretch.
-    pub first_bending_x_rad_s: f64,
-    pub first_bending_y_rad_s: f64,
-    pub first_twist_rad_s: f64,
-    pub first_stretch_rad_s: f64,
+    /// First cantilever frequencies of the beam alone [rad/s], in [`ElasticDof`] order:
+    /// bending about x and y (Euler-Bernoulli), twist (Saint-Venant), stretch.
+    pub cantilever_rad_s: [f64; 4],
+    /// First frequencies of each kind as mounted [rad/s] (the rest of the arm held rigid at
+    /// zero joint positions; 0 for a kind the link does not have).
+    pub mounted_rad_s: [f64; 4],
+}
+
+impl ElasticDof {
+    /// Index in per-kind arrays.
+    pub fn index(&self) -> usize {
+        match self {
+            ElasticDof::BendX => 0,
+            ElasticDof::BendY => 1,
+            ElasticDof::Twist => 2,
+            ElasticDof::Stretch => 3,
+        }
+    }
 }
 
 /// A model with flexible links and the table of its elastic joints.
@@ -162,34 +192,84 @@ impl FlexibleModel {
                 ..p.link
             });
         }
+        for (l, b) in links.iter_mut().zip(beams) {
+            l.mounted_rad_s = mounted_frequencies(&model, &elastic[l.elastic.clone()]);
+            for e in &mut elastic[l.elastic.clone()] {
+                let beta = match b.damping {
+                    BeamDamping::Ratio(z) => 2.0 * z / l.mounted_rad_s[e.dof.index()],
+                    BeamDamping::KelvinVoigt(beta) => beta,
+                };
+                e.damping = beta * e.stiffness;
+            }
+        }
         Ok(FlexibleModel {
             model,
             links,
             elastic,
         })
     }
+}
 
-    /// Elastic energy of a flexible link [J] at joint positions `qm`.
-    pub fn elastic_energy(&self, link: &FlexLink, qm: &[f64]) -> f64 {
-        self.elastic[link.elastic.clone()]
-            .iter()
-            .map(|e| 0.5 * e.stiffness * qm[e.joint.0] * qm[e.joint.0])
-            .sum()
-    }
-
-    /// Tip deflection of a flexible link; needs [`crate::forward_kinematics`] first.
-    pub fn tip_deflection(&self, data: &Data, link: &FlexLink) -> TipDeflection {
-        let (r_root, p_root) = link_pose(&self.model, data, link.root);
-        let (r_tip, p_tip_frame) = link_pose(&self.model, data, link.tip_segment);
-        let r_beam = r_root * link.rot_beam_in_link;
-        let p_tip = p_tip_frame + r_tip.column(2) * link.tip_offset_m;
-        let position_m =
-            r_beam.transpose() * (p_tip - p_root) - Vector3::new(0.0, 0.0, link.length_m);
-        let rel = Rotation3::from_matrix_unchecked(r_beam.transpose() * r_tip);
-        TipDeflection {
-            position_m,
-            rotation_rad: rel.scaled_axis(),
+/// The lowest frequency of each kind of one link's elastic modes [rad/s], with every
+/// other coordinate held, at zero joint positions: `K x = omega^2 H_ee x`, a mode's kind
+/// being the one holding most of its strain energy.
+fn mounted_frequencies(model: &Model, elastic: &[ElasticJoint]) -> [f64; 4] {
+    let mut data = Data::new(model);
+    let h = crate::crba::crba(
+        model,
+        &mut data,
+        &crate::state::Configuration::neutral(model),
+    );
+    let ne = elastic.len();
+    let m = DMatrix::from_fn(ne, ne, |r, c| {
+        h[(6 + elastic[r].joint.0, 6 + elastic[c].joint.0)]
+    });
+    let l_inv = m
+        .cholesky()
+        .expect("the mass matrix is positive definite")
+        .l()
+        .try_inverse()
+        .expect("a Cholesky factor is invertible");
+    let k = DMatrix::from_diagonal(&DVector::from_iterator(
+        ne,
+        elastic.iter().map(|e| e.stiffness),
+    ));
+    let eig = (&l_inv * k * l_inv.transpose()).symmetric_eigen();
+    let mut out = [0.0; 4];
+    for c in 0..ne {
+        let x = l_inv.transpose() * eig.eigenvectors.column(c);
+        let mut energy = [0.0; 4];
+        for (r, e) in elastic.iter().enumerate() {
+            energy[e.dof.index()] += e.stiffness * x[r] * x[r];
         }
+        let kind = (0..4).fold(0, |best, i| if energy[i] > energy[best] { i } else { best });
+        let w = eig.eigenvalues[c].max(0.0).sqrt();
+        if out[kind] == 0.0 || w < out[kind] {
+            out[kind] = w;
+        }
+    }
+    out
+}
+
+/// Elastic energy of a flexible link [J] at joint positions `qm`.
+pub fn elastic_energy(elastic: &[ElasticJoint], link: &FlexLink, qm: &[f64]) -> f64 {
+    elastic[link.elastic.clone()]
+        .iter()
+        .map(|e| 0.5 * e.stiffness * qm[e.joint.0] * qm[e.joint.0])
+        .sum()
+}
+
+/// Tip deflection of a flexible link; needs [`crate::forward_kinematics`] first.
+pub fn tip_deflection(model: &Model, data: &Data, link: &FlexLink) -> TipDeflection {
+    let (r_root, p_root) = link_pose(model, data, link.root);
+    let (r_tip, p_tip_frame) = link_pose(model, data, link.tip_segment);
+    let r_beam = r_root * link.rot_beam_in_link;
+    let p_tip = p_tip_frame + r_tip.column(2) * link.tip_offset_m;
+    let position_m = r_beam.transpose() * (p_tip - p_root) - Vector3::new(0.0, 0.0, link.length_m);
+    let rel = Rotation3::from_matrix_unchecked(r_beam.transpose() * r_tip);
+    TipDeflection {
+        position_m,
+        rotation_rad: rel.scaled_axis(),
     }
 }
 
@@ -228,8 +308,44 @@ fn segment_inertial(
     ));
     let i = rot * i_beam * rot.transpose();
     urdf_rs::Inertial {
-        origin: pose(origin + rot * Vector3::new(0.0, 0.0, len / 2.0), &Matrix3::identity()),
+        origin: pose(
+            origin + rot * Vector3::new(0.0, 0.0, len / 2.0),
+            &Matrix3::identity(),
+        ),
         mass: urdf_rs::Mass { value: mu * len },
+        inertia: urdf_rs::Inertia {
+            ixx: i[(0, 0)],
+            ixy: i[(0, 1)],
+            ixz: i[(0, 2)],
+            iyy: i[(1, 1)],
+            iyz: i[(1, 2)],
+            izz: i[(2, 2)],
+        },
+    }
+}
+
+/// `inertial` with a rigid mass added at `at` (link frame), inertia in axes `rot`.
+fn with_end_mass(
+    inertial: urdf_rs::Inertial,
+    end: &EndMass,
+    at: Vector3<f64>,
+    rot: &Matrix3<f64>,
+) -> urdf_rs::Inertial {
+    let (m1, m2) = (inertial.mass.value, end.mass_kg);
+    let c1 = Vector3::from(inertial.origin.xyz.0);
+    let m = m1 + m2;
+    let c = (c1 * m1 + at * m2) / m;
+    let ia = &inertial.inertia;
+    let i1 = Matrix3::new(
+        ia.ixx, ia.ixy, ia.ixz, ia.ixy, ia.iyy, ia.iyz, ia.ixz, ia.iyz, ia.izz,
+    );
+    let i2 = rot * Matrix3::from_diagonal(&Vector3::from(end.inertia_kg_m2)) * rot.transpose();
+    let shift =
+        |d: Vector3<f64>, mass: f64| (Matrix3::identity() * d.dot(&d) - d * d.transpose()) * mass;
+    let i = i1 + shift(c1 - c, m1) + i2 + shift(at - c, m2);
+    urdf_rs::Inertial {
+        origin: pose(c, &Matrix3::identity()),
+        mass: urdf_rs::Mass { value: m },
         inertia: urdf_rs::Inertia {
             ixx: i[(0, 0)],
             ixy: i[(0, 1)],
@@ -303,7 +419,11 @@ fn discretise(
             )
         })?;
     if !robot.joints.iter().any(|j| j.child.link == name) {
-        return Err(flex_err(line, name, "is the base; only arm links can be flexible"));
+        return Err(flex_err(
+            line,
+            name,
+            "is the base; only arm links can be flexible",
+        ));
     }
     let children: Vec<usize> = (0..robot.joints.len())
         .filter(|&j| robot.joints[j].parent.link == name)
@@ -321,7 +441,7 @@ fn discretise(
     let child = children[0];
     let tip = Vector3::from(robot.joints[child].origin.xyz.0);
     let length = tip.norm();
-    if !(length > 0.0) {
+    if length.is_nan() || length <= 0.0 {
         return Err(flex_err(
             line,
             name,
@@ -336,9 +456,27 @@ fn discretise(
     let x = x.normalize();
     let rot_beam = Matrix3::from_columns(&[x, axis.cross(&x), axis]);
     let has_inertial = scan.links.get(name).is_none_or(|i| i.has_inertial);
+    let ends: f64 = [b.root_mass, b.tip_mass]
+        .iter()
+        .flatten()
+        .map(|e| e.mass_kg)
+        .sum();
     let mu = match b.mass_per_length_kg_m {
         Some(mu) => mu,
-        None if has_inertial => robot.links[li].inertial.mass.value / length,
+        None if has_inertial => {
+            let m = robot.links[li].inertial.mass.value;
+            if m - ends <= 0.0 {
+                return Err(flex_err(
+                    line,
+                    name,
+                    format!(
+                        "has a mass of {m} kg, not more than its end masses ({ends} kg); \
+                         expected a density for the beam, or lighter end masses"
+                    ),
+                ));
+            }
+            (m - ends) / length
+        }
         None => {
             return Err(flex_err(
                 line,
@@ -360,29 +498,28 @@ fn discretise(
     let w_by = lam * (b.ei_y_n_m2 / (mu * l4)).sqrt();
     let w_t = std::f64::consts::FRAC_PI_2 / length * (b.gj_n_m2 / rotary.z).sqrt();
     let w_s = std::f64::consts::FRAC_PI_2 / length * (b.ea_n / mu).sqrt();
-    let beta = |w: f64| match b.damping {
-        BeamDamping::Ratio(z) => 2.0 * z / w,
-        BeamDamping::KelvinVoigt(beta) => beta,
-    };
 
     // The root half segment replaces the link's own mass.
-    robot.links[li].inertial =
-        segment_inertial(dl / 2.0, mu, &rotary, &rot_beam, Vector3::zeros());
+    let mut root_inertial = segment_inertial(dl / 2.0, mu, &rotary, &rot_beam, Vector3::zeros());
+    if let Some(end) = &b.root_mass {
+        root_inertial = with_end_mass(root_inertial, end, Vector3::zeros(), &rot_beam);
+    }
+    robot.links[li].inertial = root_inertial;
     scan.links.entry(name.to_string()).or_default().has_inertial = true;
 
     let mut joints = Vec::new();
     let mut parent = name.to_string();
-    let dofs: &[(ElasticDof, &str, [f64; 3], f64, f64)] = &[
-        (ElasticDof::BendX, "bend_x", [1.0, 0.0, 0.0], b.ei_x_n_m2, beta(w_bx)),
-        (ElasticDof::BendY, "bend_y", [0.0, 1.0, 0.0], b.ei_y_n_m2, beta(w_by)),
-        (ElasticDof::Twist, "twist", [0.0, 0.0, 1.0], b.gj_n_m2, beta(w_t)),
-        (ElasticDof::Stretch, "stretch", [0.0, 0.0, 1.0], b.ea_n, beta(w_s)),
+    let dofs: &[(ElasticDof, &str, [f64; 3], f64)] = &[
+        (ElasticDof::BendX, "bend_x", [1.0, 0.0, 0.0], b.ei_x_n_m2),
+        (ElasticDof::BendY, "bend_y", [0.0, 1.0, 0.0], b.ei_y_n_m2),
+        (ElasticDof::Twist, "twist", [0.0, 0.0, 1.0], b.gj_n_m2),
+        (ElasticDof::Stretch, "stretch", [0.0, 0.0, 1.0], b.ea_n),
     ];
     let used = if b.extension { 4 } else { 3 };
     for i in 0..n {
         let seg_len = if i + 1 == n { dl / 2.0 } else { dl };
         let segment = format!("{name}__seg{}", i + 1);
-        for (d, (dof, tag, ax, stiffness, beta)) in dofs[..used].iter().enumerate() {
+        for (d, (dof, tag, ax, stiffness)) in dofs[..used].iter().enumerate() {
             let child_name = if d + 1 == used {
                 segment.clone()
             } else {
@@ -406,7 +543,17 @@ fn discretise(
                 }
             }
             let inertial = (d + 1 == used).then(|| {
-                segment_inertial(seg_len, mu, &rotary, &Matrix3::identity(), Vector3::zeros())
+                let seg =
+                    segment_inertial(seg_len, mu, &rotary, &Matrix3::identity(), Vector3::zeros());
+                match (&b.tip_mass, i + 1 == n) {
+                    (Some(end), true) => with_end_mass(
+                        seg,
+                        end,
+                        Vector3::new(0.0, 0.0, seg_len),
+                        &Matrix3::identity(),
+                    ),
+                    _ => seg,
+                }
             });
             scan.links.insert(
                 child_name.clone(),
@@ -426,7 +573,7 @@ fn discretise(
                 *dof == ElasticDof::Stretch,
             ));
             let k = stiffness / dl;
-            joints.push((joint_name, *dof, k, beta * k));
+            joints.push((joint_name, *dof, k, 0.0));
             parent = child_name;
         }
     }
@@ -451,10 +598,8 @@ fn discretise(
             tip_offset_m: length - s_last,
             elastic: 0..0,
             mass_per_length_kg_m: mu,
-            first_bending_x_rad_s: w_bx,
-            first_bending_y_rad_s: w_by,
-            first_twist_rad_s: w_t,
-            first_stretch_rad_s: w_s,
+            cantilever_rad_s: [w_bx, w_by, w_t, w_s],
+            mounted_rad_s: [0.0; 4],
         },
         tip_segment: parent,
         joints,

@@ -49,6 +49,8 @@ fn beam(elements: usize, extension: bool) -> mb::FlexibleModel {
         mass_per_length_kg_m: Some(mu),
         damping: mb::BeamDamping::Ratio(0.0),
         extension,
+        root_mass: None,
+        tip_mass: None,
     };
     mb::FlexibleModel::from_urdf_str(&urdf(), &[spec]).expect("beam model")
 }
@@ -63,13 +65,17 @@ fn modes(fm: &mb::FlexibleModel) -> Vec<(f64, [f64; 4])> {
     let m = DMatrix::from_fn(ne, ne, |r, c| {
         h[(6 + fm.elastic[r].joint.0, 6 + fm.elastic[c].joint.0)]
     });
-    let k = DMatrix::from_fn(ne, ne, |r, c| {
-        if r == c {
-            fm.elastic[r].stiffness
-        } else {
-            0.0
-        }
-    });
+    let k = DMatrix::from_fn(
+        ne,
+        ne,
+        |r, c| {
+            if r == c {
+                fm.elastic[r].stiffness
+            } else {
+                0.0
+            }
+        },
+    );
     let l = m.cholesky().expect("M > 0").l();
     let l_inv = l.clone().try_inverse().unwrap();
     let eig = (&l_inv * &k * l_inv.transpose()).symmetric_eigen();
@@ -100,9 +106,16 @@ fn modes(fm: &mb::FlexibleModel) -> Vec<(f64, [f64; 4])> {
 /// k-th bending frequency is the (2k)-th bending mode.
 fn nth_mode(modes: &[(f64, [f64; 4])], kind: usize, k: usize) -> f64 {
     let share = |m: &[f64; 4]| if kind == 0 { m[0] + m[1] } else { m[kind] };
-    let of_kind: Vec<f64> = modes.iter().filter(|m| share(&m.1) > 0.9).map(|m| m.0).collect();
+    let of_kind: Vec<f64> = modes
+        .iter()
+        .filter(|m| share(&m.1) > 0.9)
+        .map(|m| m.0)
+        .collect();
     if kind == 0 {
-        assert!((of_kind[2 * k + 1] / of_kind[2 * k] - 1.0).abs() < 1e-9, "planes differ");
+        assert!(
+            (of_kind[2 * k + 1] / of_kind[2 * k] - 1.0).abs() < 1e-9,
+            "planes differ"
+        );
         of_kind[2 * k]
     } else {
         of_kind[k]
@@ -196,7 +209,10 @@ fn static_tip_deflection_and_twist_match_beam_theory() {
             d.x,
             100.0 * (d.x / exact - 1.0)
         );
-        assert!((d.x / discrete - 1.0).abs() < 1e-9, "{n}: {d:?} vs {discrete}");
+        assert!(
+            (d.x / discrete - 1.0).abs() < 1e-9,
+            "{n}: {d:?} vs {discrete}"
+        );
         if n >= 8 {
             assert!((d.x / exact - 1.0).abs() < 0.01);
         }
@@ -219,13 +235,17 @@ fn undeformed_beam_has_the_rigid_link_kinematics_and_mass() {
     assert!((fm.model.total_mass() - (1000.0 + mu * L)).abs() < 1e-9);
     let mut d_flex = mb::Data::new(&fm.model);
     let mut d_rigid = mb::Data::new(&rigid);
-    mb::forward_kinematics(&fm.model, &mut d_flex, &mb::Configuration::neutral(&fm.model));
+    mb::forward_kinematics(
+        &fm.model,
+        &mut d_flex,
+        &mb::Configuration::neutral(&fm.model),
+    );
     mb::forward_kinematics(&rigid, &mut d_rigid, &mb::Configuration::neutral(&rigid));
     let tip_f = mb::link_pose(&fm.model, &d_flex, fm.model.link_id("tip").unwrap());
     let tip_r = mb::link_pose(&rigid, &d_rigid, rigid.link_id("tip").unwrap());
     assert!((tip_f.0 - tip_r.0).abs().max() < 1e-14);
     assert!((tip_f.1 - tip_r.1).abs().max() < 1e-14);
-    let def = fm.tip_deflection(&d_flex, &fm.links[0]);
+    let def = mb::tip_deflection(&fm.model, &d_flex, &fm.links[0]);
     assert!(def.position_m.norm() < 1e-14 && def.rotation_rad.norm() < 1e-14);
     assert_eq!(fm.elastic.len(), 3 * 8);
     assert_eq!(fm.model.n_joints(), 3 * 8);
@@ -244,6 +264,8 @@ fn a_link_that_cannot_be_a_beam_is_refused_by_name() {
         mass_per_length_kg_m: Some(mu),
         damping: mb::BeamDamping::Ratio(0.0),
         extension: false,
+        root_mass: None,
+        tip_mass: None,
     };
     for (link, says) in [
         ("base", "is the base"),

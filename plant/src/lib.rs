@@ -1,7 +1,10 @@
 //! spacehil's plant: the simulated world (the truth). A free-floating servicer and a
-//! tumbling target in frame O, stepped deterministically with RK4, seen by the flight
+//! tumbling target in frame O, stepped deterministically (RK4, or implicit generalized-alpha
+//! for flexible links), seen by the flight
 //! software only through sensor models. Knows nothing of IPC or logs.
 
+pub mod flex;
+pub mod generalized_alpha;
 pub mod node;
 pub mod orbit;
 mod plant;

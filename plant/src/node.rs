@@ -101,7 +101,7 @@ pub fn run_node(
     opts: &NodeOptions,
     progress: &mut dyn FnMut(u64, u64),
 ) -> Result<RunSummary, Box<(BridgeError, RunSummary)>> {
-    let n = plant.model().n_joints();
+    let n = plant.robot().n_joints();
     let run = &scenario.spec.run;
     if opts.command_latency_ticks as usize >= LATENCY_RING {
         let e = BridgeError::BadCommand(format!(
@@ -123,7 +123,7 @@ pub fn run_node(
         flags: opts.require_recorder as u32,
         joint_names: [[0; 32]; MAX_JOINTS],
     };
-    for (i, j) in plant.model().joints().iter().enumerate() {
+    for (i, j) in plant.robot().joints().iter().enumerate() {
         hello.joint_names[i] = name_bytes(&j.name);
     }
     let series_every = (SERIES_PERIOD_NS / run.control_period_ns).max(1);

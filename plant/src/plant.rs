@@ -1,5 +1,16 @@
-//! The plant: servicer multibody + tumbling target + reference orbit, integrated with a
-//! fixed-step RK4 in frame O; actuator saturation, joint limits, disturbances, sensors.
+//! The plant: servicer multibody (rigid or with flexible links) + tumbling target +
+//! reference orbit, integrated with a fixed step in frame O; actuator saturation, joint
+//! limits, disturbances, sensors.
+//!
+//! Integration: target and orbit always by RK4. The servicer by RK4 when every link is
+//! rigid, and by implicit generalized-alpha ([`crate::generalized_alpha`]) when a link is
+//! flexible: the beam modes reach kHz, which explicit RK4 could carry only with a step
+//! ~20x smaller for the whole run, and a trapezoidal rule would keep forever (it damps
+//! nothing above 1/dt, so the unresolved modes would ring into the joint sensors).
+//!
+//! Joints: the model integrated has the robot's joints (the interface's, in URDF order)
+//! and, for flexible links, the elastic joints between beam segments. Commands,
+//! measurements and the truth's joint arrays cover the robot's joints only.
 //!
 //! State: servicer `(q_B->O, r0, qm, u)` in SPART coordinates relative to O, target
 //! `(q_T->O, omega_T)` (its CoM is O's origin by definition), reference orbit `(r, r', th,
@@ -7,11 +18,13 @@
 
 use nalgebra::{DVector, Matrix3, Quaternion, Rotation3, UnitQuaternion, Vector3};
 use spacehil_bridge::msg::{
-    Command, Event, EventKind, Header, Kind, Measurement, Truth, MAX_JOINTS,
+    Command, Event, EventKind, Header, Kind, Measurement, Truth, MAX_ELASTIC, MAX_FLEX_LINKS,
+    MAX_JOINTS,
 };
-use spacehil_config::{Scenario, Seg, WrenchFrame};
+use spacehil_config::{Integrator, Scenario, Seg, WrenchFrame};
 use spacehil_multibody as mb;
 
+use crate::generalized_alpha::{self as ga, Workspace};
 use crate::orbit::{gravity_gradient_torque, tidal_acceleration, OrbitState};
 use crate::rng::stream;
 use crate::sensors::Channel;
@@ -129,6 +142,10 @@ struct Dynamics {
     limit_c: f64,
     brake_c: f64,
     disturbances: Vec<Disturbance>,
+    /// Model joint index of each robot (interface) joint.
+    iface: Vec<usize>,
+    elastic: Vec<mb::ElasticJoint>,
+    flex_links: Vec<mb::FlexLink>,
     held_effort: [f64; MAX_JOINTS],
     held_force_b: Vector3<f64>,
     held_torque_b: Vector3<f64>,
@@ -137,6 +154,10 @@ struct Dynamics {
 /// The simulated world.
 pub struct Plant {
     dy: Dynamics,
+    /// The robot as the interface and the flight software see it (rigid).
+    robot: mb::Model,
+    integrator: Integrator,
+    trap: Workspace,
     state: PlantState,
     tmp: PlantState,
     k: [Deriv; 4],
@@ -203,8 +224,18 @@ impl Plant {
     pub fn new(scenario: &Scenario) -> Result<Plant, PlantError> {
         use Seg::Key as K;
         let spec = &scenario.spec;
-        let model = mb::Model::from_urdf_file(&scenario.robot_path)?;
-        let n = model.n_joints();
+        let robot = mb::Model::from_urdf_file(&scenario.robot_path)?;
+        let (model, elastic, flex_links) = if spec.flex.is_empty() {
+            (robot.clone(), Vec::new(), Vec::new())
+        } else {
+            let fm = crate::flex::build(scenario, &robot)?;
+            (fm.model, fm.elastic, fm.links)
+        };
+        let iface: Vec<usize> = robot
+            .joint_names()
+            .map(|name| model.joint_id(name).expect("robot joints are kept").0)
+            .collect();
+        let n = robot.n_joints();
         if n > MAX_JOINTS {
             return Err(scenario
                 .error_at(
@@ -214,8 +245,8 @@ impl Plant {
                 .into());
         }
         let joint = |table: &str, name: &str| -> Result<mb::JointId, PlantError> {
-            model.joint_id(name).ok_or_else(|| {
-                let names: Vec<&str> = model.joint_names().collect();
+            robot.joint_id(name).ok_or_else(|| {
+                let names: Vec<&str> = robot.joint_names().collect();
                 scenario
                     .error_at(
                         &[K("servicer"), K(table), K(name)],
@@ -228,21 +259,22 @@ impl Plant {
             })
         };
         let to_si = |id: mb::JointId, v: f64| {
-            if model.joint(id).joint_type == mb::JointType::Prismatic {
+            if robot.joint(id).joint_type == mb::JointType::Prismatic {
                 v
             } else {
                 v.to_radians()
             }
         };
-        let mut qm = DVector::zeros(n);
+        let nm = model.n_joints();
+        let mut qm = DVector::zeros(nm);
         for (name, v) in &spec.servicer.joint_positions {
             let id = joint("joint_positions", name)?;
-            qm[id.0] = to_si(id, *v);
+            qm[iface[id.0]] = to_si(id, *v);
         }
-        let mut um = DVector::zeros(n);
+        let mut um = DVector::zeros(nm);
         for (name, v) in &spec.servicer.joint_rates {
             let id = joint("joint_rates", name)?;
-            um[id.0] = to_si(id, *v);
+            um[iface[id.0]] = to_si(id, *v);
         }
         let o = &spec.orbit;
         let orbit = OrbitState::from_elements(
@@ -282,7 +314,7 @@ impl Plant {
         };
         let act = &spec.actuators;
         let mut limits = Vec::with_capacity(n);
-        for j in model.joints() {
+        for j in robot.joints() {
             let effort = act
                 .joint_effort_max_by_joint
                 .get(&j.name)
@@ -297,7 +329,7 @@ impl Plant {
             });
         }
         for name in act.joint_effort_max_by_joint.keys() {
-            if model.joint_id(name).is_none() {
+            if robot.joint_id(name).is_none() {
                 return Err(scenario
                     .error_at(
                         &[K("actuators"), K("joint_effort_max_by_joint"), K(name)],
@@ -370,7 +402,15 @@ impl Plant {
             ),
         };
         let mut data = mb::Data::new(&model);
-        check_limit_stiffness(scenario, &model, &mut data, &state)?;
+        check_limit_stiffness(scenario, &model, &iface, &mut data, &state)?;
+        let integrator = spec.run.integrator.unwrap_or(if elastic.is_empty() {
+            Integrator::Rk4
+        } else {
+            Integrator::GeneralizedAlpha
+        });
+        if integrator == Integrator::Rk4 {
+            check_rk4_elastic(scenario, &model, &elastic, &mut data, &state)?;
+        }
         let nl = model.links().len();
         let dy = Dynamics {
             cfg: mb::Configuration::neutral(&model),
@@ -388,6 +428,9 @@ impl Plant {
             limit_c: spec.limits.position_damping,
             brake_c: spec.limits.velocity_damping,
             disturbances,
+            iface,
+            elastic,
+            flex_links,
             held_effort: [0.0; MAX_JOINTS],
             held_force_b: Vector3::zeros(),
             held_torque_b: Vector3::zeros(),
@@ -395,12 +438,18 @@ impl Plant {
             model,
         };
         let mut plant = Plant {
+            robot,
+            integrator,
+            trap: Workspace::new(
+                6 + nm,
+                spec.run.rho_infinity.unwrap_or(ga::DEFAULT_RHO_INFINITY),
+            ),
             tmp: state.clone(),
             k: [
-                Deriv::zeros(n),
-                Deriv::zeros(n),
-                Deriv::zeros(n),
-                Deriv::zeros(n),
+                Deriv::zeros(nm),
+                Deriv::zeros(nm),
+                Deriv::zeros(nm),
+                Deriv::zeros(nm),
             ],
             state,
             dt_ns: spec.run.dt_ns,
@@ -435,18 +484,68 @@ impl Plant {
         self.measurement.header.run_id = self.run_id;
     }
 
-    /// The robot model the plant integrates.
+    /// The model the plant integrates: the robot plus, for flexible links, the elastic
+    /// joints between beam segments.
     pub fn model(&self) -> &mb::Model {
         &self.dy.model
+    }
+
+    /// The robot as the interface sees it: its joints are the commanded and measured ones.
+    pub fn robot(&self) -> &mb::Model {
+        &self.robot
+    }
+
+    /// Model joint index of each robot joint.
+    pub fn robot_joint_indices(&self) -> &[usize] {
+        &self.dy.iface
+    }
+
+    /// The elastic joints of the flexible links (empty when every link is rigid).
+    pub fn elastic_joints(&self) -> &[mb::ElasticJoint] {
+        &self.dy.elastic
+    }
+
+    pub fn flex_links(&self) -> &[mb::FlexLink] {
+        &self.dy.flex_links
+    }
+
+    /// The servicer's integrator.
+    pub fn integrator(&self) -> Integrator {
+        self.integrator
+    }
+
+    /// Newton iteration counts of the generalized-alpha steps.
+    pub fn integrator_stats(&self) -> ga::Stats {
+        self.trap.stats()
+    }
+
+    /// Kinetic plus elastic energy of the servicer at the current state [J] (without the
+    /// orbit's potential).
+    pub fn state_energy(&mut self) -> f64 {
+        let dy = &mut self.dy;
+        dy.set_configuration(&self.state);
+        let mom = mb::system_momentum(&dy.model, &mut dy.data, &dy.cfg, &self.state.u);
+        mom.kinetic_energy + self.elastic_energy()
+    }
+
+    /// Elastic energy of all flexible links [J].
+    pub fn elastic_energy(&self) -> f64 {
+        let qm = self.state.qm.as_slice();
+        self.dy
+            .flex_links
+            .iter()
+            .map(|l| mb::elastic_energy(&self.dy.elastic, l, qm))
+            .sum()
     }
 
     pub fn state(&self) -> &PlantState {
         &self.state
     }
 
-    /// Replaces the state (tests, replay).
+    /// Replaces the state (tests, replay); generalized-alpha restarts from it.
     pub fn set_state(&mut self, s: &PlantState) {
         self.state.clone_from(s);
+        self.trap.started = false;
     }
 
     /// Current control tick.
@@ -495,7 +594,7 @@ impl Plant {
                     ..Header::new(
                         Kind::Event,
                         "",
-                        self.dy.model.n_joints(),
+                        self.robot.n_joints(),
                         self.tick,
                         self.t_ns(),
                     )
@@ -511,7 +610,7 @@ impl Plant {
 
     /// Saturates and holds a command for the next control period.
     fn hold(&mut self, cmd: &Command) {
-        let n = self.dy.model.n_joints();
+        let n = self.robot.n_joints();
         for i in 0..n {
             let lim = self.dy.limits[i].effort;
             let c = cmd.joint_effort[i];
@@ -549,8 +648,19 @@ impl Plant {
         self.publish();
     }
 
-    /// One RK4 plant step of `dt` with the held command.
+    /// One plant step of `dt` with the held command.
     pub fn substep(&mut self) {
+        match self.integrator {
+            Integrator::Rk4 => self.rk4_step(),
+            Integrator::GeneralizedAlpha => self.generalized_alpha_step(),
+        }
+        self.step += 1;
+        self.check_limits();
+        self.sample_sensors();
+    }
+
+    /// Classic RK4 on the whole state.
+    fn rk4_step(&mut self) {
         let dt = self.dt_ns as f64 * 1e-9;
         let t0 = self.t_ns();
         let half = t0 + (self.dt_ns / 2) as i64;
@@ -570,40 +680,195 @@ impl Plant {
         tmp.base_quat = tmp.base_quat.normalize();
         tmp.target_quat = tmp.target_quat.normalize();
         std::mem::swap(s, tmp);
-        self.step += 1;
-        self.check_limits();
-        self.sample_sensors();
+    }
+
+    /// Target and orbit by RK4, the servicer by generalized-alpha (see
+    /// [`crate::generalized_alpha`]).
+    fn generalized_alpha_step(&mut self) {
+        let h = self.dt_ns as f64 * 1e-9;
+        let t0 = self.t_ns();
+        let t1 = t0 + self.dt_ns as i64;
+        let (s, tmp, k, dy, ws) = (
+            &mut self.state,
+            &mut self.tmp,
+            &mut self.k,
+            &mut self.dy,
+            &mut self.trap,
+        );
+        let c = ws.c;
+        // The target and the orbit do not depend on the servicer: step them first, so the
+        // servicer's end state sees the orbit at t1.
+        dy.world_derivative(s, &mut k[0]);
+        add_scaled_world(tmp, s, &k[0], h / 2.0);
+        dy.world_derivative(tmp, &mut k[1]);
+        add_scaled_world(tmp, s, &k[1], h / 2.0);
+        dy.world_derivative(tmp, &mut k[2]);
+        add_scaled_world(tmp, s, &k[2], h);
+        dy.world_derivative(tmp, &mut k[3]);
+        add_scaled_world(tmp, s, &k[0], h / 6.0);
+        accumulate_world(tmp, &k[1], h / 3.0);
+        accumulate_world(tmp, &k[2], h / 3.0);
+        accumulate_world(tmp, &k[3], h / 6.0);
+        tmp.target_quat = tmp.target_quat.normalize();
+
+        // Start of the step: a0 (with the command now held), M0 and the factored W.
+        dy.servicer_derivative(s, t0, &mut k[0]);
+        ws.a0.copy_from(&k[0].u);
+        if !ws.started {
+            ws.acc_pseudo.copy_from(&ws.a0);
+            ws.started = true;
+        }
+        dy.set_configuration(s);
+        ws.m0.copy_from(mb::crba(&dy.model, &mut dy.data, &dy.cfg));
+        ws.w.copy_from(&ws.m0);
+        ws.w.scale_mut(1.0 - c.alpha_m);
+        let (kq, kd) = (
+            (1.0 - c.alpha_f) * h * h * c.beta,
+            (1.0 - c.alpha_f) * h * c.gamma,
+        );
+        for e in &dy.elastic {
+            let i = 6 + e.joint.0;
+            ws.w[(i, i)] += kq * e.stiffness + kd * e.damping;
+        }
+        // Limit springs and brakes engaged at the start are stiff too: a robot joint next
+        // to a light beam segment has a small effective inertia.
+        for (i, &j) in dy.iface.iter().enumerate() {
+            let (q, qd, l) = (s.qm[j], s.u.joints()[j], &dy.limits[i]);
+            let d = &mut ws.w[(6 + j, 6 + j)];
+            if dy.position_limits && (q > l.upper || q < l.lower) {
+                *d += kq * dy.limit_k + kd * dy.limit_c;
+            }
+            if dy.velocity_limits && qd.abs() > l.velocity {
+                *d += kd * dy.brake_c;
+            }
+        }
+        let positive = ga::cholesky_in_place(&mut ws.w);
+        assert!(positive, "the iteration matrix is positive definite");
+
+        ws.acc_pseudo_next.copy_from(&ws.acc_pseudo);
+        ws.steps += 1;
+        let mut converged = false;
+        for _ in 0..ga::MAX_ITERATIONS {
+            alpha_state(tmp, s, &ws.acc_pseudo, &ws.acc_pseudo_next, h, &c);
+            dy.servicer_derivative(tmp, t1, &mut k[1]);
+            ws.iterations += 1;
+            // r = (1 - am) A1 + am A0 - (1 - af) a1 - af a0;  W dA = -M0 r.
+            ws.r.copy_from(&ws.acc_pseudo_next);
+            ws.r.scale_mut(1.0 - c.alpha_m);
+            ws.r.axpy(c.alpha_m, &ws.acc_pseudo, 1.0);
+            ws.r.axpy(-(1.0 - c.alpha_f), &k[1].u, 1.0);
+            ws.r.axpy(-c.alpha_f, &ws.a0, 1.0);
+            ws.rhs.gemv(-1.0, &ws.m0, &ws.r, 0.0);
+            ga::cholesky_solve_in_place(&ws.w, &mut ws.rhs);
+            ws.acc_pseudo_next.axpy(1.0, &ws.rhs, 1.0);
+            let scale = tmp.u.as_vector().amax().max(1.0);
+            if h * c.gamma * ws.rhs.amax() <= ga::TOLERANCE * scale {
+                converged = true;
+                break;
+            }
+        }
+        if !converged {
+            ws.unconverged += 1;
+        }
+        alpha_state(tmp, s, &ws.acc_pseudo, &ws.acc_pseudo_next, h, &c);
+        ws.acc_pseudo.copy_from(&ws.acc_pseudo_next);
+        std::mem::swap(s, tmp);
     }
 }
 
+/// The servicer's state at the step's end from the pseudo-accelerations `a0` (start) and
+/// `a1` (end): velocities and positions by the generalized-alpha update, the base attitude
+/// by the rotation vector in B.
+fn alpha_state(
+    out: &mut PlantState,
+    s: &PlantState,
+    a0: &DVector<f64>,
+    a1: &DVector<f64>,
+    h: f64,
+    c: &ga::Coefficients,
+) {
+    let (wu0, wu1) = (h * (1.0 - c.gamma), h * c.gamma);
+    let (wq0, wq1) = (h * h * (0.5 - c.beta), h * h * c.beta);
+    let u0 = s.u.as_slice();
+    let u1 = out.u.as_mut_slice();
+    for i in 0..u0.len() {
+        u1[i] = u0[i] + wu0 * a0[i] + wu1 * a1[i];
+    }
+    let n = s.qm.len();
+    for i in 0..n {
+        out.qm[i] = s.qm[i] + h * u0[6 + i] + wq0 * a0[6 + i] + wq1 * a1[6 + i];
+    }
+    let v3_at = |v: &DVector<f64>, at: usize| Vector3::new(v[at], v[at + 1], v[at + 2]);
+    out.r0 = s.r0 + s.u.base_linear() * h + v3_at(a0, 3) * wq0 + v3_at(a1, 3) * wq1;
+    let dtheta_b = s.u.base_angular() * h + v3_at(a0, 0) * wq0 + v3_at(a1, 0) * wq1;
+    out.base_quat = perturb(&s.base_quat, &dtheta_b);
+}
+
+/// `out = s + h k` for the target and the orbit only.
+fn add_scaled_world(out: &mut PlantState, s: &PlantState, k: &Deriv, h: f64) {
+    out.target_quat = s.target_quat + k.target_quat * h;
+    out.target_omega = s.target_omega + k.target_omega * h;
+    out.orbit = s.orbit.add_scaled(&k.orbit, h);
+}
+
+/// `acc += w k` for the target and the orbit only.
+fn accumulate_world(acc: &mut PlantState, k: &Deriv, w: f64) {
+    acc.target_quat += k.target_quat * w;
+    acc.target_omega += k.target_omega * w;
+    acc.orbit = acc.orbit.add_scaled(&k.orbit, w);
+}
+
 impl Dynamics {
-    /// Joint efforts from the held command and the limit reactions at a state.
-    fn joint_efforts(&self, qm: &DVector<f64>, um: &[f64], out: &mut [f64]) {
-        for i in 0..out.len() {
-            let l = &self.limits[i];
-            let mut e = self.held_effort[i];
-            if self.position_limits {
-                if qm[i] > l.upper {
-                    e += -self.limit_k * (qm[i] - l.upper) - self.limit_c * um[i].max(0.0);
-                } else if qm[i] < l.lower {
-                    e += -self.limit_k * (qm[i] - l.lower) - self.limit_c * um[i].min(0.0);
-                }
+    /// Effort on robot joint `i` at position `q` and rate `qd`: the held command plus the
+    /// limit reactions.
+    fn robot_joint_effort(&self, i: usize, q: f64, qd: f64) -> f64 {
+        let l = &self.limits[i];
+        let mut e = self.held_effort[i];
+        if self.position_limits {
+            if q > l.upper {
+                e += -self.limit_k * (q - l.upper) - self.limit_c * qd.max(0.0);
+            } else if q < l.lower {
+                e += -self.limit_k * (q - l.lower) - self.limit_c * qd.min(0.0);
             }
-            if self.velocity_limits && um[i].abs() > l.velocity {
-                e -= self.brake_c * (um[i] - l.velocity.copysign(um[i]));
-            }
-            out[i] = e;
+        }
+        if self.velocity_limits && qd.abs() > l.velocity {
+            e -= self.brake_c * (qd - l.velocity.copysign(qd));
+        }
+        e
+    }
+
+    /// Every joint's effort into `tau`: robot joints from the command and the limits,
+    /// elastic joints from their springs and dampers.
+    fn joint_torques(&mut self, qm: &DVector<f64>, um: &[f64]) {
+        for i in 0..self.iface.len() {
+            let j = self.iface[i];
+            let e = self.robot_joint_effort(i, qm[j], um[j]);
+            self.tau.joints_mut()[j] = e;
+        }
+        for i in 0..self.elastic.len() {
+            let e = self.elastic[i];
+            let j = e.joint.0;
+            self.tau.joints_mut()[j] = -e.stiffness * qm[j] - e.damping * um[j];
         }
     }
 
-    fn derivative(&mut self, s: &PlantState, t_ns: i64, k: &mut Deriv) {
-        let rot0 = UnitQuaternion::new_unchecked(s.base_quat)
+    fn set_configuration(&mut self, s: &PlantState) {
+        self.cfg.base_com_inertial = s.r0;
+        self.cfg.rot_base_to_inertial = UnitQuaternion::new_unchecked(s.base_quat)
             .to_rotation_matrix()
             .into_inner();
-        self.cfg.base_com_inertial = s.r0;
-        self.cfg.rot_base_to_inertial = rot0;
         self.cfg.joint_positions.copy_from(&s.qm);
-        let n = self.model.n_joints();
+    }
+
+    fn derivative(&mut self, s: &PlantState, t_ns: i64, k: &mut Deriv) {
+        self.servicer_derivative(s, t_ns, k);
+        self.world_derivative(s, k);
+    }
+
+    /// The servicer's part of the state derivative.
+    fn servicer_derivative(&mut self, s: &PlantState, t_ns: i64, k: &mut Deriv) {
+        self.set_configuration(s);
+        let rot0 = self.cfg.rot_base_to_inertial;
         // External wrenches: tidal forces, gravity gradient, disturbances.
         mb::forward_kinematics(&self.model, &mut self.data, &self.cfg);
         let big_r = s.orbit.position_o(self.theta0);
@@ -630,11 +895,9 @@ impl Dynamics {
                 self.ext[d.link.0].torque_inertial += t;
             }
         }
-        let mut efforts = [0.0; MAX_JOINTS];
-        self.joint_efforts(&s.qm, s.u.joints(), &mut efforts[..n]);
+        self.joint_torques(&s.qm, s.u.joints());
         self.tau.set_base_angular(&self.held_torque_b);
         self.tau.set_base_linear(&(rot0 * self.held_force_b));
-        self.tau.joints_mut().copy_from_slice(&efforts[..n]);
         // Kinematics were computed above for the external wrenches.
         let udot = mb::aba_from_kinematics(
             &self.model,
@@ -647,11 +910,16 @@ impl Dynamics {
         k.base_quat = quat_rate(&s.base_quat, &s.u.base_angular());
         k.r0 = s.u.base_linear();
         k.qm.copy_from_slice(s.u.joints());
-        // Target: Euler's equations with the gravity-gradient torque.
+    }
+
+    /// The target's and the orbit's part: Euler's equations with the gravity-gradient
+    /// torque, and the two-body orbit.
+    fn world_derivative(&self, s: &PlantState, k: &mut Deriv) {
         let w = s.target_omega;
         let iw = self.target_inertia * w;
         let mut torque = Vector3::zeros();
         if self.orbit_dynamics {
+            let big_r = s.orbit.position_o(self.theta0);
             let rt = UnitQuaternion::new_unchecked(s.target_quat).to_rotation_matrix();
             let r_body = rt.inverse() * big_r;
             torque = gravity_gradient_torque(self.mu, &r_body, &self.target_inertia);
@@ -665,10 +933,11 @@ impl Dynamics {
 impl Plant {
     /// Counts entries into position and velocity limits.
     fn check_limits(&mut self) {
-        for i in 0..self.dy.model.n_joints() {
+        for i in 0..self.robot.n_joints() {
             let l = self.dy.limits[i];
-            let q = self.state.qm[i];
-            let qd = self.state.u.joints()[i];
+            let j = self.dy.iface[i];
+            let q = self.state.qm[j];
+            let qd = self.state.u.joints()[j];
             let beyond = self.dy.position_limits && (q > l.upper || q < l.lower);
             if beyond && !self.in_position_limit[i] {
                 let lim = if q > l.upper { l.upper } else { l.lower };
@@ -683,17 +952,28 @@ impl Plant {
         }
     }
 
+    /// The robot joints' positions and rates, gathered from the model's.
+    fn robot_joints(&self) -> ([f64; MAX_JOINTS], [f64; MAX_JOINTS]) {
+        let (mut q, mut qd) = ([0.0; MAX_JOINTS], [0.0; MAX_JOINTS]);
+        for (i, &j) in self.dy.iface.iter().enumerate() {
+            q[i] = self.state.qm[j];
+            qd[i] = self.state.u.joints()[j];
+        }
+        (q, qd)
+    }
+
     fn sample_sensors(&mut self) {
         let t = self.t_ns();
+        let n = self.robot.n_joints();
+        let (q, qd) = self.robot_joints();
         let s = &self.state;
-        let n = self.dy.model.n_joints();
         let ss = &mut self.sensors;
         let none = [0.0; 4];
         if ss.joint_encoders.due(t) {
-            ss.joint_encoders.record(t, &s.qm.as_slice()[..n], none);
+            ss.joint_encoders.record(t, &q[..n], none);
         }
         if ss.joint_rates.due(t) {
-            ss.joint_rates.record(t, s.u.joints(), none);
+            ss.joint_rates.record(t, &qd[..n], none);
         }
         if ss.star_tracker.due(t) {
             ss.star_tracker
@@ -724,7 +1004,8 @@ impl Plant {
     /// Fills truth and measurement for the current tick.
     fn publish(&mut self) {
         let t = self.t_ns();
-        let n = self.dy.model.n_joints();
+        let n = self.robot.n_joints();
+        let (q, qd) = self.robot_joints();
         let s = &self.state;
         let tr = &mut self.truth;
         tr.header.tick = self.tick;
@@ -733,12 +1014,11 @@ impl Plant {
         tr.base_position_o = v3(&s.r0);
         tr.base_rate_b = v3(&s.u.base_angular());
         tr.base_velocity_o = v3(&s.u.base_linear());
-        tr.joint_position[..n].copy_from_slice(&s.qm.as_slice()[..n]);
-        tr.joint_rate[..n].copy_from_slice(s.u.joints());
-        let mut efforts = [0.0; MAX_JOINTS];
-        self.dy
-            .joint_efforts(&s.qm, s.u.joints(), &mut efforts[..n]);
-        tr.joint_effort_applied = efforts;
+        tr.joint_position[..n].copy_from_slice(&q[..n]);
+        tr.joint_rate[..n].copy_from_slice(&qd[..n]);
+        for i in 0..n {
+            tr.joint_effort_applied[i] = self.dy.robot_joint_effort(i, q[i], qd[i]);
+        }
         tr.base_force_applied_b = v3(&self.dy.held_force_b);
         tr.base_torque_applied_b = v3(&self.dy.held_torque_b);
         tr.target_q_t_to_o = quat_xyzw(&s.target_quat);
@@ -748,11 +1028,7 @@ impl Plant {
         tr.orbit_theta_rad = s.orbit.theta;
         tr.orbit_theta_rate_rad_s = s.orbit.theta_dot;
         let dy = &mut self.dy;
-        dy.cfg.base_com_inertial = s.r0;
-        dy.cfg.rot_base_to_inertial = UnitQuaternion::new_unchecked(s.base_quat)
-            .to_rotation_matrix()
-            .into_inner();
-        dy.cfg.joint_positions.copy_from(&s.qm);
+        dy.set_configuration(s);
         let mom = mb::system_momentum(&dy.model, &mut dy.data, &dy.cfg, &s.u);
         tr.kinetic_energy = mom.kinetic_energy;
         tr.linear_momentum_o = v3(&mom.linear);
@@ -772,6 +1048,9 @@ impl Plant {
         tr.ee_error_attitude_rad = self.ee_error.angle;
         tr.ee_desired_position_o = v3(&p_des);
         tr.ee_desired_q_to_o = quat_xyzw(UnitQuaternion::from_matrix(&r_des).quaternion());
+        if !dy.flex_links.is_empty() {
+            publish_flex(tr, dy, s, self.ee_link, &r_ee, &p_ee);
+        }
 
         let m = &mut self.measurement;
         m.header.tick = self.tick;
@@ -814,12 +1093,108 @@ impl Plant {
     }
 }
 
+/// The flexible links' part of the truth: tip deflections, elastic energies, elastic
+/// coordinates, and the end-effector's offset from the rigid arm at the same robot joint
+/// positions. Needs forward kinematics at `s` in `dy.data`; leaves the rigid arm's there.
+fn publish_flex(
+    tr: &mut Truth,
+    dy: &mut Dynamics,
+    s: &PlantState,
+    ee_link: mb::LinkId,
+    r_ee: &Matrix3<f64>,
+    p_ee: &Vector3<f64>,
+) {
+    tr.n_flex_links = dy.flex_links.len() as u32;
+    tr.n_elastic = dy.elastic.len() as u32;
+    for (f, link) in dy.flex_links.iter().enumerate() {
+        let d = mb::tip_deflection(&dy.model, &dy.data, link);
+        tr.flex_tip_deflection_m[3 * f..3 * f + 3].copy_from_slice(d.position_m.as_slice());
+        tr.flex_tip_rotation_rad[3 * f..3 * f + 3].copy_from_slice(d.rotation_rad.as_slice());
+        tr.flex_elastic_energy_j[f] = mb::elastic_energy(&dy.elastic, link, s.qm.as_slice());
+    }
+    for (i, e) in dy.elastic.iter().enumerate() {
+        tr.elastic_position[i] = s.qm[e.joint.0];
+        tr.elastic_rate[i] = s.u.joints()[e.joint.0];
+        dy.cfg.joint_positions[e.joint.0] = 0.0;
+    }
+    mb::forward_kinematics(&dy.model, &mut dy.data, &dy.cfg);
+    let (r_rigid, p_rigid) = mb::link_pose(&dy.model, &dy.data, ee_link);
+    tr.ee_flex_offset_m = (p_ee - p_rigid).norm();
+    tr.ee_flex_offset_rad = Rotation3::from_matrix_unchecked(r_rigid.transpose() * r_ee).angle();
+}
+
+/// Refuses RK4 for flexible links it cannot integrate at this `dt`: the stiffest elastic
+/// mode (the robot's joints held) must keep `omega dt` below 2.5 (RK4 is stable to 2.83).
+fn check_rk4_elastic(
+    scenario: &Scenario,
+    model: &mb::Model,
+    elastic: &[mb::ElasticJoint],
+    data: &mut mb::Data,
+    state: &PlantState,
+) -> Result<(), PlantError> {
+    use Seg::Key as K;
+    if elastic.is_empty() {
+        return Ok(());
+    }
+    let q = mb::Configuration {
+        base_com_inertial: state.r0,
+        rot_base_to_inertial: UnitQuaternion::new_unchecked(state.base_quat)
+            .to_rotation_matrix()
+            .into_inner(),
+        joint_positions: state.qm.clone(),
+    };
+    let h = mb::crba(model, data, &q).clone();
+    let ne = elastic.len();
+    let m = nalgebra::DMatrix::from_fn(ne, ne, |r, c| {
+        h[(6 + elastic[r].joint.0, 6 + elastic[c].joint.0)]
+    });
+    let l_inv = m
+        .cholesky()
+        .expect("the mass matrix is positive definite")
+        .l()
+        .try_inverse()
+        .expect("a Cholesky factor is invertible");
+    let k = nalgebra::DMatrix::from_fn(
+        ne,
+        ne,
+        |r, c| {
+            if r == c {
+                elastic[r].stiffness
+            } else {
+                0.0
+            }
+        },
+    );
+    let omega_max = (&l_inv * k * l_inv.transpose())
+        .symmetric_eigenvalues()
+        .max()
+        .sqrt();
+    let dt = scenario.spec.run.dt_ns as f64 * 1e-9;
+    if omega_max * dt > 2.5 {
+        return Err(scenario
+            .error_at(
+                &[K("run"), K("integrator")],
+                format!(
+                    "rk4 cannot carry the flexible links at this dt: their stiffest mode is \
+                     {omega_max:.4e} rad/s (omega dt = {:.1}; RK4 needs < 2.8); expected \
+                     integrator = \"generalized_alpha\" or run.dt_ns <= {}",
+                    omega_max * dt,
+                    (2.5 / omega_max * 1e9).floor()
+                ),
+            )
+            .into());
+    }
+    Ok(())
+}
+
 /// Refuses limit springs and dampers that explicit RK4 cannot integrate at this `dt`:
 /// `sqrt(k / I) dt` and `c dt / I` must stay below 1 for the smallest effective joint
-/// inertia `I = 1 / (H^-1)_ii` at the initial configuration.
+/// inertia `I = 1 / (H^-1)_ii` of the robot's joints at the initial configuration (elastic
+/// joints held).
 fn check_limit_stiffness(
     scenario: &Scenario,
     model: &mb::Model,
+    iface: &[usize],
     data: &mut mb::Data,
     state: &PlantState,
 ) -> Result<(), PlantError> {
@@ -835,9 +1210,15 @@ fn check_limit_stiffness(
             .into_inner(),
         joint_positions: state.qm.clone(),
     };
-    let h = mb::crba(model, data, &q).clone();
-    let h_inv = h.cholesky().expect("H is positive definite").inverse();
-    let i_min = (0..model.n_joints())
+    // With the elastic joints held (they are far stiffer than any limit spring).
+    let h = mb::crba(model, data, &q);
+    let rows: Vec<usize> = (0..6).chain(iface.iter().map(|&j| 6 + j)).collect();
+    let h_robot = nalgebra::DMatrix::from_fn(rows.len(), rows.len(), |r, c| h[(rows[r], rows[c])]);
+    let h_inv = h_robot
+        .cholesky()
+        .expect("H is positive definite")
+        .inverse();
+    let i_min = (0..iface.len())
         .map(|i| 1.0 / h_inv[(6 + i, 6 + i)])
         .fold(f64::INFINITY, f64::min);
     let dt = scenario.spec.run.dt_ns as f64 * 1e-9;
@@ -906,6 +1287,15 @@ fn zero_truth(n: usize) -> Truth {
         ee_error_attitude_rad: 0.0,
         ee_desired_position_o: [0.0; 3],
         ee_desired_q_to_o: [0.0, 0.0, 0.0, 1.0],
+        flex_tip_deflection_m: [0.0; 3 * MAX_FLEX_LINKS],
+        flex_tip_rotation_rad: [0.0; 3 * MAX_FLEX_LINKS],
+        flex_elastic_energy_j: [0.0; MAX_FLEX_LINKS],
+        ee_flex_offset_m: 0.0,
+        ee_flex_offset_rad: 0.0,
+        n_flex_links: 0,
+        n_elastic: 0,
+        elastic_position: [0.0; MAX_ELASTIC],
+        elastic_rate: [0.0; MAX_ELASTIC],
     }
 }
 

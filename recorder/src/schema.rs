@@ -7,7 +7,8 @@
 //! The Foxglove visualisation channels are JSON with Foxglove's schema names.
 
 use spacehil_bridge::msg::{
-    Command, End, Event, Header, Hello, Measurement, Telemetry, Truth, MAX_JOINTS, NAME_LEN,
+    Command, End, Event, Header, Hello, Measurement, Telemetry, Truth, MAX_ELASTIC, MAX_FLEX_LINKS,
+    MAX_JOINTS, NAME_LEN,
 };
 
 /// A primitive field type.
@@ -108,6 +109,8 @@ pub fn header_fields() -> Vec<Field> {
 pub fn message_schemas() -> Vec<MessageSchema> {
     use std::mem::size_of;
     const J: usize = MAX_JOINTS;
+    const FL: usize = MAX_FLEX_LINKS;
+    const EL: usize = MAX_ELASTIC;
     vec![
         MessageSchema {
             type_name: "Hello",
@@ -189,6 +192,15 @@ pub fn message_schemas() -> Vec<MessageSchema> {
                 ee_error_attitude_rad: F64,
                 ee_desired_position_o: F64[3],
                 ee_desired_q_to_o: F64[4],
+                flex_tip_deflection_m: F64[3 * FL],
+                flex_tip_rotation_rad: F64[3 * FL],
+                flex_elastic_energy_j: F64[FL],
+                ee_flex_offset_m: F64,
+                ee_flex_offset_rad: F64,
+                n_flex_links: U32,
+                n_elastic: U32,
+                elastic_position: F64[EL],
+                elastic_rate: F64[EL],
             }),
         },
         MessageSchema {

@@ -101,7 +101,7 @@ pub fn dynamics(urdf: &Path, as_json: bool, repeats: usize) -> Result<()> {
 pub fn plant(scenario: &Path, as_json: bool, repeats: usize) -> Result<()> {
     let s = spacehil_config::Scenario::from_file(scenario)?;
     let mut plant = spacehil_plant::Plant::new(&s)?;
-    let n = plant.model().n_joints();
+    let n = plant.robot().n_joints();
     let cmd = spacehil_bridge::msg::Command::zero(0, n);
     plant.step(&cmd);
     let steps = 2000;
@@ -122,6 +122,14 @@ pub fn plant(scenario: &Path, as_json: bool, repeats: usize) -> Result<()> {
         plant.step(&cmd);
     }
     let period_ns = t.elapsed().as_nanos() as f64 / periods as f64;
+    let stats = plant.integrator_stats();
+    let iterations_per_step = if stats.steps > 0 {
+        stats.iterations as f64 / stats.steps as f64
+    } else {
+        0.0
+    };
+    let integrator = format!("{:?}", plant.integrator()).to_lowercase();
+    let elastic = plant.elastic_joints().len();
     // One GNC cycle (navigation, guidance, control) on measurements of a closed-loop run.
     let mut plant = spacehil_plant::Plant::new(&s)?;
     let mut gnc = spacehil_gnc::Gnc::new(&s).map_err(|e| anyhow::anyhow!("gnc: {e}"))?;
@@ -140,6 +148,10 @@ pub fn plant(scenario: &Path, as_json: bool, repeats: usize) -> Result<()> {
         let out = json!({
             "robot": plant.model().name(),
             "n_dof": plant.model().n_dof(),
+            "elastic_coordinates": elastic,
+            "integrator": integrator,
+            "newton_iterations_per_step": iterations_per_step,
+            "unconverged_steps": stats.unconverged,
             "dt_ns": s.spec.run.dt_ns,
             "repeats": repeats,
             "step_ns": step_ns,
@@ -149,11 +161,17 @@ pub fn plant(scenario: &Path, as_json: bool, repeats: usize) -> Result<()> {
         println!("{}", serde_json::to_string_pretty(&out)?);
     } else {
         println!(
-            "{} ({} DOF) + target + orbit, RK4 at dt = {} ns:",
+            "{} ({} DOF, {elastic} of them elastic) + target + orbit, {integrator} at dt = {} ns:",
             plant.model().name(),
             plant.model().n_dof(),
             s.spec.run.dt_ns
         );
+        if stats.steps > 0 {
+            println!(
+                "  Newton iterations per step    {iterations_per_step:>9.2} ({} steps unconverged)",
+                stats.unconverged
+            );
+        }
         println!("  one plant step                {step_ns:>9.0} ns (median of {repeats})");
         println!(
             "  one control period ({} steps, sensors, truth) {period_ns:>9.0} ns",

@@ -10,7 +10,7 @@ pub fn run(path: &Path) -> Result<()> {
     let s = Scenario::from_file(path)?;
     let plant = Plant::new(&s)?;
     let r = &s.spec.run;
-    let m = plant.model();
+    let m = plant.robot();
     println!("{}: ok", path.display());
     println!(
         "  robot      {} ({}): {} joints, {:.1} kg",
@@ -28,6 +28,37 @@ pub fn run(path: &Path) -> Result<()> {
         s.control_ticks(),
         r.seed
     );
+    for l in plant.flex_links() {
+        let hz = |w: &[f64; 4]| {
+            let f: Vec<String> = w
+                .iter()
+                .map(|w| format!("{:.1}", w / std::f64::consts::TAU))
+                .collect();
+            format!(
+                "bending {} / {} Hz, twist {} Hz, stretch {} Hz",
+                f[0], f[1], f[2], f[3]
+            )
+        };
+        println!(
+            "  flexible   {}: {:.3} m beam, {} elements, {:.2} kg/m",
+            l.name, l.length_m, l.elements, l.mass_per_length_kg_m
+        );
+        println!(
+            "             first modes as mounted (arm held): {}",
+            hz(&l.mounted_rad_s)
+        );
+        println!(
+            "             first modes of the beam alone, cantilevered: {}",
+            hz(&l.cantilever_rad_s)
+        );
+    }
+    if !plant.flex_links().is_empty() {
+        println!(
+            "  integrator {:?} ({} elastic coordinates)",
+            plant.integrator(),
+            plant.elastic_joints().len()
+        );
+    }
     let tr = plant.truth();
     println!(
         "  orbit      radius {:.1} km, rate {:.4e} rad/s, orbital dynamics {}",
