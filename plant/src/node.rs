@@ -76,6 +76,26 @@ pub struct RunSummary {
     pub peak_joint_effort: Vec<f64>,
     pub peak_base_force_n: f64,
     pub peak_base_torque_nm: f64,
+    /// Flexible links, in scenario order (empty when every link is rigid).
+    pub flex: Vec<FlexSummary>,
+    /// How far flexibility moved the end-effector (true pose against the rigid arm at the
+    /// same joint positions): largest and root-mean-square over the ticks [m], largest
+    /// angle [rad].
+    pub peak_ee_flex_offset_m: f64,
+    pub rms_ee_flex_offset_m: f64,
+    pub peak_ee_flex_offset_rad: f64,
+    /// Sum of the squared offsets over the ticks tracked so far.
+    ee_flex_offset_sq_sum: f64,
+}
+
+/// One flexible link over a run.
+#[derive(Clone, Debug, Default)]
+pub struct FlexSummary {
+    pub link: String,
+    /// Largest tip displacement from the rigid tip [m] and tip rotation [rad].
+    pub peak_tip_deflection_m: f64,
+    pub peak_tip_rotation_rad: f64,
+    pub peak_elastic_energy_j: f64,
 }
 
 /// Sampling period of [`RunSummary::error_series`].
@@ -133,6 +153,14 @@ pub fn run_node(
         // Allocated here, once: the loop below only writes into them.
         error_series: Vec::with_capacity((opts.ticks / series_every + 2) as usize),
         peak_joint_effort: vec![0.0; n],
+        flex: plant
+            .flex_links()
+            .iter()
+            .map(|l| FlexSummary {
+                link: l.name.clone(),
+                ..Default::default()
+            })
+            .collect(),
         ..Default::default()
     };
     if let Err(e) = port.handshake(&hello, opts.require_recorder, opts.startup_timeout) {
@@ -165,6 +193,9 @@ pub fn run_node(
         summary.wall_s = start.elapsed().as_secs_f64();
         summary.limit_events = plant.event_count();
         summary.ee_position_o = plant.truth().ee_position_o;
+        // Every tick up to the current one has been tracked.
+        summary.rms_ee_flex_offset_m =
+            (summary.ee_flex_offset_sq_sum / (plant.tick() + 1) as f64).sqrt();
     };
     // A lost or silent peer: End (peer lost) to whoever still listens, then the error.
     let lost = |port: &mut dyn PlantPort,
@@ -202,6 +233,17 @@ pub fn run_node(
                 .peak_base_torque_nm
                 .max(t.base_torque_applied_b[i].abs());
         }
+        for (f, fs) in summary.flex.iter_mut().enumerate() {
+            let norm = |v: &[f64]| (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt();
+            let d = norm(&t.flex_tip_deflection_m[3 * f..3 * f + 3]);
+            let r = norm(&t.flex_tip_rotation_rad[3 * f..3 * f + 3]);
+            fs.peak_tip_deflection_m = fs.peak_tip_deflection_m.max(d);
+            fs.peak_tip_rotation_rad = fs.peak_tip_rotation_rad.max(r);
+            fs.peak_elastic_energy_j = fs.peak_elastic_energy_j.max(t.flex_elastic_energy_j[f]);
+        }
+        summary.peak_ee_flex_offset_m = summary.peak_ee_flex_offset_m.max(t.ee_flex_offset_m);
+        summary.peak_ee_flex_offset_rad = summary.peak_ee_flex_offset_rad.max(t.ee_flex_offset_rad);
+        summary.ee_flex_offset_sq_sum += t.ee_flex_offset_m * t.ee_flex_offset_m;
         if sample {
             let e = plant.ee_error();
             summary.error_series.push([

@@ -7,7 +7,7 @@ use std::time::Duration;
 
 use anyhow::{anyhow, Result};
 use serde_json::json;
-use spacehil_bridge::msg::{name_str, Hello, MAX_JOINTS, NAME_LEN};
+use spacehil_bridge::msg::{name_str, Hello, Truth, MAX_JOINTS, NAME_LEN};
 use spacehil_config::Scenario;
 use spacehil_recorder::node::{run_recorder, RecorderOptions};
 use spacehil_recorder::reader::interface_schema;
@@ -273,16 +273,26 @@ pub fn export(path: &Path, topic: &str, out: Option<&Path>) -> Result<()> {
         .iter()
         .filter(|f| f.prim != Prim::Header)
         .collect();
-    let width = |f: &spacehil_recorder::schema::Field| {
-        if f.count == MAX_JOINTS && f.prim == Prim::F64 {
-            n_joints
-        } else {
-            f.count
-        }
+    // Flexible-link arrays are cut to the run's flexible links and elastic coordinates.
+    let first_truth = (topic == "/truth")
+        .then(|| log.decoded::<Truth>("/truth").ok())
+        .flatten()
+        .and_then(|t| t.first().copied());
+    let (n_flex, n_elastic) = first_truth
+        .map(|t| (t.n_flex_links as usize, t.n_elastic as usize))
+        .unwrap_or((0, 0));
+    let width = |f: &spacehil_recorder::schema::Field| match f.name {
+        "elastic_position" | "elastic_rate" => n_elastic,
+        "flex_tip_deflection_m" | "flex_tip_rotation_rad" => 3 * n_flex,
+        "flex_elastic_energy_j" => n_flex,
+        _ if f.count == MAX_JOINTS && f.prim == Prim::F64 => n_joints,
+        _ => f.count,
     };
     for f in &body {
         if text_fields.contains(&f.name) || f.count == 0 {
             columns.push(f.public_name().to_string());
+        } else if width(f) == 0 {
+            continue;
         } else {
             for i in 0..width(f) {
                 let label = match joint_names.get(i) {
@@ -324,7 +334,8 @@ pub fn export(path: &Path, topic: &str, out: Option<&Path>) -> Result<()> {
                 };
                 row.push_str(&format!(",\"{}\"", text.replace('"', "\"\"")));
             } else {
-                for i in 0..width(f).max(1) {
+                let cells = if f.count == 0 { 1 } else { width(f) };
+                for i in 0..cells {
                     row.push(',');
                     cell(read_number(bytes, f, i), &mut row);
                 }

@@ -142,6 +142,17 @@ pub fn summary_json(s: &RunSummary) -> serde_json::Value {
         "peak_base_force_n": s.peak_base_force_n,
         "peak_base_torque_nm": s.peak_base_torque_nm,
         "error_series": s.error_series,
+        "flex": s.flex.iter().map(|f| json!({
+            "link": f.link,
+            "peak_tip_deflection_m": f.peak_tip_deflection_m,
+            "peak_tip_rotation_rad": f.peak_tip_rotation_rad,
+            "peak_elastic_energy_j": f.peak_elastic_energy_j,
+        })).collect::<Vec<_>>(),
+        "ee_flex_offset": {
+            "peak_m": s.peak_ee_flex_offset_m,
+            "rms_m": s.rms_ee_flex_offset_m,
+            "peak_deg": s.peak_ee_flex_offset_rad.to_degrees(),
+        },
     })
 }
 

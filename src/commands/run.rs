@@ -159,6 +159,25 @@ fn print_summary(run_id: &str, v: &Value) {
         ee[1].as_f64().unwrap_or(0.0),
         ee[2].as_f64().unwrap_or(0.0)
     );
+    if let Some(links) = v["flex"].as_array().filter(|l| !l.is_empty()) {
+        for l in links {
+            println!(
+                "  flexible   {}: peak tip deflection {:.3} mm, tip rotation {:.4} deg, elastic energy {:.3e} J",
+                l["link"].as_str().unwrap_or("?"),
+                l["peak_tip_deflection_m"].as_f64().unwrap_or(0.0) * 1e3,
+                l["peak_tip_rotation_rad"].as_f64().unwrap_or(0.0).to_degrees(),
+                l["peak_elastic_energy_j"].as_f64().unwrap_or(0.0)
+            );
+        }
+        let o = &v["ee_flex_offset"];
+        println!(
+            "  flexibility moved the end-effector from the rigid arm's pose by {:.3} mm at most \
+             ({:.3} mm rms), {:.4} deg",
+            o["peak_m"].as_f64().unwrap_or(0.0) * 1e3,
+            o["rms_m"].as_f64().unwrap_or(0.0) * 1e3,
+            o["peak_deg"].as_f64().unwrap_or(0.0)
+        );
+    }
 }
 
 fn last_line(lines: &mpsc::Receiver<String>, keep: &mut Vec<String>) -> Option<String> {
