@@ -73,6 +73,63 @@ fn runs_complete_and_same_seed_gives_the_same_stream() {
 }
 
 #[test]
+fn a_flexible_forearm_runs_deterministically_and_reports_its_deflection() {
+    let sc =
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("config/scenarios/motion_sync_flexible.toml");
+    let sc = sc.to_str().unwrap();
+    let dir = std::env::temp_dir().join(unique("flex"));
+    std::fs::create_dir_all(&dir).unwrap();
+    let json = dir.join("summary.json");
+    let a = run(&[
+        "run",
+        sc,
+        "--duration",
+        "2",
+        "--summary-json",
+        json.to_str().unwrap(),
+    ]);
+    assert!(a.status.success(), "{}", String::from_utf8_lossy(&a.stderr));
+    let text = String::from_utf8_lossy(&a.stdout);
+    assert!(
+        text.contains("flexible   link4: peak tip deflection"),
+        "{text}"
+    );
+    assert!(
+        text.contains("flexibility moved the end-effector"),
+        "{text}"
+    );
+    let b = run(&["run", sc, "--duration", "2", "--in-process"]);
+    assert_eq!(
+        digest(&a),
+        digest(&b),
+        "processes and in-process give the same stream"
+    );
+    let v: serde_json::Value = serde_json::from_slice(&std::fs::read(&json).unwrap()).unwrap();
+    assert_eq!(v["flex"][0]["link"], "link4");
+    let offset = v["ee_flex_offset"]["peak_m"].as_f64().unwrap();
+    let tip = v["flex"][0]["peak_tip_deflection_m"].as_f64().unwrap();
+    // The arm is moving: the forearm bends, by a little (a stiff tube, slow motion).
+    assert!(offset > 1e-7 && offset < 1e-3, "{offset}");
+    assert!(tip > 1e-8 && tip < 1e-3, "{tip}");
+    // The rigid default reports no flexible link.
+    let rigid = dir.join("rigid.json");
+    let r = run(&[
+        "run",
+        scenario().to_str().unwrap(),
+        "--duration",
+        "1",
+        "--in-process",
+        "--summary-json",
+        rigid.to_str().unwrap(),
+    ]);
+    assert!(r.status.success());
+    let v: serde_json::Value = serde_json::from_slice(&std::fs::read(&rigid).unwrap()).unwrap();
+    assert_eq!(v["flex"].as_array().unwrap().len(), 0);
+    assert_eq!(v["ee_flex_offset"]["peak_m"].as_f64().unwrap(), 0.0);
+    assert!(!String::from_utf8_lossy(&r.stdout).contains("flexib"));
+}
+
+#[test]
 fn parallel_runs_with_different_ids_do_not_interfere() {
     let sc = scenario();
     let sc = sc.to_str().unwrap();

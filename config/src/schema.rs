@@ -129,6 +129,16 @@ pub enum Integrator {
     GeneralizedAlpha,
 }
 
+impl Integrator {
+    /// The name in scenario files.
+    pub fn name(&self) -> &'static str {
+        match self {
+            Integrator::Rk4 => "rk4",
+            Integrator::GeneralizedAlpha => "generalized_alpha",
+        }
+    }
+}
+
 #[derive(Clone, Debug, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields)]
 pub struct OrbitSpec {

@@ -49,3 +49,39 @@ fn plant_step_does_not_allocate() {
     }
     assert_eq!(allocations() - before, 0, "heap allocations in Plant::step");
 }
+
+#[test]
+fn flexible_plant_step_does_not_allocate() {
+    let text =
+        std::fs::read_to_string(common::repo().join("config/scenarios/motion_sync_flexible.toml"))
+            .unwrap();
+    let start = text.find("[[flex]]").unwrap();
+    let end = start + text[start..].find("\n[montecarlo]").unwrap();
+    let flex = text[start..end].to_string();
+    // The velocity limit brakes a joint at once, so the Newton matrix gains its terms too.
+    let s = common::default_scenario("alloc-flex", &|t| {
+        t.replacen(
+            "joint7 = 0.0\n",
+            "joint7 = 0.0\n\n[servicer.joint_rates]\njoint5 = 200.0\n",
+            1,
+        ) + "\n"
+            + &flex
+    });
+    let mut plant = Plant::new(&s).unwrap();
+    assert!(!plant.elastic_joints().is_empty());
+    let mut cmd = Command::zero(0, plant.robot().n_joints());
+    cmd.joint_effort[4] = 5.0;
+    plant.step(&cmd);
+    let before = allocations();
+    for k in 1..100 {
+        cmd.header.tick = k;
+        plant.step(&cmd);
+        std::hint::black_box(plant.truth());
+    }
+    assert_eq!(
+        allocations() - before,
+        0,
+        "heap allocations in a flexible Plant::step"
+    );
+    assert!(plant.integrator_stats().steps >= 1000);
+}

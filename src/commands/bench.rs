@@ -128,20 +128,31 @@ pub fn plant(scenario: &Path, as_json: bool, repeats: usize) -> Result<()> {
     } else {
         0.0
     };
-    let integrator = format!("{:?}", plant.integrator()).to_lowercase();
+    let integrator = plant.integrator().name();
     let elastic = plant.elastic_joints().len();
     // One GNC cycle (navigation, guidance, control) on measurements of a closed-loop run.
     let mut plant = spacehil_plant::Plant::new(&s)?;
     let mut gnc = spacehil_gnc::Gnc::new(&s).map_err(|e| anyhow::anyhow!("gnc: {e}"))?;
     let mut c = cmd;
     let mut cycles: Vec<f64> = Vec::with_capacity(2000);
+    let mut closed_loop_ns = 0.0;
     for _ in 0..2000 {
         let m = *plant.measurement();
         let t = Instant::now();
         spacehil_bridge::ports::Controller::on_measurement(&mut gnc, &m, &mut c);
         cycles.push(t.elapsed().as_nanos() as f64);
+        let t = Instant::now();
         plant.step(&c);
+        closed_loop_ns += t.elapsed().as_nanos() as f64;
     }
+    // The plant's step under the flight software's commands (the first 20 s of the run).
+    let closed_loop_step_ns = closed_loop_ns / (2000 * plant.steps_per_control()) as f64;
+    let closed = plant.integrator_stats();
+    let closed_iterations = if closed.steps > 0 {
+        closed.iterations as f64 / closed.steps as f64
+    } else {
+        0.0
+    };
     cycles.sort_by(f64::total_cmp);
     let gnc_ns = cycles[cycles.len() / 2];
     if as_json {
@@ -151,6 +162,8 @@ pub fn plant(scenario: &Path, as_json: bool, repeats: usize) -> Result<()> {
             "elastic_coordinates": elastic,
             "integrator": integrator,
             "newton_iterations_per_step": iterations_per_step,
+            "closed_loop_step_ns": closed_loop_step_ns,
+            "closed_loop_newton_iterations_per_step": closed_iterations,
             "unconverged_steps": stats.unconverged,
             "dt_ns": s.spec.run.dt_ns,
             "repeats": repeats,
@@ -178,6 +191,15 @@ pub fn plant(scenario: &Path, as_json: bool, repeats: usize) -> Result<()> {
             plant.steps_per_control()
         );
         println!("  one GNC cycle (navigation, guidance, control) {gnc_ns:>9.0} ns (median)");
+        println!(
+            "  one plant step in closed loop (20 s of the run) {closed_loop_step_ns:>9.0} ns (mean)"
+        );
+        if closed.steps > 0 {
+            println!(
+                "  Newton iterations per step in closed loop {closed_iterations:>9.2} ({} unconverged)",
+                closed.unconverged
+            );
+        }
     }
     Ok(())
 }
