@@ -184,3 +184,37 @@ def test_foxglove_messages_parse_strictly_with_foxglove_own_schemas(log_path):
             if channel.topic == "/tf":
                 assert len(msg.transforms) >= 12
     assert counts["/tf"] == 251 and counts["/scene"] >= 3 and counts["/log"] >= 1
+
+
+def test_a_flexible_run_logs_its_elastic_state():
+    """The flexible forearm's truth fields, read back by the independent reader: counts,
+    elastic coordinates, and the elastic energy recomputed from the coordinates and the
+    stiffnesses the scenario implies (E, G and the tube, 8 elements)."""
+    import math
+
+    d = tempfile.mkdtemp(prefix="spacehil-py-flex-")
+    path = os.path.join(d, "flex.mcap")
+    scenario = os.path.join(ROOT, "config", "scenarios", "motion_sync_flexible.toml")
+    out = subprocess.run(
+        [BIN, "run", scenario, "--duration", "1", "--log", path, "--in-process"],
+        capture_output=True,
+        text=True,
+    )
+    assert out.returncode == 0, out.stdout + out.stderr
+    ro, ri, length, n = 0.03, 0.0285, math.hypot(0.02, 0.4), 8
+    i = math.pi / 4 * (ro**4 - ri**4)
+    k = {"bend": 100e9 * i / (length / n), "twist": 20e9 * 2 * i / (length / n)}
+    with open(path, "rb") as f:
+        reader = make_reader(f, decoder_factories=[DecoderFactory()])
+        truths = [m for _, _, _, m in reader.iter_decoded_messages(topics=["/truth"])]
+    assert len(truths) == 101
+    moved = 0
+    for t in truths:
+        assert t.n_flex_links == 1 and t.n_elastic == 24
+        q = t.elastic_position[:24]
+        assert all(v == 0.0 for v in t.elastic_position[24:])
+        # Joint sets of (bend x, bend y, twist), element by element.
+        energy = sum(0.5 * (k["twist"] if j % 3 == 2 else k["bend"]) * q[j] ** 2 for j in range(24))
+        assert abs(energy - t.flex_elastic_energy_j[0]) <= 1e-9 * max(energy, 1e-30)
+        moved += t.ee_flex_offset_m > 0.0
+    assert moved > 90, "the forearm bends while the arm moves"
