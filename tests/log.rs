@@ -140,7 +140,10 @@ fn a_logged_run_holds_every_sample_and_two_runs_give_identical_files() {
     let run_md = log.run().unwrap();
     assert_eq!(run_md["seed"], "7");
     assert_eq!(run_md["run_id"], "motion_sync-seed7");
-    assert_eq!(run_md["interface_version"], "1");
+    assert_eq!(
+        run_md["interface_version"],
+        spacehil_bridge::msg::INTERFACE_VERSION.to_string()
+    );
     assert!(log.attachment("motion_sync.toml").is_some());
     assert!(log.attachment("../robots/servicer.urdf").is_some());
     let s = log.summary().unwrap();

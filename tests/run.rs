@@ -10,6 +10,7 @@ use std::time::{Duration, Instant};
 use spacehil_bridge::ipc::{wait_until, Participant, WaitPolicy};
 use spacehil_bridge::msg::{
     layout_hash, Command as Cmd, End, Header, Hello, Kind, Measurement, Ready, Role,
+    INTERFACE_VERSION,
 };
 
 fn exe() -> &'static str {
@@ -420,7 +421,9 @@ fn a_peer_with_another_interface_version_is_refused() {
     assert!(!out.status.success());
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(
-        err.contains("peer speaks interface version 99, this side speaks version 1"),
+        err.contains(&format!(
+            "peer speaks interface version 99, this side speaks version {INTERFACE_VERSION}"
+        )),
         "{err}"
     );
     drop(fake);
@@ -429,7 +432,7 @@ fn a_peer_with_another_interface_version_is_refused() {
 #[test]
 fn a_nan_command_triggers_the_fault_policy() {
     let id = unique("nan");
-    let fake = fake_gnc(&id, 1, Some(5));
+    let fake = fake_gnc(&id, INTERFACE_VERSION, Some(5));
     let out = plant_alone(&id, &[]);
     assert!(!out.status.success(), "abort is the default");
     let err = String::from_utf8_lossy(&out.stderr);
@@ -440,7 +443,7 @@ fn a_nan_command_triggers_the_fault_policy() {
     let _ = fake.join();
 
     let id = unique("nanhold");
-    let fake = fake_gnc(&id, 1, Some(5));
+    let fake = fake_gnc(&id, INTERFACE_VERSION, Some(5));
     let out = plant_alone(&id, &["--on-bad-command", "hold-last"]);
     assert!(
         out.status.success(),
@@ -655,7 +658,7 @@ fn fake_recorder(
 #[test]
 fn a_slow_recorder_slows_the_run_and_loses_nothing() {
     let id = unique("slowrec");
-    let gnc = fake_gnc(&id, 1, None);
+    let gnc = fake_gnc(&id, INTERFACE_VERSION, None);
     let rec = fake_recorder(&id, Duration::from_millis(1), None);
     let t0 = Instant::now();
     let out = plant_alone(&id, &["--require-recorder"]);
@@ -676,7 +679,7 @@ fn a_slow_recorder_slows_the_run_and_loses_nothing() {
 #[test]
 fn a_recorder_that_stops_draining_stops_the_run() {
     let id = unique("stuckrec");
-    let _gnc = fake_gnc(&id, 1, None);
+    let _gnc = fake_gnc(&id, INTERFACE_VERSION, None);
     let _rec = fake_recorder(&id, Duration::ZERO, Some(0));
     let sc = scenario();
     let out = Command::new(exe())
@@ -710,7 +713,7 @@ fn wrong_tick_and_wrong_length_commands_are_rejected() {
         ),
     ] {
         let id = unique("bad");
-        let _fake = fake_gnc_with(&id, 1, Some(fault));
+        let _fake = fake_gnc_with(&id, INTERFACE_VERSION, Some(fault));
         let out = plant_alone(&id, &[]);
         assert!(!out.status.success());
         let err = String::from_utf8_lossy(&out.stderr);
@@ -720,7 +723,7 @@ fn wrong_tick_and_wrong_length_commands_are_rejected() {
         );
     }
     let id = unique("badzero");
-    let fake = fake_gnc_with(&id, 1, Some(Fault::WrongTick(4)));
+    let fake = fake_gnc_with(&id, INTERFACE_VERSION, Some(Fault::WrongTick(4)));
     let out = plant_alone(&id, &["--on-bad-command", "zero"]);
     assert!(
         out.status.success(),
@@ -733,7 +736,11 @@ fn wrong_tick_and_wrong_length_commands_are_rejected() {
 #[test]
 fn a_late_command_in_realtime_is_a_counted_deadline_miss() {
     let id = unique("late");
-    let fake = fake_gnc_with(&id, 1, Some(Fault::Late(3, Duration::from_millis(25))));
+    let fake = fake_gnc_with(
+        &id,
+        INTERFACE_VERSION,
+        Some(Fault::Late(3, Duration::from_millis(25))),
+    );
     let out = plant_alone(&id, &["--realtime"]);
     assert!(
         out.status.success(),

@@ -14,18 +14,25 @@ import time
 import iceoryx2 as iox
 
 MAX_JOINTS, NAME_LEN = 16, 32
-MAGIC, VERSION = 0x4C494853, 1
-LAYOUT_HASH = None  # read from spacehil.h below
+MAGIC = 0x4C494853
 KIND_READY, KIND_COMMAND, ROLE_GNC = 2, 5, 2
 
 
-def read_layout_hash():
+def read_define(name):
+    """A number #defined in spacehil.h (the interface version, the layout hash)."""
     here = os.path.dirname(os.path.abspath(__file__))
     header = os.path.join(here, "..", "..", "bridge", "include", "spacehil.h")
     for line in open(header):
-        if line.startswith("#define SPACEHIL_LAYOUT_HASH"):
-            return int(line.split()[2].rstrip("ULL").rstrip("U"), 16)
-    raise RuntimeError("SPACEHIL_LAYOUT_HASH not found in spacehil.h")
+        if line.startswith(f"#define {name} "):
+            return int(line.split()[2].rstrip("ULL").rstrip("u").rstrip("U"), 0)
+    raise RuntimeError(f"{name} not found in spacehil.h")
+
+
+VERSION = read_define("SPACEHIL_INTERFACE_VERSION")
+
+
+def read_layout_hash():
+    return read_define("SPACEHIL_LAYOUT_HASH")
 
 
 def named(name, fields):

@@ -127,7 +127,12 @@ def test_attachments_and_metadata(log_path):
         assert atts["motion_sync.toml"].data == s.read()
     assert b"<robot" in atts["../robots/servicer.urdf"].data
     run = meta["spacehil.run"]
-    assert run["seed"] == "7" and run["interface_version"] == "1"
+    version = next(
+        line.split()[2].rstrip("u")
+        for line in open(os.path.join(ROOT, "bridge", "include", "spacehil.h"))
+        if line.startswith("#define SPACEHIL_INTERFACE_VERSION ")
+    )
+    assert run["seed"] == "7" and run["interface_version"] == version
     assert run["run_id"] == "motion_sync-seed7" and run["spacehil_version"]
     assert meta["spacehil.summary"]["end_reason"] == "completed"
     assert meta["spacehil.summary"]["success"] in ("PASS", "FAIL")
