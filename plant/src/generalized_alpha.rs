@@ -20,16 +20,17 @@
 //! matrix `M0` the iteration matrix is `W = (1 - alpha_m) M0 + (1 - alpha_f) (h^2 beta K +
 //! h gamma D)`, symmetric positive definite and factored once per step; an iteration costs
 //! one forward-dynamics evaluation and two triangular solves. The iterations converge by
-//! about 1e-3 each (the neglected Jacobian is that of the slow motion, times `h`), down to
-//! the round-off floor of the stiff springs, about 1e-11 of `u`.
+//! about 1e-3 each (the neglected Jacobian is that of the slow motion, times `h`); two or
+//! three per step reach the round-off floor of the stiff springs, about 1e-11 of `u`.
 
 use nalgebra::{DMatrix, DVector};
 
 /// Iterations after which a step is accepted even if not converged (counted).
 pub const MAX_ITERATIONS: usize = 12;
 /// Convergence: the update's velocity change `h gamma |dA|_inf <= TOLERANCE * max(1,
-/// |u|_inf)` (above the round-off floor).
-pub const TOLERANCE: f64 = 1e-10;
+/// |u|_inf)`. The iterations contract by about 1e-3, so the error left is near 1e-11 of
+/// `u`, the round-off floor of the stiff springs.
+pub const TOLERANCE: f64 = 1e-8;
 
 /// The method's coefficients for a spectral radius `rho_infinity`.
 #[derive(Clone, Copy, Debug, PartialEq)]
