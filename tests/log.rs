@@ -506,3 +506,62 @@ fn log_info_and_export_read_complete_and_truncated_files() {
     );
     let _ = std::fs::remove_dir_all(&d);
 }
+
+#[test]
+fn a_flexible_run_logs_plots_and_exports_its_beam() {
+    let d = scratch("flexlog");
+    let f = d.join("flex.mcap");
+    let fs = f.to_str().unwrap();
+    let sc =
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("config/scenarios/motion_sync_flexible.toml");
+    let r = run(&[
+        "run",
+        sc.to_str().unwrap(),
+        "--duration",
+        "1",
+        "--in-process",
+        "--log",
+        fs,
+    ]);
+    assert!(r.status.success(), "{}", text(&r));
+    // The summary metadata carries the flexible peaks.
+    let info = run(&["log", "info", fs]);
+    assert!(
+        text(&info).contains("peak_ee_flex_offset_m"),
+        "{}",
+        text(&info)
+    );
+    // The export is cut to the 24 elastic coordinates and the one flexible link.
+    let csv = d.join("truth.csv");
+    let e = run(&[
+        "log",
+        "export",
+        fs,
+        "--topic",
+        "/truth",
+        "--csv",
+        "-o",
+        csv.to_str().unwrap(),
+    ]);
+    assert!(e.status.success(), "{}", text(&e));
+    let body = std::fs::read_to_string(&csv).unwrap();
+    let head: Vec<&str> = body.lines().next().unwrap().split(',').collect();
+    assert!(head.contains(&"elastic_position[23]") && !head.contains(&"elastic_position[24]"));
+    assert!(
+        head.contains(&"flex_tip_deflection_m[2]") && !head.contains(&"flex_tip_deflection_m[3]")
+    );
+    assert!(
+        head.contains(&"flex_elastic_energy_j[0]") && !head.contains(&"flex_elastic_energy_j[1]")
+    );
+    // The plots include the beam's.
+    let plots = d.join("plots");
+    let p = run(&["log", "plot", fs, "--out", plots.to_str().unwrap()]);
+    assert!(p.status.success(), "{}", text(&p));
+    assert_eq!(
+        &std::fs::read(plots.join("flex.png")).unwrap()[..4],
+        b"\x89PNG"
+    );
+    assert!(std::fs::read_to_string(plots.join("flex.svg"))
+        .unwrap()
+        .contains("link4"));
+}

@@ -68,6 +68,10 @@ pub struct LogSummary {
     pub final_error: [f64; 3],
     pub settle_time_s: Option<f64>,
     pub success: bool,
+    /// Flexible links: the largest end-effector offset from the rigid arm [m] and tip
+    /// deflection of any flexible link [m] (None when every link is rigid).
+    pub peak_ee_flex_offset_m: Option<f64>,
+    pub peak_tip_deflection_m: Option<f64>,
 }
 
 /// Writes one run's MCAP file.
@@ -373,6 +377,15 @@ impl LogWriter {
                     },
                 );
                 self.summary.ticks = k;
+                if t.n_flex_links > 0 {
+                    let s = &mut self.summary;
+                    let offset = s.peak_ee_flex_offset_m.get_or_insert(0.0);
+                    *offset = offset.max(t.ee_flex_offset_m);
+                    let tip = s.peak_tip_deflection_m.get_or_insert(0.0);
+                    for d in t.flex_tip_deflection_m[..3 * t.n_flex_links as usize].chunks(3) {
+                        *tip = tip.max((d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt());
+                    }
+                }
                 self.last_truth = Some(t);
             }
             while let Some(c) = self.pending.command.pop_through(k) {
@@ -452,6 +465,12 @@ impl LogWriter {
             "success".into(),
             if summary.success { "PASS" } else { "FAIL" }.into(),
         );
+        if let (Some(offset), Some(tip)) =
+            (summary.peak_ee_flex_offset_m, summary.peak_tip_deflection_m)
+        {
+            m.insert("peak_ee_flex_offset_m".into(), offset.to_string());
+            m.insert("peak_tip_deflection_m".into(), tip.to_string());
+        }
         self.mcap.flush().map_err(mcap_err)?;
         self.mcap
             .write_metadata(&mcap::records::Metadata {

@@ -205,6 +205,12 @@ pub fn info(path: &Path, as_json: bool) -> Result<()> {
             );
             println!("    settle time    {} s", g("settle_time_s"));
             println!("    Eq. 7          {}", g("success"));
+            if let (Some(o), Some(t)) = (
+                s.get("peak_ee_flex_offset_m"),
+                s.get("peak_tip_deflection_m"),
+            ) {
+                println!("    flexible       peak_ee_flex_offset_m {o}, peak_tip_deflection_m {t}");
+            }
         }
         None => println!("  summary: none (the log was not closed; see above)"),
     }
@@ -356,7 +362,7 @@ pub fn export(path: &Path, topic: &str, out: Option<&Path>) -> Result<()> {
 /// `spacehil log plot`: the run's true end-effector errors against time, with the
 /// thresholds, as `errors.png` and `errors.svg` in `out` (default: `<log>_plots/`).
 pub fn plot(path: &Path, out: Option<&Path>) -> Result<()> {
-    use crate::commands::montecarlo::plot::{plot_errors, RunSeries};
+    use crate::commands::montecarlo::plot::{plot_errors, plot_flex, FlexSeries, RunSeries};
     let log = Log::read(path).map_err(|e| anyhow!("{e}"))?;
     let truths: Vec<spacehil_bridge::msg::Truth> =
         log.decoded("/truth").map_err(|e| anyhow!("{e}"))?;
@@ -367,10 +373,10 @@ pub fn plot(path: &Path, out: Option<&Path>) -> Result<()> {
     let scenario = spacehil_recorder::replay::extract_inputs(&log, &scratch)
         .and_then(|p| Scenario::from_file(&p).map_err(|e| e.to_string()));
     let _ = std::fs::remove_dir_all(&scratch);
-    let sp = scenario
+    let spec = scenario
         .map_err(|e| anyhow!("the log's scenario: {e}"))?
-        .spec
-        .success;
+        .spec;
+    let sp = spec.success;
     let points: Vec<[f64; 4]> = truths
         .iter()
         .map(|t| {
@@ -408,6 +414,29 @@ pub fn plot(path: &Path, out: Option<&Path>) -> Result<()> {
         sp.attitude_deg,
         &run_id,
     )?;
+    let mut files = files;
+    let n_flex = truths[0].n_flex_links as usize;
+    if n_flex > 0 {
+        let flex = FlexSeries {
+            links: spec
+                .flex
+                .iter()
+                .take(n_flex)
+                .map(|f| f.link.clone())
+                .collect(),
+            points: truths
+                .iter()
+                .map(|t| {
+                    let mut p = vec![t.header.t_ns as f64 * 1e-9, t.ee_flex_offset_m * 1e6];
+                    for d in t.flex_tip_deflection_m[..3 * n_flex].chunks(3) {
+                        p.push((d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt() * 1e6);
+                    }
+                    p
+                })
+                .collect(),
+        };
+        files.extend(plot_flex(&dir, &flex, &run_id)?);
+    }
     for f in files {
         println!("{}", dir.join(f).display());
     }

@@ -271,6 +271,94 @@ pub fn plot_errors(
     )
 }
 
+/// A run's flexible links over time: `[t_s, ee_offset_um, tip_um of each link...]`.
+pub struct FlexSeries {
+    pub links: Vec<String>,
+    pub points: Vec<Vec<f64>>,
+}
+
+fn draw_flex<DB: DrawingBackend>(
+    root: DrawingArea<DB, Shift>,
+    flex: &FlexSeries,
+    title: &str,
+) -> DrawResult
+where
+    DB::ErrorType: 'static,
+{
+    root.fill(&WHITE)?;
+    let root = root.titled(&format!("Flexible links — {title}"), ("sans-serif", 22))?;
+    let t_max = flex.points.last().map(|p| p[0]).unwrap_or(1.0).max(1e-9);
+    let areas = root.split_evenly((2, 1));
+    let colors = [
+        RGBColor(31, 119, 180),
+        RGBColor(44, 160, 44),
+        RGBColor(148, 103, 189),
+        RGBColor(140, 86, 75),
+    ];
+    let panels: [(&str, Vec<usize>); 2] = [
+        (
+            "tip deflection [µm]",
+            (0..flex.links.len()).map(|i| 2 + i).collect(),
+        ),
+        ("end-effector offset from the rigid arm [µm]", vec![1]),
+    ];
+    for (area, (label, columns)) in areas.iter().zip(&panels) {
+        let y_max = flex
+            .points
+            .iter()
+            .flat_map(|p| columns.iter().map(|&c| p[c]))
+            .fold(0.0, f64::max)
+            .max(1e-9)
+            * 1.1;
+        let mut chart = ChartBuilder::on(area)
+            .margin(8)
+            .x_label_area_size(36)
+            .y_label_area_size(70)
+            .build_cartesian_2d(0.0..t_max, 0.0..y_max)?;
+        chart
+            .configure_mesh()
+            .x_desc("time [s]")
+            .y_desc(*label)
+            .label_style(("sans-serif", 14))
+            .y_label_formatter(&|v| format!("{v:.3}"))
+            .draw()?;
+        for (k, &c) in columns.iter().enumerate() {
+            let color = colors[k % colors.len()];
+            let name = if c >= 2 {
+                flex.links[c - 2].clone()
+            } else {
+                "end-effector".into()
+            };
+            chart
+                .draw_series(LineSeries::new(
+                    flex.points.iter().map(|p| (p[0], p[c])),
+                    color.stroke_width(1),
+                ))?
+                .label(name)
+                .legend(move |(x, y)| PathElement::new([(x, y), (x + 20, y)], color));
+        }
+        chart
+            .configure_series_labels()
+            .position(SeriesLabelPosition::UpperRight)
+            .label_font(("sans-serif", 14))
+            .background_style(WHITE.mix(0.8))
+            .draw()?;
+    }
+    root.present()?;
+    Ok(())
+}
+
+/// `flex.png` and `flex.svg`.
+pub fn plot_flex(dir: &Path, flex: &FlexSeries, title: &str) -> Result<Vec<String>> {
+    both(
+        dir,
+        "flex",
+        (1200, 800),
+        |a| draw_flex(a, flex, title),
+        |a| draw_flex(a, flex, title),
+    )
+}
+
 /// `settle_times.png` and `settle_times.svg`.
 pub fn plot_settle_times(
     dir: &Path,
