@@ -386,3 +386,57 @@ fn an_interrupted_campaign_keeps_what_was_done_and_resumes() {
     let _ = std::fs::remove_dir_all(&d);
     let _ = std::fs::remove_dir_all(&whole);
 }
+
+#[test]
+fn a_flexible_campaign_disperses_the_beam_and_a_run_reruns_from_it() {
+    let sc = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("config/scenarios/motion_sync_flexible.toml")
+        .display()
+        .to_string();
+    let dir = scratch("mcflex");
+    let o = run(&[
+        "montecarlo",
+        &sc,
+        "--runs",
+        "2",
+        "--jobs",
+        "2",
+        "--duration",
+        "1",
+        "--in-process",
+        "--no-logs",
+        "--out",
+        dir.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", text(&o));
+    let r = json(&dir.join("runs/00001.json"));
+    let k_damp = r["drawn"]["flex_damping_scale"].as_f64().unwrap();
+    let k_stiff = r["drawn"]["flex_stiffness_scale"].as_f64().unwrap();
+    let ov = &r["overrides"];
+    // (serde_json's default parser may be 1 ulp off; the overrides themselves are exact.)
+    let close = |key: &str, b: f64| (ov[key].as_f64().unwrap() / b - 1.0).abs() < 1e-15;
+    assert!(close("flex[0].damping_ratio", 0.05 * k_damp));
+    assert!(close("flex[0].youngs_modulus_pa", 100e9 * k_stiff));
+    assert!(close("flex[0].shear_modulus_pa", 20e9 * k_stiff));
+    let s = json(&dir.join("summary.json"));
+    assert_eq!(s["runs"], 2);
+    assert!(
+        s["sensitivity"].to_string().contains("flex_damping_scale"),
+        "{s}"
+    );
+    // The run again from the campaign, through the overrides of the beam's entries.
+    let again = run(&[
+        "run",
+        "--from-mc",
+        dir.to_str().unwrap(),
+        "--index",
+        "1",
+        "--in-process",
+    ]);
+    assert!(again.status.success(), "{}", text(&again));
+    assert!(
+        text(&again).contains("identical to run 1 of the campaign"),
+        "{}",
+        text(&again)
+    );
+}

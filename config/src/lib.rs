@@ -189,6 +189,8 @@ impl Scenario {
             ("sensor_noise_scale", &d.sensor_noise_scale),
             ("gnc_mass_scale", &d.gnc_mass_scale),
             ("gnc_inertia_scale", &d.gnc_inertia_scale),
+            ("flex_stiffness_scale", &d.flex_stiffness_scale),
+            ("flex_damping_scale", &d.flex_damping_scale),
         ];
         for (name, dist) in entries {
             let Some(dist) = dist else { continue };
@@ -250,16 +252,6 @@ impl Scenario {
             let (last, tables) = parts
                 .split_last()
                 .ok_or_else(|| err(key, "empty key".into()))?;
-            let mut table = doc.as_table_mut();
-            for t in tables {
-                let item = table
-                    .entry(t)
-                    .or_insert_with(|| toml_edit::Item::Table(toml_edit::Table::new()));
-                table = match item {
-                    toml_edit::Item::Table(t) => t,
-                    _ => return Err(err(key, format!("`{t}` is not a table"))),
-                };
-            }
             let v = match value {
                 Override::Float(x) => toml_edit::value(*x),
                 Override::Integer(i) => toml_edit::value(*i),
@@ -271,6 +263,19 @@ impl Scenario {
                     toml_edit::value(a)
                 }
             };
+            let table =
+                match override_target(doc.as_table_mut(), tables).map_err(|m| err(key, m))? {
+                    Target::Table(t) => t,
+                    Target::Inline(it) => {
+                        let value = v.into_value().expect("a value");
+                        let decor = it.get(last).map(|old| old.decor().clone());
+                        it.insert(*last, value);
+                        if let (Some(decor), Some(v)) = (decor, it.get_mut(last)) {
+                            *v.decor_mut() = decor;
+                        }
+                        continue;
+                    }
+                };
             let keep = table
                 .get(last)
                 .and_then(|i| i.as_value())
@@ -736,5 +741,55 @@ fn expected_hint(message: &str) -> &'static str {
         " (check the spelling; unknown keys are errors)"
     } else {
         ""
+    }
+}
+
+/// Where an override's value goes.
+enum Target<'a> {
+    Table(&'a mut toml_edit::Table),
+    Inline(&'a mut toml_edit::InlineTable),
+}
+
+/// Walks `parts` from `table`: tables by name (created when missing), `name[i]` for the
+/// i-th of an array of tables, and an inline table as the last part
+/// (`flex[0].stiffness.ea_n`).
+fn override_target<'a>(
+    table: &'a mut toml_edit::Table,
+    parts: &[&str],
+) -> Result<Target<'a>, String> {
+    let Some((t, rest)) = parts.split_first() else {
+        return Ok(Target::Table(table));
+    };
+    let (name, index) = match t.split_once('[') {
+        Some((name, i)) => {
+            let i = i
+                .strip_suffix(']')
+                .and_then(|i| i.parse::<usize>().ok())
+                .ok_or_else(|| format!("`{t}`: expected name[index]"))?;
+            (name, Some(i))
+        }
+        None => (*t, None),
+    };
+    let item = match index {
+        None => table
+            .entry(name)
+            .or_insert_with(|| toml_edit::Item::Table(toml_edit::Table::new())),
+        Some(_) => table
+            .get_mut(name)
+            .ok_or_else(|| format!("no `{name}` entries"))?,
+    };
+    match (item, index) {
+        (toml_edit::Item::Table(t), None) => override_target(t, rest),
+        (toml_edit::Item::ArrayOfTables(a), Some(i)) => {
+            let len = a.len();
+            let t = a
+                .get_mut(i)
+                .ok_or_else(|| format!("`{name}` has {len} entries, not {}", i + 1))?;
+            override_target(t, rest)
+        }
+        (toml_edit::Item::Value(toml_edit::Value::InlineTable(it)), None) if rest.is_empty() => {
+            Ok(Target::Inline(it))
+        }
+        _ => Err(format!("`{t}` is not a table")),
     }
 }

@@ -76,6 +76,13 @@ pub struct DispersionsSpec {
     pub gnc_mass_scale: Option<Distribution>,
     #[serde(default)]
     pub gnc_inertia_scale: Option<Distribution>,
+    /// Scales the section stiffness (E and G, or `stiffness`) of every `[[flex]]` link.
+    #[serde(default)]
+    pub flex_stiffness_scale: Option<Distribution>,
+    /// Scales the damping (`damping_ratio`, its default, or `kelvin_voigt_s`) of every
+    /// `[[flex]]` link.
+    #[serde(default)]
+    pub flex_damping_scale: Option<Distribution>,
 }
 
 /// A distribution: `{ uniform = [lo, hi] }` or `{ normal = [mean, std] }`, optionally

@@ -61,3 +61,40 @@ fn an_override_that_breaks_the_scenario_is_refused_with_its_key() {
     let e = s.with_overrides(&o).unwrap_err().to_string();
     assert!(e.contains("not a table"), "{e}");
 }
+
+#[test]
+fn overrides_reach_the_entries_of_arrays_of_tables_and_inline_tables() {
+    let s = Scenario::from_file(
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios/motion_sync_flexible.toml"),
+    )
+    .unwrap();
+    let mut o = BTreeMap::new();
+    o.insert(
+        "flex[0].youngs_modulus_pa".to_string(),
+        Override::Float(90e9),
+    );
+    o.insert(
+        "flex[0].tube.outer_radius_m".to_string(),
+        Override::Float(0.031),
+    );
+    o.insert("flex[0].damping_ratio".to_string(), Override::Float(0.07));
+    let d = s.with_overrides(&o).unwrap();
+    let f = &d.spec.flex[0];
+    assert_eq!(f.youngs_modulus_pa, Some(90e9));
+    assert_eq!(f.tube.as_ref().unwrap().outer_radius_m, 0.031);
+    assert_eq!(f.tube.as_ref().unwrap().inner_radius_m, 0.0285);
+    assert_eq!(f.damping_ratio, Some(0.07));
+    // The comments stay.
+    assert!(d.text.contains("# quasi-isotropic CFRP"));
+    for (key, says) in [
+        ("flex[1].damping_ratio", "`flex` has 1 entries, not 2"),
+        ("disturbances[0].start_s", "no `disturbances` entries"),
+        ("flex[x].damping_ratio", "expected name[index]"),
+        ("flex[0].link.x", "`link` is not a table"),
+    ] {
+        let mut o = BTreeMap::new();
+        o.insert(key.to_string(), Override::Float(1.0));
+        let err = s.with_overrides(&o).unwrap_err().to_string();
+        assert!(err.contains(says), "{key}: {err}");
+    }
+}

@@ -193,6 +193,48 @@ pub fn draw_run(s: &Scenario, joints: &[String], campaign_seed: u64, index: u64)
             drawn.insert(name.into(), json!(k));
         }
     }
+    if let Some(dist) = &d.flex_stiffness_scale {
+        let mut rng = stream(campaign_seed, index, "flex_stiffness_scale");
+        let k = draw(dist, &mut rng);
+        for (i, f) in spec.flex.iter().enumerate() {
+            let mut scale = |key: &str, v: f64| {
+                o.insert(format!("flex[{i}].{key}"), Override::Float(v * k));
+            };
+            match &f.stiffness {
+                Some(st) => {
+                    scale("stiffness.ea_n", st.ea_n);
+                    scale("stiffness.ei_x_n_m2", st.ei_x_n_m2);
+                    scale("stiffness.ei_y_n_m2", st.ei_y_n_m2);
+                    scale("stiffness.gj_n_m2", st.gj_n_m2);
+                }
+                None => {
+                    // With a Poisson ratio, G follows E.
+                    if let Some(e) = f.youngs_modulus_pa {
+                        scale("youngs_modulus_pa", e);
+                    }
+                    if let Some(g) = f.shear_modulus_pa {
+                        scale("shear_modulus_pa", g);
+                    }
+                }
+            }
+        }
+        drawn.insert("flex_stiffness_scale".into(), json!(k));
+    }
+    if let Some(dist) = &d.flex_damping_scale {
+        let mut rng = stream(campaign_seed, index, "flex_damping_scale");
+        let k = draw(dist, &mut rng);
+        for (i, f) in spec.flex.iter().enumerate() {
+            let (key, v) = match (f.kelvin_voigt_s, f.damping_ratio) {
+                (Some(beta), _) => ("kelvin_voigt_s", beta),
+                (None, ratio) => (
+                    "damping_ratio",
+                    ratio.unwrap_or(spacehil_plant::flex::DEFAULT_DAMPING_RATIO),
+                ),
+            };
+            o.insert(format!("flex[{i}].{key}"), Override::Float(v * k));
+        }
+        drawn.insert("flex_damping_scale".into(), json!(k));
+    }
     Draw {
         index,
         seed,
