@@ -6,7 +6,8 @@
  * frames and the lockstep protocol. A test compiles this header and checks every size and
  * offset against the Rust definitions.
  *
- * Frames: O = simulation frame (target CoM, inertial axes, = LVLH at t = 0); B = servicer
+ * Frames: O = simulation frame (origin in free fall on the target's reference orbit, where
+ * the target CoM starts and stays unless contact pushes it; inertial axes, = LVLH at t = 0); B = servicer
  * base frame (base CoM, base inertial axes); T = target body frame. Quaternions are
  * Hamilton [x, y, z, w], rotating the named frame into its parent.
  */
@@ -18,11 +19,13 @@
 #define SPACEHIL_MAX_JOINTS 16
 #define SPACEHIL_MAX_FLEX_LINKS 4
 #define SPACEHIL_MAX_ELASTIC 128
+#define SPACEHIL_MAX_CONTACTS 8
+#define SPACEHIL_CONTACT_BODY_TARGET 0xFFFFFFFFu
 #define SPACEHIL_MAGIC 0x4C494853u /* "SHIL" little-endian */
-#define SPACEHIL_INTERFACE_VERSION 2u
+#define SPACEHIL_INTERFACE_VERSION 3u
 #define SPACEHIL_NAME_LEN 32
 /* Hash of every layout below (see layout_hash() in msg.rs); sent in Hello and Ready. */
-#define SPACEHIL_LAYOUT_HASH 0x11793f89363aa79bULL
+#define SPACEHIL_LAYOUT_HASH 0x19bce2c0fcabb2b3ULL
 
 enum spacehil_kind {
     SPACEHIL_HELLO = 1, SPACEHIL_READY = 2, SPACEHIL_MEASUREMENT = 3, SPACEHIL_TRUTH = 4,
@@ -135,6 +138,18 @@ typedef struct {
     uint32_t n_elastic;
     double elastic_position[SPACEHIL_MAX_ELASTIC]; /* beam joint angles [rad], stretch [m] */
     double elastic_rate[SPACEHIL_MAX_ELASTIC];
+    double target_position_o[3]; /* target CoM in O [m]: zero unless contact pushed it */
+    double target_velocity_o[3];
+    uint32_t n_contacts;         /* contacts touching at this tick */
+    uint32_t _pad_contacts;
+    uint64_t contact_begins;     /* contact begins since the start */
+    uint32_t contact_body_a[SPACEHIL_MAX_CONTACTS]; /* URDF link index or ..._BODY_TARGET */
+    uint32_t contact_body_b[SPACEHIL_MAX_CONTACTS];
+    double contact_point_o[3 * SPACEHIL_MAX_CONTACTS];  /* [m] */
+    double contact_normal_o[3 * SPACEHIL_MAX_CONTACTS]; /* unit, from a to b */
+    double contact_penetration_m[SPACEHIL_MAX_CONTACTS];
+    double contact_force_o[3 * SPACEHIL_MAX_CONTACTS];  /* on b [N]; a feels the opposite */
+    double contact_peak_normal_force_n; /* largest since the previous tick [N] */
 } spacehil_Truth;
 
 /* "spacehil_Telemetry", topic "telemetry": the flight software's estimated errors, with
@@ -155,7 +170,8 @@ typedef struct {
 
 /* "spacehil_Event", topic "event": a limit hit or a fault. kind: 1 joint effort saturated,
  * 2 base force saturated, 3 base torque saturated, 4 joint position limit, 5 joint velocity
- * limit, 10 command rejected, 11 deadline miss. */
+ * limit, 6 contact begin (index = pair, value = approach speed), 7 contact end (value =
+ * peak normal force, limit = duration [s]), 10 command rejected, 11 deadline miss. */
 typedef struct {
     spacehil_Header header;
     uint32_t kind;

@@ -1,8 +1,9 @@
 //! Message layouts of the flight-computer interface (mirrored in `include/spacehil.h`).
 //!
 //! Every message is `#[repr(C)]`, fixed size, pointer-free and starts with a [`Header`].
-//! Frames: O is the simulation frame (centred on the target CoM, axes fixed in inertial
-//! space, parallel to LVLH at t = 0); B the servicer base frame (base CoM, the base link's
+//! Frames: O is the simulation frame (its origin in free fall on the target's reference
+//! orbit, where the target's CoM starts and stays unless contact pushes it; axes fixed in
+//! inertial space, parallel to LVLH at t = 0); B the servicer base frame (base CoM, the base link's
 //! inertial axes); T the target body frame. Quaternions are Hamilton `[x, y, z, w]`
 //! rotating the named body frame into its parent (`q_b_to_o` maps B vectors into O).
 //! Joint arrays are in the robot's joint order; the first `header.n` entries are used.
@@ -15,10 +16,14 @@ pub const MAX_JOINTS: usize = 16;
 pub const MAX_FLEX_LINKS: usize = 4;
 /// Elastic coordinates the truth stream carries (all flexible links together).
 pub const MAX_ELASTIC: usize = 128;
+/// Contacts the truth stream carries at a tick.
+pub const MAX_CONTACTS: usize = 8;
+/// The contact body index of the target (robot links are their URDF link index).
+pub const CONTACT_BODY_TARGET: u32 = u32::MAX;
 /// `"SHIL"` in little-endian.
 pub const MAGIC: u32 = 0x4C49_4853;
 /// Bumped on any change of meaning or layout.
-pub const INTERFACE_VERSION: u32 = 2;
+pub const INTERFACE_VERSION: u32 = 3;
 /// Length of names (run id, joint names, texts are longer), NUL-padded UTF-8.
 pub const NAME_LEN: usize = 32;
 
@@ -277,6 +282,27 @@ pub struct Truth {
     /// Elastic coordinates (beam joint angles [rad], stretches [m]) and their rates.
     pub elastic_position: [f64; MAX_ELASTIC],
     pub elastic_rate: [f64; MAX_ELASTIC],
+    /// Target CoM position and velocity in O [m], [m/s] (zero unless contact pushed it).
+    pub target_position_o: [f64; 3],
+    pub target_velocity_o: [f64; 3],
+    /// Contacts touching at this tick (the first `n_contacts` entries), and contact
+    /// begins counted since the start.
+    pub n_contacts: u32,
+    pub _pad_contacts: u32,
+    pub contact_begins: u64,
+    /// The two bodies of each contact: robot link index, or [`CONTACT_BODY_TARGET`].
+    pub contact_body_a: [u32; MAX_CONTACTS],
+    pub contact_body_b: [u32; MAX_CONTACTS],
+    /// Contact point (midway between the surfaces) in O [m], normal from a to b, and
+    /// penetration depth [m].
+    pub contact_point_o: [f64; 3 * MAX_CONTACTS],
+    pub contact_normal_o: [f64; 3 * MAX_CONTACTS],
+    pub contact_penetration_m: [f64; MAX_CONTACTS],
+    /// Contact force on body b in O [N] (normal plus friction; a feels the opposite).
+    pub contact_force_o: [f64; 3 * MAX_CONTACTS],
+    /// The largest normal force of any contact since the previous tick [N] (a short
+    /// impact between two ticks shows here).
+    pub contact_peak_normal_force_n: f64,
 }
 
 /// Flight-software telemetry, with every command: its own (estimated) view of the errors.
@@ -311,6 +337,12 @@ pub enum EventKind {
     BaseTorqueSaturated = 3,
     JointPositionLimit = 4,
     JointVelocityLimit = 5,
+    /// Two bodies began touching: `index` is the contact pair (summary order), `value` the
+    /// normal approach speed [m/s].
+    ContactBegin = 6,
+    /// They separated: `value` is the contact's peak normal force [N], `limit` its
+    /// duration [s].
+    ContactEnd = 7,
     /// A command was rejected (wrong tick, NaN/Inf, wrong length, wrong version).
     CommandRejected = 10,
     /// Realtime: the command was not there by its deadline; the last one was held.
@@ -452,7 +484,19 @@ pub fn layouts() -> Vec<Layout> {
             n_flex_links,
             n_elastic,
             elastic_position,
-            elastic_rate
+            elastic_rate,
+            target_position_o,
+            target_velocity_o,
+            n_contacts,
+            _pad_contacts,
+            contact_begins,
+            contact_body_a,
+            contact_body_b,
+            contact_point_o,
+            contact_normal_o,
+            contact_penetration_m,
+            contact_force_o,
+            contact_peak_normal_force_n
         ),
         layout!(
             Telemetry,
@@ -487,6 +531,7 @@ pub fn layout_hash() -> u64 {
     eat(&(MAX_JOINTS as u64).to_le_bytes());
     eat(&(MAX_FLEX_LINKS as u64).to_le_bytes());
     eat(&(MAX_ELASTIC as u64).to_le_bytes());
+    eat(&(MAX_CONTACTS as u64).to_le_bytes());
     for (name, size, fields) in layouts() {
         eat(name.as_bytes());
         eat(&(size as u64).to_le_bytes());

@@ -25,6 +25,9 @@ pub struct ScenarioFile {
     /// Flexible links (every other link is rigid).
     #[serde(default)]
     pub flex: Vec<FlexSpec>,
+    /// Contact between the servicer and the target (none without this table).
+    #[serde(default)]
+    pub contact: Option<ContactSpec>,
     #[serde(default)]
     pub gnc: GncSpec,
     #[serde(default)]
@@ -220,6 +223,193 @@ pub struct TargetSpec {
     #[serde(default)]
     pub angular_velocity_body_deg_s: [f64; 3],
     pub capture: CaptureSpec,
+    /// Collision features fixed to the target besides its cylinder (capture handle, nozzle).
+    #[serde(default)]
+    pub features: Vec<FeatureSpec>,
+}
+
+/// A collision shape fixed to the target, in the target body frame (massless).
+#[derive(Clone, Debug, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct FeatureSpec {
+    /// Its name, for contact pairs (`"target/<name>"`) and messages.
+    pub name: String,
+    /// `box` (`size_m`), `cylinder` (`radius_m`, `length_m`, axis z), `sphere` (`radius_m`)
+    /// or `mesh` (`mesh`, `scale`: its convex hull).
+    pub shape: ShapeKind,
+    #[serde(default)]
+    pub size_m: Option<[f64; 3]>,
+    #[serde(default)]
+    pub radius_m: Option<f64>,
+    #[serde(default)]
+    pub length_m: Option<f64>,
+    /// STL or OBJ file, relative to the scenario.
+    #[serde(default)]
+    pub mesh: Option<String>,
+    #[serde(default = "default_scale")]
+    pub scale: [f64; 3],
+    /// Pose of the shape in the target body frame [m], roll pitch yaw [deg].
+    #[serde(default)]
+    pub position_m: [f64; 3],
+    #[serde(default)]
+    pub rpy_deg: [f64; 3],
+}
+
+fn default_scale() -> [f64; 3] {
+    [1.0; 3]
+}
+
+/// Shape of a target feature.
+#[derive(Clone, Copy, Debug, Deserialize, PartialEq, Eq)]
+#[serde(rename_all = "snake_case")]
+pub enum ShapeKind {
+    Box,
+    Cylinder,
+    Sphere,
+    Mesh,
+}
+
+/// Contact dynamics (`[contact]`): the geometry is the URDF links' `<collision>` shapes and
+/// the target's cylinder and features; the law is Hunt-Crossley normal force with
+/// regularised Coulomb friction, per pair of bodies.
+#[derive(Clone, Debug, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct ContactSpec {
+    /// RK4 sub-steps per plant step while any pair is touching or could touch within the
+    /// step (default 20: 50 us at a 1 ms plant step); the rest of the run keeps the plant
+    /// step. The sub-step must resolve both the contact stiffness and the friction slope
+    /// `2 mu_s N / v_c` against the bodies' effective mass.
+    #[serde(default = "default_substeps")]
+    pub substeps: u32,
+    /// Edge rounding of boxes and cylinders, and dilation of mesh hulls [m] (default 2 mm):
+    /// contact is computed between convex cores, so it is smooth and allocation-free.
+    #[serde(default = "default_rounding")]
+    pub rounding_m: f64,
+    /// Check the robot's links against each other too (links joined by a joint, or on
+    /// the same rigid body, never are). Default false.
+    #[serde(default)]
+    pub self_collision: bool,
+    /// The law of every pair, unless the pair says otherwise.
+    #[serde(default)]
+    pub law: ContactLaw,
+    /// Pairs of bodies: a robot link name, `"target"` (cylinder and features) or
+    /// `"target/<feature>"`. Default: every link with collision geometry against the target.
+    #[serde(default)]
+    pub pairs: Vec<ContactPairSpec>,
+}
+
+fn default_substeps() -> u32 {
+    20
+}
+
+fn default_rounding() -> f64 {
+    0.002
+}
+
+/// Hunt-Crossley normal force `f_n = k d^p (1 + alpha d_dot)` (d penetration, d_dot its
+/// rate), with `alpha` set at each contact's onset from the approach speed so the impact
+/// leaves with `restitution`; friction `mu(v) N` against the sliding velocity, `mu` rising
+/// from 0 to `friction_static` at `critical_velocity_m_s` and easing to `friction_dynamic`.
+#[derive(Clone, Copy, Debug, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct ContactLaw {
+    /// k [N / m^p] (default 1e6).
+    #[serde(default = "default_contact_stiffness")]
+    pub stiffness: f64,
+    /// p (default 1.5, Hertz).
+    #[serde(default = "default_contact_exponent")]
+    pub exponent: f64,
+    /// Coefficient of restitution, 0 < e <= 1 (default 0.5).
+    #[serde(default = "default_restitution")]
+    pub restitution: f64,
+    #[serde(default = "default_friction_static")]
+    pub friction_static: f64,
+    #[serde(default = "default_friction_dynamic")]
+    pub friction_dynamic: f64,
+    /// Sliding speed at which friction reaches `friction_static` [m/s] (default 1 mm/s).
+    #[serde(default = "default_critical_velocity")]
+    pub critical_velocity_m_s: f64,
+    /// Approach speeds below this set the damping as if they were this [m/s] (default
+    /// 1 mm/s): resting contact stays damped.
+    #[serde(default = "default_min_impact_velocity")]
+    pub min_impact_velocity_m_s: f64,
+}
+
+impl Default for ContactLaw {
+    fn default() -> Self {
+        ContactLaw {
+            stiffness: default_contact_stiffness(),
+            exponent: default_contact_exponent(),
+            restitution: default_restitution(),
+            friction_static: default_friction_static(),
+            friction_dynamic: default_friction_dynamic(),
+            critical_velocity_m_s: default_critical_velocity(),
+            min_impact_velocity_m_s: default_min_impact_velocity(),
+        }
+    }
+}
+
+fn default_contact_stiffness() -> f64 {
+    1e6
+}
+fn default_contact_exponent() -> f64 {
+    1.5
+}
+fn default_restitution() -> f64 {
+    0.5
+}
+fn default_friction_static() -> f64 {
+    0.3
+}
+fn default_friction_dynamic() -> f64 {
+    0.2
+}
+fn default_critical_velocity() -> f64 {
+    1e-3
+}
+fn default_min_impact_velocity() -> f64 {
+    1e-3
+}
+
+/// A pair of bodies that may touch, with its own law where given.
+#[derive(Clone, Debug, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct ContactPairSpec {
+    pub a: String,
+    pub b: String,
+    #[serde(default)]
+    pub stiffness: Option<f64>,
+    #[serde(default)]
+    pub exponent: Option<f64>,
+    #[serde(default)]
+    pub restitution: Option<f64>,
+    #[serde(default)]
+    pub friction_static: Option<f64>,
+    #[serde(default)]
+    pub friction_dynamic: Option<f64>,
+    #[serde(default)]
+    pub critical_velocity_m_s: Option<f64>,
+    #[serde(default)]
+    pub min_impact_velocity_m_s: Option<f64>,
+}
+
+impl ContactPairSpec {
+    /// This pair's law: its own values over `default`.
+    pub fn law(&self, default: &ContactLaw) -> ContactLaw {
+        ContactLaw {
+            stiffness: self.stiffness.unwrap_or(default.stiffness),
+            exponent: self.exponent.unwrap_or(default.exponent),
+            restitution: self.restitution.unwrap_or(default.restitution),
+            friction_static: self.friction_static.unwrap_or(default.friction_static),
+            friction_dynamic: self.friction_dynamic.unwrap_or(default.friction_dynamic),
+            critical_velocity_m_s: self
+                .critical_velocity_m_s
+                .unwrap_or(default.critical_velocity_m_s),
+            min_impact_velocity_m_s: self
+                .min_impact_velocity_m_s
+                .unwrap_or(default.min_impact_velocity_m_s),
+        }
+    }
 }
 
 #[derive(Clone, Debug, Deserialize, PartialEq)]
@@ -236,6 +426,38 @@ pub struct CaptureSpec {
     /// ... and orientation, roll pitch yaw [deg] (default: facing the capture point).
     #[serde(default = "default_standoff_rpy")]
     pub standoff_rpy_deg: [f64; 3],
+    /// Closing in: from `start_s` the standoff moves in a straight line to `standoff_m`
+    /// at `speed_m_s` (default: the standoff stays).
+    #[serde(default)]
+    pub approach: Option<ApproachSpec>,
+}
+
+/// The end-effector's final approach to the capture point (both plant and GNC use it).
+#[derive(Clone, Copy, Debug, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct ApproachSpec {
+    pub start_s: f64,
+    pub speed_m_s: f64,
+    /// The final standoff in the capture frame [m] (e.g. a few mm inside the feature, to
+    /// press on it).
+    pub standoff_m: [f64; 3],
+}
+
+impl CaptureSpec {
+    /// The standoff in the capture frame at time `t_s` [m].
+    pub fn standoff_at(&self, t_s: f64) -> [f64; 3] {
+        let Some(a) = &self.approach else {
+            return self.standoff_m;
+        };
+        let d: [f64; 3] = std::array::from_fn(|i| a.standoff_m[i] - self.standoff_m[i]);
+        let len = (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt();
+        let moved = ((t_s - a.start_s) * a.speed_m_s).max(0.0);
+        if len == 0.0 || moved >= len {
+            return if moved > 0.0 { a.standoff_m } else { self.standoff_m };
+        }
+        let f = moved / len;
+        std::array::from_fn(|i| self.standoff_m[i] + f * d[i])
+    }
 }
 
 fn default_standoff() -> [f64; 3] {

@@ -25,6 +25,8 @@ pub enum ModelErrorKind {
     InvalidLimits,
     /// A `[[flex]]` link that cannot be made a beam.
     FlexibleLink,
+    /// A `<collision>` geometry that cannot be used.
+    CollisionGeometry,
 }
 
 /// The element an error is about.

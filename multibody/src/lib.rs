@@ -18,9 +18,11 @@
 //! | forward dynamics | [`aba`] |
 //! | energy, momentum, CoM | [`system_momentum`] |
 //! | flexible links (finite segments) | [`FlexibleModel`] |
+//! | collision geometry (URDF `<collision>`) | [`collision_shapes`] |
 
 pub mod aba;
 pub mod cim;
+pub mod collision;
 pub mod crba;
 pub mod data;
 pub mod error;
@@ -37,6 +39,7 @@ mod urdf;
 
 pub use aba::{aba, aba_from_kinematics};
 pub use cim::cim;
+pub use collision::{collision_shapes, CollisionShape, Geometry};
 pub use crba::crba;
 pub use data::Data;
 pub use error::{ModelError, ModelErrorKind, Subject};

@@ -3,6 +3,7 @@
 //! for flexible links), seen by the flight
 //! software only through sensor models. Knows nothing of IPC or logs.
 
+pub mod contact;
 pub mod flex;
 pub mod generalized_alpha;
 pub mod node;
@@ -20,6 +21,8 @@ use std::fmt;
 pub enum PlantError {
     Robot(spacehil_multibody::ModelError),
     Scenario(spacehil_config::ConfigError),
+    /// Collision geometry that cannot be used (file and what is wrong).
+    Geometry(String),
 }
 
 impl fmt::Display for PlantError {
@@ -27,6 +30,7 @@ impl fmt::Display for PlantError {
         match self {
             PlantError::Robot(e) => write!(f, "{e}"),
             PlantError::Scenario(e) => write!(f, "{e}"),
+            PlantError::Geometry(e) => write!(f, "{e}"),
         }
     }
 }

@@ -18,12 +18,13 @@
 
 use nalgebra::{DVector, Matrix3, Quaternion, Rotation3, UnitQuaternion, Vector3};
 use spacehil_bridge::msg::{
-    Command, Event, EventKind, Header, Kind, Measurement, Truth, MAX_ELASTIC, MAX_FLEX_LINKS,
-    MAX_JOINTS,
+    Command, Event, EventKind, Header, Kind, Measurement, Truth, CONTACT_BODY_TARGET,
+    MAX_CONTACTS, MAX_ELASTIC, MAX_FLEX_LINKS, MAX_JOINTS,
 };
 use spacehil_config::{Integrator, Scenario, Seg, WrenchFrame};
 use spacehil_multibody as mb;
 
+use crate::contact::{Contact, TargetMotion};
 use crate::generalized_alpha::{self as ga, Workspace};
 use crate::orbit::{gravity_gradient_torque, tidal_acceleration, OrbitState};
 use crate::rng::stream;
@@ -44,6 +45,9 @@ pub struct PlantState {
     pub target_quat: Quaternion<f64>,
     /// Target angular velocity (inertial), in T [rad/s].
     pub target_omega: Vector3<f64>,
+    /// Target CoM position and velocity in O [m], [m/s]: zero unless contact pushes it.
+    pub target_position: Vector3<f64>,
+    pub target_velocity: Vector3<f64>,
     pub orbit: OrbitState,
 }
 
@@ -55,6 +59,8 @@ struct Deriv {
     u: DVector<f64>,
     target_quat: Quaternion<f64>,
     target_omega: Vector3<f64>,
+    target_position: Vector3<f64>,
+    target_velocity: Vector3<f64>,
     orbit: OrbitState,
 }
 
@@ -67,6 +73,8 @@ impl Deriv {
             u: DVector::zeros(6 + n),
             target_quat: Quaternion::new(0.0, 0.0, 0.0, 0.0),
             target_omega: Vector3::zeros(),
+            target_position: Vector3::zeros(),
+            target_velocity: Vector3::zeros(),
             orbit: OrbitState {
                 r: 0.0,
                 r_dot: 0.0,
@@ -87,6 +95,8 @@ fn add_scaled(out: &mut PlantState, s: &PlantState, k: &Deriv, h: f64) {
     out.u.as_vector_mut().axpy(h, &k.u, 1.0);
     out.target_quat = s.target_quat + k.target_quat * h;
     out.target_omega = s.target_omega + k.target_omega * h;
+    out.target_position = s.target_position + k.target_position * h;
+    out.target_velocity = s.target_velocity + k.target_velocity * h;
     out.orbit = s.orbit.add_scaled(&k.orbit, h);
 }
 
@@ -133,8 +143,14 @@ struct Dynamics {
     mu: f64,
     theta0: f64,
     orbit_dynamics: bool,
+    target_mass: f64,
     target_inertia: Matrix3<f64>,
     target_inertia_inv: Matrix3<f64>,
+    contact: Option<Contact>,
+    /// Contact force and torque (about its CoM) on the target, in O, of the last
+    /// servicer derivative.
+    target_contact_force_o: Vector3<f64>,
+    target_contact_torque_o: Vector3<f64>,
     limits: Vec<JointLimit>,
     position_limits: bool,
     velocity_limits: bool,
@@ -176,9 +192,13 @@ pub struct Plant {
     truth: Truth,
     measurement: Measurement,
     run_id: [u8; 32],
-    /// Desired end-effector frame in T: capture frame composed with the standoff.
+    /// Desired end-effector attitude in T: capture frame composed with the standoff; its
+    /// position is the capture point plus the standoff at the time (closing in, if any).
     ee_des_rot_t: Matrix3<f64>,
-    ee_des_pos_t: Vector3<f64>,
+    capture: spacehil_config::CaptureSpec,
+    cap_rot: Matrix3<f64>,
+    /// A contact pair touches or could touch within the next plant step: sub-step it.
+    contact_near: bool,
     /// The true end-effector pose error of the last published tick.
     ee_error: mb::PoseError,
 }
@@ -191,6 +211,8 @@ fn accumulate(acc: &mut PlantState, k: &Deriv, w: f64) {
     acc.u.as_vector_mut().axpy(w, &k.u, 1.0);
     acc.target_quat += k.target_quat * w;
     acc.target_omega += k.target_omega * w;
+    acc.target_position += k.target_position * w;
+    acc.target_velocity += k.target_velocity * w;
     acc.orbit = acc.orbit.add_scaled(&k.orbit, w);
 }
 
@@ -310,6 +332,8 @@ impl Plant {
             target_quat: UnitQuaternion::from_matrix(&rpy_deg(&t.attitude_lvlh_rpy_deg))
                 .into_inner(),
             target_omega: Vector3::from(t.angular_velocity_body_deg_s).map(f64::to_radians),
+            target_position: Vector3::zeros(),
+            target_velocity: Vector3::zeros(),
             orbit,
         };
         let act = &spec.actuators;
@@ -377,7 +401,6 @@ impl Plant {
         let cap = &spec.target.capture;
         let cap_rot = rpy_deg(&cap.rpy_deg);
         let ee_des_rot_t = cap_rot * rpy_deg(&cap.standoff_rpy_deg);
-        let ee_des_pos_t = Vector3::from(cap.position_m) + cap_rot * Vector3::from(cap.standoff_m);
         let seed = spec.run.seed;
         let cp = spec.run.control_period_ns;
         let ss = &spec.sensors;
@@ -411,6 +434,16 @@ impl Plant {
         if integrator == Integrator::Rk4 {
             check_rk4_elastic(scenario, &model, &elastic, &mut data, &state)?;
         }
+        let contact = Contact::new(scenario, &model)?;
+        if contact.is_some() && integrator == Integrator::GeneralizedAlpha {
+            return Err(scenario
+                .error_at(
+                    &[K("run"), K("integrator")],
+                    "is generalized_alpha, which does not carry contact yet; expected rk4 \
+                     (the default for a rigid robot) with [contact]",
+                )
+                .into());
+        }
         let nl = model.links().len();
         let dy = Dynamics {
             cfg: mb::Configuration::neutral(&model),
@@ -419,8 +452,12 @@ impl Plant {
             mu: o.mu_m3_s2,
             theta0: orbit.theta,
             orbit_dynamics: o.dynamics,
+            target_mass: m,
             target_inertia,
             target_inertia_inv: target_inertia.try_inverse().expect("positive inertia"),
+            contact,
+            target_contact_force_o: Vector3::zeros(),
+            target_contact_torque_o: Vector3::zeros(),
             limits,
             position_limits: spec.limits.joint_position,
             velocity_limits: spec.limits.joint_velocity,
@@ -468,11 +505,14 @@ impl Plant {
             measurement: zero_measurement(n),
             run_id: [0; 32],
             ee_des_rot_t,
-            ee_des_pos_t,
+            capture: cap.clone(),
+            cap_rot,
+            contact_near: false,
             ee_error: mb::PoseError::default(),
             dy,
         };
         plant.sample_sensors();
+        plant.observe_contact(0, 0.0);
         plant.publish();
         Ok(plant)
     }
@@ -510,6 +550,16 @@ impl Plant {
     }
 
     /// The servicer's integrator.
+    /// Whether the next plant step will be sub-stepped for contact.
+    pub fn contact_near(&self) -> bool {
+        self.contact_near
+    }
+
+    /// The contact model, with its statistics so far (None without `[contact]`).
+    pub fn contact(&self) -> Option<&Contact> {
+        self.dy.contact.as_ref()
+    }
+
     pub fn integrator(&self) -> Integrator {
         self.integrator
     }
@@ -648,23 +698,73 @@ impl Plant {
         self.publish();
     }
 
-    /// One plant step of `dt` with the held command.
+    /// One plant step of `dt` with the held command: `substeps` RK4 steps while contact
+    /// is near (see [`crate::contact`]).
     pub fn substep(&mut self) {
         match self.integrator {
-            Integrator::Rk4 => self.rk4_step(),
-            Integrator::GeneralizedAlpha => self.generalized_alpha_step(),
+            Integrator::Rk4 if self.contact_near => {
+                let n = self.dy.contact.as_ref().map_or(1, |c| c.substeps()) as u64;
+                let h_ns = self.dt_ns / n;
+                let start = self.t_ns();
+                for i in 0..n {
+                    let t0 = start + (i * h_ns) as i64;
+                    self.rk4_step(t0, h_ns);
+                    self.observe_contact(t0 + h_ns as i64, h_ns as f64 * 1e-9);
+                }
+                self.step += 1;
+            }
+            Integrator::Rk4 => {
+                let t0 = self.t_ns();
+                self.rk4_step(t0, self.dt_ns);
+                self.step += 1;
+                self.observe_contact(self.t_ns(), self.dt_ns as f64 * 1e-9);
+            }
+            Integrator::GeneralizedAlpha => {
+                self.generalized_alpha_step();
+                self.step += 1;
+            }
         }
-        self.step += 1;
         self.check_limits();
         self.sample_sensors();
     }
 
-    /// Classic RK4 on the whole state.
-    fn rk4_step(&mut self) {
-        let dt = self.dt_ns as f64 * 1e-9;
-        let t0 = self.t_ns();
-        let half = t0 + (self.dt_ns / 2) as i64;
-        let t1 = t0 + self.dt_ns as i64;
+    /// Contact at the state just reached after a step of `step_s`: begins and ends as
+    /// events, statistics, and whether the next plant step must be sub-stepped.
+    fn observe_contact(&mut self, t_ns: i64, step_s: f64) {
+        let Some(mut c) = self.dy.contact.take() else {
+            return;
+        };
+        let dy = &mut self.dy;
+        dy.set_configuration(&self.state);
+        mb::forward_kinematics(&dy.model, &mut dy.data, &dy.cfg);
+        mb::velocities(&dy.model, &mut dy.data, &self.state.u);
+        c.place(&dy.model, &dy.data, &target_motion(&self.state));
+        self.contact_near = c.evaluate(Some(self.dt_ns as f64 * 1e-9));
+        let t = t_ns;
+        let mut pending = [(false, 0usize, 0.0, 0.0); 8];
+        let mut n_pending = 0;
+        c.observe(t, step_s, |begin, pair, value, limit| {
+            if n_pending < pending.len() {
+                pending[n_pending] = (begin, pair, value, limit);
+                n_pending += 1;
+            }
+        });
+        self.dy.contact = Some(c);
+        for &(begin, pair, value, limit) in &pending[..n_pending] {
+            let kind = if begin {
+                EventKind::ContactBegin
+            } else {
+                EventKind::ContactEnd
+            };
+            self.push_event(kind, pair, value, limit);
+        }
+    }
+
+    /// Classic RK4 on the whole state, from `t0` over `h_ns`.
+    fn rk4_step(&mut self, t0: i64, h_ns: u64) {
+        let dt = h_ns as f64 * 1e-9;
+        let half = t0 + (h_ns / 2) as i64;
+        let t1 = t0 + h_ns as i64;
         let (s, tmp, k, dy) = (&mut self.state, &mut self.tmp, &mut self.k, &mut self.dy);
         dy.derivative(s, t0, &mut k[0]);
         add_scaled(tmp, s, &k[0], dt / 2.0);
@@ -804,10 +904,25 @@ fn alpha_state(
     out.base_quat = perturb(&s.base_quat, &dtheta_b);
 }
 
+/// The target's pose and motion in O.
+fn target_motion(s: &PlantState) -> TargetMotion {
+    let rot = UnitQuaternion::new_unchecked(s.target_quat)
+        .to_rotation_matrix()
+        .into_inner();
+    TargetMotion {
+        position: s.target_position,
+        rot,
+        velocity: s.target_velocity,
+        omega_o: rot * s.target_omega,
+    }
+}
+
 /// `out = s + h k` for the target and the orbit only.
 fn add_scaled_world(out: &mut PlantState, s: &PlantState, k: &Deriv, h: f64) {
     out.target_quat = s.target_quat + k.target_quat * h;
     out.target_omega = s.target_omega + k.target_omega * h;
+    out.target_position = s.target_position + k.target_position * h;
+    out.target_velocity = s.target_velocity + k.target_velocity * h;
     out.orbit = s.orbit.add_scaled(&k.orbit, h);
 }
 
@@ -815,6 +930,8 @@ fn add_scaled_world(out: &mut PlantState, s: &PlantState, k: &Deriv, h: f64) {
 fn accumulate_world(acc: &mut PlantState, k: &Deriv, w: f64) {
     acc.target_quat += k.target_quat * w;
     acc.target_omega += k.target_omega * w;
+    acc.target_position += k.target_position * w;
+    acc.target_velocity += k.target_velocity * w;
     acc.orbit = acc.orbit.add_scaled(&k.orbit, w);
 }
 
@@ -895,6 +1012,19 @@ impl Dynamics {
                 self.ext[d.link.0].torque_inertial += t;
             }
         }
+        if let Some(c) = &mut self.contact {
+            mb::velocities(&self.model, &mut self.data, &s.u);
+            c.place(&self.model, &self.data, &target_motion(s));
+            c.evaluate(None);
+            c.apply(
+                &self.model,
+                &self.data,
+                &mut self.ext,
+                &s.target_position,
+                &mut self.target_contact_force_o,
+                &mut self.target_contact_torque_o,
+            );
+        }
         self.joint_torques(&s.qm, s.u.joints());
         self.tau.set_base_angular(&self.held_torque_b);
         self.tau.set_base_linear(&(rot0 * self.held_force_b));
@@ -913,19 +1043,24 @@ impl Dynamics {
     }
 
     /// The target's and the orbit's part: Euler's equations with the gravity-gradient
-    /// torque, and the two-body orbit.
+    /// torque, the target CoM's motion in O (tidal acceleration), both with the contact
+    /// wrench of the last servicer derivative, and the two-body orbit.
     fn world_derivative(&self, s: &PlantState, k: &mut Deriv) {
         let w = s.target_omega;
         let iw = self.target_inertia * w;
-        let mut torque = Vector3::zeros();
+        let rt = UnitQuaternion::new_unchecked(s.target_quat).to_rotation_matrix();
+        let mut torque = rt.inverse() * self.target_contact_torque_o;
+        let mut acc = self.target_contact_force_o / self.target_mass;
         if self.orbit_dynamics {
             let big_r = s.orbit.position_o(self.theta0);
-            let rt = UnitQuaternion::new_unchecked(s.target_quat).to_rotation_matrix();
-            let r_body = rt.inverse() * big_r;
-            torque = gravity_gradient_torque(self.mu, &r_body, &self.target_inertia);
+            let r_body = rt.inverse() * (big_r + s.target_position);
+            torque += gravity_gradient_torque(self.mu, &r_body, &self.target_inertia);
+            acc += tidal_acceleration(self.mu, &big_r, &s.target_position);
         }
         k.target_omega = self.target_inertia_inv * (torque - w.cross(&iw));
         k.target_quat = quat_rate(&s.target_quat, &w);
+        k.target_position = s.target_velocity;
+        k.target_velocity = acc;
         k.orbit = s.orbit.derivative(self.mu);
     }
 }
@@ -991,7 +1126,7 @@ impl Plant {
         }
         let qb = UnitQuaternion::new_unchecked(s.base_quat);
         if ss.target_position.due(t) {
-            let p = qb.inverse() * (-s.r0);
+            let p = qb.inverse() * (s.target_position - s.r0);
             ss.target_position.record(t, p.as_slice(), none);
         }
         if ss.target_attitude.due(t) {
@@ -1041,7 +1176,9 @@ impl Plant {
             .to_rotation_matrix()
             .into_inner();
         let r_des = r_t * self.ee_des_rot_t;
-        let p_des = r_t * self.ee_des_pos_t;
+        let standoff = Vector3::from(self.capture.standoff_at(t as f64 * 1e-9));
+        let ee_des_pos_t = Vector3::from(self.capture.position_m) + self.cap_rot * standoff;
+        let p_des = s.target_position + r_t * ee_des_pos_t;
         self.ee_error = mb::PoseError::new(&r_ee, &p_ee, &r_des, &p_des);
         tr.ee_error_axial_m = self.ee_error.axial;
         tr.ee_error_normal_m = self.ee_error.normal;
@@ -1050,6 +1187,11 @@ impl Plant {
         tr.ee_desired_q_to_o = quat_xyzw(UnitQuaternion::from_matrix(&r_des).quaternion());
         if !dy.flex_links.is_empty() {
             publish_flex(tr, dy, s, self.ee_link, &r_ee, &p_ee);
+        }
+        tr.target_position_o = v3(&s.target_position);
+        tr.target_velocity_o = v3(&s.target_velocity);
+        if let Some(c) = &mut dy.contact {
+            publish_contacts(tr, c);
         }
 
         let m = &mut self.measurement;
@@ -1091,6 +1233,32 @@ impl Plant {
             m.target_q_t_ns = x.t_ns;
         }
     }
+}
+
+/// The contacts of the last observation, into the truth.
+fn publish_contacts(tr: &mut Truth, c: &mut Contact) {
+    let link = |l: Option<mb::LinkId>| l.map_or(CONTACT_BODY_TARGET, |l| l.0 as u32);
+    let points = c.points();
+    let n = points.len().min(MAX_CONTACTS);
+    tr.n_contacts = n as u32;
+    for (i, p) in points.iter().take(n).enumerate() {
+        tr.contact_body_a[i] = link(p.body_a);
+        tr.contact_body_b[i] = link(p.body_b);
+        tr.contact_point_o[3 * i..3 * i + 3].copy_from_slice(p.point_o.as_slice());
+        tr.contact_normal_o[3 * i..3 * i + 3].copy_from_slice(p.normal_o.as_slice());
+        tr.contact_penetration_m[i] = p.penetration;
+        tr.contact_force_o[3 * i..3 * i + 3].copy_from_slice(p.force_on_b_o.as_slice());
+    }
+    for i in n..MAX_CONTACTS {
+        tr.contact_body_a[i] = 0;
+        tr.contact_body_b[i] = 0;
+        tr.contact_point_o[3 * i..3 * i + 3].fill(0.0);
+        tr.contact_normal_o[3 * i..3 * i + 3].fill(0.0);
+        tr.contact_penetration_m[i] = 0.0;
+        tr.contact_force_o[3 * i..3 * i + 3].fill(0.0);
+    }
+    tr.contact_begins = c.begins();
+    tr.contact_peak_normal_force_n = c.take_peak();
 }
 
 /// The flexible links' part of the truth: tip deflections, elastic energies, elastic
@@ -1296,6 +1464,18 @@ fn zero_truth(n: usize) -> Truth {
         n_elastic: 0,
         elastic_position: [0.0; MAX_ELASTIC],
         elastic_rate: [0.0; MAX_ELASTIC],
+        target_position_o: [0.0; 3],
+        target_velocity_o: [0.0; 3],
+        n_contacts: 0,
+        _pad_contacts: 0,
+        contact_begins: 0,
+        contact_body_a: [0; MAX_CONTACTS],
+        contact_body_b: [0; MAX_CONTACTS],
+        contact_point_o: [0.0; 3 * MAX_CONTACTS],
+        contact_normal_o: [0.0; 3 * MAX_CONTACTS],
+        contact_penetration_m: [0.0; MAX_CONTACTS],
+        contact_force_o: [0.0; 3 * MAX_CONTACTS],
+        contact_peak_normal_force_n: 0.0,
     }
 }
 

@@ -7,7 +7,7 @@
 //! The Foxglove visualisation channels are JSON with Foxglove's schema names.
 
 use spacehil_bridge::msg::{
-    Command, End, Event, Header, Hello, Measurement, Telemetry, Truth, MAX_ELASTIC, MAX_FLEX_LINKS,
+    Command, End, Event, Header, Hello, Measurement, Telemetry, Truth, MAX_CONTACTS, MAX_ELASTIC, MAX_FLEX_LINKS,
     MAX_JOINTS, NAME_LEN,
 };
 
@@ -111,6 +111,7 @@ pub fn message_schemas() -> Vec<MessageSchema> {
     const J: usize = MAX_JOINTS;
     const FL: usize = MAX_FLEX_LINKS;
     const EL: usize = MAX_ELASTIC;
+    const C: usize = MAX_CONTACTS;
     vec![
         MessageSchema {
             type_name: "Hello",
@@ -201,6 +202,18 @@ pub fn message_schemas() -> Vec<MessageSchema> {
                 n_elastic: U32,
                 elastic_position: F64[EL],
                 elastic_rate: F64[EL],
+                target_position_o: F64[3],
+                target_velocity_o: F64[3],
+                n_contacts: U32,
+                _pad_contacts: U32,
+                contact_begins: U64,
+                contact_body_a: U32[C],
+                contact_body_b: U32[C],
+                contact_point_o: F64[3 * C],
+                contact_normal_o: F64[3 * C],
+                contact_penetration_m: F64[C],
+                contact_force_o: F64[3 * C],
+                contact_peak_normal_force_n: F64,
             }),
         },
         MessageSchema {

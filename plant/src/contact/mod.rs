@@ -1,0 +1,562 @@
+//! Contact between the servicer's links and the target (and, optionally, between links).
+//!
+//! Geometry: each body's convex shapes ([`shape`]): the links' URDF `<collision>` elements,
+//! the target's cylinder (along its z axis, centred on its CoM) and its scenario features.
+//! A contact is one shape pair touching, with one point midway between the surfaces, the
+//! normal from a to b, and the penetration depth. Law ([`law`]): Hunt-Crossley with the
+//! damping set at onset for the pair's restitution, and regularised Coulomb friction. The
+//! wrench on b is `f` at the contact point, on a `-f`, so momentum is exchanged exactly.
+//!
+//! Stepping: contact forces are functions of the state, evaluated in every RK4 stage. The
+//! plant takes `substeps` RK4 steps per plant step while [`Contact::observe`] finds a pair
+//! touching or close enough to touch within the step; otherwise the plant step is kept.
+//! Nothing allocates, unless two cores overlap (a penetration deeper than the roundings,
+//! where parry's EPA takes over).
+
+pub mod law;
+pub mod mesh;
+pub mod shape;
+
+use nalgebra::{Matrix3, Vector3};
+use parry3d_f64::query::contact::contact_support_map_support_map_with_params;
+use parry3d_f64::query::gjk::{GJKResult, VoronoiSimplex};
+use spacehil_config::{Scenario, Seg, ShapeKind};
+use spacehil_multibody as mb;
+
+pub use law::Law;
+pub use shape::Shape;
+
+use crate::PlantError;
+use shape::{from_vector, pose};
+
+/// What a shape is fixed to.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Body {
+    Link(mb::LinkId),
+    Target,
+}
+
+/// A shape and its body.
+#[derive(Clone, Debug)]
+pub struct BodyShape {
+    pub body: Body,
+    /// The link's name, `target/body` (the cylinder) or `target/<feature>`.
+    pub name: String,
+    pub shape: Shape,
+}
+
+/// Two shapes that may touch, and which law and declared pair they belong to.
+#[derive(Clone, Copy, Debug)]
+struct ShapePair {
+    a: usize,
+    b: usize,
+    law: usize,
+    body_pair: usize,
+}
+
+/// What a shape pair remembers between steps.
+#[derive(Clone, Copy, Debug, Default)]
+struct Memory {
+    active: bool,
+    v_in: f64,
+    since_ns: i64,
+    peak_n: f64,
+}
+
+/// One touching shape pair.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct ContactPoint {
+    /// The shape pair (internal order).
+    pub shape_pair: usize,
+    /// The declared body pair (index into [`Contact::pair_names`]).
+    pub body_pair: usize,
+    pub body_a: Option<mb::LinkId>,
+    pub body_b: Option<mb::LinkId>,
+    /// Midway between the surfaces, in O [m].
+    pub point_o: Vector3<f64>,
+    /// Unit normal from a to b, in O.
+    pub normal_o: Vector3<f64>,
+    /// Penetration depth [m] (> 0) and its rate [m/s] (> 0 approaching).
+    pub penetration: f64,
+    pub rate: f64,
+    pub normal_force: f64,
+    /// Force on b, in O [N] (normal plus friction).
+    pub force_on_b_o: Vector3<f64>,
+}
+
+/// The target's motion in O.
+#[derive(Clone, Copy, Debug)]
+pub struct TargetMotion {
+    pub position: Vector3<f64>,
+    pub rot: Matrix3<f64>,
+    pub velocity: Vector3<f64>,
+    pub omega_o: Vector3<f64>,
+}
+
+/// A shape placed in O, with its body's motion.
+#[derive(Clone, Copy, Debug)]
+struct Placed {
+    rot: Matrix3<f64>,
+    pos: Vector3<f64>,
+    center: Vector3<f64>,
+    /// The body's reference point (link frame origin or target CoM), its velocity and
+    /// angular velocity, in O.
+    origin: Vector3<f64>,
+    v_origin: Vector3<f64>,
+    omega: Vector3<f64>,
+}
+
+impl Placed {
+    fn velocity_at(&self, p: &Vector3<f64>) -> Vector3<f64> {
+        self.v_origin + self.omega.cross(&(p - self.origin))
+    }
+}
+
+/// Per declared pair, over the run.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct PairStats {
+    pub begins: u64,
+    pub peak_normal_force_n: f64,
+    pub max_penetration_m: f64,
+    pub max_approach_speed_m_s: f64,
+    /// Time with at least one shape pair touching [s].
+    pub contact_s: f64,
+    pub first_contact_s: Option<f64>,
+}
+
+/// The contact model and its workspace.
+pub struct Contact {
+    shapes: Vec<BodyShape>,
+    pairs: Vec<ShapePair>,
+    laws: Vec<Law>,
+    pair_names: Vec<(String, String)>,
+    substeps: u32,
+    memory: Vec<Memory>,
+    placed: Vec<Placed>,
+    points: Vec<ContactPoint>,
+    simplex: VoronoiSimplex,
+    stats: Vec<PairStats>,
+    touching: Vec<bool>,
+    peak_since_tick: f64,
+    begins: u64,
+}
+
+/// Gap under which a pair counts as close, besides what it can close within a step [m].
+const NEAR_M: f64 = 1e-3;
+
+impl Contact {
+    /// The contact model of a scenario, for the plant's model `model` (the robot).
+    pub fn new(scenario: &Scenario, model: &mb::Model) -> Result<Option<Contact>, PlantError> {
+        use Seg::Key as K;
+        let Some(spec) = &scenario.spec.contact else {
+            return Ok(None);
+        };
+        let r = spec.rounding_m;
+        let urdf = &scenario.robot_path;
+        let mut shapes = Vec::new();
+        for c in mb::collision_shapes(model, urdf)? {
+            let name = model.link(c.link).name.clone();
+            let shape = Shape::new(&c.geometry, c.rot_in_link, c.pos_in_link, r, mesh::load_vertices)
+                .map_err(|e| PlantError::Geometry(format!("{}: link \"{name}\": {e}", urdf.display())))?;
+            shapes.push(BodyShape {
+                body: Body::Link(c.link),
+                name,
+                shape,
+            });
+        }
+        let t = &scenario.spec.target;
+        let cylinder = mb::Geometry::Cylinder {
+            radius: t.radius_m,
+            length: t.length_m,
+        };
+        shapes.push(BodyShape {
+            body: Body::Target,
+            name: "target/body".into(),
+            shape: Shape::new(&cylinder, Matrix3::identity(), Vector3::zeros(), r, mesh::load_vertices)
+                .expect("a cylinder"),
+        });
+        for (i, f) in t.features.iter().enumerate() {
+            let g = match f.shape {
+                ShapeKind::Box => mb::Geometry::Box {
+                    size: f.size_m.unwrap_or_default(),
+                },
+                ShapeKind::Cylinder => mb::Geometry::Cylinder {
+                    radius: f.radius_m.unwrap_or_default(),
+                    length: f.length_m.unwrap_or_default(),
+                },
+                ShapeKind::Sphere => mb::Geometry::Sphere {
+                    radius: f.radius_m.unwrap_or_default(),
+                },
+                ShapeKind::Mesh => mb::Geometry::Mesh {
+                    path: scenario.resolve(f.mesh.as_deref().unwrap_or_default()),
+                    scale: f.scale,
+                },
+            };
+            let rpy = f.rpy_deg.map(f64::to_radians);
+            let rot = nalgebra::Rotation3::from_euler_angles(rpy[0], rpy[1], rpy[2]).into_inner();
+            let shape = Shape::new(&g, rot, Vector3::from(f.position_m), r, mesh::load_vertices)
+                .map_err(|e| {
+                    PlantError::from(scenario.error_at(
+                        &[K("target"), K("features"), Seg::Index(i), K("shape")],
+                        e,
+                    ))
+                })?;
+            shapes.push(BodyShape {
+                body: Body::Target,
+                name: format!("target/{}", f.name),
+                shape,
+            });
+        }
+
+        // Declared pairs, or every link with geometry against the target.
+        let mut declared: Vec<(String, String, spacehil_config::ContactLaw)> = Vec::new();
+        if spec.pairs.is_empty() {
+            let mut seen: Vec<&str> = Vec::new();
+            for s in &shapes {
+                if matches!(s.body, Body::Link(_)) && !seen.contains(&s.name.as_str()) {
+                    seen.push(&s.name);
+                    declared.push((s.name.clone(), "target".into(), spec.law));
+                }
+            }
+        } else {
+            for p in &spec.pairs {
+                declared.push((p.a.clone(), p.b.clone(), p.law(&spec.law)));
+            }
+        }
+        if spec.self_collision {
+            let links: Vec<(mb::LinkId, String)> = {
+                let mut v: Vec<(mb::LinkId, String)> = Vec::new();
+                for s in &shapes {
+                    if let Body::Link(l) = s.body {
+                        if !v.iter().any(|(x, _)| *x == l) {
+                            v.push((l, s.name.clone()));
+                        }
+                    }
+                }
+                v
+            };
+            for (i, (la, na)) in links.iter().enumerate() {
+                for (lb, nb) in &links[i + 1..] {
+                    if !adjacent(model, *la, *lb) {
+                        declared.push((na.clone(), nb.clone(), spec.law));
+                    }
+                }
+            }
+        }
+        let mut pairs = Vec::new();
+        let mut laws = Vec::new();
+        let mut pair_names = Vec::new();
+        for (bi, (a, b, law)) in declared.iter().enumerate() {
+            let select = |name: &str, key: &'static str| -> Result<Vec<usize>, PlantError> {
+                let idx: Vec<usize> = shapes
+                    .iter()
+                    .enumerate()
+                    .filter(|(_, s)| {
+                        s.name == name || (name == "target" && s.body == Body::Target)
+                    })
+                    .map(|(i, _)| i)
+                    .collect();
+                if idx.is_empty() {
+                    let mut names: Vec<&str> = shapes.iter().map(|s| s.name.as_str()).collect();
+                    names.dedup();
+                    let msg = format!(
+                        "\"{name}\" has no collision shape; expected \"target\", a target \
+                         feature or a link with <collision>: {}",
+                        names.join(", ")
+                    );
+                    return Err(if spec.pairs.is_empty() {
+                        PlantError::Geometry(msg)
+                    } else {
+                        scenario
+                            .error_at(&[K("contact"), K("pairs"), Seg::Index(bi), K(key)], msg)
+                            .into()
+                    });
+                }
+                Ok(idx)
+            };
+            let (sa, sb) = (select(a, "a")?, select(b, "b")?);
+            laws.push(Law::new(law));
+            pair_names.push((a.clone(), b.clone()));
+            for &i in &sa {
+                for &j in &sb {
+                    let same_body = match (shapes[i].body, shapes[j].body) {
+                        (Body::Target, Body::Target) => true,
+                        (Body::Link(x), Body::Link(y)) => {
+                            model.link(x).body == model.link(y).body
+                        }
+                        _ => false,
+                    };
+                    if !same_body && !pairs.iter().any(|p: &ShapePair| (p.a, p.b) == (i, j) || (p.a, p.b) == (j, i)) {
+                        pairs.push(ShapePair {
+                            a: i,
+                            b: j,
+                            law: laws.len() - 1,
+                            body_pair: bi,
+                        });
+                    }
+                }
+            }
+        }
+        let n = pairs.len();
+        let zero = Placed {
+            rot: Matrix3::identity(),
+            pos: Vector3::zeros(),
+            center: Vector3::zeros(),
+            origin: Vector3::zeros(),
+            v_origin: Vector3::zeros(),
+            omega: Vector3::zeros(),
+        };
+        Ok(Some(Contact {
+            placed: vec![zero; shapes.len()],
+            shapes,
+            memory: vec![Memory::default(); n],
+            points: Vec::with_capacity(n),
+            touching: vec![false; pair_names.len()],
+            stats: vec![PairStats::default(); pair_names.len()],
+            pairs,
+            laws,
+            pair_names,
+            substeps: spec.substeps,
+            simplex: VoronoiSimplex::new(),
+            peak_since_tick: 0.0,
+            begins: 0,
+        }))
+    }
+
+    pub fn substeps(&self) -> u32 {
+        self.substeps
+    }
+
+    pub fn shapes(&self) -> &[BodyShape] {
+        &self.shapes
+    }
+
+    /// The declared body pairs `(a, b)`, in the order events and statistics index them.
+    pub fn pair_names(&self) -> &[(String, String)] {
+        &self.pair_names
+    }
+
+    /// Number of shape pairs checked.
+    pub fn n_shape_pairs(&self) -> usize {
+        self.pairs.len()
+    }
+
+    pub fn stats(&self) -> &[PairStats] {
+        &self.stats
+    }
+
+    /// The contacts of the last evaluation.
+    pub fn points(&self) -> &[ContactPoint] {
+        &self.points
+    }
+
+    /// Contact begins so far.
+    pub fn begins(&self) -> u64 {
+        self.begins
+    }
+
+    /// The largest normal force since the last call [N].
+    pub fn take_peak(&mut self) -> f64 {
+        std::mem::take(&mut self.peak_since_tick)
+    }
+
+    /// Places every shape in O (needs forward kinematics and velocities in `data`).
+    pub fn place(&mut self, model: &mb::Model, data: &mb::Data, target: &TargetMotion) {
+        for (s, p) in self.shapes.iter().zip(self.placed.iter_mut()) {
+            let (rot_b, origin, v_origin, omega) = match s.body {
+                Body::Link(l) => {
+                    let (rot, pos) = mb::link_pose(model, data, l);
+                    let tw = mb::link_twist(model, data, l);
+                    (rot, pos, tw.lin, tw.ang)
+                }
+                Body::Target => (target.rot, target.position, target.velocity, target.omega_o),
+            };
+            p.rot = rot_b * s.shape.rot_in_body;
+            p.pos = origin + rot_b * s.shape.pos_in_body;
+            p.center = origin + rot_b * s.shape.bound_center;
+            p.origin = origin;
+            p.v_origin = v_origin;
+            p.omega = omega;
+        }
+    }
+
+    /// Finds the touching pairs and their forces (needs [`Contact::place`]). With
+    /// `step_s`, also says whether any pair touches or could within a step of `step_s`.
+    pub fn evaluate(&mut self, step_s: Option<f64>) -> bool {
+        self.points.clear();
+        let mut near = false;
+        for (k, pr) in self.pairs.iter().enumerate() {
+            let (pa, pb) = (&self.placed[pr.a], &self.placed[pr.b]);
+            let (sa, sb) = (&self.shapes[pr.a].shape, &self.shapes[pr.b].shape);
+            let reach = match step_s {
+                Some(h) => {
+                    let speed = (pa.velocity_at(&pa.center) - pb.velocity_at(&pb.center)).norm()
+                        + pa.omega.norm() * sa.bound_radius
+                        + pb.omega.norm() * sb.bound_radius;
+                    2.0 * speed * h + NEAR_M
+                }
+                None => 0.0,
+            };
+            let sphere_gap = (pa.center - pb.center).norm() - sa.bound_radius - sb.bound_radius;
+            if sphere_gap > reach {
+                continue;
+            }
+            let rounding = sa.rounding + sb.rounding;
+            let pose_a = pose(&pa.rot, &pa.pos);
+            let pose_ab = pose_a.inv_mul(&pose(&pb.rot, &pb.pos));
+            let result = contact_support_map_support_map_with_params(
+                &pose_ab,
+                sa.core.support_map(),
+                sb.core.support_map(),
+                reach + rounding,
+                &mut self.simplex,
+                None,
+            );
+            let GJKResult::ClosestPoints(p1, p2, n1) = result else {
+                continue;
+            };
+            let core_gap = (p2 - p1).dot(n1);
+            let depth = rounding - core_gap;
+            if -depth <= reach {
+                near = true;
+            }
+            if depth <= 0.0 {
+                continue;
+            }
+            let normal = pa.rot * from_vector(n1);
+            let n = normal / normal.norm();
+            let qa = pa.pos + pa.rot * from_vector(p1) + n * sa.rounding;
+            let qb = pa.pos + pa.rot * from_vector(p2) - n * sb.rounding;
+            let point = (qa + qb) * 0.5;
+            let v_rel = pb.velocity_at(&point) - pa.velocity_at(&point);
+            let rate = -v_rel.dot(&n);
+            let law = &self.laws[pr.law];
+            let mem = &self.memory[k];
+            let alpha = law.alpha(if mem.active { mem.v_in } else { rate });
+            let fn_ = law.normal_force(alpha, depth, rate);
+            let v_t = v_rel - n * v_rel.dot(&n);
+            let s = v_t.norm();
+            let f_t = if s > 0.0 {
+                v_t * (-law.friction(s) * fn_ / s)
+            } else {
+                Vector3::zeros()
+            };
+            let link = |i: usize| match self.shapes[i].body {
+                Body::Link(l) => Some(l),
+                Body::Target => None,
+            };
+            self.points.push(ContactPoint {
+                shape_pair: k,
+                body_pair: pr.body_pair,
+                body_a: link(pr.a),
+                body_b: link(pr.b),
+                point_o: point,
+                normal_o: n,
+                penetration: depth,
+                rate,
+                normal_force: fn_,
+                force_on_b_o: n * fn_ + f_t,
+            });
+        }
+        near
+    }
+
+    /// Adds the contact wrenches of the last evaluation: to the links' external wrenches
+    /// (about their CoMs) and to the target's force and torque about its CoM, in O.
+    pub fn apply(
+        &self,
+        model: &mb::Model,
+        data: &mb::Data,
+        ext: &mut [mb::LinkWrench],
+        target_position: &Vector3<f64>,
+        target_force_o: &mut Vector3<f64>,
+        target_torque_o: &mut Vector3<f64>,
+    ) {
+        *target_force_o = Vector3::zeros();
+        *target_torque_o = Vector3::zeros();
+        for c in &self.points {
+            for (body, f) in [(c.body_a, -c.force_on_b_o), (c.body_b, c.force_on_b_o)] {
+                match body {
+                    Some(l) => {
+                        let com = mb::link_com(model, data, l);
+                        ext[l.0].force_inertial += f;
+                        ext[l.0].torque_inertial += (c.point_o - com).cross(&f);
+                    }
+                    None => {
+                        *target_force_o += f;
+                        *target_torque_o += (c.point_o - target_position).cross(&f);
+                    }
+                }
+            }
+        }
+    }
+
+    /// After a step to `t_ns` (needs [`Contact::evaluate`] at the new state): contact begins
+    /// and ends, as `event(begin, pair, value, limit)`, and the statistics. `step_s` is the
+    /// step just taken.
+    pub fn observe(&mut self, t_ns: i64, step_s: f64, mut event: impl FnMut(bool, usize, f64, f64)) {
+        self.touching.fill(false);
+        let mut j = 0;
+        for k in 0..self.pairs.len() {
+            let bp = self.pairs[k].body_pair;
+            // Points come in pair order, at most one per shape pair.
+            let here = match self.points.get(j) {
+                Some(c) if c.shape_pair == k => {
+                    j += 1;
+                    Some(*c)
+                }
+                _ => None,
+            };
+            let mem = &mut self.memory[k];
+            let st = &mut self.stats[bp];
+            match (here, mem.active) {
+                (Some(c), false) => {
+                    *mem = Memory {
+                        active: true,
+                        v_in: c.rate.max(0.0),
+                        since_ns: t_ns,
+                        peak_n: c.normal_force,
+                    };
+                    st.begins += 1;
+                    self.begins += 1;
+                    st.first_contact_s.get_or_insert(t_ns as f64 * 1e-9);
+                    st.max_approach_speed_m_s = st.max_approach_speed_m_s.max(c.rate);
+                    event(true, bp, c.rate, 0.0);
+                }
+                (Some(c), true) => mem.peak_n = mem.peak_n.max(c.normal_force),
+                (None, true) => {
+                    mem.active = false;
+                    event(false, bp, mem.peak_n, (t_ns - mem.since_ns) as f64 * 1e-9);
+                }
+                (None, false) => {}
+            }
+            if let Some(c) = here {
+                self.touching[bp] = true;
+                st.peak_normal_force_n = st.peak_normal_force_n.max(c.normal_force);
+                st.max_penetration_m = st.max_penetration_m.max(c.penetration);
+                self.peak_since_tick = self.peak_since_tick.max(c.normal_force);
+            }
+        }
+        for (st, &t) in self.stats.iter_mut().zip(&self.touching) {
+            if t {
+                st.contact_s += step_s;
+            }
+        }
+    }
+}
+
+/// Two links on bodies joined by one joint.
+fn adjacent(model: &mb::Model, a: mb::LinkId, b: mb::LinkId) -> bool {
+    let parent_body = |l: mb::LinkId| {
+        let mut p = model.link(l).parent;
+        while let Some(x) = p {
+            if model.link(x).body != model.link(l).body {
+                return Some(model.link(x).body);
+            }
+            p = model.link(x).parent;
+        }
+        None
+    };
+    let (ba, bb) = (model.link(a).body, model.link(b).body);
+    parent_body(a) == Some(bb) || parent_body(b) == Some(ba)
+}

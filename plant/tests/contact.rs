@@ -1,0 +1,235 @@
+//! Contact dynamics against impact theory and the conservation laws: a sphere (the
+//! servicer, a single body) strikes the target's end face, slides on it under a load, or
+//! passes by it. Orbital dynamics are off, so the two free bodies feel only each other.
+mod common;
+
+use nalgebra::{Matrix3, Quaternion, UnitQuaternion, Vector3};
+use spacehil_bridge::msg::{Command, EventKind, Truth};
+use spacehil_plant::Plant;
+
+/// A solid sphere of radius 0.1 m and 10 kg (inertia `i`), with a spherical collision shape.
+fn sphere_urdf(i: f64) -> String {
+    format!(
+        r#"<?xml version="1.0"?>
+<robot name="ball">
+  <link name="ball">
+    <inertial><origin xyz="0 0 0" rpy="0 0 0"/><mass value="10"/>
+      <inertia ixx="{i}" ixy="0" ixz="0" iyy="{i}" iyz="0" izz="{i}"/></inertial>
+    <collision><origin xyz="0 0 0" rpy="0 0 0"/><geometry><sphere radius="0.1"/></geometry></collision>
+  </link>
+</robot>
+"#
+    )
+}
+
+const TARGET_INERTIA: [f64; 3] = [1200.0, 900.0, 500.0];
+
+/// The sphere at `pos` with `vel` (O), the target (axis z, end face at z = 1.5) at rest,
+/// `extra` appended (contact law, disturbances).
+fn scene(
+    tag: &str,
+    sphere_inertia: f64,
+    pos: [f64; 3],
+    vel: [f64; 3],
+    target_mass: f64,
+    extra: &str,
+) -> spacehil_config::Scenario {
+    // A heavy target is a fixed plate: at rest, its inertia scaled with its mass.
+    let spin = if target_mass > 1e6 { [0.0; 3] } else { [0.2, 0.1, -0.3] };
+    let inertia = TARGET_INERTIA.map(|i| i * target_mass / 1000.0);
+    common::scenario(
+        tag,
+        Some(&sphere_urdf(sphere_inertia)),
+        &format!(
+            r#"[run]
+robot = "ROBOT"
+dt_ns = 1_000_000
+control_period_ns = 10_000_000
+duration_s = 2.0
+[orbit]
+perigee_altitude_m = 500_000.0
+dynamics = false
+[servicer]
+position_lvlh_m = {pos:?}
+velocity_lvlh_m_s = {vel:?}
+angular_velocity_body_deg_s = [1.0, -2.0, 0.5]
+[target]
+radius_m = 1.0
+length_m = 3.0
+mass_kg = {target_mass:?}
+inertia_kg_m2 = {inertia:?}
+angular_velocity_body_deg_s = {spin:?}
+[target.capture]
+position_m = [0.0, 0.0, 1.5]
+{extra}
+"#
+        ),
+    )
+}
+
+/// Sphere velocity and target velocity along the face normal (z), from the truth.
+fn normal_speeds(tr: &Truth) -> f64 {
+    tr.base_velocity_o[2] - tr.target_velocity_o[2]
+}
+
+/// Frame O velocity of the servicer (linear momentum / mass) needs the whole truth; the
+/// sphere is the base, so `base_velocity_o` is its CoM velocity.
+fn run_until(plant: &mut Plant, ticks: usize, mut each: impl FnMut(&Plant)) {
+    let cmd = Command::zero(0, 0);
+    for _ in 0..ticks {
+        plant.step(&cmd);
+        each(plant);
+    }
+}
+
+#[test]
+fn a_sphere_leaves_the_plate_with_the_coefficient_of_restitution() {
+    for (i, e) in [0.3, 0.6, 0.9].into_iter().enumerate() {
+        let law = format!("[contact]\nlaw = {{ restitution = {e}, friction_static = 0.0, friction_dynamic = 0.0 }}");
+        let s = scene(&format!("restitution{i}"), 0.04, [0.0, 0.0, 1.605], [0.0, 0.0, -0.1], 1000.0, &law);
+        let mut plant = Plant::new(&s).unwrap();
+        let v_in = normal_speeds(plant.truth());
+        let mut begins = 0;
+        let mut ends = 0;
+        run_until(&mut plant, 100, |p| {
+            for ev in p.events() {
+                begins += (ev.kind == EventKind::ContactBegin as u32) as u32;
+                ends += (ev.kind == EventKind::ContactEnd as u32) as u32;
+            }
+        });
+        let v_out = normal_speeds(plant.truth());
+        let e_measured = -v_out / v_in;
+        let st = &plant.contact().unwrap().stats()[0];
+        eprintln!(
+            "e = {e}: measured {e_measured:.5} ({:+.3} %), peak force {:.1} N, max penetration {:.3} mm, contact {:.1} ms",
+            100.0 * (e_measured / e - 1.0),
+            st.peak_normal_force_n,
+            1e3 * st.max_penetration_m,
+            1e3 * st.contact_s
+        );
+        assert_eq!((begins, ends), (1, 1), "one impact: one begin, one end");
+        assert!((e_measured / e - 1.0).abs() < 0.05, "e = {e}: measured {e_measured}");
+        assert_eq!(plant.truth().n_contacts, 0, "separated after the impact");
+    }
+}
+
+/// Servicer + target linear momentum and angular momentum about O's origin.
+fn total_momentum(tr: &Truth, target_mass: f64) -> (Vector3<f64>, Vector3<f64>) {
+    let q = tr.target_q_t_to_o;
+    let rot = UnitQuaternion::from_quaternion(Quaternion::new(q[3], q[0], q[1], q[2]));
+    let inertia = Matrix3::from_diagonal(&Vector3::from(TARGET_INERTIA));
+    let w = Vector3::from(tr.target_rate_t);
+    let (r, v) = (Vector3::from(tr.target_position_o), Vector3::from(tr.target_velocity_o));
+    let p = Vector3::from(tr.linear_momentum_o) + v * target_mass;
+    let l = Vector3::from(tr.angular_momentum_o) + rot * (inertia * w) + r.cross(&(v * target_mass));
+    (p, l)
+}
+
+#[test]
+fn an_oblique_impact_with_friction_conserves_linear_and_angular_momentum() {
+    // Off-axis, oblique, both bodies spinning: friction and torques on both.
+    let law = "[contact]\nlaw = { restitution = 0.5, friction_static = 0.4, friction_dynamic = 0.3 }";
+    let m = 1000.0;
+    let s = scene("momentum", 0.04, [0.6, -0.3, 1.62], [-0.05, 0.04, -0.2], m, law);
+    let mut plant = Plant::new(&s).unwrap();
+    let (p0, l0) = total_momentum(plant.truth(), m);
+    let (mut dp, mut dl) = (0.0f64, 0.0f64);
+    let mut touched = 0;
+    run_until(&mut plant, 60, |pl| {
+        let (p, l) = total_momentum(pl.truth(), m);
+        dp = dp.max((p - p0).norm() / p0.norm());
+        dl = dl.max((l - l0).norm() / l0.norm());
+        touched += pl.truth().n_contacts;
+    });
+    let tr = plant.truth();
+    let dv_target = Vector3::from(tr.target_velocity_o).norm();
+    let st = &plant.contact().unwrap().stats()[0];
+    eprintln!(
+        "oblique impact: |dP|/|P| {dp:.2e}, |dL|/|L| {dl:.2e}; target pushed to {dv_target:.3e} m/s, peak {:.1} N",
+        st.peak_normal_force_n
+    );
+    assert_eq!(st.begins, 1);
+    assert!(touched > 0, "the contact shows in the truth");
+    assert!(dv_target > 1e-4, "the target was pushed");
+    assert!(dp < 1e-9, "linear momentum changes by {dp:e} relative");
+    assert!(dl < 1e-9, "angular momentum changes by {dl:e} relative");
+}
+
+#[test]
+fn a_sliding_body_decelerates_by_mu_n_over_m() {
+    // Pressed onto a 1e9 kg target at rest by 50 N, sliding at 0.2 m/s along x; a large
+    // rotary inertia keeps the sphere from rolling, so it slides until it stops (0.16 s).
+    let (k, p, n_load, mu_d, mass) = (1e6f64, 1.5f64, 50.0f64, 0.25, 10.0);
+    let depth = (n_load / k).powf(1.0 / p);
+    let law = format!(
+        "[contact]\nlaw = {{ stiffness = {k:?}, exponent = {p:?}, restitution = 0.3, friction_static = 0.35, friction_dynamic = {mu_d} }}\n\
+         [[disturbances]]\nlink = \"ball\"\nforce_n = [0.0, 0.0, -{n_load:?}]\nframe = \"inertial\""
+    );
+    let s = scene("friction", 1e4, [0.0, 0.0, 1.6 - depth], [0.2, 0.0, 0.0], 1e9, &law);
+    let mut plant = Plant::new(&s).unwrap();
+    let mut samples = Vec::new();
+    run_until(&mut plant, 60, |pl| {
+        let tr = pl.truth();
+        // Slip: the sphere's bottom point against the plate at rest.
+        let q = tr.base_q_b_to_o;
+        let rot = UnitQuaternion::from_quaternion(Quaternion::new(q[3], q[0], q[1], q[2]));
+        let w = rot * Vector3::from(tr.base_rate_b);
+        let slip = Vector3::from(tr.base_velocity_o) + w.cross(&Vector3::new(0.0, 0.0, -0.1));
+        samples.push((tr.header.t_ns as f64 * 1e-9, tr.base_velocity_o[0], tr.n_contacts, slip.norm()));
+    });
+    // Over 0.02 s .. 0.12 s (0.175 to 0.05 m/s, >> v_c = 1 mm/s).
+    let at = |t: f64| samples.iter().find(|s| (s.0 - t).abs() < 1e-9).unwrap();
+    let (a, b) = (at(0.02), at(0.12));
+    let decel = -(b.1 - a.1) / (b.0 - a.0);
+    let expected = mu_d * n_load / mass;
+    eprintln!("sliding: deceleration {decel:.5} m/s^2 vs mu N / m = {expected:.5} ({:+.3} %)", 100.0 * (decel / expected - 1.0));
+    assert!(samples.iter().all(|s| s.2 == 1), "in contact throughout");
+    assert!(b.1 > 0.04, "still sliding");
+    let last = samples.last().unwrap();
+    assert!(last.3 < 1e-4, "then it sticks (rolls with its spin): slip {} m/s", last.3);
+    assert!((decel / expected - 1.0).abs() < 0.02, "deceleration {decel} vs {expected}");
+}
+
+#[test]
+fn separated_bodies_feel_no_contact_force() {
+    // Passes 0.8 mm above the end face, parallel to it: close enough to be sub-stepped,
+    // and the same trajectory as without a contact model (to round-off: the sub-steps add
+    // up differently).
+    let with = scene("apart", 0.04, [-0.5, 0.0, 1.6008], [0.1, 0.0, 0.0], 1000.0, "[contact]");
+    let without = scene("apart-none", 0.04, [-0.5, 0.0, 1.6008], [0.1, 0.0, 0.0], 1000.0, "");
+    let (mut a, mut b) = (Plant::new(&with).unwrap(), Plant::new(&without).unwrap());
+    let cmd = Command::zero(0, 0);
+    let mut near = 0;
+    for _ in 0..100 {
+        a.step(&cmd);
+        b.step(&cmd);
+        let (ta, tb) = (a.truth(), b.truth());
+        assert_eq!(ta.n_contacts, 0);
+        assert_eq!(ta.contact_peak_normal_force_n, 0.0);
+        assert_eq!(ta.target_velocity_o, [0.0; 3], "no force on the target");
+        let close = |x: [f64; 3], y: [f64; 3]| (0..3).all(|i| (x[i] - y[i]).abs() < 1e-12);
+        assert!(close(ta.base_position_o, tb.base_position_o));
+        assert!(close(ta.base_velocity_o, tb.base_velocity_o));
+        assert!(close(ta.base_rate_b, tb.base_rate_b));
+        assert!(close(ta.target_rate_t, tb.target_rate_t));
+        near += a.contact_near() as u32;
+    }
+    assert_eq!(a.contact().unwrap().stats()[0].begins, 0);
+    assert_eq!(near, 100, "0.8 mm away counts as near: sub-stepped, still no force");
+}
+
+#[test]
+fn contact_runs_are_deterministic() {
+    let law = "[contact]\nlaw = { restitution = 0.5, friction_static = 0.4, friction_dynamic = 0.3 }";
+    let digest = || {
+        let s = scene("determinism", 0.04, [0.6, -0.3, 1.62], [-0.05, 0.04, -0.2], 1000.0, law);
+        let mut plant = Plant::new(&s).unwrap();
+        let mut h = spacehil_bridge::msg::DIGEST_START;
+        run_until(&mut plant, 60, |pl| {
+            h = spacehil_bridge::msg::digest_message(h, pl.truth());
+            h = spacehil_bridge::msg::digest_message(h, pl.measurement());
+        });
+        h
+    };
+    assert_eq!(digest(), digest());
+}
