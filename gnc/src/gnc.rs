@@ -1,9 +1,11 @@
 //! The flight software: navigation -> guidance (motion synchronization) -> computed-torque
 //! control, one cycle per measurement, no heap allocation per cycle.
 //!
-//! Guidance: the desired end-effector frame is the capture frame composed with the standoff,
-//! moving rigidly with the estimated target (twist `omega x p`, acceleration from Euler's
-//! equations with the target's nominal inertia). Control: a task-space PD on the
+//! Guidance: the desired end-effector frame is the capture frame composed with the standoff
+//! (which closes in after `approach.start_s`, if given), moving rigidly with the estimated
+//! target: its CoM position and velocity from the relative position fixes, its attitude and
+//! rate from the attitude filter (twist `omega x p`, acceleration from Euler's equations
+//! with the target's nominal inertia). Control: a task-space PD on the
 //! end-effector error (clipped, which bounds the approach speed) plus the desired
 //! acceleration gives the task acceleration; damped least squares maps it to joint
 //! accelerations, with a posture task in the null space. A flying base holds its initial
@@ -74,7 +76,8 @@ pub struct Gnc {
     max_att: f64,
     joint_target: [Option<f64>; MAX_JOINTS],
     ee_des_rot_t: Matrix3<f64>,
-    ee_des_pos_t: Vector3<f64>,
+    capture: spacehil_config::CaptureSpec,
+    cap_rot: Matrix3<f64>,
     effort_max: [f64; MAX_JOINTS],
     base_force_max: f64,
     base_torque_max: f64,
@@ -184,7 +187,8 @@ impl Gnc {
             max_att: g.max_attitude_error_deg.to_radians(),
             joint_target,
             ee_des_rot_t: cap_rot * rpy_deg(&cap.standoff_rpy_deg),
-            ee_des_pos_t: Vector3::from(cap.position_m) + cap_rot * Vector3::from(cap.standoff_m),
+            capture: cap.clone(),
+            cap_rot,
             effort_max,
             base_force_max: s.spec.actuators.base_force_max_n.unwrap_or(f64::INFINITY),
             base_torque_max: s.spec.actuators.base_torque_max_nm.unwrap_or(f64::INFINITY),
@@ -300,15 +304,18 @@ impl Gnc {
         let w_o = r_t * target_w;
         let a_o = r_t * f.alpha();
         let r_des = r_t * self.ee_des_rot_t;
-        let p_des = r_t * self.ee_des_pos_t;
-        let v_des = w_o.cross(&p_des);
-        let acc_des = a_o.cross(&p_des) + w_o.cross(&v_des);
+        let t_s = m.header.t_ns as f64 * 1e-9;
+        let standoff = Vector3::from(self.capture.standoff_at(t_s));
+        let arm_o = r_t * (Vector3::from(self.capture.position_m) + self.cap_rot * standoff);
+        let p_des = self.nav.target_position_o + arm_o;
+        let v_rot = w_o.cross(&arm_o);
+        let v_des = self.nav.target_velocity_o + v_rot;
+        let acc_des = a_o.cross(&arm_o) + w_o.cross(&v_rot);
         let tracking = initialised && self.task == TaskMode::MotionSync;
         let (kp, kd) = self.task_gains;
         let e_p = clip(p_des - p_ee, self.max_pos);
         let e_r = clip(log(&(r_des * r_ee.transpose())), self.max_att);
         let mut a_ref = Vector6::zeros();
-        let t_s = m.header.t_ns as f64 * 1e-9;
         if tracking && self.tracking_since.is_none() {
             self.tracking_since = Some(t_s);
         }

@@ -106,9 +106,19 @@ pub struct Nav {
     pub base_position_o: Vector3<f64>,
     pub base_velocity_o: Vector3<f64>,
     pub target: TargetFilter,
+    /// Target CoM position and velocity in O (alpha-beta filter on the relative position
+    /// fix): contact can push the target off O's origin.
+    pub target_position_o: Vector3<f64>,
+    pub target_velocity_o: Vector3<f64>,
+    last_target_position_ns: i64,
     last_star_ns: i64,
     started: bool,
 }
+
+/// Alpha-beta gains of the target position filter (per fix; the noise passes as ~0.2 of
+/// its std, a velocity change settles in ~2 s at 10 Hz fixes).
+const TARGET_POSITION_ALPHA: f64 = 0.1;
+const TARGET_POSITION_BETA: f64 = 0.005;
 
 impl Nav {
     pub fn new(target: TargetFilter) -> Self {
@@ -118,6 +128,9 @@ impl Nav {
             base_position_o: Vector3::zeros(),
             base_velocity_o: Vector3::zeros(),
             target,
+            target_position_o: Vector3::zeros(),
+            target_velocity_o: Vector3::zeros(),
+            last_target_position_ns: -1,
             last_star_ns: -1,
             started: false,
         }
@@ -137,6 +150,25 @@ impl Nav {
         self.base_velocity_o = Vector3::from(m.base_velocity_o);
         self.base_position_o = Vector3::from(m.base_position_o)
             + self.base_velocity_o * age(m.base_position_t_ns.max(0));
+        if self.last_target_position_ns >= 0 {
+            self.target_position_o += self.target_velocity_o * dt;
+        }
+        let fix_ns = m.target_position_t_ns;
+        if fix_ns >= 0 && fix_ns != self.last_target_position_ns {
+            let latency = age(fix_ns);
+            let base_then = self.base_q * exp(&(-self.base_rate_b * latency));
+            let z = self.base_position_o - self.base_velocity_o * latency
+                + base_then * Vector3::from(m.target_position_b);
+            if self.last_target_position_ns < 0 {
+                self.target_position_o = z;
+            } else {
+                let period = (fix_ns - self.last_target_position_ns) as f64 * 1e-9;
+                let r = z - (self.target_position_o - self.target_velocity_o * latency);
+                self.target_position_o += r * TARGET_POSITION_ALPHA;
+                self.target_velocity_o += r * (TARGET_POSITION_BETA / period);
+            }
+            self.last_target_position_ns = fix_ns;
+        }
         let f = &mut self.target;
         if f.initialised {
             f.predict(dt);

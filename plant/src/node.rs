@@ -86,6 +86,40 @@ pub struct RunSummary {
     pub peak_ee_flex_offset_rad: f64,
     /// Sum of the squared offsets over the ticks tracked so far.
     ee_flex_offset_sq_sum: f64,
+    /// Contact over the run (None without `[contact]`).
+    pub contact: Option<ContactSummary>,
+}
+
+/// Contact over a run.
+#[derive(Clone, Debug, Default)]
+pub struct ContactSummary {
+    /// Per declared pair, in scenario order.
+    pub pairs: Vec<ContactPairSummary>,
+    pub begins: u64,
+    /// Largest normal force of any contact [N], time with any pair touching [s], first
+    /// touch [s].
+    pub peak_normal_force_n: f64,
+    pub contact_s: f64,
+    pub first_contact_s: Option<f64>,
+    /// The disturbance to the base from the first touch on: the largest change of its
+    /// angular rate [rad/s] and of its CoM velocity [m/s] from their values at that tick.
+    pub base_rate_change_rad_s: f64,
+    pub base_velocity_change_m_s: f64,
+    /// The target CoM's speed in O at the end [m/s] (what contact gave it).
+    pub target_speed_m_s: f64,
+    /// Base rate and velocity at the first touch.
+    base_at_contact: Option<([f64; 3], [f64; 3])>,
+}
+
+/// One declared pair over a run.
+#[derive(Clone, Debug, Default)]
+pub struct ContactPairSummary {
+    pub a: String,
+    pub b: String,
+    pub begins: u64,
+    pub peak_normal_force_n: f64,
+    pub max_penetration_m: f64,
+    pub contact_s: f64,
 }
 
 /// One flexible link over a run.
@@ -161,6 +195,7 @@ pub fn run_node(
                 ..Default::default()
             })
             .collect(),
+        contact: plant.contact().map(|_| ContactSummary::default()),
         ..Default::default()
     };
     if let Err(e) = port.handshake(&hello, opts.require_recorder, opts.startup_timeout) {
@@ -196,6 +231,30 @@ pub fn run_node(
         // Every tick up to the current one has been tracked.
         summary.rms_ee_flex_offset_m =
             (summary.ee_flex_offset_sq_sum / (plant.tick() + 1) as f64).sqrt();
+        if let (Some(cs), Some(c)) = (&mut summary.contact, plant.contact()) {
+            cs.begins = c.begins();
+            cs.contact_s = c.contact_s();
+            cs.pairs = c
+                .pair_names()
+                .iter()
+                .zip(c.stats())
+                .map(|((a, b), st)| ContactPairSummary {
+                    a: a.clone(),
+                    b: b.clone(),
+                    begins: st.begins,
+                    peak_normal_force_n: st.peak_normal_force_n,
+                    max_penetration_m: st.max_penetration_m,
+                    contact_s: st.contact_s,
+                })
+                .collect();
+            cs.first_contact_s = c
+                .stats()
+                .iter()
+                .filter_map(|s| s.first_contact_s)
+                .min_by(f64::total_cmp);
+            let v = plant.truth().target_velocity_o;
+            cs.target_speed_m_s = (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt();
+        }
     };
     // A lost or silent peer: End (peer lost) to whoever still listens, then the error.
     let lost = |port: &mut dyn PlantPort,
@@ -244,6 +303,20 @@ pub fn run_node(
         summary.peak_ee_flex_offset_m = summary.peak_ee_flex_offset_m.max(t.ee_flex_offset_m);
         summary.peak_ee_flex_offset_rad = summary.peak_ee_flex_offset_rad.max(t.ee_flex_offset_rad);
         summary.ee_flex_offset_sq_sum += t.ee_flex_offset_m * t.ee_flex_offset_m;
+        if let Some(cs) = &mut summary.contact {
+            cs.peak_normal_force_n = cs.peak_normal_force_n.max(t.contact_peak_normal_force_n);
+            if t.contact_begins > 0 {
+                let (w0, v0) = *cs
+                    .base_at_contact
+                    .get_or_insert((t.base_rate_b, t.base_velocity_o));
+                let dist = |a: &[f64; 3], b: &[f64; 3]| {
+                    ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2) + (a[2] - b[2]).powi(2)).sqrt()
+                };
+                cs.base_rate_change_rad_s = cs.base_rate_change_rad_s.max(dist(&t.base_rate_b, &w0));
+                cs.base_velocity_change_m_s =
+                    cs.base_velocity_change_m_s.max(dist(&t.base_velocity_o, &v0));
+            }
+        }
         if sample {
             let e = plant.ee_error();
             summary.error_series.push([

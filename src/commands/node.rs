@@ -153,6 +153,23 @@ pub fn summary_json(s: &RunSummary) -> serde_json::Value {
             "rms_m": s.rms_ee_flex_offset_m,
             "peak_deg": s.peak_ee_flex_offset_rad.to_degrees(),
         },
+        "contact": s.contact.as_ref().map(|c| json!({
+            "begins": c.begins,
+            "peak_normal_force_n": c.peak_normal_force_n,
+            "contact_s": c.contact_s,
+            "first_contact_s": c.first_contact_s,
+            "base_rate_change_deg_s": c.base_rate_change_rad_s.to_degrees(),
+            "base_velocity_change_m_s": c.base_velocity_change_m_s,
+            "target_speed_m_s": c.target_speed_m_s,
+            "pairs": c.pairs.iter().map(|p| json!({
+                "a": p.a,
+                "b": p.b,
+                "begins": p.begins,
+                "peak_normal_force_n": p.peak_normal_force_n,
+                "max_penetration_m": p.max_penetration_m,
+                "contact_s": p.contact_s,
+            })).collect::<Vec<_>>(),
+        })),
     })
 }
 

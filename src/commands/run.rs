@@ -178,6 +178,40 @@ fn print_summary(run_id: &str, v: &Value) {
             o["peak_deg"].as_f64().unwrap_or(0.0)
         );
     }
+    let c = &v["contact"];
+    if c.is_object() {
+        let f = |k: &str| c[k].as_f64().unwrap_or(0.0);
+        match c["first_contact_s"].as_f64() {
+            None => println!("  contact    none (no pair touched)"),
+            Some(t0) => {
+                println!(
+                    "  contact    first at {t0:.2} s, {} begins, {:.2} s touching, peak normal force {:.2} N",
+                    c["begins"].as_u64().unwrap_or(0),
+                    f("contact_s"),
+                    f("peak_normal_force_n")
+                );
+                for p in c["pairs"].as_array().into_iter().flatten() {
+                    if p["begins"].as_u64().unwrap_or(0) > 0 {
+                        println!(
+                            "             {} / {}: {} begins, {:.2} s, peak {:.2} N, max penetration {:.3} mm",
+                            p["a"].as_str().unwrap_or("?"),
+                            p["b"].as_str().unwrap_or("?"),
+                            p["begins"].as_u64().unwrap_or(0),
+                            p["contact_s"].as_f64().unwrap_or(0.0),
+                            p["peak_normal_force_n"].as_f64().unwrap_or(0.0),
+                            p["max_penetration_m"].as_f64().unwrap_or(0.0) * 1e3
+                        );
+                    }
+                }
+                println!(
+                    "  base disturbance from the first touch: rate {:.4} deg/s, velocity {:.2} mm/s; target pushed to {:.2} mm/s",
+                    f("base_rate_change_deg_s"),
+                    f("base_velocity_change_m_s") * 1e3,
+                    f("target_speed_m_s") * 1e3
+                );
+            }
+        }
+    }
 }
 
 fn last_line(lines: &mpsc::Receiver<String>, keep: &mut Vec<String>) -> Option<String> {

@@ -139,6 +139,7 @@ pub struct Contact {
     touching: Vec<bool>,
     peak_since_tick: f64,
     begins: u64,
+    any_contact_s: f64,
 }
 
 /// Gap under which a pair counts as close, besides what it can close within a step [m].
@@ -320,6 +321,7 @@ impl Contact {
             simplex: VoronoiSimplex::new(),
             peak_since_tick: 0.0,
             begins: 0,
+            any_contact_s: 0.0,
         }))
     }
 
@@ -348,6 +350,11 @@ impl Contact {
     /// The contacts of the last evaluation.
     pub fn points(&self) -> &[ContactPoint] {
         &self.points
+    }
+
+    /// Time with any pair touching so far [s].
+    pub fn contact_s(&self) -> f64 {
+        self.any_contact_s
     }
 
     /// Contact begins so far.
@@ -541,6 +548,9 @@ impl Contact {
             if t {
                 st.contact_s += step_s;
             }
+        }
+        if self.touching.iter().any(|&t| t) {
+            self.any_contact_s += step_s;
         }
     }
 }
