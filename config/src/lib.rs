@@ -517,7 +517,13 @@ impl Scenario {
         let p = |k: &'static str| [K("target"), K("features"), Seg::Index(i), K(k)];
         let pos = |v: Option<f64>| v.is_some_and(|x| x.is_finite() && x > 0.0);
         let need = |k: &'static str, what: &str| {
-            Err(self.error_at(&p(k), format!("needs {what} for shape = {:?}", f.shape)))
+            let shape = match f.shape {
+                ShapeKind::Box => "box",
+                ShapeKind::Cylinder => "cylinder",
+                ShapeKind::Sphere => "sphere",
+                ShapeKind::Mesh => "mesh",
+            };
+            Err(self.error_at(&p(k), format!("needs {what} for shape = \"{shape}\"")))
         };
         match f.shape {
             ShapeKind::Box => {

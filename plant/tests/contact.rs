@@ -233,3 +233,132 @@ fn contact_runs_are_deterministic() {
     };
     assert_eq!(digest(), digest());
 }
+
+/// A body whose collision is the mesh `file` (written next to the scenario by the caller).
+fn mesh_urdf(file: &str) -> String {
+    format!(
+        r#"<?xml version="1.0"?>
+<robot name="probe">
+  <link name="probe">
+    <inertial><origin xyz="0 0 0" rpy="0 0 0"/><mass value="10"/>
+      <inertia ixx="0.1" ixy="0" ixz="0" iyy="0.1" iyz="0" izz="0.1"/></inertial>
+    <collision><origin xyz="0 0 0" rpy="0 0 0"/><geometry><mesh filename="{file}"/></geometry></collision>
+  </link>
+</robot>
+"#
+    )
+}
+
+fn probe_scenario(tag: &str, urdf: &str, extra: &str, files: &[(&str, &[u8])]) -> spacehil_config::Scenario {
+    let dir = common::tempdir(tag);
+    for (name, bytes) in files {
+        std::fs::write(dir.join(name), bytes).unwrap();
+    }
+    common::scenario(
+        tag,
+        Some(urdf),
+        &format!(
+            r#"[run]
+robot = "ROBOT"
+dt_ns = 1_000_000
+control_period_ns = 10_000_000
+duration_s = 1.0
+[orbit]
+perigee_altitude_m = 500_000.0
+dynamics = false
+[servicer]
+position_lvlh_m = [0.0, 0.0, 1.85]
+velocity_lvlh_m_s = [0.0, 0.0, -0.1]
+[target]
+radius_m = 1.0
+length_m = 3.0
+mass_kg = 1000.0
+[target.capture]
+position_m = [0.0, 0.0, 1.5]
+{extra}
+[contact]
+rounding_m = 0.0
+"#
+        ),
+    )
+}
+
+/// Binary STL of the tetrahedron (0,0,0) (0.1,0,0) (0,0.1,0) (0,0,-0.1).
+fn tetrahedron_stl() -> Vec<u8> {
+    let v = [[0.0f32, 0.0, 0.0], [0.1, 0.0, 0.0], [0.0, 0.1, 0.0], [0.0, 0.0, -0.1]];
+    let faces = [[0, 1, 2], [0, 1, 3], [0, 2, 3], [1, 2, 3]];
+    let mut b = vec![0u8; 80];
+    b.extend_from_slice(&(faces.len() as u32).to_le_bytes());
+    for f in faces {
+        b.extend_from_slice(&[0u8; 12]);
+        for i in f {
+            for x in v[i] {
+                b.extend_from_slice(&x.to_le_bytes());
+            }
+        }
+        b.extend_from_slice(&[0u8; 2]);
+    }
+    b
+}
+
+const CUBE_OBJ: &str = "v -0.1 -0.1 -0.1\nv 0.1 -0.1 -0.1\nv 0.1 0.1 -0.1\nv -0.1 0.1 -0.1\n\
+v -0.1 -0.1 0.1\nv 0.1 -0.1 0.1\nv 0.1 0.1 0.1\nv -0.1 0.1 0.1\nf 1 2 3 4\n";
+
+#[test]
+fn mesh_hulls_touch_where_their_vertices_are() {
+    // The probe is an STL tetrahedron whose tip is 0.1 m below its origin; it falls onto an
+    // OBJ cube feature whose top is at z = 1.7: first touch with the origin at z = 1.8.
+    let s = probe_scenario(
+        "mesh",
+        &mesh_urdf("tetra.stl"),
+        "[[target.features]]\nname = \"cube\"\nshape = \"mesh\"\nmesh = \"cube.obj\"\nposition_m = [0.0, 0.0, 1.6]",
+        &[("tetra.stl", &tetrahedron_stl()), ("cube.obj", CUBE_OBJ.as_bytes())],
+    );
+    let mut plant = Plant::new(&s).unwrap();
+    let mut first = None;
+    run_until(&mut plant, 100, |p| {
+        if first.is_none() && p.truth().n_contacts > 0 {
+            first = Some((p.truth().base_position_o[2], p.truth().contact_point_o));
+        }
+    });
+    let (z, point) = first.expect("the probe lands on the cube");
+    eprintln!("mesh contact: origin at z = {z:.5} m, point {:?}", &point[..3]);
+    // Within one control period of travel (1 mm) above the exact touch.
+    assert!(z < 1.8 && z > 1.8 - 0.0015, "first touch with the origin at z = {z}");
+    assert!((point[0].abs() < 1e-6) && (point[1].abs() < 1e-6), "at the tip: {point:?}");
+    let st = &plant.contact().unwrap().stats()[0];
+    assert_eq!(plant.contact().unwrap().pair_names()[0], ("probe".into(), "target".into()));
+    assert!(st.begins >= 1);
+}
+
+#[test]
+fn bad_geometry_is_refused_with_the_file_and_what_is_wrong() {
+    let err = |s: &spacehil_config::Scenario| Plant::new(s).err().expect("refused").to_string();
+    let missing = probe_scenario("nomesh", &mesh_urdf("missing.stl"), "", &[]);
+    let e = err(&missing);
+    assert!(e.contains("robot.urdf: link \"probe\": mesh ") && e.contains("missing.stl: cannot read it"), "{e}");
+    let flat = "v 0 0 0\nv 1 0 0\nv 0 1 0\nv 1 1 0\nv 0.5 0.5 0\n";
+    let degenerate = probe_scenario("flatmesh", &mesh_urdf("flat.obj"), "", &[("flat.obj", flat.as_bytes())]);
+    let e = err(&degenerate);
+    assert!(e.contains("flat.obj: is degenerate: its 5 vertices lie on a line or in a plane"), "{e}");
+    let three = probe_scenario("fewmesh", &mesh_urdf("few.obj"), "", &[("few.obj", b"v 0 0 0\nv 1 0 0\nv 0 1 0\n")]);
+    assert!(err(&three).contains("has 3 vertices; a convex hull needs at least 4"));
+    let garbage = probe_scenario("badobj", &mesh_urdf("bad.obj"), "", &[("bad.obj", b"v 0 0 zero\n")]);
+    assert!(err(&garbage).contains("bad.obj: line 1: expected \"v x y z\""));
+    let feature = probe_scenario(
+        "flatfeature",
+        &mesh_urdf("tetra.stl"),
+        "[[target.features]]\nname = \"plate\"\nshape = \"mesh\"\nmesh = \"flat.obj\"",
+        &[("tetra.stl", &tetrahedron_stl()), ("flat.obj", flat.as_bytes())],
+    );
+    let e = err(&feature);
+    assert!(e.contains("scenario.toml:") && e.contains("target.features[0].shape") && e.contains("degenerate"), "{e}");
+    let unknown = probe_scenario(
+        "unknownpair",
+        &mesh_urdf("tetra.stl"),
+        "[[contact.pairs]]\na = \"gripper\"\nb = \"target\"",
+        &[("tetra.stl", &tetrahedron_stl())],
+    );
+    let e = err(&unknown);
+    assert!(e.contains("contact.pairs[0].a") && e.contains("\"gripper\" has no collision shape") && e.contains("probe, target/body"), "{e}");
+}

@@ -85,3 +85,62 @@ fn flexible_plant_step_does_not_allocate() {
     );
     assert!(plant.integrator_stats().steps >= 1000);
 }
+
+#[test]
+fn plant_step_in_contact_does_not_allocate() {
+    // A box pressed onto the target's end face and sliding on it (cuboid against cylinder),
+    // and a sphere beside it touching a box feature: sub-stepped RK4 with GJK queries.
+    let urdf = r#"<?xml version="1.0"?>
+<robot name="block">
+  <link name="block">
+    <inertial><origin xyz="0 0 0" rpy="0 0 0"/><mass value="10"/>
+      <inertia ixx="0.1" ixy="0" ixz="0" iyy="0.1" iyz="0" izz="0.1"/></inertial>
+    <collision><origin xyz="0 0 0" rpy="0 0 0"/><geometry><box size="0.2 0.2 0.2"/></geometry></collision>
+    <collision><origin xyz="0.3 0 0.05" rpy="0 0 0"/><geometry><sphere radius="0.05"/></geometry></collision>
+  </link>
+</robot>
+"#;
+    let s = common::scenario(
+        "alloc-contact",
+        Some(urdf),
+        r#"[run]
+robot = "ROBOT"
+dt_ns = 1_000_000
+control_period_ns = 10_000_000
+duration_s = 2.0
+[orbit]
+perigee_altitude_m = 500_000.0
+[servicer]
+position_lvlh_m = [0.0, 0.0, 1.5995]
+velocity_lvlh_m_s = [0.05, 0.0, 0.0]
+[target]
+radius_m = 1.0
+length_m = 3.0
+mass_kg = 1000.0
+[target.capture]
+position_m = [0.0, 0.0, 1.5]
+[[target.features]]
+name = "step"
+shape = "box"
+size_m = [0.1, 0.1, 0.1]
+position_m = [0.3, 0.0, 1.5503]
+[contact]
+[[disturbances]]
+link = "block"
+force_n = [0.0, 0.0, -20.0]
+frame = "inertial"
+"#,
+    );
+    let mut plant = Plant::new(&s).unwrap();
+    let cmd = Command::zero(0, 0);
+    plant.step(&cmd);
+    let before = allocations();
+    let mut touching = 0;
+    for _ in 0..100 {
+        plant.step(&cmd);
+        touching = touching.max(plant.truth().n_contacts);
+    }
+    assert_eq!(allocations() - before, 0, "heap allocations in Plant::step in contact");
+    assert!(touching >= 2, "both shapes touch ({touching})");
+    assert!(plant.contact_near());
+}
