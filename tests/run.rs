@@ -131,6 +131,99 @@ fn a_flexible_forearm_runs_deterministically_and_reports_its_deflection() {
 }
 
 #[test]
+fn the_capture_contact_scenario_touches_the_handle_and_reports_it() {
+    let sc = Path::new(env!("CARGO_MANIFEST_DIR")).join("config/scenarios/capture_contact.toml");
+    let sc = sc.to_str().unwrap();
+    let dir = std::env::temp_dir().join(unique("capture"));
+    std::fs::create_dir_all(&dir).unwrap();
+    // Close in sooner and faster than the shipped case, to keep the test short.
+    let overrides = dir.join("overrides.json");
+    std::fs::write(
+        &overrides,
+        r#"{"target.capture.approach.start_s": 14.0, "target.capture.approach.speed_m_s": 0.05}"#,
+    )
+    .unwrap();
+    let json = dir.join("summary.json");
+    let log = dir.join("capture.mcap");
+    let args = |extra: &[&str]| {
+        let mut a = vec![
+            "run",
+            sc,
+            "--duration",
+            "20",
+            "--overrides",
+            overrides.to_str().unwrap(),
+        ];
+        a.extend_from_slice(extra);
+        a.iter().map(|s| s.to_string()).collect::<Vec<_>>()
+    };
+    let a = Command::new(exe())
+        .args(args(&[
+            "--summary-json",
+            json.to_str().unwrap(),
+            "--log",
+            log.to_str().unwrap(),
+        ]))
+        .output()
+        .unwrap();
+    assert!(a.status.success(), "{}", String::from_utf8_lossy(&a.stderr));
+    let text = String::from_utf8_lossy(&a.stdout);
+    assert!(
+        text.contains("contact    first at") && text.contains("ee_link / target"),
+        "{text}"
+    );
+    assert!(
+        text.contains("disturbance to the servicer: impulse"),
+        "{text}"
+    );
+    let v: serde_json::Value = serde_json::from_slice(&std::fs::read(&json).unwrap()).unwrap();
+    let c = &v["contact"];
+    let first = c["first_contact_s"].as_f64().unwrap();
+    assert!(
+        first > 14.0 && first < 20.0,
+        "touches after closing in: {first}"
+    );
+    assert!(c["begins"].as_u64().unwrap() >= 1);
+    let peak = c["peak_normal_force_n"].as_f64().unwrap();
+    assert!(peak > 0.1 && peak < 100.0, "a gentle touch: {peak} N");
+    // What the servicer got, the target got: impulse = m_target * its speed (1000 kg).
+    let impulse = c["impulse_n_s"].as_f64().unwrap();
+    let speed = c["target_speed_m_s"].as_f64().unwrap();
+    assert!(
+        (impulse - 1000.0 * speed).abs() < 1e-3 * impulse,
+        "{impulse} vs {}",
+        1000.0 * speed
+    );
+    assert_eq!(
+        v["success"], true,
+        "still within Eq. 7 while pressing on the handle"
+    );
+    let pairs = c["pairs"].as_array().unwrap();
+    assert!(pairs
+        .iter()
+        .any(|p| p["a"] == "ee_link" && p["begins"].as_u64().unwrap() >= 1));
+    assert!(
+        pairs
+            .iter()
+            .filter(|p| p["a"] != "ee_link")
+            .all(|p| p["begins"] == 0),
+        "only the tool touches"
+    );
+    let b = Command::new(exe())
+        .args(args(&["--in-process"]))
+        .output()
+        .unwrap();
+    assert_eq!(
+        digest(&a),
+        digest(&b),
+        "processes and in-process give the same stream"
+    );
+    let info = run(&["log", "info", log.to_str().unwrap()]);
+    let info = String::from_utf8_lossy(&info.stdout);
+    assert!(info.contains("contact"), "{info}");
+}
+
+#[test]
 fn parallel_runs_with_different_ids_do_not_interfere() {
     let sc = scenario();
     let sc = sc.to_str().unwrap();

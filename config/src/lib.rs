@@ -483,10 +483,16 @@ impl Scenario {
         let bad = |what: &str| Err(self.error_at(path, what.to_string()));
         let pos = |v: f64| v.is_finite() && v > 0.0;
         if !pos(l.stiffness) {
-            return bad(&format!("has stiffness = {}; expected k > 0 [N/m^p]", l.stiffness));
+            return bad(&format!(
+                "has stiffness = {}; expected k > 0 [N/m^p]",
+                l.stiffness
+            ));
         }
         if !(l.exponent.is_finite() && l.exponent >= 1.0) {
-            return bad(&format!("has exponent = {}; expected p >= 1 (1.5: Hertz)", l.exponent));
+            return bad(&format!(
+                "has exponent = {}; expected p >= 1 (1.5: Hertz)",
+                l.exponent
+            ));
         }
         if !(l.restitution > 0.0 && l.restitution <= 1.0) {
             return bad(&format!(
@@ -527,7 +533,10 @@ impl Scenario {
         };
         match f.shape {
             ShapeKind::Box => {
-                if !f.size_m.is_some_and(|s| s.iter().all(|x| x.is_finite() && *x > 0.0)) {
+                if !f
+                    .size_m
+                    .is_some_and(|s| s.iter().all(|x| x.is_finite() && *x > 0.0))
+                {
                     return need("size_m", "size_m = [x, y, z] > 0 [m]");
                 }
             }
@@ -564,7 +573,10 @@ impl Scenario {
                 }
             },
         }
-        if self.spec.target.features[..i].iter().any(|g| g.name == f.name) {
+        if self.spec.target.features[..i]
+            .iter()
+            .any(|g| g.name == f.name)
+        {
             return Err(self.error_at(
                 &p("name"),
                 format!("\"{}\" names two features; expected unique names", f.name),

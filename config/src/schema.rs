@@ -453,7 +453,11 @@ impl CaptureSpec {
         let len = (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt();
         let moved = ((t_s - a.start_s) * a.speed_m_s).max(0.0);
         if len == 0.0 || moved >= len {
-            return if moved > 0.0 { a.standoff_m } else { self.standoff_m };
+            return if moved > 0.0 {
+                a.standoff_m
+            } else {
+                self.standoff_m
+            };
         }
         let f = moved / len;
         std::array::from_fn(|i| self.standoff_m[i] + f * d[i])

@@ -13,11 +13,21 @@ use crate::urdf::{parse, read_file};
 #[derive(Clone, Debug, PartialEq)]
 pub enum Geometry {
     /// Full edge lengths [m].
-    Box { size: [f64; 3] },
-    Cylinder { radius: f64, length: f64 },
-    Sphere { radius: f64 },
+    Box {
+        size: [f64; 3],
+    },
+    Cylinder {
+        radius: f64,
+        length: f64,
+    },
+    Sphere {
+        radius: f64,
+    },
     /// A mesh file (STL or OBJ), used as its convex hull, scaled per axis.
-    Mesh { path: PathBuf, scale: [f64; 3] },
+    Mesh {
+        path: PathBuf,
+        scale: [f64; 3],
+    },
 }
 
 /// One `<collision>` element of a link.
@@ -57,43 +67,42 @@ pub fn collision_shapes(model: &Model, urdf: &Path) -> Result<Vec<CollisionShape
                     Err(bad(format!("collision {what} is {v}; expected > 0 m")))
                 }
             };
-            let geometry = match &c.geometry {
-                urdf_rs::Geometry::Box { size } => {
-                    for v in size.0 {
-                        positive("box size", v)?;
+            let geometry =
+                match &c.geometry {
+                    urdf_rs::Geometry::Box { size } => {
+                        for v in size.0 {
+                            positive("box size", v)?;
+                        }
+                        Geometry::Box { size: size.0 }
                     }
-                    Geometry::Box { size: size.0 }
-                }
-                urdf_rs::Geometry::Cylinder { radius, length } => Geometry::Cylinder {
-                    radius: positive("cylinder radius", *radius)?,
-                    length: positive("cylinder length", *length)?,
-                },
-                urdf_rs::Geometry::Sphere { radius } => Geometry::Sphere {
-                    radius: positive("sphere radius", *radius)?,
-                },
-                urdf_rs::Geometry::Capsule { .. } => {
-                    return Err(bad(
+                    urdf_rs::Geometry::Cylinder { radius, length } => Geometry::Cylinder {
+                        radius: positive("cylinder radius", *radius)?,
+                        length: positive("cylinder length", *length)?,
+                    },
+                    urdf_rs::Geometry::Sphere { radius } => Geometry::Sphere {
+                        radius: positive("sphere radius", *radius)?,
+                    },
+                    urdf_rs::Geometry::Capsule { .. } => return Err(bad(
                         "collision capsule is not supported; expected box, cylinder, sphere or \
                          mesh"
                             .into(),
-                    ))
-                }
-                urdf_rs::Geometry::Mesh { filename, scale } => {
-                    let rel = filename.trim_start_matches("file://");
-                    let rel = match rel.strip_prefix("package://") {
-                        Some(p) => p.split_once('/').map(|(_, r)| r).unwrap_or(p),
-                        None => rel,
-                    };
-                    let scale = scale.as_ref().map(|s| s.0).unwrap_or([1.0; 3]);
-                    for v in scale {
-                        positive("mesh scale", v)?;
+                    )),
+                    urdf_rs::Geometry::Mesh { filename, scale } => {
+                        let rel = filename.trim_start_matches("file://");
+                        let rel = match rel.strip_prefix("package://") {
+                            Some(p) => p.split_once('/').map(|(_, r)| r).unwrap_or(p),
+                            None => rel,
+                        };
+                        let scale = scale.as_ref().map(|s| s.0).unwrap_or([1.0; 3]);
+                        for v in scale {
+                            positive("mesh scale", v)?;
+                        }
+                        Geometry::Mesh {
+                            path: dir.join(rel),
+                            scale,
+                        }
                     }
-                    Geometry::Mesh {
-                        path: dir.join(rel),
-                        scale,
-                    }
-                }
-            };
+                };
             let rpy = c.origin.rpy.0;
             out.push(CollisionShape {
                 link: id,

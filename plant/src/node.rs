@@ -101,14 +101,17 @@ pub struct ContactSummary {
     pub peak_normal_force_n: f64,
     pub contact_s: f64,
     pub first_contact_s: Option<f64>,
-    /// The disturbance to the base from the first touch on: the largest change of its
-    /// angular rate [rad/s] and of its CoM velocity [m/s] from their values at that tick.
+    /// The disturbance to the servicer: the impulse contact gave it [N s] and the
+    /// angular impulse about the base CoM [N m s] (norms of the sums over the run), and
+    /// the largest change of the base's angular rate from its value at the first touch
+    /// [rad/s] (what the flight software let through).
+    pub impulse_n_s: f64,
+    pub angular_impulse_n_m_s: f64,
     pub base_rate_change_rad_s: f64,
-    pub base_velocity_change_m_s: f64,
     /// The target CoM's speed in O at the end [m/s] (what contact gave it).
     pub target_speed_m_s: f64,
-    /// Base rate and velocity at the first touch.
-    base_at_contact: Option<([f64; 3], [f64; 3])>,
+    /// Base rate at the first touch.
+    base_rate_at_contact: Option<[f64; 3]>,
 }
 
 /// One declared pair over a run.
@@ -252,6 +255,9 @@ pub fn run_node(
                 .iter()
                 .filter_map(|s| s.first_contact_s)
                 .min_by(f64::total_cmp);
+            let (p, l) = c.impulse();
+            cs.impulse_n_s = p.norm();
+            cs.angular_impulse_n_m_s = l.norm();
             let v = plant.truth().target_velocity_o;
             cs.target_speed_m_s = (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt();
         }
@@ -306,15 +312,11 @@ pub fn run_node(
         if let Some(cs) = &mut summary.contact {
             cs.peak_normal_force_n = cs.peak_normal_force_n.max(t.contact_peak_normal_force_n);
             if t.contact_begins > 0 {
-                let (w0, v0) = *cs
-                    .base_at_contact
-                    .get_or_insert((t.base_rate_b, t.base_velocity_o));
-                let dist = |a: &[f64; 3], b: &[f64; 3]| {
-                    ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2) + (a[2] - b[2]).powi(2)).sqrt()
-                };
-                cs.base_rate_change_rad_s = cs.base_rate_change_rad_s.max(dist(&t.base_rate_b, &w0));
-                cs.base_velocity_change_m_s =
-                    cs.base_velocity_change_m_s.max(dist(&t.base_velocity_o, &v0));
+                let w0 = *cs.base_rate_at_contact.get_or_insert(t.base_rate_b);
+                let w = t.base_rate_b;
+                let d = ((w[0] - w0[0]).powi(2) + (w[1] - w0[1]).powi(2) + (w[2] - w0[2]).powi(2))
+                    .sqrt();
+                cs.base_rate_change_rad_s = cs.base_rate_change_rad_s.max(d);
             }
         }
         if sample {

@@ -18,8 +18,8 @@
 
 use nalgebra::{DVector, Matrix3, Quaternion, Rotation3, UnitQuaternion, Vector3};
 use spacehil_bridge::msg::{
-    Command, Event, EventKind, Header, Kind, Measurement, Truth, CONTACT_BODY_TARGET,
-    MAX_CONTACTS, MAX_ELASTIC, MAX_FLEX_LINKS, MAX_JOINTS,
+    Command, Event, EventKind, Header, Kind, Measurement, Truth, CONTACT_BODY_TARGET, MAX_CONTACTS,
+    MAX_ELASTIC, MAX_FLEX_LINKS, MAX_JOINTS,
 };
 use spacehil_config::{Integrator, Scenario, Seg, WrenchFrame};
 use spacehil_multibody as mb;
@@ -743,7 +743,7 @@ impl Plant {
         let t = t_ns;
         let mut pending = [(false, 0usize, 0.0, 0.0); 8];
         let mut n_pending = 0;
-        c.observe(t, step_s, |begin, pair, value, limit| {
+        c.observe(t, step_s, &self.state.r0, |begin, pair, value, limit| {
             if n_pending < pending.len() {
                 pending[n_pending] = (begin, pair, value, limit);
                 n_pending += 1;

@@ -35,7 +35,11 @@ fn scene(
     extra: &str,
 ) -> spacehil_config::Scenario {
     // A heavy target is a fixed plate: at rest, its inertia scaled with its mass.
-    let spin = if target_mass > 1e6 { [0.0; 3] } else { [0.2, 0.1, -0.3] };
+    let spin = if target_mass > 1e6 {
+        [0.0; 3]
+    } else {
+        [0.2, 0.1, -0.3]
+    };
     let inertia = TARGET_INERTIA.map(|i| i * target_mass / 1000.0);
     common::scenario(
         tag,
@@ -86,7 +90,14 @@ fn run_until(plant: &mut Plant, ticks: usize, mut each: impl FnMut(&Plant)) {
 fn a_sphere_leaves_the_plate_with_the_coefficient_of_restitution() {
     for (i, e) in [0.3, 0.6, 0.9].into_iter().enumerate() {
         let law = format!("[contact]\nlaw = {{ restitution = {e}, friction_static = 0.0, friction_dynamic = 0.0 }}");
-        let s = scene(&format!("restitution{i}"), 0.04, [0.0, 0.0, 1.605], [0.0, 0.0, -0.1], 1000.0, &law);
+        let s = scene(
+            &format!("restitution{i}"),
+            0.04,
+            [0.0, 0.0, 1.605],
+            [0.0, 0.0, -0.1],
+            1000.0,
+            &law,
+        );
         let mut plant = Plant::new(&s).unwrap();
         let v_in = normal_speeds(plant.truth());
         let mut begins = 0;
@@ -108,7 +119,10 @@ fn a_sphere_leaves_the_plate_with_the_coefficient_of_restitution() {
             1e3 * st.contact_s
         );
         assert_eq!((begins, ends), (1, 1), "one impact: one begin, one end");
-        assert!((e_measured / e - 1.0).abs() < 0.05, "e = {e}: measured {e_measured}");
+        assert!(
+            (e_measured / e - 1.0).abs() < 0.05,
+            "e = {e}: measured {e_measured}"
+        );
         assert_eq!(plant.truth().n_contacts, 0, "separated after the impact");
     }
 }
@@ -119,18 +133,30 @@ fn total_momentum(tr: &Truth, target_mass: f64) -> (Vector3<f64>, Vector3<f64>) 
     let rot = UnitQuaternion::from_quaternion(Quaternion::new(q[3], q[0], q[1], q[2]));
     let inertia = Matrix3::from_diagonal(&Vector3::from(TARGET_INERTIA));
     let w = Vector3::from(tr.target_rate_t);
-    let (r, v) = (Vector3::from(tr.target_position_o), Vector3::from(tr.target_velocity_o));
+    let (r, v) = (
+        Vector3::from(tr.target_position_o),
+        Vector3::from(tr.target_velocity_o),
+    );
     let p = Vector3::from(tr.linear_momentum_o) + v * target_mass;
-    let l = Vector3::from(tr.angular_momentum_o) + rot * (inertia * w) + r.cross(&(v * target_mass));
+    let l =
+        Vector3::from(tr.angular_momentum_o) + rot * (inertia * w) + r.cross(&(v * target_mass));
     (p, l)
 }
 
 #[test]
 fn an_oblique_impact_with_friction_conserves_linear_and_angular_momentum() {
     // Off-axis, oblique, both bodies spinning: friction and torques on both.
-    let law = "[contact]\nlaw = { restitution = 0.5, friction_static = 0.4, friction_dynamic = 0.3 }";
+    let law =
+        "[contact]\nlaw = { restitution = 0.5, friction_static = 0.4, friction_dynamic = 0.3 }";
     let m = 1000.0;
-    let s = scene("momentum", 0.04, [0.6, -0.3, 1.62], [-0.05, 0.04, -0.2], m, law);
+    let s = scene(
+        "momentum",
+        0.04,
+        [0.6, -0.3, 1.62],
+        [-0.05, 0.04, -0.2],
+        m,
+        law,
+    );
     let mut plant = Plant::new(&s).unwrap();
     let (p0, l0) = total_momentum(plant.truth(), m);
     let (mut dp, mut dl) = (0.0f64, 0.0f64);
@@ -165,7 +191,14 @@ fn a_sliding_body_decelerates_by_mu_n_over_m() {
         "[contact]\nlaw = {{ stiffness = {k:?}, exponent = {p:?}, restitution = 0.3, friction_static = 0.35, friction_dynamic = {mu_d} }}\n\
          [[disturbances]]\nlink = \"ball\"\nforce_n = [0.0, 0.0, -{n_load:?}]\nframe = \"inertial\""
     );
-    let s = scene("friction", 1e4, [0.0, 0.0, 1.6 - depth], [0.2, 0.0, 0.0], 1e9, &law);
+    let s = scene(
+        "friction",
+        1e4,
+        [0.0, 0.0, 1.6 - depth],
+        [0.2, 0.0, 0.0],
+        1e9,
+        &law,
+    );
     let mut plant = Plant::new(&s).unwrap();
     let mut samples = Vec::new();
     run_until(&mut plant, 60, |pl| {
@@ -175,19 +208,34 @@ fn a_sliding_body_decelerates_by_mu_n_over_m() {
         let rot = UnitQuaternion::from_quaternion(Quaternion::new(q[3], q[0], q[1], q[2]));
         let w = rot * Vector3::from(tr.base_rate_b);
         let slip = Vector3::from(tr.base_velocity_o) + w.cross(&Vector3::new(0.0, 0.0, -0.1));
-        samples.push((tr.header.t_ns as f64 * 1e-9, tr.base_velocity_o[0], tr.n_contacts, slip.norm()));
+        samples.push((
+            tr.header.t_ns as f64 * 1e-9,
+            tr.base_velocity_o[0],
+            tr.n_contacts,
+            slip.norm(),
+        ));
     });
     // Over 0.02 s .. 0.12 s (0.175 to 0.05 m/s, >> v_c = 1 mm/s).
     let at = |t: f64| samples.iter().find(|s| (s.0 - t).abs() < 1e-9).unwrap();
     let (a, b) = (at(0.02), at(0.12));
     let decel = -(b.1 - a.1) / (b.0 - a.0);
     let expected = mu_d * n_load / mass;
-    eprintln!("sliding: deceleration {decel:.5} m/s^2 vs mu N / m = {expected:.5} ({:+.3} %)", 100.0 * (decel / expected - 1.0));
+    eprintln!(
+        "sliding: deceleration {decel:.5} m/s^2 vs mu N / m = {expected:.5} ({:+.3} %)",
+        100.0 * (decel / expected - 1.0)
+    );
     assert!(samples.iter().all(|s| s.2 == 1), "in contact throughout");
     assert!(b.1 > 0.04, "still sliding");
     let last = samples.last().unwrap();
-    assert!(last.3 < 1e-4, "then it sticks (rolls with its spin): slip {} m/s", last.3);
-    assert!((decel / expected - 1.0).abs() < 0.02, "deceleration {decel} vs {expected}");
+    assert!(
+        last.3 < 1e-4,
+        "then it sticks (rolls with its spin): slip {} m/s",
+        last.3
+    );
+    assert!(
+        (decel / expected - 1.0).abs() < 0.02,
+        "deceleration {decel} vs {expected}"
+    );
 }
 
 #[test]
@@ -195,8 +243,22 @@ fn separated_bodies_feel_no_contact_force() {
     // Passes 0.8 mm above the end face, parallel to it: close enough to be sub-stepped,
     // and the same trajectory as without a contact model (to round-off: the sub-steps add
     // up differently).
-    let with = scene("apart", 0.04, [-0.5, 0.0, 1.6008], [0.1, 0.0, 0.0], 1000.0, "[contact]");
-    let without = scene("apart-none", 0.04, [-0.5, 0.0, 1.6008], [0.1, 0.0, 0.0], 1000.0, "");
+    let with = scene(
+        "apart",
+        0.04,
+        [-0.5, 0.0, 1.6008],
+        [0.1, 0.0, 0.0],
+        1000.0,
+        "[contact]",
+    );
+    let without = scene(
+        "apart-none",
+        0.04,
+        [-0.5, 0.0, 1.6008],
+        [0.1, 0.0, 0.0],
+        1000.0,
+        "",
+    );
     let (mut a, mut b) = (Plant::new(&with).unwrap(), Plant::new(&without).unwrap());
     let cmd = Command::zero(0, 0);
     let mut near = 0;
@@ -215,14 +277,25 @@ fn separated_bodies_feel_no_contact_force() {
         near += a.contact_near() as u32;
     }
     assert_eq!(a.contact().unwrap().stats()[0].begins, 0);
-    assert_eq!(near, 100, "0.8 mm away counts as near: sub-stepped, still no force");
+    assert_eq!(
+        near, 100,
+        "0.8 mm away counts as near: sub-stepped, still no force"
+    );
 }
 
 #[test]
 fn contact_runs_are_deterministic() {
-    let law = "[contact]\nlaw = { restitution = 0.5, friction_static = 0.4, friction_dynamic = 0.3 }";
+    let law =
+        "[contact]\nlaw = { restitution = 0.5, friction_static = 0.4, friction_dynamic = 0.3 }";
     let digest = || {
-        let s = scene("determinism", 0.04, [0.6, -0.3, 1.62], [-0.05, 0.04, -0.2], 1000.0, law);
+        let s = scene(
+            "determinism",
+            0.04,
+            [0.6, -0.3, 1.62],
+            [-0.05, 0.04, -0.2],
+            1000.0,
+            law,
+        );
         let mut plant = Plant::new(&s).unwrap();
         let mut h = spacehil_bridge::msg::DIGEST_START;
         run_until(&mut plant, 60, |pl| {
@@ -249,7 +322,12 @@ fn mesh_urdf(file: &str) -> String {
     )
 }
 
-fn probe_scenario(tag: &str, urdf: &str, extra: &str, files: &[(&str, &[u8])]) -> spacehil_config::Scenario {
+fn probe_scenario(
+    tag: &str,
+    urdf: &str,
+    extra: &str,
+    files: &[(&str, &[u8])],
+) -> spacehil_config::Scenario {
     let dir = common::tempdir(tag);
     for (name, bytes) in files {
         std::fs::write(dir.join(name), bytes).unwrap();
@@ -285,7 +363,12 @@ rounding_m = 0.0
 
 /// Binary STL of the tetrahedron (0,0,0) (0.1,0,0) (0,0.1,0) (0,0,-0.1).
 fn tetrahedron_stl() -> Vec<u8> {
-    let v = [[0.0f32, 0.0, 0.0], [0.1, 0.0, 0.0], [0.0, 0.1, 0.0], [0.0, 0.0, -0.1]];
+    let v = [
+        [0.0f32, 0.0, 0.0],
+        [0.1, 0.0, 0.0],
+        [0.0, 0.1, 0.0],
+        [0.0, 0.0, -0.1],
+    ];
     let faces = [[0, 1, 2], [0, 1, 3], [0, 2, 3], [1, 2, 3]];
     let mut b = vec![0u8; 80];
     b.extend_from_slice(&(faces.len() as u32).to_le_bytes());
@@ -322,12 +405,24 @@ fn mesh_hulls_touch_where_their_vertices_are() {
         }
     });
     let (z, point) = first.expect("the probe lands on the cube");
-    eprintln!("mesh contact: origin at z = {z:.5} m, point {:?}", &point[..3]);
+    eprintln!(
+        "mesh contact: origin at z = {z:.5} m, point {:?}",
+        &point[..3]
+    );
     // Within one control period of travel (1 mm) above the exact touch.
-    assert!(z < 1.8 && z > 1.8 - 0.0015, "first touch with the origin at z = {z}");
-    assert!((point[0].abs() < 1e-6) && (point[1].abs() < 1e-6), "at the tip: {point:?}");
+    assert!(
+        z < 1.8 && z > 1.8 - 0.0015,
+        "first touch with the origin at z = {z}"
+    );
+    assert!(
+        (point[0].abs() < 1e-6) && (point[1].abs() < 1e-6),
+        "at the tip: {point:?}"
+    );
     let st = &plant.contact().unwrap().stats()[0];
-    assert_eq!(plant.contact().unwrap().pair_names()[0], ("probe".into(), "target".into()));
+    assert_eq!(
+        plant.contact().unwrap().pair_names()[0],
+        ("probe".into(), "target".into())
+    );
     assert!(st.begins >= 1);
 }
 
@@ -336,23 +431,53 @@ fn bad_geometry_is_refused_with_the_file_and_what_is_wrong() {
     let err = |s: &spacehil_config::Scenario| Plant::new(s).err().expect("refused").to_string();
     let missing = probe_scenario("nomesh", &mesh_urdf("missing.stl"), "", &[]);
     let e = err(&missing);
-    assert!(e.contains("robot.urdf: link \"probe\": mesh ") && e.contains("missing.stl: cannot read it"), "{e}");
+    assert!(
+        e.contains("robot.urdf: link \"probe\": mesh ")
+            && e.contains("missing.stl: cannot read it"),
+        "{e}"
+    );
     let flat = "v 0 0 0\nv 1 0 0\nv 0 1 0\nv 1 1 0\nv 0.5 0.5 0\n";
-    let degenerate = probe_scenario("flatmesh", &mesh_urdf("flat.obj"), "", &[("flat.obj", flat.as_bytes())]);
+    let degenerate = probe_scenario(
+        "flatmesh",
+        &mesh_urdf("flat.obj"),
+        "",
+        &[("flat.obj", flat.as_bytes())],
+    );
     let e = err(&degenerate);
-    assert!(e.contains("flat.obj: is degenerate: its 5 vertices lie on a line or in a plane"), "{e}");
-    let three = probe_scenario("fewmesh", &mesh_urdf("few.obj"), "", &[("few.obj", b"v 0 0 0\nv 1 0 0\nv 0 1 0\n")]);
+    assert!(
+        e.contains("flat.obj: is degenerate: its 5 vertices lie on a line or in a plane"),
+        "{e}"
+    );
+    let three = probe_scenario(
+        "fewmesh",
+        &mesh_urdf("few.obj"),
+        "",
+        &[("few.obj", b"v 0 0 0\nv 1 0 0\nv 0 1 0\n")],
+    );
     assert!(err(&three).contains("has 3 vertices; a convex hull needs at least 4"));
-    let garbage = probe_scenario("badobj", &mesh_urdf("bad.obj"), "", &[("bad.obj", b"v 0 0 zero\n")]);
+    let garbage = probe_scenario(
+        "badobj",
+        &mesh_urdf("bad.obj"),
+        "",
+        &[("bad.obj", b"v 0 0 zero\n")],
+    );
     assert!(err(&garbage).contains("bad.obj: line 1: expected \"v x y z\""));
     let feature = probe_scenario(
         "flatfeature",
         &mesh_urdf("tetra.stl"),
         "[[target.features]]\nname = \"plate\"\nshape = \"mesh\"\nmesh = \"flat.obj\"",
-        &[("tetra.stl", &tetrahedron_stl()), ("flat.obj", flat.as_bytes())],
+        &[
+            ("tetra.stl", &tetrahedron_stl()),
+            ("flat.obj", flat.as_bytes()),
+        ],
     );
     let e = err(&feature);
-    assert!(e.contains("scenario.toml:") && e.contains("target.features[0].shape") && e.contains("degenerate"), "{e}");
+    assert!(
+        e.contains("scenario.toml:")
+            && e.contains("target.features[0].shape")
+            && e.contains("degenerate"),
+        "{e}"
+    );
     let unknown = probe_scenario(
         "unknownpair",
         &mesh_urdf("tetra.stl"),
@@ -360,5 +485,10 @@ fn bad_geometry_is_refused_with_the_file_and_what_is_wrong() {
         &[("tetra.stl", &tetrahedron_stl())],
     );
     let e = err(&unknown);
-    assert!(e.contains("contact.pairs[0].a") && e.contains("\"gripper\" has no collision shape") && e.contains("probe, target/body"), "{e}");
+    assert!(
+        e.contains("contact.pairs[0].a")
+            && e.contains("\"gripper\" has no collision shape")
+            && e.contains("probe, target/body"),
+        "{e}"
+    );
 }

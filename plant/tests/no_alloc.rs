@@ -140,7 +140,11 @@ frame = "inertial"
         plant.step(&cmd);
         touching = touching.max(plant.truth().n_contacts);
     }
-    assert_eq!(allocations() - before, 0, "heap allocations in Plant::step in contact");
+    assert_eq!(
+        allocations() - before,
+        0,
+        "heap allocations in Plant::step in contact"
+    );
     assert!(touching >= 2, "both shapes touch ({touching})");
     assert!(plant.contact_near());
 }

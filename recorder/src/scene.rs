@@ -6,13 +6,14 @@
 use std::path::Path;
 
 use nalgebra::{Matrix3, Rotation3, UnitQuaternion, Vector3};
-use spacehil_bridge::msg::Truth;
+use spacehil_bridge::msg::{Truth, MAX_CONTACTS};
 use spacehil_config::Scenario;
 use spacehil_multibody::{self as mb, Configuration, Data, LinkId, Model};
 
 use crate::json::Json;
 
-/// The root frame: the simulation frame O (target CoM, inertial axes).
+/// The root frame: the simulation frame O (in free fall where the target's CoM starts,
+/// inertial axes).
 pub const ROOT_FRAME: &str = "O";
 pub const TARGET_FRAME: &str = "target";
 pub const CAPTURE_FRAME: &str = "capture";
@@ -207,6 +208,49 @@ fn link_entities(urdf: &Path, warnings: &mut Vec<String>) -> Result<Vec<Entity>,
     Ok(entities)
 }
 
+/// The target's collision features (`[[target.features]]`) as visuals.
+fn feature_primitives(scenario: &Scenario, warnings: &mut Vec<String>) -> Vec<Primitive> {
+    use spacehil_config::ShapeKind;
+    let mut out = Vec::new();
+    for f in &scenario.spec.target.features {
+        let shape = match f.shape {
+            ShapeKind::Box => Shape::Cube(f.size_m.unwrap_or([0.0; 3])),
+            ShapeKind::Cylinder => Shape::Cylinder {
+                diameter: 2.0 * f.radius_m.unwrap_or(0.0),
+                length: f.length_m.unwrap_or(0.0),
+            },
+            ShapeKind::Sphere => Shape::Sphere(2.0 * f.radius_m.unwrap_or(0.0)),
+            ShapeKind::Mesh => {
+                let file = f.mesh.clone().unwrap_or_default();
+                let path = scenario.resolve(&file);
+                match (std::fs::read(&path), mesh_media_type(&file)) {
+                    (Ok(bytes), Some(media_type)) => Shape::Model {
+                        media_type: media_type.to_string(),
+                        data_b64: base64(&bytes),
+                        scale: f.scale,
+                    },
+                    _ => {
+                        warnings.push(format!(
+                            "target feature {}: mesh {} not shown",
+                            f.name,
+                            path.display()
+                        ));
+                        continue;
+                    }
+                }
+            }
+        };
+        let deg = f.rpy_deg.map(f64::to_radians);
+        out.push(Primitive {
+            position: f.position_m,
+            q: rpy_quat(deg),
+            shape,
+            color: [0.55, 0.4, 0.15, 1.0],
+        });
+    }
+    out
+}
+
 impl Scene {
     /// The scene of `scenario`'s robot and target.
     pub fn new(scenario: &Scenario) -> Result<Scene, String> {
@@ -229,6 +273,11 @@ impl Scene {
                 },
                 color: [0.85, 0.65, 0.2, 0.8],
             }],
+        });
+        entities.push(Entity {
+            id: "target_features".into(),
+            frame: TARGET_FRAME.into(),
+            primitives: feature_primitives(scenario, &mut warnings),
         });
         let size = tgt.radius_m.max(0.2) * 0.5;
         entities.push(Entity {
@@ -289,7 +338,7 @@ impl Scene {
             t_ns,
             ROOT_FRAME,
             TARGET_FRAME,
-            [0.0; 3],
+            truth.target_position_o,
             truth.target_q_t_to_o,
         );
         let (cp, cq) = (self.capture_position_t, self.capture_q_t);
@@ -317,66 +366,58 @@ impl Scene {
         j.close_array();
         j.array_key("entities");
         for e in &self.entities {
-            j.open();
-            j.time("timestamp", t_ns);
-            j.string("frame_id", &e.frame);
-            j.string("id", &e.id);
-            j.time("lifetime", 0);
-            j.bool("frame_locked", true);
-            j.array_key("metadata");
-            j.close_array();
-            for kind in ["arrows", "cubes", "spheres", "cylinders", "models"] {
-                j.array_key(kind);
-                for p in &e.primitives {
-                    let matches = matches!(
-                        (kind, &p.shape),
-                        ("arrows", Shape::Arrow { .. })
-                            | ("cubes", Shape::Cube(_))
-                            | ("spheres", Shape::Sphere(_))
-                            | ("cylinders", Shape::Cylinder { .. })
-                            | ("models", Shape::Model { .. })
-                    );
-                    if !matches {
-                        continue;
-                    }
-                    j.open();
-                    j.pose(p.position, p.q);
-                    match &p.shape {
-                        Shape::Cube(s) => j.vec3("size", *s),
-                        Shape::Sphere(d) => j.vec3("size", [*d; 3]),
-                        Shape::Cylinder { diameter, length } => {
-                            j.vec3("size", [*diameter, *diameter, *length]);
-                            j.num("bottom_scale", 1.0);
-                            j.num("top_scale", 1.0);
-                        }
-                        Shape::Arrow { length, diameter } => {
-                            j.num("shaft_length", length * 0.8);
-                            j.num("shaft_diameter", *diameter);
-                            j.num("head_length", length * 0.2);
-                            j.num("head_diameter", diameter * 2.0);
-                        }
-                        Shape::Model {
-                            media_type,
-                            data_b64,
-                            scale,
-                        } => {
-                            j.vec3("scale", *scale);
-                            j.bool("override_color", false);
-                            j.string("url", "");
-                            j.string("media_type", media_type);
-                            j.string("data", data_b64);
-                        }
-                    }
-                    j.color("color", p.color);
-                    j.close();
-                }
-                j.close_array();
-            }
-            j.close();
+            write_entity(j, e, t_ns, 0, true);
         }
         j.close_array();
         j.close();
         j.buf.as_bytes()
+    }
+
+    /// `foxglove.SceneUpdate` JSON of the contact forces of a Truth sample (None when
+    /// nothing touches): an arrow per contact in O, from the contact point along the force
+    /// on body b, 2 cm per newton (2 cm to 1 m long), living `lifetime_ns` so arrows vanish
+    /// when contact ends.
+    pub fn contact_update(&mut self, truth: &Truth, t_ns: i64, lifetime_ns: i64) -> Option<&[u8]> {
+        let n = (truth.n_contacts as usize).min(MAX_CONTACTS);
+        if n == 0 {
+            return None;
+        }
+        let mut primitives = Vec::with_capacity(n);
+        for i in 0..n {
+            let f = Vector3::from_column_slice(&truth.contact_force_o[3 * i..3 * i + 3]);
+            let magnitude = f.norm();
+            if magnitude == 0.0 {
+                continue;
+            }
+            let q = UnitQuaternion::rotation_between(&Vector3::x(), &f).unwrap_or_else(|| {
+                UnitQuaternion::from_axis_angle(&Vector3::z_axis(), std::f64::consts::PI)
+            });
+            let p = &truth.contact_point_o[3 * i..3 * i + 3];
+            primitives.push(Primitive {
+                position: [p[0], p[1], p[2]],
+                q: [q.i, q.j, q.k, q.w],
+                shape: Shape::Arrow {
+                    length: (0.02 * magnitude).clamp(0.02, 1.0),
+                    diameter: 0.01,
+                },
+                color: [0.9, 0.1, 0.1, 1.0],
+            });
+        }
+        let e = Entity {
+            id: "contact_forces".into(),
+            frame: ROOT_FRAME.into(),
+            primitives,
+        };
+        let j = &mut self.json;
+        j.clear();
+        j.open();
+        j.array_key("deletions");
+        j.close_array();
+        j.array_key("entities");
+        write_entity(j, &e, t_ns, lifetime_ns, false);
+        j.close_array();
+        j.close();
+        Some(j.buf.as_bytes())
     }
 
     /// The frames the transforms name, root first.
@@ -390,6 +431,66 @@ impl Scene {
         f.extend(self.links.iter().map(|(_, n)| n.clone()));
         f
     }
+}
+
+/// One `foxglove.SceneEntity`.
+fn write_entity(j: &mut Json, e: &Entity, t_ns: i64, lifetime_ns: i64, frame_locked: bool) {
+    j.open();
+    j.time("timestamp", t_ns);
+    j.string("frame_id", &e.frame);
+    j.string("id", &e.id);
+    j.time("lifetime", lifetime_ns);
+    j.bool("frame_locked", frame_locked);
+    j.array_key("metadata");
+    j.close_array();
+    for kind in ["arrows", "cubes", "spheres", "cylinders", "models"] {
+        j.array_key(kind);
+        for p in &e.primitives {
+            let matches = matches!(
+                (kind, &p.shape),
+                ("arrows", Shape::Arrow { .. })
+                    | ("cubes", Shape::Cube(_))
+                    | ("spheres", Shape::Sphere(_))
+                    | ("cylinders", Shape::Cylinder { .. })
+                    | ("models", Shape::Model { .. })
+            );
+            if !matches {
+                continue;
+            }
+            j.open();
+            j.pose(p.position, p.q);
+            match &p.shape {
+                Shape::Cube(s) => j.vec3("size", *s),
+                Shape::Sphere(d) => j.vec3("size", [*d; 3]),
+                Shape::Cylinder { diameter, length } => {
+                    j.vec3("size", [*diameter, *diameter, *length]);
+                    j.num("bottom_scale", 1.0);
+                    j.num("top_scale", 1.0);
+                }
+                Shape::Arrow { length, diameter } => {
+                    j.num("shaft_length", length * 0.8);
+                    j.num("shaft_diameter", *diameter);
+                    j.num("head_length", length * 0.2);
+                    j.num("head_diameter", diameter * 2.0);
+                }
+                Shape::Model {
+                    media_type,
+                    data_b64,
+                    scale,
+                } => {
+                    j.vec3("scale", *scale);
+                    j.bool("override_color", false);
+                    j.string("url", "");
+                    j.string("media_type", media_type);
+                    j.string("data", data_b64);
+                }
+            }
+            j.color("color", p.color);
+            j.close();
+        }
+        j.close_array();
+    }
+    j.close();
 }
 
 #[cfg(test)]

@@ -7,8 +7,8 @@
 //! The Foxglove visualisation channels are JSON with Foxglove's schema names.
 
 use spacehil_bridge::msg::{
-    Command, End, Event, Header, Hello, Measurement, Telemetry, Truth, MAX_CONTACTS, MAX_ELASTIC, MAX_FLEX_LINKS,
-    MAX_JOINTS, NAME_LEN,
+    Command, End, Event, Header, Hello, Measurement, Telemetry, Truth, MAX_CONTACTS, MAX_ELASTIC,
+    MAX_FLEX_LINKS, MAX_JOINTS, NAME_LEN,
 };
 
 /// A primitive field type.

@@ -72,6 +72,12 @@ pub struct LogSummary {
     /// deflection of any flexible link [m] (None when every link is rigid).
     pub peak_ee_flex_offset_m: Option<f64>,
     pub peak_tip_deflection_m: Option<f64>,
+    /// Contact (None without `[contact]`): the largest normal force [N], the contact
+    /// begins, the first tick touching [s] and the time touching at ticks [s].
+    pub peak_contact_force_n: Option<f64>,
+    pub contact_begins: u64,
+    pub first_contact_s: Option<f64>,
+    pub contact_ticks_s: f64,
 }
 
 /// Writes one run's MCAP file.
@@ -258,7 +264,10 @@ impl LogWriter {
             settle: SettleTracker::new(sp.position_m, sp.attitude_deg.to_radians()),
             settle_by_s: sp.settle_by_s,
             last_truth: None,
-            summary: LogSummary::default(),
+            summary: LogSummary {
+                peak_contact_force_n: scenario.spec.contact.as_ref().map(|_| 0.0),
+                ..LogSummary::default()
+            },
             pending: Pending::default(),
         };
         let mut h = *hello;
@@ -368,6 +377,11 @@ impl LogWriter {
                 self.cdr_message(self.ch.truth, t_ns, &t)?;
                 let tf = self.scene.frame_transforms(&t, t_ns).to_vec();
                 self.raw(self.ch.tf, t_ns, &tf)?;
+                let lifetime = 2 * self.control_period_ns;
+                if let Some(arrows) = self.scene.contact_update(&t, t_ns, lifetime) {
+                    let arrows = arrows.to_vec();
+                    self.raw(self.ch.scene, t_ns, &arrows)?;
+                }
                 self.settle.update(
                     t_ns as f64 * 1e-9,
                     &PoseError {
@@ -384,6 +398,17 @@ impl LogWriter {
                     let tip = s.peak_tip_deflection_m.get_or_insert(0.0);
                     for d in t.flex_tip_deflection_m[..3 * t.n_flex_links as usize].chunks(3) {
                         *tip = tip.max((d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt());
+                    }
+                }
+                if let Some(peak) = &mut self.summary.peak_contact_force_n {
+                    *peak = peak.max(t.contact_peak_normal_force_n);
+                    self.summary.contact_begins = t.contact_begins;
+                    if t.n_contacts > 0 {
+                        let period_s = self.control_period_ns as f64 * 1e-9;
+                        self.summary
+                            .first_contact_s
+                            .get_or_insert(t_ns as f64 * 1e-9);
+                        self.summary.contact_ticks_s += period_s;
                     }
                 }
                 self.last_truth = Some(t);
@@ -470,6 +495,14 @@ impl LogWriter {
         {
             m.insert("peak_ee_flex_offset_m".into(), offset.to_string());
             m.insert("peak_tip_deflection_m".into(), tip.to_string());
+        }
+        if let Some(peak) = summary.peak_contact_force_n {
+            m.insert("peak_contact_force_n".into(), peak.to_string());
+            m.insert("contact_begins".into(), summary.contact_begins.to_string());
+            m.insert("contact_s".into(), summary.contact_ticks_s.to_string());
+            if let Some(t) = summary.first_contact_s {
+                m.insert("first_contact_s".into(), t.to_string());
+            }
         }
         self.mcap.flush().map_err(mcap_err)?;
         self.mcap

@@ -211,6 +211,14 @@ pub fn info(path: &Path, as_json: bool) -> Result<()> {
             ) {
                 println!("    flexible       peak_ee_flex_offset_m {o}, peak_tip_deflection_m {t}");
             }
+            if let Some(peak) = s.get("peak_contact_force_n") {
+                println!(
+                    "    contact        peak_contact_force_n {peak}, contact_begins {}, contact_s {}, first_contact_s {}",
+                    g("contact_begins"),
+                    g("contact_s"),
+                    s.get("first_contact_s").map(|v| v.as_str()).unwrap_or("none")
+                );
+            }
         }
         None => println!("  summary: none (the log was not closed; see above)"),
     }

@@ -159,7 +159,8 @@ pub fn summary_json(s: &RunSummary) -> serde_json::Value {
             "contact_s": c.contact_s,
             "first_contact_s": c.first_contact_s,
             "base_rate_change_deg_s": c.base_rate_change_rad_s.to_degrees(),
-            "base_velocity_change_m_s": c.base_velocity_change_m_s,
+            "impulse_n_s": c.impulse_n_s,
+            "angular_impulse_n_m_s": c.angular_impulse_n_m_s,
             "target_speed_m_s": c.target_speed_m_s,
             "pairs": c.pairs.iter().map(|p| json!({
                 "a": p.a,

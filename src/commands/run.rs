@@ -204,9 +204,14 @@ fn print_summary(run_id: &str, v: &Value) {
                     }
                 }
                 println!(
-                    "  base disturbance from the first touch: rate {:.4} deg/s, velocity {:.2} mm/s; target pushed to {:.2} mm/s",
-                    f("base_rate_change_deg_s"),
-                    f("base_velocity_change_m_s") * 1e3,
+                    "  disturbance to the servicer: impulse {:.3} N s, angular impulse {:.3} N m s \
+                     about the base CoM; base rate changed by {:.4} deg/s at most",
+                    f("impulse_n_s"),
+                    f("angular_impulse_n_m_s"),
+                    f("base_rate_change_deg_s")
+                );
+                println!(
+                    "  target pushed to {:.2} mm/s by contact",
                     f("target_speed_m_s") * 1e3
                 );
             }

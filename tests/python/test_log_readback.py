@@ -223,3 +223,60 @@ def test_a_flexible_run_logs_its_elastic_state():
         assert abs(energy - t.flex_elastic_energy_j[0]) <= 1e-9 * max(energy, 1e-30)
         moved += t.ee_flex_offset_m > 0.0
     assert moved > 90, "the forearm bends while the arm moves"
+
+
+def test_a_contact_run_logs_its_contacts_and_draws_their_forces():
+    """The capture scenario, closing in early: the independent reader decodes the contacts
+    from /truth (the tool against the handle's top face, in the target frame), the begin
+    event, and the force arrows on /scene, parsed strictly as foxglove.SceneUpdate."""
+    import math
+
+    d = tempfile.mkdtemp(prefix="spacehil-py-contact-")
+    path = os.path.join(d, "contact.mcap")
+    overrides = os.path.join(d, "overrides.json")
+    with open(overrides, "w") as f:
+        json.dump({"target.capture.approach.start_s": 14.0, "target.capture.approach.speed_m_s": 0.05}, f)
+    scenario = os.path.join(ROOT, "config", "scenarios", "capture_contact.toml")
+    out = subprocess.run(
+        [BIN, "run", scenario, "--duration", "20", "--overrides", overrides, "--log", path, "--in-process"],
+        capture_output=True,
+        text=True,
+    )
+    assert out.returncode == 0, out.stdout + out.stderr
+    target = 0xFFFFFFFF
+    ee_link = 8  # URDF link order: base_link, link1..link7, ee_link
+    touching, begins, arrows = 0, 0, 0
+    with open(path, "rb") as f:
+        reader = make_reader(f, decoder_factories=[DecoderFactory()])
+        for schema, channel, _, m in reader.iter_decoded_messages(topics=["/truth", "/event"]):
+            if channel.topic == "/event":
+                begins += m.kind == 6
+                continue
+            for i in range(m.n_contacts):
+                touching += 1
+                assert m.contact_body_a[i] == ee_link and m.contact_body_b[i] == target
+                n = m.contact_normal_o[3 * i : 3 * i + 3]
+                fo = m.contact_force_o[3 * i : 3 * i + 3]
+                assert abs(math.sqrt(sum(x * x for x in n)) - 1.0) < 1e-12
+                assert sum(a * b for a, b in zip(n, fo)) > 0.0, "the handle is pushed away from the tool"
+                assert 0.0 < m.contact_penetration_m[i] < 2e-3
+                # The point in the target frame T: on the handle's top face (z = 1.56).
+                q = m.target_q_t_to_o
+                p = [m.contact_point_o[3 * i + k] - m.target_position_o[k] for k in range(3)]
+                x, y, z, w = q
+                # Rotate O -> T by the conjugate of q.
+                qv = (-x, -y, -z)
+                t = [2 * (qv[1] * p[2] - qv[2] * p[1]), 2 * (qv[2] * p[0] - qv[0] * p[2]), 2 * (qv[0] * p[1] - qv[1] * p[0])]
+                pt = [p[k] + w * t[k] + (qv[(k + 1) % 3] * t[(k + 2) % 3] - qv[(k + 2) % 3] * t[(k + 1) % 3]) for k in range(3)]
+                assert abs(pt[2] - 1.56) < 2e-3, pt
+                assert abs(pt[0]) <= 0.1 + 1e-3 and abs(pt[1]) <= 0.02 + 1e-3, pt
+        for schema, channel, message in make_reader(open(path, "rb")).iter_messages(topics=["/scene"]):
+            msg = Parse(json.dumps(foxglove_json_to_protobuf_json(json.loads(message.data))), SceneUpdate())
+            for e in msg.entities:
+                if e.id == "contact_forces":
+                    assert e.frame_id == "O" and len(e.arrows) >= 1
+                    arrows += 1
+                if e.id == "target_features":
+                    assert len(e.cubes) == 1, "the handle is drawn"
+    assert touching > 100, touching
+    assert begins >= 1 and arrows == touching

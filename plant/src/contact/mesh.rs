@@ -4,8 +4,8 @@ use std::path::Path;
 
 /// The vertices of a mesh file, scaled per axis. Errors say what is wrong with the file.
 pub fn load_vertices(path: &Path, scale: [f64; 3]) -> Result<Vec<[f64; 3]>, String> {
-    let bytes = std::fs::read(path)
-        .map_err(|e| format!("mesh {}: cannot read it: {e}", path.display()))?;
+    let bytes =
+        std::fs::read(path).map_err(|e| format!("mesh {}: cannot read it: {e}", path.display()))?;
     let ext = path
         .extension()
         .and_then(|e| e.to_str())
@@ -31,8 +31,7 @@ fn stl(bytes: &[u8]) -> Result<Vec<[f64; 3]>, String> {
         let n = u32::from_le_bytes([bytes[80], bytes[81], bytes[82], bytes[83]]) as usize;
         if bytes.len() == 84 + 50 * n {
             let f = |at: usize| {
-                f32::from_le_bytes([bytes[at], bytes[at + 1], bytes[at + 2], bytes[at + 3]])
-                    as f64
+                f32::from_le_bytes([bytes[at], bytes[at + 1], bytes[at + 2], bytes[at + 3]]) as f64
             };
             let mut out = Vec::with_capacity(3 * n);
             for t in 0..n {

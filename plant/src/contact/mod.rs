@@ -140,6 +140,8 @@ pub struct Contact {
     peak_since_tick: f64,
     begins: u64,
     any_contact_s: f64,
+    impulse_n_s: Vector3<f64>,
+    angular_impulse_n_m_s: Vector3<f64>,
 }
 
 /// Gap under which a pair counts as close, besides what it can close within a step [m].
@@ -157,8 +159,16 @@ impl Contact {
         let mut shapes = Vec::new();
         for c in mb::collision_shapes(model, urdf)? {
             let name = model.link(c.link).name.clone();
-            let shape = Shape::new(&c.geometry, c.rot_in_link, c.pos_in_link, r, mesh::load_vertices)
-                .map_err(|e| PlantError::Geometry(format!("{}: link \"{name}\": {e}", urdf.display())))?;
+            let shape = Shape::new(
+                &c.geometry,
+                c.rot_in_link,
+                c.pos_in_link,
+                r,
+                mesh::load_vertices,
+            )
+            .map_err(|e| {
+                PlantError::Geometry(format!("{}: link \"{name}\": {e}", urdf.display()))
+            })?;
             shapes.push(BodyShape {
                 body: Body::Link(c.link),
                 name,
@@ -173,8 +183,14 @@ impl Contact {
         shapes.push(BodyShape {
             body: Body::Target,
             name: "target/body".into(),
-            shape: Shape::new(&cylinder, Matrix3::identity(), Vector3::zeros(), r, mesh::load_vertices)
-                .expect("a cylinder"),
+            shape: Shape::new(
+                &cylinder,
+                Matrix3::identity(),
+                Vector3::zeros(),
+                r,
+                mesh::load_vertices,
+            )
+            .expect("a cylinder"),
         });
         for (i, f) in t.features.iter().enumerate() {
             let g = match f.shape {
@@ -197,10 +213,10 @@ impl Contact {
             let rot = nalgebra::Rotation3::from_euler_angles(rpy[0], rpy[1], rpy[2]).into_inner();
             let shape = Shape::new(&g, rot, Vector3::from(f.position_m), r, mesh::load_vertices)
                 .map_err(|e| {
-                    PlantError::from(scenario.error_at(
-                        &[K("target"), K("features"), Seg::Index(i), K("shape")],
-                        e,
-                    ))
+                    PlantError::from(
+                        scenario
+                            .error_at(&[K("target"), K("features"), Seg::Index(i), K("shape")], e),
+                    )
                 })?;
             shapes.push(BodyShape {
                 body: Body::Target,
@@ -252,9 +268,7 @@ impl Contact {
                 let idx: Vec<usize> = shapes
                     .iter()
                     .enumerate()
-                    .filter(|(_, s)| {
-                        s.name == name || (name == "target" && s.body == Body::Target)
-                    })
+                    .filter(|(_, s)| s.name == name || (name == "target" && s.body == Body::Target))
                     .map(|(i, _)| i)
                     .collect();
                 if idx.is_empty() {
@@ -282,12 +296,14 @@ impl Contact {
                 for &j in &sb {
                     let same_body = match (shapes[i].body, shapes[j].body) {
                         (Body::Target, Body::Target) => true,
-                        (Body::Link(x), Body::Link(y)) => {
-                            model.link(x).body == model.link(y).body
-                        }
+                        (Body::Link(x), Body::Link(y)) => model.link(x).body == model.link(y).body,
                         _ => false,
                     };
-                    if !same_body && !pairs.iter().any(|p: &ShapePair| (p.a, p.b) == (i, j) || (p.a, p.b) == (j, i)) {
+                    if !same_body
+                        && !pairs
+                            .iter()
+                            .any(|p: &ShapePair| (p.a, p.b) == (i, j) || (p.a, p.b) == (j, i))
+                    {
                         pairs.push(ShapePair {
                             a: i,
                             b: j,
@@ -322,6 +338,8 @@ impl Contact {
             peak_since_tick: 0.0,
             begins: 0,
             any_contact_s: 0.0,
+            impulse_n_s: Vector3::zeros(),
+            angular_impulse_n_m_s: Vector3::zeros(),
         }))
     }
 
@@ -350,6 +368,12 @@ impl Contact {
     /// The contacts of the last evaluation.
     pub fn points(&self) -> &[ContactPoint] {
         &self.points
+    }
+
+    /// What contact has given the servicer so far: linear impulse [N s] and angular
+    /// impulse about the base CoM [N m s], in O.
+    pub fn impulse(&self) -> (Vector3<f64>, Vector3<f64>) {
+        (self.impulse_n_s, self.angular_impulse_n_m_s)
     }
 
     /// Time with any pair touching so far [s].
@@ -500,8 +524,24 @@ impl Contact {
 
     /// After a step to `t_ns` (needs [`Contact::evaluate`] at the new state): contact begins
     /// and ends, as `event(begin, pair, value, limit)`, and the statistics. `step_s` is the
-    /// step just taken.
-    pub fn observe(&mut self, t_ns: i64, step_s: f64, mut event: impl FnMut(bool, usize, f64, f64)) {
+    /// step just taken; `base_com` the servicer base's CoM in O (for the angular impulse).
+    pub fn observe(
+        &mut self,
+        t_ns: i64,
+        step_s: f64,
+        base_com: &Vector3<f64>,
+        mut event: impl FnMut(bool, usize, f64, f64),
+    ) {
+        for c in &self.points {
+            // The target's reaction is the servicer's: link-link contacts cancel out.
+            let f = match (c.body_a, c.body_b) {
+                (Some(_), None) => -c.force_on_b_o,
+                (None, Some(_)) => c.force_on_b_o,
+                _ => continue,
+            };
+            self.impulse_n_s += f * step_s;
+            self.angular_impulse_n_m_s += (c.point_o - base_com).cross(&f) * step_s;
+        }
         self.touching.fill(false);
         let mut j = 0;
         for k in 0..self.pairs.len() {

@@ -86,13 +86,18 @@ impl Shape {
                     std::f64::consts::FRAC_PI_2,
                 )
                 .into_inner();
-                (Core::Cylinder(Cylinder::new(length / 2.0 - r, radius - r)), r)
+                (
+                    Core::Cylinder(Cylinder::new(length / 2.0 - r, radius - r)),
+                    r,
+                )
             }
             Geometry::Mesh { path, scale } => {
                 let points = mesh(path, *scale)?;
-                check_volume(&points)
-                    .map_err(|e| format!("mesh {}: {e}", path.display()))?;
-                let pts: Vec<Vector> = points.iter().map(|p| Vector::new(p[0], p[1], p[2])).collect();
+                check_volume(&points).map_err(|e| format!("mesh {}: {e}", path.display()))?;
+                let pts: Vec<Vector> = points
+                    .iter()
+                    .map(|p| Vector::new(p[0], p[1], p[2]))
+                    .collect();
                 let hull = ConvexPolyhedron::from_convex_hull(&pts).ok_or_else(|| {
                     format!("mesh {}: its convex hull cannot be built", path.display())
                 })?;
