@@ -255,6 +255,16 @@ enum BenchCommand {
         #[arg(long, default_value_t = 3)]
         repeats: usize,
     },
+    /// Plant step cost with contact touching, apart, and without a contact model, in
+    /// closed loop on a scenario with `[contact]` (default: the capture scenario).
+    Contact {
+        /// Scenario TOML file with a `[contact]` table.
+        #[arg(default_value = "config/scenarios/capture_contact.toml")]
+        scenario: PathBuf,
+        /// Print JSON instead of text.
+        #[arg(long)]
+        json: bool,
+    },
     /// Nanoseconds per plant step (RK4, servicer + target + orbit) of a scenario.
     Plant {
         /// Scenario TOML file.
@@ -394,6 +404,9 @@ fn main() -> ExitCode {
                     repeats,
                 },
         } => commands::bench::plant(&scenario, json, repeats),
+        Command::Bench {
+            what: BenchCommand::Contact { scenario, json },
+        } => commands::bench::contact(&scenario, json),
         Command::Bench {
             what:
                 BenchCommand::Bridge {

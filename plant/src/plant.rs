@@ -147,6 +147,8 @@ struct Dynamics {
     target_inertia: Matrix3<f64>,
     target_inertia_inv: Matrix3<f64>,
     contact: Option<Contact>,
+    /// Some pair touches or could within the step: evaluate contact forces.
+    contact_near: bool,
     /// Contact force and torque (about its CoM) on the target, in O, of the last
     /// servicer derivative.
     target_contact_force_o: Vector3<f64>,
@@ -456,6 +458,7 @@ impl Plant {
             target_inertia,
             target_inertia_inv: target_inertia.try_inverse().expect("positive inertia"),
             contact,
+            contact_near: false,
             target_contact_force_o: Vector3::zeros(),
             target_contact_torque_o: Vector3::zeros(),
             limits,
@@ -512,7 +515,7 @@ impl Plant {
             dy,
         };
         plant.sample_sensors();
-        plant.observe_contact(0, 0.0);
+        plant.observe_contact(0, 0.0, true);
         plant.publish();
         Ok(plant)
     }
@@ -709,7 +712,7 @@ impl Plant {
                 for i in 0..n {
                     let t0 = start + (i * h_ns) as i64;
                     self.rk4_step(t0, h_ns);
-                    self.observe_contact(t0 + h_ns as i64, h_ns as f64 * 1e-9);
+                    self.observe_contact(t0 + h_ns as i64, h_ns as f64 * 1e-9, i + 1 == n);
                 }
                 self.step += 1;
             }
@@ -717,7 +720,7 @@ impl Plant {
                 let t0 = self.t_ns();
                 self.rk4_step(t0, self.dt_ns);
                 self.step += 1;
-                self.observe_contact(self.t_ns(), self.dt_ns as f64 * 1e-9);
+                self.observe_contact(self.t_ns(), self.dt_ns as f64 * 1e-9, true);
             }
             Integrator::GeneralizedAlpha => {
                 self.generalized_alpha_step();
@@ -729,8 +732,9 @@ impl Plant {
     }
 
     /// Contact at the state just reached after a step of `step_s`: begins and ends as
-    /// events, statistics, and whether the next plant step must be sub-stepped.
-    fn observe_contact(&mut self, t_ns: i64, step_s: f64) {
+    /// events, statistics, and (with `rescan`, at the end of a plant step) which pairs are
+    /// near and whether the next plant step must be sub-stepped.
+    fn observe_contact(&mut self, t_ns: i64, step_s: f64, rescan: bool) {
         let Some(mut c) = self.dy.contact.take() else {
             return;
         };
@@ -739,7 +743,12 @@ impl Plant {
         mb::forward_kinematics(&dy.model, &mut dy.data, &dy.cfg);
         mb::velocities(&dy.model, &mut dy.data, &self.state.u);
         c.place(&dy.model, &dy.data, &target_motion(&self.state));
-        self.contact_near = c.evaluate(Some(self.dt_ns as f64 * 1e-9));
+        if rescan {
+            self.contact_near = c.evaluate(Some(self.dt_ns as f64 * 1e-9));
+            self.dy.contact_near = self.contact_near;
+        } else {
+            c.evaluate(None);
+        }
         let t = t_ns;
         let mut pending = [(false, 0usize, 0.0, 0.0); 8];
         let mut n_pending = 0;
@@ -1012,7 +1021,7 @@ impl Dynamics {
                 self.ext[d.link.0].torque_inertial += t;
             }
         }
-        if let Some(c) = &mut self.contact {
+        if let Some(c) = self.contact.as_mut().filter(|_| self.contact_near) {
             mb::velocities(&self.model, &mut self.data, &s.u);
             c.place(&self.model, &self.data, &target_motion(s));
             c.evaluate(None);
@@ -1024,6 +1033,9 @@ impl Dynamics {
                 &mut self.target_contact_force_o,
                 &mut self.target_contact_torque_o,
             );
+        } else {
+            self.target_contact_force_o = Vector3::zeros();
+            self.target_contact_torque_o = Vector3::zeros();
         }
         self.joint_torques(&s.qm, s.u.joints());
         self.tau.set_base_angular(&self.held_torque_b);

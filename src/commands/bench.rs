@@ -494,3 +494,119 @@ pub fn recorder(scenario: &Path, as_json: bool, repeats: usize) -> Result<()> {
     }
     Ok(())
 }
+
+/// The scenario's text without its `[contact]` table (and `[[contact.pairs]]`).
+fn without_contact(text: &str) -> String {
+    let mut out = String::new();
+    let mut skipping = false;
+    for line in text.lines() {
+        let t = line.trim_start();
+        if t.starts_with('[') {
+            skipping = t.starts_with("[contact") || t.starts_with("[[contact");
+        }
+        if !skipping {
+            out.push_str(line);
+            out.push('\n');
+        }
+    }
+    out
+}
+
+/// Per plant step [ns] of a closed-loop run of `s` (in-process, GNC included but not
+/// timed), over `[from_s, to_s)`, split by whether a contact touches during the period:
+/// (without contact, touching).
+fn closed_loop_steps(
+    s: &spacehil_config::Scenario,
+    from_s: f64,
+    to_s: f64,
+) -> Result<(Vec<f64>, Vec<f64>)> {
+    let mut plant = spacehil_plant::Plant::new(s)?;
+    let mut gnc = spacehil_gnc::Gnc::new(s).map_err(|e| anyhow::anyhow!("gnc: {e}"))?;
+    let mut c = spacehil_bridge::msg::Command::zero(0, plant.robot().n_joints());
+    let (mut free, mut touching) = (Vec::new(), Vec::new());
+    let steps = plant.steps_per_control() as f64;
+    while (plant.t_ns() as f64) < to_s * 1e9 {
+        let m = *plant.measurement();
+        spacehil_bridge::ports::Controller::on_measurement(&mut gnc, &m, &mut c);
+        let before = plant.truth().n_contacts;
+        let t = Instant::now();
+        plant.step(&c);
+        let ns = t.elapsed().as_nanos() as f64 / steps;
+        if plant.t_ns() as f64 > from_s * 1e9 {
+            if before > 0 && plant.truth().n_contacts > 0 {
+                touching.push(ns);
+            } else if before == 0 && plant.truth().n_contacts == 0 && !plant.contact_near() {
+                free.push(ns);
+            }
+        }
+    }
+    Ok((free, touching))
+}
+
+fn median(mut v: Vec<f64>) -> f64 {
+    if v.is_empty() {
+        return f64::NAN;
+    }
+    v.sort_by(f64::total_cmp);
+    v[v.len() / 2]
+}
+
+/// Plant step cost with contact: the capture scenario closing in early (approach from
+/// 14 s at 5 cm/s, touching from ~17 s), in closed loop, against the same scenario
+/// without `[contact]`.
+pub fn contact(scenario: &Path, as_json: bool) -> Result<()> {
+    let base = spacehil_config::Scenario::from_file(scenario)?;
+    let substeps = match &base.spec.contact {
+        Some(c) => c.substeps,
+        None => anyhow::bail!(
+            "{}: has no [contact] table to benchmark",
+            scenario.display()
+        ),
+    };
+    let mut overrides = std::collections::BTreeMap::new();
+    if base.spec.target.capture.approach.is_some() {
+        use spacehil_config::Override::Float;
+        overrides.insert("target.capture.approach.start_s".to_string(), Float(14.0));
+        overrides.insert("target.capture.approach.speed_m_s".to_string(), Float(0.05));
+    }
+    let with = base.with_overrides(&overrides)?;
+    let n_pairs = spacehil_plant::Plant::new(&with)?
+        .contact()
+        .map_or(0, |c| c.n_shape_pairs());
+    let without = spacehil_config::Scenario::from_str_at(&without_contact(&with.text), &with.path)?;
+    // Touching from ~17 s; the free phase is 10 s .. 14 s, the same arm motion for both.
+    let (free_with, touching) = closed_loop_steps(&with, 10.0, 22.0)?;
+    let (free_without, _) = closed_loop_steps(&without, 10.0, 14.0)?;
+    let periods = touching.len();
+    let (a, b, c) = (median(free_without), median(free_with), median(touching));
+    if as_json {
+        let out = json!({
+            "substeps": substeps,
+            "shape_pairs": n_pairs,
+            "step_ns_no_contact_model": a,
+            "step_ns_contact_model_apart": b,
+            "step_ns_touching": c,
+            "rk4_step_ns_touching": c / substeps as f64,
+            "touching_periods": periods,
+        });
+        println!("{}", serde_json::to_string_pretty(&out)?);
+    } else {
+        println!(
+            "plant step in closed loop, {} ({n_pairs} shape pairs checked, {substeps} RK4 sub-steps while touching), median ns:",
+            scenario.display()
+        );
+        println!("  without a contact model            {a:>9.0}");
+        println!(
+            "  with it, bodies apart              {b:>9.0}   ({:.2} x)",
+            b / a
+        );
+        println!(
+            "  touching ({} control periods)      {c:>9.0}   ({:.2} x; per RK4 sub-step {:.0} ns, {:.2} x)",
+            periods,
+            c / a,
+            c / substeps as f64,
+            c / substeps as f64 / a
+        );
+    }
+    Ok(())
+}

@@ -132,6 +132,9 @@ pub struct Contact {
     pair_names: Vec<(String, String)>,
     substeps: u32,
     memory: Vec<Memory>,
+    /// Shape pairs that could touch within the step (from the last `evaluate(Some(_))`):
+    /// the only ones the force evaluations look at.
+    near: Vec<bool>,
     placed: Vec<Placed>,
     points: Vec<ContactPoint>,
     simplex: VoronoiSimplex,
@@ -327,6 +330,7 @@ impl Contact {
             placed: vec![zero; shapes.len()],
             shapes,
             memory: vec![Memory::default(); n],
+            near: vec![true; n],
             points: Vec::with_capacity(n),
             touching: vec![false; pair_names.len()],
             stats: vec![PairStats::default(); pair_names.len()],
@@ -412,11 +416,18 @@ impl Contact {
     }
 
     /// Finds the touching pairs and their forces (needs [`Contact::place`]). With
-    /// `step_s`, also says whether any pair touches or could within a step of `step_s`.
+    /// `step_s`, checks every pair and says whether any touches or could within a step of
+    /// `step_s` (marking those); without, checks only the pairs so marked.
     pub fn evaluate(&mut self, step_s: Option<f64>) -> bool {
         self.points.clear();
         let mut near = false;
         for (k, pr) in self.pairs.iter().enumerate() {
+            if step_s.is_none() && !self.near[k] {
+                continue;
+            }
+            if step_s.is_some() {
+                self.near[k] = false;
+            }
             let (pa, pb) = (&self.placed[pr.a], &self.placed[pr.b]);
             let (sa, sb) = (&self.shapes[pr.a].shape, &self.shapes[pr.b].shape);
             let reach = match step_s {
@@ -450,6 +461,7 @@ impl Contact {
             let depth = rounding - core_gap;
             if -depth <= reach {
                 near = true;
+                self.near[k] = true;
             }
             if depth <= 0.0 {
                 continue;
