@@ -74,5 +74,33 @@ pub fn run(path: &Path) -> Result<()> {
         "  target     {:.0} kg cylinder r {} m, L {} m, rate {:?} rad/s",
         s.spec.target.mass_kg, s.spec.target.radius_m, s.spec.target.length_m, tr.target_rate_t
     );
+    if let (Some(c), Some(spec)) = (plant.contact(), &s.spec.contact) {
+        println!(
+            "  contact    {} shapes, {} body pairs ({} shape pairs), {} RK4 sub-steps near contact",
+            c.shapes().len(),
+            c.pair_names().len(),
+            c.n_shape_pairs(),
+            c.substeps()
+        );
+        let names: Vec<String> = c.pair_names().iter().map(|(a, b)| format!("{a}/{b}")).collect();
+        println!("             pairs: {}", names.join(", "));
+        let l = &spec.law;
+        println!(
+            "             law: k {:.3e} N/m^{}, restitution {}, friction {} static / {} dynamic, v_c {} m/s",
+            l.stiffness, l.exponent, l.restitution, l.friction_static, l.friction_dynamic,
+            l.critical_velocity_m_s
+        );
+        if tr.n_contacts > 0 {
+            println!(
+                "             warning: {} contacts touch at t = 0 (the largest penetration is {:.1} mm); \
+                 start the servicer clear of the target",
+                tr.n_contacts,
+                tr.contact_penetration_m[..tr.n_contacts as usize]
+                    .iter()
+                    .fold(0.0f64, |a, &b| a.max(b))
+                    * 1e3
+            );
+        }
+    }
     Ok(())
 }

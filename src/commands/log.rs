@@ -370,7 +370,7 @@ pub fn export(path: &Path, topic: &str, out: Option<&Path>) -> Result<()> {
 /// `spacehil log plot`: the run's true end-effector errors against time, with the
 /// thresholds, as `errors.png` and `errors.svg` in `out` (default: `<log>_plots/`).
 pub fn plot(path: &Path, out: Option<&Path>) -> Result<()> {
-    use crate::commands::montecarlo::plot::{plot_errors, plot_flex, FlexSeries, RunSeries};
+    use crate::commands::montecarlo::plot::{plot_errors, plot_panels, RunSeries, TimePanels};
     let log = Log::read(path).map_err(|e| anyhow!("{e}"))?;
     let truths: Vec<spacehil_bridge::msg::Truth> =
         log.decoded("/truth").map_err(|e| anyhow!("{e}"))?;
@@ -425,13 +425,19 @@ pub fn plot(path: &Path, out: Option<&Path>) -> Result<()> {
     let mut files = files;
     let n_flex = truths[0].n_flex_links as usize;
     if n_flex > 0 {
-        let flex = FlexSeries {
-            links: spec
-                .flex
-                .iter()
-                .take(n_flex)
-                .map(|f| f.link.clone())
-                .collect(),
+        let tips = spec.flex.iter().take(n_flex).enumerate();
+        let flex = TimePanels {
+            title: format!("Flexible links — {run_id}"),
+            panels: vec![
+                (
+                    "tip deflection [µm]".into(),
+                    tips.map(|(i, f)| (f.link.clone(), 2 + i)).collect(),
+                ),
+                (
+                    "end-effector offset from the rigid arm [µm]".into(),
+                    vec![("end-effector".into(), 1)],
+                ),
+            ],
             points: truths
                 .iter()
                 .map(|t| {
@@ -443,7 +449,41 @@ pub fn plot(path: &Path, out: Option<&Path>) -> Result<()> {
                 })
                 .collect(),
         };
-        files.extend(plot_flex(&dir, &flex, &run_id)?);
+        files.extend(plot_panels(&dir, "flex", &flex)?);
+    }
+    if spec.contact.is_some() {
+        let norm = |v: &[f64]| (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt();
+        let contact = TimePanels {
+            title: format!("Contact — {run_id}"),
+            panels: vec![
+                (
+                    "normal force [N]".into(),
+                    vec![("largest since the previous tick".into(), 1)],
+                ),
+                (
+                    "penetration [mm]".into(),
+                    vec![("deepest contact at the tick".into(), 2)],
+                ),
+                (
+                    "speed [mm/s]".into(),
+                    vec![("target CoM in O".into(), 3)],
+                ),
+            ],
+            points: truths
+                .iter()
+                .map(|t| {
+                    let n = (t.n_contacts as usize).min(t.contact_penetration_m.len());
+                    let depth = t.contact_penetration_m[..n].iter().fold(0.0f64, |a, &b| a.max(b));
+                    vec![
+                        t.header.t_ns as f64 * 1e-9,
+                        t.contact_peak_normal_force_n,
+                        depth * 1e3,
+                        norm(&t.target_velocity_o) * 1e3,
+                    ]
+                })
+                .collect(),
+        };
+        files.extend(plot_panels(&dir, "contact", &contact)?);
     }
     for f in files {
         println!("{}", dir.join(f).display());

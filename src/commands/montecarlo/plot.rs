@@ -271,42 +271,34 @@ pub fn plot_errors(
     )
 }
 
-/// A run's flexible links over time: `[t_s, ee_offset_um, tip_um of each link...]`.
-pub struct FlexSeries {
-    pub links: Vec<String>,
+/// Quantities of one run against time, in stacked panels: `points` rows are
+/// `[t_s, column 1, column 2, ...]`; each panel draws some columns.
+pub struct TimePanels {
+    pub title: String,
+    /// (y axis label, [(legend name, column)]).
+    pub panels: Vec<(String, Vec<(String, usize)>)>,
     pub points: Vec<Vec<f64>>,
 }
 
-fn draw_flex<DB: DrawingBackend>(
-    root: DrawingArea<DB, Shift>,
-    flex: &FlexSeries,
-    title: &str,
-) -> DrawResult
+fn draw_panels<DB: DrawingBackend>(root: DrawingArea<DB, Shift>, tp: &TimePanels) -> DrawResult
 where
     DB::ErrorType: 'static,
 {
     root.fill(&WHITE)?;
-    let root = root.titled(&format!("Flexible links — {title}"), ("sans-serif", 22))?;
-    let t_max = flex.points.last().map(|p| p[0]).unwrap_or(1.0).max(1e-9);
-    let areas = root.split_evenly((2, 1));
+    let root = root.titled(&tp.title, ("sans-serif", 22))?;
+    let t_max = tp.points.last().map(|p| p[0]).unwrap_or(1.0).max(1e-9);
+    let areas = root.split_evenly((tp.panels.len(), 1));
     let colors = [
         RGBColor(31, 119, 180),
         RGBColor(44, 160, 44),
         RGBColor(148, 103, 189),
         RGBColor(140, 86, 75),
     ];
-    let panels: [(&str, Vec<usize>); 2] = [
-        (
-            "tip deflection [µm]",
-            (0..flex.links.len()).map(|i| 2 + i).collect(),
-        ),
-        ("end-effector offset from the rigid arm [µm]", vec![1]),
-    ];
-    for (area, (label, columns)) in areas.iter().zip(&panels) {
-        let y_max = flex
+    for (area, (label, columns)) in areas.iter().zip(&tp.panels) {
+        let y_max = tp
             .points
             .iter()
-            .flat_map(|p| columns.iter().map(|&c| p[c]))
+            .flat_map(|p| columns.iter().map(|&(_, c)| p[c]))
             .fold(0.0, f64::max)
             .max(1e-9)
             * 1.1;
@@ -318,23 +310,18 @@ where
         chart
             .configure_mesh()
             .x_desc("time [s]")
-            .y_desc(*label)
+            .y_desc(label.as_str())
             .label_style(("sans-serif", 14))
             .y_label_formatter(&|v| format!("{v:.3}"))
             .draw()?;
-        for (k, &c) in columns.iter().enumerate() {
+        for (k, (name, c)) in columns.iter().enumerate() {
             let color = colors[k % colors.len()];
-            let name = if c >= 2 {
-                flex.links[c - 2].clone()
-            } else {
-                "end-effector".into()
-            };
             chart
                 .draw_series(LineSeries::new(
-                    flex.points.iter().map(|p| (p[0], p[c])),
+                    tp.points.iter().map(|p| (p[0], p[*c])),
                     color.stroke_width(1),
                 ))?
-                .label(name)
+                .label(name.as_str())
                 .legend(move |(x, y)| PathElement::new([(x, y), (x + 20, y)], color));
         }
         chart
@@ -348,15 +335,10 @@ where
     Ok(())
 }
 
-/// `flex.png` and `flex.svg`.
-pub fn plot_flex(dir: &Path, flex: &FlexSeries, title: &str) -> Result<Vec<String>> {
-    both(
-        dir,
-        "flex",
-        (1200, 800),
-        |a| draw_flex(a, flex, title),
-        |a| draw_flex(a, flex, title),
-    )
+/// `<name>.png` and `<name>.svg` of stacked time panels.
+pub fn plot_panels(dir: &Path, name: &str, tp: &TimePanels) -> Result<Vec<String>> {
+    let height = 400 * tp.panels.len() as u32;
+    both(dir, name, (1200, height), |a| draw_panels(a, tp), |a| draw_panels(a, tp))
 }
 
 /// `settle_times.png` and `settle_times.svg`.
