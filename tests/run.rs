@@ -220,7 +220,16 @@ fn the_capture_contact_scenario_touches_the_handle_and_reports_it() {
     );
     let info = run(&["log", "info", log.to_str().unwrap()]);
     let info = String::from_utf8_lossy(&info.stdout);
-    assert!(info.contains("contact"), "{info}");
+    assert!(
+        info.contains("contact        peak_contact_force_n"),
+        "{info}"
+    );
+    let replay = run(&["replay", "plant", log.to_str().unwrap()]);
+    let replayed = String::from_utf8_lossy(&replay.stdout);
+    assert!(
+        replay.status.success() && replayed.contains("identical"),
+        "{replayed}"
+    );
 }
 
 #[test]

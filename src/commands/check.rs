@@ -82,7 +82,11 @@ pub fn run(path: &Path) -> Result<()> {
             c.n_shape_pairs(),
             c.substeps()
         );
-        let names: Vec<String> = c.pair_names().iter().map(|(a, b)| format!("{a}/{b}")).collect();
+        let names: Vec<String> = c
+            .pair_names()
+            .iter()
+            .map(|(a, b)| format!("{a}/{b}"))
+            .collect();
         println!("             pairs: {}", names.join(", "));
         let l = &spec.law;
         println!(

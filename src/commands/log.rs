@@ -464,16 +464,15 @@ pub fn plot(path: &Path, out: Option<&Path>) -> Result<()> {
                     "penetration [mm]".into(),
                     vec![("deepest contact at the tick".into(), 2)],
                 ),
-                (
-                    "speed [mm/s]".into(),
-                    vec![("target CoM in O".into(), 3)],
-                ),
+                ("speed [mm/s]".into(), vec![("target CoM in O".into(), 3)]),
             ],
             points: truths
                 .iter()
                 .map(|t| {
                     let n = (t.n_contacts as usize).min(t.contact_penetration_m.len());
-                    let depth = t.contact_penetration_m[..n].iter().fold(0.0f64, |a, &b| a.max(b));
+                    let depth = t.contact_penetration_m[..n]
+                        .iter()
+                        .fold(0.0f64, |a, &b| a.max(b));
                     vec![
                         t.header.t_ns as f64 * 1e-9,
                         t.contact_peak_normal_force_n,

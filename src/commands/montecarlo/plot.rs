@@ -338,7 +338,13 @@ where
 /// `<name>.png` and `<name>.svg` of stacked time panels.
 pub fn plot_panels(dir: &Path, name: &str, tp: &TimePanels) -> Result<Vec<String>> {
     let height = 400 * tp.panels.len() as u32;
-    both(dir, name, (1200, height), |a| draw_panels(a, tp), |a| draw_panels(a, tp))
+    both(
+        dir,
+        name,
+        (1200, height),
+        |a| draw_panels(a, tp),
+        |a| draw_panels(a, tp),
+    )
 }
 
 /// `settle_times.png` and `settle_times.svg`.
