@@ -359,18 +359,7 @@ impl Scene {
 
     /// `foxglove.SceneUpdate` JSON of every entity, stamped `t_ns`.
     pub fn scene_update(&mut self, t_ns: i64) -> &[u8] {
-        let j = &mut self.json;
-        j.clear();
-        j.open();
-        j.array_key("deletions");
-        j.close_array();
-        j.array_key("entities");
-        for e in &self.entities {
-            write_entity(j, e, t_ns, 0, true);
-        }
-        j.close_array();
-        j.close();
-        j.buf.as_bytes()
+        write_update(&mut self.json, &self.entities, t_ns, 0, true)
     }
 
     /// `foxglove.SceneUpdate` JSON of the contact forces of a Truth sample (None when
@@ -408,16 +397,7 @@ impl Scene {
             frame: ROOT_FRAME.into(),
             primitives,
         };
-        let j = &mut self.json;
-        j.clear();
-        j.open();
-        j.array_key("deletions");
-        j.close_array();
-        j.array_key("entities");
-        write_entity(j, &e, t_ns, lifetime_ns, false);
-        j.close_array();
-        j.close();
-        Some(j.buf.as_bytes())
+        Some(write_update(&mut self.json, &[e], t_ns, lifetime_ns, false))
     }
 
     /// The frames the transforms name, root first.
@@ -431,6 +411,27 @@ impl Scene {
         f.extend(self.links.iter().map(|(_, n)| n.clone()));
         f
     }
+}
+
+/// A `foxglove.SceneUpdate` of `entities` (no deletions), into `j`.
+fn write_update<'a>(
+    j: &'a mut Json,
+    entities: &[Entity],
+    t_ns: i64,
+    lifetime_ns: i64,
+    frame_locked: bool,
+) -> &'a [u8] {
+    j.clear();
+    j.open();
+    j.array_key("deletions");
+    j.close_array();
+    j.array_key("entities");
+    for e in entities {
+        write_entity(j, e, t_ns, lifetime_ns, frame_locked);
+    }
+    j.close_array();
+    j.close();
+    j.buf.as_bytes()
 }
 
 /// One `foxglove.SceneEntity`.
