@@ -443,7 +443,7 @@ impl Scenario {
         use Seg::Key as K;
         let s = &self.spec;
         let at = |k: &'static str| [K("contact"), K(k)];
-        if c.substeps == 0 || s.run.dt_ns % c.substeps as u64 != 0 {
+        if c.substeps == 0 || !s.run.dt_ns.is_multiple_of(c.substeps as u64) {
             return Err(self.error_at(
                 &at("substeps"),
                 format!(
@@ -500,9 +500,8 @@ impl Scenario {
                 l.restitution
             ));
         }
-        if !(l.friction_static.is_finite() && l.friction_static >= 0.0)
-            || !(l.friction_dynamic.is_finite() && l.friction_dynamic >= 0.0)
-        {
+        let coefficient = |mu: f64| mu.is_finite() && mu >= 0.0;
+        if !(coefficient(l.friction_static) && coefficient(l.friction_dynamic)) {
             return bad(&format!(
                 "has friction_static = {}, friction_dynamic = {}; expected coefficients >= 0",
                 l.friction_static, l.friction_dynamic
