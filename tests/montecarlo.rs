@@ -440,3 +440,57 @@ fn a_flexible_campaign_disperses_the_beam_and_a_run_reruns_from_it() {
         text(&again)
     );
 }
+
+#[test]
+fn a_contact_campaign_disperses_the_contact_law_and_reports_contact() {
+    let sc = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("config/scenarios/capture_contact.toml")
+        .display()
+        .to_string();
+    let dir = scratch("mccontact");
+    let o = run(&[
+        "montecarlo",
+        &sc,
+        "--runs",
+        "2",
+        "--jobs",
+        "2",
+        "--duration",
+        "1",
+        "--in-process",
+        "--no-logs",
+        "--out",
+        dir.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", text(&o));
+    let r = json(&dir.join("runs/00001.json"));
+    let ov = &r["overrides"];
+    let drawn = &r["drawn"];
+    let close = |key: &str, b: f64| (ov[key].as_f64().unwrap() / b - 1.0).abs() < 1e-15;
+    assert!(close(
+        "contact.law.stiffness",
+        1e6 * drawn["contact_stiffness_scale"].as_f64().unwrap()
+    ));
+    let mu = drawn["contact_friction_scale"].as_f64().unwrap();
+    assert!(close("contact.law.friction_static", 0.3 * mu));
+    assert!(close("contact.law.friction_dynamic", 0.2 * mu));
+    let e = drawn["contact_restitution"].as_f64().unwrap();
+    assert!((0.2..=0.8).contains(&e) && close("contact.law.restitution", e));
+    let s = json(&dir.join("summary.json"));
+    let run1 = &s["per_run"][1];
+    assert_eq!(
+        run1["peak_contact_force_n"], 0.0,
+        "1 s in: nothing touches yet"
+    );
+    assert!(run1["first_contact_s"].is_null());
+    assert!(
+        s["sensitivity"].to_string().contains("contact_restitution"),
+        "{s}"
+    );
+    let csv = std::fs::read_to_string(dir.join("runs.csv")).unwrap();
+    assert!(csv
+        .lines()
+        .next()
+        .unwrap()
+        .contains(",peak_contact_force_n,contact_impulse_n_s,first_contact_s,"));
+}

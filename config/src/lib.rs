@@ -191,6 +191,9 @@ impl Scenario {
             ("gnc_inertia_scale", &d.gnc_inertia_scale),
             ("flex_stiffness_scale", &d.flex_stiffness_scale),
             ("flex_damping_scale", &d.flex_damping_scale),
+            ("contact_stiffness_scale", &d.contact_stiffness_scale),
+            ("contact_friction_scale", &d.contact_friction_scale),
+            ("contact_restitution", &d.contact_restitution),
         ];
         for (name, dist) in entries {
             let Some(dist) = dist else { continue };

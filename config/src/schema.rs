@@ -86,6 +86,16 @@ pub struct DispersionsSpec {
     /// `[[flex]]` link.
     #[serde(default)]
     pub flex_damping_scale: Option<Distribution>,
+    /// Scales the contact stiffness `k` of `[contact]` (its law and every pair's own).
+    #[serde(default)]
+    pub contact_stiffness_scale: Option<Distribution>,
+    /// Scales both friction coefficients of `[contact]` (its law and every pair's own).
+    #[serde(default)]
+    pub contact_friction_scale: Option<Distribution>,
+    /// Draws the coefficient of restitution of `[contact]` (its law and every pair's own;
+    /// clip it into (0, 1]).
+    #[serde(default)]
+    pub contact_restitution: Option<Distribution>,
 }
 
 /// A distribution: `{ uniform = [lo, hi] }` or `{ normal = [mean, std] }`, optionally

@@ -235,6 +235,56 @@ pub fn draw_run(s: &Scenario, joints: &[String], campaign_seed: u64, index: u64)
         }
         drawn.insert("flex_damping_scale".into(), json!(k));
     }
+    if let Some(c) = &spec.contact {
+        let law = &c.law;
+        type Own = fn(&spacehil_config::ContactPairSpec) -> Option<f64>;
+        let laws: [(&str, &Option<_>, &[(&str, f64, Own)], bool); 3] = [
+            (
+                "contact_stiffness_scale",
+                &d.contact_stiffness_scale,
+                &[("stiffness", law.stiffness, |p| p.stiffness)],
+                true,
+            ),
+            (
+                "contact_friction_scale",
+                &d.contact_friction_scale,
+                &[
+                    ("friction_static", law.friction_static, |p| {
+                        p.friction_static
+                    }),
+                    ("friction_dynamic", law.friction_dynamic, |p| {
+                        p.friction_dynamic
+                    }),
+                ],
+                true,
+            ),
+            (
+                "contact_restitution",
+                &d.contact_restitution,
+                &[("restitution", law.restitution, |p| p.restitution)],
+                false,
+            ),
+        ];
+        for (name, dist, keys, scales) in laws {
+            let Some(dist) = dist else { continue };
+            let mut rng = stream(campaign_seed, index, name);
+            let k = draw(dist, &mut rng);
+            // A scale multiplies each value; a drawn value replaces it.
+            let value = |v: f64| if scales { v * k } else { k };
+            for &(key, v, own) in keys {
+                o.insert(format!("contact.law.{key}"), Override::Float(value(v)));
+                for (i, p) in c.pairs.iter().enumerate() {
+                    if let Some(v) = own(p) {
+                        o.insert(
+                            format!("contact.pairs[{i}].{key}"),
+                            Override::Float(value(v)),
+                        );
+                    }
+                }
+            }
+            drawn.insert(name.into(), json!(k));
+        }
+    }
     Draw {
         index,
         seed,

@@ -29,6 +29,11 @@ pub struct Row {
     pub peak_force_n: f64,
     pub peak_torque_nm: f64,
     pub limit_events: u64,
+    /// Contact (None without `[contact]`): peak normal force [N], impulse on the servicer
+    /// [N s], first touch [s] (None: never touched).
+    pub peak_contact_force_n: Option<f64>,
+    pub contact_impulse_n_s: Option<f64>,
+    pub first_contact_s: Option<f64>,
     pub series: Vec<[f64; 4]>,
     /// What the run drew: each dispersion as one number (vectors by their norm).
     pub drawn: Vec<(String, f64)>,
@@ -61,6 +66,9 @@ impl Row {
             peak_force_n: f(&s["peak_base_force_n"]),
             peak_torque_nm: f(&s["peak_base_torque_nm"]),
             limit_events: s["limit_events"].as_u64().unwrap_or(0),
+            peak_contact_force_n: s["contact"]["peak_normal_force_n"].as_f64(),
+            contact_impulse_n_s: s["contact"]["impulse_n_s"].as_f64(),
+            first_contact_s: s["contact"]["first_contact_s"].as_f64(),
             drawn: Vec::new(),
             series: s["error_series"]
                 .as_array()
@@ -84,6 +92,9 @@ impl Row {
             "peak_joint_effort_max": self.peak_joint.iter().cloned().fold(0.0, f64::max),
             "peak_base_force_n": self.peak_force_n, "peak_base_torque_nm": self.peak_torque_nm,
             "limit_events": self.limit_events,
+            "peak_contact_force_n": self.peak_contact_force_n,
+            "contact_impulse_n_s": self.contact_impulse_n_s,
+            "first_contact_s": self.first_contact_s,
         })
     }
 }
@@ -275,6 +286,9 @@ pub fn write_outputs(
         "peak_joint_effort_max": stats(&col(&|r| Some(r.peak_joint.iter().cloned().fold(0.0, f64::max)))),
         "peak_base_force_n": stats(&col(&|r| Some(r.peak_force_n))),
         "peak_base_torque_nm": stats(&col(&|r| Some(r.peak_torque_nm))),
+        "peak_contact_force_n": stats(&col(&|r| r.peak_contact_force_n)),
+        "contact_impulse_n_s": stats(&col(&|r| r.contact_impulse_n_s)),
+        "first_contact_s": stats(&col(&|r| r.first_contact_s)),
     });
     let mut summary = json!({
         "campaign": ident,
@@ -337,7 +351,7 @@ fn opt(x: Option<f64>) -> String {
 fn write_csv(path: &Path, rows: &[Row]) -> Result<()> {
     let n = rows.iter().map(|r| r.peak_joint.len()).max().unwrap_or(0);
     let mut s = String::from(
-        "index,seed,status,success,final_e_axial_m,final_e_normal_m,final_e_pos_m,final_e_att_deg,settle_time_s,peak_base_force_n,peak_base_torque_nm,limit_events",
+        "index,seed,status,success,final_e_axial_m,final_e_normal_m,final_e_pos_m,final_e_att_deg,settle_time_s,peak_base_force_n,peak_base_torque_nm,limit_events,peak_contact_force_n,contact_impulse_n_s,first_contact_s",
     );
     for j in 0..n {
         let _ = write!(s, ",peak_joint_effort_{j}");
@@ -346,7 +360,7 @@ fn write_csv(path: &Path, rows: &[Row]) -> Result<()> {
     for r in rows {
         let _ = write!(
             s,
-            "{},{},{},{},{:?},{:?},{:?},{:?},{},{:?},{:?},{}",
+            "{},{},{},{},{:?},{:?},{:?},{:?},{},{:?},{:?},{},{},{},{}",
             r.index,
             r.seed,
             r.status,
@@ -358,7 +372,10 @@ fn write_csv(path: &Path, rows: &[Row]) -> Result<()> {
             opt(r.settle_s),
             r.peak_force_n,
             r.peak_torque_nm,
-            r.limit_events
+            r.limit_events,
+            opt(r.peak_contact_force_n),
+            opt(r.contact_impulse_n_s),
+            opt(r.first_contact_s)
         );
         for j in 0..n {
             let _ = write!(
@@ -432,6 +449,12 @@ fn write_report(
         ("peak_joint_effort_max", "peak joint effort [N m]"),
         ("peak_base_force_n", "peak base force [N]"),
         ("peak_base_torque_nm", "peak base torque [N m]"),
+        ("peak_contact_force_n", "peak contact force [N]"),
+        (
+            "contact_impulse_n_s",
+            "contact impulse on the servicer [N s]",
+        ),
+        ("first_contact_s", "first contact [s]"),
     ] {
         let v = &s["statistics"][k];
         if v.is_null() {
