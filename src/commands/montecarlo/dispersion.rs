@@ -237,18 +237,17 @@ pub fn draw_run(s: &Scenario, joints: &[String], campaign_seed: u64, index: u64)
     }
     if let Some(c) = &spec.contact {
         let law = &c.law;
-        type Own = fn(&spacehil_config::ContactPairSpec) -> Option<f64>;
-        let laws: [(&str, &Option<_>, &[(&str, f64, Own)], bool); 3] = [
-            (
-                "contact_stiffness_scale",
-                &d.contact_stiffness_scale,
-                &[("stiffness", law.stiffness, |p| p.stiffness)],
-                true,
-            ),
-            (
-                "contact_friction_scale",
-                &d.contact_friction_scale,
-                &[
+        let laws = [
+            LawDispersion {
+                name: "contact_stiffness_scale",
+                dist: &d.contact_stiffness_scale,
+                keys: &[("stiffness", law.stiffness, |p| p.stiffness)],
+                scales: true,
+            },
+            LawDispersion {
+                name: "contact_friction_scale",
+                dist: &d.contact_friction_scale,
+                keys: &[
                     ("friction_static", law.friction_static, |p| {
                         p.friction_static
                     }),
@@ -256,22 +255,22 @@ pub fn draw_run(s: &Scenario, joints: &[String], campaign_seed: u64, index: u64)
                         p.friction_dynamic
                     }),
                 ],
-                true,
-            ),
-            (
-                "contact_restitution",
-                &d.contact_restitution,
-                &[("restitution", law.restitution, |p| p.restitution)],
-                false,
-            ),
+                scales: true,
+            },
+            LawDispersion {
+                name: "contact_restitution",
+                dist: &d.contact_restitution,
+                keys: &[("restitution", law.restitution, |p| p.restitution)],
+                scales: false,
+            },
         ];
-        for (name, dist, keys, scales) in laws {
-            let Some(dist) = dist else { continue };
-            let mut rng = stream(campaign_seed, index, name);
+        for l in laws {
+            let Some(dist) = l.dist else { continue };
+            let mut rng = stream(campaign_seed, index, l.name);
             let k = draw(dist, &mut rng);
             // A scale multiplies each value; a drawn value replaces it.
-            let value = |v: f64| if scales { v * k } else { k };
-            for &(key, v, own) in keys {
+            let value = |v: f64| if l.scales { v * k } else { k };
+            for &(key, v, own) in l.keys {
                 o.insert(format!("contact.law.{key}"), Override::Float(value(v)));
                 for (i, p) in c.pairs.iter().enumerate() {
                     if let Some(v) = own(p) {
@@ -282,7 +281,7 @@ pub fn draw_run(s: &Scenario, joints: &[String], campaign_seed: u64, index: u64)
                     }
                 }
             }
-            drawn.insert(name.into(), json!(k));
+            drawn.insert(l.name.into(), json!(k));
         }
     }
     Draw {
@@ -292,3 +291,15 @@ pub fn draw_run(s: &Scenario, joints: &[String], campaign_seed: u64, index: u64)
         drawn,
     }
 }
+
+/// A dispersion of the contact law: the keys it sets (`[contact] law` value, and a
+/// pair's own value), scaled (`scales`) or replaced by the draw.
+struct LawDispersion<'a> {
+    name: &'static str,
+    dist: &'a Option<spacehil_config::Distribution>,
+    keys: &'a [(&'static str, f64, PairValue)],
+    scales: bool,
+}
+
+/// A pair's own value of a law key.
+type PairValue = fn(&spacehil_config::ContactPairSpec) -> Option<f64>;
