@@ -123,6 +123,8 @@ pub struct ContactPairSummary {
     pub peak_normal_force_n: f64,
     pub max_penetration_m: f64,
     pub contact_s: f64,
+    /// Observations with the shapes' cores overlapping (see `PairStats`).
+    pub cores_overlapped: u64,
 }
 
 /// One flexible link over a run.
@@ -248,6 +250,7 @@ pub fn run_node(
                     peak_normal_force_n: st.peak_normal_force_n,
                     max_penetration_m: st.max_penetration_m,
                     contact_s: st.contact_s,
+                    cores_overlapped: st.cores_overlapped,
                 })
                 .collect();
             cs.first_contact_s = c
@@ -255,7 +258,7 @@ pub fn run_node(
                 .iter()
                 .filter_map(|s| s.first_contact_s)
                 .min_by(f64::total_cmp);
-            let (p, l) = c.impulse();
+            let (p, l) = plant.contact_impulse();
             cs.impulse_n_s = p.norm();
             cs.angular_impulse_n_m_s = l.norm();
             let v = plant.truth().target_velocity_o;

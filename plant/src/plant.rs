@@ -24,7 +24,7 @@ use spacehil_bridge::msg::{
 use spacehil_config::{Integrator, Scenario, Seg, WrenchFrame};
 use spacehil_multibody as mb;
 
-use crate::contact::{Contact, TargetMotion};
+use crate::contact::{Contact, TargetMotion, TargetWrench};
 use crate::generalized_alpha::{self as ga, Workspace};
 use crate::orbit::{gravity_gradient_torque, tidal_acceleration, OrbitState};
 use crate::rng::stream;
@@ -48,6 +48,11 @@ pub struct PlantState {
     /// Target CoM position and velocity in O [m], [m/s]: zero unless contact pushes it.
     pub target_position: Vector3<f64>,
     pub target_velocity: Vector3<f64>,
+    /// What contact with the target has given the servicer so far, integrated with the
+    /// state (so it is the momentum the integrator exchanged): impulse [N s] and angular
+    /// impulse about the base CoM [N m s], in O.
+    pub contact_impulse: Vector3<f64>,
+    pub contact_angular_impulse: Vector3<f64>,
     pub orbit: OrbitState,
 }
 
@@ -61,6 +66,8 @@ struct Deriv {
     target_omega: Vector3<f64>,
     target_position: Vector3<f64>,
     target_velocity: Vector3<f64>,
+    contact_impulse: Vector3<f64>,
+    contact_angular_impulse: Vector3<f64>,
     orbit: OrbitState,
 }
 
@@ -75,6 +82,8 @@ impl Deriv {
             target_omega: Vector3::zeros(),
             target_position: Vector3::zeros(),
             target_velocity: Vector3::zeros(),
+            contact_impulse: Vector3::zeros(),
+            contact_angular_impulse: Vector3::zeros(),
             orbit: OrbitState {
                 r: 0.0,
                 r_dot: 0.0,
@@ -87,6 +96,8 @@ impl Deriv {
 
 /// `out = s + h k`, in place.
 fn add_scaled(out: &mut PlantState, s: &PlantState, k: &Deriv, h: f64) {
+    out.contact_impulse = s.contact_impulse + k.contact_impulse * h;
+    out.contact_angular_impulse = s.contact_angular_impulse + k.contact_angular_impulse * h;
     out.base_quat = s.base_quat + k.base_quat * h;
     out.r0 = s.r0 + k.r0 * h;
     out.qm.copy_from(&s.qm);
@@ -207,6 +218,8 @@ pub struct Plant {
 
 /// `acc += w k`, in place.
 fn accumulate(acc: &mut PlantState, k: &Deriv, w: f64) {
+    acc.contact_impulse += k.contact_impulse * w;
+    acc.contact_angular_impulse += k.contact_angular_impulse * w;
     acc.base_quat += k.base_quat * w;
     acc.r0 += k.r0 * w;
     acc.qm.axpy(w, &k.qm, 1.0);
@@ -336,6 +349,8 @@ impl Plant {
             target_omega: Vector3::from(t.angular_velocity_body_deg_s).map(f64::to_radians),
             target_position: Vector3::zeros(),
             target_velocity: Vector3::zeros(),
+            contact_impulse: Vector3::zeros(),
+            contact_angular_impulse: Vector3::zeros(),
             orbit,
         };
         let act = &spec.actuators;
@@ -553,6 +568,15 @@ impl Plant {
     }
 
     /// The servicer's integrator.
+    /// What contact with the target has given the servicer so far: impulse [N s] and
+    /// angular impulse about the base CoM [N m s], in O.
+    pub fn contact_impulse(&self) -> (Vector3<f64>, Vector3<f64>) {
+        (
+            self.state.contact_impulse,
+            self.state.contact_angular_impulse,
+        )
+    }
+
     /// Whether the next plant step will be sub-stepped for contact.
     pub fn contact_near(&self) -> bool {
         self.contact_near
@@ -752,7 +776,7 @@ impl Plant {
         let t = t_ns;
         let mut pending = [(false, 0usize, 0.0, 0.0); 8];
         let mut n_pending = 0;
-        c.observe(t, step_s, &self.state.r0, |begin, pair, value, limit| {
+        c.observe(t, step_s, |begin, pair, value, limit| {
             if n_pending < pending.len() {
                 pending[n_pending] = (begin, pair, value, limit);
                 n_pending += 1;
@@ -1021,22 +1045,23 @@ impl Dynamics {
                 self.ext[d.link.0].torque_inertial += t;
             }
         }
+        let mut on_target = TargetWrench::default();
         if let Some(c) = self.contact.as_mut().filter(|_| self.contact_near) {
             mb::velocities(&self.model, &mut self.data, &s.u);
             c.place(&self.model, &self.data, &target_motion(s));
             c.evaluate(None);
-            c.apply(
+            on_target = c.apply(
                 &self.model,
                 &self.data,
                 &mut self.ext,
                 &s.target_position,
-                &mut self.target_contact_force_o,
-                &mut self.target_contact_torque_o,
+                &s.r0,
             );
-        } else {
-            self.target_contact_force_o = Vector3::zeros();
-            self.target_contact_torque_o = Vector3::zeros();
         }
+        self.target_contact_force_o = on_target.force_o;
+        self.target_contact_torque_o = on_target.torque_o;
+        k.contact_impulse = -on_target.force_o;
+        k.contact_angular_impulse = -on_target.torque_about_base_o;
         self.joint_torques(&s.qm, s.u.joints());
         self.tau.set_base_angular(&self.held_torque_b);
         self.tau.set_base_linear(&(rot0 * self.held_force_b));

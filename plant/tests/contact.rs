@@ -178,6 +178,14 @@ fn an_oblique_impact_with_friction_conserves_linear_and_angular_momentum() {
     assert!(touched > 0, "the contact shows in the truth");
     assert!(dv_target > 1e-4, "the target was pushed");
     assert!(dp < 1e-9, "linear momentum changes by {dp:e} relative");
+    // The impulse the plant reports for the servicer is what the target lost (it started
+    // at rest in translation).
+    let (impulse, _) = plant.contact_impulse();
+    let target_p = Vector3::from(plant.truth().target_velocity_o) * m;
+    assert!(
+        (impulse + target_p).norm() < 1e-12 * target_p.norm(),
+        "{impulse} vs {target_p}"
+    );
     assert!(dl < 1e-9, "angular momentum changes by {dl:e} relative");
 }
 
@@ -491,4 +499,111 @@ fn bad_geometry_is_refused_with_the_file_and_what_is_wrong() {
             && e.contains("probe, target/body"),
         "{e}"
     );
+}
+
+/// A base with two links: link2 (a ball on a rod) can swing down onto the base, which is
+/// two joints away; link1 is joined to both and never checked.
+const FOLDING_URDF: &str = r#"<?xml version="1.0"?>
+<robot name="folding">
+  <link name="base">
+    <inertial><origin xyz="0 0 0" rpy="0 0 0"/><mass value="50"/>
+      <inertia ixx="2" ixy="0" ixz="0" iyy="2" iyz="0" izz="2"/></inertial>
+    <collision><origin xyz="0 0 0" rpy="0 0 0"/><geometry><box size="0.6 0.6 0.6"/></geometry></collision>
+  </link>
+  <joint name="j1" type="revolute">
+    <parent link="base"/><child link="link1"/>
+    <origin xyz="0 0 0.35" rpy="0 0 0"/><axis xyz="0 1 0"/>
+    <limit lower="-3" upper="3" effort="100" velocity="10"/>
+  </joint>
+  <link name="link1">
+    <inertial><origin xyz="0 0 0.25" rpy="0 0 0"/><mass value="5"/>
+      <inertia ixx="0.1" ixy="0" ixz="0" iyy="0.1" iyz="0" izz="0.01"/></inertial>
+    <collision><origin xyz="0 0 0.25" rpy="0 0 0"/><geometry><cylinder radius="0.04" length="0.4"/></geometry></collision>
+  </link>
+  <joint name="j2" type="revolute">
+    <parent link="link1"/><child link="link2"/>
+    <origin xyz="0 0 0.5" rpy="0 0 0"/><axis xyz="0 1 0"/>
+    <limit lower="-3" upper="3" effort="100" velocity="10"/>
+  </joint>
+  <link name="link2">
+    <inertial><origin xyz="0 0 0.5" rpy="0 0 0"/><mass value="2"/>
+      <inertia ixx="0.02" ixy="0" ixz="0" iyy="0.02" iyz="0" izz="0.02"/></inertial>
+    <collision><origin xyz="0 0 0.5" rpy="0 0 0"/><geometry><sphere radius="0.08"/></geometry></collision>
+  </link>
+</robot>
+"#;
+
+#[test]
+fn self_collision_skips_joined_links_and_conserves_the_servicers_momentum() {
+    // Far from the target; link2 folds back (j2 from 110 deg at 60 deg/s) onto the base.
+    let s = common::scenario(
+        "selfcollision",
+        Some(FOLDING_URDF),
+        r#"[run]
+robot = "ROBOT"
+dt_ns = 1_000_000
+control_period_ns = 10_000_000
+duration_s = 2.0
+[orbit]
+perigee_altitude_m = 500_000.0
+dynamics = false
+[servicer]
+position_lvlh_m = [-20.0, 0.0, 0.0]
+[servicer.joint_positions]
+j1 = 30.0
+j2 = 110.0
+[servicer.joint_rates]
+j2 = 60.0
+[target]
+radius_m = 1.0
+length_m = 3.0
+mass_kg = 1000.0
+[target.capture]
+position_m = [0.0, 0.0, 1.5]
+[limits]
+joint_position = false
+[contact]
+self_collision = true
+law = { restitution = 0.5, friction_static = 0.3, friction_dynamic = 0.2 }
+"#,
+    );
+    let mut plant = Plant::new(&s).unwrap();
+    let names = plant.contact().unwrap().pair_names().to_vec();
+    let has = |a: &str, b: &str| {
+        names
+            .iter()
+            .any(|(x, y)| (x == a && y == b) || (x == b && y == a))
+    };
+    assert!(has("base", "link2"), "{names:?}");
+    assert!(
+        !has("base", "link1") && !has("link1", "link2"),
+        "joined links are never checked: {names:?}"
+    );
+    let p0 = Vector3::from(plant.truth().linear_momentum_o);
+    let l0 = Vector3::from(plant.truth().angular_momentum_o);
+    let (mut dp, mut dl, mut internal) = (0.0f64, 0.0f64, 0);
+    run_until(&mut plant, 100, |pl| {
+        let tr = pl.truth();
+        for i in 0..tr.n_contacts as usize {
+            assert!(tr.contact_body_a[i] != u32::MAX && tr.contact_body_b[i] != u32::MAX);
+            internal += 1;
+        }
+        dp = dp.max((Vector3::from(tr.linear_momentum_o) - p0).norm());
+        dl = dl.max((Vector3::from(tr.angular_momentum_o) - l0).norm() / l0.norm());
+    });
+    let st = &plant.contact().unwrap().stats();
+    let k = names
+        .iter()
+        .position(|(a, b)| a == "base" && b == "link2")
+        .unwrap();
+    eprintln!(
+        "self-collision: {} begins, peak {:.1} N; |dP| {dp:.2e} N s, |dL|/|L| {dl:.2e}",
+        st[k].begins, st[k].peak_normal_force_n
+    );
+    assert!(st[k].begins >= 1 && internal > 0, "link2 hits the base");
+    // Internal forces: the servicer's momentum does not change (it starts at rest in O
+    // apart from the joint rates, so P is measured absolutely).
+    assert!(dp < 1e-9 * p0.norm().max(1.0), "P changes by {dp:e}");
+    assert!(dl < 1e-9, "L changes by {dl:e} relative");
+    assert_eq!(plant.truth().target_velocity_o, [0.0; 3]);
 }

@@ -169,6 +169,7 @@ pub fn summary_json(s: &RunSummary) -> serde_json::Value {
                 "peak_normal_force_n": p.peak_normal_force_n,
                 "max_penetration_m": p.max_penetration_m,
                 "contact_s": p.contact_s,
+                "cores_overlapped": p.cores_overlapped,
             })).collect::<Vec<_>>(),
         })),
     })

@@ -202,6 +202,16 @@ fn print_summary(run_id: &str, v: &Value) {
                             p["max_penetration_m"].as_f64().unwrap_or(0.0) * 1e3
                         );
                     }
+                    if p["cores_overlapped"].as_u64().unwrap_or(0) > 0 {
+                        println!(
+                            "  warning    {} / {} went deeper than its shapes' rounding (their convex cores overlapped \
+                             {} times): the contact is too soft or has too few sub-steps, or the bodies started \
+                             inside each other (`spacehil check` says)",
+                            p["a"].as_str().unwrap_or("?"),
+                            p["b"].as_str().unwrap_or("?"),
+                            p["cores_overlapped"]
+                        );
+                    }
                 }
                 println!(
                     "  disturbance to the servicer: impulse {:.3} N s, angular impulse {:.3} N m s \

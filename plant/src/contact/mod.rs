@@ -82,6 +82,17 @@ pub struct ContactPoint {
     pub normal_force: f64,
     /// Force on b, in O [N] (normal plus friction).
     pub force_on_b_o: Vector3<f64>,
+    /// Deeper than the two shapes' roundings: their cores overlap (see [`PairStats`]).
+    pub cores_overlap: bool,
+}
+
+/// The contact wrench on the target, in O: force, torque about its CoM, and torque about
+/// the servicer base's CoM (the servicer feels the opposite of both).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct TargetWrench {
+    pub force_o: Vector3<f64>,
+    pub torque_o: Vector3<f64>,
+    pub torque_about_base_o: Vector3<f64>,
 }
 
 /// The target's motion in O.
@@ -122,6 +133,11 @@ pub struct PairStats {
     /// Time with at least one shape pair touching [s].
     pub contact_s: f64,
     pub first_contact_s: Option<f64>,
+    /// Observations with the convex cores overlapping (penetration deeper than the
+    /// roundings): the contact point and normal are then less smooth and parry's EPA
+    /// allocates. A sign of too soft a contact, too few sub-steps, or bodies that start
+    /// inside each other.
+    pub cores_overlapped: u64,
 }
 
 /// The contact model and its workspace.
@@ -143,8 +159,6 @@ pub struct Contact {
     peak_since_tick: f64,
     begins: u64,
     any_contact_s: f64,
-    impulse_n_s: Vector3<f64>,
-    angular_impulse_n_m_s: Vector3<f64>,
 }
 
 /// Gap under which a pair counts as close, besides what it can close within a step [m].
@@ -342,8 +356,6 @@ impl Contact {
             peak_since_tick: 0.0,
             begins: 0,
             any_contact_s: 0.0,
-            impulse_n_s: Vector3::zeros(),
-            angular_impulse_n_m_s: Vector3::zeros(),
         }))
     }
 
@@ -372,12 +384,6 @@ impl Contact {
     /// The contacts of the last evaluation.
     pub fn points(&self) -> &[ContactPoint] {
         &self.points
-    }
-
-    /// What contact has given the servicer so far: linear impulse [N s] and angular
-    /// impulse about the base CoM [N m s], in O.
-    pub fn impulse(&self) -> (Vector3<f64>, Vector3<f64>) {
-        (self.impulse_n_s, self.angular_impulse_n_m_s)
     }
 
     /// Time with any pair touching so far [s].
@@ -499,6 +505,7 @@ impl Contact {
                 rate,
                 normal_force: fn_,
                 force_on_b_o: n * fn_ + f_t,
+                cores_overlap: core_gap < 0.0,
             });
         }
         near
@@ -506,17 +513,16 @@ impl Contact {
 
     /// Adds the contact wrenches of the last evaluation: to the links' external wrenches
     /// (about their CoMs) and to the target's force and torque about its CoM, in O.
+    /// `base_com` is the servicer base's CoM, for the torque about it.
     pub fn apply(
         &self,
         model: &mb::Model,
         data: &mb::Data,
         ext: &mut [mb::LinkWrench],
         target_position: &Vector3<f64>,
-        target_force_o: &mut Vector3<f64>,
-        target_torque_o: &mut Vector3<f64>,
-    ) {
-        *target_force_o = Vector3::zeros();
-        *target_torque_o = Vector3::zeros();
+        base_com: &Vector3<f64>,
+    ) -> TargetWrench {
+        let mut w = TargetWrench::default();
         for c in &self.points {
             for (body, f) in [(c.body_a, -c.force_on_b_o), (c.body_b, c.force_on_b_o)] {
                 match body {
@@ -526,34 +532,25 @@ impl Contact {
                         ext[l.0].torque_inertial += (c.point_o - com).cross(&f);
                     }
                     None => {
-                        *target_force_o += f;
-                        *target_torque_o += (c.point_o - target_position).cross(&f);
+                        w.force_o += f;
+                        w.torque_o += (c.point_o - target_position).cross(&f);
+                        w.torque_about_base_o += (c.point_o - base_com).cross(&f);
                     }
                 }
             }
         }
+        w
     }
 
     /// After a step to `t_ns` (needs [`Contact::evaluate`] at the new state): contact begins
     /// and ends, as `event(begin, pair, value, limit)`, and the statistics. `step_s` is the
-    /// step just taken; `base_com` the servicer base's CoM in O (for the angular impulse).
+    /// step just taken.
     pub fn observe(
         &mut self,
         t_ns: i64,
         step_s: f64,
-        base_com: &Vector3<f64>,
         mut event: impl FnMut(bool, usize, f64, f64),
     ) {
-        for c in &self.points {
-            // The target's reaction is the servicer's: link-link contacts cancel out.
-            let f = match (c.body_a, c.body_b) {
-                (Some(_), None) => -c.force_on_b_o,
-                (None, Some(_)) => c.force_on_b_o,
-                _ => continue,
-            };
-            self.impulse_n_s += f * step_s;
-            self.angular_impulse_n_m_s += (c.point_o - base_com).cross(&f) * step_s;
-        }
         self.touching.fill(false);
         let mut j = 0;
         for k in 0..self.pairs.len() {
@@ -593,6 +590,7 @@ impl Contact {
                 self.touching[bp] = true;
                 st.peak_normal_force_n = st.peak_normal_force_n.max(c.normal_force);
                 st.max_penetration_m = st.max_penetration_m.max(c.penetration);
+                st.cores_overlapped += c.cores_overlap as u64;
                 self.peak_since_tick = self.peak_since_tick.max(c.normal_force);
             }
         }
