@@ -463,6 +463,7 @@ fn fake_gnc_with(
                 layout_hash: layout_hash(),
                 role: Role::Gnc as u32,
                 pid: std::process::id(),
+                auth: 0,
             })
             .map_err(|e| e.to_string())?;
         let start = Instant::now();
@@ -726,6 +727,7 @@ fn fake_recorder(
                 layout_hash: layout_hash(),
                 role: Role::Recorder as u32,
                 pid: std::process::id(),
+                auth: 0,
             })
             .unwrap();
         let mut count = 0;

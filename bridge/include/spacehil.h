@@ -22,10 +22,10 @@
 #define SPACEHIL_MAX_CONTACTS 8
 #define SPACEHIL_CONTACT_BODY_TARGET 0xFFFFFFFFu
 #define SPACEHIL_MAGIC 0x4C494853u /* "SHIL" little-endian */
-#define SPACEHIL_INTERFACE_VERSION 3u
+#define SPACEHIL_INTERFACE_VERSION 4u
 #define SPACEHIL_NAME_LEN 32
 /* Hash of every layout below (see layout_hash() in msg.rs); sent in Hello and Ready. */
-#define SPACEHIL_LAYOUT_HASH 0x19bce2c0fcabb2b3ULL
+#define SPACEHIL_LAYOUT_HASH 0xcd1dad10e338da62ULL
 
 enum spacehil_kind {
     SPACEHIL_HELLO = 1, SPACEHIL_READY = 2, SPACEHIL_MEASUREMENT = 3, SPACEHIL_TRUTH = 4,
@@ -56,7 +56,8 @@ typedef struct {
     uint32_t pid;               /* plant process id */
     uint32_t realtime;          /* 0 lockstep, 1 realtime */
     uint32_t command_latency_ticks;
-    uint32_t flags;             /* bit 0: a recorder is required */
+    uint32_t flags;             /* bit 0: a recorder is required; bit 1: authenticated run */
+    uint64_t auth;              /* keyed BLAKE2b-64 of this message with auth = 0 (README) */
     uint8_t joint_names[SPACEHIL_MAX_JOINTS][SPACEHIL_NAME_LEN];
 } spacehil_Hello;
 
@@ -66,6 +67,7 @@ typedef struct {
     uint64_t layout_hash;       /* SPACEHIL_LAYOUT_HASH of the participant */
     uint32_t role;              /* enum spacehil_role */
     uint32_t pid;
+    uint64_t auth;              /* keyed BLAKE2b-64 of this message with auth = 0 (README) */
 } spacehil_Ready;
 
 /* "spacehil_Command", topic "command": for header.tick, held for one control period. */

@@ -29,6 +29,16 @@ pub enum BridgeError {
     PeerDied(Peer),
     /// The peer is alive but did not answer in time.
     Stalled { peer: Peer, waited_ms: u64 },
+    /// The peer is stopped (SIGSTOP, Ctrl-Z, a debugger) and did not answer in time.
+    Frozen { peer: Peer, waited_ms: u64 },
+    /// A process that is not part of the run tried to take part, or holds its services.
+    Intruder(String),
+    /// The run id's role is taken by a live process.
+    RunIdInUse {
+        run_id: String,
+        role: String,
+        pid: u32,
+    },
     /// Nobody answered the handshake.
     NoPeer { role: &'static str, waited_ms: u64 },
     /// Interface version or layout mismatch at the handshake.
@@ -47,6 +57,16 @@ impl fmt::Display for BridgeError {
             BridgeError::Stalled { peer, waited_ms } => {
                 write!(f, "peer {peer} stalled: no answer for {waited_ms} ms")
             }
+            BridgeError::Frozen { peer, waited_ms } => write!(
+                f,
+                "peer {peer} is stopped (SIGSTOP, Ctrl-Z or a debugger): no answer for {waited_ms} ms"
+            ),
+            BridgeError::Intruder(m) => write!(f, "intruder: {m}"),
+            BridgeError::RunIdInUse { run_id, role, pid } => write!(
+                f,
+                "run id \"{run_id}\" is in use: its {role} is process {pid}, still alive \
+                 (choose another --run-id, or end that run)"
+            ),
             BridgeError::NoPeer { role, waited_ms } => write!(
                 f,
                 "no {role} joined the run within {waited_ms} ms (is it running with the same --run-id?)"
@@ -57,6 +77,20 @@ impl fmt::Display for BridgeError {
                 "recorder stopped draining \"{topic}\": its buffer stayed full for {waited_ms} ms"
             ),
             BridgeError::BadCommand(m) => write!(f, "command rejected: {m}"),
+        }
+    }
+}
+
+impl BridgeError {
+    /// The role of the participant this error blames, if it names one.
+    pub fn blamed_role(&self) -> Option<&str> {
+        match self {
+            BridgeError::PeerDied(p)
+            | BridgeError::Stalled { peer: p, .. }
+            | BridgeError::Frozen { peer: p, .. } => Some(p.role),
+            BridgeError::NoPeer { role, .. } => Some(role),
+            BridgeError::NotDraining { .. } => Some("recorder"),
+            _ => None,
         }
     }
 }

@@ -3,22 +3,56 @@
 //! A receiver spins on its subscriber for a configurable budget, then blocks on the event
 //! listener in short slices, checking between slices that the peer process is alive, so a
 //! dead or stalled peer is reported (role, pid, last tick) within a bounded time.
+//!
+//! Every topic but `ready` has exactly one publisher (the participant that owns it): a
+//! second process that tries to publish there is refused by iceoryx2 and named here, and
+//! a service someone else made with other settings is refused. Every wait is bounded
+//! (iceoryx2 reads a timeout under 1 us as "forever"; a signal's EINTR is retried).
 
 use std::time::{Duration, Instant};
 
+use iceoryx2::node::NodeView;
 use iceoryx2::port::backpressure_strategy::BackpressureStrategy;
-use iceoryx2::port::listener::Listener;
+use iceoryx2::port::listener::{Listener, ListenerWaitError};
 use iceoryx2::port::notifier::Notifier;
 use iceoryx2::port::publisher::Publisher;
 use iceoryx2::port::subscriber::Subscriber;
 use iceoryx2::port::update_connections::UpdateConnections;
 use iceoryx2::port::{BackpressureAction, BackpressureInfo};
 use iceoryx2::prelude::*;
+use iceoryx2::service::port_factory::PortFactory;
 
 use crate::error::{BridgeError, Peer};
 
 /// Most processes on one run (plant, gnc, recorder, observers).
 const MAX_PORTS: usize = 8;
+
+/// Publishers a topic admits: `ready` is answered by every participant, every other
+/// topic has one owner.
+fn max_publishers(topic: &str) -> usize {
+    if topic == "ready" {
+        MAX_PORTS
+    } else {
+        1
+    }
+}
+
+/// The shortest slice handed to a blocking wait (iceoryx2 turns a timeout of less than a
+/// microsecond into a socket timeout of zero, which blocks forever).
+const MIN_SLICE: Duration = Duration::from_millis(1);
+
+/// A run id: 1 to 31 characters of `[A-Za-z0-9._-]` (it becomes part of service and node
+/// names).
+pub fn check_run_id(run_id: &str) -> Result<(), BridgeError> {
+    let ok_char = |c: char| c.is_ascii_alphanumeric() || matches!(c, '.' | '_' | '-');
+    if run_id.is_empty() || run_id.len() >= crate::msg::NAME_LEN || !run_id.chars().all(ok_char) {
+        return Err(BridgeError::Ipc(format!(
+            "run id {run_id:?} must be 1 to {} characters of letters, digits, '.', '_' and '-'",
+            crate::msg::NAME_LEN - 1
+        )));
+    }
+    Ok(())
+}
 
 /// How receivers wait.
 #[derive(Clone, Copy, Debug)]
@@ -43,8 +77,22 @@ pub fn service_name(run_id: &str, topic: &str) -> String {
     format!("spacehil/{run_id}/{topic}")
 }
 
-/// Whether process `pid` is alive (not gone, not a zombie).
-pub fn pid_alive(pid: u32) -> bool {
+/// What the operating system says of a process.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum PidState {
+    /// Gone, or a zombie.
+    Gone,
+    /// Stopped by a signal (SIGSTOP, Ctrl-Z) or a debugger.
+    Stopped,
+    /// Running or sleeping.
+    Alive,
+}
+
+/// The state of process `pid` (from `/proc/PID/stat`).
+pub fn pid_state(pid: u32) -> PidState {
+    if pid == 0 {
+        return PidState::Gone;
+    }
     match std::fs::read_to_string(format!("/proc/{pid}/stat")) {
         Ok(stat) => {
             // "pid (comm) S ...": the state follows the last ')'.
@@ -52,16 +100,147 @@ pub fn pid_alive(pid: u32) -> bool {
                 .rsplit(')')
                 .next()
                 .and_then(|r| r.trim_start().chars().next());
-            !matches!(state, Some('Z') | Some('X') | None)
+            match state {
+                Some('Z') | Some('X') | None => PidState::Gone,
+                Some('T') | Some('t') => PidState::Stopped,
+                _ => PidState::Alive,
+            }
         }
-        Err(_) => false,
+        Err(_) => PidState::Gone,
     }
 }
 
+/// Whether process `pid` is alive (not gone, not a zombie; perhaps stopped).
+pub fn pid_alive(pid: u32) -> bool {
+    pid_state(pid) != PidState::Gone
+}
+
+/// The error for a peer that did not answer within `waited`: stopped (by a signal or a
+/// debugger) or merely silent.
+pub fn silent_peer(peer: &Peer, waited: Duration) -> BridgeError {
+    let waited_ms = waited.as_millis() as u64;
+    match pid_state(peer.pid) {
+        PidState::Gone => BridgeError::PeerDied(peer.clone()),
+        PidState::Stopped => BridgeError::Frozen {
+            peer: peer.clone(),
+            waited_ms,
+        },
+        PidState::Alive => BridgeError::Stalled {
+            peer: peer.clone(),
+            waited_ms,
+        },
+    }
+}
+
+/// Where iceoryx2 keeps its shared memory and its files (its default configuration).
+const SHM_DIR: &str = "/dev/shm";
+const IOX2_PREFIX: &str = "iox2_";
+const IOX2_ROOT: &str = "/tmp/iceoryx2";
+
+/// How old a half-made iceoryx2 resource must be before it counts as abandoned: its
+/// creator fills it in microseconds, so one this old belongs to a process that died.
+const ABANDONED_AFTER: Duration = Duration::from_secs(2);
+
+fn older_than(meta: &std::fs::Metadata, age: Duration) -> bool {
+    meta.modified()
+        .ok()
+        .and_then(|t| t.elapsed().ok())
+        .is_some_and(|e| e >= age)
+}
+
+/// Removes what a creator killed mid-creation left behind and iceoryx2 0.10 cannot
+/// reclaim: zero-size shared-memory segments (its `open` retries forever on
+/// `MappingSizeIsZero`, so dead-node cleanup would hang) and never-finalized service
+/// files (every later open fails with `HangsInCreation`). Only this user's iceoryx2
+/// resources older than [`ABANDONED_AFTER`] are touched. Returns how many were removed.
+pub fn reclaim_abandoned() -> usize {
+    use std::os::unix::fs::{MetadataExt, PermissionsExt};
+    let uid = unsafe { libc::geteuid() };
+    let mut removed = 0;
+    if let Ok(dir) = std::fs::read_dir(SHM_DIR) {
+        for e in dir.flatten() {
+            let name = e.file_name();
+            if !name.to_string_lossy().starts_with(IOX2_PREFIX) {
+                continue;
+            }
+            let Ok(meta) = e.path().symlink_metadata() else {
+                continue;
+            };
+            if meta.is_file()
+                && meta.len() == 0
+                && meta.uid() == uid
+                && older_than(&meta, ABANDONED_AFTER)
+                && std::fs::remove_file(e.path()).is_ok()
+            {
+                removed += 1;
+            }
+        }
+    }
+    // Service files are created write-only and made readable once complete.
+    let mut stack = vec![std::path::PathBuf::from(IOX2_ROOT)];
+    while let Some(d) = stack.pop() {
+        let Ok(dir) = std::fs::read_dir(&d) else {
+            continue;
+        };
+        for e in dir.flatten() {
+            let Ok(meta) = e.path().symlink_metadata() else {
+                continue;
+            };
+            if meta.is_dir() && stack.len() < 64 {
+                stack.push(e.path());
+            } else if meta.is_file()
+                && meta.uid() == uid
+                && meta.permissions().mode() & 0o400 == 0
+                && older_than(&meta, ABANDONED_AFTER)
+                && std::fs::remove_file(e.path()).is_ok()
+            {
+                removed += 1;
+            }
+        }
+    }
+    removed
+}
+
+type PubSub<M> =
+    iceoryx2::service::port_factory::publish_subscribe::PortFactory<ipc::Service, M, ()>;
 type Services<M> = (
-    iceoryx2::service::port_factory::publish_subscribe::PortFactory<ipc::Service, M, ()>,
+    PubSub<M>,
     iceoryx2::service::port_factory::event::PortFactory<ipc::Service>,
 );
+
+/// The pids of the processes with a publisher on `ps`.
+fn publisher_pids<M: ZeroCopySend + Copy + std::fmt::Debug + 'static>(ps: &PubSub<M>) -> Vec<u32> {
+    let mut pids = Vec::new();
+    ps.dynamic_config().list_publishers(|d| {
+        if let Ok(pid) = d.node_id.pid::<ipc::Service>() {
+            pids.push(pid.value() as u32);
+        }
+        CallbackProgression::Continue
+    });
+    pids
+}
+
+/// ": nodes pid A (name), ..." of the live nodes on `ps`, for error messages.
+fn nodes_of<M: ZeroCopySend + Copy + std::fmt::Debug + 'static>(ps: &PubSub<M>) -> String {
+    let mut out = Vec::new();
+    let _ = ps.nodes(|state| {
+        if let NodeState::Alive(view) = state {
+            if let Some(d) = view.details() {
+                out.push(format!(
+                    "pid {} ({})",
+                    d.process_id().value(),
+                    d.name().as_str()
+                ));
+            }
+        }
+        CallbackProgression::Continue
+    });
+    if out.is_empty() {
+        String::new()
+    } else {
+        format!("; it is open in {}", out.join(", "))
+    }
+}
 
 /// The process's iceoryx2 node; removes what crashed runs left behind.
 pub struct Participant {
@@ -73,17 +252,66 @@ fn ipc_err(what: &str, e: impl std::fmt::Debug) -> BridgeError {
     BridgeError::Ipc(format!("{what}: {e:?}"))
 }
 
-impl Participant {
-    pub fn new(role: &str, run_id: &str) -> Result<Self, BridgeError> {
-        if run_id.is_empty() || run_id.len() >= crate::msg::NAME_LEN || run_id.contains('/') {
-            return Err(BridgeError::Ipc(format!(
-                "run id \"{run_id}\" must be 1 to {} characters without '/'",
-                crate::msg::NAME_LEN - 1
-            )));
+/// The pid of a live process, other than this one, with an iceoryx2 node named `name`.
+fn live_node_named(name: &str) -> Option<u32> {
+    let me = std::process::id();
+    let mut found = None;
+    let _ = Node::<ipc::Service>::list(Config::global_config(), |state| {
+        if let NodeState::Alive(view) = state {
+            if let Some(d) = view.details() {
+                let pid = d.process_id().value() as u32;
+                if d.name().as_str() == name && pid != me && pid_alive(pid) {
+                    found = Some(pid);
+                    return CallbackProgression::Stop;
+                }
+            }
         }
+        CallbackProgression::Continue
+    });
+    found
+}
+
+/// `(role, pid)` of every live participant of run `run_id` on this host (from the
+/// iceoryx2 node names `spacehil-<role>-<run_id>`), for a launcher that watches them.
+pub fn participants_of(run_id: &str) -> Vec<(String, u32)> {
+    set_log_level(LogLevel::Error);
+    let suffix = format!("-{run_id}");
+    let mut out = Vec::new();
+    let _ = Node::<ipc::Service>::list(Config::global_config(), |state| {
+        if let NodeState::Alive(view) = state {
+            if let Some(d) = view.details() {
+                let name = d.name().as_str();
+                if let Some(role) = name
+                    .strip_prefix("spacehil-")
+                    .and_then(|r| r.strip_suffix(suffix.as_str()))
+                {
+                    out.push((role.to_string(), d.process_id().value() as u32));
+                }
+            }
+        }
+        CallbackProgression::Continue
+    });
+    out
+}
+
+impl Participant {
+    /// Joins run `run_id` as `role`. Refuses a run id whose `role` is taken by a live
+    /// process (naming its pid); first reclaims what dead processes left behind.
+    pub fn new(role: &str, run_id: &str) -> Result<Self, BridgeError> {
+        check_run_id(run_id)?;
         set_log_level(LogLevel::Error);
-        let name = NodeName::new(&format!("spacehil-{role}-{run_id}"))
-            .map_err(|e| ipc_err("node name", e))?;
+        let node_name = format!("spacehil-{role}-{run_id}");
+        if let Some(pid) = live_node_named(&node_name) {
+            return Err(BridgeError::RunIdInUse {
+                run_id: run_id.to_string(),
+                role: role.to_string(),
+                pid,
+            });
+        }
+        // Before any open: a dead creator's zero-size segment would make iceoryx2 wait
+        // forever, in the dead-node cleanup below or in a service open.
+        reclaim_abandoned();
+        let name = NodeName::new(&node_name).map_err(|e| ipc_err("node name", e))?;
         let node = NodeBuilder::new()
             .name(&name)
             .signal_handling_mode(SignalHandlingMode::Disabled)
@@ -119,18 +347,34 @@ impl Participant {
     ) -> Result<Services<M>, BridgeError> {
         let name = service_name(&self.run_id, topic);
         let sn = ServiceName::new(&name).map_err(|e| ipc_err("service name", e))?;
-        let ps = self
-            .node
-            .service_builder(&sn)
-            .publish_subscribe::<M>()
-            .max_publishers(2)
-            .max_subscribers(MAX_PORTS)
-            .max_nodes(MAX_PORTS + 2)
-            .subscriber_max_buffer_size(buffer)
-            .history_size(history)
-            .enable_safe_overflow(safe_overflow)
-            .open_or_create()
-            .map_err(|e| ipc_err(&format!("service {name}"), e))?;
+        let publishers = max_publishers(topic);
+        let open = || {
+            self.node
+                .service_builder(&sn)
+                .publish_subscribe::<M>()
+                .max_publishers(publishers)
+                .max_subscribers(MAX_PORTS)
+                .max_nodes(MAX_PORTS + 2)
+                .subscriber_max_buffer_size(buffer)
+                .history_size(history)
+                .enable_safe_overflow(safe_overflow)
+                .open_or_create()
+        };
+        let ps = match open() {
+            Ok(ps) => ps,
+            // A creator killed mid-creation: reclaim what it left, then once more.
+            Err(e) if reclaim_abandoned() > 0 => open()
+                .map_err(|e2| ipc_err(&format!("service {name}"), format!("{e:?}, then {e2:?}")))?,
+            Err(e) => return Err(ipc_err(&format!("service {name}"), e)),
+        };
+        if ps.static_config().max_publishers() != publishers {
+            return Err(BridgeError::Intruder(format!(
+                "the service {name} was made by another program with other settings ({} \
+                 publishers where spacehil allows {publishers}){}",
+                ps.static_config().max_publishers(),
+                nodes_of(&ps)
+            )));
+        }
         let en =
             ServiceName::new(&format!("{name}/wake")).map_err(|e| ipc_err("service name", e))?;
         let ev = self
@@ -145,6 +389,27 @@ impl Participant {
         Ok((ps, ev))
     }
 
+    /// Why a publisher on `topic` was refused: another process holds the topic's one
+    /// publisher slot (named), or iceoryx2's own reason.
+    fn publisher_refused<M: ZeroCopySend + Copy + std::fmt::Debug + 'static>(
+        &self,
+        ps: &PubSub<M>,
+        topic: &str,
+        e: impl std::fmt::Debug,
+    ) -> BridgeError {
+        let holders = publisher_pids(ps);
+        if holders.is_empty() {
+            return ipc_err(&format!("publisher on {topic}"), e);
+        }
+        let pids: Vec<String> = holders.iter().map(|p| p.to_string()).collect();
+        BridgeError::Intruder(format!(
+            "process {} already publishes on {}: it is not part of this run (another run with \
+             the same --run-id, or an intruder)",
+            pids.join(", "),
+            service_name(&self.run_id, topic)
+        ))
+    }
+
     /// A sender on `topic`.
     pub fn sender<M: ZeroCopySend + Copy + std::fmt::Debug + 'static>(
         &self,
@@ -157,7 +422,7 @@ impl Participant {
             publisher: ps
                 .publisher_builder()
                 .create()
-                .map_err(|e| ipc_err(&format!("publisher on {topic}"), e))?,
+                .map_err(|e| self.publisher_refused(&ps, topic, e))?,
             notifier: ev
                 .notifier_builder()
                 .create()
@@ -191,7 +456,7 @@ impl Participant {
                 }
             })
             .create()
-            .map_err(|e| ipc_err(&format!("publisher on {topic}"), e))?;
+            .map_err(|e| self.publisher_refused(&ps, topic, e))?;
         Ok(Tx {
             publisher,
             notifier: ev
@@ -210,16 +475,7 @@ impl Participant {
         buffer: usize,
     ) -> Result<Rx<M>, BridgeError> {
         let (ps, ev) = self.services_with::<M>(topic, buffer, 0, false)?;
-        Ok(Rx {
-            subscriber: ps
-                .subscriber_builder()
-                .create()
-                .map_err(|e| ipc_err(&format!("subscriber on {topic}"), e))?,
-            listener: ev
-                .listener_builder()
-                .create()
-                .map_err(|e| ipc_err(&format!("listener on {topic}"), e))?,
-        })
+        Rx::new(ps, ev, topic)
     }
 
     /// A receiver on `topic`.
@@ -230,16 +486,7 @@ impl Participant {
         history: usize,
     ) -> Result<Rx<M>, BridgeError> {
         let (ps, ev) = self.services::<M>(topic, buffer, history)?;
-        Ok(Rx {
-            subscriber: ps
-                .subscriber_builder()
-                .create()
-                .map_err(|e| ipc_err(&format!("subscriber on {topic}"), e))?,
-            listener: ev
-                .listener_builder()
-                .create()
-                .map_err(|e| ipc_err(&format!("listener on {topic}"), e))?,
-        })
+        Rx::new(ps, ev, topic)
     }
 }
 
@@ -254,6 +501,11 @@ pub struct Tx<M: ZeroCopySend + Copy + std::fmt::Debug + 'static> {
 }
 
 impl<M: ZeroCopySend + Copy + std::fmt::Debug + 'static> Tx<M> {
+    /// The publisher's system-wide id (what receivers see as a sample's origin).
+    pub fn id(&self) -> u128 {
+        self.publisher.id().value()
+    }
+
     pub fn send(&self, m: &M) -> Result<(), BridgeError> {
         self.publisher
             .send_copy(*m)
@@ -286,18 +538,57 @@ impl<M: ZeroCopySend + Copy + std::fmt::Debug + 'static> Tx<M> {
 
 /// Receives `M` from one topic.
 pub struct Rx<M: ZeroCopySend + Copy + std::fmt::Debug + 'static> {
+    service: PubSub<M>,
     subscriber: Subscriber<ipc::Service, M, ()>,
     listener: Listener<ipc::Service>,
 }
 
 impl<M: ZeroCopySend + Copy + std::fmt::Debug + 'static> Rx<M> {
+    fn new(
+        service: PubSub<M>,
+        ev: iceoryx2::service::port_factory::event::PortFactory<ipc::Service>,
+        topic: &str,
+    ) -> Result<Self, BridgeError> {
+        Ok(Rx {
+            subscriber: service
+                .subscriber_builder()
+                .create()
+                .map_err(|e| ipc_err(&format!("subscriber on {topic}"), e))?,
+            listener: ev
+                .listener_builder()
+                .create()
+                .map_err(|e| ipc_err(&format!("listener on {topic}"), e))?,
+            service,
+        })
+    }
+
     /// The next sample, if one is there.
     pub fn try_recv(&self) -> Result<Option<M>, BridgeError> {
+        Ok(self.try_recv_from()?.map(|(m, _)| m))
+    }
+
+    /// The next sample and the id of the publisher that sent it.
+    pub fn try_recv_from(&self) -> Result<Option<(M, u128)>, BridgeError> {
         match self.subscriber.receive() {
-            Ok(Some(s)) => Ok(Some(*s)),
+            Ok(Some(s)) => Ok(Some((*s, s.origin().value()))),
             Ok(None) => Ok(None),
             Err(e) => Err(ipc_err("receive", e)),
         }
+    }
+
+    /// `(publisher id, pid)` of every publisher on the topic now.
+    pub fn publishers(&self) -> Vec<(u128, u32)> {
+        let mut out = Vec::new();
+        self.service.dynamic_config().list_publishers(|d| {
+            let pid = d
+                .node_id
+                .pid::<ipc::Service>()
+                .map(|p| p.value() as u32)
+                .unwrap_or(0);
+            out.push((d.publisher_id.value(), pid));
+            CallbackProgression::Continue
+        });
+        out
     }
 
     /// Connects to the senders that exist now. A lossless receiver must do this after the
@@ -308,12 +599,14 @@ impl<M: ZeroCopySend + Copy + std::fmt::Debug + 'static> Rx<M> {
             .map_err(|e| ipc_err("update connections", e))
     }
 
-    /// Blocks up to `slice` for a wake-up.
+    /// Blocks up to `slice` (at least [`MIN_SLICE`]) for a wake-up. A signal that
+    /// interrupts the wait (SIGSTOP/SIGCONT, Ctrl-Z then `fg`) is no fault: it returns
+    /// early and the caller looks again.
     pub fn block(&self, slice: Duration) -> Result<(), BridgeError> {
-        self.listener
-            .timed_wait(|_| {}, slice)
-            .map(|_| ())
-            .map_err(|e| ipc_err("wait", e))
+        match self.listener.timed_wait(|_| {}, slice.max(MIN_SLICE)) {
+            Ok(_) | Err(ListenerWaitError::InterruptSignal) => Ok(()),
+            Err(e) => Err(ipc_err("wait", e)),
+        }
     }
 }
 
@@ -352,7 +645,7 @@ where
                 return Err(BridgeError::PeerDied(p.clone()));
             }
         }
-        let slice = (deadline - now).min(Duration::from_millis(20));
+        let slice = (deadline - now).clamp(MIN_SLICE, Duration::from_millis(20));
         rx.block(slice)?;
     }
 }

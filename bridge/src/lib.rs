@@ -3,6 +3,7 @@
 //! `include/spacehil.h`), the iceoryx2 and in-process transports and the lockstep
 //! protocol's checks. Knows nothing of physics or scenarios.
 
+pub mod auth;
 pub mod check;
 pub mod error;
 pub mod ipc;

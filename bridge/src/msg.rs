@@ -23,7 +23,7 @@ pub const CONTACT_BODY_TARGET: u32 = u32::MAX;
 /// `"SHIL"` in little-endian.
 pub const MAGIC: u32 = 0x4C49_4853;
 /// Bumped on any change of meaning or layout.
-pub const INTERFACE_VERSION: u32 = 3;
+pub const INTERFACE_VERSION: u32 = 4;
 /// Length of names (run id, joint names, texts are longer), NUL-padded UTF-8.
 pub const NAME_LEN: usize = 32;
 
@@ -121,6 +121,11 @@ pub fn name_str(b: &[u8]) -> String {
     String::from_utf8_lossy(&b[..end]).to_string()
 }
 
+/// [`Hello::flags`]: a recorder is required.
+pub const HELLO_RECORDER: u32 = 1;
+/// [`Hello::flags`]: only participants holding the run's secret may join.
+pub const HELLO_AUTHENTICATED: u32 = 2;
+
 /// Published by the plant until every required participant is ready.
 #[derive(Clone, Copy, Debug, PartialEq, ZeroCopySend)]
 #[type_name("spacehil_Hello")]
@@ -142,8 +147,11 @@ pub struct Hello {
     pub realtime: u32,
     /// Ticks between a command's tick and the tick it is applied at.
     pub command_latency_ticks: u32,
-    /// Bit 0: a recorder is required.
+    /// Bit 0: a recorder is required. Bit 1: the run is authenticated (see `auth`).
     pub flags: u32,
+    /// Keyed BLAKE2b-64 of this message with `auth` = 0, keyed by the run's secret
+    /// (`SPACEHIL_RUN_SECRET`); 0 in an unauthenticated run and in logs.
+    pub auth: u64,
     /// Joint names in joint order.
     pub joint_names: [[u8; NAME_LEN]; MAX_JOINTS],
 }
@@ -158,6 +166,8 @@ pub struct Ready {
     /// [`Role`].
     pub role: u32,
     pub pid: u32,
+    /// Keyed BLAKE2b-64 of this message with `auth` = 0 (as in [`Hello`]).
+    pub auth: u64,
 }
 
 /// A command from the flight software for `header.tick`, held for one control period.
@@ -423,9 +433,10 @@ pub fn layouts() -> Vec<Layout> {
             realtime,
             command_latency_ticks,
             flags,
+            auth,
             joint_names
         ),
-        layout!(Ready, header, layout_hash, role, pid),
+        layout!(Ready, header, layout_hash, role, pid, auth),
         layout!(Command, header, joint_effort, base_force_b, base_torque_b),
         layout!(
             Measurement,

@@ -3,12 +3,13 @@
 
 use std::time::{Duration, Instant};
 
+use crate::auth::{seal, verify, RunSecret};
 use crate::check::{check_header, check_layout};
 use crate::error::{BridgeError, Peer};
-use crate::ipc::{wait_until, Participant, Rx, Tx, WaitPolicy};
+use crate::ipc::{silent_peer, wait_until, Participant, Rx, Tx, WaitPolicy};
 use crate::msg::{
     layout_hash, name_str, Command, End, Event, Header, Hello, Kind, Measurement, Ready, Role,
-    Telemetry, Truth,
+    Telemetry, Truth, HELLO_AUTHENTICATED, HELLO_RECORDER,
 };
 
 /// Flight software as the plant sees it: answers Hello, turns measurements into commands.
@@ -107,15 +108,20 @@ pub struct IpcPlantPort {
     recorder: Option<RecorderPorts>,
     recorder_peer: Option<Peer>,
     recorder_checked: Instant,
+    secret: Option<RunSecret>,
+    /// The publisher the joined flight software sends its commands from.
+    command_origin: Option<u128>,
 }
 
 impl IpcPlantPort {
     /// The plant's ports; with `recorder_timeout`, also lossless ports for a recorder
-    /// (which then must join the handshake) with that backpressure time limit.
+    /// (which then must join the handshake) with that backpressure time limit. With a
+    /// `secret`, only participants holding it may join (see [`crate::auth`]).
     pub fn new(
         run_id: &str,
         policy: WaitPolicy,
         recorder_timeout: Option<Duration>,
+        secret: Option<RunSecret>,
     ) -> Result<Self, BridgeError> {
         let part = Participant::new("plant", run_id)?;
         let recorder = match recorder_timeout {
@@ -137,7 +143,35 @@ impl IpcPlantPort {
             part,
             policy,
             gnc: None,
+            secret,
+            command_origin: None,
         })
+    }
+
+    /// Checks that `origin`, the publisher of a command, belongs to the flight software
+    /// that joined (learnt from the first command: the topic admits one publisher).
+    fn check_command_origin(&mut self, origin: u128) -> Result<(), BridgeError> {
+        if self.command_origin == Some(origin) {
+            return Ok(());
+        }
+        let gnc_pid = self.gnc.as_ref().map(|p| p.pid).unwrap_or(0);
+        let sender = self
+            .command
+            .publishers()
+            .into_iter()
+            .find(|(id, _)| *id == origin)
+            .map(|(_, pid)| pid);
+        match (self.command_origin, sender) {
+            (None, Some(pid)) if pid == gnc_pid => {
+                self.command_origin = Some(origin);
+                Ok(())
+            }
+            (_, pid) => Err(BridgeError::Intruder(format!(
+                "a command from {}, not from the flight software that joined (pid {gnc_pid})",
+                pid.map(|p| format!("process {p}"))
+                    .unwrap_or_else(|| "a publisher that is gone".into())
+            ))),
+        }
     }
 }
 
@@ -150,6 +184,12 @@ impl PlantPort for IpcPlantPort {
     ) -> Result<(), BridgeError> {
         let start = Instant::now();
         let run_id = self.part.run_id().to_string();
+        let mut hello = *hello;
+        if self.secret.is_some() {
+            hello.flags |= HELLO_AUTHENTICATED;
+        }
+        seal(self.secret.as_ref(), &mut hello);
+        let hello = &hello;
         let mut gnc: Option<Peer> = None;
         let mut recorder = !require_recorder;
         let mut last_hello = Instant::now() - Duration::from_secs(1);
@@ -165,6 +205,15 @@ impl PlantPort for IpcPlantPort {
             if let Some(r) = got {
                 check_header(&r.header, Kind::Ready, &run_id).map_err(BridgeError::Mismatch)?;
                 check_layout(r.layout_hash).map_err(BridgeError::Mismatch)?;
+                if !verify(self.secret.as_ref(), &r) {
+                    let role = Role::from_u32(r.role).map(|r| r.as_str()).unwrap_or("?");
+                    return Err(BridgeError::Intruder(format!(
+                        "process {} answered as {role} without this run's secret \
+                         ({}; the launcher hands it to the processes it starts)",
+                        r.pid,
+                        crate::auth::SECRET_ENV
+                    )));
+                }
                 match Role::from_u32(r.role) {
                     Some(Role::Gnc) => {
                         gnc = Some(Peer {
@@ -237,8 +286,15 @@ impl PlantPort for IpcPlantPort {
     fn command(&mut self, deadline: Instant) -> Result<Option<Command>, BridgeError> {
         let peer = self.gnc.clone();
         let got = wait_until(&self.command, &self.policy, deadline, peer.as_ref(), || {
-            self.command.try_recv()
+            self.command.try_recv_from()
         })?;
+        let got = match got {
+            Some((c, origin)) => {
+                self.check_command_origin(origin)?;
+                Some(c)
+            }
+            None => None,
+        };
         if let (Some(c), Some(p)) = (&got, self.gnc.as_mut()) {
             p.last_tick = c.header.tick;
         }
@@ -357,6 +413,7 @@ pub struct IpcGncPort {
     end: Rx<End>,
     command: Tx<Command>,
     telemetry: Tx<Telemetry>,
+    secret: Option<RunSecret>,
 }
 
 /// How a flight-software run ended.
@@ -367,7 +424,12 @@ pub struct GncOutcome {
 }
 
 impl IpcGncPort {
-    pub fn new(run_id: &str, policy: WaitPolicy) -> Result<Self, BridgeError> {
+    /// The flight software's ports; with a `secret`, it answers only a plant holding it.
+    pub fn new(
+        run_id: &str,
+        policy: WaitPolicy,
+        secret: Option<RunSecret>,
+    ) -> Result<Self, BridgeError> {
         let part = Participant::new("gnc", run_id)?;
         Ok(Self {
             hello: part.receiver("hello", 1, 1)?,
@@ -378,6 +440,7 @@ impl IpcGncPort {
             telemetry: part.sender("telemetry", TICK_BUFFER, 0)?.quiet(),
             part,
             policy,
+            secret,
         })
     }
 
@@ -402,19 +465,21 @@ impl IpcGncPort {
             layout_hash: layout_hash(),
             role: Role::Gnc as u32,
             pid: std::process::id(),
+            auth: 0,
         };
+        seal(self.secret.as_ref(), &mut ready);
         let mismatch = check_header(&hello.header, Kind::Hello, &run_id)
             .and_then(|_| check_layout(hello.layout_hash));
         if let Err(m) = mismatch {
             // Answer anyway so that the plant names the mismatch too.
-            ready.header.interface_version = crate::msg::INTERFACE_VERSION;
             self.ready.send(&ready)?;
             return Err(BridgeError::Mismatch(m));
         }
+        check_hello_auth(self.secret.as_ref(), &hello)?;
         controller.on_hello(&hello).map_err(BridgeError::Mismatch)?;
         // With a recorder, telemetry also goes to it losslessly, before each command (so
         // that it is queued before the plant forwards that command).
-        let rec_telemetry = if hello.flags & 1 != 0 {
+        let rec_telemetry = if hello.flags & HELLO_RECORDER != 0 {
             Some(
                 self.part
                     .lossless_sender::<Telemetry>(
@@ -438,7 +503,13 @@ impl IpcGncPort {
         let mut ticks = 0;
         loop {
             // Realtime runs pace ticks to the wall clock; allow a period on top of the bound.
-            let wait = self.policy.stall_timeout + Duration::from_nanos(hello.control_period_ns);
+            // Before the first measurement the plant may still wait for the other
+            // participants (the recorder): that is the startup bound, not a stall.
+            let wait = if ticks == 0 {
+                startup
+            } else {
+                self.policy.stall_timeout + Duration::from_nanos(hello.control_period_ns)
+            };
             let deadline = Instant::now() + wait;
             // On the stack: boxing the larger variant would allocate every cycle.
             #[allow(clippy::large_enum_variant)]
@@ -459,12 +530,7 @@ impl IpcGncPort {
                 },
             )?;
             match got {
-                None => {
-                    return Err(BridgeError::Stalled {
-                        peer: plant,
-                        waited_ms: wait.as_millis() as u64,
-                    });
-                }
+                None => return Err(silent_peer(&plant, wait)),
                 Some(Got::E(end)) => return Ok(GncOutcome { ticks, end }),
                 Some(Got::M(m)) => {
                     check_header(&m.header, Kind::Measurement, &run_id)
@@ -494,6 +560,25 @@ impl IpcGncPort {
                 }
             }
         }
+    }
+}
+
+/// Whether a Hello comes from a plant of this run: sealed with the secret this side holds,
+/// or, without a secret, from an unauthenticated run.
+pub fn check_hello_auth(secret: Option<&RunSecret>, hello: &Hello) -> Result<(), BridgeError> {
+    match secret {
+        None if hello.flags & HELLO_AUTHENTICATED != 0 => Err(BridgeError::Mismatch(format!(
+            "the plant (pid {}) runs an authenticated run: this side needs the run's secret in \
+             {} (the launcher sets it for --gnc-cmd; for a plant started by hand, export the \
+             same value to both)",
+            hello.pid,
+            crate::auth::SECRET_ENV
+        ))),
+        Some(_) if !verify(secret, hello) => Err(BridgeError::Intruder(format!(
+            "a Hello claiming to be the plant (pid {}) without this run's secret",
+            hello.pid
+        ))),
+        _ => Ok(()),
     }
 }
 

@@ -68,9 +68,9 @@ fn messages_have_no_padding() {
         ("Header", vec![4, 4, 4, 4, 32, 8, 8]),
         (
             "Hello",
-            vec![64, 8, 8, 8, 8, 8, 4, 4, 4, 4, 32 * MAX_JOINTS],
+            vec![64, 8, 8, 8, 8, 8, 4, 4, 4, 4, 8, 32 * MAX_JOINTS],
         ),
-        ("Ready", vec![64, 8, 4, 4]),
+        ("Ready", vec![64, 8, 4, 4, 8]),
         ("Command", vec![64, 8 * MAX_JOINTS, 24, 24]),
         ("Event", vec![64, 4, 4, 8, 8, 96]),
         ("End", vec![64, 4, 4, 128]),

@@ -587,6 +587,17 @@ impl Scenario {
         Ok(())
     }
 
+    /// The files the scenario reads besides itself and its robot (target feature meshes).
+    pub fn input_files(&self) -> Vec<PathBuf> {
+        self.spec
+            .target
+            .features
+            .iter()
+            .filter_map(|f| f.mesh.as_deref())
+            .map(|m| self.resolve(m))
+            .collect()
+    }
+
     /// A path given in the scenario, relative to the scenario file.
     pub fn resolve(&self, relative: &str) -> PathBuf {
         self.path

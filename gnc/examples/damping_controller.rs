@@ -10,6 +10,7 @@
 use std::process::ExitCode;
 use std::time::Duration;
 
+use spacehil_bridge::auth::RunSecret;
 use spacehil_bridge::ipc::WaitPolicy;
 use spacehil_bridge::msg::{Command, Hello, Measurement};
 use spacehil_bridge::ports::{Controller, IpcGncPort};
@@ -42,7 +43,15 @@ fn main() -> ExitCode {
         eprintln!("error: damping controller: no run id (set SPACEHIL_RUN_ID or pass it)");
         return ExitCode::FAILURE;
     };
-    let result = IpcGncPort::new(&run_id, WaitPolicy::default())
+    // The launcher hands a run's secret to the controllers it starts.
+    let secret = match RunSecret::from_env() {
+        Ok(s) => s,
+        Err(e) => {
+            eprintln!("error: damping controller: {e}");
+            return ExitCode::FAILURE;
+        }
+    };
+    let result = IpcGncPort::new(&run_id, WaitPolicy::default(), secret)
         .and_then(|mut port| port.serve(&mut Damping { c: 0.5 }, Duration::from_secs(10)));
     match result {
         Ok(outcome) => {

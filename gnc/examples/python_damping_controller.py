@@ -4,9 +4,10 @@ bridge/include/spacehil.h. It answers the plant's Hello, then commands joint dam
 (tau = -c q_dot) for every measurement until the plant ends the run.
 
 Run it through the launcher:  spacehil run SCENARIO --gnc-cmd "python3 python_damping_controller.py"
-(the run id comes in SPACEHIL_RUN_ID)."""
+(the run id comes in SPACEHIL_RUN_ID, the run's secret in SPACEHIL_RUN_SECRET)."""
 
 import ctypes
+import hashlib
 import os
 import sys
 import time
@@ -16,6 +17,7 @@ import iceoryx2 as iox
 MAX_JOINTS, NAME_LEN = 16, 32
 MAGIC = 0x4C494853
 KIND_READY, KIND_COMMAND, ROLE_GNC = 2, 5, 2
+HELLO_AUTHENTICATED = 2
 
 
 def read_define(name):
@@ -49,9 +51,17 @@ Hello = named("Hello", [("header", Header), ("layout_hash", ctypes.c_uint64), ("
                         ("control_period_ns", ctypes.c_uint64), ("ticks", ctypes.c_uint64),
                         ("seed", ctypes.c_uint64), ("pid", ctypes.c_uint32), ("realtime", ctypes.c_uint32),
                         ("command_latency_ticks", ctypes.c_uint32), ("flags", ctypes.c_uint32),
-                        ("joint_names", (ctypes.c_uint8 * NAME_LEN) * MAX_JOINTS)])
+                        ("auth", ctypes.c_uint64), ("joint_names", (ctypes.c_uint8 * NAME_LEN) * MAX_JOINTS)])
 Ready = named("Ready", [("header", Header), ("layout_hash", ctypes.c_uint64), ("role", ctypes.c_uint32),
-                        ("pid", ctypes.c_uint32)])
+                        ("pid", ctypes.c_uint32), ("auth", ctypes.c_uint64)])
+
+
+def auth_tag(secret, message):
+    """Keyed BLAKE2b-64 of a Hello or Ready with its auth field zeroed (bridge/README.md)."""
+    copy = type(message).from_buffer_copy(bytes(message))  # received samples are read-only
+    copy.auth = 0
+    tag = hashlib.blake2b(bytes(copy), digest_size=8, key=secret).digest()
+    return int.from_bytes(tag, "little")
 Command = named("Command", [("header", Header), ("joint_effort", ctypes.c_double * MAX_JOINTS),
                             ("base_force_b", ctypes.c_double * 3), ("base_torque_b", ctypes.c_double * 3)])
 J = ctypes.c_double * MAX_JOINTS
@@ -75,11 +85,14 @@ class Run:
 
     def __init__(self, run_id):
         self.run_id = run_id
-        self.node = iox.NodeBuilder.new().create(iox.ServiceType.Ipc)
+        self.node = (iox.NodeBuilder.new().name(iox.NodeName.new(f"spacehil-gnc-{run_id}"))
+                     .create(iox.ServiceType.Ipc))
 
     def _ps(self, topic, t, buffer, history):
         name = iox.ServiceName.new(f"spacehil/{self.run_id}/{topic}")
-        return (self.node.service_builder(name).publish_subscribe(t).max_publishers(2)
+        # One publisher per topic (its owner); "ready" is answered by every participant.
+        publishers = MAX_PORTS if topic == "ready" else 1
+        return (self.node.service_builder(name).publish_subscribe(t).max_publishers(publishers)
                 .max_subscribers(MAX_PORTS).max_nodes(MAX_PORTS + 2).subscriber_max_buffer_size(buffer)
                 .history_size(history).enable_safe_overflow(True).open_or_create())
 
@@ -113,6 +126,8 @@ def main():
     run_id = os.environ.get("SPACEHIL_RUN_ID") or (sys.argv[1] if len(sys.argv) > 1 else None)
     if not run_id:
         sys.exit("error: python gnc: no run id (set SPACEHIL_RUN_ID)")
+    secret_hex = os.environ.get("SPACEHIL_RUN_SECRET", "")
+    secret = bytes.fromhex(secret_hex) if secret_hex else None
     iox.set_log_level(iox.LogLevel.Error)
     layout_hash = read_layout_hash()
     run = Run(run_id)
@@ -133,9 +148,16 @@ def main():
     if hello.header.interface_version != VERSION or hello.layout_hash != layout_hash:
         sys.exit(f"error: python gnc: plant speaks interface {hello.header.interface_version}, "
                  f"layout 0x{hello.layout_hash:016x}; this controller {VERSION}, 0x{layout_hash:016x}")
+    if secret is not None and hello.auth != auth_tag(secret, hello):
+        sys.exit(f"error: python gnc: intruder: a Hello from pid {hello.pid} without this run's secret")
+    if secret is None and hello.flags & HELLO_AUTHENTICATED:
+        sys.exit("error: python gnc: the run is authenticated: SPACEHIL_RUN_SECRET is needed")
     n = hello.header.n
     header = Header(MAGIC, VERSION, KIND_READY, n, (ctypes.c_uint8 * NAME_LEN)(*run_id.encode()), 0, 0)
-    send(ready_tx, Ready(header, layout_hash, ROLE_GNC, os.getpid()))
+    ready = Ready(header, layout_hash, ROLE_GNC, os.getpid(), 0)
+    if secret is not None:
+        ready.auth = auth_tag(secret, ready)
+    send(ready_tx, ready)
     damping = 0.5  # N m s/rad: small enough for the lightest wrist joint at 100 Hz
     last = time.monotonic()
     ticks = 0

@@ -6,9 +6,10 @@
 use std::time::{Duration, Instant};
 
 use spacehil_bridge::check::check_command;
+use spacehil_bridge::ipc::silent_peer;
 use spacehil_bridge::msg::{
     digest_message, layout_hash, name_bytes, Command, End, EndReason, Event, EventKind, Header,
-    Hello, Kind, DIGEST_START, MAX_JOINTS,
+    Hello, Kind, DIGEST_START, HELLO_RECORDER, MAX_JOINTS,
 };
 use spacehil_bridge::ports::PlantPort;
 use spacehil_bridge::BridgeError;
@@ -179,7 +180,12 @@ pub fn run_node(
         pid: std::process::id(),
         realtime: opts.realtime as u32,
         command_latency_ticks: opts.command_latency_ticks,
-        flags: opts.require_recorder as u32,
+        flags: if opts.require_recorder {
+            HELLO_RECORDER
+        } else {
+            0
+        },
+        auth: 0,
         joint_names: [[0; 32]; MAX_JOINTS],
     };
     for (i, j) in plant.robot().joints().iter().enumerate() {
@@ -405,10 +411,7 @@ pub fn run_node(
                 extra = &fault_events;
                 if last_answer.elapsed() > opts.stall_timeout {
                     let peer = port.gnc().expect("known after the handshake");
-                    let e = BridgeError::Stalled {
-                        peer,
-                        waited_ms: last_answer.elapsed().as_millis() as u64,
-                    };
+                    let e = silent_peer(&peer, last_answer.elapsed());
                     return lost(port, plant, &mut summary, e, k);
                 }
                 last_good
@@ -416,10 +419,7 @@ pub fn run_node(
             (None, None) => {
                 let mut peer = port.gnc().expect("known after the handshake");
                 peer.last_tick = k.saturating_sub(1);
-                let e = BridgeError::Stalled {
-                    peer,
-                    waited_ms: opts.stall_timeout.as_millis() as u64,
-                };
+                let e = silent_peer(&peer, opts.stall_timeout);
                 return lost(port, plant, &mut summary, e, k);
             }
         };

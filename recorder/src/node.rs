@@ -10,12 +10,14 @@ use std::collections::BTreeMap;
 use std::path::PathBuf;
 use std::time::{Duration, Instant};
 
+use spacehil_bridge::auth::{seal, RunSecret};
 use spacehil_bridge::check::{check_header, check_layout};
 use spacehil_bridge::ipc::{pid_alive, wait_until, Participant, Rx, WaitPolicy};
 use spacehil_bridge::msg::{
     layout_hash, name_bytes, Command, End, EndReason, Event, Header, Hello, Kind, Measurement,
-    Ready, Role, Telemetry, Truth,
+    Ready, Role, Telemetry, Truth, HELLO_RECORDER,
 };
+use spacehil_bridge::ports::check_hello_auth;
 use spacehil_bridge::ports::RECORDER_BUFFER;
 use spacehil_config::Scenario;
 
@@ -38,6 +40,8 @@ pub struct RecorderOptions {
     pub startup_timeout: Duration,
     /// Longest silence of a live plant before the log is closed.
     pub stall_timeout: Duration,
+    /// The run's secret (see `spacehil_bridge::auth`), if it is authenticated.
+    pub secret: Option<RunSecret>,
 }
 
 /// What the recorder did.
@@ -102,7 +106,8 @@ pub fn run_recorder(scenario: &Scenario, opts: &RecorderOptions) -> Result<Recor
         })?;
     check_header(&hello.header, Kind::Hello, &opts.run_id)?;
     check_layout(hello.layout_hash)?;
-    if hello.flags & 1 == 0 {
+    check_hello_auth(opts.secret.as_ref(), &hello).map_err(|e| e.to_string())?;
+    if hello.flags & HELLO_RECORDER == 0 {
         return Err(
             "the plant does not expect a recorder (start it with --require-recorder)".into(),
         );
@@ -115,12 +120,14 @@ pub fn run_recorder(scenario: &Scenario, opts: &RecorderOptions) -> Result<Recor
     inputs.telemetry.connect().map_err(|e| e.to_string())?;
     inputs.event.connect().map_err(|e| e.to_string())?;
     inputs.end.connect().map_err(|e| e.to_string())?;
-    let ready = Ready {
+    let mut ready = Ready {
         header: Header::new(Kind::Ready, &opts.run_id, hello.header.n as usize, 0, 0),
         layout_hash: layout_hash(),
         role: Role::Recorder as u32,
         pid: std::process::id(),
+        auth: 0,
     };
+    seal(opts.secret.as_ref(), &mut ready);
     ready_tx.send(&ready).map_err(|e| e.to_string())?;
     let mut last_heard = Instant::now();
     let mut top_truth: Option<u64> = None;

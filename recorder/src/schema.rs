@@ -130,6 +130,7 @@ pub fn message_schemas() -> Vec<MessageSchema> {
                 realtime: U32,
                 command_latency_ticks: U32,
                 flags: U32,
+                auth: U64,
                 joint_names: U8[J * NAME_LEN],
             }),
         },

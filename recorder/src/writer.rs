@@ -271,7 +271,10 @@ impl LogWriter {
             pending: Pending::default(),
         };
         let mut h = *hello;
+        // What differs from run to run of the same stream stays out of the log.
         h.pid = 0;
+        h.auth = 0;
+        h.flags &= !spacehil_bridge::msg::HELLO_AUTHENTICATED;
         h.header.run_id = [0; NAME_LEN];
         w.cdr_message(w.ch.hello, 0, &h)?;
         let scene = w.scene.scene_update(0).to_vec();

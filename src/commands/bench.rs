@@ -221,8 +221,11 @@ pub fn bridge(scenario: &Path, ticks: u64, as_json: bool, spin_us: u64) -> Resul
         spin: Duration::from_micros(spin_us),
         stall_timeout: Duration::from_secs(2),
     };
-    let mut port = IpcPlantPort::new(&run_id, policy, None)?;
-    let mut peer = std::process::Command::new(std::env::current_exe()?)
+    let secret = spacehil_bridge::auth::RunSecret::generate().map_err(anyhow::Error::msg)?;
+    let mut port = IpcPlantPort::new(&run_id, policy, None, Some(secret.clone()))?;
+    let mut peer_cmd = std::process::Command::new(std::env::current_exe()?);
+    super::supervisor::participant(&mut peer_cmd, &secret);
+    let mut peer = peer_cmd
         .args([
             "gnc",
             "--scenario",
@@ -249,6 +252,7 @@ pub fn bridge(scenario: &Path, ticks: u64, as_json: bool, spin_us: u64) -> Resul
         realtime: 0,
         command_latency_ticks: 0,
         flags: 0,
+        auth: 0,
         joint_names: [[0; 32]; spacehil_bridge::msg::MAX_JOINTS],
     };
     for (i, j) in model.joints().iter().enumerate() {

@@ -7,6 +7,7 @@ use std::time::Duration;
 
 use anyhow::{anyhow, Result};
 use serde_json::json;
+use spacehil_bridge::auth::RunSecret;
 use spacehil_bridge::msg::{name_str, Hello, Truth, MAX_JOINTS, NAME_LEN};
 use spacehil_config::Scenario;
 use spacehil_recorder::node::{run_recorder, RecorderOptions};
@@ -47,10 +48,16 @@ pub struct RecorderArgs {
     /// Longest silence of a live plant before the log is closed [ms].
     #[arg(long, default_value_t = 5_000)]
     pub stall_timeout_ms: u64,
+    /// Overwrite an existing --out file.
+    #[arg(long)]
+    pub force: bool,
 }
 
 /// The recorder process. Prints `recorded {json}` on stdout at the end.
 pub fn recorder(a: &RecorderArgs) -> Result<()> {
+    let mut inputs = vec![a.scenario.clone()];
+    inputs.extend(a.overrides.iter().cloned());
+    super::run::check_output("--out", &a.out, &inputs, a.force)?;
     let mut scenario = Scenario::from_file(&a.scenario)?;
     if let Some(o) = &a.overrides {
         scenario = scenario.with_overrides(&super::node::read_overrides(o)?)?;
@@ -79,6 +86,7 @@ pub fn recorder(a: &RecorderArgs) -> Result<()> {
         metadata,
         startup_timeout: Duration::from_millis(a.startup_timeout_ms),
         stall_timeout: Duration::from_millis(a.stall_timeout_ms),
+        secret: RunSecret::from_env().map_err(|e| anyhow!("recorder: {e}"))?,
     };
     let rec = run_recorder(&scenario, &opts).map_err(|e| anyhow!("recorder: {e}"))?;
     let s = &rec.summary;

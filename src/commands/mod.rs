@@ -7,3 +7,4 @@ pub mod montecarlo;
 pub mod node;
 pub mod replay;
 pub mod run;
+pub mod supervisor;

@@ -6,6 +6,7 @@ use std::time::Duration;
 
 use anyhow::{anyhow, Result};
 use serde_json::json;
+use spacehil_bridge::auth::{RunSecret, SECRET_ENV};
 use spacehil_bridge::ipc::WaitPolicy;
 use spacehil_bridge::ports::{end_text, IpcGncPort, IpcPlantPort};
 use spacehil_config::{Override, Scenario};
@@ -183,8 +184,15 @@ pub fn plant(scenario: &Path, run_id: &str, opts: &RunOptions, progress: bool) -
     let recorder = opts
         .require_recorder
         .then(|| Duration::from_millis(opts.recorder_timeout_ms));
-    let mut port =
-        IpcPlantPort::new(run_id, opts.policy(), recorder).map_err(|e| anyhow!("plant: {e}"))?;
+    let secret = RunSecret::from_env().map_err(|e| anyhow!("plant: {e}"))?;
+    if secret.is_none() {
+        eprintln!(
+            "plant: warning: no {SECRET_ENV}: any local process may join run {run_id} \
+             (`spacehil run` sets one; export the same value to every participant)"
+        );
+    }
+    let mut port = IpcPlantPort::new(run_id, opts.policy(), recorder, secret)
+        .map_err(|e| anyhow!("plant: {e}"))?;
     let node_opts = opts.node_options(&s, run_id);
     let step = (node_opts.ticks / 100).max(1);
     let mut report = |k: u64, n: u64| {
@@ -228,7 +236,9 @@ impl spacehil_bridge::ports::Controller for Echo {
 
 pub fn gnc(scenario: &Path, run_id: &str, opts: &RunOptions, echo: bool) -> Result<()> {
     let s = opts.scenario(scenario)?;
-    let mut port = IpcGncPort::new(run_id, opts.policy()).map_err(|e| anyhow!("gnc: {e}"))?;
+    let secret = RunSecret::from_env().map_err(|e| anyhow!("gnc: {e}"))?;
+    let mut port =
+        IpcGncPort::new(run_id, opts.policy(), secret).map_err(|e| anyhow!("gnc: {e}"))?;
     let mut gnc_controller;
     let mut echo_controller = Echo;
     let controller: &mut dyn spacehil_bridge::ports::Controller = if echo {

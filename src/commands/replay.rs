@@ -1,5 +1,6 @@
 //! `spacehil replay gnc` and `spacehil replay plant`: a log as a regression test.
 
+use spacehil_bridge::auth::RunSecret;
 use std::path::Path;
 use std::process::{Command as Proc, Stdio};
 use std::time::{Duration, Instant};
@@ -96,39 +97,40 @@ pub fn gnc(
     let run_id = fresh_run_id();
     let duration_s = rec.hello.ticks as f64 * rec.hello.control_period_ns as f64 * 1e-9;
     let seed = rec.hello.seed.to_string();
-    let mut child = match gnc_cmd {
+    let secret = RunSecret::generate().map_err(|e| anyhow!("{e}"))?;
+    let mut cmd = match gnc_cmd {
         Some(cmd) => {
             let cmd = cmd
                 .replace("{run_id}", &run_id)
                 .replace("{scenario}", &scenario.display().to_string());
-            Proc::new("sh")
-                .arg("-c")
+            let mut c = Proc::new("sh");
+            c.arg("-c")
                 .arg(cmd)
                 .env("SPACEHIL_RUN_ID", &run_id)
-                .env("SPACEHIL_SCENARIO", &scenario)
-                .stdout(Stdio::null())
-                .stderr(Stdio::inherit())
-                .stdin(Stdio::null())
-                .spawn()
+                .env("SPACEHIL_SCENARIO", &scenario);
+            c
         }
-        None => Proc::new(std::env::current_exe()?)
-            .args(["gnc", "--scenario"])
-            .arg(&scenario)
-            .args(["--run-id", &run_id, "--seed", &seed])
-            .args(["--duration", &duration_s.to_string()])
-            .args(["--peer-timeout-ms", &peer_timeout_ms.to_string()])
-            .stdout(Stdio::null())
-            .stderr(Stdio::inherit())
-            .stdin(Stdio::null())
-            .spawn(),
-    }
-    .map_err(|e| anyhow!("cannot start the flight software: {e}"))?;
+        None => {
+            let mut c = Proc::new(std::env::current_exe()?);
+            c.args(["gnc", "--scenario"])
+                .arg(&scenario)
+                .args(["--run-id", &run_id, "--seed", &seed])
+                .args(["--duration", &duration_s.to_string()])
+                .args(["--peer-timeout-ms", &peer_timeout_ms.to_string()]);
+            c
+        }
+    };
+    cmd.stdout(Stdio::null()).stderr(Stdio::inherit());
+    super::supervisor::participant(&mut cmd, &secret);
+    let mut child = cmd
+        .spawn()
+        .map_err(|e| anyhow!("cannot start the flight software: {e}"))?;
     let stall = Duration::from_millis(peer_timeout_ms);
     let policy = WaitPolicy {
         spin: Duration::from_micros(50),
         stall_timeout: stall,
     };
-    let result = IpcPlantPort::new(&run_id, policy, None)
+    let result = IpcPlantPort::new(&run_id, policy, None, Some(secret))
         .map_err(|e| e.to_string())
         .and_then(|mut port| {
             replay_gnc(
@@ -146,8 +148,7 @@ pub fn gnc(
         std::thread::sleep(Duration::from_millis(5));
     }
     if child.try_wait()?.is_none() {
-        let _ = child.kill();
-        let _ = child.wait();
+        super::supervisor::kill_group(&mut child);
     }
     let status = child.try_wait()?;
     let cmp = result.map_err(|e| match status {

@@ -2,14 +2,15 @@
 //! with a progress bar, a summary, and one-line reasons when something fails.
 
 use std::collections::BTreeMap;
-use std::io::{BufRead, BufReader, IsTerminal, Write};
+use std::io::{IsTerminal, Write};
 use std::path::{Path, PathBuf};
-use std::process::{Child, Command as Proc, ExitStatus, Stdio};
+use std::process::{Command as Proc, Stdio};
 use std::sync::mpsc;
 use std::time::{Duration, Instant};
 
 use anyhow::{anyhow, Result};
 use serde_json::Value;
+use spacehil_bridge::auth::RunSecret;
 use spacehil_bridge::ports::InProcessPort;
 use spacehil_config::Scenario;
 use spacehil_plant::node::{run_node, NodeOptions, RunSummary};
@@ -19,6 +20,7 @@ use spacehil_recorder::LogOptions;
 use spacehil_recorder::LogSummary;
 
 use super::node::{summary_json, RunOptions};
+use super::supervisor::{self, Watched};
 
 /// A run id unique on this host: `r<pid>-<ms since epoch, base 36>`.
 pub fn fresh_run_id() -> String {
@@ -229,35 +231,6 @@ fn print_summary(run_id: &str, v: &Value) {
     }
 }
 
-fn last_line(lines: &mpsc::Receiver<String>, keep: &mut Vec<String>) -> Option<String> {
-    while let Ok(l) = lines.try_recv() {
-        keep.push(l);
-    }
-    keep.iter().rev().find(|l| !l.trim().is_empty()).cloned()
-}
-
-fn spawn_lines(child: &mut Child, stdout: bool) -> mpsc::Receiver<String> {
-    let (tx, rx) = mpsc::channel();
-    let reader: Box<dyn std::io::Read + Send> = if stdout {
-        Box::new(child.stdout.take().expect("piped stdout"))
-    } else {
-        Box::new(child.stderr.take().expect("piped stderr"))
-    };
-    std::thread::spawn(move || {
-        for line in BufReader::new(reader).lines().map_while(Result::ok) {
-            if tx.send(line).is_err() {
-                break;
-            }
-        }
-    });
-    rx
-}
-
-fn kill(child: &mut Child) {
-    let _ = child.kill();
-    let _ = child.wait();
-}
-
 /// Where and how `run --log` records.
 #[derive(Clone, Debug, clap::Args)]
 pub struct LogArgs {
@@ -275,6 +248,69 @@ pub struct LogArgs {
     /// `<scenario>-seed<seed>`).
     #[arg(long, value_name = "ID")]
     pub log_run_id: Option<String>,
+    /// Overwrite an existing --log or --summary-json file (never an input of the run).
+    #[arg(long)]
+    pub force: bool,
+}
+
+/// `path` made absolute (its folder resolved through links) without requiring it to exist.
+fn absolute(path: &Path) -> PathBuf {
+    if let Ok(p) = std::fs::canonicalize(path) {
+        return p;
+    }
+    let dir = path
+        .parent()
+        .filter(|d| !d.as_os_str().is_empty())
+        .unwrap_or(Path::new("."));
+    match (std::fs::canonicalize(dir), path.file_name()) {
+        (Ok(d), Some(f)) => d.join(f),
+        _ => path.to_path_buf(),
+    }
+}
+
+/// Refuses to write `out` (named by `flag`) over one of the run's `inputs`, ever, or over
+/// an existing file without `force`; its folder must exist.
+pub fn check_output(flag: &str, out: &Path, inputs: &[PathBuf], force: bool) -> Result<()> {
+    let dir = out
+        .parent()
+        .filter(|d| !d.as_os_str().is_empty())
+        .unwrap_or(Path::new("."));
+    if !dir.is_dir() {
+        return Err(anyhow!(
+            "{flag} {}: the folder {} does not exist",
+            out.display(),
+            dir.display()
+        ));
+    }
+    let target = absolute(out);
+    if let Some(input) = inputs.iter().find(|i| absolute(i) == target) {
+        return Err(anyhow!(
+            "{flag} {}: that is an input of the run ({}); choose another file",
+            out.display(),
+            input.display()
+        ));
+    }
+    if out.is_dir() {
+        return Err(anyhow!(
+            "{flag} {}: that is a folder; name a file",
+            out.display()
+        ));
+    }
+    if out.exists() && !force {
+        return Err(anyhow!(
+            "{flag} {}: the file exists; add --force to overwrite it",
+            out.display()
+        ));
+    }
+    Ok(())
+}
+
+/// The files a run reads: the scenario, its overrides, its robot, its meshes.
+fn run_inputs(scenario: &Path, s: &Scenario, opts: &RunOptions) -> Vec<PathBuf> {
+    let mut inputs = vec![scenario.to_path_buf(), s.robot_path.clone()];
+    inputs.extend(opts.overrides.iter().cloned());
+    inputs.extend(s.input_files());
+    inputs
 }
 
 fn write_summary(path: &Option<PathBuf>, v: &Value) -> Result<()> {
@@ -383,18 +419,13 @@ pub fn run(
             format!("{stem}-seed{}", s.spec.run.seed)
         });
     let run_id = run_id.unwrap_or_else(fresh_run_id);
+    spacehil_bridge::ipc::check_run_id(&run_id)?;
+    let inputs = run_inputs(scenario, &s, opts);
     if let Some(path) = &log.log {
-        let dir = path
-            .parent()
-            .filter(|d| !d.as_os_str().is_empty())
-            .unwrap_or(Path::new("."));
-        if !dir.is_dir() {
-            return Err(anyhow!(
-                "--log {}: the folder {} does not exist",
-                path.display(),
-                dir.display()
-            ));
-        }
+        check_output("--log", path, &inputs, log.force)?;
+    }
+    if let Some(path) = &log.summary_json {
+        check_output("--summary-json", path, &inputs, log.force)?;
     }
     if in_process && gnc_cmd.is_some() {
         return Err(anyhow!(
@@ -452,6 +483,8 @@ pub fn run(
     }
     let exe = std::env::current_exe()?;
     let scenario_abs = std::fs::canonicalize(scenario)?;
+    let secret = RunSecret::generate().map_err(|e| anyhow!("{e}"))?;
+    supervisor::catch_interrupts();
     let mut plant_args: Vec<String> = vec![
         "plant".into(),
         "--scenario".into(),
@@ -467,6 +500,8 @@ pub fn run(
         opts.spin_us.to_string(),
         "--on-bad-command".into(),
         bad_command_name(opts.on_bad_command).into(),
+        "--startup-timeout-ms".into(),
+        opts.startup_timeout_ms.to_string(),
     ];
     let overrides_args: Vec<String> = match &opts.overrides {
         Some(o) => vec![
@@ -476,45 +511,6 @@ pub fn run(
         None => vec![],
     };
     plant_args.extend(overrides_args.iter().cloned());
-    let mut recorder = match &log.log {
-        None => None,
-        Some(path) => {
-            plant_args.push("--require-recorder".into());
-            plant_args.extend([
-                "--recorder-timeout-ms".into(),
-                opts.recorder_timeout_ms.to_string(),
-            ]);
-            let mut args: Vec<String> = vec![
-                "recorder".into(),
-                "--scenario".into(),
-                scenario_abs.display().to_string(),
-                "--run-id".into(),
-                run_id.clone(),
-                "--log-run-id".into(),
-                log_run_id.clone(),
-                "--out".into(),
-                path.display().to_string(),
-                "--flush-every-s".into(),
-                log.flush_every_s.to_string(),
-                "--startup-timeout-ms".into(),
-                opts.startup_timeout_ms.to_string(),
-                "--stall-timeout-ms".into(),
-                (2 * opts.peer_timeout_ms + 1000).to_string(),
-            ];
-            args.extend(overrides_args.iter().cloned());
-            for (k, v) in log_metadata(opts, &gnc_cmd) {
-                args.extend(["--meta".into(), format!("{k}={v}")]);
-            }
-            let child = Proc::new(&exe)
-                .args(&args)
-                .stdout(Stdio::piped())
-                .stderr(Stdio::piped())
-                .stdin(Stdio::null())
-                .spawn()
-                .map_err(|e| anyhow!("cannot start the recorder: {e}"))?;
-            Some(child)
-        }
-    };
     if let Some(d) = opts.duration {
         plant_args.extend(["--duration".into(), d.to_string()]);
     }
@@ -524,38 +520,79 @@ pub fn run(
     if opts.realtime {
         plant_args.push("--realtime".into());
     }
-    let mut plant = match Proc::new(&exe)
-        .args(&plant_args)
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .stdin(Stdio::null())
-        .spawn()
-    {
-        Ok(c) => c,
-        Err(e) => {
-            if let Some(r) = recorder.as_mut() {
-                kill(r);
-            }
-            return Err(anyhow!("cannot start the plant: {e}"));
+    let mut parts: Vec<Watched> = Vec::new();
+    let start_failed = |parts: &mut Vec<Watched>, what: &str, e: std::io::Error| {
+        for w in parts.iter_mut() {
+            w.kill("stopped by the launcher");
         }
+        anyhow!("cannot start the {what}: {e}")
     };
-    let gnc_spawn = match &gnc_cmd {
-        Some(cmd) => {
-            let cmd = cmd
+    if let Some(path) = &log.log {
+        plant_args.push("--require-recorder".into());
+        plant_args.extend([
+            "--recorder-timeout-ms".into(),
+            opts.recorder_timeout_ms.to_string(),
+        ]);
+        let mut args: Vec<String> = vec![
+            "recorder".into(),
+            "--scenario".into(),
+            scenario_abs.display().to_string(),
+            "--run-id".into(),
+            run_id.clone(),
+            "--log-run-id".into(),
+            log_run_id.clone(),
+            "--out".into(),
+            path.display().to_string(),
+            "--flush-every-s".into(),
+            log.flush_every_s.to_string(),
+            "--startup-timeout-ms".into(),
+            opts.startup_timeout_ms.to_string(),
+            "--stall-timeout-ms".into(),
+            (2 * opts.peer_timeout_ms + 1000).to_string(),
+        ];
+        if log.force {
+            args.push("--force".into());
+        }
+        args.extend(overrides_args.iter().cloned());
+        for (k, v) in log_metadata(opts, &gnc_cmd) {
+            args.extend(["--meta".into(), format!("{k}={v}")]);
+        }
+        let mut cmd = Proc::new(&exe);
+        cmd.args(&args)
+            .stdout(Stdio::piped())
+            .stderr(Stdio::piped());
+        supervisor::participant(&mut cmd, &secret);
+        match cmd.spawn() {
+            Ok(c) => parts.push(Watched::new("recorder", c)),
+            Err(e) => return Err(start_failed(&mut parts, "recorder", e)),
+        }
+    }
+    let mut cmd = Proc::new(&exe);
+    cmd.args(&plant_args)
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped());
+    supervisor::participant(&mut cmd, &secret);
+    let mut plant_child = match cmd.spawn() {
+        Ok(c) => c,
+        Err(e) => return Err(start_failed(&mut parts, "plant", e)),
+    };
+    let plant_out = supervisor::lines_of(plant_child.stdout.take().expect("piped stdout"));
+    parts.push(Watched::new("plant", plant_child));
+    let mut cmd = match &gnc_cmd {
+        Some(line) => {
+            let line = line
                 .replace("{run_id}", &run_id)
                 .replace("{scenario}", &scenario_abs.display().to_string());
-            Proc::new("sh")
-                .arg("-c")
-                .arg(cmd)
+            let mut c = Proc::new("sh");
+            c.arg("-c")
+                .arg(line)
                 .env("SPACEHIL_RUN_ID", &run_id)
-                .env("SPACEHIL_SCENARIO", &scenario_abs)
-                .stdout(Stdio::null())
-                .stderr(Stdio::piped())
-                .stdin(Stdio::null())
-                .spawn()
+                .env("SPACEHIL_SCENARIO", &scenario_abs);
+            c
         }
-        None => Proc::new(&exe)
-            .args([
+        None => {
+            let mut c = Proc::new(&exe);
+            c.args([
                 "gnc",
                 "--scenario",
                 &scenario_abs.display().to_string(),
@@ -565,154 +602,41 @@ pub fn run(
                 &opts.peer_timeout_ms.to_string(),
                 "--spin-us",
                 &opts.spin_us.to_string(),
+                "--startup-timeout-ms",
+                &opts.startup_timeout_ms.to_string(),
             ])
-            .args(&overrides_args)
-            .stdout(Stdio::null())
-            .stderr(Stdio::piped())
-            .stdin(Stdio::null())
-            .spawn(),
-    };
-    let mut gnc = match gnc_spawn {
-        Ok(c) => c,
-        Err(e) => {
-            kill(&mut plant);
-            if let Some(r) = recorder.as_mut() {
-                kill(r);
-            }
-            return Err(anyhow!("cannot start the flight software: {e}"));
+            .args(&overrides_args);
+            c
         }
     };
-    match &recorder {
-        Some(r) => eprintln!(
-            "  plant pid {}, gnc pid {}, recorder pid {}",
-            plant.id(),
-            gnc.id(),
-            r.id()
-        ),
-        None => eprintln!("  plant pid {}, gnc pid {}", plant.id(), gnc.id()),
+    cmd.stdout(Stdio::null()).stderr(Stdio::piped());
+    supervisor::participant(&mut cmd, &secret);
+    match cmd.spawn() {
+        Ok(c) => parts.push(Watched::new("gnc", c)),
+        Err(e) => return Err(start_failed(&mut parts, "flight software", e)),
     }
-    let mut rec_out = recorder.as_mut().map(|r| spawn_lines(r, true));
-    let rec_err = recorder.as_mut().map(|r| spawn_lines(r, false));
-    let mut rec_status: Option<ExitStatus> = None;
-    let mut rec_log: Vec<String> = Vec::new();
-    let mut recorded: Option<Value> = None;
-    let mut rec_failed_first = false;
-    let mut gnc_failed_first = false;
-    let mut plant_stopped_by_launcher = false;
-    let plant_out = spawn_lines(&mut plant, true);
-    let plant_err = spawn_lines(&mut plant, false);
-    let gnc_err = spawn_lines(&mut gnc, false);
-    let mut bar = Progress::new();
-    let mut summary: Option<Value> = None;
-    let (mut plant_log, mut gnc_log) = (Vec::new(), Vec::new());
-    let mut plant_status: Option<ExitStatus> = None;
-    let mut gnc_status: Option<ExitStatus> = None;
-    let mut first_exit: Option<Instant> = None;
-    loop {
-        while let Ok(line) = plant_out.try_recv() {
-            if let Some(rest) = line.strip_prefix("progress ") {
-                let mut it = rest
-                    .split_whitespace()
-                    .filter_map(|x| x.parse::<u64>().ok());
-                if let (Some(k), Some(n)) = (it.next(), it.next()) {
-                    bar.update(k, n);
-                }
-            } else if let Some(rest) = line.strip_prefix("summary ") {
-                summary = serde_json::from_str(rest).ok();
-            }
-        }
-        if plant_status.is_none() {
-            plant_status = plant.try_wait()?;
-        }
-        if gnc_status.is_none() {
-            gnc_status = gnc.try_wait()?;
-            if gnc_status.is_some_and(|s| !s.success()) && plant_status.is_none() {
-                gnc_failed_first = true;
-            }
-        }
-        if let (Some(r), None) = (recorder.as_mut(), rec_status) {
-            rec_status = r.try_wait()?;
-            if rec_status.is_some_and(|s| !s.success() && s.code().is_some())
-                && plant_status.is_none()
-            {
-                rec_failed_first = true;
-                // A recorder that gave up with an error (it could not create the file, say):
-                // the run cannot be recorded, stop it now. A killed one the plant notices.
-                kill(&mut plant);
-                plant_status = plant.try_wait()?;
-            }
-        }
-        if (plant_status.is_some() || gnc_status.is_some()) && first_exit.is_none() {
-            first_exit = Some(Instant::now());
-        }
-        if plant_status.is_some() && gnc_status.is_some() {
-            break;
-        }
-        // One side ended: the other must follow within the fault bound, else it is stopped.
-        if let Some(t) = first_exit {
-            if t.elapsed() > Duration::from_millis(opts.peer_timeout_ms) + Duration::from_secs(2) {
-                if plant_status.is_none() {
-                    kill(&mut plant);
-                    plant_status = plant.try_wait()?;
-                    plant_log.push(
-                        "plant: stopped by the launcher (did not exit after its peer)".into(),
-                    );
-                    plant_stopped_by_launcher = true;
-                }
-                if gnc_status.is_none() {
-                    kill(&mut gnc);
-                    gnc_status = gnc.try_wait()?;
-                    gnc_log
-                        .push("gnc: stopped by the launcher (did not exit after the plant)".into());
-                }
-                break;
-            }
-        }
-        std::thread::sleep(Duration::from_millis(10));
-    }
-    if let Some(r) = recorder.as_mut() {
-        // It closes the log on End, or on noticing the plant is gone.
-        let bound = Duration::from_millis(2 * opts.peer_timeout_ms + 3000);
-        let t = Instant::now();
-        while rec_status.is_none() {
-            rec_status = r.try_wait()?;
-            if rec_status.is_none() && t.elapsed() > bound {
-                kill(r);
-                rec_status = r.try_wait()?;
-                rec_log.push(
-                    "recorder: stopped by the launcher (did not exit after the plant)".into(),
-                );
-            }
-            std::thread::sleep(Duration::from_millis(5));
-        }
-    }
-    if let Some(rx) = rec_out.as_mut() {
-        std::thread::sleep(Duration::from_millis(20));
-        while let Ok(line) = rx.try_recv() {
-            if let Some(rest) = line.strip_prefix("recorded ") {
-                recorded = serde_json::from_str(rest).ok();
-            }
-        }
-    }
-    std::thread::sleep(Duration::from_millis(20));
-    while let Ok(line) = plant_out.try_recv() {
-        if let Some(rest) = line.strip_prefix("summary ") {
-            summary = serde_json::from_str(rest).ok();
-        }
-    }
-    let plant_last = last_line(&plant_err, &mut plant_log);
-    let gnc_last = last_line(&gnc_err, &mut gnc_log);
+    let pids: Vec<String> = parts
+        .iter()
+        .map(|w| format!("{} pid {}", w.role, w.child.id()))
+        .collect();
+    eprintln!("  {}", pids.join(", "));
+    let outcome = supervise(&mut parts, &plant_out, opts, &run_id);
+    let summary = outcome.summary;
     if let Some(v) = &summary {
         print_summary(&run_id, v);
         write_summary(&log.summary_json, v)?;
     }
-    let describe = |s: Option<ExitStatus>| match s {
-        Some(s) if s.code().is_some() => format!("exit code {}", s.code().unwrap_or(-1)),
-        Some(_) => "killed by a signal".to_string(),
-        None => "still running".to_string(),
-    };
-    let rec_last = rec_err.as_ref().and_then(|rx| last_line(rx, &mut rec_log));
-    if let Some(path) = &log.log {
+    let recorder_idx = parts.iter().position(|w| w.role == "recorder");
+    if let (Some(path), Some(i)) = (&log.log, recorder_idx) {
+        let mut rec_out = Vec::new();
+        if let Some(rx) = &outcome.recorder_out {
+            rec_out.extend(rx.try_iter());
+        }
+        let recorded: Option<Value> = rec_out
+            .iter()
+            .filter_map(|l| l.strip_prefix("recorded "))
+            .filter_map(|r| serde_json::from_str(r).ok())
+            .next_back();
         match &recorded {
             Some(r) => println!(
                 "  log        {} ({} messages, {:.1} MB{}); view it in Foxglove, inspect with `spacehil log info {}`",
@@ -722,61 +646,163 @@ pub fn run(
                 if r["lost"].is_null() { String::new() } else { format!(", {}", r["lost"].as_str().unwrap_or("")) },
                 path.display()
             ),
+            None if path.exists() && outcome.recorder_created_file => {
+                let why = parts[i]
+                    .last_words()
+                    .unwrap_or_else(|| format!("recorder: {}", parts[i].describe_status()));
+                println!(
+                    "  log        {} was not closed by the recorder ({why}); `spacehil log info` reads what was flushed",
+                    path.display()
+                )
+            }
             None => println!(
-                "  log        {} was not closed by the recorder ({}); `spacehil log info` reads what was flushed",
-                path.display(),
-                rec_last
-                    .clone()
-                    .unwrap_or_else(|| format!("recorder: {}", describe(rec_status)))
+                "  log        none written: the run stopped before the recorder opened {}",
+                path.display()
             ),
         }
     }
-    let rec_ok = recorder.is_none() || rec_status.is_some_and(|s| s.success());
-    let plant_ok = plant_status.is_some_and(|s| s.success());
-    let gnc_ok = gnc_status.is_some_and(|s| s.success());
-    if rec_failed_first {
-        if let Some(l) = &rec_last {
-            return Err(anyhow!("{}", l.trim_start_matches("error: ")));
-        }
-    }
-    // The plant had nothing to say (it was still waiting for the flight software to join).
-    if gnc_failed_first && plant_stopped_by_launcher {
+    if let Some(sig) = outcome.interrupted {
         return Err(anyhow!(
-            "the flight software (pid {}) ended with {} before the plant: {}",
-            gnc.id(),
-            describe(gnc_status),
-            gnc_last
-                .map(|l| l.trim_start_matches("error: ").to_string())
-                .unwrap_or_else(|| "it printed nothing".into())
+            "interrupted by {}: the run was stopped{}",
+            supervisor::signal_name(sig),
+            summary
+                .as_ref()
+                .map(|v| format!(" after tick {}", v["ticks_done"]))
+                .unwrap_or_default()
         ));
     }
-    match (plant_ok, gnc_ok) {
-        (true, true) if !rec_ok => Err(anyhow!(
-            "{}",
-            rec_last
-                .map(|l| l.trim_start_matches("error: ").to_string())
-                .unwrap_or_else(|| format!("recorder: {}", describe(rec_status)))
-        )),
-        (true, true) => Ok(()),
-        (false, _) => Err(anyhow!(
-            "{}",
-            plant_last
-                .map(|l| l.trim_start_matches("error: ").to_string())
-                .unwrap_or_else(|| format!(
-                    "plant (pid {}) ended with {}",
-                    plant.id(),
-                    describe(plant_status)
-                ))
-        )),
-        (true, false) => Err(anyhow!(
-            "{}",
-            gnc_last
-                .map(|l| l.trim_start_matches("error: ").to_string())
-                .unwrap_or_else(|| format!(
-                    "gnc (pid {}) ended with {}",
-                    gnc.id(),
-                    describe(gnc_status)
-                ))
-        )),
+    if parts.iter().all(|w| w.ok()) {
+        return Ok(());
     }
+    let why = supervisor::blame(&mut parts).unwrap_or_else(|| "the run failed".into());
+    Err(anyhow!("{why}"))
+}
+
+/// How often the launcher looks up which processes joined the run.
+const LOOKUP_EVERY: Duration = Duration::from_millis(100);
+
+/// What [`supervise`] saw.
+struct Supervised {
+    summary: Option<Value>,
+    interrupted: Option<i32>,
+    recorder_out: Option<mpsc::Receiver<String>>,
+    /// Whether the recorder got as far as creating its file (it joined the run).
+    recorder_created_file: bool,
+}
+
+/// Watches the participants until all have ended: shows progress, reads the plant's
+/// summary, and stops those that do not follow a peer that ended. In startup (before the
+/// first tick) a participant that fails ends the run at once: the others would only wait
+/// out their startup bound.
+fn supervise(
+    parts: &mut [Watched],
+    plant_out: &mpsc::Receiver<String>,
+    opts: &RunOptions,
+    run_id: &str,
+) -> Supervised {
+    let mut bar = Progress::new();
+    let mut out = Supervised {
+        summary: None,
+        interrupted: None,
+        recorder_out: None,
+        recorder_created_file: false,
+    };
+    if let Some(w) = parts.iter_mut().find(|w| w.role == "recorder") {
+        out.recorder_out = w.child.stdout.take().map(supervisor::lines_of);
+    }
+    let mut recorder_lines: Vec<String> = Vec::new();
+    let mut last_lookup = Instant::now() - LOOKUP_EVERY;
+    let mut ticking = false;
+    let mut first_exit: Option<Instant> = None;
+    let follow_bound = Duration::from_millis(opts.peer_timeout_ms) + Duration::from_secs(2);
+    let startup_grace = Duration::from_millis(300);
+    loop {
+        for line in plant_out.try_iter() {
+            if let Some(rest) = line.strip_prefix("progress ") {
+                ticking = true;
+                let mut it = rest
+                    .split_whitespace()
+                    .filter_map(|x| x.parse::<u64>().ok());
+                if let (Some(k), Some(n)) = (it.next(), it.next()) {
+                    bar.update(k, n);
+                }
+            } else if let Some(rest) = line.strip_prefix("summary ") {
+                out.summary = serde_json::from_str(rest).ok();
+            }
+        }
+        // The processes that joined (a --gnc-cmd shell's child, say), from their nodes.
+        if parts.iter().any(|w| w.joined_pid.is_none()) && last_lookup.elapsed() > LOOKUP_EVERY {
+            last_lookup = Instant::now();
+            for (role, pid) in spacehil_bridge::ipc::participants_of(run_id) {
+                if let Some(w) = parts.iter_mut().find(|w| w.role == role) {
+                    w.joined_pid = Some(pid);
+                    if role == "recorder" {
+                        out.recorder_created_file = true;
+                    }
+                }
+            }
+        }
+        if let Some(rx) = &out.recorder_out {
+            recorder_lines.extend(rx.try_iter());
+        }
+        for w in parts.iter_mut() {
+            w.poll();
+        }
+        if out.interrupted.is_none() {
+            if let Some(sig) = supervisor::interrupted() {
+                out.interrupted = Some(sig);
+                // The plant first: the flight software and the recorder notice it is gone
+                // and end (the recorder closes the log with what it has).
+                if let Some(p) = parts.iter_mut().find(|w| w.role == "plant") {
+                    p.kill(&format!("stopped by {}", supervisor::signal_name(sig)));
+                }
+                first_exit.get_or_insert(Instant::now());
+            }
+        }
+        if parts.iter().all(|w| !w.running()) {
+            break;
+        }
+        let failed_now = parts.iter().any(|w| !w.running() && !w.ok());
+        if parts.iter().any(|w| !w.running()) {
+            first_exit.get_or_insert(Instant::now());
+        }
+        if let Some(t) = first_exit {
+            let bound = if failed_now && !ticking {
+                startup_grace
+            } else {
+                follow_bound
+            };
+            if t.elapsed() > bound {
+                for w in parts.iter_mut() {
+                    w.kill("stopped by the launcher (it did not end after its peers)");
+                }
+                break;
+            }
+        }
+        std::thread::sleep(Duration::from_millis(10));
+    }
+    for line in plant_out.try_iter() {
+        if let Some(rest) = line.strip_prefix("summary ") {
+            out.summary = serde_json::from_str(rest).ok();
+        }
+    }
+    if let Some(rx) = out.recorder_out.take() {
+        recorder_lines.extend(rx.try_iter());
+        let (tx, rx2) = mpsc::channel();
+        for l in recorder_lines {
+            let _ = tx.send(l);
+        }
+        // The recorder is gone: its stream ends at once (bounded all the same).
+        let deadline = Instant::now() + Duration::from_millis(200);
+        while let Some(left) = deadline.checked_duration_since(Instant::now()) {
+            match rx.recv_timeout(left) {
+                Ok(l) => {
+                    let _ = tx.send(l);
+                }
+                Err(_) => break,
+            }
+        }
+        out.recorder_out = Some(rx2);
+    }
+    out
 }

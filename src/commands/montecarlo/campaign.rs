@@ -160,7 +160,8 @@ fn run_process(
         cmd.args(["--duration", &d.to_string()]);
     }
     if let Some(l) = log {
-        cmd.arg("--log").arg(l);
+        // A resumed campaign runs an interrupted run again over its partial log.
+        cmd.arg("--log").arg(l).arg("--force");
         cmd.args([
             "--log-run-id",
             &log_run_id(scenario_abs, campaign_seed, index),

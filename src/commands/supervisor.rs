@@ -1,0 +1,322 @@
+//! The launcher's side of a run: starts each participant in its own process group (so a
+//! `--gnc-cmd` shell and whatever it forks end together) with the parent-death signal set
+//! (a killed launcher takes its children along) and the run's secret in its environment;
+//! watches every process (exited, killed by a signal, stopped); and, when the run fails,
+//! names the participant that failed first rather than the one that noticed it.
+
+use std::io::{BufRead, BufReader};
+use std::os::unix::process::{CommandExt, ExitStatusExt};
+use std::process::{Child, Command, ExitStatus, Stdio};
+use std::sync::atomic::{AtomicI32, Ordering};
+use std::sync::mpsc;
+use std::time::{Duration, Instant};
+
+use spacehil_bridge::auth::{RunSecret, SECRET_ENV};
+use spacehil_bridge::ipc::{pid_state, PidState};
+
+/// The signal that stopped the launcher (SIGINT, SIGTERM, SIGHUP), 0 while none did.
+static INTERRUPT: AtomicI32 = AtomicI32::new(0);
+
+extern "C" fn on_interrupt(sig: libc::c_int) {
+    INTERRUPT.store(sig, Ordering::Relaxed);
+}
+
+/// Ctrl-C, SIGTERM and SIGHUP stop the run in order (the children, in their own process
+/// groups, do not see the terminal's Ctrl-C themselves).
+pub fn catch_interrupts() {
+    // SAFETY: the handler only stores to an atomic, which is async-signal-safe.
+    unsafe {
+        for sig in [libc::SIGINT, libc::SIGTERM, libc::SIGHUP] {
+            libc::signal(sig, on_interrupt as *const () as libc::sighandler_t);
+        }
+    }
+}
+
+/// The signal that interrupted the launcher, if one did.
+pub fn interrupted() -> Option<i32> {
+    match INTERRUPT.load(Ordering::Relaxed) {
+        0 => None,
+        s => Some(s),
+    }
+}
+
+/// A signal's name, for people.
+pub fn signal_name(sig: i32) -> String {
+    let name = match sig {
+        libc::SIGHUP => "SIGHUP",
+        libc::SIGINT => "SIGINT",
+        libc::SIGQUIT => "SIGQUIT",
+        libc::SIGILL => "SIGILL",
+        libc::SIGABRT => "SIGABRT",
+        libc::SIGBUS => "SIGBUS",
+        libc::SIGFPE => "SIGFPE",
+        libc::SIGKILL => "SIGKILL",
+        libc::SIGSEGV => "SIGSEGV",
+        libc::SIGPIPE => "SIGPIPE",
+        libc::SIGTERM => "SIGTERM",
+        _ => return format!("signal {sig}"),
+    };
+    name.to_string()
+}
+
+/// Sets up `cmd` as a participant of a run: its own process group, killed with its
+/// launcher, the run's secret in [`SECRET_ENV`], stdin closed.
+pub fn participant(cmd: &mut Command, secret: &RunSecret) {
+    // SAFETY: getpid(2) has no preconditions.
+    let launcher = unsafe { libc::getpid() };
+    cmd.env(SECRET_ENV, secret.to_hex())
+        .stdin(Stdio::null())
+        .process_group(0);
+    // SAFETY: only async-signal-safe calls between fork and exec (prctl, getppid).
+    unsafe {
+        cmd.pre_exec(move || {
+            if libc::prctl(libc::PR_SET_PDEATHSIG, libc::SIGKILL as libc::c_ulong) != 0 {
+                return Err(std::io::Error::last_os_error());
+            }
+            // The launcher died before the prctl: no signal will come.
+            if libc::getppid() != launcher {
+                return Err(std::io::Error::other("the launcher is gone"));
+            }
+            Ok(())
+        });
+    }
+}
+
+/// Ends `child`'s whole process group (SIGKILL) and reaps it.
+pub fn kill_group(child: &mut Child) {
+    // SAFETY: kill(2) on the process group this launcher created for the child.
+    unsafe { libc::kill(-(child.id() as i32), libc::SIGKILL) };
+    let _ = child.kill();
+    let _ = child.wait();
+}
+
+/// Lines of one of a child's output streams, read on a thread.
+pub fn lines_of(stream: impl std::io::Read + Send + 'static) -> mpsc::Receiver<String> {
+    let (tx, rx) = mpsc::channel();
+    std::thread::spawn(move || {
+        for line in BufReader::new(stream).lines().map_while(Result::ok) {
+            if tx.send(line).is_err() {
+                break;
+            }
+        }
+    });
+    rx
+}
+
+/// One participant as the launcher watches it.
+pub struct Watched {
+    pub role: &'static str,
+    pub child: Child,
+    /// The process that joined the run, if it is not `child` (a `--gnc-cmd` shell's child).
+    pub joined_pid: Option<u32>,
+    pub status: Option<ExitStatus>,
+    pub exited_at: Option<Instant>,
+    /// When it (or the process that joined) was first seen stopped by a signal, and for
+    /// how long it stayed so.
+    pub stopped_at: Option<Instant>,
+    pub stopped_for: Duration,
+    stopped_since: Option<Instant>,
+    /// Killed by the launcher (it did not follow its peers).
+    pub killed_by_launcher: bool,
+    stderr: Option<mpsc::Receiver<String>>,
+    pub stderr_lines: Vec<String>,
+}
+
+impl Watched {
+    pub fn new(role: &'static str, mut child: Child) -> Self {
+        let stderr = child.stderr.take().map(lines_of);
+        Self {
+            role,
+            child,
+            joined_pid: None,
+            status: None,
+            exited_at: None,
+            stopped_at: None,
+            stopped_for: Duration::ZERO,
+            stopped_since: None,
+            killed_by_launcher: false,
+            stderr,
+            stderr_lines: Vec::new(),
+        }
+    }
+
+    /// The pid that takes part in the run.
+    pub fn pid(&self) -> u32 {
+        self.joined_pid.unwrap_or(self.child.id())
+    }
+
+    /// Looks at the process once: exited? stopped?
+    pub fn poll(&mut self) {
+        if self.status.is_none() {
+            if let Ok(Some(s)) = self.child.try_wait() {
+                self.status = Some(s);
+                self.exited_at = Some(Instant::now());
+            }
+        }
+        if let Some(rx) = &self.stderr {
+            self.stderr_lines.extend(rx.try_iter());
+        }
+        let stopped = self.status.is_none()
+            && (pid_state(self.child.id()) == PidState::Stopped
+                || pid_state(self.pid()) == PidState::Stopped);
+        match (stopped, self.stopped_since) {
+            (true, None) => {
+                let now = Instant::now();
+                self.stopped_since = Some(now);
+                self.stopped_at.get_or_insert(now);
+            }
+            (false, Some(t)) => {
+                self.stopped_for += t.elapsed();
+                self.stopped_since = None;
+            }
+            _ => {}
+        }
+    }
+
+    pub fn running(&self) -> bool {
+        self.status.is_none()
+    }
+
+    pub fn ok(&self) -> bool {
+        self.status.is_some_and(|s| s.success())
+    }
+
+    /// Killed by a signal that the launcher did not send.
+    pub fn killed_by(&self) -> Option<i32> {
+        self.status
+            .and_then(|s| s.signal())
+            .filter(|_| !self.killed_by_launcher)
+    }
+
+    pub fn kill(&mut self, why: &str) {
+        if self.running() {
+            kill_group(&mut self.child);
+            self.status = self.child.try_wait().ok().flatten();
+            self.exited_at = Some(Instant::now());
+            self.killed_by_launcher = true;
+            self.stderr_lines.push(format!("{}: {why}", self.role));
+        }
+    }
+
+    /// Its last non-empty line of stderr, without an `error: ` prefix.
+    pub fn last_words(&mut self) -> Option<String> {
+        if let Some(rx) = &self.stderr {
+            // The reader thread may still hold the last lines of a process just gone.
+            let deadline = Instant::now() + Duration::from_millis(50);
+            while Instant::now() < deadline {
+                match rx.recv_timeout(Duration::from_millis(10)) {
+                    Ok(l) => self.stderr_lines.push(l),
+                    Err(mpsc::RecvTimeoutError::Timeout) => {}
+                    Err(mpsc::RecvTimeoutError::Disconnected) => break,
+                }
+            }
+        }
+        self.stderr_lines
+            .iter()
+            .rev()
+            .find(|l| !l.trim().is_empty() && !l.contains("] ") && !l.trim_start().starts_with('['))
+            .map(|l| l.trim_start_matches("error: ").to_string())
+    }
+
+    /// How it ended, for people.
+    pub fn describe_status(&self) -> String {
+        match self.status {
+            Some(s) => match (s.code(), s.signal()) {
+                (Some(c), _) => format!("exit code {c}"),
+                (None, Some(sig)) => format!("killed by {}", signal_name(sig)),
+                _ => "ended".into(),
+            },
+            None => "still running".into(),
+        }
+    }
+
+    /// `role (pid N)`, with the shell that started it where that is another process.
+    pub fn who(&self) -> String {
+        match self.joined_pid {
+            Some(p) if p != self.child.id() => format!(
+                "{} (pid {p}, started by pid {})",
+                self.role,
+                self.child.id()
+            ),
+            _ => format!("{} (pid {})", self.role, self.child.id()),
+        }
+    }
+}
+
+/// Why a run failed, naming the participant that failed first. Evidence, strongest first:
+/// killed by a signal nobody in the run sent; stopped (SIGSTOP, Ctrl-Z, a debugger) long
+/// enough for its peers to give up; then what the plant (which every sample passes
+/// through) said; then the first to fail.
+pub fn blame(parts: &mut [Watched]) -> Option<String> {
+    let earliest = |w: &&Watched, at: fn(&Watched) -> Option<Instant>| at(w);
+    let mut killed: Vec<&Watched> = parts.iter().filter(|w| w.killed_by().is_some()).collect();
+    killed.sort_by_key(|w| earliest(w, |w| w.exited_at));
+    if let Some(w) = killed.first() {
+        let sig = w.killed_by().unwrap_or(0);
+        let (role, first) = (
+            w.role,
+            format!(
+                "{} was killed by {} (not by spacehil)",
+                w.who(),
+                signal_name(sig)
+            ),
+        );
+        // What the plant saw of it (the tick it got to), when the plant lived to say.
+        let seen = parts
+            .iter_mut()
+            .find(|p| p.role == "plant" && p.role != role && !p.ok())
+            .and_then(|p| p.last_words())
+            .filter(|l| l.contains(&format!("peer {role} ")));
+        return Some(match seen {
+            Some(l) => format!("{first}; {l}"),
+            None => first,
+        });
+    }
+    let mut stopped: Vec<&Watched> = parts
+        .iter()
+        .filter(|w| w.stopped_at.is_some() && !w.ok())
+        .chain(parts.iter().filter(|w| w.stopped_at.is_some() && w.ok()))
+        .collect();
+    stopped.sort_by_key(|w| earliest(w, |w| w.stopped_at));
+    let any_failed = parts.iter().any(|w| !w.ok());
+    if let (Some(w), true) = (stopped.first(), any_failed) {
+        let (who, for_s) = (w.who(), w.stopped_for.as_secs_f64());
+        return Some(if w.running() || w.stopped_since.is_some() {
+            format!("{who} was stopped (SIGSTOP, Ctrl-Z or a debugger) and never resumed")
+        } else {
+            format!(
+                "{who} was stopped (SIGSTOP, Ctrl-Z or a debugger) for {for_s:.1} s, longer than its peers wait"
+            )
+        });
+    }
+    let plant_failed = parts
+        .iter()
+        .any(|w| w.role == "plant" && !w.ok() && !w.killed_by_launcher);
+    if plant_failed {
+        let plant = parts.iter_mut().find(|w| w.role == "plant")?;
+        let words = plant
+            .last_words()
+            .unwrap_or_else(|| format!("{} ended with {}", plant.who(), plant.describe_status()));
+        // A peer that gave up with a reason of its own says more than "it died".
+        let named = parts.iter_mut().find(|w| {
+            w.role != "plant"
+                && words.contains(&format!("peer {} ", w.role))
+                && w.status.is_some_and(|s| s.code().is_some_and(|c| c != 0))
+        });
+        if let Some(w) = named {
+            if let Some(own) = w.last_words() {
+                return Some(format!("{own} ({} reported: {words})", "the plant"));
+            }
+        }
+        return Some(words);
+    }
+    let mut failed: Vec<&mut Watched> = parts.iter_mut().filter(|w| !w.ok()).collect();
+    failed.sort_by_key(|w| (w.killed_by_launcher, w.exited_at));
+    let w = failed.into_iter().next()?;
+    let status = w.describe_status();
+    let who = w.who();
+    Some(match w.last_words() {
+        Some(l) => l,
+        None => format!("{who} ended with {status} and printed nothing"),
+    })
+}
