@@ -1,5 +1,6 @@
 //! The `spacehil` command line: a thin dispatcher over the crates.
 
+use std::io::Write;
 use std::path::PathBuf;
 use std::process::ExitCode;
 
@@ -279,6 +280,10 @@ enum BenchCommand {
 }
 
 fn main() -> ExitCode {
+    // Output into a closed pipe (`spacehil log info F | head -1`) ends the process quietly,
+    // as it does for any Unix tool, instead of a panic in println!.
+    // SAFETY: setting a signal's disposition to its default before any thread starts.
+    unsafe { libc::signal(libc::SIGPIPE, libc::SIG_DFL) };
     let cli = Cli::parse();
     let result = match cli.command {
         Command::Model { urdf, json } => commands::model::run(&urdf, json),
@@ -420,7 +425,7 @@ fn main() -> ExitCode {
     match result {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
-            eprintln!("error: {e:#}");
+            let _ = writeln!(std::io::stderr(), "error: {e:#}");
             ExitCode::FAILURE
         }
     }

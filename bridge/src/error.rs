@@ -47,6 +47,8 @@ pub enum BridgeError {
     NotDraining { topic: String, waited_ms: u64 },
     /// A command was rejected and the policy is to abort.
     BadCommand(String),
+    /// The plant's state stopped being finite (the run cannot go on).
+    Diverged(String),
 }
 
 impl fmt::Display for BridgeError {
@@ -77,6 +79,7 @@ impl fmt::Display for BridgeError {
                 "recorder stopped draining \"{topic}\": its buffer stayed full for {waited_ms} ms"
             ),
             BridgeError::BadCommand(m) => write!(f, "command rejected: {m}"),
+            BridgeError::Diverged(m) => write!(f, "{m}"),
         }
     }
 }

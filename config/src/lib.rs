@@ -136,6 +136,106 @@ fn find_in_item(item: &toml_edit::Item, path: &[Seg], best: Option<usize>) -> Op
     }
 }
 
+/// Longest run a scenario may ask for [s] (its tick buffers are sized up front).
+pub const MAX_DURATION_S: f64 = 1e6;
+
+/// Largest magnitude a scenario number may have, by key: beyond it a value is a typo (or
+/// a fuzzer) and would overflow the physics to infinity.
+fn magnitude_bound(key: &str, parent: &str) -> (f64, &'static str) {
+    if key == "mu_m3_s2" {
+        (1e21, "a gravitational parameter up to 1e21 m^3/s^2")
+    } else if key.ends_with("_pa") {
+        (1e15, "a modulus up to 1e15 Pa")
+    } else if key.ends_with("_deg") || key.ends_with("_deg_s") || parent == "joint_positions" {
+        (1e5, "an angle up to 1e5 deg in magnitude")
+    } else {
+        (1e12, "a magnitude up to 1e12")
+    }
+}
+
+/// Every number in the document is finite and within [`magnitude_bound`] (checked on the
+/// raw TOML, before any value reaches a rotation or a square root).
+fn check_numbers(text: &str, file: &str) -> Result<(), ConfigError> {
+    use toml_edit::{Item, Value};
+    let Ok(doc) = toml_edit::Document::parse(text) else {
+        return Ok(()); // the parser's own error follows, with its line
+    };
+    fn walk(
+        v: &Value,
+        key: &str,
+        parent: &str,
+        path: &str,
+        text: &str,
+        file: &str,
+    ) -> Result<(), ConfigError> {
+        match v {
+            Value::Float(f) => {
+                let x = *f.value();
+                let (bound, what) = magnitude_bound(key, parent);
+                if !x.is_finite() || x.abs() > bound {
+                    return Err(ConfigError {
+                        file: file.to_string(),
+                        line: f.span().map(|s| line_of(text, s.start)),
+                        key: Some(path.to_string()),
+                        message: format!("is {x}; expected a finite number, {what}"),
+                    });
+                }
+            }
+            Value::Integer(i) => {
+                let x = *i.value() as f64;
+                let (bound, what) = magnitude_bound(key, parent);
+                if x.abs() > bound && !key.ends_with("_ns") && key != "seed" && key != "runs" {
+                    return Err(ConfigError {
+                        file: file.to_string(),
+                        line: i.span().map(|s| line_of(text, s.start)),
+                        key: Some(path.to_string()),
+                        message: format!("is {x}; expected {what}"),
+                    });
+                }
+            }
+            Value::Array(a) => {
+                for (i, e) in a.iter().enumerate() {
+                    walk(e, key, parent, &format!("{path}[{i}]"), text, file)?;
+                }
+            }
+            Value::InlineTable(t) => {
+                for (k, e) in t.iter() {
+                    walk(e, k, key, &format!("{path}.{k}"), text, file)?;
+                }
+            }
+            _ => {}
+        }
+        Ok(())
+    }
+    fn table(
+        t: &toml_edit::Table,
+        name: &str,
+        path: &str,
+        text: &str,
+        file: &str,
+    ) -> Result<(), ConfigError> {
+        for (k, item) in t.iter() {
+            let p = if path.is_empty() {
+                k.to_string()
+            } else {
+                format!("{path}.{k}")
+            };
+            match item {
+                Item::Value(v) => walk(v, k, name, &p, text, file)?,
+                Item::Table(t) => table(t, k, &p, text, file)?,
+                Item::ArrayOfTables(a) => {
+                    for (i, t) in a.iter().enumerate() {
+                        table(t, k, &format!("{p}[{i}]"), text, file)?;
+                    }
+                }
+                Item::None => {}
+            }
+        }
+        Ok(())
+    }
+    table(doc.as_table(), "", "", text, file)
+}
+
 impl Scenario {
     /// Reads, parses and validates a scenario file.
     pub fn from_file(path: impl AsRef<Path>) -> Result<Scenario, ConfigError> {
@@ -153,6 +253,7 @@ impl Scenario {
     /// resolving the robot path).
     pub fn from_str_at(text: &str, path: &Path) -> Result<Scenario, ConfigError> {
         let file = path.display().to_string();
+        check_numbers(text, &file)?;
         let spec: ScenarioFile = toml::from_str(text).map_err(|e| ConfigError {
             file: file.clone(),
             line: e.span().map(|s| line_of(text, s.start)),
@@ -556,6 +657,20 @@ impl Scenario {
                 None => return need("mesh", "mesh = \"file.stl\" (or .obj)"),
                 Some(m) => {
                     let path = self.resolve(m);
+                    let rel = Path::new(m);
+                    if rel.is_absolute()
+                        || rel
+                            .components()
+                            .any(|c| c == std::path::Component::ParentDir)
+                    {
+                        return Err(self.error_at(
+                            &p("mesh"),
+                            format!(
+                                "{m:?}: expected a path relative to the scenario's folder, \
+                                 without '..' (meshes are read from that folder and below)"
+                            ),
+                        ));
+                    }
                     if !path.exists() {
                         return Err(self.error_at(
                             &p("mesh"),
@@ -643,6 +758,41 @@ impl Scenario {
             &[K("run"), K("duration_s")],
             "a duration in seconds",
         )?;
+        if s.run.duration_s > MAX_DURATION_S {
+            return Err(self.error_at(
+                &[K("run"), K("duration_s")],
+                format!(
+                    "is {} s; expected at most {MAX_DURATION_S} s (about 11.6 days)",
+                    s.run.duration_s
+                ),
+            ));
+        }
+        let sp = &s.success;
+        positive(
+            sp.position_m,
+            &[K("success"), K("position_m")],
+            "a position tolerance in metres",
+        )?;
+        positive(
+            sp.attitude_deg,
+            &[K("success"), K("attitude_deg")],
+            "an attitude tolerance in degrees",
+        )?;
+        if sp.attitude_deg > 180.0 {
+            return Err(self.error_at(
+                &[K("success"), K("attitude_deg")],
+                format!(
+                    "is {} deg; expected a tolerance of at most 180 deg (an error angle never exceeds it)",
+                    sp.attitude_deg
+                ),
+            ));
+        }
+        if !(sp.settle_by_s.is_finite() && sp.settle_by_s >= 0.0) {
+            return Err(self.error_at(
+                &[K("success"), K("settle_by_s")],
+                format!("is {}; expected a time >= 0 s", sp.settle_by_s),
+            ));
+        }
         positive(
             s.orbit.mu_m3_s2,
             &[K("orbit"), K("mu_m3_s2")],

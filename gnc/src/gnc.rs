@@ -39,7 +39,7 @@ fn clip(v: Vector3<f64>, max: f64) -> Vector3<f64> {
 
 /// Rotation vector of `r` (axis * angle).
 fn log(r: &Matrix3<f64>) -> Vector3<f64> {
-    UnitQuaternion::from_matrix(r).scaled_axis()
+    mb::quaternion_of(r).scaled_axis()
 }
 
 fn xyzw(q: &UnitQuaternion<f64>) -> [f64; 4] {
@@ -457,7 +457,7 @@ impl Gnc {
         tel.target_q_t_to_o = xyzw(&target_q);
         tel.target_rate_t = [target_w.x, target_w.y, target_w.z];
         tel.ee_desired_position_o = [p_des.x, p_des.y, p_des.z];
-        tel.ee_desired_q_to_o = xyzw(&UnitQuaternion::from_matrix(&r_des));
+        tel.ee_desired_q_to_o = xyzw(&mb::quaternion_of(&r_des));
     }
 
     /// `qdd = J# rhs + N posture`.

@@ -81,10 +81,12 @@ pub fn aba_from_kinematics<'d>(
     let f0 = Force::new(data.rot0 * tau.base_angular(), tau.base_linear()) - b0.pa;
     let m: Matrix6<f64> = b0.ia.to_matrix6();
     let rhs = Vector6::new(f0.ang.x, f0.ang.y, f0.ang.z, f0.lin.x, f0.lin.y, f0.lin.z);
-    let a0v = m
-        .cholesky()
-        .expect("articulated base inertia is positive definite for a valid model")
-        .solve(&rhs);
+    // Positive definite for any valid model at a finite state; otherwise NaN goes on (no
+    // panic in a step) and the caller's finiteness check reports it.
+    let a0v = match m.cholesky() {
+        Some(c) => c.solve(&rhs),
+        None => Vector6::repeat(f64::NAN),
+    };
     let a0 = Motion::new(a0v.fixed_rows::<3>(0).into(), a0v.fixed_rows::<3>(3).into());
     data.bodies[0].a = a0;
     for k in 1..model.n_bodies() {

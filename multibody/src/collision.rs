@@ -88,19 +88,12 @@ pub fn collision_shapes(model: &Model, urdf: &Path) -> Result<Vec<CollisionShape
                             .into(),
                     )),
                     urdf_rs::Geometry::Mesh { filename, scale } => {
-                        let rel = filename.trim_start_matches("file://");
-                        let rel = match rel.strip_prefix("package://") {
-                            Some(p) => p.split_once('/').map(|(_, r)| r).unwrap_or(p),
-                            None => rel,
-                        };
+                        let path = crate::urdf::asset_path(dir, filename).map_err(&bad)?;
                         let scale = scale.as_ref().map(|s| s.0).unwrap_or([1.0; 3]);
                         for v in scale {
                             positive("mesh scale", v)?;
                         }
-                        Geometry::Mesh {
-                            path: dir.join(rel),
-                            scale,
-                        }
+                        Geometry::Mesh { path, scale }
                     }
                 };
             let rpy = c.origin.rpy.0;

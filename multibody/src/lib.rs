@@ -56,4 +56,6 @@ pub use model::{Joint, JointId, JointLimits, JointType, Link, LinkId, Model};
 pub use momentum::{system_momentum, SystemMomentum};
 pub use pose_error::{PoseError, SettleTracker};
 pub use rnea::{bias_forces, rnea};
+pub use spatial::quaternion_of;
 pub use state::{Configuration, GenAcceleration, GenForce, GenVec, GenVelocity, LinkWrench};
+pub use urdf::asset_path;

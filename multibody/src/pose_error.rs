@@ -2,7 +2,7 @@
 //! position error along the desired frame's z axis (axial), normal to it, and the
 //! attitude error angle.
 
-use nalgebra::{Matrix3, UnitQuaternion, Vector3};
+use nalgebra::{Matrix3, Vector3};
 
 /// Pose error of `(r_ee, p_ee)` against `(r_des, p_des)`, all in one frame.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
@@ -28,7 +28,7 @@ impl PoseError {
         let normal = (e - z * axial).norm();
         let rel = r_des.transpose() * r_ee;
         // angle from the trace, robust near 0 and pi through the quaternion.
-        let angle = UnitQuaternion::from_matrix(&rel).angle();
+        let angle = crate::quaternion_of(&rel).angle();
         Self {
             axial,
             normal,

@@ -5,7 +5,14 @@
 //! in the inertial frame I and referenced to one point `o` fixed in I that coincides, at the
 //! instant of evaluation, with the base CoM `r0`. Positions named `*_rel` are relative to `o`.
 
-use nalgebra::{Matrix3, Vector3};
+use nalgebra::{Matrix3, Rotation3, UnitQuaternion, Vector3};
+
+/// The unit quaternion of rotation matrix `r`, by Shepperd's method: no iteration, so a
+/// matrix with NaN in it gives NaN rather than nalgebra's `from_matrix`, which iterates
+/// until convergence and never returns. `r` must be a rotation (it is not re-orthonormalised).
+pub fn quaternion_of(r: &Matrix3<f64>) -> UnitQuaternion<f64> {
+    UnitQuaternion::from_rotation_matrix(&Rotation3::from_matrix_unchecked(*r))
+}
 
 /// Skew-symmetric matrix `[a]x` with `[a]x b = a x b`.
 #[inline(always)]

@@ -23,6 +23,10 @@ pub(crate) struct ElementInfo {
 pub(crate) struct Scan {
     pub(crate) links: HashMap<String, ElementInfo>,
     pub(crate) joints: HashMap<String, ElementInfo>,
+    /// Every element under `<robot>`, in document order: line and byte range.
+    pub(crate) elements: Vec<(usize, std::ops::Range<usize>)>,
+    /// The line of `<robot>`.
+    pub(crate) robot_line: usize,
 }
 
 fn line_of(text: &str, byte: usize) -> usize {
@@ -41,6 +45,7 @@ fn scan(text: &str) -> Result<Scan, ModelError> {
     // (is_link, name) of the open top-level link/joint element
     let mut current: Option<(bool, String)> = None;
     let mut depth = 0usize;
+    let mut element_start: Option<(usize, usize)> = None;
     loop {
         let pos = reader.buffer_position() as usize;
         let ev = reader.read_event().map_err(|e| {
@@ -55,6 +60,10 @@ fn scan(text: &str) -> Result<Scan, ModelError> {
                 depth = depth.saturating_sub(1);
                 if depth == 1 {
                     current = None;
+                    if let Some((line, start)) = element_start.take() {
+                        out.elements
+                            .push((line, start..reader.buffer_position() as usize));
+                    }
                 }
                 continue;
             }
@@ -63,6 +72,18 @@ fn scan(text: &str) -> Result<Scan, ModelError> {
         };
         let s = start.expect("start event");
         let tag = String::from_utf8_lossy(s.local_name().as_ref()).to_string();
+        if depth == 0 && tag == "robot" {
+            out.robot_line = line_of(text, pos);
+        }
+        if depth == 1 {
+            let line = line_of(text, pos);
+            if empty {
+                out.elements
+                    .push((line, pos..reader.buffer_position() as usize));
+            } else {
+                element_start = Some((line, pos));
+            }
+        }
         if depth == 1 && (tag == "link" || tag == "joint") {
             let name = s
                 .try_get_attribute("name")
@@ -129,6 +150,18 @@ fn finite3(v: &[f64; 3]) -> bool {
     v.iter().all(|x| x.is_finite())
 }
 
+/// Largest link offset and angle a URDF may give [m, rad]: beyond them f64 cannot resolve
+/// a manipulator's geometry (a 1e15 m offset leaves no digits for millimetres).
+const MAX_OFFSET_M: f64 = 1e4;
+const MAX_ANGLE_RAD: f64 = 1e4;
+/// Largest mass [kg] and inertia component [kg m^2].
+const MAX_MASS_KG: f64 = 1e9;
+const MAX_INERTIA: f64 = 1e12;
+
+fn within(v: &[f64], bound: f64) -> bool {
+    v.iter().all(|x| x.abs() <= bound)
+}
+
 impl Model {
     /// Reads and validates a URDF file.
     pub fn from_urdf_file(path: impl AsRef<Path>) -> Result<Model, ModelError> {
@@ -159,9 +192,24 @@ pub(crate) fn read_file(path: &Path) -> Result<String, ModelError> {
 /// Parses URDF text into urdf-rs's robot and the element lines.
 pub(crate) fn parse(text: &str) -> Result<(urdf_rs::Robot, Scan), ModelError> {
     let scan = scan(text)?;
-    let robot = urdf_rs::read_from_string(text)
-        .map_err(|e| ModelError::new(K::Xml, Subject::Robot, format!("not a valid URDF: {e}")))?;
+    let robot = urdf_rs::read_from_string(text).map_err(|e| {
+        ModelError::new(K::Xml, Subject::Robot, format!("not a valid URDF: {e}"))
+            .at_line(Some(failing_line(text, &scan)))
+    })?;
     Ok((robot, scan))
+}
+
+/// The line of the element urdf-rs refused (it reports none): each element under
+/// `<robot>` is parsed alone, and the first that fails is the one; else `<robot>` itself.
+fn failing_line(text: &str, scan: &Scan) -> usize {
+    scan.elements
+        .iter()
+        .find(|(_, range)| {
+            let probe = format!("<robot name=\"probe\">{}</robot>", &text[range.clone()]);
+            urdf_rs::read_from_string(&probe).is_err()
+        })
+        .map(|(line, _)| *line)
+        .unwrap_or(scan.robot_line.max(1))
 }
 
 fn link_err(scan: &Scan, kind: K, name: &str, msg: impl Into<String>) -> ModelError {
@@ -186,6 +234,22 @@ fn check_inertial(scan: &Scan, l: &urdf_rs::Link) -> Result<(), ModelError> {
             K::NotFinite,
             n,
             "<inertial> contains a NaN or infinite value; expected finite numbers",
+        ));
+    }
+    if i.mass.value > MAX_MASS_KG
+        || !within(&values[1..], MAX_INERTIA)
+        || !within(&i.origin.xyz.0, MAX_OFFSET_M)
+        || !within(&i.origin.rpy.0, MAX_ANGLE_RAD)
+    {
+        return Err(link_err(
+            scan,
+            K::NotFinite,
+            n,
+            format!(
+                "<inertial> is out of range; expected a mass up to {MAX_MASS_KG:e} kg, inertias \
+                 up to {MAX_INERTIA:e} kg m^2, an origin within {MAX_OFFSET_M:e} m and angles \
+                 within {MAX_ANGLE_RAD:e} rad"
+            ),
         ));
     }
     if i.mass.value <= 0.0 {
@@ -311,6 +375,34 @@ pub(crate) fn build(robot: &urdf_rs::Robot, scan: &Scan) -> Result<Model, ModelE
                 K::NotFinite,
                 name,
                 "<origin> or <axis> contains a NaN or infinite value; expected finite numbers",
+            ));
+        }
+        if !within(&j.origin.xyz.0, MAX_OFFSET_M) || !within(&j.origin.rpy.0, MAX_ANGLE_RAD) {
+            return Err(joint_err(
+                scan,
+                K::NotFinite,
+                name,
+                format!(
+                    "<origin> is out of range (xyz {:?}, rpy {:?}); expected offsets within \
+                     {MAX_OFFSET_M:e} m and angles within {MAX_ANGLE_RAD:e} rad",
+                    j.origin.xyz.0, j.origin.rpy.0
+                ),
+            ));
+        }
+        let lim = &j.limit;
+        if ![lim.lower, lim.upper, lim.effort, lim.velocity]
+            .iter()
+            .all(|v| v.is_finite() && v.abs() <= MAX_INERTIA)
+        {
+            return Err(joint_err(
+                scan,
+                K::NotFinite,
+                name,
+                format!(
+                    "<limit> is not finite or out of range (lower {}, upper {}, effort {}, \
+                     velocity {}); expected finite numbers up to {MAX_INERTIA:e}",
+                    lim.lower, lim.upper, lim.effort, lim.velocity
+                ),
             ));
         }
         if p == c {
@@ -708,4 +800,47 @@ impl Model {
         m.total_mass = m.bodies.iter().map(|b| b.mass).sum();
         m
     }
+}
+
+/// The file a robot (or a scenario) names as `name`, resolved in `dir`, the folder of the
+/// file that names it: a relative path (`file://` and ROS `package://NAME/` prefixes are
+/// taken off) that stays inside `dir`'s tree, also through symbolic links. An absolute
+/// path, `..` above `dir` or a link out of it is refused, so a file can make the recorder
+/// embed, or the plant read, only what lies beside it.
+pub fn asset_path(dir: &Path, name: &str) -> Result<std::path::PathBuf, String> {
+    use std::path::Component;
+    let rel = name.trim_start_matches("file://");
+    let rel = match rel.strip_prefix("package://") {
+        Some(p) => p.split_once('/').map(|(_, r)| r).unwrap_or(p),
+        None => rel,
+    };
+    let p = Path::new(rel);
+    if p.file_name().is_none()
+        || !p
+            .components()
+            .all(|c| matches!(c, Component::Normal(_) | Component::CurDir))
+    {
+        return Err(format!(
+            "{name:?} is not a path inside {}: expected a relative path without '..' (files \
+             are read only from the folder of the file that names them, and below)",
+            dir.display()
+        ));
+    }
+    let dir = if dir.as_os_str().is_empty() {
+        Path::new(".")
+    } else {
+        dir
+    };
+    let full = dir.join(p);
+    if let (Ok(real), Ok(root)) = (full.canonicalize(), dir.canonicalize()) {
+        if !real.starts_with(&root) {
+            return Err(format!(
+                "{name:?} leads out of {} (a symbolic link to {}): files are read only from \
+                 the folder of the file that names them, and below",
+                dir.display(),
+                real.display()
+            ));
+        }
+    }
+    Ok(full)
 }

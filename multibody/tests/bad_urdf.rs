@@ -76,6 +76,18 @@ fn each_bad_urdf_gets_its_error() {
         ("inf_origin", K::NotFinite, joint("j0"), "NaN or infinite"),
         ("nan_axis", K::NotFinite, joint("j0"), "NaN or infinite"),
         (
+            "huge_origin",
+            K::NotFinite,
+            joint("j0"),
+            "<origin> is out of range",
+        ),
+        (
+            "huge_mass",
+            K::NotFinite,
+            link("a"),
+            "<inertial> is out of range",
+        ),
+        (
             "mimic_joint",
             K::MimicJoint,
             joint("j_mimic"),
@@ -133,4 +145,28 @@ fn missing_file_is_named() {
     assert!(err
         .to_string()
         .starts_with("/nonexistent/robot.urdf: cannot read"));
+}
+
+/// What urdf-rs refuses (a number that is not one, an unknown joint type, a missing
+/// attribute or element) is reported at the line of the element that holds it: the file
+/// name ends in `_lineN`.
+#[test]
+fn urdf_syntax_errors_name_their_line() {
+    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/bad_urdf_syntax");
+    let mut count = 0;
+    for entry in std::fs::read_dir(&dir).unwrap() {
+        let path = entry.unwrap().path();
+        let stem = path.file_stem().unwrap().to_string_lossy().to_string();
+        let line: usize = stem.rsplit("_line").next().unwrap().parse().unwrap();
+        let err = Model::from_urdf_file(&path).expect_err(&stem);
+        assert_eq!(err.kind, K::Xml, "{stem}: {err}");
+        assert_eq!(err.line, Some(line), "{stem}: {err}");
+        assert!(
+            err.to_string()
+                .starts_with(&format!("{}:{line}: ", path.display())),
+            "{err}"
+        );
+        count += 1;
+    }
+    assert!(count >= 4);
 }

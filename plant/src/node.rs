@@ -436,6 +436,26 @@ pub fn run_node(
         };
         summary.stream_digest = digest_message(summary.stream_digest, &applied);
         plant.step(&applied);
+        if !plant.is_finite() {
+            let text = format!(
+                "the simulation diverged at t = {:.3} s (tick {}): the state is no longer finite \
+                 (a number of the scenario or the robot is out of physical range, or the step \
+                 run.dt_ns is too large for its stiffness)",
+                plant.t_ns() as f64 * 1e-9,
+                plant.tick()
+            );
+            let _ = port.end(&end_msg(
+                &opts.run_id,
+                n,
+                plant.tick(),
+                plant.t_ns(),
+                EndReason::Fault,
+                &text,
+            ));
+            finish(&mut summary, plant, start);
+            summary.end = text.clone();
+            return Err(Box::new((BridgeError::Diverged(text), summary)));
+        }
         progress(k + 1, opts.ticks);
         if opts.realtime {
             let next = start + period * (k as u32 + 1);

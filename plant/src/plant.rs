@@ -326,7 +326,7 @@ impl Plant {
         let r0 = Vector3::from(sv.position_lvlh_m);
         let v0 = Vector3::from(sv.velocity_lvlh_m_s) + omega_lvlh.cross(&r0);
         let base_rot = rpy_deg(&sv.attitude_lvlh_rpy_deg);
-        let base_quat = UnitQuaternion::from_matrix(&base_rot).into_inner();
+        let base_quat = mb::quaternion_of(&base_rot).into_inner();
         let mut u = mb::GenVelocity::zeros(&model);
         u.set_base_angular(&Vector3::from(sv.angular_velocity_body_deg_s).map(f64::to_radians));
         u.set_base_linear(&v0);
@@ -725,6 +725,25 @@ impl Plant {
         self.publish();
     }
 
+    /// Whether the published truth is finite (the state did not diverge): positions,
+    /// attitudes and rates of the servicer and the target.
+    pub fn is_finite(&self) -> bool {
+        let t = &self.truth;
+        let n = self.robot().n_joints();
+        t.base_position_o
+            .iter()
+            .chain(&t.base_q_b_to_o)
+            .chain(&t.base_rate_b)
+            .chain(&t.base_velocity_o)
+            .chain(&t.joint_position[..n])
+            .chain(&t.joint_rate[..n])
+            .chain(&t.target_q_t_to_o)
+            .chain(&t.target_rate_t)
+            .chain(&t.target_position_o)
+            .chain(std::iter::once(&t.kinetic_energy))
+            .all(|x| x.is_finite())
+    }
+
     /// One plant step of `dt` with the held command: `substeps` RK4 steps while contact
     /// is near (see [`crate::contact`]).
     pub fn substep(&mut self) {
@@ -875,8 +894,11 @@ impl Plant {
                 *d += kd * dy.brake_c;
             }
         }
-        let positive = ga::cholesky_in_place(&mut ws.w);
-        assert!(positive, "the iteration matrix is positive definite");
+        if !ga::cholesky_in_place(&mut ws.w) {
+            // Only a state gone non-finite gets here: carry NaN on, and the plant's
+            // finiteness check ends the run with a clear error.
+            ws.w.fill(f64::NAN);
+        }
 
         ws.acc_pseudo_next.copy_from(&ws.acc_pseudo);
         ws.steps += 1;
@@ -1207,7 +1229,7 @@ impl Plant {
         tr.angular_momentum_o = v3(&mom.angular_about_origin);
         let (r_ee, p_ee) = mb::link_pose(&dy.model, &dy.data, self.ee_link);
         tr.ee_position_o = v3(&p_ee);
-        tr.ee_q_to_o = quat_xyzw(UnitQuaternion::from_matrix(&r_ee).quaternion());
+        tr.ee_q_to_o = quat_xyzw(mb::quaternion_of(&r_ee).quaternion());
         tr.limit_events = self.event_count;
         let r_t = UnitQuaternion::new_unchecked(s.target_quat)
             .to_rotation_matrix()
@@ -1221,7 +1243,7 @@ impl Plant {
         tr.ee_error_normal_m = self.ee_error.normal;
         tr.ee_error_attitude_rad = self.ee_error.angle;
         tr.ee_desired_position_o = v3(&p_des);
-        tr.ee_desired_q_to_o = quat_xyzw(UnitQuaternion::from_matrix(&r_des).quaternion());
+        tr.ee_desired_q_to_o = quat_xyzw(mb::quaternion_of(&r_des).quaternion());
         if !dy.flex_links.is_empty() {
             publish_flex(tr, dy, s, self.ee_link, &r_ee, &p_ee);
         }
@@ -1355,10 +1377,8 @@ fn check_rk4_elastic(
     });
     let l_inv = m
         .cholesky()
-        .expect("the mass matrix is positive definite")
-        .l()
-        .try_inverse()
-        .expect("a Cholesky factor is invertible");
+        .and_then(|c| c.l().try_inverse())
+        .ok_or_else(|| not_positive_definite(scenario))?;
     let k = nalgebra::DMatrix::from_fn(
         ne,
         ne,
@@ -1392,6 +1412,20 @@ fn check_rk4_elastic(
     Ok(())
 }
 
+/// The error for a mass matrix that is not positive definite at the initial state: the
+/// numbers of the robot or of the initial state are beyond what f64 resolves.
+fn not_positive_definite(scenario: &Scenario) -> PlantError {
+    PlantError::Scenario(scenario.error_at(
+        &[Seg::Key("servicer")],
+        format!(
+            "the robot's mass matrix ({}) is not positive definite at the initial state: its \
+             masses, inertias or link offsets, or the initial joint angles, are out of any \
+             physical range",
+            scenario.robot_path.display()
+        ),
+    ))
+}
+
 /// Refuses limit springs and dampers that explicit RK4 cannot integrate at this `dt`:
 /// `sqrt(k / I) dt` and `c dt / I` must stay below 1 for the smallest effective joint
 /// inertia `I = 1 / (H^-1)_ii` of the robot's joints at the initial configuration (elastic
@@ -1421,7 +1455,7 @@ fn check_limit_stiffness(
     let h_robot = nalgebra::DMatrix::from_fn(rows.len(), rows.len(), |r, c| h[(rows[r], rows[c])]);
     let h_inv = h_robot
         .cholesky()
-        .expect("H is positive definite")
+        .ok_or_else(|| not_positive_definite(scenario))?
         .inverse();
     let i_min = (0..iface.len())
         .map(|i| 1.0 / h_inv[(6 + i, 6 + i)])

@@ -66,13 +66,18 @@ impl Log {
         };
         let mut schemas: BTreeMap<u16, (String, String, String)> = BTreeMap::new();
         let mut saw_footer = false;
+        // Lengths in a damaged file are not trusted: read only up to the first record whose
+        // lengths do not fit (the mcap crate would allocate whatever a chunk claims).
+        let (valid, damage) = check_records(buf);
+        let buf = &buf[..valid];
+        log.truncated = damage;
         let reader = ChunkFlattener::new_with_options(buf, Options::IgnoreEndMagic.into())
             .map_err(|e| e.to_string())?;
         for record in reader {
             let record = match record {
                 Ok(r) => r,
                 Err(e) => {
-                    log.truncated = Some(format!(
+                    log.truncated.get_or_insert(format!(
                         "the file stops inside a record, as a killed writer leaves it ({e})"
                     ));
                     break;
@@ -190,6 +195,105 @@ impl Log {
 }
 
 /// The interface message stored on `topic`.
+/// Largest chunk the reader decompresses [bytes] (the recorder's are ~100 kB).
+const MAX_CHUNK_BYTES: u64 = 256 << 20;
+
+/// Whether a chunk's records decompress to the size it claims, match its CRC (when it has
+/// one) and tile it with records whose lengths fit.
+fn chunk_is_whole(compression: &[u8], records: &[u8], size: u64, crc: u32) -> bool {
+    let owned;
+    let data: &[u8] = match compression {
+        b"" => records,
+        b"zstd" => match zstd::bulk::decompress(records, size as usize) {
+            Ok(d) => {
+                owned = d;
+                &owned
+            }
+            Err(_) => return false,
+        },
+        _ => return false,
+    };
+    if data.len() as u64 != size || (crc != 0 && crc32fast::hash(data) != crc) {
+        return false;
+    }
+    let mut at = 0usize;
+    while at < data.len() {
+        let Some(len) = data
+            .get(at + 1..at + 9)
+            .map(|b| u64::from_le_bytes(b.try_into().expect("8 bytes")))
+        else {
+            return false;
+        };
+        match (at + 9).checked_add(len as usize) {
+            Some(end) if len <= data.len() as u64 && end <= data.len() => at = end,
+            _ => return false,
+        }
+    }
+    true
+}
+
+/// Walks the top-level records of an MCAP file and checks every length against the bytes
+/// that are there (and a chunk's claimed uncompressed size against [`MAX_CHUNK_BYTES`]).
+/// Returns how many bytes hold whole, plausible records and, if it stopped early, why.
+fn check_records(buf: &[u8]) -> (usize, Option<String>) {
+    let u64_at = |at: usize| -> Option<u64> {
+        buf.get(at..at + 8)
+            .map(|b| u64::from_le_bytes(b.try_into().expect("8 bytes")))
+    };
+    let u32_at = |at: usize| -> Option<u64> {
+        buf.get(at..at + 4)
+            .map(|b| u32::from_le_bytes(b.try_into().expect("4 bytes")) as u64)
+    };
+    let mut at = 8; // after the magic
+    while at < buf.len() {
+        let Some(len) = u64_at(at + 1) else {
+            return (at, None); // a torn record header: the reader says so
+        };
+        let body = at + 9;
+        let left = (buf.len() - body.min(buf.len())) as u64;
+        if len > left {
+            // A torn last record (killed writer) or a damaged length: stop before it.
+            return (at, None);
+        }
+        let end = body + len as usize;
+        if buf[at] == 0x06 {
+            // Chunk: start u64, end u64, uncompressed_size u64, crc u32, compression
+            // (u32 length + text), records_length u64, records.
+            let usize_claim = u64_at(body + 16).unwrap_or(u64::MAX);
+            let comp_len = u32_at(body + 28).unwrap_or(u64::MAX);
+            let records_at = (body as u64 + 32).saturating_add(comp_len);
+            let records_len = usize::try_from(records_at)
+                .ok()
+                .and_then(|r| u64_at(r))
+                .unwrap_or(u64::MAX);
+            let fits = records_at.saturating_add(8).saturating_add(records_len) <= end as u64;
+            let inner = fits && usize_claim <= MAX_CHUNK_BYTES;
+            let inner = inner && {
+                let from = records_at as usize + 8;
+                let comp = &buf[body + 32..body + 32 + comp_len as usize];
+                chunk_is_whole(
+                    comp,
+                    &buf[from..from + records_len as usize],
+                    usize_claim,
+                    u32_at(body + 24).unwrap_or(0) as u32,
+                )
+            };
+            if !inner {
+                return (
+                    at,
+                    Some(format!(
+                        "the file is damaged at byte {at}: a chunk claims {usize_claim} bytes \
+                         uncompressed and {records_len} compressed in a record of {len}; \
+                         read up to there"
+                    )),
+                );
+            }
+        }
+        at = end;
+    }
+    (at, None)
+}
+
 pub fn interface_schema(topic: &str) -> Option<MessageSchema> {
     message_schemas().into_iter().find(|s| s.topic == topic)
 }

@@ -393,6 +393,19 @@ pub fn extract_inputs(log: &Log, dir: &Path) -> Result<PathBuf, String> {
     let name = run
         .get("scenario")
         .ok_or("the run metadata names no scenario")?;
+    // Names come from the file: the scenario's must be a plain file name, the robots'
+    // relative paths that stay inside `dir` (never absolute, never above it).
+    if Path::new(name).components().count() != 1
+        || !matches!(
+            Path::new(name).components().next(),
+            Some(Component::Normal(_))
+        )
+    {
+        return Err(format!(
+            "the log names its scenario {name:?}: expected a plain file name; the log is \
+             damaged or was not written by spacehil"
+        ));
+    }
     let scenario = log
         .attachment(name)
         .ok_or_else(|| format!("the log has no attachment {name}"))?;
@@ -406,6 +419,17 @@ pub fn extract_inputs(log: &Log, dir: &Path) -> Result<PathBuf, String> {
         if p.is_absolute() {
             return Err(format!(
                 "the scenario names its robot by an absolute path ({r}); replay needs paths relative to the scenario"
+            ));
+        }
+        if !p.components().all(|c| {
+            matches!(
+                c,
+                Component::Normal(_) | Component::ParentDir | Component::CurDir
+            )
+        }) || p.file_name().is_none()
+        {
+            return Err(format!(
+                "the log names its robot {r:?}: expected a relative file path"
             ));
         }
         depth = depth.max(

@@ -164,20 +164,18 @@ fn link_entities(urdf: &Path, warnings: &mut Vec<String>) -> Result<Vec<Entity>,
                 },
                 urdf_rs::Geometry::Sphere { radius } => Shape::Sphere(2.0 * radius),
                 urdf_rs::Geometry::Mesh { filename, scale } => {
-                    let path = dir.join(filename.trim_start_matches("file://"));
                     let media = mesh_media_type(filename);
-                    match (std::fs::read(&path), media) {
+                    let read = spacehil_multibody::asset_path(dir, filename).and_then(|p| {
+                        std::fs::read(&p).map_err(|e| format!("{}: {e}", p.display()))
+                    });
+                    match (read, media) {
                         (Ok(bytes), Some(media_type)) => Shape::Model {
                             media_type: media_type.to_string(),
                             data_b64: base64(&bytes),
                             scale: scale.as_ref().map(|s| s.0).unwrap_or([1.0; 3]),
                         },
                         (Err(e), _) => {
-                            warnings.push(format!(
-                                "link {}: mesh {} not shown: {e}",
-                                link.name,
-                                path.display()
-                            ));
+                            warnings.push(format!("link {}: mesh not shown: {e}", link.name));
                             continue;
                         }
                         (_, None) => {
@@ -222,19 +220,17 @@ fn feature_primitives(scenario: &Scenario, warnings: &mut Vec<String>) -> Vec<Pr
             ShapeKind::Sphere => Shape::Sphere(2.0 * f.radius_m.unwrap_or(0.0)),
             ShapeKind::Mesh => {
                 let file = f.mesh.clone().unwrap_or_default();
-                let path = scenario.resolve(&file);
-                match (std::fs::read(&path), mesh_media_type(&file)) {
+                let dir = scenario.path.parent().unwrap_or(Path::new("."));
+                let read = spacehil_multibody::asset_path(dir, &file)
+                    .and_then(|p| std::fs::read(&p).map_err(|e| format!("{}: {e}", p.display())));
+                match (read, mesh_media_type(&file)) {
                     (Ok(bytes), Some(media_type)) => Shape::Model {
                         media_type: media_type.to_string(),
                         data_b64: base64(&bytes),
                         scale: f.scale,
                     },
                     _ => {
-                        warnings.push(format!(
-                            "target feature {}: mesh {} not shown",
-                            f.name,
-                            path.display()
-                        ));
+                        warnings.push(format!("target feature {}: mesh {file} not shown", f.name));
                         continue;
                     }
                 }

@@ -77,9 +77,10 @@ impl RunOptions {
             s = s.with_overrides(&read_overrides(o)?)?;
         }
         if let Some(d) = self.duration {
-            if !(d.is_finite() && d > 0.0) {
+            if !(d.is_finite() && d > 0.0 && d <= spacehil_config::MAX_DURATION_S) {
                 return Err(anyhow!(
-                    "--duration {d}: expected a positive number of seconds"
+                    "--duration {d}: expected a positive number of seconds, at most {}",
+                    spacehil_config::MAX_DURATION_S
                 ));
             }
             s.spec.run.duration_s = d;

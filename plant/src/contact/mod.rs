@@ -222,7 +222,17 @@ impl Contact {
                     radius: f.radius_m.unwrap_or_default(),
                 },
                 ShapeKind::Mesh => mb::Geometry::Mesh {
-                    path: scenario.resolve(f.mesh.as_deref().unwrap_or_default()),
+                    path: mb::asset_path(
+                        scenario.path.parent().unwrap_or(std::path::Path::new(".")),
+                        f.mesh.as_deref().unwrap_or_default(),
+                    )
+                    .map_err(|e| {
+                        PlantError::Geometry(format!(
+                            "{}: target feature {}: {e}",
+                            scenario.path.display(),
+                            f.name
+                        ))
+                    })?,
                     scale: f.scale,
                 },
             };
