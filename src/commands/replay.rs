@@ -53,7 +53,7 @@ fn load(file: &Path) -> Result<(Log, Recorded)> {
     Ok((log, rec))
 }
 
-fn finish(cmp: &Comparison, what: &str, as_json: bool) -> Result<()> {
+fn finish(file: &Path, cmp: &Comparison, what: &str, as_json: bool) -> Result<()> {
     if as_json {
         let fields: Vec<_> = cmp
             .fields
@@ -74,12 +74,19 @@ fn finish(cmp: &Comparison, what: &str, as_json: bool) -> Result<()> {
     if cmp.identical() {
         Ok(())
     } else {
-        Err(anyhow!(
-            "{what} differs from the log (first at tick {})",
-            cmp.first_tick()
-                .map(|t| t.to_string())
-                .unwrap_or_else(|| "-".into())
-        ))
+        let f = file.display();
+        Err(match cmp.first_tick() {
+            Some(t) => anyhow!("{f}: {what} differs from the log (first at tick {t})"),
+            None => anyhow!(
+                "{f}: {what} do not match the log: {} (a damaged or cut-short log, or one \
+                 from another build)",
+                if cmp.missing.is_empty() {
+                    "fields differ".to_string()
+                } else {
+                    cmp.missing.join("; ")
+                }
+            ),
+        })
     }
 }
 
@@ -155,7 +162,7 @@ pub fn gnc(
         Some(s) if !s.success() => anyhow!("replay gnc: {e}; the flight software exited with {s}"),
         _ => anyhow!("replay gnc: {e}"),
     })?;
-    finish(&cmp, "commands", as_json)
+    finish(file, &cmp, "commands", as_json)
 }
 
 fn policy_of(log: &Log) -> Result<BadCommandPolicy> {
@@ -203,5 +210,5 @@ pub fn plant(file: &Path, tolerance: f64, as_json: bool) -> Result<()> {
         }
         eprintln!("the plant stopped as the logged run did ({logged_end}): {e}");
     }
-    finish(&port.comparison, "truth and measurements", as_json)
+    finish(file, &port.comparison, "truth and measurements", as_json)
 }
