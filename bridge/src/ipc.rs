@@ -20,6 +20,9 @@ use iceoryx2::port::subscriber::Subscriber;
 use iceoryx2::port::update_connections::UpdateConnections;
 use iceoryx2::port::{BackpressureAction, BackpressureInfo};
 use iceoryx2::prelude::*;
+use iceoryx2::service::builder::publish_subscribe::{
+    PublishSubscribeOpenError, PublishSubscribeOpenOrCreateError,
+};
 use iceoryx2::service::port_factory::PortFactory;
 
 use crate::error::{BridgeError, Peer};
@@ -360,12 +363,26 @@ impl Participant {
                 .enable_safe_overflow(safe_overflow)
                 .open_or_create()
         };
-        let ps = match open() {
-            Ok(ps) => ps,
-            // A creator killed mid-creation: reclaim what it left, then once more.
-            Err(e) if reclaim_abandoned() > 0 => open()
-                .map_err(|e2| ipc_err(&format!("service {name}"), format!("{e:?}, then {e2:?}")))?,
-            Err(e) => return Err(ipc_err(&format!("service {name}"), e)),
+        let mut tries = 0;
+        let ps = loop {
+            match open() {
+                Ok(ps) => break ps,
+                // The last owner of the previous run under this id is removing it (or a
+                // dead node's cleanup is): a passing state, looked at again for up to 1 s.
+                Err(PublishSubscribeOpenOrCreateError::PublishSubscribeOpenError(
+                    PublishSubscribeOpenError::IsMarkedForDestruction,
+                )) if tries < 100 => {
+                    tries += 1;
+                    std::thread::sleep(Duration::from_millis(10));
+                }
+                // A creator killed mid-creation: reclaim what it left, then once more.
+                Err(e) if reclaim_abandoned() > 0 => {
+                    break open().map_err(|e2| {
+                        ipc_err(&format!("service {name}"), format!("{e:?}, then {e2:?}"))
+                    })?
+                }
+                Err(e) => return Err(ipc_err(&format!("service {name}"), e)),
+            }
         };
         if ps.static_config().max_publishers() != publishers {
             return Err(BridgeError::Intruder(format!(

@@ -615,7 +615,14 @@ pub fn run(
         Ok(c) => parts.push(Watched::new("gnc", c)),
         Err(e) => return Err(start_failed(&mut parts, "flight software", e)),
     }
-    let pids: Vec<String> = parts
+    let order = |w: &&Watched| {
+        ["plant", "gnc", "recorder"]
+            .iter()
+            .position(|r| *r == w.role)
+    };
+    let mut shown: Vec<&Watched> = parts.iter().collect();
+    shown.sort_by_key(order);
+    let pids: Vec<String> = shown
         .iter()
         .map(|w| format!("{} pid {}", w.role, w.child.id()))
         .collect();
@@ -681,6 +688,19 @@ pub fn run(
 /// How often the launcher looks up which processes joined the run.
 const LOOKUP_EVERY: Duration = Duration::from_millis(100);
 
+/// Learns the processes that joined the run (a --gnc-cmd shell's child, say) from their
+/// iceoryx2 nodes.
+fn learn_joined(parts: &mut [Watched], run_id: &str, out: &mut Supervised) {
+    for (role, pid) in spacehil_bridge::ipc::participants_of(run_id) {
+        if let Some(w) = parts.iter_mut().find(|w| w.role == role) {
+            w.joined_pid = Some(pid);
+            if role == "recorder" {
+                out.recorder_created_file = true;
+            }
+        }
+    }
+}
+
 /// What [`supervise`] saw.
 struct Supervised {
     summary: Option<Value>,
@@ -719,7 +739,26 @@ fn supervise(
     loop {
         for line in plant_out.try_iter() {
             if let Some(rest) = line.strip_prefix("progress ") {
-                ticking = true;
+                if !ticking {
+                    if !ticking {
+                        ticking = true;
+                        learn_joined(parts, run_id, &mut out);
+                        // Who answered Hello (a --gnc-cmd shell's child, say), once.
+                        let joined: Vec<String> = parts
+                            .iter()
+                            .filter(|w| w.role != "plant")
+                            .map(|w| format!("{} pid {}", w.role, w.pid()))
+                            .collect();
+                        eprintln!("  ticking; joined: {}", joined.join(", "));
+                    }
+                    // Who answered Hello (a --gnc-cmd shell's child, say), once.
+                    let joined: Vec<String> = parts
+                        .iter()
+                        .filter(|w| w.role != "plant")
+                        .map(|w| format!("{} pid {}", w.role, w.pid()))
+                        .collect();
+                    eprintln!("  ticking; joined: {}", joined.join(", "));
+                }
                 let mut it = rest
                     .split_whitespace()
                     .filter_map(|x| x.parse::<u64>().ok());
@@ -730,17 +769,9 @@ fn supervise(
                 out.summary = serde_json::from_str(rest).ok();
             }
         }
-        // The processes that joined (a --gnc-cmd shell's child, say), from their nodes.
         if parts.iter().any(|w| w.joined_pid.is_none()) && last_lookup.elapsed() > LOOKUP_EVERY {
             last_lookup = Instant::now();
-            for (role, pid) in spacehil_bridge::ipc::participants_of(run_id) {
-                if let Some(w) = parts.iter_mut().find(|w| w.role == role) {
-                    w.joined_pid = Some(pid);
-                    if role == "recorder" {
-                        out.recorder_created_file = true;
-                    }
-                }
-            }
+            learn_joined(parts, run_id, &mut out);
         }
         if let Some(rx) = &out.recorder_out {
             recorder_lines.extend(rx.try_iter());
@@ -765,6 +796,16 @@ fn supervise(
         let failed_now = parts.iter().any(|w| !w.running() && !w.ok());
         if parts.iter().any(|w| !w.running()) {
             first_exit.get_or_insert(Instant::now());
+        }
+        // A participant still stopped (SIGSTOP) once the plant is gone cannot finish
+        // anything: end it now rather than wait out the bound.
+        let plant_gone = parts.iter().any(|w| w.role == "plant" && !w.running());
+        if plant_gone {
+            for w in parts.iter_mut().filter(|w| w.running()) {
+                if w.stopped_longer_than(Duration::from_millis(200)) {
+                    w.kill("stopped by the launcher (it was stopped by a signal after the plant ended)");
+                }
+            }
         }
         if let Some(t) = first_exit {
             let bound = if failed_now && !ticking {

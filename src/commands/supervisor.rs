@@ -173,6 +173,11 @@ impl Watched {
         }
     }
 
+    /// Whether it is stopped now and has been for longer than `d`.
+    pub fn stopped_longer_than(&self, d: Duration) -> bool {
+        self.stopped_since.is_some_and(|t| t.elapsed() > d)
+    }
+
     pub fn running(&self) -> bool {
         self.status.is_none()
     }
