@@ -8,4 +8,4 @@ cd "$(dirname "$0")/.."
 N="${1:-200}"
 SEED="${2:-15}"
 SPACEHIL_SOAK_RUNS="$N" SPACEHIL_SOAK_SEED="$SEED" \
-    cargo test --release --test soak -- --nocapture 2>&1 | grep -E "^(run |soak:|test result|thread)"
+    cargo test --release --test faults random_faults -- --nocapture 2>&1 | grep -E "^(run |soak:|test result|thread)"

@@ -144,6 +144,8 @@ pub const MAX_DURATION_S: f64 = 1e6;
 fn magnitude_bound(key: &str, parent: &str) -> (f64, &'static str) {
     if key == "mu_m3_s2" {
         (1e21, "a gravitational parameter up to 1e21 m^3/s^2")
+    } else if key.ends_with("_kg") || key.ends_with("_kg_m2") {
+        (1e18, "a mass or inertia up to 1e18")
     } else if key.ends_with("_pa") {
         (1e15, "a modulus up to 1e15 Pa")
     } else if key.ends_with("_deg") || key.ends_with("_deg_s") || parent == "joint_positions" {

@@ -154,9 +154,10 @@ fn finite3(v: &[f64; 3]) -> bool {
 /// a manipulator's geometry (a 1e15 m offset leaves no digits for millimetres).
 const MAX_OFFSET_M: f64 = 1e4;
 const MAX_ANGLE_RAD: f64 = 1e4;
-/// Largest mass [kg] and inertia component [kg m^2].
-const MAX_MASS_KG: f64 = 1e9;
-const MAX_INERTIA: f64 = 1e12;
+/// Largest mass [kg] and inertia component [kg m^2] (a 1e12 kg "ground" is a common
+/// modelling device; f64 still resolves a 1 kg link against it).
+const MAX_MASS_KG: f64 = 1e15;
+const MAX_INERTIA: f64 = 1e18;
 
 fn within(v: &[f64], bound: f64) -> bool {
     v.iter().all(|x| x.abs() <= bound)

@@ -813,10 +813,21 @@ fn supervise(
             } else {
                 follow_bound
             };
-            if t.elapsed() > bound {
-                for w in parts.iter_mut() {
+            // The recorder gets a little longer: once it has Hello it closes the log with
+            // why the run ended, as soon as it sees the plant gone.
+            let recorder_bound = bound.max(startup_grace * 5).min(follow_bound);
+            let elapsed = t.elapsed();
+            for w in parts.iter_mut() {
+                let b = if w.role == "recorder" {
+                    recorder_bound
+                } else {
+                    bound
+                };
+                if elapsed > b {
                     w.kill("stopped by the launcher (it did not end after its peers)");
                 }
+            }
+            if parts.iter().all(|w| !w.running()) {
                 break;
             }
         }

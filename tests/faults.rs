@@ -1,0 +1,886 @@
+//! Faults and intruders, with real processes and real shared memory. The tests here run
+//! one at a time (they damage shared memory on purpose).
+//!
+//! Soak: runs with a recorder, each with one fault injected at a random time (seeded): a
+//! participant killed (SIGKILL) or stopped (SIGSTOP) for long, or briefly (then the run
+//! must go on), or the launcher killed or interrupted. For every run: the launcher exits
+//! within a bound (no hang), names the participant that failed (role and pid), the log
+//! reads back, no process of the run is left, and the same run id starts again.
+//! `SPACEHIL_SOAK_RUNS` sets the number of runs (default 12; `scripts/soak.sh N` for long
+//! soaks); the figures are printed at the end.
+
+use std::io::{BufRead, BufReader};
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Stdio};
+use std::sync::mpsc;
+use std::time::{Duration, Instant};
+
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+
+fn exe() -> &'static str {
+    env!("CARGO_BIN_EXE_spacehil")
+}
+
+fn scenario() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("config/scenarios/motion_sync.toml")
+}
+
+fn signal(pid: u32, sig: &str) {
+    let _ = Command::new("kill")
+        .args([&format!("-{sig}"), &pid.to_string()])
+        .status();
+}
+
+fn alive(pid: u32) -> bool {
+    std::fs::read_to_string(format!("/proc/{pid}/stat")).is_ok_and(|s| {
+        !matches!(
+            s.rsplit(')')
+                .next()
+                .and_then(|r| r.trim_start().chars().next()),
+            Some('Z') | Some('X')
+        )
+    })
+}
+
+#[derive(Clone, Copy, Debug)]
+enum Fault {
+    Kill(&'static str),
+    /// Stopped for longer than the peers wait.
+    LongStop(&'static str),
+    /// Stopped for 0.2 s and resumed: the run goes on (then it is interrupted).
+    BriefStop(&'static str),
+    KillLauncher,
+    InterruptLauncher,
+}
+
+struct Launched {
+    child: Child,
+    lines: mpsc::Receiver<String>,
+    pids: Vec<(String, u32)>,
+}
+
+fn launch(run_id: &str, log: &Path, duration: &str) -> Launched {
+    let mut child = Command::new(exe())
+        .args([
+            "run",
+            scenario().to_str().unwrap(),
+            "--duration",
+            duration,
+            "--run-id",
+            run_id,
+            "--log",
+            log.to_str().unwrap(),
+            "--force",
+        ])
+        .stdin(Stdio::null())
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let (tx, lines) = mpsc::channel();
+    let stderr = child.stderr.take().unwrap();
+    std::thread::spawn(move || {
+        for l in BufReader::new(stderr).lines().map_while(Result::ok) {
+            let _ = tx.send(l);
+        }
+    });
+    // "  plant pid A, gnc pid B, recorder pid C"
+    let deadline = Instant::now() + Duration::from_secs(20);
+    let pids = loop {
+        let l = lines
+            .recv_timeout(deadline.saturating_duration_since(Instant::now()))
+            .expect("the launcher prints the pids");
+        if l.trim_start().starts_with("plant pid ") {
+            break l
+                .split(',')
+                .filter_map(|part| {
+                    let mut w = part.split_whitespace();
+                    match (w.next(), w.next(), w.next()) {
+                        (Some(role), Some("pid"), Some(pid)) => {
+                            Some((role.to_string(), pid.parse().ok()?))
+                        }
+                        _ => None,
+                    }
+                })
+                .collect();
+        }
+    };
+    Launched { child, lines, pids }
+}
+
+fn pid_of(l: &Launched, role: &str) -> u32 {
+    l.pids.iter().find(|(r, _)| r == role).map(|p| p.1).unwrap()
+}
+
+/// Waits for the launcher, at most `bound`; its exit status, stderr and when it exited.
+fn wait(l: &mut Launched, bound: Duration) -> Option<(std::process::ExitStatus, String, Instant)> {
+    let start = Instant::now();
+    loop {
+        if let Some(s) = l.child.try_wait().unwrap() {
+            let at = Instant::now();
+            std::thread::sleep(Duration::from_millis(30));
+            let text: Vec<String> = l.lines.try_iter().collect();
+            return Some((s, text.join("\n"), at));
+        }
+        if start.elapsed() > bound {
+            return None;
+        }
+        std::thread::sleep(Duration::from_millis(2));
+    }
+}
+
+fn percentile(v: &mut [f64], p: f64) -> f64 {
+    if v.is_empty() {
+        return 0.0;
+    }
+    v.sort_by(f64::total_cmp);
+    v[((v.len() - 1) as f64 * p).round() as usize]
+}
+
+/// One test at a time in this binary.
+static SERIAL: std::sync::Mutex<()> = std::sync::Mutex::new(());
+
+fn serial() -> std::sync::MutexGuard<'static, ()> {
+    SERIAL.lock().unwrap_or_else(|e| e.into_inner())
+}
+
+#[test]
+fn random_faults_never_hang_and_blame_the_right_participant() {
+    let _one = serial();
+    let runs: usize = std::env::var("SPACEHIL_SOAK_RUNS")
+        .ok()
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(12);
+    let dir = std::env::temp_dir().join(format!("spacehil-soak-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let mut rng = ChaCha8Rng::seed_from_u64(
+        std::env::var("SPACEHIL_SOAK_SEED")
+            .ok()
+            .and_then(|v| v.parse().ok())
+            .unwrap_or(15),
+    );
+    let roles = ["plant", "gnc", "recorder"];
+    let mut problems: Vec<String> = Vec::new();
+    let (mut hangs, mut wrong_blame) = (0, 0);
+    let mut latency_ticking: Vec<f64> = Vec::new();
+    let mut latency_startup: Vec<f64> = Vec::new();
+    let stall_s = 1.0; // the default --peer-timeout-ms
+    for k in 0..runs {
+        let role = roles[rng.random_range(0..3)];
+        let fault = match rng.random_range(0..7) {
+            0 | 1 => Fault::Kill(role),
+            2 => Fault::LongStop(role),
+            3 => Fault::BriefStop(role),
+            4 => Fault::KillLauncher,
+            5 => Fault::InterruptLauncher,
+            _ => Fault::Kill(role),
+        };
+        // From the start (before Hello) to well into the ticks.
+        let at = Duration::from_millis(rng.random_range(0..1500));
+        let run_id = format!("soak{}-{k}", std::process::id());
+        let log = dir.join(format!("{k}.mcap"));
+        let mut l = launch(&run_id, &log, "600");
+        let mut ticking = false;
+        let mut seen = |l: &Launched| {
+            ticking |= l
+                .lines
+                .try_iter()
+                .any(|line| line.contains("ticking; joined"));
+            ticking
+        };
+        if matches!(fault, Fault::LongStop(_)) {
+            // A stop shorter than the startup bound (the others wait for late joiners) is
+            // no fault: stop it once it ticks.
+            let bound = Instant::now() + Duration::from_secs(20);
+            while !seen(&l) && Instant::now() < bound {
+                std::thread::sleep(Duration::from_millis(2));
+            }
+        }
+        std::thread::sleep(at);
+        let ticking = seen(&l);
+        let fault_at = Instant::now();
+        let what = format!("run {k}: {fault:?} at {at:?}");
+        let mut expect: Option<String> = None;
+        let mut latency_from = fault_at;
+        let mut early = None;
+        match fault {
+            Fault::Kill(r) => {
+                let pid = pid_of(&l, r);
+                signal(pid, "KILL");
+                expect = Some(format!("{r} (pid {pid}"));
+            }
+            Fault::LongStop(r) => {
+                let pid = pid_of(&l, r);
+                signal(pid, "STOP");
+                early = wait(&mut l, Duration::from_secs(3));
+                signal(pid, "CONT");
+                expect = Some(format!("{r} (pid {pid}"));
+                latency_from = fault_at + Duration::from_secs_f64(stall_s);
+            }
+            Fault::BriefStop(r) => {
+                let pid = pid_of(&l, r);
+                signal(pid, "STOP");
+                std::thread::sleep(Duration::from_millis(200));
+                signal(pid, "CONT");
+                std::thread::sleep(Duration::from_millis(500));
+                if let Ok(Some(s)) = l.child.try_wait() {
+                    problems.push(format!("{what}: a 0.2 s stop ended the run ({s})"));
+                }
+                latency_from = Instant::now();
+                signal(l.child.id(), "INT");
+            }
+            Fault::KillLauncher => signal(l.child.id(), "KILL"),
+            Fault::InterruptLauncher => signal(l.child.id(), "INT"),
+        }
+        let Some((status, err, exited)) = early.or_else(|| wait(&mut l, Duration::from_secs(15)))
+        else {
+            hangs += 1;
+            problems.push(format!("{what}: the launcher did not exit within 15 s"));
+            let _ = l.child.kill();
+            continue;
+        };
+        // Every process of the run ends with it (the launcher's children die with it).
+        let gone_by = Instant::now() + Duration::from_secs(3);
+        while l.pids.iter().any(|(_, p)| alive(*p)) && Instant::now() < gone_by {
+            std::thread::sleep(Duration::from_millis(5));
+        }
+        let all_gone = Instant::now();
+        if let Some((r, p)) = l.pids.iter().find(|(_, p)| alive(*p)) {
+            hangs += 1;
+            problems.push(format!("{what}: {r} (pid {p}) outlived the launcher"));
+            signal(*p, "KILL");
+        }
+        let stopped = if matches!(fault, Fault::KillLauncher) {
+            all_gone
+        } else {
+            exited
+        };
+        let latency = stopped
+            .saturating_duration_since(latency_from)
+            .as_secs_f64();
+        eprintln!(
+            "{what}: stopped after {latency:.3} s ({}), {}",
+            if ticking { "ticking" } else { "startup" },
+            err.lines()
+                .find(|l| l.starts_with("error: "))
+                .unwrap_or("exit 0")
+        );
+        if ticking {
+            latency_ticking.push(latency);
+        } else {
+            latency_startup.push(latency);
+        }
+        match (&expect, fault) {
+            (Some(who), _) => {
+                let error = err.lines().find(|l| l.starts_with("error: ")).unwrap_or("");
+                if status.success() || !error.contains(who.as_str()) {
+                    wrong_blame += 1;
+                    problems.push(format!("{what}: expected blame on {who}: {error}"));
+                }
+            }
+            (None, Fault::InterruptLauncher | Fault::BriefStop(_)) => {
+                if !err.contains("interrupted by SIGINT") {
+                    problems.push(format!("{what}: no word of the interrupt: {err}"));
+                }
+            }
+            _ => {}
+        }
+        // Whatever the recorder wrote reads back (up to its last chunk).
+        if log.exists() {
+            let info = Command::new(exe())
+                .args(["log", "info", log.to_str().unwrap()])
+                .output()
+                .unwrap();
+            if !info.status.success() && std::fs::metadata(&log).map(|m| m.len()).unwrap_or(0) > 8 {
+                problems.push(format!(
+                    "{what}: the log does not read back: {}",
+                    String::from_utf8_lossy(&info.stderr)
+                ));
+            }
+        }
+        // The run id is free again.
+        let mut again = launch(&run_id, &dir.join(format!("{k}-again.mcap")), "0.3");
+        match wait(&mut again, Duration::from_secs(30)) {
+            Some((s, _, _)) if s.success() => {}
+            Some((_, e, _)) => problems.push(format!("{what}: the same run id failed next: {e}")),
+            None => {
+                hangs += 1;
+                problems.push(format!("{what}: the rerun with the same id hung"));
+                let _ = again.child.kill();
+            }
+        }
+    }
+    let p99_t = percentile(&mut latency_ticking, 0.99);
+    let p99_s = percentile(&mut latency_startup, 0.99);
+    eprintln!(
+        "soak: {runs} faults injected, {hangs} hangs, {wrong_blame} wrong blames; stop latency \
+         p99 {p99_t:.3} s while ticking ({} runs), {p99_s:.3} s in startup ({} runs) \
+         (stops counted from the end of the {stall_s} s stall bound)",
+        latency_ticking.len(),
+        latency_startup.len()
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+    assert!(problems.is_empty(), "{}", problems.join("\n"));
+}
+
+/// `spacehil ARGS` with a bound on its run time (a hang fails the test, it is no timing).
+fn bounded(args: &[&str], envs: &[(&str, &str)], bound: Duration) -> std::process::Output {
+    let mut cmd = Command::new(exe());
+    cmd.args(args)
+        .stdin(Stdio::null())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped());
+    for (k, v) in envs {
+        cmd.env(k, v);
+    }
+    let child = cmd.spawn().unwrap();
+    let pid = child.id();
+    let (tx, rx) = mpsc::channel();
+    std::thread::spawn(move || {
+        let _ = tx.send(child.wait_with_output());
+    });
+    match rx.recv_timeout(bound) {
+        Ok(out) => out.unwrap(),
+        Err(_) => {
+            signal(pid, "KILL");
+            panic!("spacehil {args:?} did not end within {bound:?}");
+        }
+    }
+}
+
+fn stderr(o: &std::process::Output) -> String {
+    String::from_utf8_lossy(&o.stderr).to_string()
+}
+
+fn unique(tag: &str) -> String {
+    let t = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .unwrap()
+        .as_micros()
+        % 1_000_000_000;
+    format!("f{tag}{}-{t}", std::process::id())
+}
+
+fn short_run(run_id: &str) -> std::process::Output {
+    bounded(
+        &[
+            "run",
+            scenario().to_str().unwrap(),
+            "--duration",
+            "0.3",
+            "--run-id",
+            run_id,
+        ],
+        &[],
+        Duration::from_secs(60),
+    )
+}
+
+/// The iceoryx2 files (shared memory and service files) that exist now.
+fn iceoryx2_files() -> std::collections::BTreeSet<PathBuf> {
+    let mut out = std::collections::BTreeSet::new();
+    let mut stack = vec![PathBuf::from("/dev/shm"), PathBuf::from("/tmp/iceoryx2")];
+    while let Some(d) = stack.pop() {
+        for e in std::fs::read_dir(&d).into_iter().flatten().flatten() {
+            let p = e.path();
+            if p.is_dir() {
+                stack.push(p);
+            } else if e.file_name().to_string_lossy().starts_with("iox2_") {
+                out.insert(p);
+            }
+        }
+    }
+    out
+}
+
+/// A plant alone on `run_id` (it waits for a flight software that never comes), killed
+/// once it made its services; returns the files it left.
+fn killed_plant(run_id: &str) -> Vec<PathBuf> {
+    let before = iceoryx2_files();
+    let mut plant = Command::new(exe())
+        .args([
+            "plant",
+            "--scenario",
+            scenario().to_str().unwrap(),
+            "--run-id",
+            run_id,
+        ])
+        .stdin(Stdio::null())
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    std::thread::sleep(Duration::from_millis(700));
+    signal(plant.id(), "KILL");
+    let _ = plant.wait();
+    iceoryx2_files().difference(&before).cloned().collect()
+}
+
+fn make_old(path: &Path) {
+    let f = std::fs::OpenOptions::new().write(true).open(path).unwrap();
+    f.set_modified(std::time::SystemTime::now() - Duration::from_secs(30))
+        .unwrap();
+}
+
+/// `(service file, dynamic segment)` of every service of run `id`, from iceoryx2 0.10's
+/// files: the service file (TOML) names the service and its unique id, and the dynamic
+/// segment is `/dev/shm/iox2_<hash>_<unique_value << 64 | payload_value>.dynamic`.
+fn services_of_run(id: &str) -> Vec<(PathBuf, Option<PathBuf>)> {
+    let mut out = Vec::new();
+    let shm: Vec<String> = std::fs::read_dir("/dev/shm")
+        .unwrap()
+        .flatten()
+        .map(|e| e.file_name().to_string_lossy().to_string())
+        .collect();
+    for e in std::fs::read_dir("/tmp/iceoryx2/services")
+        .into_iter()
+        .flatten()
+        .flatten()
+    {
+        let Ok(text) = std::fs::read_to_string(e.path()) else {
+            continue;
+        };
+        let field = |k: &str| {
+            text.lines()
+                .find_map(|l| l.strip_prefix(&format!("{k} = ")))
+                .map(|v| v.trim_matches('"').to_string())
+        };
+        if !field("service_name").is_some_and(|n| n.starts_with(&format!("spacehil/{id}/"))) {
+            continue;
+        }
+        let (Some(p), Some(u)) = (field("payload_value"), field("unique_value")) else {
+            continue;
+        };
+        let uid = (u.parse::<u128>().unwrap() << 64) | p.parse::<u128>().unwrap();
+        let dynamic = shm
+            .iter()
+            .find(|n| n.ends_with(&format!("_{uid}.dynamic")))
+            .map(|n| PathBuf::from("/dev/shm").join(n));
+        out.push((e.path(), dynamic));
+    }
+    out
+}
+
+#[test]
+fn a_segment_left_empty_by_a_killed_creator_is_reclaimed() {
+    let _one = serial();
+    // A creator killed between shm_open and ftruncate leaves a zero-size segment: iceoryx2
+    // 0.10 retries opening it forever (in the dead-node cleanup of every later participant).
+    let id = unique("zero");
+    killed_plant(&id);
+    let services = services_of_run(&id);
+    let dynamics: Vec<&PathBuf> = services.iter().filter_map(|(_, d)| d.as_ref()).collect();
+    assert!(
+        !dynamics.is_empty(),
+        "the killed plant left no services: {services:?}"
+    );
+    for d in &dynamics {
+        std::fs::OpenOptions::new()
+            .write(true)
+            .open(d)
+            .unwrap()
+            .set_len(0)
+            .unwrap();
+        make_old(d);
+    }
+    let out = short_run(&id);
+    assert!(out.status.success(), "{}", stderr(&out));
+}
+
+#[test]
+fn a_service_left_half_made_by_a_killed_creator_is_reclaimed() {
+    let _one = serial();
+    // A creator killed while it made a service leaves its file write-only (unfinished) and
+    // its dynamic segment empty: every later open said `HangsInCreation`.
+    use std::os::unix::fs::PermissionsExt;
+    let id = unique("half");
+    killed_plant(&id);
+    let services = services_of_run(&id);
+    assert!(!services.is_empty());
+    for (file, dynamic) in &services {
+        std::fs::set_permissions(file, std::fs::Permissions::from_mode(0o200)).unwrap();
+        make_old(file);
+        if let Some(d) = dynamic {
+            std::fs::OpenOptions::new()
+                .write(true)
+                .open(d)
+                .unwrap()
+                .set_len(0)
+                .unwrap();
+            make_old(d);
+        }
+    }
+    let out = short_run(&id);
+    assert!(out.status.success(), "{}", stderr(&out));
+}
+
+#[test]
+fn a_run_id_in_use_by_a_live_process_is_refused_naming_it() {
+    let _one = serial();
+    let id = unique("busy");
+    let mut first = Command::new(exe())
+        .args([
+            "plant",
+            "--scenario",
+            scenario().to_str().unwrap(),
+            "--run-id",
+            &id,
+        ])
+        .stdin(Stdio::null())
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    std::thread::sleep(Duration::from_millis(500));
+    let out = bounded(
+        &[
+            "plant",
+            "--scenario",
+            scenario().to_str().unwrap(),
+            "--run-id",
+            &id,
+        ],
+        &[],
+        Duration::from_secs(30),
+    );
+    signal(first.id(), "KILL");
+    let _ = first.wait();
+    assert!(!out.status.success());
+    let err = stderr(&out);
+    assert!(
+        err.contains(&format!(
+            "run id \"{id}\" is in use: its plant is process {}",
+            first.id()
+        )),
+        "{err}"
+    );
+}
+
+#[test]
+fn a_gnc_killed_before_hello_stops_the_run_at_once_and_is_named() {
+    let _one = serial();
+    let dir = std::env::temp_dir().join(unique("early"));
+    std::fs::create_dir_all(&dir).unwrap();
+    let log = dir.join("run.mcap");
+    let start = Instant::now();
+    let out = bounded(
+        &[
+            "run",
+            scenario().to_str().unwrap(),
+            "--gnc-cmd",
+            "kill -9 $$",
+            "--log",
+            log.to_str().unwrap(),
+        ],
+        &[],
+        Duration::from_secs(30),
+    );
+    let took = start.elapsed();
+    let err = stderr(&out);
+    assert!(!out.status.success());
+    assert!(
+        err.contains("gnc (pid") && err.contains("was killed by SIGKILL"),
+        "{err}"
+    );
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        !stdout.contains("was not closed") || log.exists(),
+        "{stdout}"
+    );
+    // The others wait out no startup bound (10 s) once a participant is gone.
+    eprintln!("gnc killed before Hello: the run stopped after {took:?}");
+    assert!(took < Duration::from_secs(10), "{took:?}: {err}");
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn a_gnc_cmd_that_forks_is_ended_with_everything_it_started() {
+    let _one = serial();
+    let dir = std::env::temp_dir().join(unique("fork"));
+    std::fs::create_dir_all(&dir).unwrap();
+    let pidfile = dir.join("pid");
+    // A shell that starts a stalled controller in the background and waits: nothing joins.
+    let cmd = format!("sleep 1000 & echo $! > {}; wait", pidfile.display());
+    let out = bounded(
+        &[
+            "run",
+            scenario().to_str().unwrap(),
+            "--gnc-cmd",
+            &cmd,
+            "--startup-timeout-ms",
+            "800",
+        ],
+        &[],
+        Duration::from_secs(30),
+    );
+    assert!(!out.status.success());
+    let err = stderr(&out);
+    assert!(err.contains("no gnc joined the run"), "{err}");
+    let pid: u32 = std::fs::read_to_string(&pidfile)
+        .unwrap()
+        .trim()
+        .parse()
+        .unwrap();
+    let gone_by = Instant::now() + Duration::from_secs(3);
+    while alive(pid) && Instant::now() < gone_by {
+        std::thread::sleep(Duration::from_millis(10));
+    }
+    assert!(
+        !alive(pid),
+        "the controller the shell forked (pid {pid}) was left running"
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn a_brief_stop_of_a_realtime_run_is_no_fault() {
+    let _one = serial();
+    // Ctrl-Z then `fg` interrupts the waits (EINTR): the run goes on, a few deadlines missed.
+    let id = unique("ctrlz");
+    let mut child = Command::new(exe())
+        .args([
+            "run",
+            scenario().to_str().unwrap(),
+            "--realtime",
+            "--duration",
+            "3",
+            "--run-id",
+            &id,
+        ])
+        .stdin(Stdio::null())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    std::thread::sleep(Duration::from_millis(1200));
+    let ids = bridge_pids(&id);
+    assert!(!ids.is_empty(), "no participants of {id} found");
+    for pid in &ids {
+        signal(*pid, "STOP");
+    }
+    std::thread::sleep(Duration::from_millis(200));
+    for pid in &ids {
+        signal(*pid, "CONT");
+    }
+    let start = Instant::now();
+    let status = loop {
+        if let Some(s) = child.try_wait().unwrap() {
+            break s;
+        }
+        assert!(
+            start.elapsed() < Duration::from_secs(30),
+            "the run did not end"
+        );
+        std::thread::sleep(Duration::from_millis(10));
+    };
+    let mut err = String::new();
+    let _ = std::io::Read::read_to_string(child.stderr.as_mut().unwrap(), &mut err);
+    assert!(status.success(), "{err}");
+}
+
+/// The pids of the plant and flight software of run `id` (from /proc).
+fn bridge_pids(id: &str) -> Vec<u32> {
+    let mut out = Vec::new();
+    for e in std::fs::read_dir("/proc").unwrap().flatten() {
+        let Ok(pid) = e.file_name().to_string_lossy().parse::<u32>() else {
+            continue;
+        };
+        let cmdline = std::fs::read(format!("/proc/{pid}/cmdline")).unwrap_or_default();
+        let cmdline = String::from_utf8_lossy(&cmdline).replace('\0', " ");
+        if cmdline.contains(&format!("--run-id {id} "))
+            && (cmdline.contains(" plant ") || cmdline.contains(" gnc "))
+        {
+            out.push(pid);
+        }
+    }
+    out
+}
+
+const SECRET: &str = "00112233445566778899aabbccddeeff";
+
+/// A plant on `id` that holds the run's secret, waiting (up to 5 s) for its peers.
+fn authenticated_plant(id: &str) -> Child {
+    Command::new(exe())
+        .args([
+            "plant",
+            "--scenario",
+            scenario().to_str().unwrap(),
+            "--run-id",
+            id,
+        ])
+        .args(["--duration", "0.3", "--startup-timeout-ms", "5000"])
+        .env("SPACEHIL_RUN_SECRET", SECRET)
+        .stdin(Stdio::null())
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap()
+}
+
+fn wait_child(mut c: Child, bound: Duration) -> (std::process::ExitStatus, String) {
+    let start = Instant::now();
+    loop {
+        if let Some(s) = c.try_wait().unwrap() {
+            let mut err = String::new();
+            let _ = std::io::Read::read_to_string(c.stderr.as_mut().unwrap(), &mut err);
+            return (s, err);
+        }
+        if start.elapsed() > bound {
+            signal(c.id(), "KILL");
+            panic!("did not end within {bound:?}");
+        }
+        std::thread::sleep(Duration::from_millis(5));
+    }
+}
+
+#[test]
+fn a_ready_without_the_run_secret_is_refused_and_the_intruder_named() {
+    use spacehil_bridge::ipc::{wait_until, Participant, WaitPolicy};
+    use spacehil_bridge::msg::{layout_hash, Header, Hello, Kind, Ready, Role};
+    let _one = serial();
+    let id = unique("rogue");
+    let plant = authenticated_plant(&id);
+    let rogue = Participant::new("rogue", &id).unwrap();
+    let hello_rx = rogue.receiver::<Hello>("hello", 1, 1).unwrap();
+    let ready_tx = rogue.sender::<Ready>("ready", 16, 0).unwrap();
+    let hello = wait_until(
+        &hello_rx,
+        &WaitPolicy::default(),
+        Instant::now() + Duration::from_secs(10),
+        None,
+        || hello_rx.try_recv(),
+    )
+    .unwrap()
+    .expect("the plant's Hello");
+    assert_ne!(hello.auth, 0, "an authenticated plant seals its Hello");
+    ready_tx
+        .send(&Ready {
+            header: Header::new(Kind::Ready, &id, hello.header.n as usize, 0, 0),
+            layout_hash: layout_hash(),
+            role: Role::Gnc as u32,
+            pid: std::process::id(),
+            auth: 0,
+        })
+        .unwrap();
+    let (status, err) = wait_child(plant, Duration::from_secs(20));
+    assert!(!status.success());
+    assert!(
+        err.contains(&format!(
+            "intruder: process {} answered as gnc without this run's secret",
+            std::process::id()
+        )),
+        "{err}"
+    );
+}
+
+#[test]
+fn a_flight_software_without_the_secret_refuses_an_authenticated_plant() {
+    let _one = serial();
+    let id = unique("nosecret");
+    let plant = authenticated_plant(&id);
+    let out = bounded(
+        &[
+            "gnc",
+            "--scenario",
+            scenario().to_str().unwrap(),
+            "--run-id",
+            &id,
+        ],
+        &[],
+        Duration::from_secs(30),
+    );
+    signal(plant.id(), "KILL");
+    let _ = wait_child(plant, Duration::from_secs(10));
+    assert!(!out.status.success());
+    assert!(
+        stderr(&out).contains("needs the run's secret in SPACEHIL_RUN_SECRET"),
+        "{}",
+        stderr(&out)
+    );
+}
+
+#[test]
+fn nobody_else_can_publish_commands_or_end_a_running_run() {
+    use spacehil_bridge::ipc::Participant;
+    use spacehil_bridge::msg::{Command as Cmd, End};
+    use spacehil_bridge::BridgeError;
+    let _one = serial();
+    let id = unique("hijack");
+    let mut child = Command::new(exe())
+        .args([
+            "run",
+            scenario().to_str().unwrap(),
+            "--realtime",
+            "--duration",
+            "2",
+            "--run-id",
+            &id,
+        ])
+        .stdin(Stdio::null())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    std::thread::sleep(Duration::from_millis(800));
+    let rogue = Participant::new("rogue", &id).unwrap();
+    let gnc_pid = bridge_pids(&id)
+        .into_iter()
+        .find(|p| {
+            std::fs::read(format!("/proc/{p}/cmdline"))
+                .is_ok_and(|c| String::from_utf8_lossy(&c).contains("gnc"))
+        })
+        .expect("the run's gnc");
+    match rogue.sender::<Cmd>("command", 16, 0) {
+        Err(BridgeError::Intruder(m)) => assert!(
+            m.contains(&format!(
+                "process {gnc_pid} already publishes on spacehil/{id}/command"
+            )),
+            "{m}"
+        ),
+        Err(e) => panic!("refused for another reason: {e}"),
+        Ok(_) => panic!("a second command publisher was admitted"),
+    }
+    assert!(
+        matches!(
+            rogue.sender::<End>("end", 1, 1),
+            Err(BridgeError::Intruder(_))
+        ),
+        "a forged End publisher was admitted"
+    );
+    let start = Instant::now();
+    let status = loop {
+        if let Some(s) = child.try_wait().unwrap() {
+            break s;
+        }
+        assert!(
+            start.elapsed() < Duration::from_secs(30),
+            "the run did not end"
+        );
+        std::thread::sleep(Duration::from_millis(10));
+    };
+    let mut out = String::new();
+    let _ = std::io::Read::read_to_string(child.stdout.as_mut().unwrap(), &mut out);
+    assert!(status.success(), "the run did not complete: {out}");
+    assert!(out.contains("completed"), "{out}");
+}
+
+#[test]
+fn a_squatter_on_the_run_id_is_named() {
+    use spacehil_bridge::ipc::Participant;
+    use spacehil_bridge::msg::Command as Cmd;
+    let _one = serial();
+    let id = unique("squat");
+    let squatter = Participant::new("squatter", &id).unwrap();
+    let _held = squatter.sender::<Cmd>("command", 16, 0).unwrap();
+    let out = short_run(&id);
+    assert!(!out.status.success());
+    let err = stderr(&out);
+    assert!(
+        err.contains(&format!(
+            "intruder: process {} already publishes on spacehil/{id}/command",
+            std::process::id()
+        )),
+        "{err}"
+    );
+}
