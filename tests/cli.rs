@@ -257,3 +257,118 @@ fn bench_plant_reports_ns_per_step() {
     assert!(v["step_ns"].as_f64().unwrap() > 0.0);
     assert_eq!(v["n_dof"], 15, "the gripper robot: 6 + 7 + 2 fingers");
 }
+
+#[test]
+fn a_log_never_overwrites_an_input_or_an_existing_file_unasked() {
+    let scenario = Path::new(env!("CARGO_MANIFEST_DIR")).join("config/scenarios/motion_sync.toml");
+    let s = scenario.to_str().unwrap();
+    let before = std::fs::read(&scenario).unwrap();
+    let o = run(&[
+        "run",
+        s,
+        "--in-process",
+        "--duration",
+        "0.1",
+        "--log",
+        s,
+        "--force",
+    ]);
+    assert!(!o.status.success());
+    assert!(
+        stderr(&o).contains("that is an input of the run"),
+        "{}",
+        stderr(&o)
+    );
+    let robot = Path::new(env!("CARGO_MANIFEST_DIR")).join("config/robots/servicer.urdf");
+    let o = run(&[
+        "run",
+        s,
+        "--in-process",
+        "--duration",
+        "0.1",
+        "--log",
+        robot.to_str().unwrap(),
+    ]);
+    assert!(
+        stderr(&o).contains("that is an input of the run"),
+        "{}",
+        stderr(&o)
+    );
+    assert_eq!(
+        std::fs::read(&scenario).unwrap(),
+        before,
+        "the scenario was overwritten"
+    );
+    let dir = std::env::temp_dir().join(format!("spacehil-cli-force-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let log = dir.join("run.mcap");
+    std::fs::write(&log, b"precious").unwrap();
+    let l = log.to_str().unwrap();
+    let o = run(&["run", s, "--in-process", "--duration", "0.1", "--log", l]);
+    assert!(!o.status.success());
+    assert!(
+        stderr(&o).contains("the file exists; add --force"),
+        "{}",
+        stderr(&o)
+    );
+    assert_eq!(std::fs::read(&log).unwrap(), b"precious");
+    let o = run(&[
+        "run",
+        s,
+        "--in-process",
+        "--duration",
+        "0.1",
+        "--log",
+        l,
+        "--force",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert_ne!(std::fs::read(&log).unwrap(), b"precious");
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn output_into_a_closed_pipe_ends_quietly() {
+    use std::os::unix::process::ExitStatusExt;
+    let scenario = Path::new(env!("CARGO_MANIFEST_DIR")).join("config/scenarios/motion_sync.toml");
+    let dir = std::env::temp_dir().join(format!("spacehil-cli-pipe-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let log = dir.join("run.mcap");
+    let o = run(&[
+        "run",
+        scenario.to_str().unwrap(),
+        "--in-process",
+        "--duration",
+        "5",
+        "--log",
+        log.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    // `spacehil log export F --topic /truth --csv | head -c 1`: megabytes of CSV, and the
+    // reader goes away after one byte.
+    let mut child = bin()
+        .args([
+            "log",
+            "export",
+            log.to_str().unwrap(),
+            "--topic",
+            "/truth",
+            "--csv",
+        ])
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    let mut first = [0u8; 1];
+    std::io::Read::read_exact(child.stdout.as_mut().unwrap(), &mut first).unwrap();
+    drop(child.stdout.take());
+    let out = child.wait_with_output().unwrap();
+    let err = stderr(&out);
+    assert!(!err.contains("panicked"), "{err}");
+    assert!(
+        out.status.success() || out.status.signal() == Some(13),
+        "{:?}: {err}",
+        out.status
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}

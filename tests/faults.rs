@@ -279,10 +279,10 @@ fn random_faults_never_hang_and_blame_the_right_participant() {
                     problems.push(format!("{what}: expected blame on {who}: {error}"));
                 }
             }
-            (None, Fault::InterruptLauncher | Fault::BriefStop(_)) => {
-                if !err.contains("interrupted by SIGINT") {
-                    problems.push(format!("{what}: no word of the interrupt: {err}"));
-                }
+            (None, Fault::InterruptLauncher | Fault::BriefStop(_))
+                if !err.contains("interrupted by SIGINT") =>
+            {
+                problems.push(format!("{what}: no word of the interrupt: {err}"));
             }
             _ => {}
         }

@@ -666,3 +666,42 @@ where
         rx.block(slice)?;
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn waits_with_deadlines_under_a_microsecond_end() {
+        // iceoryx2 reads a timeout under 1 us as a socket timeout of 0: "wait forever".
+        let id = format!("tw{}", std::process::id());
+        let (tx, done) = std::sync::mpsc::channel();
+        std::thread::spawn(move || {
+            let part = Participant::new("test", &id).unwrap();
+            let rx: Rx<crate::msg::End> = part.receiver("end", 1, 1).unwrap();
+            let policy = WaitPolicy {
+                spin: Duration::ZERO,
+                stall_timeout: Duration::from_secs(1),
+            };
+            for ns in 0..500u64 {
+                let deadline = Instant::now() + Duration::from_nanos(ns % 1500);
+                let got = wait_until(&rx, &policy, deadline, None, || rx.try_recv());
+                assert!(matches!(got, Ok(None)));
+            }
+            let _ = tx.send(());
+        });
+        // A bound for a hang, not a timing check: 500 waits of a few ms each.
+        assert!(
+            done.recv_timeout(Duration::from_secs(60)).is_ok(),
+            "a wait with a sub-microsecond deadline did not return"
+        );
+    }
+
+    #[test]
+    fn run_ids_are_checked() {
+        for bad in ["", "a/b", "x".repeat(32).as_str(), "a b", "../x", "ü"] {
+            assert!(check_run_id(bad).is_err(), "{bad:?}");
+        }
+        assert!(check_run_id("r1234-abc_9.x").is_ok());
+    }
+}

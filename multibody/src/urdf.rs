@@ -845,3 +845,40 @@ pub fn asset_path(dir: &Path, name: &str) -> Result<std::path::PathBuf, String> 
     }
     Ok(full)
 }
+
+#[cfg(test)]
+mod tests {
+    use super::asset_path;
+
+    #[test]
+    fn asset_paths_stay_in_the_folder_that_names_them() {
+        let base = std::env::temp_dir().join(format!("spacehil-assets-{}", std::process::id()));
+        let dir = base.join("robot");
+        std::fs::create_dir_all(dir.join("meshes")).unwrap();
+        std::fs::write(dir.join("meshes/a.stl"), b"solid").unwrap();
+        std::fs::write(base.join("secret.stl"), b"solid").unwrap();
+        std::os::unix::fs::symlink(base.join("secret.stl"), dir.join("meshes/link.stl")).unwrap();
+        assert_eq!(
+            asset_path(&dir, "meshes/a.stl").unwrap(),
+            dir.join("meshes/a.stl")
+        );
+        assert_eq!(
+            asset_path(&dir, "file://meshes/a.stl").unwrap(),
+            dir.join("meshes/a.stl")
+        );
+        assert_eq!(
+            asset_path(&dir, "package://robot/meshes/a.stl").unwrap(),
+            dir.join("meshes/a.stl")
+        );
+        for bad in [
+            "/etc/passwd",
+            "file:///etc/passwd",
+            "../secret.stl",
+            "meshes/../../secret.stl",
+            "meshes/link.stl",
+        ] {
+            assert!(asset_path(&dir, bad).is_err(), "{bad} accepted");
+        }
+        let _ = std::fs::remove_dir_all(&base);
+    }
+}

@@ -264,7 +264,7 @@ fn check_records(buf: &[u8]) -> (usize, Option<String>) {
             let records_at = (body as u64 + 32).saturating_add(comp_len);
             let records_len = usize::try_from(records_at)
                 .ok()
-                .and_then(|r| u64_at(r))
+                .and_then(&u64_at)
                 .unwrap_or(u64::MAX);
             let fits = records_at.saturating_add(8).saturating_add(records_len) <= end as u64;
             let inner = fits && usize_claim <= MAX_CHUNK_BYTES;

@@ -457,3 +457,51 @@ pub fn extract_inputs(log: &Log, dir: &Path) -> Result<PathBuf, String> {
     }
     Ok(spath)
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::reader::LogAttachment;
+
+    fn crafted(scenario: &str, robot: &str) -> Log {
+        let mut log = Log::default();
+        let mut run = BTreeMap::new();
+        run.insert("scenario".to_string(), scenario.to_string());
+        run.insert("robot".to_string(), robot.to_string());
+        log.metadata.insert("spacehil.run".to_string(), run);
+        for name in [scenario, robot] {
+            log.attachments.push(LogAttachment {
+                name: name.to_string(),
+                media_type: "text/plain".into(),
+                data: b"written by a crafted log".to_vec(),
+            });
+        }
+        log
+    }
+
+    #[test]
+    fn names_from_a_crafted_log_cannot_leave_the_scratch_folder() {
+        let base = std::env::temp_dir().join(format!("spacehil-crafted-{}", std::process::id()));
+        let dir = base.join("scratch");
+        std::fs::create_dir_all(&dir).unwrap();
+        let outside = base.join("evil.toml");
+        for (scenario, robot) in [
+            ("../evil.toml", "robots/r.urdf"),
+            (outside.to_str().unwrap(), "robots/r.urdf"),
+            ("a/b.toml", "robots/r.urdf"),
+            ("s.toml", "/tmp/evil.urdf"),
+        ] {
+            let err = extract_inputs(&crafted(scenario, robot), &dir).unwrap_err();
+            assert!(
+                err.contains("expected") || err.contains("absolute path"),
+                "{scenario} {robot}: {err}"
+            );
+        }
+        assert!(!outside.exists());
+        // Parent steps in a robot path stay inside: each is matched by a folder level.
+        let s = extract_inputs(&crafted("s.toml", "../../robots/r.urdf"), &dir).unwrap();
+        assert!(s.starts_with(&dir));
+        assert!(dir.join("s/s/../../robots/r.urdf").exists());
+        let _ = std::fs::remove_dir_all(&base);
+    }
+}
