@@ -22,7 +22,9 @@ use spacehil_recorder::LogSummary;
 use super::node::{summary_json, RunOptions};
 use super::supervisor::{self, Watched};
 
-/// A run id unique on this host: `r<pid>-<ms since epoch, base 36>`.
+/// A run id unique on this host and not guessable in advance (so nobody can squat on it
+/// before the run starts): `r<pid>-<ms since epoch, base 36>-<24 random bits, hex>`, at
+/// most 23 characters (a campaign appends `-<index>`).
 pub fn fresh_run_id() -> String {
     let ms = std::time::SystemTime::now()
         .duration_since(std::time::UNIX_EPOCH)
@@ -35,7 +37,15 @@ pub fn fresh_run_id() -> String {
         s.insert(0, std::char::from_digit(d, 36).unwrap_or('0'));
         x /= 36;
     }
-    format!("r{}-{s}", std::process::id())
+    let mut r = [0u8; 3];
+    let _ = getrandom::fill(&mut r);
+    format!(
+        "r{}-{s}-{:02x}{:02x}{:02x}",
+        std::process::id(),
+        r[0],
+        r[1],
+        r[2]
+    )
 }
 
 /// Draws `[####----] 42%  tick k/n  ETA` on stderr.
