@@ -324,8 +324,27 @@ fn random_faults_never_hang_and_blame_the_right_participant() {
     assert!(problems.is_empty(), "{}", problems.join("\n"));
 }
 
-/// `spacehil ARGS` with a bound on its run time (a hang fails the test, it is no timing).
-fn bounded(args: &[&str], envs: &[(&str, &str)], bound: Duration) -> std::process::Output {
+/// A child whose end is awaited with a bound (a hang fails the test; it is no timing).
+struct Spawned(Child);
+
+impl Spawned {
+    fn wait_bounded(self, bound: Duration) -> std::process::Output {
+        let pid = self.0.id();
+        let (tx, rx) = mpsc::channel();
+        std::thread::spawn(move || {
+            let _ = tx.send(self.0.wait_with_output());
+        });
+        match rx.recv_timeout(bound) {
+            Ok(out) => out.unwrap(),
+            Err(_) => {
+                signal(pid, "KILL");
+                panic!("pid {pid} did not end within {bound:?}");
+            }
+        }
+    }
+}
+
+fn spawn(args: &[&str], envs: &[(&str, &str)]) -> Spawned {
     let mut cmd = Command::new(exe());
     cmd.args(args)
         .stdin(Stdio::null())
@@ -334,19 +353,27 @@ fn bounded(args: &[&str], envs: &[(&str, &str)], bound: Duration) -> std::proces
     for (k, v) in envs {
         cmd.env(k, v);
     }
-    let child = cmd.spawn().unwrap();
-    let pid = child.id();
-    let (tx, rx) = mpsc::channel();
-    std::thread::spawn(move || {
-        let _ = tx.send(child.wait_with_output());
-    });
-    match rx.recv_timeout(bound) {
-        Ok(out) => out.unwrap(),
-        Err(_) => {
-            signal(pid, "KILL");
-            panic!("spacehil {args:?} did not end within {bound:?}");
-        }
-    }
+    Spawned(cmd.spawn().unwrap())
+}
+
+/// `spacehil ARGS`, its end awaited at most `bound`.
+fn bounded(args: &[&str], envs: &[(&str, &str)], bound: Duration) -> std::process::Output {
+    spawn(args, envs).wait_bounded(bound)
+}
+
+/// A realtime run of `duration` seconds on `id`.
+fn realtime_run(id: &str, duration: &str) -> Spawned {
+    let sc = scenario();
+    let args = [
+        "run",
+        sc.to_str().unwrap(),
+        "--realtime",
+        "--duration",
+        duration,
+        "--run-id",
+        id,
+    ];
+    spawn(&args, &[])
 }
 
 fn stderr(o: &std::process::Output) -> String {
@@ -516,6 +543,38 @@ fn a_service_left_half_made_by_a_killed_creator_is_reclaimed() {
 }
 
 #[test]
+fn a_participant_killed_while_it_makes_its_services_leaves_the_id_usable_at_once() {
+    let _one = serial();
+    // Killed 0 to 165 ms after its start: before, while and after it makes its services.
+    for k in 0..12u64 {
+        let id = unique(&format!("mid{k}"));
+        let mut plant = Command::new(exe())
+            .args([
+                "plant",
+                "--scenario",
+                scenario().to_str().unwrap(),
+                "--run-id",
+                &id,
+            ])
+            .stdin(Stdio::null())
+            .stdout(Stdio::null())
+            .stderr(Stdio::null())
+            .spawn()
+            .unwrap();
+        std::thread::sleep(Duration::from_millis(k * 15));
+        signal(plant.id(), "KILL");
+        let _ = plant.wait();
+        let out = short_run(&id);
+        assert!(
+            out.status.success(),
+            "killed after {} ms: {}",
+            k * 15,
+            stderr(&out)
+        );
+    }
+}
+
+#[test]
 fn a_run_id_in_use_by_a_live_process_is_refused_naming_it() {
     let _one = serial();
     let id = unique("busy");
@@ -638,21 +697,7 @@ fn a_brief_stop_of_a_realtime_run_is_no_fault() {
     let _one = serial();
     // Ctrl-Z then `fg` interrupts the waits (EINTR): the run goes on, a few deadlines missed.
     let id = unique("ctrlz");
-    let mut child = Command::new(exe())
-        .args([
-            "run",
-            scenario().to_str().unwrap(),
-            "--realtime",
-            "--duration",
-            "3",
-            "--run-id",
-            &id,
-        ])
-        .stdin(Stdio::null())
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .unwrap();
+    let child = realtime_run(&id, "3");
     std::thread::sleep(Duration::from_millis(1200));
     let ids = bridge_pids(&id);
     assert!(!ids.is_empty(), "no participants of {id} found");
@@ -663,20 +708,8 @@ fn a_brief_stop_of_a_realtime_run_is_no_fault() {
     for pid in &ids {
         signal(*pid, "CONT");
     }
-    let start = Instant::now();
-    let status = loop {
-        if let Some(s) = child.try_wait().unwrap() {
-            break s;
-        }
-        assert!(
-            start.elapsed() < Duration::from_secs(30),
-            "the run did not end"
-        );
-        std::thread::sleep(Duration::from_millis(10));
-    };
-    let mut err = String::new();
-    let _ = std::io::Read::read_to_string(child.stderr.as_mut().unwrap(), &mut err);
-    assert!(status.success(), "{err}");
+    let out = child.wait_bounded(Duration::from_secs(30));
+    assert!(out.status.success(), "{}", stderr(&out));
 }
 
 /// The pids of the plant and flight software of run `id` (from /proc).
@@ -807,21 +840,7 @@ fn nobody_else_can_publish_commands_or_end_a_running_run() {
     use spacehil_bridge::BridgeError;
     let _one = serial();
     let id = unique("hijack");
-    let mut child = Command::new(exe())
-        .args([
-            "run",
-            scenario().to_str().unwrap(),
-            "--realtime",
-            "--duration",
-            "2",
-            "--run-id",
-            &id,
-        ])
-        .stdin(Stdio::null())
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .unwrap();
+    let child = realtime_run(&id, "2");
     std::thread::sleep(Duration::from_millis(800));
     let rogue = Participant::new("rogue", &id).unwrap();
     let gnc_pid = bridge_pids(&id)
@@ -848,21 +867,10 @@ fn nobody_else_can_publish_commands_or_end_a_running_run() {
         ),
         "a forged End publisher was admitted"
     );
-    let start = Instant::now();
-    let status = loop {
-        if let Some(s) = child.try_wait().unwrap() {
-            break s;
-        }
-        assert!(
-            start.elapsed() < Duration::from_secs(30),
-            "the run did not end"
-        );
-        std::thread::sleep(Duration::from_millis(10));
-    };
-    let mut out = String::new();
-    let _ = std::io::Read::read_to_string(child.stdout.as_mut().unwrap(), &mut out);
-    assert!(status.success(), "the run did not complete: {out}");
-    assert!(out.contains("completed"), "{out}");
+    let out = child.wait_bounded(Duration::from_secs(30));
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(out.status.success(), "the run did not complete: {text}");
+    assert!(text.contains("completed"), "{text}");
 }
 
 #[test]

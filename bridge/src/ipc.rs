@@ -20,9 +20,6 @@ use iceoryx2::port::subscriber::Subscriber;
 use iceoryx2::port::update_connections::UpdateConnections;
 use iceoryx2::port::{BackpressureAction, BackpressureInfo};
 use iceoryx2::prelude::*;
-use iceoryx2::service::builder::publish_subscribe::{
-    PublishSubscribeOpenError, PublishSubscribeOpenOrCreateError,
-};
 use iceoryx2::service::port_factory::PortFactory;
 
 use crate::error::{BridgeError, Peer};
@@ -140,9 +137,12 @@ const SHM_DIR: &str = "/dev/shm";
 const IOX2_PREFIX: &str = "iox2_";
 const IOX2_ROOT: &str = "/tmp/iceoryx2";
 
-/// How old a half-made iceoryx2 resource must be before it counts as abandoned: its
-/// creator fills it in microseconds, so one this old belongs to a process that died.
-const ABANDONED_AFTER: Duration = Duration::from_secs(2);
+/// How old a zero-size segment must be to count as abandoned: its creator sizes it right
+/// after creating it (microseconds), so one this old belongs to a process that died.
+const EMPTY_SEGMENT_AFTER: Duration = Duration::from_millis(500);
+/// How old an unfinished service file must be to count as abandoned when nothing said so
+/// yet (iceoryx2 itself gives up on one after its creation timeout, 1 s).
+const UNFINISHED_SERVICE_AFTER: Duration = Duration::from_secs(2);
 
 fn older_than(meta: &std::fs::Metadata, age: Duration) -> bool {
     meta.modified()
@@ -155,29 +155,40 @@ fn older_than(meta: &std::fs::Metadata, age: Duration) -> bool {
 /// reclaim: zero-size shared-memory segments (its `open` retries forever on
 /// `MappingSizeIsZero`, so dead-node cleanup would hang) and never-finalized service
 /// files (every later open fails with `HangsInCreation`). Only this user's iceoryx2
-/// resources older than [`ABANDONED_AFTER`] are touched. Returns how many were removed.
+/// resources are touched: empty segments older than [`EMPTY_SEGMENT_AFTER`] (one younger
+/// is waited for, once, since the next open would hang on it), unfinished service files
+/// older than [`UNFINISHED_SERVICE_AFTER`]. Returns how many were removed.
 pub fn reclaim_abandoned() -> usize {
+    reclaim(UNFINISHED_SERVICE_AFTER)
+}
+
+fn reclaim(unfinished_after: Duration) -> usize {
     use std::os::unix::fs::{MetadataExt, PermissionsExt};
+    // SAFETY: geteuid(2) has no preconditions.
     let uid = unsafe { libc::geteuid() };
     let mut removed = 0;
-    if let Ok(dir) = std::fs::read_dir(SHM_DIR) {
-        for e in dir.flatten() {
-            let name = e.file_name();
-            if !name.to_string_lossy().starts_with(IOX2_PREFIX) {
+    for attempt in 0..2 {
+        let mut young = false;
+        for e in std::fs::read_dir(SHM_DIR).into_iter().flatten().flatten() {
+            if !e.file_name().to_string_lossy().starts_with(IOX2_PREFIX) {
                 continue;
             }
             let Ok(meta) = e.path().symlink_metadata() else {
                 continue;
             };
-            if meta.is_file()
-                && meta.len() == 0
-                && meta.uid() == uid
-                && older_than(&meta, ABANDONED_AFTER)
-                && std::fs::remove_file(e.path()).is_ok()
-            {
+            if !(meta.is_file() && meta.len() == 0 && meta.uid() == uid) {
+                continue;
+            }
+            if !older_than(&meta, EMPTY_SEGMENT_AFTER) {
+                young = true;
+            } else if std::fs::remove_file(e.path()).is_ok() {
                 removed += 1;
             }
         }
+        if !young || attempt == 1 {
+            break;
+        }
+        std::thread::sleep(EMPTY_SEGMENT_AFTER);
     }
     // Service files are created write-only and made readable once complete.
     let mut stack = vec![std::path::PathBuf::from(IOX2_ROOT)];
@@ -194,7 +205,7 @@ pub fn reclaim_abandoned() -> usize {
             } else if meta.is_file()
                 && meta.uid() == uid
                 && meta.permissions().mode() & 0o400 == 0
-                && older_than(&meta, ABANDONED_AFTER)
+                && older_than(&meta, unfinished_after)
                 && std::fs::remove_file(e.path()).is_ok()
             {
                 removed += 1;
@@ -253,6 +264,40 @@ pub struct Participant {
 
 fn ipc_err(what: &str, e: impl std::fmt::Debug) -> BridgeError {
     BridgeError::Ipc(format!("{what}: {e:?}"))
+}
+
+/// Opens (or creates) service `name` with `open`, through the states a run id's earlier
+/// life can leave: a service its last owner is removing (looked at again for up to 1 s),
+/// one a creator killed mid-creation left half made (reclaimed, then once more; iceoryx2
+/// reports `HangsInCreation` only after waiting out its 1 s creation timeout).
+fn open_recovering<T, E: std::fmt::Debug>(
+    name: &str,
+    open: impl Fn() -> Result<T, E>,
+) -> Result<T, BridgeError> {
+    let mut tries = 0;
+    loop {
+        match open() {
+            Ok(s) => return Ok(s),
+            Err(e) if format!("{e:?}").contains("IsMarkedForDestruction") && tries < 100 => {
+                tries += 1;
+                std::thread::sleep(Duration::from_millis(10));
+            }
+            Err(e) => {
+                let hangs = format!("{e:?}").contains("HangsInCreation");
+                let after = if hangs {
+                    Duration::from_secs(1)
+                } else {
+                    UNFINISHED_SERVICE_AFTER
+                };
+                if reclaim(after) == 0 {
+                    return Err(ipc_err(&format!("service {name}"), e));
+                }
+                return open().map_err(|e2| {
+                    ipc_err(&format!("service {name}"), format!("{e:?}, then {e2:?}"))
+                });
+            }
+        }
+    }
 }
 
 /// The pid of a live process, other than this one, with an iceoryx2 node named `name`.
@@ -363,27 +408,7 @@ impl Participant {
                 .enable_safe_overflow(safe_overflow)
                 .open_or_create()
         };
-        let mut tries = 0;
-        let ps = loop {
-            match open() {
-                Ok(ps) => break ps,
-                // The last owner of the previous run under this id is removing it (or a
-                // dead node's cleanup is): a passing state, looked at again for up to 1 s.
-                Err(PublishSubscribeOpenOrCreateError::PublishSubscribeOpenError(
-                    PublishSubscribeOpenError::IsMarkedForDestruction,
-                )) if tries < 100 => {
-                    tries += 1;
-                    std::thread::sleep(Duration::from_millis(10));
-                }
-                // A creator killed mid-creation: reclaim what it left, then once more.
-                Err(e) if reclaim_abandoned() > 0 => {
-                    break open().map_err(|e2| {
-                        ipc_err(&format!("service {name}"), format!("{e:?}, then {e2:?}"))
-                    })?
-                }
-                Err(e) => return Err(ipc_err(&format!("service {name}"), e)),
-            }
-        };
+        let ps = open_recovering(&name, open)?;
         if ps.static_config().max_publishers() != publishers {
             return Err(BridgeError::Intruder(format!(
                 "the service {name} was made by another program with other settings ({} \
@@ -394,15 +419,15 @@ impl Participant {
         }
         let en =
             ServiceName::new(&format!("{name}/wake")).map_err(|e| ipc_err("service name", e))?;
-        let ev = self
-            .node
-            .service_builder(&en)
-            .event()
-            .max_notifiers(MAX_PORTS)
-            .max_listeners(MAX_PORTS)
-            .max_nodes(MAX_PORTS + 2)
-            .open_or_create()
-            .map_err(|e| ipc_err(&format!("service {name}/wake"), e))?;
+        let ev = open_recovering(&format!("{name}/wake"), || {
+            self.node
+                .service_builder(&en)
+                .event()
+                .max_notifiers(MAX_PORTS)
+                .max_listeners(MAX_PORTS)
+                .max_nodes(MAX_PORTS + 2)
+                .open_or_create()
+        })?;
         Ok((ps, ev))
     }
 

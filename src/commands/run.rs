@@ -803,14 +803,14 @@ fn supervise(
         if parts.iter().all(|w| !w.running()) {
             break;
         }
-        let failed_now = parts.iter().any(|w| !w.running() && !w.ok());
         if parts.iter().any(|w| !w.running()) {
             first_exit.get_or_insert(Instant::now());
         }
-        // A participant still stopped (SIGSTOP) once the plant is gone cannot finish
-        // anything: end it now rather than wait out the bound.
+        let failed_now = parts.iter().any(|w| !w.running() && !w.ok());
+        // A participant still stopped (SIGSTOP) once a peer gave up or the plant is gone
+        // cannot finish anything: end it now rather than wait out the bound.
         let plant_gone = parts.iter().any(|w| w.role == "plant" && !w.running());
-        if plant_gone {
+        if plant_gone || failed_now {
             for w in parts.iter_mut().filter(|w| w.running()) {
                 if w.stopped_longer_than(Duration::from_millis(200)) {
                     w.kill("stopped by the launcher (it was stopped by a signal after the plant ended)");
