@@ -518,7 +518,7 @@ fn a_segment_left_empty_by_a_killed_creator_is_reclaimed() {
 #[test]
 fn a_service_left_half_made_by_a_killed_creator_is_reclaimed() {
     let _one = serial();
-    // A creator killed while it made a service leaves its file write-only (unfinished) and
+    // A creator killed while it made a service leaves its file read-write (unfinished) and
     // its dynamic segment empty: every later open said `HangsInCreation`.
     use std::os::unix::fs::PermissionsExt;
     let id = unique("half");
@@ -526,7 +526,7 @@ fn a_service_left_half_made_by_a_killed_creator_is_reclaimed() {
     let services = services_of_run(&id);
     assert!(!services.is_empty());
     for (file, dynamic) in &services {
-        std::fs::set_permissions(file, std::fs::Permissions::from_mode(0o200)).unwrap();
+        std::fs::set_permissions(file, std::fs::Permissions::from_mode(0o600)).unwrap();
         make_old(file);
         if let Some(d) = dynamic {
             std::fs::OpenOptions::new()
@@ -543,27 +543,26 @@ fn a_service_left_half_made_by_a_killed_creator_is_reclaimed() {
 }
 
 #[test]
-fn a_participant_killed_while_it_makes_its_services_leaves_the_id_usable_at_once() {
+fn participants_killed_while_they_make_their_services_leave_the_id_usable_at_once() {
     let _one = serial();
-    // Killed 0 to 165 ms after its start: before, while and after it makes its services.
+    let dir = std::env::temp_dir().join(unique("mid"));
+    std::fs::create_dir_all(&dir).unwrap();
+    // The launcher killed 0 to 165 ms after its start: its three children die with it
+    // before, while and after they make their services (the parent-death signal).
     for k in 0..12u64 {
         let id = unique(&format!("mid{k}"));
-        let mut plant = Command::new(exe())
-            .args([
-                "plant",
-                "--scenario",
-                scenario().to_str().unwrap(),
-                "--run-id",
-                &id,
-            ])
+        let log = dir.join(format!("{k}.mcap"));
+        let mut launcher = Command::new(exe())
+            .args(["run", scenario().to_str().unwrap(), "--run-id", &id])
+            .args(["--log", log.to_str().unwrap()])
             .stdin(Stdio::null())
             .stdout(Stdio::null())
             .stderr(Stdio::null())
             .spawn()
             .unwrap();
         std::thread::sleep(Duration::from_millis(k * 15));
-        signal(plant.id(), "KILL");
-        let _ = plant.wait();
+        signal(launcher.id(), "KILL");
+        let _ = launcher.wait();
         let out = short_run(&id);
         assert!(
             out.status.success(),
@@ -572,6 +571,7 @@ fn a_participant_killed_while_it_makes_its_services_leaves_the_id_usable_at_once
             stderr(&out)
         );
     }
+    let _ = std::fs::remove_dir_all(&dir);
 }
 
 #[test]

@@ -159,10 +159,10 @@ fn older_than(meta: &std::fs::Metadata, age: Duration) -> bool {
 /// is waited for, once, since the next open would hang on it), unfinished service files
 /// older than [`UNFINISHED_SERVICE_AFTER`]. Returns how many were removed.
 pub fn reclaim_abandoned() -> usize {
-    reclaim(UNFINISHED_SERVICE_AFTER)
+    reclaim(UNFINISHED_SERVICE_AFTER, false)
 }
 
-fn reclaim(unfinished_after: Duration) -> usize {
+fn reclaim(unfinished_after: Duration, wait_young: bool) -> usize {
     use std::os::unix::fs::{MetadataExt, PermissionsExt};
     // SAFETY: geteuid(2) has no preconditions.
     let uid = unsafe { libc::geteuid() };
@@ -190,27 +190,37 @@ fn reclaim(unfinished_after: Duration) -> usize {
         }
         std::thread::sleep(EMPTY_SEGMENT_AFTER);
     }
-    // Service files are created write-only and made readable once complete.
-    let mut stack = vec![std::path::PathBuf::from(IOX2_ROOT)];
-    while let Some(d) = stack.pop() {
-        let Ok(dir) = std::fs::read_dir(&d) else {
-            continue;
-        };
-        for e in dir.flatten() {
-            let Ok(meta) = e.path().symlink_metadata() else {
-                continue;
-            };
-            if meta.is_dir() && stack.len() < 64 {
-                stack.push(e.path());
-            } else if meta.is_file()
-                && meta.uid() == uid
-                && meta.permissions().mode() & 0o400 == 0
-                && older_than(&meta, unfinished_after)
-                && std::fs::remove_file(e.path()).is_ok()
-            {
-                removed += 1;
+    // Service files are created read-write and made read-only once complete. With
+    // `wait_young`, one younger than `unfinished_after` is waited for, once: a live
+    // creator finishes in microseconds, so what is still unfinished then is abandoned.
+    for attempt in 0..2 {
+        let mut young = false;
+        let mut stack = vec![std::path::PathBuf::from(IOX2_ROOT)];
+        while let Some(d) = stack.pop() {
+            for e in std::fs::read_dir(&d).into_iter().flatten().flatten() {
+                let Ok(meta) = e.path().symlink_metadata() else {
+                    continue;
+                };
+                if meta.is_dir() && stack.len() < 64 {
+                    stack.push(e.path());
+                    continue;
+                }
+                // iceoryx2 0.10: 0600 while being made, 0400 once complete.
+                let unfinished = meta.permissions().mode() & 0o777 == 0o600;
+                if !(meta.is_file() && meta.uid() == uid && unfinished) {
+                    continue;
+                }
+                if !older_than(&meta, unfinished_after) {
+                    young = true;
+                } else if std::fs::remove_file(e.path()).is_ok() {
+                    removed += 1;
+                }
             }
         }
+        if !(young && wait_young) || attempt == 1 {
+            break;
+        }
+        std::thread::sleep(unfinished_after);
     }
     removed
 }
@@ -268,8 +278,8 @@ fn ipc_err(what: &str, e: impl std::fmt::Debug) -> BridgeError {
 
 /// Opens (or creates) service `name` with `open`, through the states a run id's earlier
 /// life can leave: a service its last owner is removing (looked at again for up to 1 s),
-/// one a creator killed mid-creation left half made (reclaimed, then once more; iceoryx2
-/// reports `HangsInCreation` only after waiting out its 1 s creation timeout).
+/// one a creator killed mid-creation left half made (reclaimed once it is 1 s old, then
+/// opened once more).
 fn open_recovering<T, E: std::fmt::Debug>(
     name: &str,
     open: impl Fn() -> Result<T, E>,
@@ -283,13 +293,15 @@ fn open_recovering<T, E: std::fmt::Debug>(
                 std::thread::sleep(Duration::from_millis(10));
             }
             Err(e) => {
+                // A service said to hang in creation: its unfinished file is abandoned
+                // once it is 1 s old (waited for, if younger).
                 let hangs = format!("{e:?}").contains("HangsInCreation");
-                let after = if hangs {
-                    Duration::from_secs(1)
+                let removed = if hangs {
+                    reclaim(Duration::from_secs(1), true)
                 } else {
-                    UNFINISHED_SERVICE_AFTER
+                    reclaim(UNFINISHED_SERVICE_AFTER, false)
                 };
-                if reclaim(after) == 0 {
+                if removed == 0 {
                     return Err(ipc_err(&format!("service {name}"), e));
                 }
                 return open().map_err(|e2| {
