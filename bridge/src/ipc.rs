@@ -288,20 +288,33 @@ fn open_recovering<T, E: std::fmt::Debug>(
     loop {
         match open() {
             Ok(s) => return Ok(s),
-            Err(e) if format!("{e:?}").contains("IsMarkedForDestruction") && tries < 100 => {
+            // Passing states while another participant of the same run id removes what
+            // the last run left (or makes the service): looked at again.
+            Err(e)
+                if [
+                    "IsMarkedForDestruction",
+                    "DoesNotExist",
+                    "IsBeingCreatedByAnotherInstance",
+                ]
+                .iter()
+                .any(|s| format!("{e:?}").contains(s))
+                    && tries < 100 =>
+            {
                 tries += 1;
                 std::thread::sleep(Duration::from_millis(10));
             }
             Err(e) => {
                 // A service said to hang in creation: its unfinished file is abandoned
                 // once it is 1 s old (waited for, if younger).
+                // (Another participant of the run may have removed it meanwhile: open
+                // once more in any case.)
                 let hangs = format!("{e:?}").contains("HangsInCreation");
                 let removed = if hangs {
                     reclaim(Duration::from_secs(1), true)
                 } else {
                     reclaim(UNFINISHED_SERVICE_AFTER, false)
                 };
-                if removed == 0 {
+                if removed == 0 && !hangs {
                     return Err(ipc_err(&format!("service {name}"), e));
                 }
                 return open().map_err(|e2| {
@@ -310,6 +323,75 @@ fn open_recovering<T, E: std::fmt::Debug>(
             }
         }
     }
+}
+
+/// Removes the services of run `run_id` that no live process uses: what an earlier run
+/// under this id left when iceoryx2 could not clean it up (a port of a node whose records
+/// are already gone keeps a topic's one publisher slot taken for good). Only services
+/// made more than `min_age` ago are touched: a participant starting at the same time
+/// registers on a service as it opens it, and makes the ones it does not find anew.
+fn reclaim_unused_services(node: &Node<ipc::Service>, run_id: &str, min_age: Duration) -> usize {
+    use iceoryx2::service::messaging_pattern::MessagingPattern as Pattern;
+    use iceoryx2::service::static_config::messaging_pattern::MessagingPattern as Static;
+    let prefix = format!("spacehil/{run_id}/");
+    let mut unused = Vec::new();
+    let _ = ipc::Service::list(node.config(), |s| {
+        let d = &s.static_details;
+        if d.name().as_str().starts_with(&prefix) {
+            let used = s
+                .dynamic_details
+                .as_ref()
+                .is_some_and(|dd| dd.nodes.iter().any(|n| !matches!(n, NodeState::Dead(_))));
+            let file = std::path::Path::new(IOX2_ROOT)
+                .join("services")
+                .join(format!(
+                    "{IOX2_PREFIX}{}.service",
+                    d.service_hash().as_str()
+                ));
+            let old = file.metadata().is_ok_and(|m| older_than(&m, min_age));
+            let pattern = match d.messaging_pattern() {
+                Static::PublishSubscribe(_) => Some(Pattern::PublishSubscribe),
+                Static::Event(_) => Some(Pattern::Event),
+                _ => None,
+            };
+            if let (false, true, Some(p)) = (used, old, pattern) {
+                unused.push((d.name().clone(), p));
+            }
+        }
+        CallbackProgression::Continue
+    });
+    let mut removed = 0;
+    for (name, pattern) in unused {
+        // SAFETY: no live process is registered on the service (checked above), and a
+        // participant of this run registers on a service before it uses it.
+        if unsafe { node.force_remove_service(&name, pattern) }.unwrap_or(false) {
+            removed += 1;
+        }
+    }
+    removed
+}
+
+/// Before a launcher starts the participants of run `run_id`: removes what earlier runs
+/// under this id left (empty segments, half-made services, services no live process
+/// uses, whatever their age: nobody of this run has started yet). Returns how many.
+pub fn reclaim_run(run_id: &str) -> Result<usize, BridgeError> {
+    check_run_id(run_id)?;
+    set_log_level(LogLevel::Error);
+    let mut removed = reclaim_abandoned();
+    let name = NodeName::new(&format!("spacehil-launcher-{run_id}"))
+        .map_err(|e| ipc_err("node name", e))?;
+    let mut config = Config::global_config().clone();
+    config.global.node.cleanup_dead_nodes_on_creation = false;
+    config.global.node.cleanup_dead_nodes_on_destruction = false;
+    let node = NodeBuilder::new()
+        .name(&name)
+        .config(&config)
+        .signal_handling_mode(SignalHandlingMode::Disabled)
+        .create::<ipc::Service>()
+        .map_err(|e| ipc_err("cannot create the iceoryx2 node", e))?;
+    let _ = node.try_cleanup_dead_nodes();
+    removed += reclaim_unused_services(&node, run_id, Duration::ZERO);
+    Ok(removed)
 }
 
 /// The pid of a live process, other than this one, with an iceoryx2 node named `name`.
@@ -372,13 +454,23 @@ impl Participant {
         // forever, in the dead-node cleanup below or in a service open.
         reclaim_abandoned();
         let name = NodeName::new(&node_name).map_err(|e| ipc_err("node name", e))?;
+        // iceoryx2 cleans up dead nodes on its own when a node is made and on every
+        // service open, waiting up to its 1 s creation timeout per dead node that another
+        // process claimed to clean: after a killed run that is seconds per service. Here
+        // it is done once, without waiting, and again where a dead node is in the way.
+        let mut config = Config::global_config().clone();
+        config.global.node.cleanup_dead_nodes_on_creation = false;
+        config.global.node.cleanup_dead_nodes_on_destruction = false;
+        config.global.service.cleanup_dead_nodes_on_open = false;
         let node = NodeBuilder::new()
             .name(&name)
+            .config(&config)
             .signal_handling_mode(SignalHandlingMode::Disabled)
             .create::<ipc::Service>()
             .map_err(|e| ipc_err("cannot create the iceoryx2 node", e))?;
         // Stale shared memory of processes that died (SIGKILL) is released here.
         let _ = node.try_cleanup_dead_nodes();
+        reclaim_unused_services(&node, run_id, UNFINISHED_SERVICE_AFTER);
         Ok(Self {
             node,
             run_id: run_id.to_string(),
@@ -443,6 +535,34 @@ impl Participant {
         Ok((ps, ev))
     }
 
+    /// The topic's publisher, made by `make`. A slot held by a process that is gone (its
+    /// node not cleaned up yet) is freed and `make` tried again; one held by a live
+    /// process is refused, naming it.
+    fn publisher<M, P, E>(
+        &self,
+        ps: &PubSub<M>,
+        topic: &str,
+        make: impl Fn(&PubSub<M>) -> Result<P, E>,
+    ) -> Result<P, BridgeError>
+    where
+        M: ZeroCopySend + Copy + std::fmt::Debug + 'static,
+        E: std::fmt::Debug,
+    {
+        match make(ps) {
+            Ok(p) => Ok(p),
+            Err(e) => {
+                let holders = publisher_pids(ps);
+                if holders.is_empty() || holders.iter().any(|p| pid_alive(*p)) {
+                    return Err(self.publisher_refused(ps, topic, e));
+                }
+                let _ = self
+                    .node
+                    .blocking_cleanup_dead_nodes(Duration::from_millis(500));
+                make(ps).map_err(|e| self.publisher_refused(ps, topic, e))
+            }
+        }
+    }
+
     /// Why a publisher on `topic` was refused: another process holds the topic's one
     /// publisher slot (named), or iceoryx2's own reason.
     fn publisher_refused<M: ZeroCopySend + Copy + std::fmt::Debug + 'static>(
@@ -473,10 +593,7 @@ impl Participant {
     ) -> Result<Tx<M>, BridgeError> {
         let (ps, ev) = self.services::<M>(topic, buffer, history)?;
         Ok(Tx {
-            publisher: ps
-                .publisher_builder()
-                .create()
-                .map_err(|e| self.publisher_refused(&ps, topic, e))?,
+            publisher: self.publisher(&ps, topic, |ps| ps.publisher_builder().create())?,
             notifier: ev
                 .notifier_builder()
                 .create()
@@ -496,21 +613,21 @@ impl Participant {
         timeout: Duration,
     ) -> Result<Tx<M>, BridgeError> {
         let (ps, ev) = self.services_with::<M>(topic, buffer, 0, false)?;
-        let publisher = ps
-            .publisher_builder()
-            .backpressure_strategy(BackpressureStrategy::RetryUntilDelivered)
-            .set_backpressure_handler(move |info: &BackpressureInfo| {
-                if info.elapsed_time > timeout {
-                    BackpressureAction::DiscardDataAndFail
-                } else {
-                    if info.retries > 64 {
-                        std::thread::sleep(Duration::from_micros(50));
+        let publisher = self.publisher(&ps, topic, |ps| {
+            ps.publisher_builder()
+                .backpressure_strategy(BackpressureStrategy::RetryUntilDelivered)
+                .set_backpressure_handler(move |info: &BackpressureInfo| {
+                    if info.elapsed_time > timeout {
+                        BackpressureAction::DiscardDataAndFail
+                    } else {
+                        if info.retries > 64 {
+                            std::thread::sleep(Duration::from_micros(50));
+                        }
+                        BackpressureAction::Retry
                     }
-                    BackpressureAction::Retry
-                }
-            })
-            .create()
-            .map_err(|e| self.publisher_refused(&ps, topic, e))?;
+                })
+                .create()
+        })?;
         Ok(Tx {
             publisher,
             notifier: ev

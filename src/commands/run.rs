@@ -494,6 +494,8 @@ pub fn run(
     let exe = std::env::current_exe()?;
     let scenario_abs = std::fs::canonicalize(scenario)?;
     let secret = RunSecret::generate().map_err(|e| anyhow!("{e}"))?;
+    // What an earlier run under this id left goes before anyone of this run joins.
+    spacehil_bridge::ipc::reclaim_run(&run_id)?;
     supervisor::catch_interrupts();
     let mut plant_args: Vec<String> = vec![
         "plant".into(),

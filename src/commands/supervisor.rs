@@ -194,6 +194,9 @@ impl Watched {
     }
 
     pub fn kill(&mut self, why: &str) {
+        if let Some(t) = self.stopped_since.take() {
+            self.stopped_for += t.elapsed();
+        }
         if self.running() {
             kill_group(&mut self.child);
             self.status = self.child.try_wait().ok().flatten();
