@@ -3,7 +3,7 @@
 //! dropped or doubled, bytes flipped, files cut short. Each goes through the command a user
 //! would run; none may panic, abort or hang, and every refusal names the file (and, for
 //! the text formats, the line). `SPACEHIL_FUZZ_CASES` sets the cases per format (default
-//! 40; the long run in README uses 2000).
+//! 40; the long run in README uses 2000), `SPACEHIL_FUZZ_SEED` draws other cases.
 
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
@@ -11,6 +11,15 @@ use std::time::{Duration, Instant};
 
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
+
+/// `SPACEHIL_FUZZ_SEED` shifts every generator (default 0: the CI cases).
+fn seed(base: u64) -> ChaCha8Rng {
+    let shift = std::env::var("SPACEHIL_FUZZ_SEED")
+        .ok()
+        .and_then(|v| v.parse::<u64>().ok())
+        .unwrap_or(0);
+    ChaCha8Rng::seed_from_u64(base + 1000 * shift)
+}
 
 fn cases() -> usize {
     std::env::var("SPACEHIL_FUZZ_CASES")
@@ -204,7 +213,7 @@ fn report(kind: &str, faults: &[String], n: usize) {
 fn mutated_scenarios_are_refused_with_file_and_line() {
     let dir = scratch("toml");
     let text = std::fs::read_to_string(root().join("config/scenarios/motion_sync.toml")).unwrap();
-    let mut rng = ChaCha8Rng::seed_from_u64(15);
+    let mut rng = seed(15);
     let mut faults = Vec::new();
     for k in 0..cases() {
         let t = mutate_text(&text, &mut rng);
@@ -238,7 +247,7 @@ fn mutated_scenarios_are_refused_with_file_and_line() {
 fn mutated_urdfs_are_refused_with_file_and_line() {
     let dir = scratch("urdf");
     let text = std::fs::read_to_string(root().join("config/robots/servicer.urdf")).unwrap();
-    let mut rng = ChaCha8Rng::seed_from_u64(16);
+    let mut rng = seed(16);
     let mut faults = Vec::new();
     for k in 0..cases() {
         let t = mutate_text(&text, &mut rng);
@@ -267,7 +276,7 @@ fn mutated_logs_are_read_up_to_the_damage() {
     ]);
     assert_eq!(o.code, Some(0), "{}", o.stderr);
     let bytes = std::fs::read(&log).unwrap();
-    let mut rng = ChaCha8Rng::seed_from_u64(17);
+    let mut rng = seed(17);
     let mut faults = Vec::new();
     for k in 0..cases() {
         let mut b = bytes.clone();
@@ -330,7 +339,7 @@ fn mutated_state_files_are_refused_with_the_file() {
             .unwrap();
     let text = serde_json::to_string_pretty(&reference["cases"][0]["inputs"]).unwrap();
     let urdf = root().join("config/robots/servicer.urdf");
-    let mut rng = ChaCha8Rng::seed_from_u64(18);
+    let mut rng = seed(18);
     let mut faults = Vec::new();
     for k in 0..cases() {
         let t = mutate_text(&text, &mut rng);

@@ -355,7 +355,7 @@ fn reclaim_unused_services(node: &Node<ipc::Service>, run_id: &str, min_age: Dur
                 _ => None,
             };
             if let (false, true, Some(p)) = (used, old, pattern) {
-                unused.push((d.name().clone(), p));
+                unused.push((*d.name(), p));
             }
         }
         CallbackProgression::Continue

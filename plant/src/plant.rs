@@ -344,8 +344,7 @@ impl Plant {
             r0,
             qm: qm.clone(),
             u,
-            target_quat: UnitQuaternion::from_matrix(&rpy_deg(&t.attitude_lvlh_rpy_deg))
-                .into_inner(),
+            target_quat: mb::quaternion_of(&rpy_deg(&t.attitude_lvlh_rpy_deg)).into_inner(),
             target_omega: Vector3::from(t.angular_velocity_body_deg_s).map(f64::to_radians),
             target_position: Vector3::zeros(),
             target_velocity: Vector3::zeros(),
@@ -471,7 +470,19 @@ impl Plant {
             orbit_dynamics: o.dynamics,
             target_mass: m,
             target_inertia,
-            target_inertia_inv: target_inertia.try_inverse().expect("positive inertia"),
+            target_inertia_inv: target_inertia
+                .try_inverse()
+                .filter(|i| i.iter().all(|x| x.is_finite()))
+                .ok_or_else(|| {
+                    PlantError::Scenario(scenario.error_at(
+                        &[K("target"), K("mass_kg")],
+                        format!(
+                            "the target's inertia {:?} kg m^2 cannot be inverted: its mass, radius \
+                             and length are too small for f64",
+                            principal
+                        ),
+                    ))
+                })?,
             contact,
             contact_near: false,
             target_contact_force_o: Vector3::zeros(),

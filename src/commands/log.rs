@@ -256,13 +256,21 @@ pub fn export(path: &Path, topic: &str, out: Option<&Path>) -> Result<()> {
     };
     let Some(schema) = interface_schema(topic) else {
         return Err(anyhow!(
-            "{topic} is JSON ({}); export covers the interface messages: /hello /measurement /truth /command /telemetry /event /end",
+            "{}: {topic} is JSON ({}); export covers the interface messages: /hello /measurement /truth /command /telemetry /event /end",
+            path.display(),
             ch.schema_name
         ));
     };
     if ch.schema_text != schema.ros2msg() {
+        let version = log
+            .run()
+            .and_then(|r| r.get("interface_version").cloned())
+            .unwrap_or_else(|| "?".into());
         return Err(anyhow!(
-            "{topic}: the log's schema differs from this build's (another interface version?)"
+            "{}: {topic}: the log's schema differs from this build's (the log says interface \
+             version {version}, this build speaks {}; or the log is damaged)",
+            path.display(),
+            spacehil_bridge::msg::INTERFACE_VERSION
         ));
     }
     let hello: Option<Hello> = log

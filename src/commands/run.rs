@@ -693,7 +693,8 @@ pub fn run(
     if parts.iter().all(|w| w.ok()) {
         return Ok(());
     }
-    let why = supervisor::blame(&mut parts).unwrap_or_else(|| "the run failed".into());
+    let min_stop = Duration::from_millis(opts.peer_timeout_ms / 2);
+    let why = supervisor::blame(&mut parts, min_stop).unwrap_or_else(|| "the run failed".into());
     Err(anyhow!("{why}"))
 }
 

@@ -222,7 +222,7 @@ impl Watched {
         self.stderr_lines
             .iter()
             .rev()
-            .find(|l| !l.trim().is_empty() && !l.contains("] ") && !l.trim_start().starts_with('['))
+            .find(|l| !l.trim().is_empty())
             .map(|l| l.trim_start_matches("error: ").to_string())
     }
 
@@ -255,10 +255,10 @@ impl Watched {
 /// killed by a signal nobody in the run sent; stopped (SIGSTOP, Ctrl-Z, a debugger) long
 /// enough for its peers to give up; then what the plant (which every sample passes
 /// through) said; then the first to fail.
-pub fn blame(parts: &mut [Watched]) -> Option<String> {
-    let earliest = |w: &&Watched, at: fn(&Watched) -> Option<Instant>| at(w);
+/// A stop counts when it lasted at least `min_stop` (a shorter one is no fault).
+pub fn blame(parts: &mut [Watched], min_stop: Duration) -> Option<String> {
     let mut killed: Vec<&Watched> = parts.iter().filter(|w| w.killed_by().is_some()).collect();
-    killed.sort_by_key(|w| earliest(w, |w| w.exited_at));
+    killed.sort_by_key(|w| w.exited_at);
     if let Some(w) = killed.first() {
         let sig = w.killed_by().unwrap_or(0);
         let (role, first) = (
@@ -280,12 +280,9 @@ pub fn blame(parts: &mut [Watched]) -> Option<String> {
             None => first,
         });
     }
-    let mut stopped: Vec<&Watched> = parts
-        .iter()
-        .filter(|w| w.stopped_at.is_some() && !w.ok())
-        .chain(parts.iter().filter(|w| w.stopped_at.is_some() && w.ok()))
-        .collect();
-    stopped.sort_by_key(|w| earliest(w, |w| w.stopped_at));
+    let stopped_long = |w: &Watched| w.stopped_since.is_some() || w.stopped_for >= min_stop;
+    let mut stopped: Vec<&Watched> = parts.iter().filter(|w| stopped_long(w)).collect();
+    stopped.sort_by_key(|w| w.stopped_at);
     let any_failed = parts.iter().any(|w| !w.ok());
     if let (Some(w), true) = (stopped.first(), any_failed) {
         let (who, for_s) = (w.who(), w.stopped_for.as_secs_f64());
