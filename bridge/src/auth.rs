@@ -74,7 +74,7 @@ impl RunSecret {
 }
 
 /// A message that carries an authentication tag.
-pub trait Sealed: Copy + 'static {
+pub trait Sealed: bytemuck::Pod {
     fn auth_mut(&mut self) -> &mut u64;
     fn auth(&self) -> u64;
 }

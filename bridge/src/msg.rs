@@ -8,6 +8,7 @@
 //! rotating the named body frame into its parent (`q_b_to_o` maps B vectors into O).
 //! Joint arrays are in the robot's joint order; the first `header.n` entries are used.
 
+use bytemuck::{Pod, Zeroable};
 use iceoryx2::prelude::ZeroCopySend;
 
 /// Most joints a robot may have on this interface.
@@ -70,7 +71,7 @@ impl Role {
 }
 
 /// The first field of every message.
-#[derive(Clone, Copy, Debug, PartialEq, ZeroCopySend)]
+#[derive(Clone, Copy, Debug, PartialEq, ZeroCopySend, Pod, Zeroable)]
 #[type_name("spacehil_Header")]
 #[repr(C)]
 pub struct Header {
@@ -127,7 +128,7 @@ pub const HELLO_RECORDER: u32 = 1;
 pub const HELLO_AUTHENTICATED: u32 = 2;
 
 /// Published by the plant until every required participant is ready.
-#[derive(Clone, Copy, Debug, PartialEq, ZeroCopySend)]
+#[derive(Clone, Copy, Debug, PartialEq, ZeroCopySend, Pod, Zeroable)]
 #[type_name("spacehil_Hello")]
 #[repr(C)]
 pub struct Hello {
@@ -157,7 +158,7 @@ pub struct Hello {
 }
 
 /// A participant's answer to [`Hello`].
-#[derive(Clone, Copy, Debug, PartialEq, ZeroCopySend)]
+#[derive(Clone, Copy, Debug, PartialEq, ZeroCopySend, Pod, Zeroable)]
 #[type_name("spacehil_Ready")]
 #[repr(C)]
 pub struct Ready {
@@ -171,7 +172,7 @@ pub struct Ready {
 }
 
 /// A command from the flight software for `header.tick`, held for one control period.
-#[derive(Clone, Copy, Debug, PartialEq, ZeroCopySend)]
+#[derive(Clone, Copy, Debug, PartialEq, ZeroCopySend, Pod, Zeroable)]
 #[type_name("spacehil_Command")]
 #[repr(C)]
 pub struct Command {
@@ -198,7 +199,7 @@ impl Command {
 
 /// What the sensors report at a control tick (after noise, quantization, rate and delay).
 /// Each `*_t_ns` is the time the value was sampled; -1 means no sample yet.
-#[derive(Clone, Copy, Debug, PartialEq, ZeroCopySend)]
+#[derive(Clone, Copy, Debug, PartialEq, ZeroCopySend, Pod, Zeroable)]
 #[type_name("spacehil_Measurement")]
 #[repr(C)]
 pub struct Measurement {
@@ -230,7 +231,7 @@ pub struct Measurement {
 }
 
 /// The true state at a control tick, for logging and analysis only (never for the GNC).
-#[derive(Clone, Copy, Debug, PartialEq, ZeroCopySend)]
+#[derive(Clone, Copy, Debug, PartialEq, ZeroCopySend, Pod, Zeroable)]
 #[type_name("spacehil_Truth")]
 #[repr(C)]
 pub struct Truth {
@@ -316,7 +317,7 @@ pub struct Truth {
 }
 
 /// Flight-software telemetry, with every command: its own (estimated) view of the errors.
-#[derive(Clone, Copy, Debug, PartialEq, ZeroCopySend)]
+#[derive(Clone, Copy, Debug, PartialEq, ZeroCopySend, Pod, Zeroable)]
 #[type_name("spacehil_Telemetry")]
 #[repr(C)]
 pub struct Telemetry {
@@ -360,7 +361,7 @@ pub enum EventKind {
 }
 
 /// A limit hit or a fault, at a tick.
-#[derive(Clone, Copy, Debug, PartialEq, ZeroCopySend)]
+#[derive(Clone, Copy, Debug, PartialEq, ZeroCopySend, Pod, Zeroable)]
 #[type_name("spacehil_Event")]
 #[repr(C)]
 pub struct Event {
@@ -387,7 +388,7 @@ pub enum EndReason {
 }
 
 /// Published by the plant when the run ends.
-#[derive(Clone, Copy, Debug, PartialEq, ZeroCopySend)]
+#[derive(Clone, Copy, Debug, PartialEq, ZeroCopySend, Pod, Zeroable)]
 #[type_name("spacehil_End")]
 #[repr(C)]
 pub struct End {
@@ -554,11 +555,10 @@ pub fn layout_hash() -> u64 {
     h
 }
 
-/// The bytes of a message (all message types are padding-free `#[repr(C)]`).
-pub fn bytes_of<T: Copy + 'static>(m: &T) -> &[u8] {
-    // SAFETY: every message type is `repr(C)` with no padding (checked by the layout
-    // test), so all `size_of::<T>()` bytes are initialised.
-    unsafe { std::slice::from_raw_parts(m as *const T as *const u8, std::mem::size_of::<T>()) }
+/// The bytes of a message (every message is `Pod`: `repr(C)`, padding-free, any bit
+/// pattern valid).
+pub fn bytes_of<T: Pod>(m: &T) -> &[u8] {
+    bytemuck::bytes_of(m)
 }
 
 /// FNV-1a, continued from `h`, over `bytes`: a digest of a message stream.
@@ -572,7 +572,7 @@ pub fn digest(mut h: u64, bytes: &[u8]) -> u64 {
 
 /// [`digest`] over a message's bytes except the run id (so runs of the same stream under
 /// different ids agree).
-pub fn digest_message<T: Copy + 'static>(h: u64, m: &T) -> u64 {
+pub fn digest_message<T: Pod>(h: u64, m: &T) -> u64 {
     let b = bytes_of(m);
     let run_id = std::mem::offset_of!(Header, run_id);
     digest(digest(h, &b[..run_id]), &b[run_id + NAME_LEN..])

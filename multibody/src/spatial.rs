@@ -7,12 +7,23 @@
 
 use nalgebra::{Matrix3, Rotation3, UnitQuaternion, Vector3};
 
-/// The unit quaternion of rotation matrix `r`, by Shepperd's method: no iteration, so a
-/// matrix with NaN in it gives NaN rather than nalgebra's `from_matrix`, which iterates
-/// until convergence and never returns. `r` must be a rotation (it is not re-orthonormalised).
+/// The unit quaternion of rotation matrix `r`: nalgebra's `UnitQuaternion::from_matrix`
+/// (Müller et al.'s iteration towards the nearest rotation, from the identity, to within
+/// f64's epsilon), bounded to [`MAX_ROTATION_ITERATIONS`]. Unbounded, as nalgebra has it,
+/// a matrix with NaN in it never converges and the call never returns; a rotation
+/// converges in a few iterations, to the same bits.
 pub fn quaternion_of(r: &Matrix3<f64>) -> UnitQuaternion<f64> {
-    UnitQuaternion::from_rotation_matrix(&Rotation3::from_matrix_unchecked(*r))
+    Rotation3::from_matrix_eps(
+        r,
+        f64::EPSILON,
+        MAX_ROTATION_ITERATIONS,
+        Rotation3::identity(),
+    )
+    .into()
 }
+
+/// Iterations [`quaternion_of`] allows (a rotation matrix needs one or two).
+pub const MAX_ROTATION_ITERATIONS: usize = 1000;
 
 /// Skew-symmetric matrix `[a]x` with `[a]x b = a x b`.
 #[inline(always)]

@@ -156,7 +156,7 @@ impl Log {
     }
 
     /// The interface messages on `topic`, decoded (checked against this build's schema).
-    pub fn decoded<T: Copy + 'static>(&self, topic: &str) -> Result<Vec<T>, String> {
+    pub fn decoded<T: bytemuck::Pod>(&self, topic: &str) -> Result<Vec<T>, String> {
         let Some(ch) = self.channel(topic) else {
             return Ok(Vec::new());
         };

@@ -6,6 +6,7 @@
 //! the per-field comparison in replay; a test checks them against the Rust layouts.
 //! The Foxglove visualisation channels are JSON with Foxglove's schema names.
 
+use bytemuck::{Pod, Zeroable};
 use spacehil_bridge::msg::{
     Command, End, Event, Header, Hello, Measurement, Telemetry, Truth, MAX_CONTACTS, MAX_ELASTIC,
     MAX_FLEX_LINKS, MAX_JOINTS, NAME_LEN,
@@ -318,29 +319,23 @@ impl MessageSchema {
 pub const CDR_LE: [u8; 4] = [0, 1, 0, 0];
 
 /// A message's CDR bytes into `out` (cleared first).
-pub fn encode_cdr<T: Copy + 'static>(m: &T, out: &mut Vec<u8>) {
+pub fn encode_cdr<T: Pod>(m: &T, out: &mut Vec<u8>) {
     out.clear();
     out.extend_from_slice(&CDR_LE);
     out.extend_from_slice(spacehil_bridge::msg::bytes_of(m));
 }
 
 /// A message from its CDR bytes; None if the size or encapsulation is wrong.
-///
-/// `T` must be one of the interface messages (plain old data: every bit pattern valid).
-pub fn decode_cdr<T: Copy + 'static>(data: &[u8]) -> Option<T> {
+pub fn decode_cdr<T: Pod>(data: &[u8]) -> Option<T> {
     if data.len() != 4 + std::mem::size_of::<T>() || data[..4] != CDR_LE {
         return None;
     }
-    // SAFETY: the interface messages are `repr(C)` integers, floats and byte arrays, for
-    // which every bit pattern is valid; the length was checked.
-    Some(unsafe { std::ptr::read_unaligned(data[4..].as_ptr() as *const T) })
+    bytemuck::try_pod_read_unaligned(&data[4..]).ok()
 }
 
 /// An interface message with every byte zero.
-pub fn zeroed<T: Copy + 'static>() -> T {
-    let mut v = CDR_LE.to_vec();
-    v.resize(4 + std::mem::size_of::<T>(), 0);
-    decode_cdr(&v).expect("sized")
+pub fn zeroed<T: Zeroable>() -> T {
+    T::zeroed()
 }
 
 /// A numeric value of a field, element `i`, from a message's bytes (without the CDR
@@ -466,7 +461,7 @@ mod tests {
         assert!(truth.ros2msg().contains("MSG: spacehil/Header\n"));
     }
 
-    fn bytes_of_eq<T: Copy + 'static>(a: &T, b: &T) -> bool {
+    fn bytes_of_eq<T: Pod>(a: &T, b: &T) -> bool {
         spacehil_bridge::msg::bytes_of(a) == spacehil_bridge::msg::bytes_of(b)
     }
 }

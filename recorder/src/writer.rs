@@ -304,7 +304,7 @@ impl LogWriter {
             .map_err(mcap_err)
     }
 
-    fn cdr_message<T: Copy + 'static>(
+    fn cdr_message<T: bytemuck::Pod>(
         &mut self,
         channel: u16,
         t_ns: i64,
