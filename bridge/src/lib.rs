@@ -7,7 +7,9 @@ pub mod auth;
 pub mod check;
 pub mod error;
 pub mod ipc;
+pub mod liveness;
 pub mod msg;
 pub mod ports;
+pub mod reclaim;
 
 pub use error::{BridgeError, Peer};

@@ -1,0 +1,271 @@
+//! What earlier runs left on this host, and who is alive on it. A participant killed while
+//! it made its iceoryx2 resources leaves some that iceoryx2 0.10 cannot reclaim (or waits
+//! on forever); this module removes them, bounded, reading iceoryx2 0.10's file layout
+//! (`/dev/shm/iox2_*`, `/tmp/iceoryx2/services/*.service`: 0600 while a service is made,
+//! 0400 once complete). `tests/faults.rs` leaves such resources behind on purpose.
+
+use std::time::Duration;
+
+use iceoryx2::node::NodeView;
+use iceoryx2::prelude::*;
+
+use crate::error::BridgeError;
+use crate::ipc::{check_run_id, ipc_err};
+use crate::liveness::pid_alive;
+
+/// Where iceoryx2 keeps its shared memory and its files (its default configuration).
+const SHM_DIR: &str = "/dev/shm";
+const IOX2_PREFIX: &str = "iox2_";
+const IOX2_ROOT: &str = "/tmp/iceoryx2";
+
+/// How old a zero-size segment must be to count as abandoned: its creator sizes it right
+/// after creating it (microseconds), so one this old belongs to a process that died.
+const EMPTY_SEGMENT_AFTER: Duration = Duration::from_millis(500);
+/// How old an unfinished service file must be to count as abandoned when nothing said so
+/// yet (iceoryx2 itself gives up on one after its creation timeout, 1 s).
+pub(crate) const UNFINISHED_SERVICE_AFTER: Duration = Duration::from_secs(2);
+
+fn older_than(meta: &std::fs::Metadata, age: Duration) -> bool {
+    meta.modified()
+        .ok()
+        .and_then(|t| t.elapsed().ok())
+        .is_some_and(|e| e >= age)
+}
+
+/// Removes what a creator killed mid-creation left behind and iceoryx2 0.10 cannot
+/// reclaim: zero-size shared-memory segments (its `open` retries forever on
+/// `MappingSizeIsZero`, so dead-node cleanup would hang) and never-finalized service
+/// files (every later open fails with `HangsInCreation`). Only this user's iceoryx2
+/// resources are touched: empty segments older than [`EMPTY_SEGMENT_AFTER`] (one younger
+/// is waited for, once, since the next open would hang on it), unfinished service files
+/// older than [`UNFINISHED_SERVICE_AFTER`]. Returns how many were removed.
+pub fn reclaim_abandoned() -> usize {
+    reclaim(UNFINISHED_SERVICE_AFTER, false)
+}
+
+fn reclaim(unfinished_after: Duration, wait_young: bool) -> usize {
+    use std::os::unix::fs::{MetadataExt, PermissionsExt};
+    // SAFETY: geteuid(2) has no preconditions.
+    let uid = unsafe { libc::geteuid() };
+    let mut removed = 0;
+    for attempt in 0..2 {
+        let mut young = false;
+        for e in std::fs::read_dir(SHM_DIR).into_iter().flatten().flatten() {
+            if !e.file_name().to_string_lossy().starts_with(IOX2_PREFIX) {
+                continue;
+            }
+            let Ok(meta) = e.path().symlink_metadata() else {
+                continue;
+            };
+            if !(meta.is_file() && meta.len() == 0 && meta.uid() == uid) {
+                continue;
+            }
+            if !older_than(&meta, EMPTY_SEGMENT_AFTER) {
+                young = true;
+            } else if std::fs::remove_file(e.path()).is_ok() {
+                removed += 1;
+            }
+        }
+        if !young || attempt == 1 {
+            break;
+        }
+        std::thread::sleep(EMPTY_SEGMENT_AFTER);
+    }
+    // Service files are created read-write and made read-only once complete. With
+    // `wait_young`, one younger than `unfinished_after` is waited for, once: a live
+    // creator finishes in microseconds, so what is still unfinished then is abandoned.
+    for attempt in 0..2 {
+        let mut young = false;
+        let mut stack = vec![std::path::PathBuf::from(IOX2_ROOT)];
+        while let Some(d) = stack.pop() {
+            for e in std::fs::read_dir(&d).into_iter().flatten().flatten() {
+                let Ok(meta) = e.path().symlink_metadata() else {
+                    continue;
+                };
+                if meta.is_dir() && stack.len() < 64 {
+                    stack.push(e.path());
+                    continue;
+                }
+                // iceoryx2 0.10: 0600 while being made, 0400 once complete.
+                let unfinished = meta.permissions().mode() & 0o777 == 0o600;
+                if !(meta.is_file() && meta.uid() == uid && unfinished) {
+                    continue;
+                }
+                if !older_than(&meta, unfinished_after) {
+                    young = true;
+                } else if std::fs::remove_file(e.path()).is_ok() {
+                    removed += 1;
+                }
+            }
+        }
+        if !(young && wait_young) || attempt == 1 {
+            break;
+        }
+        std::thread::sleep(unfinished_after);
+    }
+    removed
+}
+
+/// Opens (or creates) service `name` with `open`, through the states a run id's earlier
+/// life can leave: a service its last owner is removing (looked at again for up to 1 s),
+/// one a creator killed mid-creation left half made (reclaimed once it is 1 s old, then
+/// opened once more).
+pub(crate) fn open_recovering<T, E: std::fmt::Debug>(
+    name: &str,
+    open: impl Fn() -> Result<T, E>,
+) -> Result<T, BridgeError> {
+    let mut tries = 0;
+    loop {
+        match open() {
+            Ok(s) => return Ok(s),
+            // Passing states while another participant of the same run id removes what
+            // the last run left (or makes the service): looked at again.
+            Err(e)
+                if [
+                    "IsMarkedForDestruction",
+                    "DoesNotExist",
+                    "IsBeingCreatedByAnotherInstance",
+                ]
+                .iter()
+                .any(|s| format!("{e:?}").contains(s))
+                    && tries < 100 =>
+            {
+                tries += 1;
+                std::thread::sleep(Duration::from_millis(10));
+            }
+            Err(e) => {
+                // A service said to hang in creation: its unfinished file is abandoned
+                // once it is 1 s old (waited for, if younger).
+                // (Another participant of the run may have removed it meanwhile: open
+                // once more in any case.)
+                let hangs = format!("{e:?}").contains("HangsInCreation");
+                let removed = if hangs {
+                    reclaim(Duration::from_secs(1), true)
+                } else {
+                    reclaim(UNFINISHED_SERVICE_AFTER, false)
+                };
+                if removed == 0 && !hangs {
+                    return Err(ipc_err(&format!("service {name}"), e));
+                }
+                return open().map_err(|e2| {
+                    ipc_err(&format!("service {name}"), format!("{e:?}, then {e2:?}"))
+                });
+            }
+        }
+    }
+}
+
+/// Removes the services of run `run_id` that no live process uses: what an earlier run
+/// under this id left when iceoryx2 could not clean it up (a port of a node whose records
+/// are already gone keeps a topic's one publisher slot taken for good). Only services
+/// made more than `min_age` ago are touched: a participant starting at the same time
+/// registers on a service as it opens it, and makes the ones it does not find anew.
+pub(crate) fn reclaim_unused_services(
+    node: &Node<ipc::Service>,
+    run_id: &str,
+    min_age: Duration,
+) -> usize {
+    use iceoryx2::service::messaging_pattern::MessagingPattern as Pattern;
+    use iceoryx2::service::static_config::messaging_pattern::MessagingPattern as Static;
+    let prefix = format!("spacehil/{run_id}/");
+    let mut unused = Vec::new();
+    let _ = ipc::Service::list(node.config(), |s| {
+        let d = &s.static_details;
+        if d.name().as_str().starts_with(&prefix) {
+            let used = s
+                .dynamic_details
+                .as_ref()
+                .is_some_and(|dd| dd.nodes.iter().any(|n| !matches!(n, NodeState::Dead(_))));
+            let file = std::path::Path::new(IOX2_ROOT)
+                .join("services")
+                .join(format!(
+                    "{IOX2_PREFIX}{}.service",
+                    d.service_hash().as_str()
+                ));
+            let old = file.metadata().is_ok_and(|m| older_than(&m, min_age));
+            let pattern = match d.messaging_pattern() {
+                Static::PublishSubscribe(_) => Some(Pattern::PublishSubscribe),
+                Static::Event(_) => Some(Pattern::Event),
+                _ => None,
+            };
+            if let (false, true, Some(p)) = (used, old, pattern) {
+                unused.push((*d.name(), p));
+            }
+        }
+        CallbackProgression::Continue
+    });
+    let mut removed = 0;
+    for (name, pattern) in unused {
+        // SAFETY: no live process is registered on the service (checked above), and a
+        // participant of this run registers on a service before it uses it.
+        if unsafe { node.force_remove_service(&name, pattern) }.unwrap_or(false) {
+            removed += 1;
+        }
+    }
+    removed
+}
+
+/// Before a launcher starts the participants of run `run_id`: removes what earlier runs
+/// under this id left (empty segments, half-made services, services no live process
+/// uses, whatever their age: nobody of this run has started yet). Returns how many.
+pub fn reclaim_run(run_id: &str) -> Result<usize, BridgeError> {
+    check_run_id(run_id)?;
+    set_log_level(LogLevel::Error);
+    let mut removed = reclaim_abandoned();
+    let name = NodeName::new(&format!("spacehil-launcher-{run_id}"))
+        .map_err(|e| ipc_err("node name", e))?;
+    let mut config = Config::global_config().clone();
+    config.global.node.cleanup_dead_nodes_on_creation = false;
+    config.global.node.cleanup_dead_nodes_on_destruction = false;
+    let node = NodeBuilder::new()
+        .name(&name)
+        .config(&config)
+        .signal_handling_mode(SignalHandlingMode::Disabled)
+        .create::<ipc::Service>()
+        .map_err(|e| ipc_err("cannot create the iceoryx2 node", e))?;
+    let _ = node.try_cleanup_dead_nodes();
+    removed += reclaim_unused_services(&node, run_id, Duration::ZERO);
+    Ok(removed)
+}
+
+/// The pid of a live process, other than this one, with an iceoryx2 node named `name`.
+pub(crate) fn live_node_named(name: &str) -> Option<u32> {
+    let me = std::process::id();
+    let mut found = None;
+    let _ = Node::<ipc::Service>::list(Config::global_config(), |state| {
+        if let NodeState::Alive(view) = state {
+            if let Some(d) = view.details() {
+                let pid = d.process_id().value() as u32;
+                if d.name().as_str() == name && pid != me && pid_alive(pid) {
+                    found = Some(pid);
+                    return CallbackProgression::Stop;
+                }
+            }
+        }
+        CallbackProgression::Continue
+    });
+    found
+}
+
+/// `(role, pid)` of every live participant of run `run_id` on this host (from the
+/// iceoryx2 node names `spacehil-<role>-<run_id>`), for a launcher that watches them.
+pub fn participants_of(run_id: &str) -> Vec<(String, u32)> {
+    set_log_level(LogLevel::Error);
+    let suffix = format!("-{run_id}");
+    let mut out = Vec::new();
+    let _ = Node::<ipc::Service>::list(Config::global_config(), |state| {
+        if let NodeState::Alive(view) = state {
+            if let Some(d) = view.details() {
+                let name = d.name().as_str();
+                if let Some(role) = name
+                    .strip_prefix("spacehil-")
+                    .and_then(|r| r.strip_suffix(suffix.as_str()))
+                {
+                    out.push((role.to_string(), d.process_id().value() as u32));
+                }
+            }
+        }
+        CallbackProgression::Continue
+    });
+    out
+}
