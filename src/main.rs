@@ -79,7 +79,7 @@ enum Command {
         log: commands::run::LogArgs,
     },
     /// A Monte Carlo campaign of a scenario: dispersed runs in parallel, success rate,
-    /// per-run CSV, plots (the seed's Fig. 4 and settle times) and a report.
+    /// per-run CSV, plots (Fig. 4 of the paper, Design of a versatile space manipulator functional engineering simulator for IOS, and settle times) and a report.
     ///
     /// The scenario's [montecarlo] table says what varies (see README). `--shard i/N` runs a
     /// deterministic subset, `spacehil montecarlo merge DIR... --out DIR` combines shards.

@@ -482,7 +482,7 @@ fn default_standoff_rpy() -> [f64; 3] {
     [180.0, 0.0, 0.0]
 }
 
-/// Success criterion (the seed's Eq. 7): end-effector position error below `position_m`
+/// Success criterion (Eq. 7 of *Design of a versatile space manipulator functional engineering simulator for IOS*): end-effector position error below `position_m`
 /// and attitude error below `attitude_deg`, held from a settle time no later than
 /// `settle_by_s` to the end of the run.
 #[derive(Clone, Debug, Deserialize, PartialEq)]

@@ -1,4 +1,4 @@
-//! End-effector pose error against a desired frame, split as in the seed's Fig. 4:
+//! End-effector pose error against a desired frame, split as in Fig. 4 of *Design of a versatile space manipulator functional engineering simulator for IOS*:
 //! position error along the desired frame's z axis (axial), normal to it, and the
 //! attitude error angle.
 
@@ -42,7 +42,7 @@ impl PoseError {
     }
 }
 
-/// Tracks the seed's Eq. 7: errors within tolerance held from a settle time to the end.
+/// Tracks the paper's Eq. 7: errors within tolerance held from a settle time to the end.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct SettleTracker {
     pub position_tol: f64,

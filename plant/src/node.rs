@@ -63,7 +63,7 @@ pub struct RunSummary {
     pub final_error: [f64; 3],
     /// Settle time of the true errors [s] (None: not within tolerance at the end).
     pub settle_time_s: Option<f64>,
-    /// The seed's Eq. 7 on the true errors: settled by `success.settle_by_s` and within
+    /// Eq. 7 of the paper on the true errors: settled by `success.settle_by_s` and within
     /// tolerance to the end.
     pub success: bool,
     /// FNV-1a over the bytes of every Measurement, Truth and applied Command, in order:

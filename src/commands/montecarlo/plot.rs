@@ -1,5 +1,5 @@
 //! The campaign's figures, as PNG and SVG: the end-effector errors of every run against
-//! time with the thresholds (the seed's Fig. 4), and a histogram of settle times.
+//! time with the thresholds (Fig. 4 of *Design of a versatile space manipulator functional engineering simulator for IOS*), and a histogram of settle times.
 
 use std::path::Path;
 use std::sync::OnceLock;

@@ -413,7 +413,7 @@ fn write_report(
     );
     let _ = writeln!(
         r,
-        "Scenario `{}` (digest {}), campaign seed {}, {} runs{}. Success is the seed's Eq. 7 on the true errors: e_pos < {} m and e_att < {} deg from a settle time no later than {} s to the end of the run.\n",
+        "Scenario `{}` (digest {}), campaign seed {}, {} runs{}. Success is Eq. 7 of *Design of a versatile space manipulator functional engineering simulator for IOS* on the true errors: e_pos < {} m and e_att < {} deg from a settle time no later than {} s to the end of the run.\n",
         c["scenario"].as_str().unwrap_or("?"),
         c["scenario_digest"].as_str().unwrap_or("?"),
         c["seed"],
