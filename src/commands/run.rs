@@ -753,17 +753,8 @@ fn supervise(
         for line in plant_out.try_iter() {
             if let Some(rest) = line.strip_prefix("progress ") {
                 if !ticking {
-                    if !ticking {
-                        ticking = true;
-                        learn_joined(parts, run_id, &mut out);
-                        // Who answered Hello (a --gnc-cmd shell's child, say), once.
-                        let joined: Vec<String> = parts
-                            .iter()
-                            .filter(|w| w.role != "plant")
-                            .map(|w| format!("{} pid {}", w.role, w.pid()))
-                            .collect();
-                        eprintln!("  ticking; joined: {}", joined.join(", "));
-                    }
+                    ticking = true;
+                    learn_joined(parts, run_id, &mut out);
                     // Who answered Hello (a --gnc-cmd shell's child, say), once.
                     let joined: Vec<String> = parts
                         .iter()
