@@ -631,9 +631,11 @@ fn a_gnc_killed_before_hello_stops_the_run_at_once_and_is_named() {
             "kill -9 $$",
             "--log",
             log.to_str().unwrap(),
+            "--startup-timeout-ms",
+            "60000",
         ],
         &[],
-        Duration::from_secs(30),
+        Duration::from_secs(90),
     );
     let took = start.elapsed();
     let err = stderr(&out);
@@ -647,9 +649,10 @@ fn a_gnc_killed_before_hello_stops_the_run_at_once_and_is_named() {
         !stdout.contains("was not closed") || log.exists(),
         "{stdout}"
     );
-    // The others wait out no startup bound (10 s) once a participant is gone.
+    // The others do not wait out the startup bound (60 s here) once a participant is gone
+    // (a bound on behaviour, with a wide margin: it takes about 0.3 s).
     eprintln!("gnc killed before Hello: the run stopped after {took:?}");
-    assert!(took < Duration::from_secs(10), "{took:?}: {err}");
+    assert!(took < Duration::from_secs(30), "{took:?}: {err}");
     let _ = std::fs::remove_dir_all(&dir);
 }
 
