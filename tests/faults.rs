@@ -444,6 +444,17 @@ fn killed_plant(run_id: &str) -> Vec<PathBuf> {
     iceoryx2_files().difference(&before).cloned().collect()
 }
 
+/// What a creator killed between creating a segment and sizing it leaves.
+fn empty_and_old(path: &Path) {
+    std::fs::OpenOptions::new()
+        .write(true)
+        .open(path)
+        .unwrap()
+        .set_len(0)
+        .unwrap();
+    make_old(path);
+}
+
 fn make_old(path: &Path) {
     let f = std::fs::OpenOptions::new().write(true).open(path).unwrap();
     f.set_modified(std::time::SystemTime::now() - Duration::from_secs(30))
@@ -503,13 +514,7 @@ fn a_segment_left_empty_by_a_killed_creator_is_reclaimed() {
         "the killed plant left no services: {services:?}"
     );
     for d in &dynamics {
-        std::fs::OpenOptions::new()
-            .write(true)
-            .open(d)
-            .unwrap()
-            .set_len(0)
-            .unwrap();
-        make_old(d);
+        empty_and_old(d);
     }
     let out = short_run(&id);
     assert!(out.status.success(), "{}", stderr(&out));
@@ -529,13 +534,7 @@ fn a_service_left_half_made_by_a_killed_creator_is_reclaimed() {
         std::fs::set_permissions(file, std::fs::Permissions::from_mode(0o600)).unwrap();
         make_old(file);
         if let Some(d) = dynamic {
-            std::fs::OpenOptions::new()
-                .write(true)
-                .open(d)
-                .unwrap()
-                .set_len(0)
-                .unwrap();
-            make_old(d);
+            empty_and_old(d);
         }
     }
     let out = short_run(&id);

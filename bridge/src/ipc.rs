@@ -130,6 +130,27 @@ pub struct Participant {
     run_id: String,
 }
 
+/// An iceoryx2 node named `name` that leaves dead-node cleanup to spacehil: iceoryx2 does
+/// it on its own when a node is made and on every service open, waiting up to its 1 s
+/// creation timeout per dead node that another process claimed to clean (after a killed
+/// run, seconds per service). Here it is done once, without waiting, as the node is made
+/// (stale shared memory of processes killed by SIGKILL is released), and again where a
+/// dead node is in the way.
+pub(crate) fn spacehil_node(name: &NodeName) -> Result<Node<ipc::Service>, BridgeError> {
+    let mut config = Config::global_config().clone();
+    config.global.node.cleanup_dead_nodes_on_creation = false;
+    config.global.node.cleanup_dead_nodes_on_destruction = false;
+    config.global.service.cleanup_dead_nodes_on_open = false;
+    let node = NodeBuilder::new()
+        .name(name)
+        .config(&config)
+        .signal_handling_mode(SignalHandlingMode::Disabled)
+        .create::<ipc::Service>()
+        .map_err(|e| ipc_err("cannot create the iceoryx2 node", e))?;
+    let _ = node.try_cleanup_dead_nodes();
+    Ok(node)
+}
+
 pub(crate) fn ipc_err(what: &str, e: impl std::fmt::Debug) -> BridgeError {
     BridgeError::Ipc(format!("{what}: {e:?}"))
 }
@@ -152,22 +173,7 @@ impl Participant {
         // forever, in the dead-node cleanup below or in a service open.
         reclaim_abandoned();
         let name = NodeName::new(&node_name).map_err(|e| ipc_err("node name", e))?;
-        // iceoryx2 cleans up dead nodes on its own when a node is made and on every
-        // service open, waiting up to its 1 s creation timeout per dead node that another
-        // process claimed to clean: after a killed run that is seconds per service. Here
-        // it is done once, without waiting, and again where a dead node is in the way.
-        let mut config = Config::global_config().clone();
-        config.global.node.cleanup_dead_nodes_on_creation = false;
-        config.global.node.cleanup_dead_nodes_on_destruction = false;
-        config.global.service.cleanup_dead_nodes_on_open = false;
-        let node = NodeBuilder::new()
-            .name(&name)
-            .config(&config)
-            .signal_handling_mode(SignalHandlingMode::Disabled)
-            .create::<ipc::Service>()
-            .map_err(|e| ipc_err("cannot create the iceoryx2 node", e))?;
-        // Stale shared memory of processes that died (SIGKILL) is released here.
-        let _ = node.try_cleanup_dead_nodes();
+        let node = spacehil_node(&name)?;
         reclaim_unused_services(&node, run_id, UNFINISHED_SERVICE_AFTER);
         Ok(Self {
             node,

@@ -10,7 +10,7 @@ use iceoryx2::node::NodeView;
 use iceoryx2::prelude::*;
 
 use crate::error::BridgeError;
-use crate::ipc::{check_run_id, ipc_err};
+use crate::ipc::{check_run_id, ipc_err, spacehil_node};
 use crate::liveness::pid_alive;
 
 /// Where iceoryx2 keeps its shared memory and its files (its default configuration).
@@ -214,16 +214,7 @@ pub fn reclaim_run(run_id: &str) -> Result<usize, BridgeError> {
     let mut removed = reclaim_abandoned();
     let name = NodeName::new(&format!("spacehil-launcher-{run_id}"))
         .map_err(|e| ipc_err("node name", e))?;
-    let mut config = Config::global_config().clone();
-    config.global.node.cleanup_dead_nodes_on_creation = false;
-    config.global.node.cleanup_dead_nodes_on_destruction = false;
-    let node = NodeBuilder::new()
-        .name(&name)
-        .config(&config)
-        .signal_handling_mode(SignalHandlingMode::Disabled)
-        .create::<ipc::Service>()
-        .map_err(|e| ipc_err("cannot create the iceoryx2 node", e))?;
-    let _ = node.try_cleanup_dead_nodes();
+    let node = spacehil_node(&name)?;
     removed += reclaim_unused_services(&node, run_id, Duration::ZERO);
     Ok(removed)
 }

@@ -647,11 +647,8 @@ pub fn run(
     }
     let recorder_idx = parts.iter().position(|w| w.role == "recorder");
     if let (Some(path), Some(i)) = (&log.log, recorder_idx) {
-        let mut rec_out = Vec::new();
-        if let Some(rx) = &outcome.recorder_out {
-            rec_out.extend(rx.try_iter());
-        }
-        let recorded: Option<Value> = rec_out
+        let recorded: Option<Value> = outcome
+            .recorder_lines
             .iter()
             .filter_map(|l| l.strip_prefix("recorded "))
             .filter_map(|r| serde_json::from_str(r).ok())
@@ -718,7 +715,8 @@ fn learn_joined(parts: &mut [Watched], run_id: &str, out: &mut Supervised) {
 struct Supervised {
     summary: Option<Value>,
     interrupted: Option<i32>,
-    recorder_out: Option<mpsc::Receiver<String>>,
+    /// What the recorder printed on stdout (its `recorded {json}` line).
+    recorder_lines: Vec<String>,
     /// Whether the recorder got as far as creating its file (it joined the run).
     recorder_created_file: bool,
 }
@@ -737,13 +735,14 @@ fn supervise(
     let mut out = Supervised {
         summary: None,
         interrupted: None,
-        recorder_out: None,
+        recorder_lines: Vec::new(),
         recorder_created_file: false,
     };
-    if let Some(w) = parts.iter_mut().find(|w| w.role == "recorder") {
-        out.recorder_out = w.child.stdout.take().map(supervisor::lines_of);
-    }
-    let mut recorder_lines: Vec<String> = Vec::new();
+    let recorder_out = parts
+        .iter_mut()
+        .find(|w| w.role == "recorder")
+        .and_then(|w| w.child.stdout.take())
+        .map(supervisor::lines_of);
     let mut last_lookup = Instant::now() - LOOKUP_EVERY;
     let mut ticking = false;
     let mut first_exit: Option<Instant> = None;
@@ -776,9 +775,6 @@ fn supervise(
         if parts.iter().any(|w| w.joined_pid.is_none()) && last_lookup.elapsed() > LOOKUP_EVERY {
             last_lookup = Instant::now();
             learn_joined(parts, run_id, &mut out);
-        }
-        if let Some(rx) = &out.recorder_out {
-            recorder_lines.extend(rx.try_iter());
         }
         for w in parts.iter_mut() {
             w.poll();
@@ -842,23 +838,15 @@ fn supervise(
             out.summary = serde_json::from_str(rest).ok();
         }
     }
-    if let Some(rx) = out.recorder_out.take() {
-        recorder_lines.extend(rx.try_iter());
-        let (tx, rx2) = mpsc::channel();
-        for l in recorder_lines {
-            let _ = tx.send(l);
-        }
+    if let Some(rx) = recorder_out {
         // The recorder is gone: its stream ends at once (bounded all the same).
         let deadline = Instant::now() + Duration::from_millis(200);
         while let Some(left) = deadline.checked_duration_since(Instant::now()) {
             match rx.recv_timeout(left) {
-                Ok(l) => {
-                    let _ = tx.send(l);
-                }
+                Ok(l) => out.recorder_lines.push(l),
                 Err(_) => break,
             }
         }
-        out.recorder_out = Some(rx2);
     }
     out
 }
