@@ -3,12 +3,14 @@
 //! No physics here: checks that need the robot (joint names) are made by whoever loads it,
 //! with [`Scenario::error_at`] to point at the offending key.
 
+mod numbers;
 pub mod schema;
 
 use std::collections::BTreeMap;
 use std::fmt;
 use std::path::{Path, PathBuf};
 
+use numbers::check_numbers;
 pub use schema::*;
 
 /// A configuration error: where (file, line, key) and what was expected.
@@ -138,105 +140,6 @@ fn find_in_item(item: &toml_edit::Item, path: &[Seg], best: Option<usize>) -> Op
 
 /// Longest run a scenario may ask for [s] (its tick buffers are sized up front).
 pub const MAX_DURATION_S: f64 = 1e6;
-
-/// Largest magnitude a scenario number may have, by key: beyond it a value is a typo (or
-/// a fuzzer) and would overflow the physics to infinity.
-fn magnitude_bound(key: &str, parent: &str) -> (f64, &'static str) {
-    if key == "mu_m3_s2" {
-        (1e21, "a gravitational parameter up to 1e21 m^3/s^2")
-    } else if key.ends_with("_kg") || key.ends_with("_kg_m2") {
-        (1e18, "a mass or inertia up to 1e18")
-    } else if key.ends_with("_pa") {
-        (1e15, "a modulus up to 1e15 Pa")
-    } else if key.ends_with("_deg") || key.ends_with("_deg_s") || parent == "joint_positions" {
-        (1e5, "an angle up to 1e5 deg in magnitude")
-    } else {
-        (1e12, "a magnitude up to 1e12")
-    }
-}
-
-/// Every number in the document is finite and within [`magnitude_bound`] (checked on the
-/// raw TOML, before any value reaches a rotation or a square root).
-fn check_numbers(text: &str, file: &str) -> Result<(), ConfigError> {
-    use toml_edit::{Item, Value};
-    let Ok(doc) = toml_edit::Document::parse(text) else {
-        return Ok(()); // the parser's own error follows, with its line
-    };
-    fn walk(
-        v: &Value,
-        key: &str,
-        parent: &str,
-        path: &str,
-        text: &str,
-        file: &str,
-    ) -> Result<(), ConfigError> {
-        match v {
-            Value::Float(f) => {
-                let x = *f.value();
-                let (bound, what) = magnitude_bound(key, parent);
-                if !x.is_finite() || x.abs() > bound {
-                    return Err(ConfigError {
-                        file: file.to_string(),
-                        line: f.span().map(|s| line_of(text, s.start)),
-                        key: Some(path.to_string()),
-                        message: format!("is {x}; expected a finite number, {what}"),
-                    });
-                }
-            }
-            Value::Integer(i) => {
-                let x = *i.value() as f64;
-                let (bound, what) = magnitude_bound(key, parent);
-                if x.abs() > bound && !key.ends_with("_ns") && key != "seed" && key != "runs" {
-                    return Err(ConfigError {
-                        file: file.to_string(),
-                        line: i.span().map(|s| line_of(text, s.start)),
-                        key: Some(path.to_string()),
-                        message: format!("is {x}; expected {what}"),
-                    });
-                }
-            }
-            Value::Array(a) => {
-                for (i, e) in a.iter().enumerate() {
-                    walk(e, key, parent, &format!("{path}[{i}]"), text, file)?;
-                }
-            }
-            Value::InlineTable(t) => {
-                for (k, e) in t.iter() {
-                    walk(e, k, key, &format!("{path}.{k}"), text, file)?;
-                }
-            }
-            _ => {}
-        }
-        Ok(())
-    }
-    fn table(
-        t: &toml_edit::Table,
-        name: &str,
-        path: &str,
-        text: &str,
-        file: &str,
-    ) -> Result<(), ConfigError> {
-        for (k, item) in t.iter() {
-            let p = if path.is_empty() {
-                k.to_string()
-            } else {
-                format!("{path}.{k}")
-            };
-            match item {
-                Item::Value(v) => walk(v, k, name, &p, text, file)?,
-                Item::Table(t) => table(t, k, &p, text, file)?,
-                Item::ArrayOfTables(a) => {
-                    for (i, t) in a.iter().enumerate() {
-                        table(t, k, &format!("{p}[{i}]"), text, file)?;
-                    }
-                }
-                Item::None => {}
-            }
-        }
-        Ok(())
-    }
-    table(doc.as_table(), "", "", text, file)
-}
 
 impl Scenario {
     /// Reads, parses and validates a scenario file.

@@ -11,7 +11,11 @@ use std::sync::atomic::{AtomicI32, Ordering};
 use std::sync::mpsc;
 use std::time::{Duration, Instant};
 
+use serde_json::Value;
 use spacehil_bridge::auth::{RunSecret, SECRET_ENV};
+
+use super::node::RunOptions;
+use super::run::Progress;
 use spacehil_bridge::ipc::{pid_state, PidState};
 
 /// The signal that stopped the launcher (SIGINT, SIGTERM, SIGHUP), 0 while none did.
@@ -324,4 +328,160 @@ pub fn blame(parts: &mut [Watched], min_stop: Duration) -> Option<String> {
         Some(l) => l,
         None => format!("{who} ended with {status} and printed nothing"),
     })
+}
+
+/// How often the launcher looks up which processes joined the run.
+const LOOKUP_EVERY: Duration = Duration::from_millis(100);
+
+/// Learns the processes that joined the run (a --gnc-cmd shell's child, say) from their
+/// iceoryx2 nodes.
+fn learn_joined(parts: &mut [Watched], run_id: &str, out: &mut Supervised) {
+    for (role, pid) in spacehil_bridge::ipc::participants_of(run_id) {
+        if let Some(w) = parts.iter_mut().find(|w| w.role == role) {
+            w.joined_pid = Some(pid);
+            if role == "recorder" {
+                out.recorder_created_file = true;
+            }
+        }
+    }
+}
+
+/// What [`supervise`] saw.
+pub struct Supervised {
+    pub summary: Option<Value>,
+    pub interrupted: Option<i32>,
+    /// What the recorder printed on stdout (its `recorded {json}` line).
+    pub recorder_lines: Vec<String>,
+    /// Whether the recorder got as far as creating its file (it joined the run).
+    pub recorder_created_file: bool,
+}
+
+/// Watches the participants until all have ended: shows progress, reads the plant's
+/// summary, and stops those that do not follow a peer that ended. In startup (before the
+/// first tick) a participant that fails ends the run at once: the others would only wait
+/// out their startup bound.
+pub fn supervise(
+    parts: &mut [Watched],
+    plant_out: &mpsc::Receiver<String>,
+    opts: &RunOptions,
+    run_id: &str,
+) -> Supervised {
+    let mut bar = Progress::new();
+    let mut out = Supervised {
+        summary: None,
+        interrupted: None,
+        recorder_lines: Vec::new(),
+        recorder_created_file: false,
+    };
+    let recorder_out = parts
+        .iter_mut()
+        .find(|w| w.role == "recorder")
+        .and_then(|w| w.child.stdout.take())
+        .map(lines_of);
+    let mut last_lookup = Instant::now() - LOOKUP_EVERY;
+    let mut ticking = false;
+    let mut first_exit: Option<Instant> = None;
+    let follow_bound = Duration::from_millis(opts.peer_timeout_ms) + Duration::from_secs(2);
+    let startup_grace = Duration::from_millis(300);
+    loop {
+        for line in plant_out.try_iter() {
+            if let Some(rest) = line.strip_prefix("progress ") {
+                if !ticking {
+                    ticking = true;
+                    learn_joined(parts, run_id, &mut out);
+                    // Who answered Hello (a --gnc-cmd shell's child, say), once.
+                    let joined: Vec<String> = parts
+                        .iter()
+                        .filter(|w| w.role != "plant")
+                        .map(|w| format!("{} pid {}", w.role, w.pid()))
+                        .collect();
+                    eprintln!("  ticking; joined: {}", joined.join(", "));
+                }
+                let mut it = rest
+                    .split_whitespace()
+                    .filter_map(|x| x.parse::<u64>().ok());
+                if let (Some(k), Some(n)) = (it.next(), it.next()) {
+                    bar.update(k, n);
+                }
+            } else if let Some(rest) = line.strip_prefix("summary ") {
+                out.summary = serde_json::from_str(rest).ok();
+            }
+        }
+        if parts.iter().any(|w| w.joined_pid.is_none()) && last_lookup.elapsed() > LOOKUP_EVERY {
+            last_lookup = Instant::now();
+            learn_joined(parts, run_id, &mut out);
+        }
+        for w in parts.iter_mut() {
+            w.poll();
+        }
+        if out.interrupted.is_none() {
+            if let Some(sig) = interrupted() {
+                out.interrupted = Some(sig);
+                // The plant first: the flight software and the recorder notice it is gone
+                // and end (the recorder closes the log with what it has).
+                if let Some(p) = parts.iter_mut().find(|w| w.role == "plant") {
+                    p.kill(&format!("stopped by {}", signal_name(sig)));
+                }
+                first_exit.get_or_insert(Instant::now());
+            }
+        }
+        if parts.iter().all(|w| !w.running()) {
+            break;
+        }
+        if parts.iter().any(|w| !w.running()) {
+            first_exit.get_or_insert(Instant::now());
+        }
+        let failed_now = parts.iter().any(|w| !w.running() && !w.ok());
+        // A participant still stopped (SIGSTOP) once a peer gave up or the plant is gone
+        // cannot finish anything: end it now rather than wait out the bound.
+        let plant_gone = parts.iter().any(|w| w.role == "plant" && !w.running());
+        if plant_gone || failed_now {
+            for w in parts.iter_mut().filter(|w| w.running()) {
+                if w.stopped_longer_than(Duration::from_millis(200)) {
+                    w.kill("stopped by the launcher (it was stopped by a signal after the plant ended)");
+                }
+            }
+        }
+        if let Some(t) = first_exit {
+            let bound = if failed_now && !ticking {
+                startup_grace
+            } else {
+                follow_bound
+            };
+            // The recorder gets a little longer: once it has Hello it closes the log with
+            // why the run ended, as soon as it sees the plant gone.
+            let recorder_bound = bound.max(startup_grace * 5).min(follow_bound);
+            let elapsed = t.elapsed();
+            for w in parts.iter_mut() {
+                let b = if w.role == "recorder" {
+                    recorder_bound
+                } else {
+                    bound
+                };
+                if elapsed > b {
+                    w.kill("stopped by the launcher (it did not end after its peers)");
+                }
+            }
+            if parts.iter().all(|w| !w.running()) {
+                break;
+            }
+        }
+        std::thread::sleep(Duration::from_millis(10));
+    }
+    for line in plant_out.try_iter() {
+        if let Some(rest) = line.strip_prefix("summary ") {
+            out.summary = serde_json::from_str(rest).ok();
+        }
+    }
+    if let Some(rx) = recorder_out {
+        // The recorder is gone: its stream ends at once (bounded all the same).
+        let deadline = Instant::now() + Duration::from_millis(200);
+        while let Some(left) = deadline.checked_duration_since(Instant::now()) {
+            match rx.recv_timeout(left) {
+                Ok(l) => out.recorder_lines.push(l),
+                Err(_) => break,
+            }
+        }
+    }
+    out
 }
