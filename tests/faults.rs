@@ -772,7 +772,7 @@ fn wait_child(mut c: Child, bound: Duration) -> (std::process::ExitStatus, Strin
 #[test]
 fn a_ready_without_the_run_secret_is_refused_and_the_intruder_named() {
     use spacehil_bridge::ipc::{wait_until, Participant, WaitPolicy};
-    use spacehil_bridge::msg::{layout_hash, Header, Hello, Kind, Ready, Role};
+    use spacehil_interface::{layout_hash, Header, Hello, Kind, Ready, Role};
     let _one = serial();
     let id = unique("rogue");
     let plant = authenticated_plant(&id);
@@ -838,8 +838,8 @@ fn a_flight_software_without_the_secret_refuses_an_authenticated_plant() {
 #[test]
 fn nobody_else_can_publish_commands_or_end_a_running_run() {
     use spacehil_bridge::ipc::Participant;
-    use spacehil_bridge::msg::{Command as Cmd, End};
     use spacehil_bridge::BridgeError;
+    use spacehil_interface::{Command as Cmd, End};
     let _one = serial();
     let id = unique("hijack");
     let child = realtime_run(&id, "2");
@@ -878,7 +878,7 @@ fn nobody_else_can_publish_commands_or_end_a_running_run() {
 #[test]
 fn a_squatter_on_the_run_id_is_named() {
     use spacehil_bridge::ipc::Participant;
-    use spacehil_bridge::msg::Command as Cmd;
+    use spacehil_interface::Command as Cmd;
     let _one = serial();
     let id = unique("squat");
     let squatter = Participant::new("squatter", &id).unwrap();

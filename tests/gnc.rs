@@ -5,8 +5,8 @@
 #[path = "common/gnc_run.rs"]
 mod common;
 
-use spacehil_bridge::msg::Command;
-use spacehil_bridge::ports::Controller;
+use spacehil_interface::Command;
+use spacehil_interface::Controller;
 
 fn check_success(tag: &str, edit: &dyn Fn(String) -> String) {
     let s = common::scenario(tag, edit);

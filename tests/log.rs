@@ -9,7 +9,7 @@ use std::process::{Child, Command, Stdio};
 use std::sync::mpsc;
 use std::time::{Duration, Instant};
 
-use spacehil_bridge::msg::{
+use spacehil_interface::{
     digest_message, name_str, Command as Cmd, End, EndReason, Measurement, Telemetry, Truth,
     DIGEST_START,
 };
@@ -142,7 +142,7 @@ fn a_logged_run_holds_every_sample_and_two_runs_give_identical_files() {
     assert_eq!(run_md["run_id"], "motion_sync-seed7");
     assert_eq!(
         run_md["interface_version"],
-        spacehil_bridge::msg::INTERFACE_VERSION.to_string()
+        spacehil_interface::INTERFACE_VERSION.to_string()
     );
     assert!(log.attachment("motion_sync.toml").is_some());
     assert!(log.attachment("../robots/servicer.urdf").is_some());

@@ -8,7 +8,7 @@ use std::sync::mpsc;
 use std::time::{Duration, Instant};
 
 use spacehil_bridge::ipc::{wait_until, Participant, WaitPolicy};
-use spacehil_bridge::msg::{
+use spacehil_interface::{
     layout_hash, Command as Cmd, End, Header, Hello, Kind, Measurement, Ready, Role,
     INTERFACE_VERSION,
 };
@@ -695,7 +695,7 @@ fn fake_recorder(
     delay: Duration,
     stop_after: Option<usize>,
 ) -> std::thread::JoinHandle<usize> {
-    use spacehil_bridge::msg::Truth;
+    use spacehil_interface::Truth;
     let run_id = run_id.to_string();
     std::thread::spawn(move || {
         let p = Participant::new("recorder", &run_id).unwrap();

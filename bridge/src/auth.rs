@@ -12,7 +12,7 @@ use blake2::digest::consts::U8;
 use blake2::digest::Mac;
 use blake2::Blake2bMac;
 
-use crate::msg::{bytes_of, Hello, Ready};
+use spacehil_interface::{bytes_of, Hello, Ready};
 
 /// The environment variable that carries a run's secret: 32 hexadecimal digits.
 pub const SECRET_ENV: &str = "SPACEHIL_RUN_SECRET";

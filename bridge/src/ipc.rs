@@ -51,10 +51,13 @@ const MIN_SLICE: Duration = Duration::from_millis(1);
 /// names).
 pub fn check_run_id(run_id: &str) -> Result<(), BridgeError> {
     let ok_char = |c: char| c.is_ascii_alphanumeric() || matches!(c, '.' | '_' | '-');
-    if run_id.is_empty() || run_id.len() >= crate::msg::NAME_LEN || !run_id.chars().all(ok_char) {
+    if run_id.is_empty()
+        || run_id.len() >= spacehil_interface::NAME_LEN
+        || !run_id.chars().all(ok_char)
+    {
         return Err(BridgeError::Ipc(format!(
             "run id {run_id:?} must be 1 to {} characters of letters, digits, '.', '_' and '-'",
-            crate::msg::NAME_LEN - 1
+            spacehil_interface::NAME_LEN - 1
         )));
     }
     Ok(())
@@ -536,7 +539,7 @@ mod tests {
         let (tx, done) = std::sync::mpsc::channel();
         std::thread::spawn(move || {
             let part = Participant::new("test", &id).unwrap();
-            let rx: Rx<crate::msg::End> = part.receiver("end", 1, 1).unwrap();
+            let rx: Rx<spacehil_interface::End> = part.receiver("end", 1, 1).unwrap();
             let policy = WaitPolicy {
                 spin: Duration::ZERO,
                 stall_timeout: Duration::from_secs(1),

@@ -1,14 +1,13 @@
-//! spacehil's flight-computer interface: the message layouts exchanged between the plant
-//! and the flight software (fixed capacity, `#[repr(C)]`, no pointers; mirrored in
-//! `include/spacehil.h`), the iceoryx2 and in-process transports and the lockstep
-//! protocol's checks. Knows nothing of physics or scenarios.
+//! The transports of spacehil's flight-computer interface: the iceoryx2 shared-memory
+//! transport, the in-process one and the two sides of the lockstep protocol over them
+//! (ports), with authentication, liveness and reclaiming a dead run's resources. The
+//! messages themselves are declared in `spacehil-interface`. Knows nothing of physics or
+//! scenarios.
 
 pub mod auth;
-pub mod check;
 pub mod error;
 pub mod ipc;
 pub mod liveness;
-pub mod msg;
 pub mod ports;
 pub mod reclaim;
 

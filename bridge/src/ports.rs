@@ -4,25 +4,13 @@
 use std::time::{Duration, Instant};
 
 use crate::auth::{seal, verify, RunSecret};
-use crate::check::{check_header, check_layout};
 use crate::error::{BridgeError, Peer};
 use crate::ipc::{silent_peer, wait_until, Participant, Rx, Tx, WaitPolicy};
-use crate::msg::{
-    layout_hash, name_str, Command, End, Event, Header, Hello, Kind, Measurement, Ready, Role,
-    Telemetry, Truth, HELLO_AUTHENTICATED, HELLO_RECORDER,
+use spacehil_interface::check::{check_header, check_layout};
+use spacehil_interface::{
+    layout_hash, name_str, Command, Controller, End, Event, Header, Hello, Kind, Measurement,
+    Ready, Role, Telemetry, Truth, HELLO_AUTHENTICATED, HELLO_RECORDER,
 };
-
-/// Flight software as the plant sees it: answers Hello, turns measurements into commands.
-pub trait Controller {
-    /// Called once with the plant's Hello; an error refuses the run.
-    fn on_hello(&mut self, hello: &Hello) -> Result<(), String>;
-    /// One cycle: fill `cmd`'s payload (its header is set by the caller).
-    fn on_measurement(&mut self, m: &Measurement, cmd: &mut Command);
-    /// Telemetry of the last cycle, published with every command (none by default).
-    fn telemetry(&self) -> Option<&Telemetry> {
-        None
-    }
-}
 
 /// The plant's side of a run.
 pub trait PlantPort {

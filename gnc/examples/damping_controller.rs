@@ -1,5 +1,5 @@
-//! A foreign flight software in Rust that depends only on `spacehil-bridge`: it answers the
-//! plant's Hello and commands joint damping `tau = -c q_dot` until the plant ends the run.
+//! A foreign flight software in Rust that depends only on `spacehil-bridge` and
+//! `spacehil-interface`: it answers the plant's Hello and commands joint damping `tau = -c q_dot` until the plant ends the run.
 //!
 //! ```sh
 //! cargo build --example damping_controller
@@ -12,8 +12,9 @@ use std::time::Duration;
 
 use spacehil_bridge::auth::RunSecret;
 use spacehil_bridge::ipc::WaitPolicy;
-use spacehil_bridge::msg::{Command, Hello, Measurement};
-use spacehil_bridge::ports::{Controller, IpcGncPort};
+use spacehil_bridge::ports::IpcGncPort;
+use spacehil_interface::Controller;
+use spacehil_interface::{Command, Hello, Measurement};
 
 struct Damping {
     c: f64,

@@ -1,6 +1,6 @@
 #!/usr/bin/env python3
 """A foreign flight software in Python: PyPI `iceoryx2` and ctypes structs that mirror
-bridge/include/spacehil.h. It answers the plant's Hello, then commands joint damping
+interface/include/spacehil.h. It answers the plant's Hello, then commands joint damping
 (tau = -c q_dot) for every measurement until the plant ends the run.
 
 Run it through the launcher:  spacehil run SCENARIO --gnc-cmd "python3 python_damping_controller.py"
@@ -23,7 +23,7 @@ HELLO_AUTHENTICATED = 2
 def read_define(name):
     """A number #defined in spacehil.h (the interface version, the layout hash)."""
     here = os.path.dirname(os.path.abspath(__file__))
-    header = os.path.join(here, "..", "..", "bridge", "include", "spacehil.h")
+    header = os.path.join(here, "..", "..", "interface", "include", "spacehil.h")
     for line in open(header):
         if line.startswith(f"#define {name} "):
             return int(line.split()[2].rstrip("ULL").rstrip("u").rstrip("U"), 0)

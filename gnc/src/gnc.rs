@@ -14,11 +14,11 @@
 //! computed torque is `tau = H u_dot_ref + C u` on the flight software's own model.
 
 use nalgebra::{DMatrix, DVector, Matrix3, Matrix6, UnitQuaternion, Vector3, Vector6};
-use spacehil_bridge::msg::{
+use spacehil_config::{BaseMode, Scenario, TaskMode};
+use spacehil_interface::Controller;
+use spacehil_interface::{
     name_str, Command, Header, Hello, Kind, Measurement, Telemetry, MAX_JOINTS,
 };
-use spacehil_bridge::ports::Controller;
-use spacehil_config::{BaseMode, Scenario, TaskMode};
 use spacehil_multibody as mb;
 
 use crate::nav::{Nav, TargetFilter};

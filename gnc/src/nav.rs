@@ -11,7 +11,7 @@
 //!   comparing with the estimate carried back to the sample time.
 
 use nalgebra::{Matrix3, Matrix3x6, Matrix6, Quaternion, UnitQuaternion, Vector3, Vector6};
-use spacehil_bridge::msg::Measurement;
+use spacehil_interface::Measurement;
 
 fn quat(q: &[f64; 4]) -> UnitQuaternion<f64> {
     UnitQuaternion::from_quaternion(Quaternion::new(q[3], q[0], q[1], q[2]))

@@ -4,8 +4,8 @@
 //! bandwidth `w`. The hold point is the first measured joint position. A placeholder flight
 //! software for exercising the interface, clearly not the GNC.
 
-use spacehil_bridge::msg::{Command, Hello, Measurement, MAX_JOINTS};
-use spacehil_bridge::ports::Controller;
+use spacehil_interface::Controller;
+use spacehil_interface::{Command, Hello, Measurement, MAX_JOINTS};
 use spacehil_multibody as mb;
 
 pub struct PdHold {

@@ -1,7 +1,7 @@
 //! The scenario's `[[flex]]` entries resolved into beams, and the robot built with them.
 
-use spacehil_bridge::msg::{MAX_ELASTIC, MAX_FLEX_LINKS};
 use spacehil_config::{FlexSpec, Scenario, Seg};
+use spacehil_interface::{MAX_ELASTIC, MAX_FLEX_LINKS};
 use spacehil_multibody as mb;
 
 use crate::PlantError;

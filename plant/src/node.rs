@@ -5,15 +5,15 @@
 
 use std::time::{Duration, Instant};
 
-use spacehil_bridge::check::check_command;
 use spacehil_bridge::ipc::silent_peer;
-use spacehil_bridge::msg::{
-    digest_message, layout_hash, name_bytes, Command, End, EndReason, Event, EventKind, Header,
-    Hello, Kind, DIGEST_START, HELLO_RECORDER, MAX_JOINTS,
-};
 use spacehil_bridge::ports::PlantPort;
 use spacehil_bridge::BridgeError;
 use spacehil_config::Scenario;
+use spacehil_interface::check::check_command;
+use spacehil_interface::{
+    digest_message, layout_hash, name_bytes, Command, End, EndReason, Event, EventKind, Header,
+    Hello, Kind, DIGEST_START, HELLO_RECORDER, MAX_JOINTS,
+};
 
 use crate::Plant;
 

@@ -17,11 +17,11 @@
 //! th')`. Time is integer nanoseconds, `t_ns = step * dt_ns`.
 
 use nalgebra::{DVector, Matrix3, Quaternion, Rotation3, UnitQuaternion, Vector3};
-use spacehil_bridge::msg::{
-    Command, Event, EventKind, Header, Kind, Measurement, Truth, CONTACT_BODY_TARGET, MAX_CONTACTS,
-    MAX_ELASTIC, MAX_FLEX_LINKS, MAX_JOINTS,
-};
 use spacehil_config::{Integrator, Scenario, Seg, WrenchFrame};
+use spacehil_interface::{
+    Command, Event, EventKind, Header, Kind, Measurement, Truth, CONTACT_BODY_TARGET, MAX_CONTACTS,
+    MAX_JOINTS,
+};
 use spacehil_multibody as mb;
 
 use crate::contact::{Contact, TargetMotion, TargetWrench};
@@ -530,8 +530,8 @@ impl Plant {
             in_velocity_limit: vec![false; n],
             events: Vec::with_capacity(4 * MAX_JOINTS + 8),
             event_count: 0,
-            truth: zero_truth(n),
-            measurement: zero_measurement(n),
+            truth: Truth::empty(n),
+            measurement: Measurement::empty(n),
             run_id: [0; 32],
             ee_des_rot_t,
             capture: cap.clone(),
@@ -548,7 +548,7 @@ impl Plant {
 
     /// Stamps every message the plant produces with `run_id`.
     pub fn set_run_id(&mut self, run_id: &str) {
-        self.run_id = spacehil_bridge::msg::name_bytes(run_id);
+        self.run_id = spacehil_interface::name_bytes(run_id);
         self.truth.header.run_id = self.run_id;
         self.measurement.header.run_id = self.run_id;
     }
@@ -1506,79 +1506,4 @@ fn check_limit_stiffness(
         }
     }
     Ok(())
-}
-
-fn zero_truth(n: usize) -> Truth {
-    Truth {
-        header: Header::new(Kind::Truth, "", n, 0, 0),
-        base_q_b_to_o: [0.0; 4],
-        base_position_o: [0.0; 3],
-        base_rate_b: [0.0; 3],
-        base_velocity_o: [0.0; 3],
-        joint_position: [0.0; MAX_JOINTS],
-        joint_rate: [0.0; MAX_JOINTS],
-        joint_effort_applied: [0.0; MAX_JOINTS],
-        base_force_applied_b: [0.0; 3],
-        base_torque_applied_b: [0.0; 3],
-        target_q_t_to_o: [0.0; 4],
-        target_rate_t: [0.0; 3],
-        ee_position_o: [0.0; 3],
-        ee_q_to_o: [0.0; 4],
-        orbit_radius_m: 0.0,
-        orbit_radius_rate_m_s: 0.0,
-        orbit_theta_rad: 0.0,
-        orbit_theta_rate_rad_s: 0.0,
-        kinetic_energy: 0.0,
-        linear_momentum_o: [0.0; 3],
-        angular_momentum_o: [0.0; 3],
-        limit_events: 0,
-        ee_error_axial_m: 0.0,
-        ee_error_normal_m: 0.0,
-        ee_error_attitude_rad: 0.0,
-        ee_desired_position_o: [0.0; 3],
-        ee_desired_q_to_o: [0.0, 0.0, 0.0, 1.0],
-        flex_tip_deflection_m: [0.0; 3 * MAX_FLEX_LINKS],
-        flex_tip_rotation_rad: [0.0; 3 * MAX_FLEX_LINKS],
-        flex_elastic_energy_j: [0.0; MAX_FLEX_LINKS],
-        ee_flex_offset_m: 0.0,
-        ee_flex_offset_rad: 0.0,
-        n_flex_links: 0,
-        n_elastic: 0,
-        elastic_position: [0.0; MAX_ELASTIC],
-        elastic_rate: [0.0; MAX_ELASTIC],
-        target_position_o: [0.0; 3],
-        target_velocity_o: [0.0; 3],
-        n_contacts: 0,
-        _pad_contacts: 0,
-        contact_begins: 0,
-        contact_body_a: [0; MAX_CONTACTS],
-        contact_body_b: [0; MAX_CONTACTS],
-        contact_point_o: [0.0; 3 * MAX_CONTACTS],
-        contact_normal_o: [0.0; 3 * MAX_CONTACTS],
-        contact_penetration_m: [0.0; MAX_CONTACTS],
-        contact_force_o: [0.0; 3 * MAX_CONTACTS],
-        contact_peak_normal_force_n: 0.0,
-    }
-}
-
-fn zero_measurement(n: usize) -> Measurement {
-    Measurement {
-        header: Header::new(Kind::Measurement, "", n, 0, 0),
-        joint_position: [0.0; MAX_JOINTS],
-        joint_position_t_ns: -1,
-        joint_rate: [0.0; MAX_JOINTS],
-        joint_rate_t_ns: -1,
-        base_q_b_to_o: [0.0, 0.0, 0.0, 1.0],
-        base_q_t_ns: -1,
-        base_rate_b: [0.0; 3],
-        base_rate_t_ns: -1,
-        base_position_o: [0.0; 3],
-        base_position_t_ns: -1,
-        base_velocity_o: [0.0; 3],
-        base_velocity_t_ns: -1,
-        target_position_b: [0.0; 3],
-        target_position_t_ns: -1,
-        target_q_t_to_b: [0.0, 0.0, 0.0, 1.0],
-        target_q_t_ns: -1,
-    }
 }

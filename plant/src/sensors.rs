@@ -4,8 +4,8 @@
 use rand::Rng;
 use rand_chacha::ChaCha8Rng;
 use rand_distr::StandardNormal;
-use spacehil_bridge::msg::MAX_JOINTS;
 use spacehil_config::SensorSpec;
+use spacehil_interface::MAX_JOINTS;
 
 /// One sample: when it was taken and its (corrupted) values.
 #[derive(Clone, Copy, Debug)]

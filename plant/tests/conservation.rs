@@ -4,7 +4,7 @@
 mod common;
 
 use nalgebra::{Matrix3, Quaternion, UnitQuaternion, Vector3};
-use spacehil_bridge::msg::Command;
+use spacehil_interface::Command;
 use spacehil_plant::Plant;
 
 fn free_default(tag: &str) -> spacehil_config::Scenario {
@@ -27,7 +27,7 @@ fn momentum_and_energy_are_conserved_for_100_s() {
     let ticks = (100.0 / 0.01) as usize;
     let (mut dp, mut dl, mut de): (f64, f64, f64) = (0.0, 0.0, 0.0);
     let inertia = Matrix3::from_diagonal(&Vector3::new(1200.0, 900.0, 500.0));
-    let target = |tr: &spacehil_bridge::msg::Truth| {
+    let target = |tr: &spacehil_interface::Truth| {
         let w = Vector3::from(tr.target_rate_t);
         let q = tr.target_q_t_to_o;
         let r = UnitQuaternion::from_quaternion(Quaternion::new(q[3], q[0], q[1], q[2]));

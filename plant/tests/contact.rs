@@ -4,7 +4,7 @@
 mod common;
 
 use nalgebra::{Matrix3, Quaternion, UnitQuaternion, Vector3};
-use spacehil_bridge::msg::{Command, EventKind, Truth};
+use spacehil_interface::{Command, EventKind, Truth};
 use spacehil_plant::Plant;
 
 /// A solid sphere of radius 0.1 m and 10 kg (inertia `i`), with a spherical collision shape.
@@ -305,10 +305,10 @@ fn contact_runs_are_deterministic() {
             law,
         );
         let mut plant = Plant::new(&s).unwrap();
-        let mut h = spacehil_bridge::msg::DIGEST_START;
+        let mut h = spacehil_interface::DIGEST_START;
         run_until(&mut plant, 60, |pl| {
-            h = spacehil_bridge::msg::digest_message(h, pl.truth());
-            h = spacehil_bridge::msg::digest_message(h, pl.measurement());
+            h = spacehil_interface::digest_message(h, pl.truth());
+            h = spacehil_interface::digest_message(h, pl.measurement());
         });
         h
     };

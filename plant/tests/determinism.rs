@@ -2,15 +2,15 @@
 
 mod common;
 
-use spacehil_bridge::msg::Command;
+use spacehil_interface::Command;
 use spacehil_plant::Plant;
 
 fn run(
     seed: u64,
     steps: usize,
 ) -> (
-    Vec<spacehil_bridge::msg::Truth>,
-    Vec<spacehil_bridge::msg::Measurement>,
+    Vec<spacehil_interface::Truth>,
+    Vec<spacehil_interface::Measurement>,
 ) {
     let s = common::default_scenario(&format!("det{seed}"), &|t| {
         t.replace("seed = 1", &format!("seed = {seed}"))

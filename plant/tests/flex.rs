@@ -4,7 +4,7 @@
 
 mod common;
 
-use spacehil_bridge::msg::Command;
+use spacehil_interface::Command;
 use spacehil_plant::Plant;
 
 /// A 2 m aluminium tube cantilevered on a base that does not move (1e12 kg).
@@ -275,8 +275,8 @@ fn flexible_runs_are_deterministic() {
             cmd.joint_effort[3] = (k as f64 * 0.1).sin();
             cmd.joint_effort[4] = 0.5 * (k as f64 * 0.05).cos();
             plant.step(&cmd);
-            bytes.extend_from_slice(spacehil_bridge::msg::bytes_of(plant.truth()));
-            bytes.extend_from_slice(spacehil_bridge::msg::bytes_of(plant.measurement()));
+            bytes.extend_from_slice(spacehil_interface::bytes_of(plant.truth()));
+            bytes.extend_from_slice(spacehil_interface::bytes_of(plant.measurement()));
         }
         (bytes, plant.integrator_stats())
     };

@@ -2,7 +2,7 @@
 
 mod common;
 
-use spacehil_bridge::msg::{Command, EventKind};
+use spacehil_interface::{Command, EventKind};
 use spacehil_plant::Plant;
 
 #[test]

@@ -4,7 +4,7 @@ mod common;
 
 use std::alloc::{GlobalAlloc, Layout, System};
 
-use spacehil_bridge::msg::Command;
+use spacehil_interface::Command;
 use spacehil_plant::Plant;
 
 struct Counting;

@@ -5,7 +5,7 @@
 mod common;
 
 use nalgebra::Vector3;
-use spacehil_bridge::msg::Command;
+use spacehil_interface::Command;
 use spacehil_plant::Plant;
 
 const MU: f64 = 3.986004418e14;

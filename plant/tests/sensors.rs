@@ -3,8 +3,8 @@
 
 mod common;
 
-use spacehil_bridge::msg::Command;
 use spacehil_config::SensorSpec;
+use spacehil_interface::Command;
 use spacehil_plant::rng::stream;
 use spacehil_plant::sensors::Channel;
 use spacehil_plant::Plant;

@@ -10,10 +10,11 @@ use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
 
 use spacehil_bridge::error::Peer;
-use spacehil_bridge::msg::{Command, End, Event, Hello, Measurement, Telemetry, Truth};
-use spacehil_bridge::ports::{Controller, InProcessPort, PlantPort};
+use spacehil_bridge::ports::{InProcessPort, PlantPort};
 use spacehil_bridge::BridgeError;
 use spacehil_config::Scenario;
+use spacehil_interface::Controller;
+use spacehil_interface::{Command, End, Event, Hello, Measurement, Telemetry, Truth};
 
 use crate::writer::{run_metadata, LogOptions, LogSummary, LogWriter};
 

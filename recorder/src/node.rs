@@ -11,15 +11,15 @@ use std::path::PathBuf;
 use std::time::{Duration, Instant};
 
 use spacehil_bridge::auth::{seal, RunSecret};
-use spacehil_bridge::check::{check_header, check_layout};
 use spacehil_bridge::ipc::{pid_alive, wait_until, Participant, Rx, WaitPolicy};
-use spacehil_bridge::msg::{
-    layout_hash, name_bytes, Command, End, EndReason, Event, Header, Hello, Kind, Measurement,
-    Ready, Role, Telemetry, Truth, HELLO_RECORDER,
-};
 use spacehil_bridge::ports::check_hello_auth;
 use spacehil_bridge::ports::RECORDER_BUFFER;
 use spacehil_config::Scenario;
+use spacehil_interface::check::{check_header, check_layout};
+use spacehil_interface::{
+    layout_hash, name_bytes, Command, End, EndReason, Event, Header, Hello, Kind, Measurement,
+    Ready, Role, Telemetry, Truth, HELLO_RECORDER,
+};
 
 use crate::writer::{run_metadata, LogOptions, LogSummary, LogWriter};
 

@@ -11,12 +11,12 @@ use std::path::{Component, Path, PathBuf};
 use std::time::{Duration, Instant};
 
 use spacehil_bridge::error::Peer;
-use spacehil_bridge::msg::{
+use spacehil_bridge::ports::PlantPort;
+use spacehil_bridge::BridgeError;
+use spacehil_interface::{
     bytes_of, name_bytes, Command, End, EndReason, Event, Header, Hello, Kind, Measurement, Truth,
     MAX_JOINTS, NAME_LEN,
 };
-use spacehil_bridge::ports::PlantPort;
-use spacehil_bridge::BridgeError;
 
 use crate::reader::Log;
 use crate::schema::{message_schemas, read_number, MessageSchema, Prim, Value};
@@ -83,7 +83,7 @@ impl Comparison {
                 }),
             };
         let header = crate::schema::header_fields();
-        for f in &schema.fields {
+        for f in schema.fields {
             if f.prim == Prim::Header {
                 for h in header.iter().filter(|h| h.name != "run_id") {
                     let mut hf = *h;

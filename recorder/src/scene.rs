@@ -6,8 +6,8 @@
 use std::path::Path;
 
 use nalgebra::{Matrix3, Rotation3, UnitQuaternion, Vector3};
-use spacehil_bridge::msg::{Truth, MAX_CONTACTS};
 use spacehil_config::Scenario;
+use spacehil_interface::{Truth, MAX_CONTACTS};
 use spacehil_multibody::{self as mb, Configuration, Data, LinkId, Model};
 
 use crate::json::Json;

@@ -2,284 +2,52 @@
 //! schemas): their `#[repr(C)]` layouts are padding-free and naturally aligned, so the CDR
 //! of a message is the 4-byte little-endian encapsulation header followed by the struct's
 //! bytes, exactly; decoding is a copy, and every number is kept bit for bit. The field
-//! tables below are the single source of the schema texts, of decoding for export, and of
-//! the per-field comparison in replay; a test checks them against the Rust layouts.
+//! tables come from the interface's declarations (`spacehil-interface`): they are the
+//! single source of the schema texts, of decoding for export, and of the per-field
+//! comparison in replay.
 //! The Foxglove visualisation channels are JSON with Foxglove's schema names.
 
 use bytemuck::{Pod, Zeroable};
-use spacehil_bridge::msg::{
-    Command, End, Event, Header, Hello, Measurement, Telemetry, Truth, MAX_CONTACTS, MAX_ELASTIC,
-    MAX_FLEX_LINKS, MAX_JOINTS, NAME_LEN,
-};
+use spacehil_interface::{Header, Message, LOGGED};
 
-/// A primitive field type.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum Prim {
-    U8,
-    U32,
-    U64,
-    I64,
-    F64,
-    /// The 64-byte message header (a nested message).
-    Header,
-}
-
-impl Prim {
-    pub fn size(self) -> usize {
-        match self {
-            Prim::U8 => 1,
-            Prim::U32 => 4,
-            Prim::U64 | Prim::I64 | Prim::F64 => 8,
-            Prim::Header => std::mem::size_of::<Header>(),
-        }
-    }
-
-    fn ros_name(self) -> &'static str {
-        match self {
-            Prim::U8 => "uint8",
-            Prim::U32 => "uint32",
-            Prim::U64 => "uint64",
-            Prim::I64 => "int64",
-            Prim::F64 => "float64",
-            Prim::Header => "spacehil/Header",
-        }
-    }
-}
-
-/// One field of a message: name, type, array length (0 = scalar), byte offset.
-#[derive(Clone, Copy, Debug)]
-pub struct Field {
-    pub name: &'static str,
-    pub prim: Prim,
-    pub count: usize,
-    pub offset: usize,
-}
-
-impl Field {
-    /// The field's size in bytes.
-    pub fn size(&self) -> usize {
-        self.prim.size() * self.count.max(1)
-    }
-
-    /// The name in schemas and exports (a leading `_` is not allowed in ros2msg).
-    pub fn public_name(&self) -> &'static str {
-        self.name.trim_start_matches('_')
-    }
-}
-
-macro_rules! fields {
-    ($t:ty { $($f:ident : $p:ident $([$n:expr])?),* $(,)? }) => {
-        vec![$(Field {
-            name: stringify!($f),
-            prim: Prim::$p,
-            count: 0 $(+ $n)?,
-            offset: std::mem::offset_of!($t, $f),
-        }),*]
-    };
-}
+pub use spacehil_interface::{Field, Prim};
 
 /// One interface message as stored in a log.
 #[derive(Clone, Debug)]
 pub struct MessageSchema {
-    /// The bridge type, e.g. `Truth`.
+    /// The interface type, e.g. `Truth`.
     pub type_name: &'static str,
     /// The MCAP schema name, e.g. `spacehil/msg/Truth`.
     pub schema_name: &'static str,
     /// The log topic, e.g. `/truth`.
     pub topic: &'static str,
     pub size: usize,
-    pub fields: Vec<Field>,
+    pub fields: &'static [Field],
     /// One line for the schema text.
     pub doc: &'static str,
 }
 
 /// The header's fields.
-pub fn header_fields() -> Vec<Field> {
-    fields!(Header {
-        magic: U32,
-        interface_version: U32,
-        kind: U32,
-        n: U32,
-        run_id: U8[NAME_LEN],
-        tick: U64,
-        t_ns: I64,
-    })
+pub fn header_fields() -> &'static [Field] {
+    Header::INFO.fields
 }
 
 /// Every interface message stored in a log, in the log's channel order.
 pub fn message_schemas() -> Vec<MessageSchema> {
-    use std::mem::size_of;
-    const J: usize = MAX_JOINTS;
-    const FL: usize = MAX_FLEX_LINKS;
-    const EL: usize = MAX_ELASTIC;
-    const C: usize = MAX_CONTACTS;
-    vec![
-        MessageSchema {
-            type_name: "Hello",
-            schema_name: "spacehil/msg/Hello",
-            topic: "/hello",
-            size: size_of::<Hello>(),
-            doc: "The plant's Hello: timing, seed and joint names (16 x 32 bytes, NUL-padded).",
-            fields: fields!(Hello {
-                header: Header,
-                layout_hash: U64,
-                dt_ns: U64,
-                control_period_ns: U64,
-                ticks: U64,
-                seed: U64,
-                pid: U32,
-                realtime: U32,
-                command_latency_ticks: U32,
-                flags: U32,
-                auth: U64,
-                joint_names: U8[J * NAME_LEN],
-            }),
-        },
-        MessageSchema {
-            type_name: "Measurement",
-            schema_name: "spacehil/msg/Measurement",
-            topic: "/measurement",
-            size: size_of::<Measurement>(),
-            doc: "What the sensors reported at a control tick (see bridge/README.md).",
-            fields: fields!(Measurement {
-                header: Header,
-                joint_position: F64[J],
-                joint_position_t_ns: I64,
-                joint_rate: F64[J],
-                joint_rate_t_ns: I64,
-                base_q_b_to_o: F64[4],
-                base_q_t_ns: I64,
-                base_rate_b: F64[3],
-                base_rate_t_ns: I64,
-                base_position_o: F64[3],
-                base_position_t_ns: I64,
-                base_velocity_o: F64[3],
-                base_velocity_t_ns: I64,
-                target_position_b: F64[3],
-                target_position_t_ns: I64,
-                target_q_t_to_b: F64[4],
-                target_q_t_ns: I64,
-            }),
-        },
-        MessageSchema {
-            type_name: "Truth",
-            schema_name: "spacehil/msg/Truth",
-            topic: "/truth",
-            size: size_of::<Truth>(),
-            doc: "The true state at a control tick, with the true end-effector errors.",
-            fields: fields!(Truth {
-                header: Header,
-                base_q_b_to_o: F64[4],
-                base_position_o: F64[3],
-                base_rate_b: F64[3],
-                base_velocity_o: F64[3],
-                joint_position: F64[J],
-                joint_rate: F64[J],
-                joint_effort_applied: F64[J],
-                base_force_applied_b: F64[3],
-                base_torque_applied_b: F64[3],
-                target_q_t_to_o: F64[4],
-                target_rate_t: F64[3],
-                ee_position_o: F64[3],
-                ee_q_to_o: F64[4],
-                orbit_radius_m: F64,
-                orbit_radius_rate_m_s: F64,
-                orbit_theta_rad: F64,
-                orbit_theta_rate_rad_s: F64,
-                kinetic_energy: F64,
-                linear_momentum_o: F64[3],
-                angular_momentum_o: F64[3],
-                limit_events: U64,
-                ee_error_axial_m: F64,
-                ee_error_normal_m: F64,
-                ee_error_attitude_rad: F64,
-                ee_desired_position_o: F64[3],
-                ee_desired_q_to_o: F64[4],
-                flex_tip_deflection_m: F64[3 * FL],
-                flex_tip_rotation_rad: F64[3 * FL],
-                flex_elastic_energy_j: F64[FL],
-                ee_flex_offset_m: F64,
-                ee_flex_offset_rad: F64,
-                n_flex_links: U32,
-                n_elastic: U32,
-                elastic_position: F64[EL],
-                elastic_rate: F64[EL],
-                target_position_o: F64[3],
-                target_velocity_o: F64[3],
-                n_contacts: U32,
-                _pad_contacts: U32,
-                contact_begins: U64,
-                contact_body_a: U32[C],
-                contact_body_b: U32[C],
-                contact_point_o: F64[3 * C],
-                contact_normal_o: F64[3 * C],
-                contact_penetration_m: F64[C],
-                contact_force_o: F64[3 * C],
-                contact_peak_normal_force_n: F64,
-            }),
-        },
-        MessageSchema {
-            type_name: "Command",
-            schema_name: "spacehil/msg/Command",
-            topic: "/command",
-            size: size_of::<Command>(),
-            doc: "Every command the plant received, as sent by the flight software.",
-            fields: fields!(Command {
-                header: Header,
-                joint_effort: F64[J],
-                base_force_b: F64[3],
-                base_torque_b: F64[3],
-            }),
-        },
-        MessageSchema {
-            type_name: "Telemetry",
-            schema_name: "spacehil/msg/Telemetry",
-            topic: "/telemetry",
-            size: size_of::<Telemetry>(),
-            doc: "The flight software's own (estimated) view, with every command.",
-            fields: fields!(Telemetry {
-                header: Header,
-                ee_error_axial_m: F64,
-                ee_error_normal_m: F64,
-                ee_error_attitude_rad: F64,
-                settle_time_s: F64,
-                within_tolerance: U32,
-                _pad: U32,
-                target_q_t_to_o: F64[4],
-                target_rate_t: F64[3],
-                ee_desired_position_o: F64[3],
-                ee_desired_q_to_o: F64[4],
-            }),
-        },
-        MessageSchema {
-            type_name: "Event",
-            schema_name: "spacehil/msg/Event",
-            topic: "/event",
-            size: size_of::<Event>(),
-            doc: "A limit hit or a fault (kinds in bridge/README.md); text NUL-padded.",
-            fields: fields!(Event {
-                header: Header,
-                kind: U32,
-                index: U32,
-                value: F64,
-                limit: F64,
-                text: U8[96],
-            }),
-        },
-        MessageSchema {
-            type_name: "End",
-            schema_name: "spacehil/msg/End",
-            topic: "/end",
-            size: size_of::<End>(),
-            doc: "Why the run ended: 0 completed, 1 fault, 2 peer lost; text NUL-padded.",
-            fields: fields!(End {
-                header: Header,
-                reason: U32,
-                _pad: U32,
-                text: U8[128],
-            }),
-        },
-    ]
+    LOGGED
+        .iter()
+        .map(|m| {
+            let log = m.log.expect("a logged message has a channel");
+            MessageSchema {
+                type_name: m.name,
+                schema_name: log.schema_name,
+                topic: log.topic,
+                size: m.size,
+                fields: m.fields,
+                doc: log.doc,
+            }
+        })
+        .collect()
 }
 
 fn field_lines(out: &mut String, fields: &[Field]) {
@@ -299,13 +67,13 @@ impl MessageSchema {
         let mut s = format!(
             "# spacehil {} (interface version {}): {}\n# SI units; frames and conventions in bridge/README.md.\n",
             self.type_name,
-            spacehil_bridge::msg::INTERFACE_VERSION,
+            spacehil_interface::INTERFACE_VERSION,
             self.doc
         );
-        field_lines(&mut s, &self.fields);
+        field_lines(&mut s, self.fields);
         s.push_str(&"=".repeat(80));
         s.push_str("\nMSG: spacehil/Header\n");
-        field_lines(&mut s, &header_fields());
+        field_lines(&mut s, header_fields());
         s
     }
 
@@ -322,7 +90,7 @@ pub const CDR_LE: [u8; 4] = [0, 1, 0, 0];
 pub fn encode_cdr<T: Pod>(m: &T, out: &mut Vec<u8>) {
     out.clear();
     out.extend_from_slice(&CDR_LE);
-    out.extend_from_slice(spacehil_bridge::msg::bytes_of(m));
+    out.extend_from_slice(spacehil_interface::bytes_of(m));
 }
 
 /// A message from its CDR bytes; None if the size or encapsulation is wrong.
@@ -418,28 +186,7 @@ pub fn log_jsonschema() -> String {
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    /// The tables cover every byte of every message, in order, with no gap: the schema
-    /// texts describe the Rust (and C) layouts exactly.
-    #[test]
-    fn field_tables_tile_the_layouts() {
-        let mut all = vec![("Header", std::mem::size_of::<Header>(), header_fields())];
-        for s in message_schemas() {
-            all.push((s.type_name, s.size, s.fields.clone()));
-        }
-        for (name, size, fields) in all {
-            let mut at = 0;
-            for f in &fields {
-                assert_eq!(
-                    f.offset, at,
-                    "{name}.{} starts where the previous ends",
-                    f.name
-                );
-                at += f.size();
-            }
-            assert_eq!(at, size, "{name}: the fields add up to the struct");
-        }
-    }
+    use spacehil_interface::{Command, Truth};
 
     #[test]
     fn cdr_round_trips_and_rejects_wrong_sizes() {
@@ -462,6 +209,6 @@ mod tests {
     }
 
     fn bytes_of_eq<T: Pod>(a: &T, b: &T) -> bool {
-        spacehil_bridge::msg::bytes_of(a) == spacehil_bridge::msg::bytes_of(b)
+        spacehil_interface::bytes_of(a) == spacehil_interface::bytes_of(b)
     }
 }

@@ -11,10 +11,10 @@ use std::fs::File;
 use std::io::BufWriter;
 use std::path::Path;
 
-use spacehil_bridge::msg::{
+use spacehil_config::Scenario;
+use spacehil_interface::{
     name_str, Command, End, EndReason, Event, Hello, Measurement, Telemetry, Truth, NAME_LEN,
 };
-use spacehil_config::Scenario;
 use spacehil_multibody::{PoseError, SettleTracker};
 
 use crate::scene::Scene;
@@ -121,7 +121,7 @@ pub fn run_metadata(
     put("seed", hello.seed.to_string());
     put(
         "interface_version",
-        spacehil_bridge::msg::INTERFACE_VERSION.to_string(),
+        spacehil_interface::INTERFACE_VERSION.to_string(),
     );
     put("layout_hash", format!("{:016x}", hello.layout_hash));
     put("spacehil_version", env!("CARGO_PKG_VERSION").to_string());
@@ -274,7 +274,7 @@ impl LogWriter {
         // What differs from run to run of the same stream stays out of the log.
         h.pid = 0;
         h.auth = 0;
-        h.flags &= !spacehil_bridge::msg::HELLO_AUTHENTICATED;
+        h.flags &= !spacehil_interface::HELLO_AUTHENTICATED;
         h.header.run_id = [0; NAME_LEN];
         w.cdr_message(w.ch.hello, 0, &h)?;
         let scene = w.scene.scene_update(0).to_vec();
@@ -313,7 +313,7 @@ impl LogWriter {
         let mut buf = std::mem::take(&mut self.cdr);
         encode_cdr(m, &mut buf);
         // The IPC run id is not part of the data (it changes from run to run).
-        let run_id = 4 + std::mem::offset_of!(spacehil_bridge::msg::Header, run_id);
+        let run_id = 4 + std::mem::offset_of!(spacehil_interface::Header, run_id);
         buf[run_id..run_id + NAME_LEN].fill(0);
         let r = self.raw(channel, t_ns, &buf);
         self.cdr = buf;

@@ -102,7 +102,7 @@ pub fn plant(scenario: &Path, as_json: bool, repeats: usize) -> Result<()> {
     let s = spacehil_config::Scenario::from_file(scenario)?;
     let mut plant = spacehil_plant::Plant::new(&s)?;
     let n = plant.robot().n_joints();
-    let cmd = spacehil_bridge::msg::Command::zero(0, n);
+    let cmd = spacehil_interface::Command::zero(0, n);
     plant.step(&cmd);
     let steps = 2000;
     let mut per_step: Vec<f64> = (0..repeats.max(1))
@@ -139,7 +139,7 @@ pub fn plant(scenario: &Path, as_json: bool, repeats: usize) -> Result<()> {
     for _ in 0..2000 {
         let m = *plant.measurement();
         let t = Instant::now();
-        spacehil_bridge::ports::Controller::on_measurement(&mut gnc, &m, &mut c);
+        spacehil_interface::Controller::on_measurement(&mut gnc, &m, &mut c);
         cycles.push(t.elapsed().as_nanos() as f64);
         let t = Instant::now();
         plant.step(&c);
@@ -235,15 +235,15 @@ pub fn bridge(scenario: &Path, ticks: u64, as_json: bool, spin_us: u64) -> Resul
         ])
         .args(["--spin-us", &spin_us.to_string(), "--echo"])
         .spawn()?;
-    let mut hello = spacehil_bridge::msg::Hello {
-        header: spacehil_bridge::msg::Header::new(
-            spacehil_bridge::msg::Kind::Hello,
+    let mut hello = spacehil_interface::Hello {
+        header: spacehil_interface::Header::new(
+            spacehil_interface::Kind::Hello,
             &run_id,
             model.n_joints(),
             0,
             0,
         ),
-        layout_hash: spacehil_bridge::msg::layout_hash(),
+        layout_hash: spacehil_interface::layout_hash(),
         dt_ns: s.spec.run.dt_ns,
         control_period_ns: s.spec.run.control_period_ns,
         ticks,
@@ -253,10 +253,10 @@ pub fn bridge(scenario: &Path, ticks: u64, as_json: bool, spin_us: u64) -> Resul
         command_latency_ticks: 0,
         flags: 0,
         auth: 0,
-        joint_names: [[0; 32]; spacehil_bridge::msg::MAX_JOINTS],
+        joint_names: [[0; 32]; spacehil_interface::MAX_JOINTS],
     };
     for (i, j) in model.joints().iter().enumerate() {
-        hello.joint_names[i] = spacehil_bridge::msg::name_bytes(&j.name);
+        hello.joint_names[i] = spacehil_interface::name_bytes(&j.name);
     }
     port.handshake(&hello, false, Duration::from_secs(10))?;
     let mut m = *plant.measurement();
@@ -273,9 +273,9 @@ pub fn bridge(scenario: &Path, ticks: u64, as_json: bool, spin_us: u64) -> Resul
             "echo lost at tick {k}"
         );
     }
-    let end = spacehil_bridge::msg::End {
-        header: spacehil_bridge::msg::Header::new(
-            spacehil_bridge::msg::Kind::End,
+    let end = spacehil_interface::End {
+        header: spacehil_interface::Header::new(
+            spacehil_interface::Kind::End,
             &run_id,
             model.n_joints(),
             ticks,
@@ -321,19 +321,19 @@ pub fn bridge(scenario: &Path, ticks: u64, as_json: bool, spin_us: u64) -> Resul
 }
 
 /// An in-process run that keeps a copy of everything a recorder would receive.
-struct Capture<C: spacehil_bridge::ports::Controller> {
+struct Capture<C: spacehil_interface::Controller> {
     inner: spacehil_bridge::ports::InProcessPort<C>,
-    hello: Option<spacehil_bridge::msg::Hello>,
-    measurements: Vec<spacehil_bridge::msg::Measurement>,
-    truths: Vec<spacehil_bridge::msg::Truth>,
-    commands: Vec<spacehil_bridge::msg::Command>,
-    telemetry: Vec<spacehil_bridge::msg::Telemetry>,
+    hello: Option<spacehil_interface::Hello>,
+    measurements: Vec<spacehil_interface::Measurement>,
+    truths: Vec<spacehil_interface::Truth>,
+    commands: Vec<spacehil_interface::Command>,
+    telemetry: Vec<spacehil_interface::Telemetry>,
 }
 
-impl<C: spacehil_bridge::ports::Controller> spacehil_bridge::ports::PlantPort for Capture<C> {
+impl<C: spacehil_interface::Controller> spacehil_bridge::ports::PlantPort for Capture<C> {
     fn handshake(
         &mut self,
-        hello: &spacehil_bridge::msg::Hello,
+        hello: &spacehil_interface::Hello,
         require_recorder: bool,
         timeout: std::time::Duration,
     ) -> Result<(), spacehil_bridge::BridgeError> {
@@ -342,9 +342,9 @@ impl<C: spacehil_bridge::ports::Controller> spacehil_bridge::ports::PlantPort fo
     }
     fn publish(
         &mut self,
-        m: &spacehil_bridge::msg::Measurement,
-        t: &spacehil_bridge::msg::Truth,
-        events: &[spacehil_bridge::msg::Event],
+        m: &spacehil_interface::Measurement,
+        t: &spacehil_interface::Truth,
+        events: &[spacehil_interface::Event],
     ) -> Result<(), spacehil_bridge::BridgeError> {
         self.measurements.push(*m);
         self.truths.push(*t);
@@ -352,14 +352,14 @@ impl<C: spacehil_bridge::ports::Controller> spacehil_bridge::ports::PlantPort fo
     }
     fn publish_events(
         &mut self,
-        events: &[spacehil_bridge::msg::Event],
+        events: &[spacehil_interface::Event],
     ) -> Result<(), spacehil_bridge::BridgeError> {
         self.inner.publish_events(events)
     }
     fn command(
         &mut self,
         deadline: Instant,
-    ) -> Result<Option<spacehil_bridge::msg::Command>, spacehil_bridge::BridgeError> {
+    ) -> Result<Option<spacehil_interface::Command>, spacehil_bridge::BridgeError> {
         let c = self.inner.command(deadline)?;
         if let Some(c) = &c {
             self.commands.push(*c);
@@ -369,7 +369,7 @@ impl<C: spacehil_bridge::ports::Controller> spacehil_bridge::ports::PlantPort fo
         }
         Ok(c)
     }
-    fn end(&mut self, end: &spacehil_bridge::msg::End) -> Result<(), spacehil_bridge::BridgeError> {
+    fn end(&mut self, end: &spacehil_interface::End) -> Result<(), spacehil_bridge::BridgeError> {
         self.inner.end(end)
     }
     fn gnc(&self) -> Option<spacehil_bridge::error::Peer> {
@@ -380,7 +380,7 @@ impl<C: spacehil_bridge::ports::Controller> spacehil_bridge::ports::PlantPort fo
 /// `spacehil bench recorder`: the recorder's write path (ordering, CDR, frame transforms,
 /// zstd chunks) on the messages of a real in-process run of the scenario.
 pub fn recorder(scenario: &Path, as_json: bool, repeats: usize) -> Result<()> {
-    use spacehil_bridge::ports::Controller;
+    use spacehil_interface::Controller;
     let s = spacehil_config::Scenario::from_file(scenario)?;
     let mut plant = spacehil_plant::Plant::new(&s)?;
     let gnc = spacehil_gnc::Gnc::new(&s).map_err(|e| anyhow::anyhow!("gnc: {e}"))?;
@@ -436,9 +436,9 @@ pub fn recorder(scenario: &Path, as_json: bool, repeats: usize) -> Result<()> {
             w.release_below(k as u64)
                 .map_err(|e| anyhow::anyhow!("{e}"))?;
         }
-        let end = spacehil_bridge::msg::End {
-            header: spacehil_bridge::msg::Header::new(
-                spacehil_bridge::msg::Kind::End,
+        let end = spacehil_interface::End {
+            header: spacehil_interface::Header::new(
+                spacehil_interface::Kind::End,
                 "",
                 hello.header.n as usize,
                 port.truths.len() as u64 - 1,
@@ -446,7 +446,7 @@ pub fn recorder(scenario: &Path, as_json: bool, repeats: usize) -> Result<()> {
             ),
             reason: 0,
             _pad: 0,
-            text: spacehil_bridge::msg::name_bytes("completed"),
+            text: spacehil_interface::name_bytes("completed"),
         };
         last = Some(w.finish(&end).map_err(|e| anyhow::anyhow!("{e}"))?);
         times.push(t.elapsed().as_secs_f64());
@@ -526,12 +526,12 @@ fn closed_loop_steps(
 ) -> Result<(Vec<f64>, Vec<f64>)> {
     let mut plant = spacehil_plant::Plant::new(s)?;
     let mut gnc = spacehil_gnc::Gnc::new(s).map_err(|e| anyhow::anyhow!("gnc: {e}"))?;
-    let mut c = spacehil_bridge::msg::Command::zero(0, plant.robot().n_joints());
+    let mut c = spacehil_interface::Command::zero(0, plant.robot().n_joints());
     let (mut free, mut touching) = (Vec::new(), Vec::new());
     let steps = plant.steps_per_control() as f64;
     while (plant.t_ns() as f64) < to_s * 1e9 {
         let m = *plant.measurement();
-        spacehil_bridge::ports::Controller::on_measurement(&mut gnc, &m, &mut c);
+        spacehil_interface::Controller::on_measurement(&mut gnc, &m, &mut c);
         let before = plant.truth().n_contacts;
         let t = Instant::now();
         plant.step(&c);

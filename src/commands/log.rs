@@ -8,8 +8,8 @@ use std::time::Duration;
 use anyhow::{anyhow, Result};
 use serde_json::json;
 use spacehil_bridge::auth::RunSecret;
-use spacehil_bridge::msg::{name_str, Hello, Truth, MAX_JOINTS, NAME_LEN};
 use spacehil_config::Scenario;
+use spacehil_interface::{name_str, Hello, Truth, MAX_JOINTS, NAME_LEN};
 use spacehil_recorder::node::{run_recorder, RecorderOptions};
 use spacehil_recorder::reader::interface_schema;
 use spacehil_recorder::schema::{read_number, Prim, Value};
@@ -270,7 +270,7 @@ pub fn export(path: &Path, topic: &str, out: Option<&Path>) -> Result<()> {
             "{}: {topic}: the log's schema differs from this build's (the log says interface \
              version {version}, this build speaks {}; or the log is damaged)",
             path.display(),
-            spacehil_bridge::msg::INTERFACE_VERSION
+            spacehil_interface::INTERFACE_VERSION
         ));
     }
     let hello: Option<Hello> = log
@@ -388,7 +388,7 @@ pub fn export(path: &Path, topic: &str, out: Option<&Path>) -> Result<()> {
 pub fn plot(path: &Path, out: Option<&Path>) -> Result<()> {
     use crate::commands::montecarlo::plot::{plot_errors, plot_panels, RunSeries, TimePanels};
     let log = Log::read(path).map_err(|e| anyhow!("{e}"))?;
-    let truths: Vec<spacehil_bridge::msg::Truth> =
+    let truths: Vec<spacehil_interface::Truth> =
         log.decoded("/truth").map_err(|e| anyhow!("{e}"))?;
     if truths.is_empty() {
         return Err(anyhow!("{}: no Truth samples to plot", path.display()));

@@ -222,15 +222,15 @@ pub fn plant(scenario: &Path, run_id: &str, opts: &RunOptions, progress: bool) -
 /// Zero commands, no computation: the peer for transport benchmarks.
 struct Echo;
 
-impl spacehil_bridge::ports::Controller for Echo {
-    fn on_hello(&mut self, _hello: &spacehil_bridge::msg::Hello) -> Result<(), String> {
+impl spacehil_interface::Controller for Echo {
+    fn on_hello(&mut self, _hello: &spacehil_interface::Hello) -> Result<(), String> {
         Ok(())
     }
 
     fn on_measurement(
         &mut self,
-        _m: &spacehil_bridge::msg::Measurement,
-        _cmd: &mut spacehil_bridge::msg::Command,
+        _m: &spacehil_interface::Measurement,
+        _cmd: &mut spacehil_interface::Command,
     ) {
     }
 }
@@ -242,7 +242,7 @@ pub fn gnc(scenario: &Path, run_id: &str, opts: &RunOptions, echo: bool) -> Resu
         IpcGncPort::new(run_id, opts.policy(), secret).map_err(|e| anyhow!("gnc: {e}"))?;
     let mut gnc_controller;
     let mut echo_controller = Echo;
-    let controller: &mut dyn spacehil_bridge::ports::Controller = if echo {
+    let controller: &mut dyn spacehil_interface::Controller = if echo {
         &mut echo_controller
     } else {
         gnc_controller = spacehil_gnc::Gnc::new(&s).map_err(|e| anyhow!("gnc: {e}"))?;
@@ -251,7 +251,7 @@ pub fn gnc(scenario: &Path, run_id: &str, opts: &RunOptions, echo: bool) -> Resu
     let outcome = port
         .serve(controller, Duration::from_millis(opts.startup_timeout_ms))
         .map_err(|e| anyhow!("gnc: {e}"))?;
-    if outcome.end.reason != spacehil_bridge::msg::EndReason::Completed as u32 {
+    if outcome.end.reason != spacehil_interface::EndReason::Completed as u32 {
         return Err(anyhow!(
             "gnc: the plant ended the run: {}",
             end_text(&outcome.end)

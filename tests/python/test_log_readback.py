@@ -129,7 +129,7 @@ def test_attachments_and_metadata(log_path):
     run = meta["spacehil.run"]
     version = next(
         line.split()[2].rstrip("u")
-        for line in open(os.path.join(ROOT, "bridge", "include", "spacehil.h"))
+        for line in open(os.path.join(ROOT, "interface", "include", "spacehil.h"))
         if line.startswith("#define SPACEHIL_INTERFACE_VERSION ")
     )
     assert run["seed"] == "7" and run["interface_version"] == version

@@ -11,8 +11,8 @@ use std::time::{Duration, Instant};
 
 use anyhow::{anyhow, Result};
 use serde_json::{json, Value};
-use spacehil_bridge::msg::digest;
 use spacehil_config::Scenario;
+use spacehil_interface::digest;
 use spacehil_multibody::Model;
 use spacehil_plant::node::{BadCommandPolicy, NodeOptions};
 use spacehil_recorder::in_process::ThreadLog;
@@ -94,7 +94,7 @@ fn identity(
     json!({
         "scenario": scenario_abs.display().to_string(),
         "scenario_name": s.path.file_name().map(|f| f.to_string_lossy().to_string()),
-        "scenario_digest": format!("{:016x}", digest(spacehil_bridge::msg::DIGEST_START, s.text.as_bytes())),
+        "scenario_digest": format!("{:016x}", digest(spacehil_interface::DIGEST_START, s.text.as_bytes())),
         "seed": seed,
         "runs": runs,
         "duration_s": duration,
@@ -573,7 +573,7 @@ pub fn merge(dirs: &[PathBuf], out: &Path) -> Result<()> {
     let want = ident["scenario_digest"].as_str().unwrap_or_default();
     let have = format!(
         "{:016x}",
-        digest(spacehil_bridge::msg::DIGEST_START, base.text.as_bytes())
+        digest(spacehil_interface::DIGEST_START, base.text.as_bytes())
     );
     if want != have {
         return Err(anyhow!(

@@ -1,6 +1,7 @@
 //! Checks a receiver makes before trusting a message.
 
-use crate::msg::{layout_hash, Command, Header, Kind, INTERFACE_VERSION, MAGIC};
+use crate::layout::layout_hash;
+use crate::messages::{name_str, Command, Header, Kind, INTERFACE_VERSION, MAGIC};
 
 /// Whether a header comes from a peer that speaks this interface, naming both versions
 /// if not.
@@ -23,7 +24,7 @@ pub fn check_header(h: &Header, kind: Kind, run_id: &str) -> Result<(), String> 
             h.kind, kind, kind as u32
         ));
     }
-    let theirs = crate::msg::name_str(&h.run_id);
+    let theirs = name_str(&h.run_id);
     if theirs != run_id {
         return Err(format!("message of run \"{theirs}\" on run \"{run_id}\""));
     }
@@ -36,7 +37,7 @@ pub fn check_layout(theirs: u64) -> Result<(), String> {
     if theirs != ours {
         return Err(format!(
             "peer's message layouts hash to 0x{theirs:016x}, this side's to 0x{ours:016x} \
-             (rebuild the peer against the same spacehil.h / spacehil-bridge)"
+             (rebuild the peer against the same spacehil.h / spacehil-interface)"
         ));
     }
     Ok(())

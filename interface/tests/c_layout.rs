@@ -4,7 +4,7 @@
 
 use std::process::Command;
 
-use spacehil_bridge::msg::{layout_hash, layouts};
+use spacehil_interface::{layout_hash, layouts};
 
 #[test]
 fn c_header_matches_rust_layouts() {
@@ -53,7 +53,7 @@ fn c_header_matches_rust_layouts() {
     for (g, e) in got.iter().zip(&expected) {
         assert_eq!(
             g, e,
-            "C and Rust disagree (C first); update include/spacehil.h"
+            "C and Rust disagree (C first); regenerate include/spacehil.h"
         );
     }
     assert_eq!(got.len(), expected.len());
@@ -63,7 +63,7 @@ fn c_header_matches_rust_layouts() {
 fn messages_have_no_padding() {
     // Each field ends where the next begins (and the last at the end): no padding bytes,
     // so a digest over a message's bytes is well defined.
-    use spacehil_bridge::msg::*;
+    use spacehil_interface::*;
     let field_sizes: Vec<(&str, Vec<usize>)> = vec![
         ("Header", vec![4, 4, 4, 4, 32, 8, 8]),
         (

@@ -1,0 +1,16 @@
+//! The committed C header is the generated one, byte for byte.
+
+#[test]
+fn the_committed_header_is_the_generated_one() {
+    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/include/spacehil.h");
+    let generated = spacehil_interface::c_header::generate();
+    if std::env::var_os("SPACEHIL_BLESS").is_some() {
+        std::fs::write(path, &generated).unwrap();
+    }
+    let committed = std::fs::read_to_string(path).unwrap_or_default();
+    assert!(
+        committed == generated,
+        "interface/include/spacehil.h is not what the declarations generate; run \
+         `SPACEHIL_BLESS=1 cargo test -p spacehil-interface --test c_header` and commit it"
+    );
+}
