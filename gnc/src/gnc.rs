@@ -22,11 +22,7 @@ use spacehil_interface::{
 use spacehil_multibody as mb;
 
 use crate::nav::{Nav, TargetFilter};
-
-fn rpy_deg(v: &[f64; 3]) -> Matrix3<f64> {
-    nalgebra::Rotation3::from_euler_angles(v[0].to_radians(), v[1].to_radians(), v[2].to_radians())
-        .into_inner()
-}
+use spacehil_mission::{CaptureTask, PoseError, SettleTracker};
 
 fn clip(v: Vector3<f64>, max: f64) -> Vector3<f64> {
     let n = v.norm();
@@ -75,16 +71,14 @@ pub struct Gnc {
     max_pos: f64,
     max_att: f64,
     joint_target: [Option<f64>; MAX_JOINTS],
-    ee_des_rot_t: Matrix3<f64>,
-    capture: spacehil_config::CaptureSpec,
-    cap_rot: Matrix3<f64>,
+    capture: CaptureTask,
     effort_max: [f64; MAX_JOINTS],
     base_force_max: f64,
     base_torque_max: f64,
     period_s: f64,
     /// Initial base pose and joint positions (held / posture).
     hold: Option<(Vector3<f64>, Matrix3<f64>, [f64; MAX_JOINTS])>,
-    settle: mb::SettleTracker,
+    settle: SettleTracker,
     saturations: u64,
     tracking_since: Option<f64>,
     ramp_s: f64,
@@ -145,8 +139,6 @@ impl Gnc {
             g.target_attitude_noise_rad,
             g.target_rate_process_noise,
         );
-        let cap = &t.capture;
-        let cap_rot = rpy_deg(&cap.rpy_deg);
         let mut effort_max = [f64::INFINITY; MAX_JOINTS];
         for (i, j) in model.joints().iter().enumerate() {
             effort_max[i] = s
@@ -186,15 +178,13 @@ impl Gnc {
             max_pos: g.max_position_error_m,
             max_att: g.max_attitude_error_deg.to_radians(),
             joint_target,
-            ee_des_rot_t: cap_rot * rpy_deg(&cap.standoff_rpy_deg),
-            capture: cap.clone(),
-            cap_rot,
+            capture: CaptureTask::new(&t.capture),
             effort_max,
             base_force_max: s.spec.actuators.base_force_max_n.unwrap_or(f64::INFINITY),
             base_torque_max: s.spec.actuators.base_torque_max_nm.unwrap_or(f64::INFINITY),
             period_s: s.spec.run.control_period_ns as f64 * 1e-9,
             hold: None,
-            settle: mb::SettleTracker::new(sp.position_m, sp.attitude_deg.to_radians()),
+            settle: SettleTracker::new(sp.position_m, sp.attitude_deg.to_radians()),
             saturations: 0,
             tracking_since: None,
             ramp_s: g.approach_ramp_s,
@@ -303,10 +293,9 @@ impl Gnc {
         let r_t = target_q.to_rotation_matrix().into_inner();
         let w_o = r_t * target_w;
         let a_o = r_t * f.alpha();
-        let r_des = r_t * self.ee_des_rot_t;
+        let r_des = self.capture.desired_rot_o(&r_t);
         let t_s = m.header.t_ns as f64 * 1e-9;
-        let standoff = Vector3::from(self.capture.standoff_at(t_s));
-        let arm_o = r_t * (Vector3::from(self.capture.position_m) + self.cap_rot * standoff);
+        let arm_o = self.capture.lever_o(&r_t, t_s);
         let p_des = self.nav.target_position_o + arm_o;
         let v_rot = w_o.cross(&arm_o);
         let v_des = self.nav.target_velocity_o + v_rot;
@@ -437,7 +426,7 @@ impl Gnc {
         }
         self.saturations += sat as u64;
         // Telemetry: the estimated errors and Eq. 7 on them.
-        let e = mb::PoseError::new(&r_ee, &p_ee, &r_des, &p_des);
+        let e = PoseError::new(&r_ee, &p_ee, &r_des, &p_des);
         if tracking {
             self.settle.update(t_s, &e);
         }

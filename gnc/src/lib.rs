@@ -10,9 +10,3 @@ pub mod nav;
 pub mod pd_hold;
 
 pub use gnc::Gnc;
-
-use nalgebra::{Matrix3, Vector3};
-
-pub(crate) fn skew(a: &Vector3<f64>) -> Matrix3<f64> {
-    Matrix3::new(0.0, -a.z, a.y, a.z, 0.0, -a.x, -a.y, a.x, 0.0)
-}

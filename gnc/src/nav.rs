@@ -63,7 +63,7 @@ impl TargetFilter {
         self.w += a * dt;
         // Error state [dtheta; dw]: dtheta' = -[w]x dtheta + dw.
         let mut f = Matrix6::identity();
-        let wx = crate::skew(&self.w);
+        let wx = spacehil_multibody::skew(&self.w);
         f.fixed_view_mut::<3, 3>(0, 0)
             .copy_from(&(Matrix3::identity() - wx * dt));
         f.fixed_view_mut::<3, 3>(0, 3)

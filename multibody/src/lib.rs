@@ -31,7 +31,6 @@ pub mod jacobian;
 pub mod kinematics;
 pub mod model;
 pub mod momentum;
-pub mod pose_error;
 pub mod rnea;
 pub mod spatial;
 pub mod state;
@@ -54,8 +53,7 @@ pub use kinematics::{
 };
 pub use model::{Joint, JointId, JointLimits, JointType, Link, LinkId, Model};
 pub use momentum::{system_momentum, SystemMomentum};
-pub use pose_error::{PoseError, SettleTracker};
 pub use rnea::{bias_forces, rnea};
-pub use spatial::quaternion_of;
+pub use spatial::{quaternion_of, rpy_deg, skew};
 pub use state::{Configuration, GenAcceleration, GenForce, GenVec, GenVelocity, LinkWrench};
 pub use urdf::asset_path;

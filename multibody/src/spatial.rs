@@ -31,6 +31,13 @@ pub fn skew(a: &Vector3<f64>) -> Matrix3<f64> {
     Matrix3::new(0.0, -a.z, a.y, a.z, 0.0, -a.x, -a.y, a.x, 0.0)
 }
 
+/// The rotation of roll-pitch-yaw angles in degrees (nalgebra's `from_euler_angles`:
+/// `Rz(yaw) Ry(pitch) Rx(roll)`), as scenarios and URDF write attitudes.
+pub fn rpy_deg(v: &[f64; 3]) -> Matrix3<f64> {
+    nalgebra::Rotation3::from_euler_angles(v[0].to_radians(), v[1].to_radians(), v[2].to_radians())
+        .into_inner()
+}
+
 /// A motion vector (twist or spatial acceleration) `[omega; v_o]`.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct Motion {

@@ -229,7 +229,7 @@ pub fn run_node(
     let mut last_answer = Instant::now();
     let sp = &scenario.spec.success;
     let mut settle =
-        spacehil_multibody::SettleTracker::new(sp.position_m, sp.attitude_deg.to_radians());
+        spacehil_mission::SettleTracker::new(sp.position_m, sp.attitude_deg.to_radians());
     let period_s = run.control_period_ns as f64 * 1e-9;
     let finish = |summary: &mut RunSummary, plant: &Plant, start: Instant| {
         let e = plant.ee_error();

@@ -30,6 +30,8 @@ use crate::orbit::{gravity_gradient_torque, tidal_acceleration, OrbitState};
 use crate::rng::stream;
 use crate::sensors::Channel;
 use crate::PlantError;
+use mb::rpy_deg;
+use spacehil_mission::{CaptureTask, PoseError};
 
 /// The integrated state.
 #[derive(Clone, Debug)]
@@ -205,15 +207,12 @@ pub struct Plant {
     truth: Truth,
     measurement: Measurement,
     run_id: [u8; 32],
-    /// Desired end-effector attitude in T: capture frame composed with the standoff; its
-    /// position is the capture point plus the standoff at the time (closing in, if any).
-    ee_des_rot_t: Matrix3<f64>,
-    capture: spacehil_config::CaptureSpec,
-    cap_rot: Matrix3<f64>,
+    /// The desired end-effector pose relative to the target.
+    task: CaptureTask,
     /// A contact pair touches or could touch within the next plant step: sub-step it.
     contact_near: bool,
     /// The true end-effector pose error of the last published tick.
-    ee_error: mb::PoseError,
+    ee_error: PoseError,
 }
 
 /// `acc += w k`, in place.
@@ -229,11 +228,6 @@ fn accumulate(acc: &mut PlantState, k: &Deriv, w: f64) {
     acc.target_position += k.target_position * w;
     acc.target_velocity += k.target_velocity * w;
     acc.orbit = acc.orbit.add_scaled(&k.orbit, w);
-}
-
-fn rpy_deg(v: &[f64; 3]) -> Matrix3<f64> {
-    Rotation3::from_euler_angles(v[0].to_radians(), v[1].to_radians(), v[2].to_radians())
-        .into_inner()
 }
 
 fn quat_xyzw(q: &Quaternion<f64>) -> [f64; 4] {
@@ -414,9 +408,6 @@ impl Plant {
                 .link_id("ee_link")
                 .unwrap_or(mb::LinkId(model.links().len() - 1)),
         };
-        let cap = &spec.target.capture;
-        let cap_rot = rpy_deg(&cap.rpy_deg);
-        let ee_des_rot_t = cap_rot * rpy_deg(&cap.standoff_rpy_deg);
         let seed = spec.run.seed;
         let cp = spec.run.control_period_ns;
         let ss = &spec.sensors;
@@ -533,11 +524,9 @@ impl Plant {
             truth: Truth::empty(n),
             measurement: Measurement::empty(n),
             run_id: [0; 32],
-            ee_des_rot_t,
-            capture: cap.clone(),
-            cap_rot,
+            task: CaptureTask::new(&spec.target.capture),
             contact_near: false,
-            ee_error: mb::PoseError::default(),
+            ee_error: PoseError::default(),
             dy,
         };
         plant.sample_sensors();
@@ -655,7 +644,7 @@ impl Plant {
     }
 
     /// The true end-effector pose error at the current tick.
-    pub fn ee_error(&self) -> &mb::PoseError {
+    pub fn ee_error(&self) -> &PoseError {
         &self.ee_error
     }
 
@@ -1245,11 +1234,10 @@ impl Plant {
         let r_t = UnitQuaternion::new_unchecked(s.target_quat)
             .to_rotation_matrix()
             .into_inner();
-        let r_des = r_t * self.ee_des_rot_t;
-        let standoff = Vector3::from(self.capture.standoff_at(t as f64 * 1e-9));
-        let ee_des_pos_t = Vector3::from(self.capture.position_m) + self.cap_rot * standoff;
-        let p_des = s.target_position + r_t * ee_des_pos_t;
-        self.ee_error = mb::PoseError::new(&r_ee, &p_ee, &r_des, &p_des);
+        let (r_des, p_des) = self
+            .task
+            .desired_pose_o(&r_t, &s.target_position, t as f64 * 1e-9);
+        self.ee_error = PoseError::new(&r_ee, &p_ee, &r_des, &p_des);
         tr.ee_error_axial_m = self.ee_error.axial;
         tr.ee_error_normal_m = self.ee_error.normal;
         tr.ee_error_attitude_rad = self.ee_error.angle;

@@ -15,7 +15,7 @@ use spacehil_config::Scenario;
 use spacehil_interface::{
     name_str, Command, End, EndReason, Event, Hello, Measurement, Telemetry, Truth, NAME_LEN,
 };
-use spacehil_multibody::{PoseError, SettleTracker};
+use spacehil_mission::{PoseError, SettleTracker};
 
 use crate::scene::Scene;
 use crate::schema::{self, encode_cdr};

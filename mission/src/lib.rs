@@ -1,0 +1,14 @@
+//! The task's truth metrics, one definition for the plant, the flight software, the
+//! recorder and the campaign: the desired end-effector pose ([`CaptureTask`]), its error
+//! split as in Fig. 4 of *Design of a versatile space manipulator functional engineering
+//! simulator for IOS* ([`PoseError`]), Eq. 7 ([`SettleTracker`]) and the run's statistics
+//! ([`RunStats`], observed on the Truth stream) and summary ([`RunSummary`], serde). Knows
+//! nothing of IPC or files.
+
+mod capture;
+mod pose_error;
+mod settle;
+
+pub use capture::CaptureTask;
+pub use pose_error::PoseError;
+pub use settle::SettleTracker;
