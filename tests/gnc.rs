@@ -15,9 +15,9 @@ fn check_success(tag: &str, edit: &dyn Fn(String) -> String) {
         "{tag}: success {} settle {:?} final axial {:+.4} normal {:.4} m att {:.3} deg, saturations {}, limit events {}",
         summary.success,
         summary.settle_time_s,
-        summary.final_error[0],
-        summary.final_error[1],
-        summary.final_error[2].to_degrees(),
+        summary.final_error.axial_m,
+        summary.final_error.normal_m,
+        summary.final_error.attitude_deg,
         gnc.saturations(),
         summary.limit_events
     );

@@ -8,7 +8,14 @@
 mod capture;
 mod pose_error;
 mod settle;
+mod stats;
+mod summary;
 
 pub use capture::CaptureTask;
 pub use pose_error::PoseError;
 pub use settle::SettleTracker;
+pub use stats::RunStats;
+pub use summary::{
+    ContactPairSummary, ContactSummary, FinalError, FlexOffset, FlexSummary, RunSummary,
+    SERIES_PERIOD_NS,
+};

@@ -6,7 +6,6 @@
 pub mod contact;
 pub mod flex;
 pub mod generalized_alpha;
-pub mod node;
 pub mod orbit;
 mod plant;
 pub mod rng;

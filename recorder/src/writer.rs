@@ -15,7 +15,7 @@ use spacehil_config::Scenario;
 use spacehil_interface::{
     name_str, Command, End, EndReason, Event, Hello, Measurement, Telemetry, Truth, NAME_LEN,
 };
-use spacehil_mission::{PoseError, SettleTracker};
+use spacehil_mission::RunStats;
 
 use crate::scene::Scene;
 use crate::schema::{self, encode_cdr};
@@ -90,8 +90,8 @@ pub struct LogWriter {
     control_period_ns: i64,
     next_flush_ns: i64,
     cdr: Vec<u8>,
-    settle: SettleTracker,
-    settle_by_s: f64,
+    /// The run's statistics, the same as the plant's node keeps (one verdict).
+    stats: RunStats,
     last_truth: Option<Truth>,
     summary: LogSummary,
     pending: Pending,
@@ -240,7 +240,6 @@ impl LogWriter {
             let data = std::fs::read(dir.join(&r)).map_err(|e| format!("robot {r}: {e}"))?;
             attach(&mut mcap, &r, "application/xml", &data)?;
         }
-        let sp = &scenario.spec.success;
         let mut w = LogWriter {
             mcap,
             ch: Channels {
@@ -261,8 +260,7 @@ impl LogWriter {
             next_flush_ns: opts.flush_every_ns,
             opts,
             cdr: Vec::with_capacity(4096),
-            settle: SettleTracker::new(sp.position_m, sp.attitude_deg.to_radians()),
-            settle_by_s: sp.settle_by_s,
+            stats: RunStats::new(scenario, hello.ticks, hello.header.n as usize),
             last_truth: None,
             summary: LogSummary {
                 peak_contact_force_n: scenario.spec.contact.as_ref().map(|_| 0.0),
@@ -385,35 +383,8 @@ impl LogWriter {
                     let arrows = arrows.to_vec();
                     self.raw(self.ch.scene, t_ns, &arrows)?;
                 }
-                self.settle.update(
-                    t_ns as f64 * 1e-9,
-                    &PoseError {
-                        axial: t.ee_error_axial_m,
-                        normal: t.ee_error_normal_m,
-                        angle: t.ee_error_attitude_rad,
-                    },
-                );
+                self.stats.observe(&t);
                 self.summary.ticks = k;
-                if t.n_flex_links > 0 {
-                    let s = &mut self.summary;
-                    let offset = s.peak_ee_flex_offset_m.get_or_insert(0.0);
-                    *offset = offset.max(t.ee_flex_offset_m);
-                    let tip = s.peak_tip_deflection_m.get_or_insert(0.0);
-                    for d in t.flex_tip_deflection_m[..3 * t.n_flex_links as usize].chunks(3) {
-                        *tip = tip.max((d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt());
-                    }
-                }
-                if let Some(peak) = &mut self.summary.peak_contact_force_n {
-                    *peak = peak.max(t.contact_peak_normal_force_n);
-                    self.summary.contact_begins = t.contact_begins;
-                    if t.n_contacts > 0 {
-                        let period_s = self.control_period_ns as f64 * 1e-9;
-                        self.summary
-                            .first_contact_s
-                            .get_or_insert(t_ns as f64 * 1e-9);
-                        self.summary.contact_ticks_s += period_s;
-                    }
-                }
                 self.last_truth = Some(t);
             }
             while let Some(c) = self.pending.command.pop_through(k) {
@@ -457,20 +428,30 @@ impl LogWriter {
             4
         };
         self.log(t_ns, level, &format!("end: {reason}: {text}"))?;
+        let completed = end.reason == EndReason::Completed as u32;
         let s = &mut self.summary;
         s.end_reason = reason.into();
         s.end_text = text;
         if let Some(t) = &self.last_truth {
+            let run = self.stats.summary(t, completed);
             s.final_error = [
                 t.ee_error_axial_m,
                 t.ee_error_normal_m,
                 t.ee_error_attitude_rad,
             ];
+            if !run.flex.is_empty() {
+                s.peak_ee_flex_offset_m = Some(run.ee_flex_offset.peak_m);
+                let tips = run.flex.iter().map(|f| f.peak_tip_deflection_m);
+                s.peak_tip_deflection_m = Some(tips.fold(0.0, f64::max));
+            }
+            if let Some(c) = &run.contact {
+                s.peak_contact_force_n = Some(c.peak_normal_force_n);
+                s.contact_begins = c.begins;
+                (s.contact_ticks_s, s.first_contact_s) = self.stats.contact_at_ticks();
+            }
         }
-        let period_s = self.control_period_ns as f64 * 1e-9;
-        s.settle_time_s = self.settle.settle_time(period_s);
-        s.success = end.reason == EndReason::Completed as u32
-            && s.settle_time_s.is_some_and(|t| t <= self.settle_by_s);
+        s.settle_time_s = self.stats.settle_time_s();
+        s.success = self.stats.success(completed);
         let summary = s.clone();
         let mut m = BTreeMap::new();
         m.insert("end_reason".into(), summary.end_reason.clone());

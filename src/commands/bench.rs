@@ -392,18 +392,18 @@ pub fn recorder(scenario: &Path, as_json: bool, repeats: usize) -> Result<()> {
         commands: Vec::new(),
         telemetry: Vec::new(),
     };
-    let opts = spacehil_plant::node::NodeOptions {
+    let opts = spacehil_runtime::lockstep::NodeOptions {
         run_id: "bench".into(),
         ticks: s.control_ticks(),
         realtime: false,
         command_latency_ticks: 0,
-        on_bad_command: spacehil_plant::node::BadCommandPolicy::Abort,
+        on_bad_command: spacehil_runtime::lockstep::BadCommandPolicy::Abort,
         require_recorder: true,
         startup_timeout: std::time::Duration::from_secs(1),
         stall_timeout: std::time::Duration::from_secs(1),
     };
     let t = Instant::now();
-    spacehil_plant::node::run_node(&mut plant, &s, &mut port, &opts, &mut |_, _| {})
+    spacehil_runtime::lockstep::run_node(&mut plant, &s, &mut port, &opts, &mut |_, _| {})
         .map_err(|b| anyhow::anyhow!("{}", b.0))?;
     let sim_wall = t.elapsed().as_secs_f64();
     let _ = port.inner.controller.telemetry();

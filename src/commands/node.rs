@@ -5,13 +5,12 @@ use std::path::{Path, PathBuf};
 use std::time::Duration;
 
 use anyhow::{anyhow, Result};
-use serde_json::json;
 use spacehil_bridge::auth::{RunSecret, SECRET_ENV};
 use spacehil_bridge::ipc::WaitPolicy;
 use spacehil_bridge::ports::{end_text, IpcGncPort, IpcPlantPort};
 use spacehil_config::{Override, Scenario};
-use spacehil_plant::node::{run_node, BadCommandPolicy, NodeOptions, RunSummary};
 use spacehil_plant::Plant;
+use spacehil_runtime::lockstep::{run_node, BadCommandPolicy, NodeOptions};
 
 /// Options shared by the plant process and the in-process runner.
 #[derive(Clone, Debug, clap::Args)]
@@ -124,59 +123,6 @@ pub fn read_overrides(path: &Path) -> Result<BTreeMap<String, Override>> {
     })
 }
 
-pub fn summary_json(s: &RunSummary) -> serde_json::Value {
-    json!({
-        "completed": s.completed,
-        "end": s.end,
-        "ticks_done": s.ticks_done,
-        "ticks_total": s.ticks_total,
-        "sim_s": s.sim_s,
-        "wall_s": s.wall_s,
-        "deadline_misses": s.deadline_misses,
-        "rejected_commands": s.rejected_commands,
-        "limit_events": s.limit_events,
-        "ee_position_o": s.ee_position_o,
-        "stream_digest": format!("{:016x}", s.stream_digest),
-        "final_error": {"axial_m": s.final_error[0], "normal_m": s.final_error[1], "attitude_deg": s.final_error[2].to_degrees()},
-        "settle_time_s": s.settle_time_s,
-        "success": s.success,
-        "peak_joint_effort": s.peak_joint_effort,
-        "peak_base_force_n": s.peak_base_force_n,
-        "peak_base_torque_nm": s.peak_base_torque_nm,
-        "error_series": s.error_series,
-        "flex": s.flex.iter().map(|f| json!({
-            "link": f.link,
-            "peak_tip_deflection_m": f.peak_tip_deflection_m,
-            "peak_tip_rotation_rad": f.peak_tip_rotation_rad,
-            "peak_elastic_energy_j": f.peak_elastic_energy_j,
-        })).collect::<Vec<_>>(),
-        "ee_flex_offset": {
-            "peak_m": s.peak_ee_flex_offset_m,
-            "rms_m": s.rms_ee_flex_offset_m,
-            "peak_deg": s.peak_ee_flex_offset_rad.to_degrees(),
-        },
-        "contact": s.contact.as_ref().map(|c| json!({
-            "begins": c.begins,
-            "peak_normal_force_n": c.peak_normal_force_n,
-            "contact_s": c.contact_s,
-            "first_contact_s": c.first_contact_s,
-            "base_rate_change_deg_s": c.base_rate_change_rad_s.to_degrees(),
-            "impulse_n_s": c.impulse_n_s,
-            "angular_impulse_n_m_s": c.angular_impulse_n_m_s,
-            "target_speed_m_s": c.target_speed_m_s,
-            "pairs": c.pairs.iter().map(|p| json!({
-                "a": p.a,
-                "b": p.b,
-                "begins": p.begins,
-                "peak_normal_force_n": p.peak_normal_force_n,
-                "max_penetration_m": p.max_penetration_m,
-                "contact_s": p.contact_s,
-                "cores_overlapped": p.cores_overlapped,
-            })).collect::<Vec<_>>(),
-        })),
-    })
-}
-
 /// The plant process. With `progress`, prints `progress K N` lines and a final
 /// `summary {json}` line on stdout for the launcher.
 pub fn plant(scenario: &Path, run_id: &str, opts: &RunOptions, progress: bool) -> Result<()> {
@@ -210,7 +156,7 @@ pub fn plant(scenario: &Path, run_id: &str, opts: &RunOptions, progress: bool) -
         }
     };
     if progress {
-        println!("summary {}", summary_json(&summary));
+        println!("summary {}", summary.to_json());
     }
     match err {
         None => Ok(()),

@@ -10,12 +10,12 @@ use serde_json::json;
 use spacehil_bridge::ipc::WaitPolicy;
 use spacehil_bridge::ports::IpcPlantPort;
 use spacehil_config::Scenario;
-use spacehil_plant::node::{run_node, BadCommandPolicy, NodeOptions};
 use spacehil_plant::Plant;
 use spacehil_recorder::replay::{
     extract_inputs, replay_gnc, Comparison, Recorded, ReplayPlantPort,
 };
 use spacehil_recorder::Log;
+use spacehil_runtime::lockstep::{run_node, BadCommandPolicy, NodeOptions};
 
 use super::run::fresh_run_id;
 

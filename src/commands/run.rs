@@ -12,13 +12,14 @@ use serde_json::Value;
 use spacehil_bridge::auth::RunSecret;
 use spacehil_bridge::ports::InProcessPort;
 use spacehil_config::Scenario;
-use spacehil_plant::node::{run_node, NodeOptions, RunSummary};
+use spacehil_mission::{ContactSummary, RunSummary};
 use spacehil_plant::Plant;
 use spacehil_recorder::in_process::{TeePort, ThreadLog};
 use spacehil_recorder::LogOptions;
 use spacehil_recorder::LogSummary;
+use spacehil_runtime::lockstep::{run_node, NodeOptions};
 
-use super::node::{summary_json, RunOptions};
+use super::node::RunOptions;
 use super::supervisor::{self, Watched};
 
 /// A run id unique on this host and not guessable in advance (so nobody can squat on it
@@ -115,129 +116,105 @@ impl Progress {
     }
 }
 
-fn print_summary(run_id: &str, v: &Value) {
-    let f = |k: &str| v[k].as_f64().unwrap_or(0.0);
-    let u = |k: &str| v[k].as_u64().unwrap_or(0);
-    let sim = f("sim_s");
-    let wall = f("wall_s");
-    println!("run {run_id}: {}", v["end"].as_str().unwrap_or("?"));
+fn print_summary(run_id: &str, v: &RunSummary) {
+    let (sim, wall) = (v.sim_s, v.wall_s);
+    println!("run {run_id}: {}", v.end);
     println!(
         "  ticks      {}/{} ({sim:.2} s simulated in {wall:.2} s wall, {:.1}x real time)",
-        u("ticks_done"),
-        u("ticks_total"),
+        v.ticks_done,
+        v.ticks_total,
         if wall > 0.0 { sim / wall } else { 0.0 }
     );
     println!(
         "  faults     {} rejected commands, {} deadline misses; {} limit events",
-        u("rejected_commands"),
-        u("deadline_misses"),
-        u("limit_events")
+        v.rejected_commands, v.deadline_misses, v.limit_events
     );
-    let fe = &v["final_error"];
-    if u("ticks_done") == 0 {
-        println!(
-            "  stream digest {}",
-            v["stream_digest"].as_str().unwrap_or("?")
-        );
+    if v.ticks_done == 0 {
+        println!("  stream digest {:016x}", v.stream_digest);
         return;
     }
+    let fe = &v.final_error;
     println!(
         "  final error axial {:+.4} m, normal {:.4} m, attitude {:.3} deg (true)",
-        fe["axial_m"].as_f64().unwrap_or(f64::NAN),
-        fe["normal_m"].as_f64().unwrap_or(f64::NAN),
-        fe["attitude_deg"].as_f64().unwrap_or(f64::NAN)
+        fe.axial_m, fe.normal_m, fe.attitude_deg
     );
-    match v["settle_time_s"].as_f64() {
+    match v.settle_time_s {
         Some(t) => println!("  settled at {t:.2} s"),
         None => println!("  not settled (errors out of tolerance at the end)"),
     }
     println!(
         "  Eq. 7 (e_pos < tolerance and e_att < tolerance from the settle time on): {}",
-        if v["success"].as_bool().unwrap_or(false) {
-            "PASS"
-        } else {
-            "FAIL"
-        }
+        if v.success { "PASS" } else { "FAIL" }
     );
-    println!(
-        "  stream digest {}",
-        v["stream_digest"].as_str().unwrap_or("?")
-    );
-    let ee = &v["ee_position_o"];
+    println!("  stream digest {:016x}", v.stream_digest);
+    let ee = &v.ee_position_o;
     println!(
         "  end-effector at [{:.4}, {:.4}, {:.4}] m in O",
-        ee[0].as_f64().unwrap_or(0.0),
-        ee[1].as_f64().unwrap_or(0.0),
-        ee[2].as_f64().unwrap_or(0.0)
+        ee[0], ee[1], ee[2]
     );
-    if let Some(links) = v["flex"].as_array().filter(|l| !l.is_empty()) {
-        for l in links {
+    if !v.flex.is_empty() {
+        for l in &v.flex {
             println!(
                 "  flexible   {}: peak tip deflection {:.3} mm, tip rotation {:.4} deg, elastic energy {:.3e} J",
-                l["link"].as_str().unwrap_or("?"),
-                l["peak_tip_deflection_m"].as_f64().unwrap_or(0.0) * 1e3,
-                l["peak_tip_rotation_rad"].as_f64().unwrap_or(0.0).to_degrees(),
-                l["peak_elastic_energy_j"].as_f64().unwrap_or(0.0)
+                l.link,
+                l.peak_tip_deflection_m * 1e3,
+                l.peak_tip_rotation_rad.to_degrees(),
+                l.peak_elastic_energy_j
             );
         }
-        let o = &v["ee_flex_offset"];
+        let o = &v.ee_flex_offset;
         println!(
             "  flexibility moved the end-effector from the rigid arm's pose by {:.3} mm at most \
              ({:.3} mm rms), {:.4} deg",
-            o["peak_m"].as_f64().unwrap_or(0.0) * 1e3,
-            o["rms_m"].as_f64().unwrap_or(0.0) * 1e3,
-            o["peak_deg"].as_f64().unwrap_or(0.0)
+            o.peak_m * 1e3,
+            o.rms_m * 1e3,
+            o.peak_deg
         );
     }
-    let c = &v["contact"];
-    if c.is_object() {
-        let f = |k: &str| c[k].as_f64().unwrap_or(0.0);
-        match c["first_contact_s"].as_f64() {
-            None => println!("  contact    none (no pair touched)"),
-            Some(t0) => {
-                println!(
-                    "  contact    first at {t0:.2} s, {} begins, {:.2} s touching, peak normal force {:.2} N",
-                    c["begins"].as_u64().unwrap_or(0),
-                    f("contact_s"),
-                    f("peak_normal_force_n")
-                );
-                for p in c["pairs"].as_array().into_iter().flatten() {
-                    if p["begins"].as_u64().unwrap_or(0) > 0 {
-                        println!(
-                            "             {} / {}: {} begins, {:.2} s, peak {:.2} N, max penetration {:.3} mm",
-                            p["a"].as_str().unwrap_or("?"),
-                            p["b"].as_str().unwrap_or("?"),
-                            p["begins"].as_u64().unwrap_or(0),
-                            p["contact_s"].as_f64().unwrap_or(0.0),
-                            p["peak_normal_force_n"].as_f64().unwrap_or(0.0),
-                            p["max_penetration_m"].as_f64().unwrap_or(0.0) * 1e3
-                        );
-                    }
-                    if p["cores_overlapped"].as_u64().unwrap_or(0) > 0 {
-                        println!(
-                            "  warning    {} / {} went deeper than its shapes' rounding (their convex cores overlapped \
-                             {} times): the contact is too soft or has too few sub-steps, or the bodies started \
-                             inside each other (`spacehil check` says)",
-                            p["a"].as_str().unwrap_or("?"),
-                            p["b"].as_str().unwrap_or("?"),
-                            p["cores_overlapped"]
-                        );
-                    }
-                }
-                println!(
-                    "  disturbance to the servicer: impulse {:.3} N s, angular impulse {:.3} N m s \
-                     about the base CoM; base rate changed by {:.4} deg/s at most",
-                    f("impulse_n_s"),
-                    f("angular_impulse_n_m_s"),
-                    f("base_rate_change_deg_s")
-                );
-                println!(
-                    "  target pushed to {:.2} mm/s by contact",
-                    f("target_speed_m_s") * 1e3
-                );
-            }
+    if let Some(c) = &v.contact {
+        print_contact(c);
+    }
+}
+
+fn print_contact(c: &ContactSummary) {
+    let Some(t0) = c.first_contact_s else {
+        println!("  contact    none (no pair touched)");
+        return;
+    };
+    println!(
+        "  contact    first at {t0:.2} s, {} begins, {:.2} s touching, peak normal force {:.2} N",
+        c.begins, c.contact_s, c.peak_normal_force_n
+    );
+    for p in &c.pairs {
+        if p.begins > 0 {
+            println!(
+                "             {} / {}: {} begins, {:.2} s, peak {:.2} N, max penetration {:.3} mm",
+                p.a,
+                p.b,
+                p.begins,
+                p.contact_s,
+                p.peak_normal_force_n,
+                p.max_penetration_m * 1e3
+            );
+        }
+        if p.cores_overlapped > 0 {
+            println!(
+                "  warning    {} / {} went deeper than its shapes' rounding (their convex cores overlapped \
+                 {} times): the contact is too soft or has too few sub-steps, or the bodies started \
+                 inside each other (`spacehil check` says)",
+                p.a, p.b, p.cores_overlapped
+            );
         }
     }
+    println!(
+        "  disturbance to the servicer: impulse {:.3} N s, angular impulse {:.3} N m s \
+         about the base CoM; base rate changed by {:.4} deg/s at most",
+        c.impulse_n_s, c.angular_impulse_n_m_s, c.base_rate_change_deg_s
+    );
+    println!(
+        "  target pushed to {:.2} mm/s by contact",
+        c.target_speed_m_s * 1e3
+    );
 }
 
 /// Where and how `run --log` records.
@@ -322,10 +299,9 @@ fn run_inputs(scenario: &Path, s: &Scenario, opts: &RunOptions) -> Vec<PathBuf> 
     inputs
 }
 
-fn write_summary(path: &Option<PathBuf>, v: &Value) -> Result<()> {
+fn write_summary(path: &Option<PathBuf>, v: &RunSummary) -> Result<()> {
     if let Some(p) = path {
-        std::fs::write(p, serde_json::to_string(v)?)
-            .map_err(|e| anyhow!("{}: {e}", p.display()))?;
+        std::fs::write(p, v.to_json()).map_err(|e| anyhow!("{}: {e}", p.display()))?;
     }
     Ok(())
 }
@@ -468,9 +444,8 @@ pub fn run(
         let mut bar = Progress::new();
         let out = run_in_process(&s, &mut node_opts, thread_log, &mut |k, n| bar.update(k, n))?;
         let (summary, err, recorded) = (out.summary, out.error, out.log);
-        let v = summary_json(&summary);
-        print_summary(&run_id, &v);
-        write_summary(&log.summary_json, &v)?;
+        print_summary(&run_id, &summary);
+        write_summary(&log.summary_json, &summary)?;
         if let (Some(path), Some(w)) = (&log.log, &recorded) {
             match w {
                 Ok(l) => println!(
@@ -682,7 +657,7 @@ pub fn run(
             supervisor::signal_name(sig),
             summary
                 .as_ref()
-                .map(|v| format!(" after tick {}", v["ticks_done"]))
+                .map(|v| format!(" after tick {}", v.ticks_done))
                 .unwrap_or_default()
         ));
     }

@@ -4,6 +4,7 @@
 //! watches every process (exited, killed by a signal, stopped); and, when the run fails,
 //! names the participant that failed first rather than the one that noticed it.
 
+use spacehil_mission::RunSummary;
 use std::io::{BufRead, BufReader};
 use std::os::unix::process::{CommandExt, ExitStatusExt};
 use std::process::{Child, Command, ExitStatus, Stdio};
@@ -11,7 +12,6 @@ use std::sync::atomic::{AtomicI32, Ordering};
 use std::sync::mpsc;
 use std::time::{Duration, Instant};
 
-use serde_json::Value;
 use spacehil_bridge::auth::{RunSecret, SECRET_ENV};
 
 use super::node::RunOptions;
@@ -348,7 +348,7 @@ fn learn_joined(parts: &mut [Watched], run_id: &str, out: &mut Supervised) {
 
 /// What [`supervise`] saw.
 pub struct Supervised {
-    pub summary: Option<Value>,
+    pub summary: Option<RunSummary>,
     pub interrupted: Option<i32>,
     /// What the recorder printed on stdout (its `recorded {json}` line).
     pub recorder_lines: Vec<String>,
@@ -404,7 +404,7 @@ pub fn supervise(
                     bar.update(k, n);
                 }
             } else if let Some(rest) = line.strip_prefix("summary ") {
-                out.summary = serde_json::from_str(rest).ok();
+                out.summary = parse_summary(rest);
             }
         }
         if parts.iter().any(|w| w.joined_pid.is_none()) && last_lookup.elapsed() > LOOKUP_EVERY {
@@ -470,7 +470,7 @@ pub fn supervise(
     }
     for line in plant_out.try_iter() {
         if let Some(rest) = line.strip_prefix("summary ") {
-            out.summary = serde_json::from_str(rest).ok();
+            out.summary = parse_summary(rest);
         }
     }
     if let Some(rx) = recorder_out {
@@ -484,4 +484,16 @@ pub fn supervise(
         }
     }
     out
+}
+
+/// The plant's `summary {json}` line, typed. The plant is this same binary, so a line that
+/// does not parse is a bug: it is said, not hidden.
+fn parse_summary(json: &str) -> Option<RunSummary> {
+    match serde_json::from_str(json) {
+        Ok(s) => Some(s),
+        Err(e) => {
+            eprintln!("spacehil: the plant's summary line did not parse ({e}); no summary");
+            None
+        }
+    }
 }

@@ -6,8 +6,9 @@ use std::path::PathBuf;
 use spacehil_bridge::ports::InProcessPort;
 use spacehil_config::Scenario;
 use spacehil_gnc::Gnc;
-use spacehil_plant::node::{run_node, BadCommandPolicy, NodeOptions, RunSummary};
 use spacehil_plant::Plant;
+use spacehil_mission::RunSummary;
+use spacehil_runtime::lockstep::{run_node, BadCommandPolicy, NodeOptions};
 
 pub fn repo() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR"))

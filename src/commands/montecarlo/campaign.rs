@@ -14,15 +14,15 @@ use serde_json::{json, Value};
 use spacehil_config::Scenario;
 use spacehil_interface::digest;
 use spacehil_multibody::Model;
-use spacehil_plant::node::{BadCommandPolicy, NodeOptions};
 use spacehil_recorder::in_process::ThreadLog;
 use spacehil_recorder::LogOptions;
+use spacehil_runtime::lockstep::{BadCommandPolicy, NodeOptions};
 
 use super::dispersion::draw_run;
 use super::results::write_outputs;
 use super::{read_json, run_stem, write_json, McArgs};
-use crate::commands::node::summary_json;
 use crate::commands::run::{fresh_run_id, run_in_process, Progress};
+use spacehil_mission::RunSummary;
 
 /// Set by SIGINT or SIGTERM: start no more runs, stop the running ones.
 static STOP: AtomicBool = AtomicBool::new(false);
@@ -105,12 +105,12 @@ fn identity(
 fn result_record(
     index: u64,
     seed: u64,
-    summary: Option<Value>,
+    summary: Option<RunSummary>,
     reason: Option<String>,
     wall_s: f64,
     log: Option<&Path>,
 ) -> Value {
-    let completed = reason.is_none() && summary.as_ref().is_some_and(|s| s["completed"] == true);
+    let completed = reason.is_none() && summary.as_ref().is_some_and(|s| s.completed);
     json!({
         "index": index,
         "seed": seed,
@@ -214,7 +214,9 @@ fn run_process(
     };
     std::thread::sleep(Duration::from_millis(5));
     let last = rx.try_iter().last().unwrap_or_default();
-    let summary = read_json(&summary_path).ok();
+    let summary = read_json(&summary_path)
+        .ok()
+        .and_then(|v| serde_json::from_value::<RunSummary>(v).ok());
     let _ = std::fs::remove_file(&summary_path);
     let reason = match status {
         Ok(s) if s.success() => None,
@@ -242,7 +244,7 @@ fn run_thread(
     log: Option<&Path>,
 ) -> Value {
     let t = Instant::now();
-    let go = || -> Result<(Value, Option<String>)> {
+    let go = || -> Result<(RunSummary, Option<String>)> {
         let draw = read_json(&dir.join("runs").join(format!("{}.json", run_stem(index))))?;
         let overrides = serde_json::from_value(draw["overrides"].clone())?;
         let mut s = base.with_overrides(&overrides)?;
@@ -279,7 +281,7 @@ fn run_thread(
             Some(Err(e)) => Some(format!("recorder: {e}")),
             _ => None,
         });
-        Ok((summary_json(&out.summary), reason))
+        Ok((out.summary, reason))
     };
     match go() {
         Ok((summary, reason)) => result_record(

@@ -1,0 +1,185 @@
+//! The run's statistics, observed on the Truth stream: the plant's node and the recorder
+//! feed it the same messages, so the verdict they report is one.
+
+use spacehil_config::Scenario;
+use spacehil_interface::Truth;
+
+use crate::summary::{ContactSummary, FinalError, FlexOffset, FlexSummary, SERIES_PERIOD_NS};
+use crate::{PoseError, RunSummary, SettleTracker};
+
+/// Statistics over a run's Truth messages. Allocates only in [`RunStats::new`].
+#[derive(Clone, Debug)]
+pub struct RunStats {
+    settle: SettleTracker,
+    settle_by_s: f64,
+    period_s: f64,
+    series_every: u64,
+    /// The summary so far (the fields the Truth stream gives).
+    summary: RunSummary,
+    /// Running maxima in radians (the summary shows degrees).
+    peak_ee_flex_offset_rad: f64,
+    base_rate_change_rad_s: f64,
+    ee_flex_offset_sq_sum: f64,
+    /// Base rate in B at the first tick after a contact began.
+    base_rate_at_contact: Option<[f64; 3]>,
+    /// Time with a contact touching at a tick [s] and the first such tick [s].
+    contact_ticks_s: f64,
+    first_contact_tick_s: Option<f64>,
+}
+
+fn norm3(v: &[f64]) -> f64 {
+    (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt()
+}
+
+impl RunStats {
+    /// Statistics of a run of `ticks_total` ticks of `scenario`, whose robot has
+    /// `n_joints` joints.
+    pub fn new(scenario: &Scenario, ticks_total: u64, n_joints: usize) -> Self {
+        let run = &scenario.spec.run;
+        let sp = &scenario.spec.success;
+        let series_every = (SERIES_PERIOD_NS / run.control_period_ns).max(1);
+        Self {
+            settle: SettleTracker::new(sp.position_m, sp.attitude_deg.to_radians()),
+            settle_by_s: sp.settle_by_s,
+            period_s: run.control_period_ns as f64 * 1e-9,
+            series_every,
+            summary: RunSummary {
+                ticks_total,
+                // Allocated here, once: observing only writes into them.
+                error_series: Vec::with_capacity((ticks_total / series_every + 2) as usize),
+                peak_joint_effort: vec![0.0; n_joints],
+                flex: scenario
+                    .spec
+                    .flex
+                    .iter()
+                    .map(|f| FlexSummary {
+                        link: f.link.clone(),
+                        ..Default::default()
+                    })
+                    .collect(),
+                contact: scenario
+                    .spec
+                    .contact
+                    .as_ref()
+                    .map(|_| ContactSummary::default()),
+                ..Default::default()
+            },
+            peak_ee_flex_offset_rad: 0.0,
+            base_rate_change_rad_s: 0.0,
+            ee_flex_offset_sq_sum: 0.0,
+            base_rate_at_contact: None,
+            contact_ticks_s: 0.0,
+            first_contact_tick_s: None,
+        }
+    }
+
+    /// One tick's truth; the error series samples it every [`SERIES_PERIOD_NS`].
+    pub fn observe(&mut self, t: &Truth) {
+        self.observe_sampled(t, t.header.tick.is_multiple_of(self.series_every));
+    }
+
+    /// The last tick's truth (always sampled).
+    pub fn observe_last(&mut self, t: &Truth) {
+        self.observe_sampled(t, true);
+    }
+
+    fn observe_sampled(&mut self, t: &Truth, sample: bool) {
+        let t_s = t.header.t_ns as f64 * 1e-9;
+        let e = PoseError {
+            axial: t.ee_error_axial_m,
+            normal: t.ee_error_normal_m,
+            angle: t.ee_error_attitude_rad,
+        };
+        self.settle.update(t_s, &e);
+        let s = &mut self.summary;
+        for (p, e) in s.peak_joint_effort.iter_mut().zip(&t.joint_effort_applied) {
+            *p = p.max(e.abs());
+        }
+        for i in 0..3 {
+            s.peak_base_force_n = s.peak_base_force_n.max(t.base_force_applied_b[i].abs());
+            s.peak_base_torque_nm = s.peak_base_torque_nm.max(t.base_torque_applied_b[i].abs());
+        }
+        for (f, fs) in s.flex.iter_mut().enumerate() {
+            let d = norm3(&t.flex_tip_deflection_m[3 * f..3 * f + 3]);
+            let r = norm3(&t.flex_tip_rotation_rad[3 * f..3 * f + 3]);
+            fs.peak_tip_deflection_m = fs.peak_tip_deflection_m.max(d);
+            fs.peak_tip_rotation_rad = fs.peak_tip_rotation_rad.max(r);
+            fs.peak_elastic_energy_j = fs.peak_elastic_energy_j.max(t.flex_elastic_energy_j[f]);
+        }
+        s.ee_flex_offset.peak_m = s.ee_flex_offset.peak_m.max(t.ee_flex_offset_m);
+        self.peak_ee_flex_offset_rad = self.peak_ee_flex_offset_rad.max(t.ee_flex_offset_rad);
+        self.ee_flex_offset_sq_sum += t.ee_flex_offset_m * t.ee_flex_offset_m;
+        if let Some(cs) = &mut s.contact {
+            cs.peak_normal_force_n = cs.peak_normal_force_n.max(t.contact_peak_normal_force_n);
+            if t.contact_begins > 0 {
+                let w0 = *self.base_rate_at_contact.get_or_insert(t.base_rate_b);
+                let w = t.base_rate_b;
+                let d = ((w[0] - w0[0]).powi(2) + (w[1] - w0[1]).powi(2) + (w[2] - w0[2]).powi(2))
+                    .sqrt();
+                self.base_rate_change_rad_s = self.base_rate_change_rad_s.max(d);
+            }
+            if t.n_contacts > 0 {
+                self.first_contact_tick_s.get_or_insert(t_s);
+                self.contact_ticks_s += self.period_s;
+            }
+        }
+        if sample {
+            s.error_series
+                .push([t_s, e.axial, e.normal, e.angle.to_degrees()]);
+        }
+    }
+
+    /// The summary of a run that never ticked.
+    pub fn unstarted(&self) -> RunSummary {
+        self.summary.clone()
+    }
+
+    /// Eq. 7's settle time so far [s] (None while out of tolerance).
+    pub fn settle_time_s(&self) -> Option<f64> {
+        self.settle.settle_time(self.period_s)
+    }
+
+    /// Eq. 7: settled by `success.settle_by_s` and within tolerance since, in a run that
+    /// `completed`.
+    pub fn success(&self, completed: bool) -> bool {
+        completed && self.settle_time_s().is_some_and(|t| t <= self.settle_by_s)
+    }
+
+    /// Time with a contact touching at the observed ticks [s], and the first such tick [s]
+    /// (the plant's own contact statistics resolve plant steps).
+    pub fn contact_at_ticks(&self) -> (f64, Option<f64>) {
+        (self.contact_ticks_s, self.first_contact_tick_s)
+    }
+
+    /// The summary of the ticks observed, its final values from `last` (the current
+    /// truth, observed or not), with the verdict for a run that `completed`.
+    pub fn summary(&self, last: &Truth, completed: bool) -> RunSummary {
+        let mut s = self.summary.clone();
+        s.completed = completed;
+        s.final_error = FinalError {
+            axial_m: last.ee_error_axial_m,
+            normal_m: last.ee_error_normal_m,
+            attitude_deg: last.ee_error_attitude_rad.to_degrees(),
+        };
+        s.ticks_done = last.header.tick;
+        s.sim_s = last.header.t_ns as f64 * 1e-9;
+        s.limit_events = last.limit_events;
+        s.ee_position_o = last.ee_position_o;
+        // Every tick up to the current one has been observed.
+        s.ee_flex_offset = FlexOffset {
+            peak_m: s.ee_flex_offset.peak_m,
+            rms_m: (self.ee_flex_offset_sq_sum / (last.header.tick + 1) as f64).sqrt(),
+            peak_deg: self.peak_ee_flex_offset_rad.to_degrees(),
+        };
+        if let Some(cs) = &mut s.contact {
+            cs.base_rate_change_deg_s = self.base_rate_change_rad_s.to_degrees();
+            cs.target_speed_m_s = norm3(&last.target_velocity_o);
+            cs.begins = last.contact_begins;
+        }
+        if completed {
+            s.settle_time_s = self.settle_time_s();
+            s.success = self.success(true);
+        }
+        s
+    }
+}

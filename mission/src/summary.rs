@@ -1,0 +1,148 @@
+//! What a run gave, typed: what the plant reports to the launcher, what `--summary-json`
+//! writes and what a campaign's run records hold (the JSON shape is this struct's).
+
+use serde::{Deserialize, Deserializer, Serialize, Serializer};
+
+/// A run's outcome and statistics.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct RunSummary {
+    /// Whether every tick ran.
+    pub completed: bool,
+    /// Why it ended, for people.
+    pub end: String,
+    pub ticks_done: u64,
+    pub ticks_total: u64,
+    pub sim_s: f64,
+    pub wall_s: f64,
+    pub deadline_misses: u64,
+    pub rejected_commands: u64,
+    pub limit_events: u64,
+    #[serde(deserialize_with = "reals")]
+    pub ee_position_o: [f64; 3],
+    /// FNV-1a over the bytes of every Measurement, Truth and applied Command, in order
+    /// (run id excluded): equal digests mean identical tick streams. Hex in JSON.
+    #[serde(serialize_with = "hex_out", deserialize_with = "hex_in")]
+    pub stream_digest: u64,
+    /// True end-effector errors at the end.
+    pub final_error: FinalError,
+    /// Settle time of the true errors [s] (None: not within tolerance at the end).
+    pub settle_time_s: Option<f64>,
+    /// Eq. 7 of the paper on the true errors: settled by `success.settle_by_s` and within
+    /// tolerance to the end, in a completed run.
+    pub success: bool,
+    /// Largest applied effort of each joint [N m or N] (abs), and of the base force [N] and
+    /// torque [N m] (largest component).
+    pub peak_joint_effort: Vec<f64>,
+    pub peak_base_force_n: f64,
+    pub peak_base_torque_nm: f64,
+    /// The true errors every [`SERIES_PERIOD_NS`] of simulated time and at the end:
+    /// `[t_s, axial_m, normal_m, attitude_deg]`.
+    pub error_series: Vec<[f64; 4]>,
+    /// Flexible links, in scenario order (empty when every link is rigid).
+    pub flex: Vec<FlexSummary>,
+    /// How far flexibility moved the end-effector.
+    pub ee_flex_offset: FlexOffset,
+    /// Contact over the run (None without `[contact]`).
+    pub contact: Option<ContactSummary>,
+}
+
+/// Sampling period of [`RunSummary::error_series`].
+pub const SERIES_PERIOD_NS: u64 = 100_000_000;
+
+/// The true end-effector error at the end (Fig. 4's split).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct FinalError {
+    #[serde(deserialize_with = "real")]
+    pub axial_m: f64,
+    #[serde(deserialize_with = "real")]
+    pub normal_m: f64,
+    #[serde(deserialize_with = "real")]
+    pub attitude_deg: f64,
+}
+
+/// The true end-effector pose against the rigid arm at the same joint positions: largest
+/// and root-mean-square over the ticks [m], largest angle [deg].
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct FlexOffset {
+    pub peak_m: f64,
+    #[serde(deserialize_with = "real")]
+    pub rms_m: f64,
+    pub peak_deg: f64,
+}
+
+/// One flexible link over a run.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct FlexSummary {
+    pub link: String,
+    /// Largest tip displacement from the rigid tip [m] and tip rotation [rad].
+    pub peak_tip_deflection_m: f64,
+    pub peak_tip_rotation_rad: f64,
+    pub peak_elastic_energy_j: f64,
+}
+
+/// Contact over a run.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct ContactSummary {
+    pub begins: u64,
+    /// Largest normal force of any contact [N].
+    pub peak_normal_force_n: f64,
+    /// Time with any pair touching [s] and the first touch [s] (at plant steps).
+    pub contact_s: f64,
+    pub first_contact_s: Option<f64>,
+    /// The largest change of the base's angular rate from its value at the first touch
+    /// [deg/s] (what the flight software let through).
+    pub base_rate_change_deg_s: f64,
+    /// The impulse contact gave the servicer [N s] and the angular impulse about the base
+    /// CoM [N m s] (norms of the sums over the run).
+    #[serde(deserialize_with = "real")]
+    pub impulse_n_s: f64,
+    #[serde(deserialize_with = "real")]
+    pub angular_impulse_n_m_s: f64,
+    /// The target CoM's speed in O at the end [m/s] (what contact gave it).
+    #[serde(deserialize_with = "real")]
+    pub target_speed_m_s: f64,
+    /// Per declared pair, in scenario order.
+    pub pairs: Vec<ContactPairSummary>,
+}
+
+/// One declared pair over a run.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct ContactPairSummary {
+    pub a: String,
+    pub b: String,
+    pub begins: u64,
+    pub peak_normal_force_n: f64,
+    pub max_penetration_m: f64,
+    pub contact_s: f64,
+    /// Observations with the shapes' cores overlapping.
+    pub cores_overlapped: u64,
+}
+
+impl RunSummary {
+    /// The summary as JSON with its keys in sorted order (what `--summary-json` writes).
+    pub fn to_json(&self) -> String {
+        serde_json::to_value(self)
+            .and_then(|v| serde_json::to_string(&v))
+            .expect("a summary is plain data")
+    }
+}
+
+fn hex_out<S: Serializer>(v: &u64, s: S) -> Result<S::Ok, S::Error> {
+    s.serialize_str(&format!("{v:016x}"))
+}
+
+fn hex_in<'de, D: Deserializer<'de>>(d: D) -> Result<u64, D::Error> {
+    let text = String::deserialize(d)?;
+    u64::from_str_radix(&text, 16).map_err(serde::de::Error::custom)
+}
+
+/// A number that JSON wrote as `null` because it was not finite (a diverged run) reads back
+/// as NaN.
+fn real<'de, D: Deserializer<'de>>(d: D) -> Result<f64, D::Error> {
+    Ok(Option::<f64>::deserialize(d)?.unwrap_or(f64::NAN))
+}
+
+fn reals<'de, D: Deserializer<'de>>(d: D) -> Result<[f64; 3], D::Error> {
+    let v = <[Option<f64>; 3]>::deserialize(d)?;
+    Ok(v.map(|x| x.unwrap_or(f64::NAN)))
+}

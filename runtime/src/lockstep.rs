@@ -1,0 +1,384 @@
+//! The plant behind the bridge: handshake, then per control tick k publish Measurement k and
+//! Truth k, take Command k (tick-matched, checked), hold it over the period, step, repeat;
+//! finally End. Lockstep waits for every command (a silent peer is a fault after the stall
+//! bound); realtime paces ticks to the wall clock and holds the last command on a miss.
+
+use std::time::{Duration, Instant};
+
+use spacehil_bridge::ipc::silent_peer;
+use spacehil_bridge::ports::PlantPort;
+use spacehil_bridge::BridgeError;
+use spacehil_config::Scenario;
+use spacehil_interface::check::check_command;
+use spacehil_interface::{
+    digest_message, layout_hash, name_bytes, Command, End, EndReason, Event, EventKind, Header,
+    Hello, Kind, DIGEST_START, HELLO_RECORDER, MAX_JOINTS,
+};
+
+use spacehil_mission::{ContactPairSummary, RunStats, RunSummary};
+use spacehil_plant::Plant;
+
+/// What to do with a rejected command.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum BadCommandPolicy {
+    /// End the run with an error (default).
+    Abort,
+    /// Keep applying the last good command.
+    HoldLast,
+    /// Apply zero efforts.
+    ZeroTorque,
+}
+
+/// How the plant runs behind the bridge.
+#[derive(Clone, Debug)]
+pub struct NodeOptions {
+    pub run_id: String,
+    /// Control ticks to run.
+    pub ticks: u64,
+    pub realtime: bool,
+    /// A command computed at tick k is applied at tick k + latency.
+    pub command_latency_ticks: u32,
+    pub on_bad_command: BadCommandPolicy,
+    pub require_recorder: bool,
+    /// How long to wait for participants at start.
+    pub startup_timeout: Duration,
+    /// Longest silence from the flight software before it counts as stalled.
+    pub stall_timeout: Duration,
+}
+
+const LATENCY_RING: usize = 64;
+
+/// Why a run failed, with the summary up to the failure.
+pub type Failure = Box<(BridgeError, RunSummary)>;
+
+fn end_msg(run_id: &str, n: usize, tick: u64, t_ns: i64, reason: EndReason, text: &str) -> End {
+    End {
+        header: Header::new(Kind::End, run_id, n, tick, t_ns),
+        reason: reason as u32,
+        _pad: 0,
+        text: name_bytes(text),
+    }
+}
+
+/// The plant's Hello for a run.
+fn hello(plant: &Plant, scenario: &Scenario, opts: &NodeOptions) -> Hello {
+    let run = &scenario.spec.run;
+    let n = plant.robot().n_joints();
+    let mut hello = Hello {
+        header: Header::new(Kind::Hello, &opts.run_id, n, 0, 0),
+        layout_hash: layout_hash(),
+        dt_ns: run.dt_ns,
+        control_period_ns: run.control_period_ns,
+        ticks: opts.ticks,
+        seed: run.seed,
+        pid: std::process::id(),
+        realtime: opts.realtime as u32,
+        command_latency_ticks: opts.command_latency_ticks,
+        flags: if opts.require_recorder {
+            HELLO_RECORDER
+        } else {
+            0
+        },
+        auth: 0,
+        joint_names: [[0; 32]; MAX_JOINTS],
+    };
+    for (i, j) in plant.robot().joints().iter().enumerate() {
+        hello.joint_names[i] = name_bytes(&j.name);
+    }
+    hello
+}
+
+/// What the plant's contact model knows beyond the Truth stream (sub-step statistics per
+/// pair, impulses), into `s`.
+fn contact_details(plant: &Plant, s: &mut RunSummary) {
+    let (Some(cs), Some(c)) = (&mut s.contact, plant.contact()) else {
+        return;
+    };
+    cs.begins = c.begins();
+    cs.contact_s = c.contact_s();
+    cs.pairs = c
+        .pair_names()
+        .iter()
+        .zip(c.stats())
+        .map(|((a, b), st)| ContactPairSummary {
+            a: a.clone(),
+            b: b.clone(),
+            begins: st.begins,
+            peak_normal_force_n: st.peak_normal_force_n,
+            max_penetration_m: st.max_penetration_m,
+            contact_s: st.contact_s,
+            cores_overlapped: st.cores_overlapped,
+        })
+        .collect();
+    cs.first_contact_s = c
+        .stats()
+        .iter()
+        .filter_map(|s| s.first_contact_s)
+        .min_by(f64::total_cmp);
+    let (p, l) = plant.contact_impulse();
+    cs.impulse_n_s = p.norm();
+    cs.angular_impulse_n_m_s = l.norm();
+}
+
+/// One run of the loop: the plant, its port and what the run has counted.
+struct Run<'a> {
+    plant: &'a mut Plant,
+    port: &'a mut dyn PlantPort,
+    opts: &'a NodeOptions,
+    n: usize,
+    stats: RunStats,
+    stream_digest: u64,
+    rejected_commands: u64,
+    deadline_misses: u64,
+    start: Instant,
+    period: Duration,
+    last_answer: Instant,
+    zero: Command,
+    last_good: Command,
+    /// Commands by tick, for the command latency.
+    queue: [Command; LATENCY_RING],
+    /// A fault event (rejected command, deadline miss) of the current tick.
+    fault_event: [Event; 1],
+}
+
+impl Run<'_> {
+    /// The summary now, of a run that `completed` or ended for `end`.
+    fn summary(&self, completed: bool, end: String) -> RunSummary {
+        let mut s = self.stats.summary(self.plant.truth(), completed);
+        s.end = end;
+        s.wall_s = self.start.elapsed().as_secs_f64();
+        s.stream_digest = self.stream_digest;
+        s.rejected_commands = self.rejected_commands;
+        s.deadline_misses = self.deadline_misses;
+        contact_details(self.plant, &mut s);
+        s
+    }
+
+    fn fail(&self, e: BridgeError, end: String) -> Failure {
+        let s = self.summary(false, end);
+        Box::new((e, s))
+    }
+
+    /// Publishes End for `reason` (to whoever still listens).
+    fn end(&mut self, tick: u64, reason: EndReason, text: &str) -> Result<(), BridgeError> {
+        let end = end_msg(
+            &self.opts.run_id,
+            self.n,
+            tick,
+            self.plant.t_ns(),
+            reason,
+            text,
+        );
+        self.port.end(&end)
+    }
+
+    /// A lost or silent peer: End (peer lost), then the error.
+    fn lost(&mut self, e: BridgeError, k: u64) -> Failure {
+        let _ = self.end(k, EndReason::PeerLost, &format!("plant: {e}"));
+        let end = e.to_string();
+        self.fail(e, end)
+    }
+
+    fn fault_event(&mut self, k: u64, kind: EventKind, text: &str) {
+        let ev = &mut self.fault_event[0];
+        ev.header.tick = k;
+        ev.header.t_ns = self.plant.t_ns();
+        ev.kind = kind as u32;
+        ev.text = name_bytes(text);
+    }
+
+    /// The next command from the port: `Some` if a good one for tick `k` came, `None` on a
+    /// deadline (realtime), and the reason if one was rejected.
+    fn receive(&mut self, k: u64) -> Result<(Option<Command>, Option<String>), Failure> {
+        let deadline = if self.opts.realtime {
+            self.start + self.period * (k as u32 + 1)
+        } else {
+            Instant::now() + self.opts.stall_timeout
+        };
+        loop {
+            match self.port.command(deadline) {
+                Err(e) => return Err(self.lost(e, k)),
+                Ok(None) => return Ok((None, None)),
+                // Late: already counted as a miss.
+                Ok(Some(c)) if self.opts.realtime && c.header.tick < k => continue,
+                Ok(Some(c)) => {
+                    self.last_answer = Instant::now();
+                    return Ok(match check_command(&c, k, self.n, &self.opts.run_id) {
+                        Ok(()) => (Some(c), None),
+                        Err(why) => (None, Some(why)),
+                    });
+                }
+            }
+        }
+    }
+
+    /// The command to hold over tick `k`: the one received, or what the policy says for a
+    /// rejected or missing one.
+    fn command_for(&mut self, k: u64) -> Result<Command, Failure> {
+        let (cmd, rejected) = self.receive(k)?;
+        let mut fault = false;
+        let chosen = match (cmd, rejected) {
+            (Some(c), _) => {
+                self.last_good = c;
+                c
+            }
+            (None, Some(why)) => {
+                self.rejected_commands += 1;
+                self.fault_event(k, EventKind::CommandRejected, &why);
+                fault = true;
+                match self.opts.on_bad_command {
+                    BadCommandPolicy::Abort => {
+                        let (m, t) = (*self.plant.measurement(), *self.plant.truth());
+                        let _ = self.port.publish(&m, &t, &self.fault_event);
+                        let text = format!("command rejected at tick {k}: {why}");
+                        let _ = self.end(k, EndReason::Fault, &text);
+                        let e = BridgeError::BadCommand(format!("{why} (policy: abort)"));
+                        return Err(self.fail(e, text));
+                    }
+                    BadCommandPolicy::HoldLast => self.last_good,
+                    BadCommandPolicy::ZeroTorque => self.zero,
+                }
+            }
+            (None, None) if self.opts.realtime => {
+                self.deadline_misses += 1;
+                let text = "no command by the deadline; last command held";
+                self.fault_event(k, EventKind::DeadlineMiss, text);
+                fault = true;
+                if self.last_answer.elapsed() > self.opts.stall_timeout {
+                    let peer = self.port.gnc().expect("known after the handshake");
+                    let e = silent_peer(&peer, self.last_answer.elapsed());
+                    return Err(self.lost(e, k));
+                }
+                self.last_good
+            }
+            (None, None) => {
+                let mut peer = self.port.gnc().expect("known after the handshake");
+                peer.last_tick = k.saturating_sub(1);
+                let e = silent_peer(&peer, self.opts.stall_timeout);
+                return Err(self.lost(e, k));
+            }
+        };
+        if fault {
+            // Fault events go out right away (limit events go with the next tick).
+            let _ = self.port.publish_events(&self.fault_event);
+        }
+        self.queue[(k as usize) % LATENCY_RING] = chosen;
+        let d = self.opts.command_latency_ticks as u64;
+        Ok(if k >= d {
+            self.queue[((k - d) as usize) % LATENCY_RING]
+        } else {
+            self.zero
+        })
+    }
+
+    /// Tick `k`: publish, take the command, step.
+    fn tick(&mut self, k: u64) -> Result<(), Failure> {
+        self.stats.observe(self.plant.truth());
+        self.stream_digest = digest_message(self.stream_digest, self.plant.measurement());
+        self.stream_digest = digest_message(self.stream_digest, self.plant.truth());
+        let published = self.port.publish(
+            self.plant.measurement(),
+            self.plant.truth(),
+            self.plant.events(),
+        );
+        if let Err(e) = published {
+            let end = e.to_string();
+            return Err(self.fail(e, end));
+        }
+        let applied = self.command_for(k)?;
+        self.stream_digest = digest_message(self.stream_digest, &applied);
+        self.plant.step(&applied);
+        if !self.plant.is_finite() {
+            let text = format!(
+                "the simulation diverged at t = {:.3} s (tick {}): the state is no longer finite \
+                 (a number of the scenario or the robot is out of physical range, or the step \
+                 run.dt_ns is too large for its stiffness)",
+                self.plant.t_ns() as f64 * 1e-9,
+                self.plant.tick()
+            );
+            let _ = self.end(self.plant.tick(), EndReason::Fault, &text);
+            return Err(self.fail(BridgeError::Diverged(text.clone()), text));
+        }
+        Ok(())
+    }
+}
+
+/// Runs `plant` over `port` until the end or a fault. On a fault the End message has been
+/// sent (when the transport still works) and the error says why.
+pub fn run_node(
+    plant: &mut Plant,
+    scenario: &Scenario,
+    port: &mut dyn PlantPort,
+    opts: &NodeOptions,
+    progress: &mut dyn FnMut(u64, u64),
+) -> Result<RunSummary, Failure> {
+    let n = plant.robot().n_joints();
+    let stats = RunStats::new(scenario, opts.ticks, n);
+    let unstarted = |end: String| RunSummary {
+        end,
+        stream_digest: DIGEST_START,
+        ..stats.unstarted()
+    };
+    if opts.command_latency_ticks as usize >= LATENCY_RING {
+        let e = BridgeError::BadCommand(format!(
+            "command latency must be below {LATENCY_RING} ticks"
+        ));
+        return Err(Box::new((e, RunSummary::default())));
+    }
+    plant.set_run_id(&opts.run_id);
+    let hello = hello(plant, scenario, opts);
+    if let Err(e) = port.handshake(&hello, opts.require_recorder, opts.startup_timeout) {
+        let s = unstarted(e.to_string());
+        return Err(Box::new((e, s)));
+    }
+    let zero = Command::zero(0, n);
+    let start = Instant::now();
+    let period = Duration::from_nanos(scenario.spec.run.control_period_ns);
+    let mut run = Run {
+        plant,
+        port,
+        opts,
+        n,
+        stats: stats.clone(),
+        stream_digest: DIGEST_START,
+        rejected_commands: 0,
+        deadline_misses: 0,
+        start,
+        period,
+        last_answer: start,
+        zero,
+        last_good: zero,
+        queue: [zero; LATENCY_RING],
+        fault_event: [Event {
+            header: Header::new(Kind::Event, &opts.run_id, n, 0, 0),
+            kind: 0,
+            index: 0,
+            value: 0.0,
+            limit: 0.0,
+            text: [0; 96],
+        }],
+    };
+    for k in 0..opts.ticks {
+        run.tick(k)?;
+        progress(k + 1, opts.ticks);
+        if opts.realtime {
+            let next = start + period * (k as u32 + 1);
+            let now = Instant::now();
+            if next > now {
+                std::thread::sleep(next - now);
+            }
+        }
+    }
+    let (m, t, events) = (
+        run.plant.measurement(),
+        run.plant.truth(),
+        run.plant.events(),
+    );
+    let _ = run.port.publish(m, t, events);
+    run.stats.observe_last(run.plant.truth());
+    let summary = run.summary(true, "completed".into());
+    let tick = run.plant.tick();
+    run.end(tick, EndReason::Completed, "completed")
+        .map_err(|e| Box::new((e, summary.clone())))?;
+    Ok(summary)
+}
