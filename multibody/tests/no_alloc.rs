@@ -1,33 +1,12 @@
 //! No algorithm allocates on the heap once `Data` exists (counted by a global allocator).
 
-use std::alloc::{GlobalAlloc, Layout, System};
-
 use nalgebra::{DMatrix, DVector, Rotation3, Vector3};
 use spacehil_multibody as mb;
 
-struct Counting;
-thread_local! {
-    /// Allocations of this thread only: the test harness's own threads may allocate
-    /// meanwhile (seen on a loaded CI machine).
-    static THREAD_ALLOCS: std::cell::Cell<usize> = const { std::cell::Cell::new(0) };
-}
-
-fn allocations() -> usize {
-    THREAD_ALLOCS.with(|c| c.get())
-}
-
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        let _ = THREAD_ALLOCS.try_with(|c| c.set(c.get() + 1));
-        unsafe { System.alloc(layout) }
-    }
-    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
-        unsafe { System.dealloc(ptr, layout) }
-    }
-}
+use spacehil_testkit::allocations;
 
 #[global_allocator]
-static GLOBAL: Counting = Counting;
+static GLOBAL: spacehil_testkit::Counting = spacehil_testkit::Counting;
 
 #[test]
 fn algorithms_do_not_allocate() {

@@ -129,7 +129,7 @@ fn plant_orbit_initial() -> (Vector3<f64>, Vector3<f64>) {
     )
 }
 
-/// The 10-state nonlinear relative motion in LVLH (DESIGN.md §3), as its own ODE.
+/// The 10-state nonlinear relative motion in LVLH (the equations of the project's conventions), as its own ODE.
 fn ten_state(y: &[f64; 10]) -> [f64; 10] {
     let [x, yy, z, xd, yd, zd, r0, r0d, _th, thd] = *y;
     let r = ((r0 + x).powi(2) + yy * yy + z * z).sqrt();

@@ -224,7 +224,7 @@ pub fn bridge(scenario: &Path, ticks: u64, as_json: bool, spin_us: u64) -> Resul
     let secret = spacehil_bridge::auth::RunSecret::generate().map_err(anyhow::Error::msg)?;
     let mut port = IpcPlantPort::new(&run_id, policy, None, Some(secret.clone()))?;
     let mut peer_cmd = std::process::Command::new(std::env::current_exe()?);
-    super::supervisor::participant(&mut peer_cmd, &secret);
+    spacehil_runtime::supervisor::participant(&mut peer_cmd, &secret);
     let mut peer = peer_cmd
         .args([
             "gnc",

@@ -7,4 +7,3 @@ pub mod montecarlo;
 pub mod node;
 pub mod replay;
 pub mod run;
-pub mod supervisor;

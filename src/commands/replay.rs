@@ -128,7 +128,7 @@ pub fn gnc(
         }
     };
     cmd.stdout(Stdio::null()).stderr(Stdio::inherit());
-    super::supervisor::participant(&mut cmd, &secret);
+    spacehil_runtime::supervisor::participant(&mut cmd, &secret);
     let mut child = cmd
         .spawn()
         .map_err(|e| anyhow!("cannot start the flight software: {e}"))?;
@@ -155,7 +155,7 @@ pub fn gnc(
         std::thread::sleep(Duration::from_millis(5));
     }
     if child.try_wait()?.is_none() {
-        super::supervisor::kill_group(&mut child);
+        spacehil_runtime::supervisor::kill_group(&mut child);
     }
     let status = child.try_wait()?;
     let cmp = result.map_err(|e| match status {

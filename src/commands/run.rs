@@ -20,7 +20,7 @@ use spacehil_recorder::LogSummary;
 use spacehil_runtime::lockstep::{run_node, NodeOptions};
 
 use super::node::RunOptions;
-use super::supervisor::{self, Watched};
+use spacehil_runtime::supervisor::{signal_name, Supervisor};
 
 /// A run id unique on this host and not guessable in advance (so nobody can squat on it
 /// before the run starts): `r<pid>-<ms since epoch, base 36>-<24 random bits, hex>`, at
@@ -470,7 +470,6 @@ pub fn run(
     let secret = RunSecret::generate().map_err(|e| anyhow!("{e}"))?;
     // What an earlier run under this id left goes before anyone of this run joins.
     spacehil_bridge::ipc::reclaim_run(&run_id)?;
-    supervisor::catch_interrupts();
     let mut plant_args: Vec<String> = vec![
         "plant".into(),
         "--scenario".into(),
@@ -506,13 +505,7 @@ pub fn run(
     if opts.realtime {
         plant_args.push("--realtime".into());
     }
-    let mut parts: Vec<Watched> = Vec::new();
-    let start_failed = |parts: &mut Vec<Watched>, what: &str, e: std::io::Error| {
-        for w in parts.iter_mut() {
-            w.kill("stopped by the launcher");
-        }
-        anyhow!("cannot start the {what}: {e}")
-    };
+    let mut sup = Supervisor::new(&run_id, secret, Duration::from_millis(opts.peer_timeout_ms));
     if let Some(path) = &log.log {
         plant_args.push("--require-recorder".into());
         plant_args.extend([
@@ -547,23 +540,14 @@ pub fn run(
         cmd.args(&args)
             .stdout(Stdio::piped())
             .stderr(Stdio::piped());
-        supervisor::participant(&mut cmd, &secret);
-        match cmd.spawn() {
-            Ok(c) => parts.push(Watched::new("recorder", c)),
-            Err(e) => return Err(start_failed(&mut parts, "recorder", e)),
-        }
+        sup.spawn("recorder", "recorder", cmd)
+            .map_err(|e| anyhow!(e))?;
     }
     let mut cmd = Proc::new(&exe);
     cmd.args(&plant_args)
         .stdout(Stdio::piped())
         .stderr(Stdio::piped());
-    supervisor::participant(&mut cmd, &secret);
-    let mut plant_child = match cmd.spawn() {
-        Ok(c) => c,
-        Err(e) => return Err(start_failed(&mut parts, "plant", e)),
-    };
-    let plant_out = supervisor::lines_of(plant_child.stdout.take().expect("piped stdout"));
-    parts.push(Watched::new("plant", plant_child));
+    sup.spawn("plant", "plant", cmd).map_err(|e| anyhow!(e))?;
     let mut cmd = match &gnc_cmd {
         Some(line) => {
             let line = line
@@ -596,31 +580,17 @@ pub fn run(
         }
     };
     cmd.stdout(Stdio::null()).stderr(Stdio::piped());
-    supervisor::participant(&mut cmd, &secret);
-    match cmd.spawn() {
-        Ok(c) => parts.push(Watched::new("gnc", c)),
-        Err(e) => return Err(start_failed(&mut parts, "flight software", e)),
-    }
-    let order = |w: &&Watched| {
-        ["plant", "gnc", "recorder"]
-            .iter()
-            .position(|r| *r == w.role)
-    };
-    let mut shown: Vec<&Watched> = parts.iter().collect();
-    shown.sort_by_key(order);
-    let pids: Vec<String> = shown
-        .iter()
-        .map(|w| format!("{} pid {}", w.role, w.child.id()))
-        .collect();
-    eprintln!("  {}", pids.join(", "));
-    let outcome = supervisor::supervise(&mut parts, &plant_out, opts, &run_id);
+    sup.spawn("gnc", "flight software", cmd)
+        .map_err(|e| anyhow!(e))?;
+    eprintln!("  {}", sup.pids());
+    let mut bar = Progress::new();
+    let outcome = sup.watch(&mut |k, n| bar.update(k, n));
     let summary = outcome.summary;
     if let Some(v) = &summary {
         print_summary(&run_id, v);
         write_summary(&log.summary_json, v)?;
     }
-    let recorder_idx = parts.iter().position(|w| w.role == "recorder");
-    if let (Some(path), Some(i)) = (&log.log, recorder_idx) {
+    if let (Some(path), true) = (&log.log, sup.part("recorder").is_some()) {
         let recorded: Option<Value> = outcome
             .recorder_lines
             .iter()
@@ -637,9 +607,10 @@ pub fn run(
                 path.display()
             ),
             None if path.exists() && outcome.recorder_created_file => {
-                let why = parts[i]
+                let r = sup.part("recorder").expect("started");
+                let why = r
                     .last_words()
-                    .unwrap_or_else(|| format!("recorder: {}", parts[i].describe_status()));
+                    .unwrap_or_else(|| format!("recorder: {}", r.describe_status()));
                 println!(
                     "  log        {} was not closed by the recorder ({why}); `spacehil log info` reads what was flushed",
                     path.display()
@@ -654,17 +625,16 @@ pub fn run(
     if let Some(sig) = outcome.interrupted {
         return Err(anyhow!(
             "interrupted by {}: the run was stopped{}",
-            supervisor::signal_name(sig),
+            signal_name(sig),
             summary
                 .as_ref()
                 .map(|v| format!(" after tick {}", v.ticks_done))
                 .unwrap_or_default()
         ));
     }
-    if parts.iter().all(|w| w.ok()) {
+    if sup.all_ok() {
         return Ok(());
     }
-    let min_stop = Duration::from_millis(opts.peer_timeout_ms / 2);
-    let why = supervisor::blame(&mut parts, min_stop).unwrap_or_else(|| "the run failed".into());
+    let why = sup.blame().unwrap_or_else(|| "the run failed".into());
     Err(anyhow!("{why}"))
 }

@@ -6,8 +6,8 @@ use std::path::PathBuf;
 use spacehil_bridge::ports::InProcessPort;
 use spacehil_config::Scenario;
 use spacehil_gnc::Gnc;
-use spacehil_plant::Plant;
 use spacehil_mission::RunSummary;
+use spacehil_plant::Plant;
 use spacehil_runtime::lockstep::{run_node, BadCommandPolicy, NodeOptions};
 
 pub fn repo() -> PathBuf {
@@ -50,37 +50,7 @@ pub fn run(s: &Scenario) -> (RunSummary, Gnc) {
     (summary, port.controller)
 }
 
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::sync::atomic::{AtomicUsize, Ordering};
-
-struct Counting;
-static ALLOCS: AtomicUsize = AtomicUsize::new(0);
-
-thread_local! {
-    /// Allocations made by this thread (tests run in parallel threads).
-    static THREAD_ALLOCS: std::cell::Cell<usize> = const { std::cell::Cell::new(0) };
-}
-
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        ALLOCS.fetch_add(1, Ordering::Relaxed);
-        let _ = THREAD_ALLOCS.try_with(|c| c.set(c.get() + 1));
-        unsafe { System.alloc(layout) }
-    }
-    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
-        unsafe { System.dealloc(ptr, layout) }
-    }
-}
+pub use spacehil_testkit::allocations;
 
 #[global_allocator]
-static GLOBAL: Counting = Counting;
-
-/// Heap allocations made so far by the calling thread.
-pub fn allocations() -> usize {
-    THREAD_ALLOCS.with(|c| c.get())
-}
-
-/// Heap allocations made so far by the whole test binary.
-pub fn all_allocations() -> usize {
-    ALLOCS.load(Ordering::Relaxed)
-}
+static GLOBAL: spacehil_testkit::Counting = spacehil_testkit::Counting;

@@ -10,13 +10,7 @@ use rand_chacha::ChaCha8Rng;
 use serde_json::{json, Value};
 use spacehil_config::{Distribution, Override, Scenario};
 
-/// SplitMix64: a well-mixed 64-bit hash step.
-fn mix(mut z: u64) -> u64 {
-    z = z.wrapping_add(0x9E37_79B9_7F4A_7C15);
-    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-    z ^ (z >> 31)
-}
+use spacehil_plant::rng::splitmix64 as mix;
 
 fn stream(campaign_seed: u64, index: u64, name: &str) -> ChaCha8Rng {
     let mut h = mix(campaign_seed ^ mix(index));

@@ -1,10 +1,9 @@
-//! The launcher's side of a run: starts each participant in its own process group (so a
+//! The launcher's side of a run ([`Supervisor`]): starts each participant in its own process group (so a
 //! `--gnc-cmd` shell and whatever it forks end together) with the parent-death signal set
 //! (a killed launcher takes its children along) and the run's secret in its environment;
 //! watches every process (exited, killed by a signal, stopped); and, when the run fails,
 //! names the participant that failed first rather than the one that noticed it.
 
-use spacehil_mission::RunSummary;
 use std::io::{BufRead, BufReader};
 use std::os::unix::process::{CommandExt, ExitStatusExt};
 use std::process::{Child, Command, ExitStatus, Stdio};
@@ -13,10 +12,8 @@ use std::sync::mpsc;
 use std::time::{Duration, Instant};
 
 use spacehil_bridge::auth::{RunSecret, SECRET_ENV};
-
-use super::node::RunOptions;
-use super::run::Progress;
 use spacehil_bridge::ipc::{pid_state, PidState};
+use spacehil_mission::RunSummary;
 
 /// The signal that stopped the launcher (SIGINT, SIGTERM, SIGHUP), 0 while none did.
 static INTERRUPT: AtomicI32 = AtomicI32::new(0);
@@ -360,13 +357,13 @@ pub struct Supervised {
 /// summary, and stops those that do not follow a peer that ended. In startup (before the
 /// first tick) a participant that fails ends the run at once: the others would only wait
 /// out their startup bound.
-pub fn supervise(
+fn supervise(
     parts: &mut [Watched],
     plant_out: &mpsc::Receiver<String>,
-    opts: &RunOptions,
+    peer_timeout: Duration,
     run_id: &str,
+    progress: &mut dyn FnMut(u64, u64),
 ) -> Supervised {
-    let mut bar = Progress::new();
     let mut out = Supervised {
         summary: None,
         interrupted: None,
@@ -381,7 +378,7 @@ pub fn supervise(
     let mut last_lookup = Instant::now() - LOOKUP_EVERY;
     let mut ticking = false;
     let mut first_exit: Option<Instant> = None;
-    let follow_bound = Duration::from_millis(opts.peer_timeout_ms) + Duration::from_secs(2);
+    let follow_bound = peer_timeout + Duration::from_secs(2);
     let startup_grace = Duration::from_millis(300);
     loop {
         for line in plant_out.try_iter() {
@@ -401,7 +398,7 @@ pub fn supervise(
                     .split_whitespace()
                     .filter_map(|x| x.parse::<u64>().ok());
                 if let (Some(k), Some(n)) = (it.next(), it.next()) {
-                    bar.update(k, n);
+                    progress(k, n);
                 }
             } else if let Some(rest) = line.strip_prefix("summary ") {
                 out.summary = parse_summary(rest);
@@ -495,5 +492,102 @@ fn parse_summary(json: &str) -> Option<RunSummary> {
             eprintln!("spacehil: the plant's summary line did not parse ({e}); no summary");
             None
         }
+    }
+}
+
+/// A run's processes under watch: spawned as participants (own process group, killed with
+/// the launcher, the run's secret in their environment), watched until all have ended, and,
+/// when the run failed, the one that failed first named.
+pub struct Supervisor {
+    run_id: String,
+    secret: RunSecret,
+    peer_timeout: Duration,
+    parts: Vec<Watched>,
+    /// The plant's stdout: `progress K N` lines and its `summary {json}`.
+    plant_out: Option<mpsc::Receiver<String>>,
+}
+
+impl Supervisor {
+    /// A supervisor of run `run_id`, whose participants call a peer lost after
+    /// `peer_timeout`. Ctrl-C, SIGTERM and SIGHUP stop the run in order from now on.
+    pub fn new(run_id: &str, secret: RunSecret, peer_timeout: Duration) -> Self {
+        catch_interrupts();
+        Self {
+            run_id: run_id.to_string(),
+            secret,
+            peer_timeout,
+            parts: Vec::new(),
+            plant_out: None,
+        }
+    }
+
+    /// Starts `cmd` as the participant `role` ("plant", "gnc" or "recorder"; stdout and
+    /// stderr as `cmd` sets them, the plant's piped). If it cannot start, the participants
+    /// already started are stopped and the error names `what` failed to start.
+    pub fn spawn(
+        &mut self,
+        role: &'static str,
+        what: &str,
+        mut cmd: Command,
+    ) -> Result<(), String> {
+        participant(&mut cmd, &self.secret);
+        match cmd.spawn() {
+            Ok(mut child) => {
+                if role == "plant" {
+                    self.plant_out = child.stdout.take().map(lines_of);
+                }
+                self.parts.push(Watched::new(role, child));
+                Ok(())
+            }
+            Err(e) => {
+                for w in self.parts.iter_mut() {
+                    w.kill("stopped by the launcher");
+                }
+                Err(format!("cannot start the {what}: {e}"))
+            }
+        }
+    }
+
+    /// `plant pid P, gnc pid G, recorder pid R`, in that order.
+    pub fn pids(&self) -> String {
+        let order = |w: &&Watched| {
+            ["plant", "gnc", "recorder"]
+                .iter()
+                .position(|r| *r == w.role)
+        };
+        let mut shown: Vec<&Watched> = self.parts.iter().collect();
+        shown.sort_by_key(order);
+        let pids: Vec<String> = shown
+            .iter()
+            .map(|w| format!("{} pid {}", w.role, w.child.id()))
+            .collect();
+        pids.join(", ")
+    }
+
+    /// Watches until every participant has ended, reporting the plant's progress.
+    pub fn watch(&mut self, progress: &mut dyn FnMut(u64, u64)) -> Supervised {
+        let plant_out = self.plant_out.take().unwrap_or_else(|| mpsc::channel().1);
+        supervise(
+            &mut self.parts,
+            &plant_out,
+            self.peer_timeout,
+            &self.run_id,
+            progress,
+        )
+    }
+
+    /// The participant `role`, if started.
+    pub fn part(&mut self, role: &str) -> Option<&mut Watched> {
+        self.parts.iter_mut().find(|w| w.role == role)
+    }
+
+    /// Whether every participant exited 0.
+    pub fn all_ok(&mut self) -> bool {
+        self.parts.iter_mut().all(|w| w.ok())
+    }
+
+    /// Who failed first, and why, after [`Supervisor::watch`].
+    pub fn blame(&mut self) -> Option<String> {
+        blame(&mut self.parts, self.peer_timeout / 2)
     }
 }
