@@ -20,7 +20,7 @@ use spacehil_recorder::LogSummary;
 use spacehil_runtime::lockstep::{run_node, NodeOptions};
 
 use super::node::RunOptions;
-use spacehil_runtime::supervisor::{signal_name, Supervisor};
+use spacehil_runtime::supervisor::{signal_name, Supervised, Supervisor};
 
 /// A run id unique on this host and not guessable in advance (so nobody can squat on it
 /// before the run starts): `r<pid>-<ms since epoch, base 36>-<24 random bits, hex>`, at
@@ -381,6 +381,129 @@ fn bad_command_name(b: super::node::BadCommand) -> &'static str {
     }
 }
 
+/// The run in this process: plant and GNC in this thread, a recorder thread with --log.
+fn run_here(
+    s: &Scenario,
+    opts: &RunOptions,
+    run_id: &str,
+    log_run_id: String,
+    gnc_cmd: &Option<String>,
+    log: &LogArgs,
+) -> Result<()> {
+    let mut node_opts = opts.node_options(s, run_id);
+    let thread_log = log.log.as_ref().map(|path| ThreadLog {
+        out: path.clone(),
+        log_run_id,
+        metadata: log_metadata(opts, gnc_cmd),
+        options: LogOptions {
+            flush_every_ns: (log.flush_every_s * 1e9).round() as i64,
+            ..Default::default()
+        },
+    });
+    let mut bar = Progress::new();
+    let out = run_in_process(s, &mut node_opts, thread_log, &mut |k, n| bar.update(k, n))?;
+    let (summary, err, recorded) = (out.summary, out.error, out.log);
+    print_summary(run_id, &summary);
+    write_summary(&log.summary_json, &summary)?;
+    if let (Some(path), Some(w)) = (&log.log, &recorded) {
+        match w {
+            Ok(l) => println!(
+                "  log        {} ({} messages, {:.1} MB)",
+                path.display(),
+                l.messages,
+                std::fs::metadata(path).map(|m| m.len()).unwrap_or(0) as f64 / 1e6
+            ),
+            Err(e) => println!("  log        {}: {e}", path.display()),
+        }
+    }
+    if let Some(e) = err {
+        return Err(anyhow!("{e}"));
+    }
+    if let Some(Err(e)) = recorded {
+        return Err(anyhow!("recorder: {e}"));
+    }
+    Ok(())
+}
+
+/// The flight software's command: ours, or `--gnc-cmd` through `sh -c`.
+fn gnc_command(
+    exe: &Path,
+    scenario_abs: &Path,
+    run_id: &str,
+    opts: &RunOptions,
+    gnc_cmd: &Option<String>,
+    overrides_args: &[String],
+) -> Proc {
+    match gnc_cmd {
+        Some(line) => {
+            let line = line
+                .replace("{run_id}", run_id)
+                .replace("{scenario}", &scenario_abs.display().to_string());
+            let mut c = Proc::new("sh");
+            c.arg("-c")
+                .arg(line)
+                .env("SPACEHIL_RUN_ID", run_id)
+                .env("SPACEHIL_SCENARIO", &scenario_abs);
+            c
+        }
+        None => {
+            let mut c = Proc::new(&exe);
+            c.args([
+                "gnc",
+                "--scenario",
+                &scenario_abs.display().to_string(),
+                "--run-id",
+                run_id,
+                "--peer-timeout-ms",
+                &opts.peer_timeout_ms.to_string(),
+                "--spin-us",
+                &opts.spin_us.to_string(),
+                "--startup-timeout-ms",
+                &opts.startup_timeout_ms.to_string(),
+            ])
+            .args(overrides_args);
+            c
+        }
+    }
+}
+
+/// What became of the log, from the recorder's last words.
+fn report_log(sup: &mut Supervisor, path: &Path, outcome: &Supervised) {
+    if sup.part("recorder").is_none() {
+        return;
+    }
+    let recorded: Option<Value> = outcome
+        .recorder_lines
+        .iter()
+        .filter_map(|l| l.strip_prefix("recorded "))
+        .filter_map(|r| serde_json::from_str(r).ok())
+        .next_back();
+    match &recorded {
+        Some(r) => println!(
+            "  log        {} ({} messages, {:.1} MB{}); view it in Foxglove, inspect with `spacehil log info {}`",
+            path.display(),
+            r["messages"].as_u64().unwrap_or(0),
+            r["bytes"].as_f64().unwrap_or(0.0) / 1e6,
+            if r["lost"].is_null() { String::new() } else { format!(", {}", r["lost"].as_str().unwrap_or("")) },
+            path.display()
+        ),
+        None if path.exists() && outcome.recorder_created_file => {
+            let r = sup.part("recorder").expect("started");
+            let why = r
+                .last_words()
+                .unwrap_or_else(|| format!("recorder: {}", r.describe_status()));
+            println!(
+                "  log        {} was not closed by the recorder ({why}); `spacehil log info` reads what was flushed",
+                path.display()
+            )
+        }
+        None => println!(
+            "  log        none written: the run stopped before the recorder opened {}",
+            path.display()
+        ),
+    }
+}
+
 pub fn run(
     scenario: &Path,
     opts: &RunOptions,
@@ -431,40 +554,20 @@ pub fn run(
         if in_process { ", in-process" } else { "" }
     );
     if in_process {
-        let mut node_opts = opts.node_options(&s, &run_id);
-        let thread_log = log.log.as_ref().map(|path| ThreadLog {
-            out: path.clone(),
-            log_run_id,
-            metadata: log_metadata(opts, &gnc_cmd),
-            options: LogOptions {
-                flush_every_ns: (log.flush_every_s * 1e9).round() as i64,
-                ..Default::default()
-            },
-        });
-        let mut bar = Progress::new();
-        let out = run_in_process(&s, &mut node_opts, thread_log, &mut |k, n| bar.update(k, n))?;
-        let (summary, err, recorded) = (out.summary, out.error, out.log);
-        print_summary(&run_id, &summary);
-        write_summary(&log.summary_json, &summary)?;
-        if let (Some(path), Some(w)) = (&log.log, &recorded) {
-            match w {
-                Ok(l) => println!(
-                    "  log        {} ({} messages, {:.1} MB)",
-                    path.display(),
-                    l.messages,
-                    std::fs::metadata(path).map(|m| m.len()).unwrap_or(0) as f64 / 1e6
-                ),
-                Err(e) => println!("  log        {}: {e}", path.display()),
-            }
-        }
-        if let Some(e) = err {
-            return Err(anyhow!("{e}"));
-        }
-        if let Some(Err(e)) = recorded {
-            return Err(anyhow!("recorder: {e}"));
-        }
-        return Ok(());
+        return run_here(&s, opts, &run_id, log_run_id, &gnc_cmd, log);
     }
+    run_processes(scenario, opts, &run_id, &log_run_id, &gnc_cmd, log)
+}
+
+/// The run as processes: plant, flight software and (with --log) recorder, supervised.
+fn run_processes(
+    scenario: &Path,
+    opts: &RunOptions,
+    run_id: &str,
+    log_run_id: &str,
+    gnc_cmd: &Option<String>,
+    log: &LogArgs,
+) -> Result<()> {
     let exe = std::env::current_exe()?;
     let scenario_abs = std::fs::canonicalize(scenario)?;
     let secret = RunSecret::generate().map_err(|e| anyhow!("{e}"))?;
@@ -475,7 +578,7 @@ pub fn run(
         "--scenario".into(),
         scenario_abs.display().to_string(),
         "--run-id".into(),
-        run_id.clone(),
+        run_id.to_string(),
         "--progress".into(),
         "--latency-ticks".into(),
         opts.latency_ticks.to_string(),
@@ -517,9 +620,9 @@ pub fn run(
             "--scenario".into(),
             scenario_abs.display().to_string(),
             "--run-id".into(),
-            run_id.clone(),
+            run_id.to_string(),
             "--log-run-id".into(),
-            log_run_id.clone(),
+            log_run_id.to_string(),
             "--out".into(),
             path.display().to_string(),
             "--flush-every-s".into(),
@@ -548,79 +651,20 @@ pub fn run(
         .stdout(Stdio::piped())
         .stderr(Stdio::piped());
     sup.spawn("plant", "plant", cmd).map_err(|e| anyhow!(e))?;
-    let mut cmd = match &gnc_cmd {
-        Some(line) => {
-            let line = line
-                .replace("{run_id}", &run_id)
-                .replace("{scenario}", &scenario_abs.display().to_string());
-            let mut c = Proc::new("sh");
-            c.arg("-c")
-                .arg(line)
-                .env("SPACEHIL_RUN_ID", &run_id)
-                .env("SPACEHIL_SCENARIO", &scenario_abs);
-            c
-        }
-        None => {
-            let mut c = Proc::new(&exe);
-            c.args([
-                "gnc",
-                "--scenario",
-                &scenario_abs.display().to_string(),
-                "--run-id",
-                &run_id,
-                "--peer-timeout-ms",
-                &opts.peer_timeout_ms.to_string(),
-                "--spin-us",
-                &opts.spin_us.to_string(),
-                "--startup-timeout-ms",
-                &opts.startup_timeout_ms.to_string(),
-            ])
-            .args(&overrides_args);
-            c
-        }
-    };
+    let mut cmd = gnc_command(&exe, &scenario_abs, run_id, opts, gnc_cmd, &overrides_args);
     cmd.stdout(Stdio::null()).stderr(Stdio::piped());
     sup.spawn("gnc", "flight software", cmd)
         .map_err(|e| anyhow!(e))?;
     eprintln!("  {}", sup.pids());
     let mut bar = Progress::new();
     let outcome = sup.watch(&mut |k, n| bar.update(k, n));
-    let summary = outcome.summary;
+    let summary = outcome.summary.clone();
     if let Some(v) = &summary {
         print_summary(&run_id, v);
         write_summary(&log.summary_json, v)?;
     }
-    if let (Some(path), true) = (&log.log, sup.part("recorder").is_some()) {
-        let recorded: Option<Value> = outcome
-            .recorder_lines
-            .iter()
-            .filter_map(|l| l.strip_prefix("recorded "))
-            .filter_map(|r| serde_json::from_str(r).ok())
-            .next_back();
-        match &recorded {
-            Some(r) => println!(
-                "  log        {} ({} messages, {:.1} MB{}); view it in Foxglove, inspect with `spacehil log info {}`",
-                path.display(),
-                r["messages"].as_u64().unwrap_or(0),
-                r["bytes"].as_f64().unwrap_or(0.0) / 1e6,
-                if r["lost"].is_null() { String::new() } else { format!(", {}", r["lost"].as_str().unwrap_or("")) },
-                path.display()
-            ),
-            None if path.exists() && outcome.recorder_created_file => {
-                let r = sup.part("recorder").expect("started");
-                let why = r
-                    .last_words()
-                    .unwrap_or_else(|| format!("recorder: {}", r.describe_status()));
-                println!(
-                    "  log        {} was not closed by the recorder ({why}); `spacehil log info` reads what was flushed",
-                    path.display()
-                )
-            }
-            None => println!(
-                "  log        none written: the run stopped before the recorder opened {}",
-                path.display()
-            ),
-        }
+    if let Some(path) = &log.log {
+        report_log(&mut sup, path, &outcome);
     }
     if let Some(sig) = outcome.interrupted {
         return Err(anyhow!(
