@@ -443,11 +443,11 @@ fn gnc_command(
             c.arg("-c")
                 .arg(line)
                 .env("SPACEHIL_RUN_ID", run_id)
-                .env("SPACEHIL_SCENARIO", &scenario_abs);
+                .env("SPACEHIL_SCENARIO", scenario_abs);
             c
         }
         None => {
-            let mut c = Proc::new(&exe);
+            let mut c = Proc::new(exe);
             c.args([
                 "gnc",
                 "--scenario",
@@ -572,7 +572,7 @@ fn run_processes(
     let scenario_abs = std::fs::canonicalize(scenario)?;
     let secret = RunSecret::generate().map_err(|e| anyhow!("{e}"))?;
     // What an earlier run under this id left goes before anyone of this run joins.
-    spacehil_bridge::ipc::reclaim_run(&run_id)?;
+    spacehil_bridge::ipc::reclaim_run(run_id)?;
     let mut plant_args: Vec<String> = vec![
         "plant".into(),
         "--scenario".into(),
@@ -608,7 +608,7 @@ fn run_processes(
     if opts.realtime {
         plant_args.push("--realtime".into());
     }
-    let mut sup = Supervisor::new(&run_id, secret, Duration::from_millis(opts.peer_timeout_ms));
+    let mut sup = Supervisor::new(run_id, secret, Duration::from_millis(opts.peer_timeout_ms));
     if let Some(path) = &log.log {
         plant_args.push("--require-recorder".into());
         plant_args.extend([
@@ -636,7 +636,7 @@ fn run_processes(
             args.push("--force".into());
         }
         args.extend(overrides_args.iter().cloned());
-        for (k, v) in log_metadata(opts, &gnc_cmd) {
+        for (k, v) in log_metadata(opts, gnc_cmd) {
             args.extend(["--meta".into(), format!("{k}={v}")]);
         }
         let mut cmd = Proc::new(&exe);
@@ -660,7 +660,7 @@ fn run_processes(
     let outcome = sup.watch(&mut |k, n| bar.update(k, n));
     let summary = outcome.summary.clone();
     if let Some(v) = &summary {
-        print_summary(&run_id, v);
+        print_summary(run_id, v);
         write_summary(&log.summary_json, v)?;
     }
     if let Some(path) = &log.log {
