@@ -453,6 +453,31 @@ pub struct ApproachSpec {
     pub standoff_m: [f64; 3],
 }
 
+impl TargetSpec {
+    /// Principal inertia about the CoM [kg m^2]: `inertia_kg_m2`, else that of a solid
+    /// cylinder of the target's radius, length and mass (axis along z).
+    pub fn principal_inertia_kg_m2(&self) -> [f64; 3] {
+        let (rad, len, m) = (self.radius_m, self.length_m, self.mass_kg);
+        self.inertia_kg_m2.unwrap_or([
+            m * (3.0 * rad * rad + len * len) / 12.0,
+            m * (3.0 * rad * rad + len * len) / 12.0,
+            m * rad * rad / 2.0,
+        ])
+    }
+}
+
+impl ActuatorSpec {
+    /// The effort limit of joint `name` [N m or N]: its own entry, else the common one,
+    /// else the URDF's `urdf_effort`.
+    pub fn joint_effort_limit(&self, name: &str, urdf_effort: f64) -> f64 {
+        self.joint_effort_max_by_joint
+            .get(name)
+            .copied()
+            .or(self.joint_effort_max)
+            .unwrap_or(urdf_effort)
+    }
+}
+
 impl CaptureSpec {
     /// The standoff in the capture frame at time `t_s` [m].
     pub fn standoff_at(&self, t_s: f64) -> [f64; 3] {

@@ -107,14 +107,11 @@ impl Gnc {
         if n > MAX_JOINTS {
             return Err(format!("{n} joints is more than {MAX_JOINTS}"));
         }
-        let ee = match &s.spec.servicer.end_effector {
-            Some(name) => model
-                .link_id(name)
-                .ok_or(format!("no link {name} in the GNC's robot"))?,
-            None => model
-                .link_id("ee_link")
-                .unwrap_or(mb::LinkId(model.links().len() - 1)),
-        };
+        let named = s.spec.servicer.end_effector.as_deref();
+        let ee = model.end_effector(named).ok_or(format!(
+            "no link {} in the GNC's robot",
+            named.unwrap_or_default()
+        ))?;
         let mut joint_target = [None; MAX_JOINTS];
         for (name, v) in &g.joint_target {
             let id = model
@@ -128,14 +125,8 @@ impl Gnc {
             joint_target[id.0] = Some(si);
         }
         let t = &s.spec.target;
-        let (r, l, m) = (t.radius_m, t.length_m, t.mass_kg);
-        let principal = t.inertia_kg_m2.unwrap_or([
-            m * (3.0 * r * r + l * l) / 12.0,
-            m * (3.0 * r * r + l * l) / 12.0,
-            m * r * r / 2.0,
-        ]);
         let filter = TargetFilter::new(
-            Matrix3::from_diagonal(&Vector3::from(principal)),
+            Matrix3::from_diagonal(&Vector3::from(t.principal_inertia_kg_m2())),
             g.target_attitude_noise_rad,
             g.target_rate_process_noise,
         );
@@ -144,11 +135,7 @@ impl Gnc {
             effort_max[i] = s
                 .spec
                 .actuators
-                .joint_effort_max_by_joint
-                .get(&j.name)
-                .copied()
-                .or(s.spec.actuators.joint_effort_max)
-                .unwrap_or(j.limits.effort);
+                .joint_effort_limit(&j.name, j.limits.effort);
         }
         let nd = model.n_dof();
         let sp = &s.spec.success;

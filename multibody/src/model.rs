@@ -176,6 +176,17 @@ impl Model {
         self.links.iter().position(|l| l.name == name).map(LinkId)
     }
 
+    /// The end-effector link: the one `named`, else `ee_link`, else the last link; None
+    /// when `named` is not a link.
+    pub fn end_effector(&self, named: Option<&str>) -> Option<LinkId> {
+        match named {
+            Some(name) => self.link_id(name),
+            None => self
+                .link_id("ee_link")
+                .or(Some(LinkId(self.links.len() - 1))),
+        }
+    }
+
     pub fn joint_id(&self, name: &str) -> Option<JointId> {
         self.joints.iter().position(|j| j.name == name).map(JointId)
     }

@@ -326,12 +326,7 @@ impl Plant {
         u.set_base_linear(&v0);
         u.joints_mut().copy_from_slice(um.as_slice());
         let t = &spec.target;
-        let (rad, len, m) = (t.radius_m, t.length_m, t.mass_kg);
-        let principal = t.inertia_kg_m2.unwrap_or([
-            m * (3.0 * rad * rad + len * len) / 12.0,
-            m * (3.0 * rad * rad + len * len) / 12.0,
-            m * rad * rad / 2.0,
-        ]);
+        let principal = t.principal_inertia_kg_m2();
         let target_inertia = Matrix3::from_diagonal(&Vector3::from(principal));
         let state = PlantState {
             base_quat,
@@ -349,14 +344,8 @@ impl Plant {
         let act = &spec.actuators;
         let mut limits = Vec::with_capacity(n);
         for j in robot.joints() {
-            let effort = act
-                .joint_effort_max_by_joint
-                .get(&j.name)
-                .copied()
-                .or(act.joint_effort_max)
-                .unwrap_or(j.limits.effort);
             limits.push(JointLimit {
-                effort,
+                effort: act.joint_effort_limit(&j.name, j.limits.effort),
                 lower: j.limits.lower,
                 upper: j.limits.upper,
                 velocity: j.limits.velocity,
@@ -397,17 +386,13 @@ impl Plant {
                     .unwrap_or(i64::MAX),
             });
         }
-        let ee_link = match &spec.servicer.end_effector {
-            Some(name) => model.link_id(name).ok_or_else(|| {
-                PlantError::from(scenario.error_at(
-                    &[K("servicer"), K("end_effector")],
-                    format!("no link \"{name}\" in the robot"),
-                ))
-            })?,
-            None => model
-                .link_id("ee_link")
-                .unwrap_or(mb::LinkId(model.links().len() - 1)),
-        };
+        let named = spec.servicer.end_effector.as_deref();
+        let ee_link = model.end_effector(named).ok_or_else(|| {
+            PlantError::from(scenario.error_at(
+                &[K("servicer"), K("end_effector")],
+                format!("no link \"{}\" in the robot", named.unwrap_or_default()),
+            ))
+        })?;
         let seed = spec.run.seed;
         let cp = spec.run.control_period_ns;
         let ss = &spec.sensors;
@@ -459,7 +444,7 @@ impl Plant {
             mu: o.mu_m3_s2,
             theta0: orbit.theta,
             orbit_dynamics: o.dynamics,
-            target_mass: m,
+            target_mass: spec.target.mass_kg,
             target_inertia,
             target_inertia_inv: target_inertia
                 .try_inverse()

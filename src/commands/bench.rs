@@ -215,7 +215,7 @@ pub fn bridge(scenario: &Path, ticks: u64, as_json: bool, spin_us: u64) -> Resul
     let s = spacehil_config::Scenario::from_file(scenario)?;
     let mut plant = spacehil_plant::Plant::new(&s)?;
     let model = spacehil_multibody::Model::from_urdf_file(&s.robot_path)?;
-    let run_id = super::run::fresh_run_id();
+    let run_id = spacehil_runtime::fresh_run_id();
     plant.set_run_id(&run_id);
     let policy = WaitPolicy {
         spin: Duration::from_micros(spin_us),

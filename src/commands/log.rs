@@ -57,7 +57,7 @@ pub struct RecorderArgs {
 pub fn recorder(a: &RecorderArgs) -> Result<()> {
     let mut inputs = vec![a.scenario.clone()];
     inputs.extend(a.overrides.iter().cloned());
-    super::run::check_output("--out", &a.out, &inputs, a.force)?;
+    super::output::check_output("--out", &a.out, &inputs, a.force)?;
     let mut scenario = Scenario::from_file(&a.scenario)?;
     if let Some(o) = &a.overrides {
         scenario = scenario.with_overrides(&super::node::read_overrides(o)?)?;

@@ -5,5 +5,7 @@ pub mod log;
 pub mod model;
 pub mod montecarlo;
 pub mod node;
+pub mod output;
+pub mod progress;
 pub mod replay;
 pub mod run;

@@ -17,7 +17,7 @@ use spacehil_recorder::replay::{
 use spacehil_recorder::Log;
 use spacehil_runtime::lockstep::{run_node, BadCommandPolicy, NodeOptions};
 
-use super::run::fresh_run_id;
+use spacehil_runtime::fresh_run_id;
 
 /// A scratch folder removed on drop.
 struct Scratch(std::path::PathBuf);

@@ -2,119 +2,24 @@
 //! with a progress bar, a summary, and one-line reasons when something fails.
 
 use std::collections::BTreeMap;
-use std::io::{IsTerminal, Write};
 use std::path::{Path, PathBuf};
 use std::process::{Command as Proc, Stdio};
-use std::time::{Duration, Instant};
+use std::time::Duration;
 
 use anyhow::{anyhow, Result};
 use serde_json::Value;
 use spacehil_bridge::auth::RunSecret;
-use spacehil_bridge::ports::InProcessPort;
 use spacehil_config::Scenario;
 use spacehil_mission::{ContactSummary, RunSummary};
-use spacehil_plant::Plant;
-use spacehil_recorder::in_process::{TeePort, ThreadLog};
+use spacehil_recorder::in_process::ThreadLog;
 use spacehil_recorder::LogOptions;
-use spacehil_recorder::LogSummary;
-use spacehil_runtime::lockstep::{run_node, NodeOptions};
+use spacehil_runtime::{fresh_run_id, run_in_process};
+
+use super::output::check_output;
+use super::progress::Progress;
 
 use super::node::RunOptions;
 use spacehil_runtime::supervisor::{signal_name, Supervised, Supervisor};
-
-/// A run id unique on this host and not guessable in advance (so nobody can squat on it
-/// before the run starts): `r<pid>-<ms since epoch, base 36>-<24 random bits, hex>`, at
-/// most 23 characters (a campaign appends `-<index>`).
-pub fn fresh_run_id() -> String {
-    let ms = std::time::SystemTime::now()
-        .duration_since(std::time::UNIX_EPOCH)
-        .map(|d| d.as_millis())
-        .unwrap_or(0);
-    let mut x = ms;
-    let mut s = String::new();
-    while x > 0 {
-        let d = (x % 36) as u32;
-        s.insert(0, std::char::from_digit(d, 36).unwrap_or('0'));
-        x /= 36;
-    }
-    let mut r = [0u8; 3];
-    let _ = getrandom::fill(&mut r);
-    format!(
-        "r{}-{s}-{:02x}{:02x}{:02x}",
-        std::process::id(),
-        r[0],
-        r[1],
-        r[2]
-    )
-}
-
-/// Draws `[####----] 42%  tick k/n  ETA` on stderr.
-pub struct Progress {
-    start: Instant,
-    last_draw: Instant,
-    tty: bool,
-    last_pct: u64,
-    unit: &'static str,
-    /// Appended to the bar (e.g. a failure count).
-    pub note: String,
-}
-
-impl Progress {
-    pub fn new() -> Self {
-        Self::counting("tick")
-    }
-
-    /// A bar counting `unit`s.
-    pub fn counting(unit: &'static str) -> Self {
-        Self {
-            start: Instant::now(),
-            last_draw: Instant::now() - Duration::from_secs(1),
-            tty: std::io::stderr().is_terminal(),
-            last_pct: u64::MAX,
-            unit,
-            note: String::new(),
-        }
-    }
-
-    pub fn update(&mut self, k: u64, n: u64) {
-        let pct = (k * 100).checked_div(n).unwrap_or(100);
-        let due = if self.tty {
-            self.last_draw.elapsed() > Duration::from_millis(100) || k == n
-        } else {
-            pct / 25 != self.last_pct / 25 || self.last_pct == u64::MAX
-        };
-        if !due || pct == self.last_pct {
-            return;
-        }
-        self.last_pct = pct;
-        self.last_draw = Instant::now();
-        let width = 30;
-        let filled = (pct as usize * width) / 100;
-        let elapsed = self.start.elapsed().as_secs_f64();
-        let eta = if k > 0 {
-            elapsed * (n - k) as f64 / k as f64
-        } else {
-            0.0
-        };
-        let bar = format!(
-            "  [{}{}] {pct:>3}%  {} {k}/{n}  elapsed {elapsed:.1} s  ETA {eta:.1} s{}",
-            "#".repeat(filled),
-            "-".repeat(width - filled),
-            self.unit,
-            self.note
-        );
-        let mut err = std::io::stderr();
-        if self.tty {
-            let _ = write!(err, "\r{bar}");
-            if k == n {
-                let _ = writeln!(err);
-            }
-        } else {
-            let _ = writeln!(err, "{bar}");
-        }
-        let _ = err.flush();
-    }
-}
 
 fn print_summary(run_id: &str, v: &RunSummary) {
     let (sim, wall) = (v.sim_s, v.wall_s);
@@ -239,58 +144,6 @@ pub struct LogArgs {
     pub force: bool,
 }
 
-/// `path` made absolute (its folder resolved through links) without requiring it to exist.
-fn absolute(path: &Path) -> PathBuf {
-    if let Ok(p) = std::fs::canonicalize(path) {
-        return p;
-    }
-    let dir = path
-        .parent()
-        .filter(|d| !d.as_os_str().is_empty())
-        .unwrap_or(Path::new("."));
-    match (std::fs::canonicalize(dir), path.file_name()) {
-        (Ok(d), Some(f)) => d.join(f),
-        _ => path.to_path_buf(),
-    }
-}
-
-/// Refuses to write `out` (named by `flag`) over one of the run's `inputs`, ever, or over
-/// an existing file without `force`; its folder must exist.
-pub fn check_output(flag: &str, out: &Path, inputs: &[PathBuf], force: bool) -> Result<()> {
-    let dir = out
-        .parent()
-        .filter(|d| !d.as_os_str().is_empty())
-        .unwrap_or(Path::new("."));
-    if !dir.is_dir() {
-        return Err(anyhow!(
-            "{flag} {}: the folder {} does not exist",
-            out.display(),
-            dir.display()
-        ));
-    }
-    let target = absolute(out);
-    if let Some(input) = inputs.iter().find(|i| absolute(i) == target) {
-        return Err(anyhow!(
-            "{flag} {}: that is an input of the run ({}); choose another file",
-            out.display(),
-            input.display()
-        ));
-    }
-    if out.is_dir() {
-        return Err(anyhow!(
-            "{flag} {}: that is a folder; name a file",
-            out.display()
-        ));
-    }
-    if out.exists() && !force {
-        return Err(anyhow!(
-            "{flag} {}: the file exists; add --force to overwrite it",
-            out.display()
-        ));
-    }
-    Ok(())
-}
-
 /// The files a run reads: the scenario, its overrides, its robot, its meshes.
 fn run_inputs(scenario: &Path, s: &Scenario, opts: &RunOptions) -> Vec<PathBuf> {
     let mut inputs = vec![scenario.to_path_buf(), s.robot_path.clone()];
@@ -304,56 +157,6 @@ fn write_summary(path: &Option<PathBuf>, v: &RunSummary) -> Result<()> {
         std::fs::write(p, v.to_json()).map_err(|e| anyhow!("{}: {e}", p.display()))?;
     }
     Ok(())
-}
-
-/// What an in-process run gave.
-pub struct InProcessOutcome {
-    pub summary: RunSummary,
-    /// Why it stopped early, if it did.
-    pub error: Option<String>,
-    /// The recorder thread's result, when logging.
-    pub log: Option<Result<LogSummary, String>>,
-}
-
-/// One run with plant and GNC in this thread and, with `log`, a recorder thread.
-pub fn run_in_process(
-    s: &Scenario,
-    node_opts: &mut NodeOptions,
-    log: Option<ThreadLog>,
-    progress: &mut dyn FnMut(u64, u64),
-) -> Result<InProcessOutcome> {
-    let mut plant = Plant::new(s)?;
-    let controller = spacehil_gnc::Gnc::new(s).map_err(|e| anyhow!("gnc: {e}"))?;
-    let inner = InProcessPort::new(controller, &node_opts.run_id);
-    let (result, recorded) = match log {
-        None => {
-            let mut port = inner;
-            (
-                run_node(&mut plant, s, &mut port, node_opts, progress),
-                None,
-            )
-        }
-        Some(thread_log) => {
-            // The same Hello as with a recorder process, so the same log.
-            node_opts.require_recorder = true;
-            let (mut port, writer) = TeePort::new(inner, s, thread_log);
-            let r = run_node(&mut plant, s, &mut port, node_opts, progress);
-            drop(port);
-            let w = writer
-                .join()
-                .map_err(|_| anyhow!("the recorder thread panicked"))?;
-            (r, Some(w))
-        }
-    };
-    let (summary, error) = match result {
-        Ok(summary) => (summary, None),
-        Err(b) => (b.1, Some(b.0.to_string())),
-    };
-    Ok(InProcessOutcome {
-        summary,
-        error,
-        log: recorded,
-    })
 }
 
 /// Run metadata the launcher adds to a log (the recorder gets the rest from Hello).
@@ -401,7 +204,8 @@ fn run_here(
         },
     });
     let mut bar = Progress::new();
-    let out = run_in_process(s, &mut node_opts, thread_log, &mut |k, n| bar.update(k, n))?;
+    let out = run_in_process(s, &mut node_opts, thread_log, &mut |k, n| bar.update(k, n))
+        .map_err(|e| anyhow!(e))?;
     let (summary, err, recorded) = (out.summary, out.error, out.log);
     print_summary(run_id, &summary);
     write_summary(&log.summary_json, &summary)?;

@@ -21,8 +21,9 @@ use spacehil_runtime::lockstep::{BadCommandPolicy, NodeOptions};
 use super::dispersion::draw_run;
 use super::results::write_outputs;
 use super::{read_json, run_stem, write_json, McArgs};
-use crate::commands::run::{fresh_run_id, run_in_process, Progress};
+use crate::commands::progress::Progress;
 use spacehil_mission::RunSummary;
+use spacehil_runtime::{fresh_run_id, run_in_process};
 
 /// Set by SIGINT or SIGTERM: start no more runs, stop the running ones.
 static STOP: AtomicBool = AtomicBool::new(false);
@@ -276,7 +277,8 @@ fn run_thread(
                 options: LogOptions::default(),
             }
         });
-        let out = run_in_process(&s, &mut opts, thread_log, &mut |_, _| {})?;
+        let out =
+            run_in_process(&s, &mut opts, thread_log, &mut |_, _| {}).map_err(|e| anyhow!(e))?;
         let reason = out.error.or(match out.log {
             Some(Err(e)) => Some(format!("recorder: {e}")),
             _ => None,

@@ -1,0 +1,62 @@
+//! A whole run in this process: plant and our flight software in this thread over the
+//! in-memory port and, with a log, a recorder thread behind a tee. The same loop and
+//! messages as a run of processes, hence the same log.
+
+use spacehil_bridge::ports::InProcessPort;
+use spacehil_config::Scenario;
+use spacehil_mission::RunSummary;
+use spacehil_plant::Plant;
+use spacehil_recorder::in_process::{TeePort, ThreadLog};
+use spacehil_recorder::LogSummary;
+
+use crate::lockstep::{run_node, NodeOptions};
+
+/// What an in-process run gave.
+pub struct InProcessOutcome {
+    pub summary: RunSummary,
+    /// Why it stopped early, if it did.
+    pub error: Option<String>,
+    /// The recorder thread's result, when logging.
+    pub log: Option<Result<LogSummary, String>>,
+}
+
+/// One run with plant and GNC in this thread and, with `log`, a recorder thread.
+pub fn run_in_process(
+    s: &Scenario,
+    node_opts: &mut NodeOptions,
+    log: Option<ThreadLog>,
+    progress: &mut dyn FnMut(u64, u64),
+) -> Result<InProcessOutcome, String> {
+    let mut plant = Plant::new(s).map_err(|e| e.to_string())?;
+    let controller = spacehil_gnc::Gnc::new(s).map_err(|e| format!("gnc: {e}"))?;
+    let inner = InProcessPort::new(controller, &node_opts.run_id);
+    let (result, recorded) = match log {
+        None => {
+            let mut port = inner;
+            (
+                run_node(&mut plant, s, &mut port, node_opts, progress),
+                None,
+            )
+        }
+        Some(thread_log) => {
+            // The same Hello as with a recorder process, so the same log.
+            node_opts.require_recorder = true;
+            let (mut port, writer) = TeePort::new(inner, s, thread_log);
+            let r = run_node(&mut plant, s, &mut port, node_opts, progress);
+            drop(port);
+            let w = writer
+                .join()
+                .map_err(|_| "the recorder thread panicked".to_string())?;
+            (r, Some(w))
+        }
+    };
+    let (summary, error) = match result {
+        Ok(summary) => (summary, None),
+        Err(b) => (b.1, Some(b.0.to_string())),
+    };
+    Ok(InProcessOutcome {
+        summary,
+        error,
+        log: recorded,
+    })
+}
