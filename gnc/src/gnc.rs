@@ -87,6 +87,37 @@ pub struct Gnc {
     pub telemetry: Telemetry,
 }
 
+/// The model's kinematics at the estimated state, for one cycle.
+struct Kinematics {
+    /// Base attitude B -> O.
+    base_rot: Matrix3<f64>,
+    /// The base pose and joints held (the first cycle's).
+    r0_hold: Vector3<f64>,
+    rot_hold: Matrix3<f64>,
+    q_rest: [f64; MAX_JOINTS],
+    /// End-effector pose and twist in O, and its bias acceleration (`J_dot u`).
+    r_ee: Matrix3<f64>,
+    p_ee: Vector3<f64>,
+    tw: mb::spatial::Motion,
+    jdot_u: mb::spatial::Motion,
+}
+
+/// The desired end-effector motion in O, from the estimated target.
+struct Guidance {
+    target_q: UnitQuaternion<f64>,
+    target_w: Vector3<f64>,
+    /// The target's angular rate and acceleration in O.
+    w_o: Vector3<f64>,
+    a_o: Vector3<f64>,
+    r_des: Matrix3<f64>,
+    p_des: Vector3<f64>,
+    v_des: Vector3<f64>,
+    acc_des: Vector3<f64>,
+    t_s: f64,
+    /// Motion synchronization is on (the target is seen and the task asks for it).
+    tracking: bool,
+}
+
 fn gains(bandwidth_hz: f64, zeta: f64) -> (f64, f64) {
     let w = 2.0 * std::f64::consts::PI * bandwidth_hz;
     (w * w, 2.0 * zeta * w)
@@ -239,6 +270,57 @@ impl Gnc {
     }
 
     fn cycle(&mut self, m: &Measurement, cmd: &mut Command) {
+        let k = self.kinematics(m);
+        let g = self.guidance(m);
+        // Base: hold the initial pose (flying).
+        let (kb, db) = self.base_gains;
+        let e_rot_b = log(&(k.base_rot.transpose() * k.rot_hold));
+        let base_ang = e_rot_b * kb - self.nav.base_rate_b * db;
+        let mut base_lin =
+            (k.r0_hold - self.nav.base_position_o) * kb - self.nav.base_velocity_o * db;
+        let (kp, kd) = self.task_gains;
+        let e_p = clip(g.p_des - k.p_ee, self.max_pos);
+        let e_r = clip(log(&(g.r_des * k.r_ee.transpose())), self.max_att);
+        let mut a_ref = Vector6::zeros();
+        if g.tracking && self.tracking_since.is_none() {
+            self.tracking_since = Some(g.t_s);
+        }
+        if g.tracking {
+            let ang = g.a_o + (g.w_o - k.tw.ang) * kd + e_r * kp;
+            let lin = g.acc_des + (g.v_des - k.tw.lin) * kd + e_p * kp;
+            // Smooth start: the task acceleration fades in over `ramp_s` (smoothstep).
+            let x = ((g.t_s - self.tracking_since.unwrap_or(g.t_s)) / self.ramp_s).clamp(0.0, 1.0);
+            let ramp = x * x * (3.0 - 2.0 * x);
+            a_ref = Vector6::new(ang.x, ang.y, ang.z, lin.x, lin.y, lin.z) * ramp;
+            // Flying base: follow the capture point's translation so the arm's reach stays
+            // what it was when tracking began.
+            if self.base_mode == BaseMode::Flying {
+                let p0 = *self.p_des_start.get_or_insert(g.p_des);
+                let r_ref = k.r0_hold + (g.p_des - p0) * ramp;
+                base_lin = g.acc_des * ramp
+                    + (r_ref - self.nav.base_position_o) * kb
+                    + (g.v_des * ramp - self.nav.base_velocity_o) * db;
+            }
+        }
+        self.posture(m, &k.q_rest);
+        let u0dot = Vector6::new(
+            base_ang.x, base_ang.y, base_ang.z, base_lin.x, base_lin.y, base_lin.z,
+        );
+        let a_bias = Vector6::new(
+            k.jdot_u.ang.x,
+            k.jdot_u.ang.y,
+            k.jdot_u.ang.z,
+            k.jdot_u.lin.x,
+            k.jdot_u.lin.y,
+            k.jdot_u.lin.z,
+        );
+        let u0dot = self.accelerations(g.tracking, u0dot, a_ref - a_bias);
+        self.computed_torque(&u0dot, &k.base_rot, cmd);
+        self.fill_telemetry(m, &k, &g);
+    }
+
+    /// Navigation, then the model's kinematics at the estimated state.
+    fn kinematics(&mut self, m: &Measurement) -> Kinematics {
         let n = self.model.n_joints();
         self.nav.update(m, self.period_s);
         let base_rot = self.nav.base_q.to_rotation_matrix().into_inner();
@@ -268,13 +350,20 @@ impl Gnc {
                 self.jm[(r, c)] = self.jac[(r, 6 + c)];
             }
         }
-        // Base: hold the initial pose (flying).
-        let (kb, db) = self.base_gains;
-        let e_rot_b = log(&(base_rot.transpose() * rot_hold));
-        let base_ang = e_rot_b * kb - self.nav.base_rate_b * db;
-        let mut base_lin =
-            (r0_hold - self.nav.base_position_o) * kb - self.nav.base_velocity_o * db;
-        // Guidance from the estimated target.
+        Kinematics {
+            base_rot,
+            r0_hold,
+            rot_hold,
+            q_rest,
+            r_ee,
+            p_ee,
+            tw,
+            jdot_u,
+        }
+    }
+
+    /// Guidance from the estimated target: the desired end-effector motion in O.
+    fn guidance(&self, m: &Measurement) -> Guidance {
         let f = &self.nav.target;
         let (target_q, target_w, initialised) = (f.q, f.w, f.initialised);
         let r_t = target_q.to_rotation_matrix().into_inner();
@@ -287,32 +376,23 @@ impl Gnc {
         let v_rot = w_o.cross(&arm_o);
         let v_des = self.nav.target_velocity_o + v_rot;
         let acc_des = a_o.cross(&arm_o) + w_o.cross(&v_rot);
-        let tracking = initialised && self.task == TaskMode::MotionSync;
-        let (kp, kd) = self.task_gains;
-        let e_p = clip(p_des - p_ee, self.max_pos);
-        let e_r = clip(log(&(r_des * r_ee.transpose())), self.max_att);
-        let mut a_ref = Vector6::zeros();
-        if tracking && self.tracking_since.is_none() {
-            self.tracking_since = Some(t_s);
+        Guidance {
+            target_q,
+            target_w,
+            w_o,
+            a_o,
+            r_des,
+            p_des,
+            v_des,
+            acc_des,
+            t_s,
+            tracking: initialised && self.task == TaskMode::MotionSync,
         }
-        if tracking {
-            let ang = a_o + (w_o - tw.ang) * kd + e_r * kp;
-            let lin = acc_des + (v_des - tw.lin) * kd + e_p * kp;
-            // Smooth start: the task acceleration fades in over `ramp_s` (smoothstep).
-            let x = ((t_s - self.tracking_since.unwrap_or(t_s)) / self.ramp_s).clamp(0.0, 1.0);
-            let ramp = x * x * (3.0 - 2.0 * x);
-            a_ref = Vector6::new(ang.x, ang.y, ang.z, lin.x, lin.y, lin.z) * ramp;
-            // Flying base: follow the capture point's translation so the arm's reach stays
-            // what it was when tracking began.
-            if self.base_mode == BaseMode::Flying {
-                let p0 = *self.p_des_start.get_or_insert(p_des);
-                let r_ref = r0_hold + (p_des - p0) * ramp;
-                base_lin = acc_des * ramp
-                    + (r_ref - self.nav.base_position_o) * kb
-                    + (v_des * ramp - self.nav.base_velocity_o) * db;
-            }
-        }
-        // Posture (null space) toward the initial joints, or the joint task.
+    }
+
+    /// Posture (null space) toward the initial joints, or the joint task.
+    fn posture(&mut self, m: &Measurement, q_rest: &[f64; MAX_JOINTS]) {
+        let n = self.model.n_joints();
         let (kn, dn) = self.null_gains;
         let (kj, dj) = self.joint_gains;
         for (i, rest) in q_rest.iter().enumerate().take(n) {
@@ -324,17 +404,18 @@ impl Gnc {
                 _ => (rest - q) * kn - qd * dn,
             };
         }
-        let mut u0dot = Vector6::new(
-            base_ang.x, base_ang.y, base_ang.z, base_lin.x, base_lin.y, base_lin.z,
-        );
-        let a_bias = Vector6::new(
-            jdot_u.ang.x,
-            jdot_u.ang.y,
-            jdot_u.ang.z,
-            jdot_u.lin.x,
-            jdot_u.lin.y,
-            jdot_u.lin.z,
-        );
+    }
+
+    /// The joint accelerations (into `qdd`) and the base's: the task through the (generalized)
+    /// Jacobian while tracking (`task` = reference minus bias acceleration), else the
+    /// posture; `u0dot` is the flying base's own law.
+    fn accelerations(
+        &mut self,
+        tracking: bool,
+        mut u0dot: Vector6<f64>,
+        task: Vector6<f64>,
+    ) -> Vector6<f64> {
+        let n = self.model.n_joints();
         match (self.base_mode, tracking) {
             (_, false) => {
                 // Joint-space law (joint task, or hold before the target is seen).
@@ -344,7 +425,7 @@ impl Gnc {
                 }
             }
             (BaseMode::Flying, true) => {
-                let mut rhs = a_ref - a_bias;
+                let mut rhs = task;
                 for r in 0..6 {
                     for c in 0..6 {
                         rhs[r] -= self.jac[(r, c)] * u0dot[c];
@@ -374,13 +455,23 @@ impl Gnc {
                         self.jm[(r, col)] = self.jac[(r, 6 + col)] - acc;
                     }
                 }
-                let rhs = a_ref - a_bias + j0_h0inv * c0;
+                let rhs = task + j0_h0inv * c0;
                 self.dls();
                 self.project(&rhs);
                 u0dot = self.free_base_accel();
             }
         }
-        // Computed torque on the model: tau = H u_dot_ref + C u.
+        u0dot
+    }
+
+    /// Computed torque on the model, `tau = H u_dot_ref + C u`, saturated into `cmd`.
+    fn computed_torque(
+        &mut self,
+        u0dot: &Vector6<f64>,
+        base_rot: &Matrix3<f64>,
+        cmd: &mut Command,
+    ) {
+        let n = self.model.n_joints();
         let ud = self.udot.as_mut_slice();
         ud[..6].copy_from_slice(u0dot.as_slice());
         ud[6..].copy_from_slice(self.qdd.as_slice());
@@ -412,16 +503,19 @@ impl Gnc {
             cmd.base_force_b = [0.0; 3];
         }
         self.saturations += sat as u64;
-        // Telemetry: the estimated errors and Eq. 7 on them.
-        let e = PoseError::new(&r_ee, &p_ee, &r_des, &p_des);
-        if tracking {
-            self.settle.update(t_s, &e);
+    }
+
+    /// Telemetry: the estimated errors and Eq. 7 on them.
+    fn fill_telemetry(&mut self, m: &Measurement, k: &Kinematics, g: &Guidance) {
+        let e = PoseError::new(&k.r_ee, &k.p_ee, &g.r_des, &g.p_des);
+        if g.tracking {
+            self.settle.update(g.t_s, &e);
         }
         let tel = &mut self.telemetry;
         tel.header = Header::new(
             Kind::Telemetry,
             &self.run_id,
-            n,
+            self.model.n_joints(),
             m.header.tick,
             m.header.t_ns,
         );
@@ -430,10 +524,10 @@ impl Gnc {
         tel.ee_error_attitude_rad = e.angle;
         tel.settle_time_s = self.settle.settle_time(self.period_s).unwrap_or(-1.0);
         tel.within_tolerance = self.settle.within as u32;
-        tel.target_q_t_to_o = xyzw(&target_q);
-        tel.target_rate_t = [target_w.x, target_w.y, target_w.z];
-        tel.ee_desired_position_o = [p_des.x, p_des.y, p_des.z];
-        tel.ee_desired_q_to_o = xyzw(&mb::quaternion_of(&r_des));
+        tel.target_q_t_to_o = xyzw(&g.target_q);
+        tel.target_rate_t = [g.target_w.x, g.target_w.y, g.target_w.z];
+        tel.ee_desired_position_o = [g.p_des.x, g.p_des.y, g.p_des.z];
+        tel.ee_desired_q_to_o = xyzw(&mb::quaternion_of(&g.r_des));
     }
 
     /// `qdd = J# rhs + N posture`.
