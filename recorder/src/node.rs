@@ -62,40 +62,90 @@ struct Inputs {
     end: Rx<End>,
 }
 
-/// Records one run into `opts.out`.
-pub fn run_recorder(scenario: &Scenario, opts: &RecorderOptions) -> Result<Recorded, String> {
-    let part = Participant::new("recorder", &opts.run_id).map_err(|e| e.to_string())?;
-    let hello_rx: Rx<Hello> = part.receiver("hello", 1, 1).map_err(|e| e.to_string())?;
-    let ready_tx = part
-        .sender::<Ready>("ready", 16, 0)
-        .map_err(|e| e.to_string())?;
-    let rec = |t: &str| format!("rec/{t}");
-    let inputs = Inputs {
-        measurement: part
-            .lossless_receiver(&rec("measurement"), RECORDER_BUFFER)
-            .map_err(|e| e.to_string())?,
-        truth: part
-            .lossless_receiver(&rec("truth"), RECORDER_BUFFER)
-            .map_err(|e| e.to_string())?,
-        command: part
-            .lossless_receiver(&rec("command"), RECORDER_BUFFER)
-            .map_err(|e| e.to_string())?,
-        telemetry: part
-            .lossless_receiver(&rec("telemetry"), RECORDER_BUFFER)
-            .map_err(|e| e.to_string())?,
-        event: part
-            .lossless_receiver(&rec("event"), RECORDER_BUFFER)
-            .map_err(|e| e.to_string())?,
-        end: part
-            .lossless_receiver(&rec("end"), RECORDER_BUFFER)
-            .map_err(|e| e.to_string())?,
-    };
+impl Inputs {
+    /// The recorder's lossless subscriptions to the `rec/*` topics.
+    fn open(part: &Participant) -> Result<Inputs, String> {
+        let rec = |t: &str| format!("rec/{t}");
+        let e = |e: spacehil_bridge::BridgeError| e.to_string();
+        Ok(Inputs {
+            measurement: part
+                .lossless_receiver(&rec("measurement"), RECORDER_BUFFER)
+                .map_err(e)?,
+            truth: part
+                .lossless_receiver(&rec("truth"), RECORDER_BUFFER)
+                .map_err(e)?,
+            command: part
+                .lossless_receiver(&rec("command"), RECORDER_BUFFER)
+                .map_err(e)?,
+            telemetry: part
+                .lossless_receiver(&rec("telemetry"), RECORDER_BUFFER)
+                .map_err(e)?,
+            event: part
+                .lossless_receiver(&rec("event"), RECORDER_BUFFER)
+                .map_err(e)?,
+            end: part
+                .lossless_receiver(&rec("end"), RECORDER_BUFFER)
+                .map_err(e)?,
+        })
+    }
+
+    fn connect(&self) -> Result<(), String> {
+        self.measurement.connect().map_err(|e| e.to_string())?;
+        self.truth.connect().map_err(|e| e.to_string())?;
+        self.command.connect().map_err(|e| e.to_string())?;
+        self.telemetry.connect().map_err(|e| e.to_string())?;
+        self.event.connect().map_err(|e| e.to_string())?;
+        self.end.connect().map_err(|e| e.to_string())
+    }
+
+    /// Everything queued into `log`: how many messages came, and the End if it did.
+    fn drain(
+        &self,
+        log: &mut LogWriter,
+        top_truth: &mut Option<u64>,
+    ) -> Result<(usize, Option<End>), String> {
+        let mut got = 0usize;
+        // Truth first: whatever the plant sent before the newest Truth is queued by now.
+        while let Some(t) = self.truth.try_recv().map_err(|e| e.to_string())? {
+            *top_truth = Some(t.header.tick);
+            log.push_truth(t);
+            got += 1;
+        }
+        let end = self.end.try_recv().map_err(|e| e.to_string())?;
+        if end.is_some() {
+            while let Some(t) = self.truth.try_recv().map_err(|e| e.to_string())? {
+                log.push_truth(t);
+            }
+        }
+        while let Some(m) = self.measurement.try_recv().map_err(|e| e.to_string())? {
+            log.push_measurement(m);
+            got += 1;
+        }
+        while let Some(c) = self.command.try_recv().map_err(|e| e.to_string())? {
+            log.push_command(c);
+            got += 1;
+        }
+        while let Some(t) = self.telemetry.try_recv().map_err(|e| e.to_string())? {
+            log.push_telemetry(t);
+            got += 1;
+        }
+        while let Some(e) = self.event.try_recv().map_err(|e| e.to_string())? {
+            log.push_event(e);
+            got += 1;
+        }
+        Ok((got, end))
+    }
+}
+
+/// The plant's Hello, checked (same interface, same run, the run's secret, a recorder
+/// expected).
+fn await_hello(hello_rx: &Rx<Hello>, opts: &RecorderOptions) -> Result<Hello, String> {
     let policy = WaitPolicy {
         spin: Duration::ZERO,
         stall_timeout: opts.stall_timeout,
     };
     let deadline = Instant::now() + opts.startup_timeout;
-    let hello = wait_until(&hello_rx, &policy, deadline, None, || hello_rx.try_recv())
+    let hello = wait_until(hello_rx, &policy, deadline, None, || hello_rx.try_recv())
         .map_err(|e| e.to_string())?
         .ok_or_else(|| {
             format!(
@@ -112,14 +162,21 @@ pub fn run_recorder(scenario: &Scenario, opts: &RecorderOptions) -> Result<Recor
             "the plant does not expect a recorder (start it with --require-recorder)".into(),
         );
     }
+    Ok(hello)
+}
+
+/// Records one run into `opts.out`.
+pub fn run_recorder(scenario: &Scenario, opts: &RecorderOptions) -> Result<Recorded, String> {
+    let part = Participant::new("recorder", &opts.run_id).map_err(|e| e.to_string())?;
+    let hello_rx: Rx<Hello> = part.receiver("hello", 1, 1).map_err(|e| e.to_string())?;
+    let ready_tx = part
+        .sender::<Ready>("ready", 16, 0)
+        .map_err(|e| e.to_string())?;
+    let inputs = Inputs::open(&part)?;
+    let hello = await_hello(&hello_rx, opts)?;
     let metadata = run_metadata(&hello, scenario, &opts.log_run_id, &opts.metadata);
-    let mut log = LogWriter::create(&opts.out, scenario, &hello, &metadata, opts.log.clone())?;
-    inputs.measurement.connect().map_err(|e| e.to_string())?;
-    inputs.truth.connect().map_err(|e| e.to_string())?;
-    inputs.command.connect().map_err(|e| e.to_string())?;
-    inputs.telemetry.connect().map_err(|e| e.to_string())?;
-    inputs.event.connect().map_err(|e| e.to_string())?;
-    inputs.end.connect().map_err(|e| e.to_string())?;
+    let log = LogWriter::create(&opts.out, scenario, &hello, &metadata, opts.log.clone())?;
+    inputs.connect()?;
     let mut ready = Ready {
         header: Header::new(Kind::Ready, &opts.run_id, hello.header.n as usize, 0, 0),
         layout_hash: layout_hash(),
@@ -129,45 +186,37 @@ pub fn run_recorder(scenario: &Scenario, opts: &RecorderOptions) -> Result<Recor
     };
     seal(opts.secret.as_ref(), &mut ready);
     ready_tx.send(&ready).map_err(|e| e.to_string())?;
+    record(&inputs, log, &hello, opts)
+}
+
+/// The log closed with `end` (`lost`: why the recorder closed it itself).
+fn close(
+    log: LogWriter,
+    end: &End,
+    lost: Option<String>,
+    opts: &RecorderOptions,
+) -> Result<Recorded, String> {
+    let summary = log.finish(end)?;
+    Ok(Recorded {
+        summary,
+        lost,
+        bytes: file_len(&opts.out),
+    })
+}
+
+/// Writes ticks as they complete until End, or until the plant dies or goes silent.
+fn record(
+    inputs: &Inputs,
+    mut log: LogWriter,
+    hello: &Hello,
+    opts: &RecorderOptions,
+) -> Result<Recorded, String> {
     let mut last_heard = Instant::now();
     let mut top_truth: Option<u64> = None;
     loop {
-        let mut got = 0usize;
-        // Truth first: whatever the plant sent before the newest Truth is queued by now.
-        while let Some(t) = inputs.truth.try_recv().map_err(|e| e.to_string())? {
-            top_truth = Some(t.header.tick);
-            log.push_truth(t);
-            got += 1;
-        }
-        let end = inputs.end.try_recv().map_err(|e| e.to_string())?;
-        if end.is_some() {
-            while let Some(t) = inputs.truth.try_recv().map_err(|e| e.to_string())? {
-                log.push_truth(t);
-            }
-        }
-        while let Some(m) = inputs.measurement.try_recv().map_err(|e| e.to_string())? {
-            log.push_measurement(m);
-            got += 1;
-        }
-        while let Some(c) = inputs.command.try_recv().map_err(|e| e.to_string())? {
-            log.push_command(c);
-            got += 1;
-        }
-        while let Some(t) = inputs.telemetry.try_recv().map_err(|e| e.to_string())? {
-            log.push_telemetry(t);
-            got += 1;
-        }
-        while let Some(e) = inputs.event.try_recv().map_err(|e| e.to_string())? {
-            log.push_event(e);
-            got += 1;
-        }
+        let (got, end) = inputs.drain(&mut log, &mut top_truth)?;
         if let Some(end) = end {
-            let summary = log.finish(&end)?;
-            return Ok(Recorded {
-                summary,
-                lost: None,
-                bytes: file_len(&opts.out),
-            });
+            return close(log, &end, None, opts);
         }
         if let Some(k) = top_truth {
             log.release_below(k)?;
@@ -198,12 +247,7 @@ pub fn run_recorder(scenario: &Scenario, opts: &RecorderOptions) -> Result<Recor
         if let Some(why) = lost {
             // One last look: it may have sent its End just before going.
             if let Some(end) = inputs.end.try_recv().map_err(|e| e.to_string())? {
-                let summary = log.finish(&end)?;
-                return Ok(Recorded {
-                    summary,
-                    lost: None,
-                    bytes: file_len(&opts.out),
-                });
+                return close(log, &end, None, opts);
             }
             let tick = top_truth.unwrap_or(0);
             let end = End {
@@ -212,12 +256,7 @@ pub fn run_recorder(scenario: &Scenario, opts: &RecorderOptions) -> Result<Recor
                 _pad: 0,
                 text: name_bytes(&format!("recorder: {why}; the log ends there")),
             };
-            let summary = log.finish(&end)?;
-            return Ok(Recorded {
-                summary,
-                lost: Some(why),
-                bytes: file_len(&opts.out),
-            });
+            return close(log, &end, Some(why), opts);
         }
         // Keep up with late publishers (the flight software's telemetry), then poll again
         // in a while: the senders do not wake the recorder (that would cost the plant a
