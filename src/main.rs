@@ -49,35 +49,7 @@ enum Command {
     /// reason when it did not. `--gnc-cmd` runs another controller in place of ours: it is
     /// run with `sh -c`, `{run_id}` and `{scenario}` in it are replaced, and the
     /// environment carries SPACEHIL_RUN_ID and SPACEHIL_SCENARIO.
-    Run {
-        /// Scenario TOML file (not with --from-mc).
-        #[arg(required_unless_present = "from_mc")]
-        scenario: Option<PathBuf>,
-        /// Re-run run K of the Monte Carlo campaign in DIR exactly (with --index K).
-        #[arg(
-            long,
-            value_name = "DIR",
-            requires = "index",
-            conflicts_with = "scenario"
-        )]
-        from_mc: Option<PathBuf>,
-        /// The run of --from-mc.
-        #[arg(long, value_name = "K", requires = "from_mc")]
-        index: Option<u64>,
-        #[command(flatten)]
-        opts: commands::node::RunOptions,
-        /// Run id (default: a fresh one); services are named spacehil/<run_id>/<topic>.
-        #[arg(long)]
-        run_id: Option<String>,
-        /// Plant and flight software in this process, messages by function call.
-        #[arg(long)]
-        in_process: bool,
-        /// Flight software to run instead of `spacehil gnc`.
-        #[arg(long, value_name = "CMD")]
-        gnc_cmd: Option<String>,
-        #[command(flatten)]
-        log: commands::run::LogArgs,
-    },
+    Run(RunArgs),
     /// A Monte Carlo campaign of a scenario: dispersed runs in parallel, success rate,
     /// per-run CSV, plots (Fig. 4 of the paper, Design of a versatile space manipulator functional engineering simulator for IOS, and settle times) and a report.
     ///
@@ -279,6 +251,89 @@ enum BenchCommand {
     },
 }
 
+/// The arguments of `spacehil run`.
+#[derive(Debug, clap::Args)]
+struct RunArgs {
+    /// Scenario TOML file (not with --from-mc).
+    #[arg(required_unless_present = "from_mc")]
+    scenario: Option<PathBuf>,
+    /// Re-run run K of the Monte Carlo campaign in DIR exactly (with --index K).
+    #[arg(
+        long,
+        value_name = "DIR",
+        requires = "index",
+        conflicts_with = "scenario"
+    )]
+    from_mc: Option<PathBuf>,
+    /// The run of --from-mc.
+    #[arg(long, value_name = "K", requires = "from_mc")]
+    index: Option<u64>,
+    #[command(flatten)]
+    opts: commands::node::RunOptions,
+    /// Run id (default: a fresh one); services are named spacehil/<run_id>/<topic>.
+    #[arg(long)]
+    run_id: Option<String>,
+    /// Plant and flight software in this process, messages by function call.
+    #[arg(long)]
+    in_process: bool,
+    /// Flight software to run instead of `spacehil gnc`.
+    #[arg(long, value_name = "CMD")]
+    gnc_cmd: Option<String>,
+    #[command(flatten)]
+    log: commands::run::LogArgs,
+}
+
+/// `spacehil run`: a scenario, or (`--from-mc DIR --index K`) run K of a campaign again,
+/// checked against the campaign's record of it.
+fn run_or_rerun(args: RunArgs) -> anyhow::Result<()> {
+    let RunArgs {
+        scenario,
+        from_mc,
+        index,
+        mut opts,
+        run_id,
+        in_process,
+        gnc_cmd,
+        mut log,
+    } = args;
+    let mut scratch_summary = None;
+    if from_mc.is_some() && log.summary_json.is_none() {
+        let p = std::env::temp_dir().join(format!("spacehil-from-mc-{}.json", std::process::id()));
+        log.summary_json = Some(p.clone());
+        scratch_summary = Some(p);
+    }
+    let scenario = match (&from_mc, index) {
+        (Some(dir), Some(k)) => {
+            let (s, overrides, duration) = commands::montecarlo::from_mc(dir, k)?;
+            if opts.overrides.is_some() {
+                return Err(anyhow::anyhow!(
+                    "--from-mc sets the overrides: drop --overrides"
+                ));
+            }
+            opts.overrides = Some(overrides);
+            opts.duration = opts.duration.or(duration);
+            if log.log_run_id.is_none() {
+                let c = commands::montecarlo::read_json(&dir.join("campaign.json"))?;
+                let seed = c["seed"].as_u64().unwrap_or(0);
+                log.log_run_id = Some(commands::montecarlo::campaign::log_run_id(&s, seed, k));
+            }
+            s
+        }
+        _ => scenario.expect("clap requires a scenario without --from-mc"),
+    };
+    let ran = commands::run::run(&scenario, &opts, run_id, in_process, gnc_cmd, &log);
+    let checked = match (&from_mc, index, &log.summary_json) {
+        (Some(dir), Some(k), Some(p)) if ran.is_ok() => {
+            commands::montecarlo::campaign::check_rerun(dir, k, p)
+        }
+        _ => Ok(()),
+    };
+    if let Some(p) = scratch_summary {
+        let _ = std::fs::remove_file(p);
+    }
+    ran.and(checked)
+}
+
 fn main() -> ExitCode {
     // Output into a closed pipe (`spacehil log info F | head -1`) ends the process quietly,
     // as it does for any Unix tool, instead of a panic in println!.
@@ -297,55 +352,7 @@ fn main() -> ExitCode {
                 },
         } => commands::bench::dynamics(&urdf, json, repeats),
         Command::Check { scenario } => commands::check::run(&scenario),
-        Command::Run {
-            scenario,
-            from_mc,
-            index,
-            mut opts,
-            run_id,
-            in_process,
-            gnc_cmd,
-            mut log,
-        } => (|| {
-            let mut scratch_summary = None;
-            if from_mc.is_some() && log.summary_json.is_none() {
-                let p = std::env::temp_dir()
-                    .join(format!("spacehil-from-mc-{}.json", std::process::id()));
-                log.summary_json = Some(p.clone());
-                scratch_summary = Some(p);
-            }
-            let scenario = match (&from_mc, index) {
-                (Some(dir), Some(k)) => {
-                    let (s, overrides, duration) = commands::montecarlo::from_mc(dir, k)?;
-                    if opts.overrides.is_some() {
-                        return Err(anyhow::anyhow!(
-                            "--from-mc sets the overrides: drop --overrides"
-                        ));
-                    }
-                    opts.overrides = Some(overrides);
-                    opts.duration = opts.duration.or(duration);
-                    if log.log_run_id.is_none() {
-                        let c = commands::montecarlo::read_json(&dir.join("campaign.json"))?;
-                        let seed = c["seed"].as_u64().unwrap_or(0);
-                        log.log_run_id =
-                            Some(commands::montecarlo::campaign::log_run_id(&s, seed, k));
-                    }
-                    s
-                }
-                _ => scenario.expect("clap requires a scenario without --from-mc"),
-            };
-            let ran = commands::run::run(&scenario, &opts, run_id, in_process, gnc_cmd, &log);
-            let checked = match (&from_mc, index, &log.summary_json) {
-                (Some(dir), Some(k), Some(p)) if ran.is_ok() => {
-                    commands::montecarlo::campaign::check_rerun(dir, k, p)
-                }
-                _ => Ok(()),
-            };
-            if let Some(p) = scratch_summary {
-                let _ = std::fs::remove_file(p);
-            }
-            ran.and(checked)
-        })(),
+        Command::Run(args) => run_or_rerun(args),
         Command::Montecarlo { sub, args } => commands::montecarlo::run(&args, &sub),
         Command::Replay {
             what:
