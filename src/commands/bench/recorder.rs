@@ -1,0 +1,182 @@
+//! `spacehil bench recorder`: the cost of recording.
+
+use super::*;
+
+/// `spacehil bench recorder`: the recorder's write path (ordering, CDR, frame transforms,
+/// zstd chunks) on the messages of a real in-process run of the scenario.
+pub fn recorder(scenario: &Path, as_json: bool, repeats: usize) -> Result<()> {
+    use spacehil_interface::Controller;
+    let s = spacehil_config::Scenario::from_file(scenario)?;
+    let mut plant = spacehil_plant::Plant::new(&s)?;
+    let gnc = spacehil_gnc::Gnc::new(&s).map_err(|e| anyhow::anyhow!("gnc: {e}"))?;
+    let mut port = Capture {
+        inner: spacehil_bridge::ports::InProcessPort::new(gnc, "bench"),
+        hello: None,
+        measurements: Vec::new(),
+        truths: Vec::new(),
+        commands: Vec::new(),
+        telemetry: Vec::new(),
+    };
+    let opts = spacehil_runtime::lockstep::NodeOptions {
+        run_id: "bench".into(),
+        ticks: s.control_ticks(),
+        realtime: false,
+        command_latency_ticks: 0,
+        on_bad_command: spacehil_runtime::lockstep::BadCommandPolicy::Abort,
+        require_recorder: true,
+        startup_timeout: std::time::Duration::from_secs(1),
+        stall_timeout: std::time::Duration::from_secs(1),
+    };
+    let t = Instant::now();
+    spacehil_runtime::lockstep::run_node(&mut plant, &s, &mut port, &opts, &mut |_, _| {})
+        .map_err(|b| anyhow::anyhow!("{}", b.0))?;
+    let sim_wall = t.elapsed().as_secs_f64();
+    let _ = port.inner.controller.telemetry();
+    let hello = port.hello.expect("handshake done");
+    let dir = std::env::temp_dir().join(format!("spacehil-bench-rec-{}", std::process::id()));
+    std::fs::create_dir_all(&dir)?;
+    let file = dir.join("bench.mcap");
+    let meta = spacehil_recorder::writer::run_metadata(&hello, &s, "bench", &Default::default());
+    let mut times = Vec::new();
+    let mut last = None;
+    for _ in 0..repeats.max(1) {
+        let t = Instant::now();
+        let mut w = spacehil_recorder::LogWriter::create(
+            &file,
+            &s,
+            &hello,
+            &meta,
+            spacehil_recorder::LogOptions::default(),
+        )
+        .map_err(|e| anyhow::anyhow!("{e}"))?;
+        for k in 0..port.truths.len() {
+            w.push_measurement(port.measurements[k]);
+            w.push_truth(port.truths[k]);
+            if let Some(c) = port.commands.get(k) {
+                w.push_command(*c);
+            }
+            if let Some(te) = port.telemetry.get(k) {
+                w.push_telemetry(*te);
+            }
+            w.release_below(k as u64)
+                .map_err(|e| anyhow::anyhow!("{e}"))?;
+        }
+        let end = spacehil_interface::End {
+            header: spacehil_interface::Header::new(
+                spacehil_interface::Kind::End,
+                "",
+                hello.header.n as usize,
+                port.truths.len() as u64 - 1,
+                0,
+            ),
+            reason: 0,
+            _pad: 0,
+            text: spacehil_interface::name_bytes("completed"),
+        };
+        last = Some(w.finish(&end).map_err(|e| anyhow::anyhow!("{e}"))?);
+        times.push(t.elapsed().as_secs_f64());
+    }
+    times.sort_by(f64::total_cmp);
+    let secs = times[times.len() / 2];
+    let summary = last.expect("one repeat");
+    let file_bytes = std::fs::metadata(&file)?.len();
+    let _ = std::fs::remove_dir_all(&dir);
+    let ticks = port.truths.len() as f64;
+    let out = json!({
+        "scenario": scenario.display().to_string(),
+        "ticks": port.truths.len(),
+        "messages": summary.messages,
+        "payload_bytes": summary.payload_bytes,
+        "file_bytes": file_bytes,
+        "write_s": secs,
+        "messages_per_s": summary.messages as f64 / secs,
+        "payload_mb_per_s": summary.payload_bytes as f64 / secs / 1e6,
+        "us_per_tick": secs / ticks * 1e6,
+        "in_process_run_s": sim_wall,
+        "recorder_over_run": secs / sim_wall,
+    });
+    if as_json {
+        println!("{}", serde_json::to_string_pretty(&out)?);
+    } else {
+        println!(
+            "recorder write path on {} ticks of {} (median of {repeats}):",
+            port.truths.len(),
+            scenario.display()
+        );
+        println!(
+            "  {} messages, {:.1} MB of payload -> {:.1} MB file, in {:.3} s",
+            summary.messages,
+            summary.payload_bytes as f64 / 1e6,
+            file_bytes as f64 / 1e6,
+            secs
+        );
+        println!(
+            "  {:.0} messages/s, {:.1} MB/s of payload, {:.1} us per tick",
+            summary.messages as f64 / secs,
+            summary.payload_bytes as f64 / secs / 1e6,
+            secs / ticks * 1e6
+        );
+        println!(
+            "  the in-process run itself took {sim_wall:.3} s: recording costs {:.2} x its CPU time (on another core)",
+            secs / sim_wall
+        );
+    }
+    Ok(())
+}
+
+/// An in-process run that keeps a copy of everything a recorder would receive.
+struct Capture<C: spacehil_interface::Controller> {
+    inner: spacehil_bridge::ports::InProcessPort<C>,
+    hello: Option<spacehil_interface::Hello>,
+    measurements: Vec<spacehil_interface::Measurement>,
+    truths: Vec<spacehil_interface::Truth>,
+    commands: Vec<spacehil_interface::Command>,
+    telemetry: Vec<spacehil_interface::Telemetry>,
+}
+
+impl<C: spacehil_interface::Controller> spacehil_bridge::ports::PlantPort for Capture<C> {
+    fn handshake(
+        &mut self,
+        hello: &spacehil_interface::Hello,
+        require_recorder: bool,
+        timeout: std::time::Duration,
+    ) -> Result<(), spacehil_bridge::BridgeError> {
+        self.hello = Some(*hello);
+        self.inner.handshake(hello, require_recorder, timeout)
+    }
+    fn publish(
+        &mut self,
+        m: &spacehil_interface::Measurement,
+        t: &spacehil_interface::Truth,
+        events: &[spacehil_interface::Event],
+    ) -> Result<(), spacehil_bridge::BridgeError> {
+        self.measurements.push(*m);
+        self.truths.push(*t);
+        self.inner.publish(m, t, events)
+    }
+    fn publish_events(
+        &mut self,
+        events: &[spacehil_interface::Event],
+    ) -> Result<(), spacehil_bridge::BridgeError> {
+        self.inner.publish_events(events)
+    }
+    fn command(
+        &mut self,
+        deadline: Instant,
+    ) -> Result<Option<spacehil_interface::Command>, spacehil_bridge::BridgeError> {
+        let c = self.inner.command(deadline)?;
+        if let Some(c) = &c {
+            self.commands.push(*c);
+            if let Some(t) = self.inner.controller.telemetry() {
+                self.telemetry.push(*t);
+            }
+        }
+        Ok(c)
+    }
+    fn end(&mut self, end: &spacehil_interface::End) -> Result<(), spacehil_bridge::BridgeError> {
+        self.inner.end(end)
+    }
+    fn gnc(&self) -> Option<spacehil_bridge::error::Peer> {
+        self.inner.gnc()
+    }
+}
