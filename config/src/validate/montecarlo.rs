@@ -1,0 +1,66 @@
+//! `[montecarlo]`: the campaign's dispersions.
+
+use crate::{ConfigError, MonteCarloSpec, Scenario, Seg};
+
+impl Scenario {
+    pub(super) fn validate_montecarlo(&self, mc: &MonteCarloSpec) -> Result<(), ConfigError> {
+        use Seg::Key as K;
+        if mc.runs == Some(0) {
+            return Err(self.error_at(
+                &[K("montecarlo"), K("runs")],
+                "is 0; expected at least one run",
+            ));
+        }
+        let d = &mc.dispersions;
+        let entries = [
+            ("joint_positions_deg", &d.joint_positions_deg),
+            ("base_attitude_deg", &d.base_attitude_deg),
+            ("base_position_m", &d.base_position_m),
+            ("target_rate_scale", &d.target_rate_scale),
+            ("target_axis_deg", &d.target_axis_deg),
+            ("sensor_noise_scale", &d.sensor_noise_scale),
+            ("gnc_mass_scale", &d.gnc_mass_scale),
+            ("gnc_inertia_scale", &d.gnc_inertia_scale),
+            ("flex_stiffness_scale", &d.flex_stiffness_scale),
+            ("flex_damping_scale", &d.flex_damping_scale),
+            ("contact_stiffness_scale", &d.contact_stiffness_scale),
+            ("contact_friction_scale", &d.contact_friction_scale),
+            ("contact_restitution", &d.contact_restitution),
+        ];
+        for (name, dist) in entries {
+            let Some(dist) = dist else { continue };
+            let at = |k: &'static str| [K("montecarlo"), K("dispersions"), K(name), K(k)];
+            let pair_ok = |p: &[f64; 2]| p.iter().all(|x| x.is_finite()) && p[0] <= p[1];
+            match (dist.uniform, dist.normal) {
+                (Some(u), None) if !pair_ok(&u) => {
+                    return Err(self.error_at(
+                        &at("uniform"),
+                        format!("is {u:?}; expected [lo, hi] with lo <= hi"),
+                    ))
+                }
+                (None, Some(n)) if !(n.iter().all(|x| x.is_finite()) && n[1] >= 0.0) => {
+                    return Err(self.error_at(
+                        &at("normal"),
+                        format!("is {n:?}; expected [mean, std] with std >= 0"),
+                    ))
+                }
+                (Some(_), None) | (None, Some(_)) => {}
+                _ => {
+                    return Err(self.error_at(
+                        &[K("montecarlo"), K("dispersions"), K(name)],
+                        "expected exactly one of uniform = [lo, hi] or normal = [mean, std]",
+                    ))
+                }
+            }
+            if let Some(c) = dist.clip {
+                if !pair_ok(&c) {
+                    return Err(self.error_at(
+                        &at("clip"),
+                        format!("is {c:?}; expected [lo, hi] with lo <= hi"),
+                    ));
+                }
+            }
+        }
+        Ok(())
+    }
+}
