@@ -3,216 +3,303 @@
 
 use super::*;
 
+/// The robot as the interface sees it, and the model integrated (with the elastic joints
+/// of flexible links).
+struct Models {
+    robot: mb::Model,
+    model: mb::Model,
+    elastic: Vec<mb::ElasticJoint>,
+    flex_links: Vec<mb::FlexLink>,
+    /// The model's joint index of each robot joint.
+    iface: Vec<usize>,
+}
+
+fn load_models(scenario: &Scenario) -> Result<Models, PlantError> {
+    use Seg::Key as K;
+    let spec = &scenario.spec;
+    let robot = mb::Model::from_urdf_file(&scenario.robot_path)?;
+    let (model, elastic, flex_links) = if spec.flex.is_empty() {
+        (robot.clone(), Vec::new(), Vec::new())
+    } else {
+        let fm = crate::flex::build(scenario, &robot)?;
+        (fm.model, fm.elastic, fm.links)
+    };
+    let iface: Vec<usize> = robot
+        .joint_names()
+        .map(|name| model.joint_id(name).expect("robot joints are kept").0)
+        .collect();
+    let n = robot.n_joints();
+    if n > MAX_JOINTS {
+        return Err(scenario
+            .error_at(
+                &[K("run"), K("robot")],
+                format!("the robot has {n} joints; the interface carries at most {MAX_JOINTS}"),
+            )
+            .into());
+    }
+    Ok(Models {
+        robot,
+        model,
+        elastic,
+        flex_links,
+        iface,
+    })
+}
+
+/// The initial state: joints by name, the reference orbit from its elements, the servicer
+/// and the target in O (= LVLH at t = 0).
+fn initial_state(scenario: &Scenario, m: &Models) -> Result<PlantState, PlantError> {
+    use Seg::Key as K;
+    let (spec, robot, model, iface) = (&scenario.spec, &m.robot, &m.model, &m.iface);
+    let joint = |table: &str, name: &str| -> Result<mb::JointId, PlantError> {
+        robot.joint_id(name).ok_or_else(|| {
+            let names: Vec<&str> = robot.joint_names().collect();
+            scenario
+                .error_at(
+                    &[K("servicer"), K(table), K(name)],
+                    format!(
+                        "no joint of that name; the robot's joints are {}",
+                        names.join(", ")
+                    ),
+                )
+                .into()
+        })
+    };
+    let to_si = |id: mb::JointId, v: f64| {
+        if robot.joint(id).joint_type == mb::JointType::Prismatic {
+            v
+        } else {
+            v.to_radians()
+        }
+    };
+    let nm = model.n_joints();
+    let mut qm = DVector::zeros(nm);
+    for (name, v) in &spec.servicer.joint_positions {
+        let id = joint("joint_positions", name)?;
+        qm[iface[id.0]] = to_si(id, *v);
+    }
+    let mut um = DVector::zeros(nm);
+    for (name, v) in &spec.servicer.joint_rates {
+        let id = joint("joint_rates", name)?;
+        um[iface[id.0]] = to_si(id, *v);
+    }
+    let o = &spec.orbit;
+    let orbit = OrbitState::from_elements(
+        o.mu_m3_s2,
+        o.body_radius_m + o.perigee_altitude_m,
+        o.eccentricity,
+        o.true_anomaly_deg.to_radians(),
+    );
+    // O = LVLH at t = 0: positions carry over; LVLH-relative velocity gains w x rho.
+    let omega_lvlh = Vector3::new(0.0, 0.0, orbit.theta_dot);
+    let sv = &spec.servicer;
+    let r0 = Vector3::from(sv.position_lvlh_m);
+    let v0 = Vector3::from(sv.velocity_lvlh_m_s) + omega_lvlh.cross(&r0);
+    let base_rot = rpy_deg(&sv.attitude_lvlh_rpy_deg);
+    let base_quat = mb::quaternion_of(&base_rot).into_inner();
+    let mut u = mb::GenVelocity::zeros(model);
+    u.set_base_angular(&Vector3::from(sv.angular_velocity_body_deg_s).map(f64::to_radians));
+    u.set_base_linear(&v0);
+    u.joints_mut().copy_from_slice(um.as_slice());
+    let t = &spec.target;
+    Ok(PlantState {
+        base_quat,
+        r0,
+        qm,
+        u,
+        target_quat: mb::quaternion_of(&rpy_deg(&t.attitude_lvlh_rpy_deg)).into_inner(),
+        target_omega: Vector3::from(t.angular_velocity_body_deg_s).map(f64::to_radians),
+        target_position: Vector3::zeros(),
+        target_velocity: Vector3::zeros(),
+        contact_impulse: Vector3::zeros(),
+        contact_angular_impulse: Vector3::zeros(),
+        orbit,
+    })
+}
+
+/// Each robot joint's effort limit (the scenario's, else the URDF's) and range.
+fn joint_limits(scenario: &Scenario, robot: &mb::Model) -> Result<Vec<JointLimit>, PlantError> {
+    use Seg::Key as K;
+    let act = &scenario.spec.actuators;
+    let mut limits = Vec::with_capacity(robot.n_joints());
+    for j in robot.joints() {
+        limits.push(JointLimit {
+            effort: act.joint_effort_limit(&j.name, j.limits.effort),
+            lower: j.limits.lower,
+            upper: j.limits.upper,
+            velocity: j.limits.velocity,
+        });
+    }
+    for name in act.joint_effort_max_by_joint.keys() {
+        if robot.joint_id(name).is_none() {
+            return Err(scenario
+                .error_at(
+                    &[K("actuators"), K("joint_effort_max_by_joint"), K(name)],
+                    "no joint of that name",
+                )
+                .into());
+        }
+    }
+    Ok(limits)
+}
+
+/// The scenario's disturbances, their links resolved.
+fn disturbances(scenario: &Scenario, model: &mb::Model) -> Result<Vec<Disturbance>, PlantError> {
+    use Seg::Key as K;
+    let mut disturbances = Vec::new();
+    for (i, d) in scenario.spec.disturbances.iter().enumerate() {
+        let link = model.link_id(&d.link).ok_or_else(|| {
+            let names: Vec<&str> = model.links().iter().map(|l| l.name.as_str()).collect();
+            PlantError::from(scenario.error_at(
+                &[K("disturbances"), Seg::Index(i), K("link")],
+                format!(
+                    "no link \"{}\"; the robot's links are {}",
+                    d.link,
+                    names.join(", ")
+                ),
+            ))
+        })?;
+        disturbances.push(Disturbance {
+            link,
+            body_frame: d.frame == WrenchFrame::Body,
+            force: Vector3::from(d.force_n),
+            torque: Vector3::from(d.torque_nm),
+            start_ns: (d.start_s * 1e9).round() as i64,
+            end_ns: d
+                .end_s
+                .map(|e| (e * 1e9).round() as i64)
+                .unwrap_or(i64::MAX),
+        });
+    }
+    Ok(disturbances)
+}
+
+/// Every sensor, each with its own random stream (named after it).
+fn sensors(scenario: &Scenario, n: usize) -> Sensors {
+    let seed = scenario.spec.run.seed;
+    let cp = scenario.spec.run.control_period_ns;
+    let ss = &scenario.spec.sensors;
+    Sensors {
+        joint_encoders: Channel::new(&ss.joint_encoders, n, cp, stream(seed, "joint_encoders")),
+        joint_rates: Channel::new(&ss.joint_rates, n, cp, stream(seed, "joint_rates")),
+        star_tracker: Channel::new(&ss.star_tracker, 3, cp, stream(seed, "star_tracker")),
+        gyro: Channel::new(&ss.gyro, 3, cp, stream(seed, "gyro")),
+        base_position: Channel::new(&ss.base_position, 3, cp, stream(seed, "base_position")),
+        base_velocity: Channel::new(&ss.base_velocity, 3, cp, stream(seed, "base_velocity")),
+        target_position: Channel::new(&ss.target_position, 3, cp, stream(seed, "target_position")),
+        target_attitude: Channel::new(&ss.target_attitude, 3, cp, stream(seed, "target_attitude")),
+    }
+}
+
+/// The servicer's integrator (the scenario's, else RK4 for a rigid robot and
+/// generalized-alpha with flexible links), checked against the step.
+fn integrator(
+    scenario: &Scenario,
+    m: &Models,
+    data: &mut mb::Data,
+    state: &PlantState,
+) -> Result<Integrator, PlantError> {
+    let integrator = scenario
+        .spec
+        .run
+        .integrator
+        .unwrap_or(if m.elastic.is_empty() {
+            Integrator::Rk4
+        } else {
+            Integrator::GeneralizedAlpha
+        });
+    if integrator == Integrator::Rk4 {
+        check_rk4_elastic(scenario, &m.model, &m.elastic, data, state)?;
+    }
+    Ok(integrator)
+}
+
+/// Contact needs RK4 (generalized-alpha does not carry it yet).
+fn check_contact_integrator(
+    scenario: &Scenario,
+    integrator: Integrator,
+    contact: bool,
+) -> Result<(), PlantError> {
+    use Seg::Key as K;
+    if contact && integrator == Integrator::GeneralizedAlpha {
+        return Err(scenario
+            .error_at(
+                &[K("run"), K("integrator")],
+                "is generalized_alpha, which does not carry contact yet; expected rk4 \
+                 (the default for a rigid robot) with [contact]",
+            )
+            .into());
+    }
+    Ok(())
+}
+
+/// The target's inverse inertia, if f64 can hold it.
+fn inverse_inertia(
+    scenario: &Scenario,
+    inertia: &Matrix3<f64>,
+    principal: [f64; 3],
+) -> Result<Matrix3<f64>, PlantError> {
+    use Seg::Key as K;
+    inertia
+        .try_inverse()
+        .filter(|i| i.iter().all(|x| x.is_finite()))
+        .ok_or_else(|| {
+            PlantError::Scenario(scenario.error_at(
+                &[K("target"), K("mass_kg")],
+                format!(
+                    "the target's inertia {:?} kg m^2 cannot be inverted: its mass, radius \
+                     and length are too small for f64",
+                    principal
+                ),
+            ))
+        })
+}
+
 impl Plant {
     /// Builds the plant from a validated scenario: loads the robot, resolves joints and
     /// links by name (errors point at the scenario key), sets the initial state.
     pub fn new(scenario: &Scenario) -> Result<Plant, PlantError> {
         use Seg::Key as K;
         let spec = &scenario.spec;
-        let robot = mb::Model::from_urdf_file(&scenario.robot_path)?;
-        let (model, elastic, flex_links) = if spec.flex.is_empty() {
-            (robot.clone(), Vec::new(), Vec::new())
-        } else {
-            let fm = crate::flex::build(scenario, &robot)?;
-            (fm.model, fm.elastic, fm.links)
-        };
-        let iface: Vec<usize> = robot
-            .joint_names()
-            .map(|name| model.joint_id(name).expect("robot joints are kept").0)
-            .collect();
-        let n = robot.n_joints();
-        if n > MAX_JOINTS {
-            return Err(scenario
-                .error_at(
-                    &[K("run"), K("robot")],
-                    format!("the robot has {n} joints; the interface carries at most {MAX_JOINTS}"),
-                )
-                .into());
-        }
-        let joint = |table: &str, name: &str| -> Result<mb::JointId, PlantError> {
-            robot.joint_id(name).ok_or_else(|| {
-                let names: Vec<&str> = robot.joint_names().collect();
-                scenario
-                    .error_at(
-                        &[K("servicer"), K(table), K(name)],
-                        format!(
-                            "no joint of that name; the robot's joints are {}",
-                            names.join(", ")
-                        ),
-                    )
-                    .into()
-            })
-        };
-        let to_si = |id: mb::JointId, v: f64| {
-            if robot.joint(id).joint_type == mb::JointType::Prismatic {
-                v
-            } else {
-                v.to_radians()
-            }
-        };
-        let nm = model.n_joints();
-        let mut qm = DVector::zeros(nm);
-        for (name, v) in &spec.servicer.joint_positions {
-            let id = joint("joint_positions", name)?;
-            qm[iface[id.0]] = to_si(id, *v);
-        }
-        let mut um = DVector::zeros(nm);
-        for (name, v) in &spec.servicer.joint_rates {
-            let id = joint("joint_rates", name)?;
-            um[iface[id.0]] = to_si(id, *v);
-        }
-        let o = &spec.orbit;
-        let orbit = OrbitState::from_elements(
-            o.mu_m3_s2,
-            o.body_radius_m + o.perigee_altitude_m,
-            o.eccentricity,
-            o.true_anomaly_deg.to_radians(),
-        );
-        // O = LVLH at t = 0: positions carry over; LVLH-relative velocity gains w x rho.
-        let omega_lvlh = Vector3::new(0.0, 0.0, orbit.theta_dot);
-        let sv = &spec.servicer;
-        let r0 = Vector3::from(sv.position_lvlh_m);
-        let v0 = Vector3::from(sv.velocity_lvlh_m_s) + omega_lvlh.cross(&r0);
-        let base_rot = rpy_deg(&sv.attitude_lvlh_rpy_deg);
-        let base_quat = mb::quaternion_of(&base_rot).into_inner();
-        let mut u = mb::GenVelocity::zeros(&model);
-        u.set_base_angular(&Vector3::from(sv.angular_velocity_body_deg_s).map(f64::to_radians));
-        u.set_base_linear(&v0);
-        u.joints_mut().copy_from_slice(um.as_slice());
-        let t = &spec.target;
-        let principal = t.principal_inertia_kg_m2();
-        let target_inertia = Matrix3::from_diagonal(&Vector3::from(principal));
-        let state = PlantState {
-            base_quat,
-            r0,
-            qm: qm.clone(),
-            u,
-            target_quat: mb::quaternion_of(&rpy_deg(&t.attitude_lvlh_rpy_deg)).into_inner(),
-            target_omega: Vector3::from(t.angular_velocity_body_deg_s).map(f64::to_radians),
-            target_position: Vector3::zeros(),
-            target_velocity: Vector3::zeros(),
-            contact_impulse: Vector3::zeros(),
-            contact_angular_impulse: Vector3::zeros(),
-            orbit,
-        };
-        let act = &spec.actuators;
-        let mut limits = Vec::with_capacity(n);
-        for j in robot.joints() {
-            limits.push(JointLimit {
-                effort: act.joint_effort_limit(&j.name, j.limits.effort),
-                lower: j.limits.lower,
-                upper: j.limits.upper,
-                velocity: j.limits.velocity,
-            });
-        }
-        for name in act.joint_effort_max_by_joint.keys() {
-            if robot.joint_id(name).is_none() {
-                return Err(scenario
-                    .error_at(
-                        &[K("actuators"), K("joint_effort_max_by_joint"), K(name)],
-                        "no joint of that name",
-                    )
-                    .into());
-            }
-        }
-        let mut disturbances = Vec::new();
-        for (i, d) in spec.disturbances.iter().enumerate() {
-            let link = model.link_id(&d.link).ok_or_else(|| {
-                let names: Vec<&str> = model.links().iter().map(|l| l.name.as_str()).collect();
-                PlantError::from(scenario.error_at(
-                    &[K("disturbances"), Seg::Index(i), K("link")],
-                    format!(
-                        "no link \"{}\"; the robot's links are {}",
-                        d.link,
-                        names.join(", ")
-                    ),
-                ))
-            })?;
-            disturbances.push(Disturbance {
-                link,
-                body_frame: d.frame == WrenchFrame::Body,
-                force: Vector3::from(d.force_n),
-                torque: Vector3::from(d.torque_nm),
-                start_ns: (d.start_s * 1e9).round() as i64,
-                end_ns: d
-                    .end_s
-                    .map(|e| (e * 1e9).round() as i64)
-                    .unwrap_or(i64::MAX),
-            });
-        }
+        let m = load_models(scenario)?;
+        let state = initial_state(scenario, &m)?;
+        let (n, nm) = (m.robot.n_joints(), m.model.n_joints());
+        let limits = joint_limits(scenario, &m.robot)?;
+        let disturbances = disturbances(scenario, &m.model)?;
         let named = spec.servicer.end_effector.as_deref();
-        let ee_link = model.end_effector(named).ok_or_else(|| {
+        let ee_link = m.model.end_effector(named).ok_or_else(|| {
             PlantError::from(scenario.error_at(
                 &[K("servicer"), K("end_effector")],
                 format!("no link \"{}\" in the robot", named.unwrap_or_default()),
             ))
         })?;
-        let seed = spec.run.seed;
-        let cp = spec.run.control_period_ns;
-        let ss = &spec.sensors;
-        let sensors = Sensors {
-            joint_encoders: Channel::new(&ss.joint_encoders, n, cp, stream(seed, "joint_encoders")),
-            joint_rates: Channel::new(&ss.joint_rates, n, cp, stream(seed, "joint_rates")),
-            star_tracker: Channel::new(&ss.star_tracker, 3, cp, stream(seed, "star_tracker")),
-            gyro: Channel::new(&ss.gyro, 3, cp, stream(seed, "gyro")),
-            base_position: Channel::new(&ss.base_position, 3, cp, stream(seed, "base_position")),
-            base_velocity: Channel::new(&ss.base_velocity, 3, cp, stream(seed, "base_velocity")),
-            target_position: Channel::new(
-                &ss.target_position,
-                3,
-                cp,
-                stream(seed, "target_position"),
-            ),
-            target_attitude: Channel::new(
-                &ss.target_attitude,
-                3,
-                cp,
-                stream(seed, "target_attitude"),
-            ),
-        };
-        let mut data = mb::Data::new(&model);
-        check_limit_stiffness(scenario, &model, &iface, &mut data, &state)?;
-        let integrator = spec.run.integrator.unwrap_or(if elastic.is_empty() {
-            Integrator::Rk4
-        } else {
-            Integrator::GeneralizedAlpha
-        });
-        if integrator == Integrator::Rk4 {
-            check_rk4_elastic(scenario, &model, &elastic, &mut data, &state)?;
-        }
-        let contact = Contact::new(scenario, &model)?;
-        if contact.is_some() && integrator == Integrator::GeneralizedAlpha {
-            return Err(scenario
-                .error_at(
-                    &[K("run"), K("integrator")],
-                    "is generalized_alpha, which does not carry contact yet; expected rk4 \
-                     (the default for a rigid robot) with [contact]",
-                )
-                .into());
-        }
-        let nl = model.links().len();
+        let sensors = sensors(scenario, n);
+        let mut data = mb::Data::new(&m.model);
+        check_limit_stiffness(scenario, &m.model, &m.iface, &mut data, &state)?;
+        let integrator = integrator(scenario, &m, &mut data, &state)?;
+        let contact = Contact::new(scenario, &m.model)?;
+        check_contact_integrator(scenario, integrator, contact.is_some())?;
+        let principal = spec.target.principal_inertia_kg_m2();
+        let target_inertia = Matrix3::from_diagonal(&Vector3::from(principal));
+        let target_inertia_inv = inverse_inertia(scenario, &target_inertia, principal)?;
+        let Models {
+            robot,
+            model,
+            elastic,
+            flex_links,
+            iface,
+        } = m;
+        let (o, act) = (&spec.orbit, &spec.actuators);
         let dy = Dynamics {
             cfg: mb::Configuration::neutral(&model),
             tau: mb::GenForce::zeros(&model),
-            ext: vec![mb::LinkWrench::default(); nl],
+            ext: vec![mb::LinkWrench::default(); model.links().len()],
             mu: o.mu_m3_s2,
-            theta0: orbit.theta,
+            theta0: state.orbit.theta,
             orbit_dynamics: o.dynamics,
             target_mass: spec.target.mass_kg,
             target_inertia,
-            target_inertia_inv: target_inertia
-                .try_inverse()
-                .filter(|i| i.iter().all(|x| x.is_finite()))
-                .ok_or_else(|| {
-                    PlantError::Scenario(scenario.error_at(
-                        &[K("target"), K("mass_kg")],
-                        format!(
-                            "the target's inertia {:?} kg m^2 cannot be inverted: its mass, radius \
-                             and length are too small for f64",
-                            principal
-                        ),
-                    ))
-                })?,
+            target_inertia_inv,
             contact,
             contact_near: false,
             target_contact_force_o: Vector3::zeros(),
