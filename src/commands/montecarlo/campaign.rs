@@ -1,41 +1,35 @@
 //! Running a campaign: draw every run, run them J at a time (process groups or threads),
 //! record each result, then write the outputs.
 
-use std::io::{BufRead, BufReader};
-use std::os::unix::process::CommandExt;
 use std::path::{Path, PathBuf};
-use std::process::{Command as Proc, Stdio};
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use std::sync::mpsc;
-use std::time::{Duration, Instant};
+use std::time::Instant;
 
 use anyhow::{anyhow, Result};
 use serde_json::{json, Value};
 use spacehil_config::Scenario;
 use spacehil_interface::digest;
 use spacehil_multibody::Model;
-use spacehil_recorder::in_process::ThreadLog;
-use spacehil_recorder::LogOptions;
-use spacehil_runtime::lockstep::{BadCommandPolicy, NodeOptions};
 
 use super::dispersion::draw_run;
+use super::executor::{result_record, Job, ProcessGroups, RunExecutor, Threads};
 use super::results::write_outputs;
 use super::{read_json, run_stem, write_json, McArgs};
 use crate::commands::progress::Progress;
-use spacehil_mission::RunSummary;
-use spacehil_runtime::{fresh_run_id, run_in_process};
+use spacehil_runtime::fresh_run_id;
 
 /// Set by SIGINT or SIGTERM: start no more runs, stop the running ones.
 static STOP: AtomicBool = AtomicBool::new(false);
 
 /// The reason recorded for a run stopped by an interrupt (it runs again on resumption).
-const INTERRUPTED: &str = "interrupted";
+pub(super) const INTERRUPTED: &str = "interrupted";
 
 extern "C" fn on_signal(_: libc::c_int) {
     STOP.store(true, Ordering::Relaxed);
 }
 
-fn interrupted() -> bool {
+pub(super) fn interrupted() -> bool {
     STOP.load(Ordering::Relaxed)
 }
 
@@ -102,209 +96,6 @@ fn identity(
     })
 }
 
-/// How one run went, as stored in `runs/NNNNN.result.json`.
-fn result_record(
-    index: u64,
-    seed: u64,
-    summary: Option<RunSummary>,
-    reason: Option<String>,
-    wall_s: f64,
-    log: Option<&Path>,
-) -> Value {
-    let completed = reason.is_none() && summary.as_ref().is_some_and(|s| s.completed);
-    json!({
-        "index": index,
-        "seed": seed,
-        "status": if completed { "completed" } else { "failed" },
-        "reason": reason,
-        "summary": summary,
-        "wall_s": wall_s,
-        "log": log.map(|p| p.display().to_string()),
-    })
-}
-
-/// A run as a process group: `spacehil run` with the run's overrides.
-#[allow(clippy::too_many_arguments)]
-fn run_process(
-    scenario_abs: &Path,
-    dir: &Path,
-    campaign_seed: u64,
-    index: u64,
-    seed: u64,
-    campaign_id: &str,
-    duration: Option<f64>,
-    log: Option<&Path>,
-    spin_us: u64,
-) -> Value {
-    let t = Instant::now();
-    let stem = run_stem(index);
-    let summary_path = dir.join("runs").join(format!("{stem}.summary.json"));
-    let _ = std::fs::remove_file(&summary_path);
-    let exe = match std::env::current_exe() {
-        Ok(e) => e,
-        Err(e) => return result_record(index, seed, None, Some(e.to_string()), 0.0, None),
-    };
-    let mut cmd = Proc::new(exe);
-    cmd.arg("run")
-        .arg(scenario_abs)
-        .arg("--overrides")
-        .arg(dir.join("runs").join(format!("{stem}.json")))
-        .args(["--run-id", &format!("{campaign_id}-{index}")])
-        .arg("--summary-json")
-        .arg(&summary_path)
-        .args(["--spin-us", &spin_us.to_string()])
-        .stdin(Stdio::null())
-        .stdout(Stdio::null())
-        .stderr(Stdio::piped())
-        .process_group(0);
-    if let Some(d) = duration {
-        cmd.args(["--duration", &d.to_string()]);
-    }
-    if let Some(l) = log {
-        // A resumed campaign runs an interrupted run again over its partial log.
-        cmd.arg("--log").arg(l).arg("--force");
-        cmd.args([
-            "--log-run-id",
-            &log_run_id(scenario_abs, campaign_seed, index),
-        ]);
-    }
-    let mut child = match cmd.spawn() {
-        Ok(c) => c,
-        Err(e) => {
-            return result_record(
-                index,
-                seed,
-                None,
-                Some(format!("cannot start: {e}")),
-                0.0,
-                None,
-            )
-        }
-    };
-    let (tx, rx) = mpsc::channel::<String>();
-    if let Some(err) = child.stderr.take() {
-        std::thread::spawn(move || {
-            for l in BufReader::new(err).lines().map_while(Result::ok) {
-                if !l.trim().is_empty() && !l.contains('%') && tx.send(l).is_err() {
-                    break;
-                }
-            }
-        });
-    }
-    let status = loop {
-        match child.try_wait() {
-            Ok(Some(s)) => break Ok(s),
-            Ok(None) if interrupted() => {
-                // The run's whole process group: launcher, plant, GNC, recorder.
-                // SAFETY: kill(2) on a process group we created; no memory is touched.
-                unsafe { libc::kill(-(child.id() as i32), libc::SIGKILL) };
-                let _ = child.wait();
-                let _ = std::fs::remove_file(&summary_path);
-                return result_record(
-                    index,
-                    seed,
-                    None,
-                    Some(INTERRUPTED.into()),
-                    t.elapsed().as_secs_f64(),
-                    None,
-                );
-            }
-            Ok(None) => std::thread::sleep(Duration::from_millis(5)),
-            Err(e) => break Err(e),
-        }
-    };
-    std::thread::sleep(Duration::from_millis(5));
-    let last = rx.try_iter().last().unwrap_or_default();
-    let summary = read_json(&summary_path)
-        .ok()
-        .and_then(|v| serde_json::from_value::<RunSummary>(v).ok());
-    let _ = std::fs::remove_file(&summary_path);
-    let reason = match status {
-        Ok(s) if s.success() => None,
-        Ok(s) => Some(if last.is_empty() {
-            format!("spacehil run ended with {s}")
-        } else {
-            last.trim_start_matches("error: ").to_string()
-        }),
-        Err(e) => Some(e.to_string()),
-    };
-    result_record(index, seed, summary, reason, t.elapsed().as_secs_f64(), log)
-}
-
-/// A run in this process (a thread of the pool).
-#[allow(clippy::too_many_arguments)]
-fn run_thread(
-    base: &Scenario,
-    scenario_abs: &Path,
-    dir: &Path,
-    campaign_seed: u64,
-    index: u64,
-    seed: u64,
-    campaign_id: &str,
-    duration: Option<f64>,
-    log: Option<&Path>,
-) -> Value {
-    let t = Instant::now();
-    let go = || -> Result<(RunSummary, Option<String>)> {
-        let draw = read_json(&dir.join("runs").join(format!("{}.json", run_stem(index))))?;
-        let overrides = serde_json::from_value(draw["overrides"].clone())?;
-        let mut s = base.with_overrides(&overrides)?;
-        if let Some(d) = duration {
-            s.spec.run.duration_s = d;
-        }
-        let run_id = format!("{campaign_id}-{index}");
-        let mut opts = NodeOptions {
-            run_id: run_id.clone(),
-            ticks: s.control_ticks(),
-            realtime: false,
-            command_latency_ticks: 0,
-            on_bad_command: BadCommandPolicy::Abort,
-            require_recorder: false,
-            startup_timeout: Duration::from_secs(10),
-            stall_timeout: Duration::from_secs(1),
-        };
-        let thread_log = log.map(|p| {
-            let mut metadata = std::collections::BTreeMap::new();
-            metadata.insert("on_bad_command".to_string(), "abort".to_string());
-            metadata.insert("flight_software".to_string(), "spacehil gnc".to_string());
-            if let Some(d) = duration {
-                metadata.insert("duration_s".to_string(), d.to_string());
-            }
-            ThreadLog {
-                out: p.to_path_buf(),
-                log_run_id: log_run_id(scenario_abs, campaign_seed, index),
-                metadata,
-                options: LogOptions::default(),
-            }
-        });
-        let out =
-            run_in_process(&s, &mut opts, thread_log, &mut |_, _| {}).map_err(|e| anyhow!(e))?;
-        let reason = out.error.or(match out.log {
-            Some(Err(e)) => Some(format!("recorder: {e}")),
-            _ => None,
-        });
-        Ok((out.summary, reason))
-    };
-    match go() {
-        Ok((summary, reason)) => result_record(
-            index,
-            seed,
-            Some(summary),
-            reason,
-            t.elapsed().as_secs_f64(),
-            log,
-        ),
-        Err(e) => result_record(
-            index,
-            seed,
-            None,
-            Some(e.to_string()),
-            t.elapsed().as_secs_f64(),
-            None,
-        ),
-    }
-}
-
 fn joint_names(s: &Scenario) -> Result<Vec<String>> {
     let m = Model::from_urdf_file(&s.robot_path)?;
     Ok(m.joint_names().map(String::from).collect())
@@ -335,15 +126,25 @@ fn prepare(dir: &Path, ident: &Value) -> Result<()> {
     Ok(())
 }
 
-pub fn campaign(a: &McArgs) -> Result<()> {
+/// A campaign as the command line and the scenario's `[montecarlo]` table set it.
+struct Plan<'a> {
+    scenario: &'a Path,
+    base: Scenario,
+    runs: u64,
+    /// The campaign seed.
+    seed: u64,
+    jobs: usize,
+    shard: (u64, u64),
+}
+
+fn plan(a: &McArgs) -> Result<Plan<'_>> {
     let scenario = a
         .scenario
         .as_ref()
         .ok_or_else(|| anyhow!("give a scenario: spacehil montecarlo <scenario.toml> --out DIR"))?;
-    let dir = a
-        .out
-        .as_ref()
-        .ok_or_else(|| anyhow!("give the campaign folder with --out DIR"))?;
+    if a.out.is_none() {
+        return Err(anyhow!("give the campaign folder with --out DIR"));
+    }
     let base = Scenario::from_file(scenario)?;
     let mc = base.spec.montecarlo.clone().unwrap_or_default();
     if base.spec.montecarlo.is_none() {
@@ -371,17 +172,25 @@ pub fn campaign(a: &McArgs) -> Result<()> {
         Some(s) => parse_shard(s)?,
         None => (0, 1),
     };
-    let scenario_abs = std::fs::canonicalize(scenario)?;
-    let ident = identity(&base, &scenario_abs, seed, runs, a.duration);
-    prepare(dir, &ident)?;
-    let dir = std::fs::canonicalize(dir)?;
-    let mut c = ident.clone();
-    c["shard"] = json!(a.shard);
-    write_json(&dir.join("campaign.json"), &c)?;
-    let joints = joint_names(&base)?;
+    Ok(Plan {
+        scenario,
+        base,
+        runs,
+        seed,
+        jobs,
+        shard: (shard_i, shard_n),
+    })
+}
+
+/// Draws every run of this shard into `runs/`: the runs to do (a draw that breaks the
+/// scenario is recorded as failed, with why) and how many were already done.
+fn draw_all(a: &McArgs, p: &Plan, dir: &Path) -> Result<(Vec<u64>, usize)> {
+    let (base, seed) = (&p.base, p.seed);
+    let (shard_i, shard_n) = p.shard;
+    let joints = joint_names(base)?;
     let mut indices: Vec<u64> = Vec::new();
     let mut resumed = 0;
-    let all: Vec<u64> = (0..runs).filter(|k| k % shard_n == shard_i).collect();
+    let all: Vec<u64> = (0..p.runs).filter(|k| k % shard_n == shard_i).collect();
     for &k in &all {
         let d = draw_run(&base, &joints, seed, k);
         write_json(
@@ -404,45 +213,30 @@ pub fn campaign(a: &McArgs) -> Result<()> {
             }
         }
     }
-    let logs = !a.no_logs;
-    if logs {
-        std::fs::create_dir_all(dir.join("logs"))?;
-    }
-    let mode = if a.in_process {
-        "in-process"
-    } else {
-        "process groups"
-    };
-    eprintln!(
-        "spacehil montecarlo: {} runs to run of {} (campaign seed {seed}{}), {jobs} at a time, {mode}, into {}",
-        indices.len(),
-        scenario.display(),
-        a.shard.as_ref().map(|s| format!(", shard {s} of {runs} runs")).unwrap_or_default(),
-        dir.display()
-    );
-    if resumed > 0 {
-        eprintln!(
-            "  {resumed} runs already done in {} are kept (--restart runs them again)",
-            dir.display()
-        );
-    }
-    catch_interrupts();
+    Ok((indices, resumed))
+}
+
+/// Runs `indices` `jobs` at a time with `executor`, recording each result as it comes.
+fn execute(
+    a: &McArgs,
+    p: &Plan,
+    dir: &Path,
+    scenario_abs: &Path,
+    indices: &[u64],
+    executor: &dyn RunExecutor,
+    logs: bool,
+) {
+    let (base, seed, jobs) = (&p.base, p.seed, p.jobs);
     let campaign_id = fresh_run_id();
-    let cores = std::thread::available_parallelism()
-        .map(|n| n.get())
-        .unwrap_or(1);
-    // Spinning peers only pay when every process of every run has a core of its own.
-    let spin_us = if 2 * jobs <= cores { 300 } else { 0 };
     let next = AtomicUsize::new(0);
     let (tx, rx) = mpsc::channel::<Value>();
-    let start = Instant::now();
     let mut bar = Progress::counting("run");
     let mut failed = 0;
     std::thread::scope(|scope| {
         for _ in 0..jobs.min(indices.len()) {
             let tx = tx.clone();
             let (next, indices, dir, base, campaign_id, scenario_abs) =
-                (&next, &indices, &dir, &base, &campaign_id, &scenario_abs);
+                (&next, indices, dir, base, &campaign_id, scenario_abs);
             scope.spawn(move || loop {
                 if interrupted() {
                     break;
@@ -451,31 +245,17 @@ pub fn campaign(a: &McArgs) -> Result<()> {
                 let Some(&k) = indices.get(i) else { break };
                 let seed_k = super::dispersion::run_seed(seed, k) & i64::MAX as u64;
                 let log = logs.then(|| dir.join("logs").join(format!("{}.mcap", run_stem(k))));
-                let r = if a.in_process {
-                    run_thread(
-                        base,
-                        scenario_abs,
-                        dir,
-                        seed,
-                        k,
-                        seed_k,
-                        campaign_id,
-                        a.duration,
-                        log.as_deref(),
-                    )
-                } else {
-                    run_process(
-                        scenario_abs,
-                        dir,
-                        seed,
-                        k,
-                        seed_k,
-                        campaign_id,
-                        a.duration,
-                        log.as_deref(),
-                        spin_us,
-                    )
-                };
+                let r = executor.execute(&Job {
+                    base,
+                    scenario_abs,
+                    dir,
+                    campaign_seed: seed,
+                    campaign_id,
+                    duration: a.duration,
+                    index: k,
+                    seed: seed_k,
+                    log,
+                });
                 if tx.send(r).is_err() {
                     break;
                 }
@@ -499,12 +279,62 @@ pub fn campaign(a: &McArgs) -> Result<()> {
             bar.update(done, indices.len() as u64);
         }
     });
+}
+
+pub fn campaign(a: &McArgs) -> Result<()> {
+    let p = plan(a)?;
+    let (scenario, seed, runs, jobs) = (p.scenario, p.seed, p.runs, p.jobs);
+    let (shard_i, shard_n) = p.shard;
+    let dir = a.out.as_ref().expect("checked by plan");
+    let scenario_abs = std::fs::canonicalize(scenario)?;
+    let ident = identity(&p.base, &scenario_abs, seed, runs, a.duration);
+    prepare(dir, &ident)?;
+    let dir = std::fs::canonicalize(dir)?;
+    let mut c = ident.clone();
+    c["shard"] = json!(a.shard);
+    write_json(&dir.join("campaign.json"), &c)?;
+    let (indices, resumed) = draw_all(a, &p, &dir)?;
+    let logs = !a.no_logs;
+    if logs {
+        std::fs::create_dir_all(dir.join("logs"))?;
+    }
+    let mode = if a.in_process {
+        "in-process"
+    } else {
+        "process groups"
+    };
+    eprintln!(
+        "spacehil montecarlo: {} runs to run of {} (campaign seed {seed}{}), {jobs} at a time, {mode}, into {}",
+        indices.len(),
+        scenario.display(),
+        a.shard.as_ref().map(|s| format!(", shard {s} of {runs} runs")).unwrap_or_default(),
+        dir.display()
+    );
+    if resumed > 0 {
+        eprintln!(
+            "  {resumed} runs already done in {} are kept (--restart runs them again)",
+            dir.display()
+        );
+    }
+    catch_interrupts();
+    let cores = std::thread::available_parallelism()
+        .map(|n| n.get())
+        .unwrap_or(1);
+    // Spinning peers only pay when every process of every run has a core of its own.
+    let spin_us = if 2 * jobs <= cores { 300 } else { 0 };
+    let executor: &dyn RunExecutor = if a.in_process {
+        &Threads
+    } else {
+        &ProcessGroups { spin_us }
+    };
+    let start = Instant::now();
+    execute(a, &p, &dir, &scenario_abs, &indices, executor, logs);
     let wall = start.elapsed().as_secs_f64();
     if interrupted() {
         let agg = write_outputs(
             &dir,
             &ident,
-            &base,
+            &p.base,
             a.shard.as_ref().map(|_| (shard_i, shard_n)),
         )?;
         agg.print(&dir);
@@ -521,7 +351,7 @@ pub fn campaign(a: &McArgs) -> Result<()> {
     let agg = write_outputs(
         &dir,
         &ident,
-        &base,
+        &p.base,
         a.shard.as_ref().map(|_| (shard_i, shard_n)),
     )?;
     agg.print(&dir);

@@ -7,6 +7,7 @@
 
 pub mod campaign;
 pub mod dispersion;
+mod executor;
 pub mod plot;
 pub mod results;
 
