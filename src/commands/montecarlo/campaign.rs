@@ -192,14 +192,14 @@ fn draw_all(a: &McArgs, p: &Plan, dir: &Path) -> Result<(Vec<u64>, usize)> {
     let mut resumed = 0;
     let all: Vec<u64> = (0..p.runs).filter(|k| k % shard_n == shard_i).collect();
     for &k in &all {
-        let d = draw_run(&base, &joints, seed, k);
+        let d = draw_run(base, &joints, seed, k);
         write_json(
             &dir.join("runs").join(format!("{}.json", run_stem(k))),
             &d.to_json(),
         )?;
         // A draw that breaks the scenario is a failed run (with why), not a lost one.
         match base.with_overrides(&d.overrides) {
-            Ok(_) if !a.restart && already_done(&dir, k) => resumed += 1,
+            Ok(_) if !a.restart && already_done(dir, k) => resumed += 1,
             Ok(_) => indices.push(k),
             Err(e) => {
                 let why = format!("its dispersed values break the scenario: {e}");
