@@ -241,6 +241,44 @@ fn check_accepts_shipped_scenarios_and_names_bad_lines() {
     );
 }
 
+/// `check` builds the flight software too: a mistake in `[gnc]` is found before a run,
+/// with the file, the line and the key.
+#[test]
+fn check_names_a_bad_gnc_table_by_file_line_and_key() {
+    let text = std::fs::read_to_string(repo("config/scenarios/motion_sync.toml")).unwrap();
+    let table = text.find("\n[gnc]").expect("a [gnc] table") + 1;
+    let at = table + text[table..].find('\n').unwrap() + 1;
+    let line = text[..at].lines().count() + 1;
+    let bad = format!(
+        "{}joint_target = {{ jointX = 1.0 }}\n{}",
+        &text[..at],
+        &text[at..]
+    );
+    let dir = tempdir();
+    let p = dir.join("bad_gnc.toml");
+    let robots = repo("config/robots");
+    std::fs::write(
+        &p,
+        bad.replace("../robots/", &format!("{}/", robots.display())),
+    )
+    .unwrap();
+    let o = run(&["check", p.to_str().unwrap()]);
+    assert!(!o.status.success());
+    let err = stderr(&o);
+    let expected =
+        format!("bad_gnc.toml:{line}: key `gnc.joint_target.jointX`: no joint of that name");
+    assert!(err.contains(&expected), "{err}");
+    let good = run(&[
+        "check",
+        repo("config/scenarios/motion_sync.toml").to_str().unwrap(),
+    ]);
+    assert!(
+        stdout(&good).contains("  gnc        MotionSync task"),
+        "{}",
+        stdout(&good)
+    );
+}
+
 #[test]
 fn bench_plant_reports_ns_per_step() {
     let sc = repo("config/scenarios/gripper_sync.toml");

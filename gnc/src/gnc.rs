@@ -14,7 +14,7 @@
 //! computed torque is `tau = H u_dot_ref + C u` on the flight software's own model.
 
 use nalgebra::{DMatrix, DVector, Matrix3, Matrix6, UnitQuaternion, Vector3, Vector6};
-use spacehil_config::{BaseMode, Scenario, TaskMode};
+use spacehil_config::{BaseMode, Scenario, Seg, TaskMode};
 use spacehil_interface::Controller;
 use spacehil_interface::{
     name_str, Command, Header, Hello, Kind, Measurement, Telemetry, MAX_JOINTS,
@@ -135,19 +135,35 @@ impl Gnc {
         let model = mb::Model::from_urdf_file(&path).map_err(|e| e.to_string())?;
         let model = model.scaled(g.mass_scale, g.inertia_scale);
         let n = model.n_joints();
+        use Seg::Key as K;
         if n > MAX_JOINTS {
-            return Err(format!("{n} joints is more than {MAX_JOINTS}"));
+            let at = [K("gnc"), K("robot")];
+            let why = format!(
+                "the GNC's robot has {n} joints; the interface carries at most {MAX_JOINTS}"
+            );
+            return Err(s.error_at(&at, why).to_string());
         }
         let named = s.spec.servicer.end_effector.as_deref();
-        let ee = model.end_effector(named).ok_or(format!(
-            "no link {} in the GNC's robot",
-            named.unwrap_or_default()
-        ))?;
+        let ee = model.end_effector(named).ok_or_else(|| {
+            let why = format!(
+                "no link \"{}\" in the GNC's robot {}",
+                named.unwrap_or_default(),
+                path.display()
+            );
+            s.error_at(&[K("servicer"), K("end_effector")], why)
+                .to_string()
+        })?;
         let mut joint_target = [None; MAX_JOINTS];
         for (name, v) in &g.joint_target {
-            let id = model
-                .joint_id(name)
-                .ok_or(format!("[gnc] joint_target: no joint {name}"))?;
+            let id = model.joint_id(name).ok_or_else(|| {
+                let names: Vec<&str> = model.joint_names().collect();
+                let why = format!(
+                    "no joint of that name; the GNC's robot has {}",
+                    names.join(", ")
+                );
+                let at = [K("gnc"), K("joint_target"), K(name)];
+                s.error_at(&at, why).to_string()
+            })?;
             let si = if model.joint(id).joint_type == mb::JointType::Prismatic {
                 *v
             } else {
@@ -223,6 +239,19 @@ impl Gnc {
             },
             model,
         })
+    }
+
+    /// One line for people: the task, the base mode and the flight software's own model.
+    pub fn describe(&self) -> String {
+        format!(
+            "{:?} task, {:?} base; its model {}: {} joints, {:.1} kg, end-effector link \"{}\"",
+            self.task,
+            self.base_mode,
+            self.model.name(),
+            self.model.n_joints(),
+            self.model.total_mass(),
+            self.model.link(self.ee).name
+        )
     }
 
     /// Commands that had to be clipped at an actuator limit so far.

@@ -9,6 +9,8 @@ use spacehil_plant::Plant;
 pub fn run(path: &Path) -> Result<()> {
     let s = Scenario::from_file(path)?;
     let plant = Plant::new(&s)?;
+    // The flight software too: its own robot and its [gnc] table.
+    let gnc = spacehil_gnc::Gnc::new(&s).map_err(|e| anyhow::anyhow!("gnc: {e}"))?;
     let r = &s.spec.run;
     let m = plant.robot();
     println!("{}: ok", path.display());
@@ -59,6 +61,7 @@ pub fn run(path: &Path) -> Result<()> {
             plant.elastic_joints().len()
         );
     }
+    println!("  gnc        {}", gnc.describe());
     let tr = plant.truth();
     println!(
         "  orbit      radius {:.1} km, rate {:.4e} rad/s, orbital dynamics {}",
