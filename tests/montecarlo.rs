@@ -494,3 +494,107 @@ fn a_contact_campaign_disperses_the_contact_law_and_reports_contact() {
         .unwrap()
         .contains(",peak_contact_force_n,contact_impulse_n_s,first_contact_s,"));
 }
+
+/// The motion-sync scenario with `extra` lines added to `[montecarlo.dispersions]`, its
+/// robot named by absolute path, written into `dir`.
+fn with_dispersions(dir: &Path, extra: &str) -> PathBuf {
+    let robot = Path::new(env!("CARGO_MANIFEST_DIR")).join("config/robots/servicer.urdf");
+    let text = std::fs::read_to_string(scenario())
+        .unwrap()
+        .replace(
+            "\"../robots/servicer.urdf\"",
+            &format!("\"{}\"", robot.display()),
+        )
+        .replace(
+            "[montecarlo.dispersions]\n",
+            &format!("[montecarlo.dispersions]\n{extra}\n"),
+        );
+    let p = dir.join("dispersed.toml");
+    std::fs::write(&p, text).unwrap();
+    p
+}
+
+/// The target's inertia and the orbit's eccentricity are dispersions too: each draw lands
+/// in the run's overrides (the inertia scaled exactly, the eccentricity drawn in range)
+/// and the runs complete; a name spacehil does not know is refused with its line.
+#[test]
+fn target_inertia_and_orbit_eccentricity_are_dispersed() {
+    let d = scratch("inertia-ecc");
+    std::fs::create_dir_all(&d).unwrap();
+    let sc = with_dispersions(
+        &d,
+        "target_inertia_scale = { uniform = [2.0, 2.0] }\norbit_eccentricity = { uniform = [0.01, 0.05] }",
+    );
+    let out = d.join("out");
+    let o = run(&[
+        "montecarlo",
+        sc.to_str().unwrap(),
+        "--runs",
+        "3",
+        "--seed",
+        "5",
+        "--duration",
+        "1",
+        "--in-process",
+        "--no-logs",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", text(&o));
+    // The shipped target gives no inertia_kg_m2: a 1000 kg cylinder, r 1 m, L 3 m.
+    let (m, r, l): (f64, f64, f64) = (1000.0, 1.0, 3.0);
+    let transverse = m * (3.0 * r * r + l * l) / 12.0;
+    let axial = m * r * r / 2.0;
+    let mut eccentricities = Vec::new();
+    for k in 0..3 {
+        let draw = json(&out.join("runs").join(format!("{k:05}.json")));
+        let ov = &draw["overrides"];
+        let inertia: Vec<f64> = ov["target.inertia_kg_m2"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|v| v.as_f64().unwrap())
+            .collect();
+        assert_eq!(
+            inertia,
+            vec![2.0 * transverse, 2.0 * transverse, 2.0 * axial]
+        );
+        let e = ov["orbit.eccentricity"].as_f64().unwrap();
+        assert!((0.01..=0.05).contains(&e), "{e}");
+        assert_eq!(draw["drawn"]["orbit_eccentricity"].as_f64(), Some(e));
+        eccentricities.push(e);
+        let result = json(&out.join("runs").join(format!("{k:05}.result.json")));
+        assert_eq!(result["status"], "completed", "{result}");
+    }
+    assert!(
+        eccentricities[0] != eccentricities[1],
+        "each run draws its own"
+    );
+    // An unknown name: refused by check and by montecarlo, with file, line and key.
+    let bad = with_dispersions(&d, "target_colour_scale = { uniform = [1.0, 2.0] }");
+    let line = std::fs::read_to_string(&bad)
+        .unwrap()
+        .lines()
+        .position(|l| l.starts_with("target_colour_scale"))
+        .unwrap()
+        + 1;
+    for args in [
+        vec!["check", bad.to_str().unwrap()],
+        vec![
+            "montecarlo",
+            bad.to_str().unwrap(),
+            "--runs",
+            "1",
+            "--out",
+            out.to_str().unwrap(),
+        ],
+    ] {
+        let o = run(&args);
+        assert!(!o.status.success());
+        let expected = format!(
+            "dispersed.toml:{line}: key `montecarlo.dispersions.target_colour_scale`: is not a dispersion; expected one of"
+        );
+        assert!(text(&o).contains(&expected), "{}", text(&o));
+    }
+    let _ = std::fs::remove_dir_all(&d);
+}

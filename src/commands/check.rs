@@ -11,6 +11,7 @@ pub fn run(path: &Path) -> Result<()> {
     let plant = Plant::new(&s)?;
     // The flight software too: its own robot and its [gnc] table.
     let gnc = spacehil_gnc::Gnc::new(&s).map_err(|e| anyhow::anyhow!("gnc: {e}"))?;
+    super::montecarlo::dispersion::check(&s)?;
     let r = &s.spec.run;
     let m = plant.robot();
     println!("{}: ok", path.display());
@@ -107,6 +108,18 @@ pub fn run(path: &Path) -> Result<()> {
                     .fold(0.0f64, |a, &b| a.max(b))
                     * 1e3
             );
+        }
+    }
+    if let Some(mc) = &s.spec.montecarlo {
+        let runs = mc
+            .runs
+            .map(|n| format!("{n} runs"))
+            .unwrap_or("runs from --runs".into());
+        println!("  montecarlo {runs}; disperses:");
+        for d in super::montecarlo::dispersion::DISPERSIONS {
+            if mc.dispersions.contains_key(d.name) {
+                println!("             {}: {}", d.name, d.varies);
+            }
         }
     }
     Ok(())

@@ -11,24 +11,8 @@ impl Scenario {
                 "is 0; expected at least one run",
             ));
         }
-        let d = &mc.dispersions;
-        let entries = [
-            ("joint_positions_deg", &d.joint_positions_deg),
-            ("base_attitude_deg", &d.base_attitude_deg),
-            ("base_position_m", &d.base_position_m),
-            ("target_rate_scale", &d.target_rate_scale),
-            ("target_axis_deg", &d.target_axis_deg),
-            ("sensor_noise_scale", &d.sensor_noise_scale),
-            ("gnc_mass_scale", &d.gnc_mass_scale),
-            ("gnc_inertia_scale", &d.gnc_inertia_scale),
-            ("flex_stiffness_scale", &d.flex_stiffness_scale),
-            ("flex_damping_scale", &d.flex_damping_scale),
-            ("contact_stiffness_scale", &d.contact_stiffness_scale),
-            ("contact_friction_scale", &d.contact_friction_scale),
-            ("contact_restitution", &d.contact_restitution),
-        ];
-        for (name, dist) in entries {
-            let Some(dist) = dist else { continue };
+        for (name, dist) in &mc.dispersions {
+            let name = name.as_str();
             let at = |k: &'static str| [K("montecarlo"), K("dispersions"), K(name), K(k)];
             let pair_ok = |p: &[f64; 2]| p.iter().all(|x| x.is_finite()) && p[0] <= p[1];
             match (dist.uniform, dist.normal) {

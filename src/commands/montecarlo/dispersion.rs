@@ -8,7 +8,9 @@ use nalgebra::{Rotation3, Unit, Vector3};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use serde_json::{json, Value};
-use spacehil_config::{DispersionsSpec, Distribution, Override, Scenario, ScenarioFile};
+use spacehil_config::{
+    ConfigError, ContactLaw, ContactPairSpec, Distribution, Override, Scenario, ScenarioFile, Seg,
+};
 
 use spacehil_plant::rng::splitmix64 as mix;
 
@@ -56,39 +58,119 @@ impl Draw {
     }
 }
 
-/// What a dispersion draws from: the scenario, its `[montecarlo.dispersions]`, the robot's
-/// joints, and the run.
+/// What a dispersion draws from: the scenario, the robot's joints, and the run.
 struct Ctx<'a> {
     spec: &'a ScenarioFile,
-    d: &'a DispersionsSpec,
     joints: &'a [String],
-    campaign_seed: u64,
-    index: u64,
 }
 
-impl Ctx<'_> {
-    /// The random stream of dispersion `name` in this run.
-    fn rng(&self, name: &str) -> ChaCha8Rng {
-        stream(self.campaign_seed, self.index, name)
-    }
+/// One dispersion: its name in `[montecarlo.dispersions]` (also its random stream's), what
+/// it varies, and how a draw applies (`dist` is its distribution, `rng` its stream).
+pub struct Dispersion {
+    pub name: &'static str,
+    pub varies: &'static str,
+    apply: fn(c: &Ctx, dist: &Distribution, rng: &mut ChaCha8Rng, out: &mut Draw),
 }
 
-/// A dispersion: writes its overrides and what it drew into the draw (nothing when the
-/// scenario does not ask for it).
-type Apply = fn(&Ctx, &mut Draw);
-
-/// Every dispersion, one entry each; a new one is one entry here and its function.
-const DISPERSIONS: &[(&str, Apply)] = &[
-    ("joint_positions_deg", joint_positions),
-    ("base_attitude_deg", base_attitude),
-    ("base_position_m", base_position),
-    ("target_axis_deg + target_rate_scale", target_rate),
-    ("sensor_noise_scale", sensor_noise),
-    ("gnc_mass_scale, gnc_inertia_scale", gnc_model),
-    ("flex_stiffness_scale", flex_stiffness),
-    ("flex_damping_scale", flex_damping),
-    ("contact_*", contact_law),
+/// Every dispersion, applied in this order; a new one is one entry here and its function.
+pub const DISPERSIONS: &[Dispersion] = &[
+    Dispersion {
+        name: "joint_positions_deg",
+        varies: "added to every initial joint position [deg, or m for prismatic joints]",
+        apply: joint_positions,
+    },
+    Dispersion {
+        name: "base_attitude_deg",
+        varies: "added to each of the base's initial roll, pitch, yaw [deg]",
+        apply: base_attitude,
+    },
+    Dispersion {
+        name: "base_position_m",
+        varies: "added to each axis of the base's initial position [m]",
+        apply: base_position,
+    },
+    Dispersion {
+        name: "target_axis_deg",
+        varies: "tilts the target's body-rate axis by this angle [deg], about a random axis normal to it",
+        apply: target_axis,
+    },
+    Dispersion {
+        name: "target_rate_scale",
+        varies: "scales the magnitude of the target's body rate",
+        apply: target_rate_scale,
+    },
+    Dispersion {
+        name: "target_inertia_scale",
+        varies: "scales the target's principal inertia (inertia_kg_m2, or its cylinder's)",
+        apply: target_inertia_scale,
+    },
+    Dispersion {
+        name: "orbit_eccentricity",
+        varies: "the reference orbit's eccentricity (clip it into [0, 1))",
+        apply: orbit_eccentricity,
+    },
+    Dispersion {
+        name: "sensor_noise_scale",
+        varies: "scales every sensor's noise_std",
+        apply: sensor_noise,
+    },
+    Dispersion {
+        name: "gnc_mass_scale",
+        varies: "the flight software model's gnc.mass_scale (model mismatch)",
+        apply: gnc_mass_scale,
+    },
+    Dispersion {
+        name: "gnc_inertia_scale",
+        varies: "the flight software model's gnc.inertia_scale (model mismatch)",
+        apply: gnc_inertia_scale,
+    },
+    Dispersion {
+        name: "flex_stiffness_scale",
+        varies: "scales the section stiffness (E and G, or stiffness) of every [[flex]] link",
+        apply: flex_stiffness,
+    },
+    Dispersion {
+        name: "flex_damping_scale",
+        varies: "scales the damping (damping_ratio, its default, or kelvin_voigt_s) of every [[flex]] link",
+        apply: flex_damping,
+    },
+    Dispersion {
+        name: "contact_stiffness_scale",
+        varies: "scales the contact stiffness k of [contact] (its law and every pair's own)",
+        apply: contact_stiffness,
+    },
+    Dispersion {
+        name: "contact_friction_scale",
+        varies: "scales both friction coefficients of [contact] (its law and every pair's own)",
+        apply: contact_friction,
+    },
+    Dispersion {
+        name: "contact_restitution",
+        varies: "draws the coefficient of restitution of [contact] (its law and every pair's own; clip it into (0, 1])",
+        apply: contact_restitution,
+    },
 ];
+
+/// Every name in `[montecarlo.dispersions]` is a dispersion spacehil knows.
+pub fn check(s: &Scenario) -> Result<(), ConfigError> {
+    let Some(mc) = &s.spec.montecarlo else {
+        return Ok(());
+    };
+    for name in mc.dispersions.keys() {
+        if !DISPERSIONS.iter().any(|d| d.name == name) {
+            let known: Vec<&str> = DISPERSIONS.iter().map(|d| d.name).collect();
+            return Err(s.error_at(
+                &[
+                    Seg::Key("montecarlo"),
+                    Seg::Key("dispersions"),
+                    Seg::Key(name),
+                ],
+                format!("is not a dispersion; expected one of {}", known.join(", ")),
+            ));
+        }
+    }
+    Ok(())
+}
 
 /// Draws run `index` of the campaign on `s` (whose robot has `joints`, in order).
 pub fn draw_run(s: &Scenario, joints: &[String], campaign_seed: u64, index: u64) -> Draw {
@@ -105,28 +187,29 @@ pub fn draw_run(s: &Scenario, joints: &[String], campaign_seed: u64, index: u64)
     let Some(mc) = &spec.montecarlo else {
         return out;
     };
-    let ctx = Ctx {
-        spec,
-        d: &mc.dispersions,
-        joints,
-        campaign_seed,
-        index,
-    };
-    for (_, apply) in DISPERSIONS {
-        apply(&ctx, &mut out);
+    let ctx = Ctx { spec, joints };
+    for d in DISPERSIONS {
+        if let Some(dist) = mc.dispersions.get(d.name) {
+            let mut rng = stream(campaign_seed, index, d.name);
+            (d.apply)(&ctx, dist, &mut rng, &mut out);
+        }
     }
     out
 }
 
-/// Offsets of every joint's initial position [deg].
-fn joint_positions(c: &Ctx, out: &mut Draw) {
-    let Some(dist) = &c.d.joint_positions_deg else {
-        return;
-    };
-    let mut rng = c.rng("joint_positions_deg");
+/// The value at override `key` so far (a dispersion earlier in the table may have set it),
+/// else `base`.
+fn current3(out: &Draw, key: &str, base: [f64; 3]) -> [f64; 3] {
+    match out.overrides.get(key) {
+        Some(Override::Floats(v)) if v.len() == 3 => [v[0], v[1], v[2]],
+        _ => base,
+    }
+}
+
+fn joint_positions(c: &Ctx, dist: &Distribution, rng: &mut ChaCha8Rng, out: &mut Draw) {
     let mut offsets = Vec::new();
     for j in c.joints {
-        let dx = draw(dist, &mut rng);
+        let dx = draw(dist, rng);
         let base = c
             .spec
             .servicer
@@ -145,13 +228,15 @@ fn joint_positions(c: &Ctx, out: &mut Draw) {
 }
 
 /// Offsets of a 3-vector at `key`, one draw per component.
-fn vec3(c: &Ctx, out: &mut Draw, name: &str, key: &str, base: [f64; 3], dist: &Distribution) {
-    let mut rng = c.rng(name);
-    let dx = [
-        draw(dist, &mut rng),
-        draw(dist, &mut rng),
-        draw(dist, &mut rng),
-    ];
+fn vec3(
+    rng: &mut ChaCha8Rng,
+    out: &mut Draw,
+    name: &str,
+    key: &str,
+    base: [f64; 3],
+    dist: &Distribution,
+) {
+    let dx = [draw(dist, rng), draw(dist, rng), draw(dist, rng)];
     out.overrides.insert(
         key.into(),
         Override::Floats(vec![base[0] + dx[0], base[1] + dx[1], base[2] + dx[2]]),
@@ -159,81 +244,94 @@ fn vec3(c: &Ctx, out: &mut Draw, name: &str, key: &str, base: [f64; 3], dist: &D
     out.drawn.insert(name.into(), json!(dx));
 }
 
-fn base_attitude(c: &Ctx, out: &mut Draw) {
-    if let Some(dist) = &c.d.base_attitude_deg {
-        let base = c.spec.servicer.attitude_lvlh_rpy_deg;
-        vec3(
-            c,
-            out,
-            "base_attitude_deg",
-            "servicer.attitude_lvlh_rpy_deg",
-            base,
-            dist,
-        );
-    }
-}
-
-fn base_position(c: &Ctx, out: &mut Draw) {
-    if let Some(dist) = &c.d.base_position_m {
-        let base = c.spec.servicer.position_lvlh_m;
-        vec3(
-            c,
-            out,
-            "base_position_m",
-            "servicer.position_lvlh_m",
-            base,
-            dist,
-        );
-    }
-}
-
-/// The target's rate: its axis tilted (at a uniform azimuth), then its magnitude scaled.
-fn target_rate(c: &Ctx, out: &mut Draw) {
-    let d = c.d;
-    if d.target_rate_scale.is_none() && d.target_axis_deg.is_none() {
-        return;
-    }
-    let mut w = Vector3::from(c.spec.target.angular_velocity_body_deg_s);
-    if let Some(dist) = &d.target_axis_deg {
-        let mut rng = c.rng("target_axis_deg");
-        let tilt = draw(dist, &mut rng);
-        let azimuth = std::f64::consts::TAU * rng.random::<f64>();
-        if w.norm() > 0.0 {
-            // A unit axis normal to w, at `azimuth` around it.
-            let a = w.normalize();
-            let helper = if a.x.abs() < 0.9 {
-                Vector3::x()
-            } else {
-                Vector3::y()
-            };
-            let e1 = a.cross(&helper).normalize();
-            let e2 = a.cross(&e1);
-            let axis = Unit::new_normalize(e1 * azimuth.cos() + e2 * azimuth.sin());
-            w = Rotation3::from_axis_angle(&axis, tilt.to_radians()) * w;
-        }
-        out.drawn.insert("target_axis_deg".into(), json!(tilt));
-        out.drawn
-            .insert("target_axis_azimuth_rad".into(), json!(azimuth));
-    }
-    if let Some(dist) = &d.target_rate_scale {
-        let mut rng = c.rng("target_rate_scale");
-        let k = draw(dist, &mut rng);
-        w *= k;
-        out.drawn.insert("target_rate_scale".into(), json!(k));
-    }
-    out.overrides.insert(
-        "target.angular_velocity_body_deg_s".into(),
-        Override::Floats(vec![w.x, w.y, w.z]),
+fn base_attitude(c: &Ctx, dist: &Distribution, rng: &mut ChaCha8Rng, out: &mut Draw) {
+    let base = c.spec.servicer.attitude_lvlh_rpy_deg;
+    vec3(
+        rng,
+        out,
+        "base_attitude_deg",
+        "servicer.attitude_lvlh_rpy_deg",
+        base,
+        dist,
     );
 }
 
-/// Every sensor's noise scaled by one draw.
-fn sensor_noise(c: &Ctx, out: &mut Draw) {
-    let Some(dist) = &c.d.sensor_noise_scale else {
-        return;
-    };
-    let mut rng = c.rng("sensor_noise_scale");
-    let k = draw(dist, &mut rng);
+fn base_position(c: &Ctx, dist: &Distribution, rng: &mut ChaCha8Rng, out: &mut Draw) {
+    let base = c.spec.servicer.position_lvlh_m;
+    vec3(
+        rng,
+        out,
+        "base_position_m",
+        "servicer.position_lvlh_m",
+        base,
+        dist,
+    );
+}
+
+const TARGET_RATE: &str = "target.angular_velocity_body_deg_s";
+
+/// The target's rate axis tilted by the draw, at a uniform azimuth about it.
+fn target_axis(c: &Ctx, dist: &Distribution, rng: &mut ChaCha8Rng, out: &mut Draw) {
+    let mut w = Vector3::from(current3(
+        out,
+        TARGET_RATE,
+        c.spec.target.angular_velocity_body_deg_s,
+    ));
+    let tilt = draw(dist, rng);
+    let azimuth = std::f64::consts::TAU * rng.random::<f64>();
+    if w.norm() > 0.0 {
+        // A unit axis normal to w, at `azimuth` around it.
+        let a = w.normalize();
+        let helper = if a.x.abs() < 0.9 {
+            Vector3::x()
+        } else {
+            Vector3::y()
+        };
+        let e1 = a.cross(&helper).normalize();
+        let e2 = a.cross(&e1);
+        let axis = Unit::new_normalize(e1 * azimuth.cos() + e2 * azimuth.sin());
+        w = Rotation3::from_axis_angle(&axis, tilt.to_radians()) * w;
+    }
+    out.drawn.insert("target_axis_deg".into(), json!(tilt));
+    out.drawn
+        .insert("target_axis_azimuth_rad".into(), json!(azimuth));
+    out.overrides
+        .insert(TARGET_RATE.into(), Override::Floats(vec![w.x, w.y, w.z]));
+}
+
+/// The target's rate (after any tilt) scaled by the draw.
+fn target_rate_scale(c: &Ctx, dist: &Distribution, rng: &mut ChaCha8Rng, out: &mut Draw) {
+    let mut w = Vector3::from(current3(
+        out,
+        TARGET_RATE,
+        c.spec.target.angular_velocity_body_deg_s,
+    ));
+    let k = draw(dist, rng);
+    w *= k;
+    out.drawn.insert("target_rate_scale".into(), json!(k));
+    out.overrides
+        .insert(TARGET_RATE.into(), Override::Floats(vec![w.x, w.y, w.z]));
+}
+
+fn target_inertia_scale(c: &Ctx, dist: &Distribution, rng: &mut ChaCha8Rng, out: &mut Draw) {
+    let k = draw(dist, rng);
+    let i = c.spec.target.principal_inertia_kg_m2();
+    out.overrides.insert(
+        "target.inertia_kg_m2".into(),
+        Override::Floats(vec![i[0] * k, i[1] * k, i[2] * k]),
+    );
+    out.drawn.insert("target_inertia_scale".into(), json!(k));
+}
+
+fn orbit_eccentricity(_: &Ctx, dist: &Distribution, rng: &mut ChaCha8Rng, out: &mut Draw) {
+    let e = draw(dist, rng);
+    out.overrides
+        .insert("orbit.eccentricity".into(), Override::Float(e));
+    out.drawn.insert("orbit_eccentricity".into(), json!(e));
+}
+
+fn sensor_noise(c: &Ctx, dist: &Distribution, rng: &mut ChaCha8Rng, out: &mut Draw) {
+    let k = draw(dist, rng);
     let ss = &c.spec.sensors;
     for (name, sensor) in [
         ("joint_encoders", &ss.joint_encoders),
@@ -255,33 +353,22 @@ fn sensor_noise(c: &Ctx, out: &mut Draw) {
     out.drawn.insert("sensor_noise_scale".into(), json!(k));
 }
 
-/// The flight software's model mismatch: its masses and inertias scaled.
-fn gnc_model(c: &Ctx, out: &mut Draw) {
-    let d = c.d;
-    for (name, key, dist) in [
-        ("gnc_mass_scale", "gnc.mass_scale", &d.gnc_mass_scale),
-        (
-            "gnc_inertia_scale",
-            "gnc.inertia_scale",
-            &d.gnc_inertia_scale,
-        ),
-    ] {
-        if let Some(dist) = dist {
-            let mut rng = c.rng(name);
-            let k = draw(dist, &mut rng);
-            out.overrides.insert(key.into(), Override::Float(k));
-            out.drawn.insert(name.into(), json!(k));
-        }
-    }
+fn gnc_mass_scale(_: &Ctx, dist: &Distribution, rng: &mut ChaCha8Rng, out: &mut Draw) {
+    let k = draw(dist, rng);
+    out.overrides
+        .insert("gnc.mass_scale".into(), Override::Float(k));
+    out.drawn.insert("gnc_mass_scale".into(), json!(k));
 }
 
-/// Every flexible link's stiffness scaled by one draw.
-fn flex_stiffness(c: &Ctx, out: &mut Draw) {
-    let Some(dist) = &c.d.flex_stiffness_scale else {
-        return;
-    };
-    let mut rng = c.rng("flex_stiffness_scale");
-    let k = draw(dist, &mut rng);
+fn gnc_inertia_scale(_: &Ctx, dist: &Distribution, rng: &mut ChaCha8Rng, out: &mut Draw) {
+    let k = draw(dist, rng);
+    out.overrides
+        .insert("gnc.inertia_scale".into(), Override::Float(k));
+    out.drawn.insert("gnc_inertia_scale".into(), json!(k));
+}
+
+fn flex_stiffness(c: &Ctx, dist: &Distribution, rng: &mut ChaCha8Rng, out: &mut Draw) {
+    let k = draw(dist, rng);
     let o = &mut out.overrides;
     for (i, f) in c.spec.flex.iter().enumerate() {
         let mut scale = |key: &str, v: f64| {
@@ -308,13 +395,8 @@ fn flex_stiffness(c: &Ctx, out: &mut Draw) {
     out.drawn.insert("flex_stiffness_scale".into(), json!(k));
 }
 
-/// Every flexible link's damping scaled by one draw.
-fn flex_damping(c: &Ctx, out: &mut Draw) {
-    let Some(dist) = &c.d.flex_damping_scale else {
-        return;
-    };
-    let mut rng = c.rng("flex_damping_scale");
-    let k = draw(dist, &mut rng);
+fn flex_damping(c: &Ctx, dist: &Distribution, rng: &mut ChaCha8Rng, out: &mut Draw) {
+    let k = draw(dist, rng);
     for (i, f) in c.spec.flex.iter().enumerate() {
         let (key, v) = match (f.kelvin_voigt_s, f.damping_ratio) {
             (Some(beta), _) => ("kelvin_voigt_s", beta),
@@ -329,70 +411,66 @@ fn flex_damping(c: &Ctx, out: &mut Draw) {
     out.drawn.insert("flex_damping_scale".into(), json!(k));
 }
 
-/// The contact law's stiffness and friction scaled, its restitution drawn (the
-/// `[contact] law` and every pair's own value).
-fn contact_law(ctx: &Ctx, out: &mut Draw) {
-    let (d, spec) = (ctx.d, ctx.spec);
-    if let Some(c) = &spec.contact {
-        let law = &c.law;
-        let laws = [
-            LawDispersion {
-                name: "contact_stiffness_scale",
-                dist: &d.contact_stiffness_scale,
-                keys: &[("stiffness", law.stiffness, |p| p.stiffness)],
-                scales: true,
-            },
-            LawDispersion {
-                name: "contact_friction_scale",
-                dist: &d.contact_friction_scale,
-                keys: &[
-                    ("friction_static", law.friction_static, |p| {
-                        p.friction_static
-                    }),
-                    ("friction_dynamic", law.friction_dynamic, |p| {
-                        p.friction_dynamic
-                    }),
-                ],
-                scales: true,
-            },
-            LawDispersion {
-                name: "contact_restitution",
-                dist: &d.contact_restitution,
-                keys: &[("restitution", law.restitution, |p| p.restitution)],
-                scales: false,
-            },
-        ];
-        for l in laws {
-            let Some(dist) = l.dist else { continue };
-            let mut rng = ctx.rng(l.name);
-            let k = draw(dist, &mut rng);
-            // A scale multiplies each value; a drawn value replaces it.
-            let value = |v: f64| if l.scales { v * k } else { k };
-            for &(key, v, own) in l.keys {
-                out.overrides
-                    .insert(format!("contact.law.{key}"), Override::Float(value(v)));
-                for (i, p) in c.pairs.iter().enumerate() {
-                    if let Some(v) = own(p) {
-                        out.overrides.insert(
-                            format!("contact.pairs[{i}].{key}"),
-                            Override::Float(value(v)),
-                        );
-                    }
-                }
+/// A pair's own value of a contact-law key.
+type PairValue = fn(&ContactPairSpec) -> Option<f64>;
+
+/// The contact law's `keys` (`[contact] law` values, and each pair's own), scaled by the
+/// draw (`scales`) or replaced by it.
+fn contact_keys(
+    c: &Ctx,
+    name: &str,
+    keys: &[(&str, fn(&ContactLaw) -> f64, PairValue)],
+    scales: bool,
+    dist: &Distribution,
+    rng: &mut ChaCha8Rng,
+    out: &mut Draw,
+) {
+    let Some(contact) = &c.spec.contact else {
+        return;
+    };
+    let k = draw(dist, rng);
+    let value = |v: f64| if scales { v * k } else { k };
+    for &(key, law, own) in keys {
+        out.overrides.insert(
+            format!("contact.law.{key}"),
+            Override::Float(value(law(&contact.law))),
+        );
+        for (i, p) in contact.pairs.iter().enumerate() {
+            if let Some(v) = own(p) {
+                out.overrides.insert(
+                    format!("contact.pairs[{i}].{key}"),
+                    Override::Float(value(v)),
+                );
             }
-            out.drawn.insert(l.name.into(), json!(k));
         }
     }
+    out.drawn.insert(name.into(), json!(k));
 }
 
-/// A dispersion of the contact law: the keys it sets (`[contact] law` value, and a
-/// pair's own value), scaled (`scales`) or replaced by the draw.
-struct LawDispersion<'a> {
-    name: &'static str,
-    dist: &'a Option<spacehil_config::Distribution>,
-    keys: &'a [(&'static str, f64, PairValue)],
-    scales: bool,
+fn contact_stiffness(c: &Ctx, dist: &Distribution, rng: &mut ChaCha8Rng, out: &mut Draw) {
+    let keys: &[(&str, fn(&ContactLaw) -> f64, PairValue)] =
+        &[("stiffness", |l| l.stiffness, |p| p.stiffness)];
+    contact_keys(c, "contact_stiffness_scale", keys, true, dist, rng, out);
 }
 
-/// A pair's own value of a law key.
-type PairValue = fn(&spacehil_config::ContactPairSpec) -> Option<f64>;
+fn contact_friction(c: &Ctx, dist: &Distribution, rng: &mut ChaCha8Rng, out: &mut Draw) {
+    let keys: &[(&str, fn(&ContactLaw) -> f64, PairValue)] = &[
+        (
+            "friction_static",
+            |l| l.friction_static,
+            |p| p.friction_static,
+        ),
+        (
+            "friction_dynamic",
+            |l| l.friction_dynamic,
+            |p| p.friction_dynamic,
+        ),
+    ];
+    contact_keys(c, "contact_friction_scale", keys, true, dist, rng, out);
+}
+
+fn contact_restitution(c: &Ctx, dist: &Distribution, rng: &mut ChaCha8Rng, out: &mut Draw) {
+    let keys: &[(&str, fn(&ContactLaw) -> f64, PairValue)] =
+        &[("restitution", |l| l.restitution, |p| p.restitution)];
+    contact_keys(c, "contact_restitution", keys, false, dist, rng, out);
+}
