@@ -210,8 +210,15 @@ impl Watched {
     /// Its last non-empty line of stderr, without an `error: ` prefix.
     pub fn last_words(&mut self) -> Option<String> {
         if let Some(rx) = &self.stderr {
-            // The reader thread may still hold the last lines of a process just gone.
-            let deadline = Instant::now() + Duration::from_millis(50);
+            // The reader thread may still hold the last lines of a process just gone: an
+            // exited process's stream ends (EOF) once the reader has them all, which on a
+            // busy machine can take a while; a running one gets a short look.
+            let wait = if self.status.is_some() {
+                Duration::from_secs(1)
+            } else {
+                Duration::from_millis(50)
+            };
+            let deadline = Instant::now() + wait;
             while Instant::now() < deadline {
                 match rx.recv_timeout(Duration::from_millis(10)) {
                     Ok(l) => self.stderr_lines.push(l),
