@@ -13,10 +13,13 @@ use spacehil_interface::digest;
 use spacehil_multibody::Model;
 
 use super::dispersion::draw_run;
-use super::executor::{result_record, Job, ProcessGroups, RunExecutor, Threads};
+use super::executor::{
+    result_record, Job, ProcessGroups, RunExecutor, RunRecord, RunStatus, Threads,
+};
 use super::results::write_outputs;
 use super::{read_json, run_stem, write_json, McArgs};
 use crate::commands::progress::Progress;
+use spacehil_mission::RunSummary;
 use spacehil_runtime::fresh_run_id;
 
 /// Set by SIGINT or SIGTERM: start no more runs, stop the running ones.
@@ -44,13 +47,11 @@ fn catch_interrupts() {
 
 /// Whether run `index` already completed in this folder (a resumed campaign skips it).
 fn already_done(dir: &Path, index: u64) -> bool {
-    read_json(
+    RunRecord::read(
         &dir.join("runs")
             .join(format!("{}.result.json", run_stem(index))),
     )
-    .is_ok_and(|r| {
-        r["status"] == "completed" || (r["status"] == "failed" && r["reason"] != INTERRUPTED)
-    })
+    .is_ok_and(|r| r.status == RunStatus::Completed || r.reason.as_deref() != Some(INTERRUPTED))
 }
 
 /// The run id in run K's log: the same in every mode and in a `--from-mc` re-run.
@@ -206,10 +207,9 @@ fn draw_all(a: &McArgs, p: &Plan, dir: &Path) -> Result<(Vec<u64>, usize)> {
                 let why = format!("its dispersed values break the scenario: {e}");
                 eprintln!("  run {k}: {why}");
                 let r = result_record(k, d.seed, None, Some(why), 0.0, None);
-                write_json(
+                r.write(
                     &dir.join("runs")
                         .join(format!("{}.result.json", run_stem(k))),
-                    &r,
                 )?;
             }
         }
@@ -230,7 +230,7 @@ fn execute(
     let (base, seed, jobs) = (&p.base, p.seed, p.jobs);
     let campaign_id = fresh_run_id();
     let next = AtomicUsize::new(0);
-    let (tx, rx) = mpsc::channel::<Value>();
+    let (tx, rx) = mpsc::channel::<RunRecord>();
     let mut bar = Progress::counting("run");
     let mut failed = 0;
     std::thread::scope(|scope| {
@@ -266,15 +266,13 @@ fn execute(
         let mut done = 0;
         bar.update(0, indices.len() as u64);
         for r in rx {
-            let k = r["index"].as_u64().unwrap_or(0);
-            if r["status"] != "completed" {
+            if r.status != RunStatus::Completed {
                 failed += 1;
                 bar.note = format!("  ({failed} failed)");
             }
-            let _ = write_json(
+            let _ = r.write(
                 &dir.join("runs")
-                    .join(format!("{}.result.json", run_stem(k))),
-                &r,
+                    .join(format!("{}.result.json", run_stem(r.index))),
             );
             done += 1;
             bar.update(done, indices.len() as u64);
@@ -431,30 +429,30 @@ pub fn merge(dirs: &[PathBuf], out: &Path) -> Result<()> {
 
 /// After `run --from-mc DIR --index K`: the re-run's stream digest against the campaign's.
 pub fn check_rerun(dir: &Path, index: u64, summary: &Path) -> Result<()> {
-    let now = read_json(summary)?;
+    let now: RunSummary = serde_json::from_value(read_json(summary)?)
+        .map_err(|e| anyhow!("{}: not a run summary: {e}", summary.display()))?;
     let rec = dir
         .join("runs")
         .join(format!("{}.result.json", run_stem(index)));
-    let Ok(then) = read_json(&rec) else {
+    let Ok(then) = RunRecord::read(&rec) else {
         println!("  (the campaign has no result for run {index} to compare with)");
         return Ok(());
     };
-    let (a, b) = (&now["stream_digest"], &then["summary"]["stream_digest"]);
-    if b.is_null() {
-        println!(
-            "  (run {index} of the campaign failed before it had a digest: {})",
-            then["reason"]
-        );
-        Ok(())
-    } else if a == b {
-        println!(
-            "  identical to run {index} of the campaign (stream digest {})",
-            a.as_str().unwrap_or("?")
-        );
-        Ok(())
-    } else {
-        Err(anyhow!(
-            "this re-run DIFFERS from run {index} of the campaign (stream digest {a} vs {b}): another binary or a changed scenario?"
-        ))
+    let (a, b) = (now.stream_digest, then.summary.map(|s| s.stream_digest));
+    match b {
+        None => {
+            println!(
+                "  (run {index} of the campaign failed before it had a digest: {})",
+                then.reason.as_deref().unwrap_or("no reason recorded")
+            );
+            Ok(())
+        }
+        Some(b) if a == b => {
+            println!("  identical to run {index} of the campaign (stream digest {a:016x})");
+            Ok(())
+        }
+        Some(b) => Err(anyhow!(
+            "this re-run DIFFERS from run {index} of the campaign (stream digest {a:016x} vs {b:016x}): another binary or a changed scenario?"
+        )),
     }
 }

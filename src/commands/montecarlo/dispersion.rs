@@ -414,12 +414,15 @@ fn flex_damping(c: &Ctx, dist: &Distribution, rng: &mut ChaCha8Rng, out: &mut Dr
 /// A pair's own value of a contact-law key.
 type PairValue = fn(&ContactPairSpec) -> Option<f64>;
 
+/// A contact-law key: its name, its `[contact] law` value and a pair's own value.
+type LawKey = (&'static str, fn(&ContactLaw) -> f64, PairValue);
+
 /// The contact law's `keys` (`[contact] law` values, and each pair's own), scaled by the
 /// draw (`scales`) or replaced by it.
 fn contact_keys(
     c: &Ctx,
     name: &str,
-    keys: &[(&str, fn(&ContactLaw) -> f64, PairValue)],
+    keys: &[LawKey],
     scales: bool,
     dist: &Distribution,
     rng: &mut ChaCha8Rng,
@@ -448,13 +451,12 @@ fn contact_keys(
 }
 
 fn contact_stiffness(c: &Ctx, dist: &Distribution, rng: &mut ChaCha8Rng, out: &mut Draw) {
-    let keys: &[(&str, fn(&ContactLaw) -> f64, PairValue)] =
-        &[("stiffness", |l| l.stiffness, |p| p.stiffness)];
+    let keys: &[LawKey] = &[("stiffness", |l| l.stiffness, |p| p.stiffness)];
     contact_keys(c, "contact_stiffness_scale", keys, true, dist, rng, out);
 }
 
 fn contact_friction(c: &Ctx, dist: &Distribution, rng: &mut ChaCha8Rng, out: &mut Draw) {
-    let keys: &[(&str, fn(&ContactLaw) -> f64, PairValue)] = &[
+    let keys: &[LawKey] = &[
         (
             "friction_static",
             |l| l.friction_static,
@@ -470,7 +472,6 @@ fn contact_friction(c: &Ctx, dist: &Distribution, rng: &mut ChaCha8Rng, out: &mu
 }
 
 fn contact_restitution(c: &Ctx, dist: &Distribution, rng: &mut ChaCha8Rng, out: &mut Draw) {
-    let keys: &[(&str, fn(&ContactLaw) -> f64, PairValue)] =
-        &[("restitution", |l| l.restitution, |p| p.restitution)];
+    let keys: &[LawKey] = &[("restitution", |l| l.restitution, |p| p.restitution)];
     contact_keys(c, "contact_restitution", keys, false, dist, rng, out);
 }

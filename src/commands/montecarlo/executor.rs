@@ -9,7 +9,7 @@ use std::sync::mpsc;
 use std::time::{Duration, Instant};
 
 use anyhow::{anyhow, Result};
-use serde_json::{json, Value};
+use serde::{Deserialize, Serialize};
 use spacehil_config::Scenario;
 use spacehil_mission::RunSummary;
 use spacehil_recorder::in_process::ThreadLog;
@@ -18,7 +18,7 @@ use spacehil_runtime::lockstep::{BadCommandPolicy, NodeOptions};
 use spacehil_runtime::run_in_process;
 
 use super::campaign::{interrupted, log_run_id, INTERRUPTED};
-use super::{read_json, run_stem};
+use super::{read_json, run_stem, write_json};
 
 /// One run of a campaign.
 pub(super) struct Job<'a> {
@@ -39,7 +39,7 @@ pub(super) struct Job<'a> {
 
 /// Executes one run and says how it went (the `runs/NNNNN.result.json` record).
 pub(super) trait RunExecutor: Sync {
-    fn execute(&self, job: &Job) -> Value;
+    fn execute(&self, job: &Job) -> RunRecord;
 }
 
 /// Each run as a process group: `spacehil run` with the run's overrides.
@@ -52,18 +52,55 @@ pub(super) struct ProcessGroups {
 pub(super) struct Threads;
 
 impl RunExecutor for ProcessGroups {
-    fn execute(&self, job: &Job) -> Value {
+    fn execute(&self, job: &Job) -> RunRecord {
         run_process(job, self.spin_us)
     }
 }
 
 impl RunExecutor for Threads {
-    fn execute(&self, job: &Job) -> Value {
+    fn execute(&self, job: &Job) -> RunRecord {
         run_thread(job)
     }
 }
 
+/// Whether a run completed.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum RunStatus {
+    Completed,
+    Failed,
+}
+
 /// How one run went, as stored in `runs/NNNNN.result.json`.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct RunRecord {
+    pub index: u64,
+    /// The run's own seed.
+    pub seed: u64,
+    pub status: RunStatus,
+    /// Why it failed (or was stopped).
+    pub reason: Option<String>,
+    /// The run's summary, when it got as far as one.
+    pub summary: Option<RunSummary>,
+    pub wall_s: f64,
+    /// Its log, if one was kept.
+    pub log: Option<String>,
+}
+
+impl RunRecord {
+    /// The record of `path`, typed; an error names the file.
+    pub fn read(path: &Path) -> Result<RunRecord> {
+        serde_json::from_value(read_json(path)?)
+            .map_err(|e| anyhow!("{}: not a run record: {e}", path.display()))
+    }
+
+    /// Writes it to `path` (keys sorted).
+    pub fn write(&self, path: &Path) -> Result<()> {
+        write_json(path, &serde_json::to_value(self)?)
+    }
+}
+
+/// How one run went: completed when it ended without a reason and its summary says so.
 pub(super) fn result_record(
     index: u64,
     seed: u64,
@@ -71,21 +108,25 @@ pub(super) fn result_record(
     reason: Option<String>,
     wall_s: f64,
     log: Option<&Path>,
-) -> Value {
+) -> RunRecord {
     let completed = reason.is_none() && summary.as_ref().is_some_and(|s| s.completed);
-    json!({
-        "index": index,
-        "seed": seed,
-        "status": if completed { "completed" } else { "failed" },
-        "reason": reason,
-        "summary": summary,
-        "wall_s": wall_s,
-        "log": log.map(|p| p.display().to_string()),
-    })
+    RunRecord {
+        index,
+        seed,
+        status: if completed {
+            RunStatus::Completed
+        } else {
+            RunStatus::Failed
+        },
+        reason,
+        summary,
+        wall_s,
+        log: log.map(|p| p.display().to_string()),
+    }
 }
 
 /// A run as a process group: `spacehil run` with the run's overrides.
-fn run_process(job: &Job, spin_us: u64) -> Value {
+fn run_process(job: &Job, spin_us: u64) -> RunRecord {
     let (scenario_abs, dir, campaign_seed) = (job.scenario_abs, job.dir, job.campaign_seed);
     let (index, seed, campaign_id) = (job.index, job.seed, job.campaign_id);
     let (duration, log) = (job.duration, job.log.as_deref());
@@ -185,7 +226,7 @@ fn run_process(job: &Job, spin_us: u64) -> Value {
 }
 
 /// A run in this process (a thread of the pool).
-fn run_thread(job: &Job) -> Value {
+fn run_thread(job: &Job) -> RunRecord {
     let (base, scenario_abs, dir) = (job.base, job.scenario_abs, job.dir);
     let (campaign_seed, index, seed) = (job.campaign_seed, job.index, job.seed);
     let (campaign_id, duration, log) = (job.campaign_id, job.duration, job.log.as_deref());

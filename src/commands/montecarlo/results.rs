@@ -9,6 +9,7 @@ use anyhow::{anyhow, Result};
 use serde_json::{json, Value};
 use spacehil_config::Scenario;
 
+use super::executor::{RunRecord, RunStatus};
 use super::plot::{plot_errors, plot_settle_times, RunSeries};
 use super::{read_json, write_json};
 
@@ -44,40 +45,32 @@ fn f(v: &Value) -> f64 {
 }
 
 impl Row {
-    fn from_record(r: &Value) -> Row {
-        let s = &r["summary"];
-        let fe = &s["final_error"];
-        let (axial, normal) = (f(&fe["axial_m"]), f(&fe["normal_m"]));
+    fn from_record(r: &RunRecord) -> Row {
+        let completed = r.status == RunStatus::Completed;
+        let s = r.summary.as_ref();
+        let fe = s.map(|s| s.final_error);
+        let (axial, normal) = fe.map_or((f64::NAN, f64::NAN), |e| (e.axial_m, e.normal_m));
+        let contact = s.and_then(|s| s.contact.as_ref());
         Row {
-            index: r["index"].as_u64().unwrap_or(0),
-            seed: r["seed"].as_u64().unwrap_or(0),
-            status: r["status"].as_str().unwrap_or("failed").to_string(),
-            reason: r["reason"].as_str().map(String::from),
-            success: s["success"].as_bool().unwrap_or(false) && r["status"] == "completed",
+            index: r.index,
+            seed: r.seed,
+            status: if completed { "completed" } else { "failed" }.to_string(),
+            reason: r.reason.clone(),
+            success: s.is_some_and(|s| s.success) && completed,
             axial_m: axial,
             normal_m: normal,
             pos_m: axial.hypot(normal),
-            att_deg: f(&fe["attitude_deg"]),
-            settle_s: s["settle_time_s"].as_f64(),
-            peak_joint: s["peak_joint_effort"]
-                .as_array()
-                .map(|a| a.iter().map(f).collect())
-                .unwrap_or_default(),
-            peak_force_n: f(&s["peak_base_force_n"]),
-            peak_torque_nm: f(&s["peak_base_torque_nm"]),
-            limit_events: s["limit_events"].as_u64().unwrap_or(0),
-            peak_contact_force_n: s["contact"]["peak_normal_force_n"].as_f64(),
-            contact_impulse_n_s: s["contact"]["impulse_n_s"].as_f64(),
-            first_contact_s: s["contact"]["first_contact_s"].as_f64(),
+            att_deg: fe.map_or(f64::NAN, |e| e.attitude_deg),
+            settle_s: s.and_then(|s| s.settle_time_s),
+            peak_joint: s.map(|s| s.peak_joint_effort.clone()).unwrap_or_default(),
+            peak_force_n: s.map_or(f64::NAN, |s| s.peak_base_force_n),
+            peak_torque_nm: s.map_or(f64::NAN, |s| s.peak_base_torque_nm),
+            limit_events: s.map_or(0, |s| s.limit_events),
+            peak_contact_force_n: contact.map(|c| c.peak_normal_force_n),
+            contact_impulse_n_s: contact.map(|c| c.impulse_n_s),
+            first_contact_s: contact.and_then(|c| c.first_contact_s),
             drawn: Vec::new(),
-            series: s["error_series"]
-                .as_array()
-                .map(|a| {
-                    a.iter()
-                        .map(|p| [f(&p[0]), f(&p[1]), f(&p[2]), f(&p[3])])
-                        .collect()
-                })
-                .unwrap_or_default(),
+            series: s.map(|s| s.error_series.clone()).unwrap_or_default(),
         }
     }
 
@@ -261,7 +254,7 @@ pub fn write_outputs(
             }
             continue;
         }
-        let mut row = Row::from_record(&read_json(&p)?);
+        let mut row = Row::from_record(&RunRecord::read(&p)?);
         let draw = dir
             .join("runs")
             .join(format!("{}.json", super::run_stem(k)));
