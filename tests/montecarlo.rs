@@ -592,7 +592,7 @@ fn target_inertia_and_orbit_eccentricity_are_dispersed() {
         let o = run(&args);
         assert!(!o.status.success());
         let expected = format!(
-            "dispersed.toml:{line}: key `montecarlo.dispersions.target_colour_scale`: is not a dispersion; expected one of"
+            "dispersed.toml:{line}: key `montecarlo.dispersions.target_colour_scale`: unknown field `target_colour_scale`, expected one of"
         );
         assert!(text(&o).contains(&expected), "{}", text(&o));
     }

@@ -11,7 +11,6 @@ pub fn run(path: &Path) -> Result<()> {
     let plant = Plant::new(&s)?;
     // The flight software too: its own robot and its [gnc] table.
     let gnc = spacehil_gnc::Gnc::new(&s).map_err(|e| anyhow::anyhow!("gnc: {e}"))?;
-    super::montecarlo::dispersion::check(&s)?;
     let r = &s.spec.run;
     let m = plant.robot();
     println!("{}: ok", path.display());
@@ -116,7 +115,7 @@ pub fn run(path: &Path) -> Result<()> {
             .map(|n| format!("{n} runs"))
             .unwrap_or("runs from --runs".into());
         println!("  montecarlo {runs}; disperses:");
-        for d in super::montecarlo::dispersion::DISPERSIONS {
+        for d in spacehil_config::DISPERSIONS {
             if mc.dispersions.contains_key(d.name) {
                 println!("             {}: {}", d.name, d.varies);
             }

@@ -1,6 +1,6 @@
 //! `[montecarlo]`: the campaign's dispersions.
 
-use crate::{ConfigError, MonteCarloSpec, Scenario, Seg};
+use crate::{ConfigError, MonteCarloSpec, Scenario, Seg, DISPERSIONS};
 
 impl Scenario {
     pub(super) fn validate_montecarlo(&self, mc: &MonteCarloSpec) -> Result<(), ConfigError> {
@@ -13,6 +13,19 @@ impl Scenario {
         }
         for (name, dist) in &mc.dispersions {
             let name = name.as_str();
+            if !DISPERSIONS.iter().any(|d| d.name == name) {
+                let known: Vec<String> = DISPERSIONS
+                    .iter()
+                    .map(|d| format!("`{}`", d.name))
+                    .collect();
+                return Err(self.error_at(
+                    &[K("montecarlo"), K("dispersions"), K(name)],
+                    format!(
+                        "unknown field `{name}`, expected one of {} (check the spelling; unknown keys are errors)",
+                        known.join(", ")
+                    ),
+                ));
+            }
             let at = |k: &'static str| [K("montecarlo"), K("dispersions"), K(name), K(k)];
             let pair_ok = |p: &[f64; 2]| p.iter().all(|x| x.is_finite()) && p[0] <= p[1];
             match (dist.uniform, dist.normal) {

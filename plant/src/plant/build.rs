@@ -323,7 +323,7 @@ impl Plant {
         let mut plant = Plant {
             robot,
             integrator,
-            trap: Workspace::new(
+            alpha: Workspace::new(
                 6 + nm,
                 spec.run.rho_infinity.unwrap_or(ga::DEFAULT_RHO_INFINITY),
             ),

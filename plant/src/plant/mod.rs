@@ -156,7 +156,9 @@ pub struct Plant {
     /// The robot as the interface and the flight software see it (rigid).
     robot: mb::Model,
     integrator: Integrator,
-    trap: Workspace,
+    /// The generalized-alpha integrator's workspace (coefficients, pseudo-accelerations,
+    /// the factored iteration matrix, counts).
+    alpha: Workspace,
     state: PlantState,
     tmp: PlantState,
     k: [Deriv; 4],
@@ -242,7 +244,7 @@ impl Plant {
 
     /// Newton iteration counts of the generalized-alpha steps.
     pub fn integrator_stats(&self) -> ga::Stats {
-        self.trap.stats()
+        self.alpha.stats()
     }
 
     /// Kinetic plus elastic energy of the servicer at the current state [J] (without the
@@ -271,7 +273,7 @@ impl Plant {
     /// Replaces the state (tests, replay); generalized-alpha restarts from it.
     pub fn set_state(&mut self, s: &PlantState) {
         self.state.clone_from(s);
-        self.trap.started = false;
+        self.alpha.started = false;
     }
 
     /// Current control tick.

@@ -164,7 +164,7 @@ impl Plant {
             &mut self.tmp,
             &mut self.k,
             &mut self.dy,
-            &mut self.trap,
+            &mut self.alpha,
         );
         let c = ws.c;
         // The target and the orbit do not depend on the servicer: step them first, so the

@@ -147,7 +147,6 @@ fn plan(a: &McArgs) -> Result<Plan<'_>> {
         return Err(anyhow!("give the campaign folder with --out DIR"));
     }
     let base = Scenario::from_file(scenario)?;
-    super::dispersion::check(&base)?;
     let mc = base.spec.montecarlo.clone().unwrap_or_default();
     if base.spec.montecarlo.is_none() {
         eprintln!(

@@ -9,7 +9,7 @@ use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use serde_json::{json, Value};
 use spacehil_config::{
-    ConfigError, ContactLaw, ContactPairSpec, Distribution, Override, Scenario, ScenarioFile, Seg,
+    ContactLaw, ContactPairSpec, Distribution, Override, Scenario, ScenarioFile,
 };
 
 use spacehil_plant::rng::splitmix64 as mix;
@@ -64,113 +64,29 @@ struct Ctx<'a> {
     joints: &'a [String],
 }
 
-/// One dispersion: its name in `[montecarlo.dispersions]` (also its random stream's), what
-/// it varies, and how a draw applies (`dist` is its distribution, `rng` its stream).
-pub struct Dispersion {
-    pub name: &'static str,
-    pub varies: &'static str,
-    apply: fn(c: &Ctx, dist: &Distribution, rng: &mut ChaCha8Rng, out: &mut Draw),
-}
+/// How a dispersion applies a draw (`dist` is its distribution, `rng` its stream).
+type Apply = fn(c: &Ctx, dist: &Distribution, rng: &mut ChaCha8Rng, out: &mut Draw);
 
-/// Every dispersion, applied in this order; a new one is one entry here and its function.
-pub const DISPERSIONS: &[Dispersion] = &[
-    Dispersion {
-        name: "joint_positions_deg",
-        varies: "added to every initial joint position [deg, or m for prismatic joints]",
-        apply: joint_positions,
-    },
-    Dispersion {
-        name: "base_attitude_deg",
-        varies: "added to each of the base's initial roll, pitch, yaw [deg]",
-        apply: base_attitude,
-    },
-    Dispersion {
-        name: "base_position_m",
-        varies: "added to each axis of the base's initial position [m]",
-        apply: base_position,
-    },
-    Dispersion {
-        name: "target_axis_deg",
-        varies: "tilts the target's body-rate axis by this angle [deg], about a random axis normal to it",
-        apply: target_axis,
-    },
-    Dispersion {
-        name: "target_rate_scale",
-        varies: "scales the magnitude of the target's body rate",
-        apply: target_rate_scale,
-    },
-    Dispersion {
-        name: "target_inertia_scale",
-        varies: "scales the target's principal inertia (inertia_kg_m2, or its cylinder's)",
-        apply: target_inertia_scale,
-    },
-    Dispersion {
-        name: "orbit_eccentricity",
-        varies: "the reference orbit's eccentricity (clip it into [0, 1))",
-        apply: orbit_eccentricity,
-    },
-    Dispersion {
-        name: "sensor_noise_scale",
-        varies: "scales every sensor's noise_std",
-        apply: sensor_noise,
-    },
-    Dispersion {
-        name: "gnc_mass_scale",
-        varies: "the flight software model's gnc.mass_scale (model mismatch)",
-        apply: gnc_mass_scale,
-    },
-    Dispersion {
-        name: "gnc_inertia_scale",
-        varies: "the flight software model's gnc.inertia_scale (model mismatch)",
-        apply: gnc_inertia_scale,
-    },
-    Dispersion {
-        name: "flex_stiffness_scale",
-        varies: "scales the section stiffness (E and G, or stiffness) of every [[flex]] link",
-        apply: flex_stiffness,
-    },
-    Dispersion {
-        name: "flex_damping_scale",
-        varies: "scales the damping (damping_ratio, its default, or kelvin_voigt_s) of every [[flex]] link",
-        apply: flex_damping,
-    },
-    Dispersion {
-        name: "contact_stiffness_scale",
-        varies: "scales the contact stiffness k of [contact] (its law and every pair's own)",
-        apply: contact_stiffness,
-    },
-    Dispersion {
-        name: "contact_friction_scale",
-        varies: "scales both friction coefficients of [contact] (its law and every pair's own)",
-        apply: contact_friction,
-    },
-    Dispersion {
-        name: "contact_restitution",
-        varies: "draws the coefficient of restitution of [contact] (its law and every pair's own; clip it into (0, 1])",
-        apply: contact_restitution,
-    },
+/// How each dispersion of `spacehil_config::DISPERSIONS` (the names and what they vary)
+/// applies, in the order they are applied; a new one is an entry there, one here and its
+/// function.
+const APPLY: &[(&str, Apply)] = &[
+    ("joint_positions_deg", joint_positions),
+    ("base_attitude_deg", base_attitude),
+    ("base_position_m", base_position),
+    ("target_axis_deg", target_axis),
+    ("target_rate_scale", target_rate_scale),
+    ("target_inertia_scale", target_inertia_scale),
+    ("orbit_eccentricity", orbit_eccentricity),
+    ("sensor_noise_scale", sensor_noise),
+    ("gnc_mass_scale", gnc_mass_scale),
+    ("gnc_inertia_scale", gnc_inertia_scale),
+    ("flex_stiffness_scale", flex_stiffness),
+    ("flex_damping_scale", flex_damping),
+    ("contact_stiffness_scale", contact_stiffness),
+    ("contact_friction_scale", contact_friction),
+    ("contact_restitution", contact_restitution),
 ];
-
-/// Every name in `[montecarlo.dispersions]` is a dispersion spacehil knows.
-pub fn check(s: &Scenario) -> Result<(), ConfigError> {
-    let Some(mc) = &s.spec.montecarlo else {
-        return Ok(());
-    };
-    for name in mc.dispersions.keys() {
-        if !DISPERSIONS.iter().any(|d| d.name == name) {
-            let known: Vec<&str> = DISPERSIONS.iter().map(|d| d.name).collect();
-            return Err(s.error_at(
-                &[
-                    Seg::Key("montecarlo"),
-                    Seg::Key("dispersions"),
-                    Seg::Key(name),
-                ],
-                format!("is not a dispersion; expected one of {}", known.join(", ")),
-            ));
-        }
-    }
-    Ok(())
-}
 
 /// Draws run `index` of the campaign on `s` (whose robot has `joints`, in order).
 pub fn draw_run(s: &Scenario, joints: &[String], campaign_seed: u64, index: u64) -> Draw {
@@ -188,10 +104,10 @@ pub fn draw_run(s: &Scenario, joints: &[String], campaign_seed: u64, index: u64)
         return out;
     };
     let ctx = Ctx { spec, joints };
-    for d in DISPERSIONS {
-        if let Some(dist) = mc.dispersions.get(d.name) {
-            let mut rng = stream(campaign_seed, index, d.name);
-            (d.apply)(&ctx, dist, &mut rng, &mut out);
+    for (name, apply) in APPLY {
+        if let Some(dist) = mc.dispersions.get(*name) {
+            let mut rng = stream(campaign_seed, index, name);
+            apply(&ctx, dist, &mut rng, &mut out);
         }
     }
     out
@@ -474,4 +390,20 @@ fn contact_friction(c: &Ctx, dist: &Distribution, rng: &mut ChaCha8Rng, out: &mu
 fn contact_restitution(c: &Ctx, dist: &Distribution, rng: &mut ChaCha8Rng, out: &mut Draw) {
     let keys: &[LawKey] = &[("restitution", |l| l.restitution, |p| p.restitution)];
     contact_keys(c, "contact_restitution", keys, false, dist, rng, out);
+}
+
+#[cfg(test)]
+mod tests {
+    use super::APPLY;
+
+    /// Every dispersion the scenario may name is applied, and nothing else is.
+    #[test]
+    fn every_dispersion_config_knows_is_applied_in_its_order() {
+        let names: Vec<&str> = spacehil_config::DISPERSIONS
+            .iter()
+            .map(|d| d.name)
+            .collect();
+        let applied: Vec<&str> = APPLY.iter().map(|(n, _)| *n).collect();
+        assert_eq!(names, applied);
+    }
 }
