@@ -1,5 +1,5 @@
-//! The plant's state and its derivative: the weighted sums the integrators take, for
-//! the whole state and for the world alone (target and orbit).
+//! The plant's state and its derivative: the one weighted sum the integrators take, over
+//! the whole state or the world alone (target and orbit).
 
 use super::*;
 
@@ -26,36 +26,52 @@ impl Deriv {
     }
 }
 
-/// `out = s + h k`, in place.
-pub(super) fn add_scaled(out: &mut PlantState, s: &PlantState, k: &Deriv, h: f64) {
-    out.contact_impulse = s.contact_impulse + k.contact_impulse * h;
-    out.contact_angular_impulse = s.contact_angular_impulse + k.contact_angular_impulse * h;
-    out.base_quat = s.base_quat + k.base_quat * h;
-    out.r0 = s.r0 + k.r0 * h;
-    out.qm.copy_from(&s.qm);
-    out.qm.axpy(h, &k.qm, 1.0);
-    out.u.as_vector_mut().copy_from(s.u.as_vector());
-    out.u.as_vector_mut().axpy(h, &k.u, 1.0);
-    out.target_quat = s.target_quat + k.target_quat * h;
-    out.target_omega = s.target_omega + k.target_omega * h;
-    out.target_position = s.target_position + k.target_position * h;
-    out.target_velocity = s.target_velocity + k.target_velocity * h;
-    out.orbit = s.orbit.add_scaled(&k.orbit, h);
+/// The part of the state a weighted sum covers: all of it, or the world alone (the target
+/// and the reference orbit, which RK4 integrates beside an implicit servicer step).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(super) enum Part {
+    Whole,
+    World,
 }
 
-/// `acc += w k`, in place.
-pub(super) fn accumulate(acc: &mut PlantState, k: &Deriv, w: f64) {
-    acc.contact_impulse += k.contact_impulse * w;
-    acc.contact_angular_impulse += k.contact_angular_impulse * w;
-    acc.base_quat += k.base_quat * w;
-    acc.r0 += k.r0 * w;
-    acc.qm.axpy(w, &k.qm, 1.0);
-    acc.u.as_vector_mut().axpy(w, &k.u, 1.0);
-    acc.target_quat += k.target_quat * w;
-    acc.target_omega += k.target_omega * w;
-    acc.target_position += k.target_position * w;
-    acc.target_velocity += k.target_velocity * w;
-    acc.orbit = acc.orbit.add_scaled(&k.orbit, w);
+/// The one weighted sum every integrator takes, element by element over `part` of the
+/// state: `out = base + w k` with a `base`, else `out += w k`. A new state component is one
+/// line here.
+pub(super) fn axpy(out: &mut PlantState, base: Option<&PlantState>, k: &Deriv, w: f64, part: Part) {
+    fn each(x: &mut [f64], base: Option<&[f64]>, d: &[f64], w: f64) {
+        for i in 0..x.len() {
+            let b = base.map_or(x[i], |b| b[i]);
+            x[i] = b + d[i] * w;
+        }
+    }
+    macro_rules! component {
+        ($($field:ident).+) => {
+            each(
+                out.$($field).+.as_mut_slice(),
+                base.map(|b| b.$($field).+.as_slice()),
+                k.$($field).+.as_slice(),
+                w,
+            )
+        };
+    }
+    if part == Part::Whole {
+        component!(contact_impulse);
+        component!(contact_angular_impulse);
+        component!(base_quat.coords);
+        component!(r0);
+        component!(qm);
+        each(
+            out.u.as_vector_mut().as_mut_slice(),
+            base.map(|b| b.u.as_vector().as_slice()),
+            k.u.as_slice(),
+            w,
+        );
+    }
+    component!(target_quat.coords);
+    component!(target_omega);
+    component!(target_position);
+    component!(target_velocity);
+    out.orbit = base.map_or(out.orbit, |b| b.orbit).add_scaled(&k.orbit, w);
 }
 
 /// `0.5 q (0, w)`.
@@ -80,22 +96,4 @@ pub(super) fn target_motion(s: &PlantState) -> TargetMotion {
         velocity: s.target_velocity,
         omega_o: rot * s.target_omega,
     }
-}
-
-/// `out = s + h k` for the target and the orbit only.
-pub(super) fn add_scaled_world(out: &mut PlantState, s: &PlantState, k: &Deriv, h: f64) {
-    out.target_quat = s.target_quat + k.target_quat * h;
-    out.target_omega = s.target_omega + k.target_omega * h;
-    out.target_position = s.target_position + k.target_position * h;
-    out.target_velocity = s.target_velocity + k.target_velocity * h;
-    out.orbit = s.orbit.add_scaled(&k.orbit, h);
-}
-
-/// `acc += w k` for the target and the orbit only.
-pub(super) fn accumulate_world(acc: &mut PlantState, k: &Deriv, w: f64) {
-    acc.target_quat += k.target_quat * w;
-    acc.target_omega += k.target_omega * w;
-    acc.target_position += k.target_position * w;
-    acc.target_velocity += k.target_velocity * w;
-    acc.orbit = acc.orbit.add_scaled(&k.orbit, w);
 }

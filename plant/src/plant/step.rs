@@ -138,16 +138,16 @@ impl Plant {
         let t1 = t0 + h_ns as i64;
         let (s, tmp, k, dy) = (&mut self.state, &mut self.tmp, &mut self.k, &mut self.dy);
         dy.derivative(s, t0, &mut k[0]);
-        add_scaled(tmp, s, &k[0], dt / 2.0);
+        axpy(tmp, Some(s), &k[0], dt / 2.0, Part::Whole);
         dy.derivative(tmp, half, &mut k[1]);
-        add_scaled(tmp, s, &k[1], dt / 2.0);
+        axpy(tmp, Some(s), &k[1], dt / 2.0, Part::Whole);
         dy.derivative(tmp, half, &mut k[2]);
-        add_scaled(tmp, s, &k[2], dt);
+        axpy(tmp, Some(s), &k[2], dt, Part::Whole);
         dy.derivative(tmp, t1, &mut k[3]);
-        add_scaled(tmp, s, &k[0], dt / 6.0);
-        accumulate(tmp, &k[1], dt / 3.0);
-        accumulate(tmp, &k[2], dt / 3.0);
-        accumulate(tmp, &k[3], dt / 6.0);
+        axpy(tmp, Some(s), &k[0], dt / 6.0, Part::Whole);
+        axpy(tmp, None, &k[1], dt / 3.0, Part::Whole);
+        axpy(tmp, None, &k[2], dt / 3.0, Part::Whole);
+        axpy(tmp, None, &k[3], dt / 6.0, Part::Whole);
         tmp.base_quat = tmp.base_quat.normalize();
         tmp.target_quat = tmp.target_quat.normalize();
         std::mem::swap(s, tmp);
@@ -170,16 +170,16 @@ impl Plant {
         // The target and the orbit do not depend on the servicer: step them first, so the
         // servicer's end state sees the orbit at t1.
         dy.world_derivative(s, &mut k[0]);
-        add_scaled_world(tmp, s, &k[0], h / 2.0);
+        axpy(tmp, Some(s), &k[0], h / 2.0, Part::World);
         dy.world_derivative(tmp, &mut k[1]);
-        add_scaled_world(tmp, s, &k[1], h / 2.0);
+        axpy(tmp, Some(s), &k[1], h / 2.0, Part::World);
         dy.world_derivative(tmp, &mut k[2]);
-        add_scaled_world(tmp, s, &k[2], h);
+        axpy(tmp, Some(s), &k[2], h, Part::World);
         dy.world_derivative(tmp, &mut k[3]);
-        add_scaled_world(tmp, s, &k[0], h / 6.0);
-        accumulate_world(tmp, &k[1], h / 3.0);
-        accumulate_world(tmp, &k[2], h / 3.0);
-        accumulate_world(tmp, &k[3], h / 6.0);
+        axpy(tmp, Some(s), &k[0], h / 6.0, Part::World);
+        axpy(tmp, None, &k[1], h / 3.0, Part::World);
+        axpy(tmp, None, &k[2], h / 3.0, Part::World);
+        axpy(tmp, None, &k[3], h / 6.0, Part::World);
         tmp.target_quat = tmp.target_quat.normalize();
 
         // Start of the step: a0 (with the command now held), M0 and the factored W.
