@@ -43,8 +43,8 @@ pub use crba::crba;
 pub use data::Data;
 pub use error::{ModelError, ModelErrorKind, Subject};
 pub use flex::{
-    elastic_energy, tip_deflection, BeamDamping, BeamSpec, ElasticDof, ElasticJoint, EndMass,
-    FlexLink, FlexibleModel, TipDeflection,
+    elastic_energy, elastic_modes, tip_deflection, BeamDamping, BeamSpec, ElasticDof, ElasticJoint,
+    EndMass, FlexLink, FlexibleModel, TipDeflection,
 };
 pub use jacobian::{link_jacobian, point_jacobian};
 pub use kinematics::{

@@ -219,28 +219,12 @@ impl FlexibleModel {
 /// being the one holding most of its strain energy.
 fn mounted_frequencies(model: &Model, elastic: &[ElasticJoint]) -> [f64; 4] {
     let mut data = Data::new(model);
-    let h = crate::crba::crba(
-        model,
-        &mut data,
-        &crate::state::Configuration::neutral(model),
-    );
-    let ne = elastic.len();
-    let m = DMatrix::from_fn(ne, ne, |r, c| {
-        h[(6 + elastic[r].joint.0, 6 + elastic[c].joint.0)]
-    });
-    let l_inv = m
-        .cholesky()
-        .expect("the mass matrix is positive definite")
-        .l()
-        .try_inverse()
-        .expect("a Cholesky factor is invertible");
-    let k = DMatrix::from_diagonal(&DVector::from_iterator(
-        ne,
-        elastic.iter().map(|e| e.stiffness),
-    ));
-    let eig = (&l_inv * k * l_inv.transpose()).symmetric_eigen();
+    let q = crate::state::Configuration::neutral(model);
+    let (l_inv, reduced) =
+        elastic_modes(model, &mut data, &q, elastic).expect("the mass matrix is positive definite");
+    let eig = reduced.symmetric_eigen();
     let mut out = [0.0; 4];
-    for c in 0..ne {
+    for c in 0..elastic.len() {
         let x = l_inv.transpose() * eig.eigenvectors.column(c);
         let mut energy = [0.0; 4];
         for (r, e) in elastic.iter().enumerate() {
@@ -253,6 +237,31 @@ fn mounted_frequencies(model: &Model, elastic: &[ElasticJoint]) -> [f64; 4] {
         }
     }
     out
+}
+
+/// The elastic coordinates' modes at configuration `q`, every other coordinate held:
+/// `L^-1`, with `L L^T` the elastic block of `H`, and `L^-1 K L^-T` (symmetric; its
+/// eigenvalues are the squared mode frequencies [rad^2/s^2], and `L^-T v` maps its
+/// eigenvectors back to elastic coordinates). None when the block is not positive
+/// definite (numbers beyond what f64 resolves).
+pub fn elastic_modes(
+    model: &Model,
+    data: &mut Data,
+    q: &crate::state::Configuration,
+    elastic: &[ElasticJoint],
+) -> Option<(DMatrix<f64>, DMatrix<f64>)> {
+    let h = crate::crba::crba(model, data, q);
+    let ne = elastic.len();
+    let m = DMatrix::from_fn(ne, ne, |r, c| {
+        h[(6 + elastic[r].joint.0, 6 + elastic[c].joint.0)]
+    });
+    let l_inv = m.cholesky().and_then(|c| c.l().try_inverse())?;
+    let k = DMatrix::from_diagonal(&DVector::from_iterator(
+        ne,
+        elastic.iter().map(|e| e.stiffness),
+    ));
+    let reduced = &l_inv * k * l_inv.transpose();
+    Some((l_inv, reduced))
 }
 
 /// Elastic energy of a flexible link [J] at joint positions `qm`.

@@ -382,30 +382,9 @@ pub(super) fn check_rk4_elastic(
             .into_inner(),
         joint_positions: state.qm.clone(),
     };
-    let h = mb::crba(model, data, &q).clone();
-    let ne = elastic.len();
-    let m = nalgebra::DMatrix::from_fn(ne, ne, |r, c| {
-        h[(6 + elastic[r].joint.0, 6 + elastic[c].joint.0)]
-    });
-    let l_inv = m
-        .cholesky()
-        .and_then(|c| c.l().try_inverse())
+    let (_, reduced) = mb::elastic_modes(model, data, &q, elastic)
         .ok_or_else(|| not_positive_definite(scenario))?;
-    let k = nalgebra::DMatrix::from_fn(
-        ne,
-        ne,
-        |r, c| {
-            if r == c {
-                elastic[r].stiffness
-            } else {
-                0.0
-            }
-        },
-    );
-    let omega_max = (&l_inv * k * l_inv.transpose())
-        .symmetric_eigenvalues()
-        .max()
-        .sqrt();
+    let omega_max = reduced.symmetric_eigenvalues().max().sqrt();
     let dt = scenario.spec.run.dt_ns as f64 * 1e-9;
     if omega_max * dt > 2.5 {
         return Err(scenario
