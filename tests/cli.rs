@@ -410,3 +410,31 @@ fn output_into_a_closed_pipe_ends_quietly() {
     );
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// RK4 is refused for flexible links it cannot carry at the scenario's step, with the
+/// stiffest mode and the step that would do.
+#[test]
+fn check_refuses_rk4_for_stiff_flexible_links() {
+    let text = std::fs::read_to_string(repo("config/scenarios/motion_sync_flexible.toml")).unwrap();
+    let robots = repo("config/robots");
+    let rk4 = text
+        .replacen("[run]\n", "[run]\nintegrator = \"rk4\"\n", 1)
+        .replace("../robots/", &format!("{}/", robots.display()));
+    let line = rk4
+        .lines()
+        .position(|l| l.starts_with("integrator"))
+        .unwrap()
+        + 1;
+    let dir = tempdir();
+    let p = dir.join("flex_rk4.toml");
+    std::fs::write(&p, rk4).unwrap();
+    let o = run(&["check", p.to_str().unwrap()]);
+    assert!(!o.status.success());
+    let err = stderr(&o);
+    assert!(
+        err.contains(&format!(
+            "flex_rk4.toml:{line}: key `run.integrator`: rk4 cannot carry the flexible links"
+        )) && err.contains("expected integrator = \"generalized_alpha\" or run.dt_ns <="),
+        "{err}"
+    );
+}
