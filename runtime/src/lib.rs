@@ -8,6 +8,7 @@ pub mod in_process;
 pub mod lockstep;
 pub mod run_id;
 pub mod supervisor;
+mod watched;
 
 pub use in_process::{run_in_process, InProcessOutcome};
 pub use lockstep::{run_node, BadCommandPolicy, Failure, NodeOptions};

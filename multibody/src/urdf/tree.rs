@@ -46,28 +46,18 @@ fn wire_joints(
     for (ji, j) in robot.joints.iter().enumerate() {
         check_joint_kind(scan, j)?;
         let name = &j.name;
-        let p = link_index
-            .get(j.parent.link.as_str())
-            .copied()
-            .ok_or_else(|| {
+        let link = |end: &str, link: &str| {
+            link_index.get(link).copied().ok_or_else(|| {
                 joint_err(
                     scan,
                     K::UnknownLink,
                     name,
-                    format!("parent link \"{}\" is not defined", j.parent.link),
+                    format!("{end} link \"{link}\" is not defined"),
                 )
-            })?;
-        let c = link_index
-            .get(j.child.link.as_str())
-            .copied()
-            .ok_or_else(|| {
-                joint_err(
-                    scan,
-                    K::UnknownLink,
-                    name,
-                    format!("child link \"{}\" is not defined", j.child.link),
-                )
-            })?;
+            })
+        };
+        let p = link("parent", &j.parent.link)?;
+        let c = link("child", &j.child.link)?;
         check_joint_values(scan, j)?;
         if p == c {
             return Err(joint_err(

@@ -375,13 +375,7 @@ pub(super) fn check_rk4_elastic(
     if elastic.is_empty() {
         return Ok(());
     }
-    let q = mb::Configuration {
-        base_com_inertial: state.r0,
-        rot_base_to_inertial: UnitQuaternion::new_unchecked(state.base_quat)
-            .to_rotation_matrix()
-            .into_inner(),
-        joint_positions: state.qm.clone(),
-    };
+    let q = configuration_of(state);
     let (_, reduced) = mb::elastic_modes(model, data, &q, elastic)
         .ok_or_else(|| not_positive_definite(scenario))?;
     let omega_max = reduced.symmetric_eigenvalues().max().sqrt();
@@ -433,13 +427,7 @@ pub(super) fn check_limit_stiffness(
     if model.n_joints() == 0 || !(l.joint_position || l.joint_velocity) {
         return Ok(());
     }
-    let q = mb::Configuration {
-        base_com_inertial: state.r0,
-        rot_base_to_inertial: UnitQuaternion::new_unchecked(state.base_quat)
-            .to_rotation_matrix()
-            .into_inner(),
-        joint_positions: state.qm.clone(),
-    };
+    let q = configuration_of(state);
     // With the elastic joints held (they are far stiffer than any limit spring).
     let h = mb::crba(model, data, &q);
     let rows: Vec<usize> = (0..6).chain(iface.iter().map(|&j| 6 + j)).collect();
@@ -486,4 +474,15 @@ pub(super) fn check_limit_stiffness(
         }
     }
     Ok(())
+}
+
+/// The servicer's configuration in a state (for the checks made once, at build).
+fn configuration_of(state: &PlantState) -> mb::Configuration {
+    mb::Configuration {
+        base_com_inertial: state.r0,
+        rot_base_to_inertial: UnitQuaternion::new_unchecked(state.base_quat)
+            .to_rotation_matrix()
+            .into_inner(),
+        joint_positions: state.qm.clone(),
+    }
 }
