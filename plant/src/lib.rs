@@ -1,17 +1,24 @@
 //! spacehil's plant: the simulated world (the truth). A free-floating servicer and a
 //! tumbling target in frame O, stepped deterministically (RK4, or implicit generalized-alpha
-//! for flexible links), seen by the flight
-//! software only through sensor models. Knows nothing of IPC or logs.
+//! for flexible links), seen by the flight software only through sensor models. Knows
+//! nothing of IPC or logs.
 
+mod build;
+mod checks;
 pub mod contact;
+mod dynamics;
 pub mod flex;
-pub mod generalized_alpha;
+pub mod integrator;
 pub mod orbit;
 mod plant;
 pub mod rng;
 pub mod sensors;
+mod state;
+mod step;
+mod truth;
 
-pub use plant::{Plant, PlantState};
+pub use plant::Plant;
+pub use state::PlantState;
 
 use std::fmt;
 

@@ -151,6 +151,30 @@ pub struct SensorsSpec {
     pub target_attitude: SensorSpec,
 }
 
+impl SensorsSpec {
+    /// Every sensor's performance model with its key under `[sensors]`.
+    pub fn each(&self) -> [(&'static str, &SensorSpec); 8] {
+        [
+            ("joint_encoders", &self.joint_encoders),
+            ("joint_rates", &self.joint_rates),
+            ("star_tracker", &self.star_tracker),
+            ("gyro", &self.gyro),
+            ("base_position", &self.base_position),
+            ("base_velocity", &self.base_velocity),
+            ("target_position", &self.target_position),
+            ("target_attitude", &self.target_attitude),
+        ]
+    }
+
+    /// The performance model of the sensor `name`.
+    pub fn get(&self, name: &str) -> Option<&SensorSpec> {
+        self.each()
+            .into_iter()
+            .find(|(n, _)| *n == name)
+            .map(|(_, s)| s)
+    }
+}
+
 /// Frame of a disturbance wrench.
 #[derive(Clone, Copy, Debug, Deserialize, PartialEq, Eq)]
 #[serde(rename_all = "lowercase")]

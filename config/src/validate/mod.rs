@@ -306,16 +306,7 @@ impl Scenario {
     fn validate_sensors(&self) -> Result<(), ConfigError> {
         let s = &self.spec;
         let sensors = &s.sensors;
-        for (name, spec) in [
-            ("joint_encoders", &sensors.joint_encoders),
-            ("joint_rates", &sensors.joint_rates),
-            ("star_tracker", &sensors.star_tracker),
-            ("gyro", &sensors.gyro),
-            ("base_position", &sensors.base_position),
-            ("base_velocity", &sensors.base_velocity),
-            ("target_position", &sensors.target_position),
-            ("target_attitude", &sensors.target_attitude),
-        ] {
+        for (name, spec) in sensors.each() {
             for (key, v) in [
                 ("noise_std", spec.noise_std),
                 ("bias_random_walk", spec.bias_random_walk),

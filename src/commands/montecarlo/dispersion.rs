@@ -249,16 +249,7 @@ fn orbit_eccentricity(_: &Ctx, dist: &Distribution, rng: &mut ChaCha8Rng, out: &
 fn sensor_noise(c: &Ctx, dist: &Distribution, rng: &mut ChaCha8Rng, out: &mut Draw) {
     let k = draw(dist, rng);
     let ss = &c.spec.sensors;
-    for (name, sensor) in [
-        ("joint_encoders", &ss.joint_encoders),
-        ("joint_rates", &ss.joint_rates),
-        ("star_tracker", &ss.star_tracker),
-        ("gyro", &ss.gyro),
-        ("base_position", &ss.base_position),
-        ("base_velocity", &ss.base_velocity),
-        ("target_position", &ss.target_position),
-        ("target_attitude", &ss.target_attitude),
-    ] {
+    for (name, sensor) in ss.each() {
         if sensor.noise_std != 0.0 {
             out.overrides.insert(
                 format!("sensors.{name}.noise_std"),

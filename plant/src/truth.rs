@@ -1,84 +1,47 @@
-//! What a tick publishes: limit events, the sensors' samples (the Measurement) and the
-//! true state with its metrics (the Truth).
+//! What a tick publishes: the sensors' samples (the Measurement) and the true state with
+//! its metrics (the Truth).
 
-use super::*;
+use nalgebra::{Matrix3, Rotation3, UnitQuaternion, Vector3};
+use spacehil_interface::{Truth, CONTACT_BODY_TARGET, MAX_CONTACTS, MAX_JOINTS};
+use spacehil_mission::PoseError;
+use spacehil_multibody as mb;
+
+use crate::contact::Contact;
+use crate::dynamics::Dynamics;
+use crate::sensors::Scene;
+use crate::state::{quat_xyzw, v3, PlantState};
+use crate::Plant;
 
 impl Plant {
-    /// Counts entries into position and velocity limits.
-    pub(super) fn check_limits(&mut self) {
-        for i in 0..self.robot.n_joints() {
-            let l = self.dy.limits[i];
-            let j = self.dy.iface[i];
-            let q = self.state.qm[j];
-            let qd = self.state.u.joints()[j];
-            let beyond = self.dy.position_limits && (q > l.upper || q < l.lower);
-            if beyond && !self.in_position_limit[i] {
-                let lim = if q > l.upper { l.upper } else { l.lower };
-                self.push_event(EventKind::JointPositionLimit, i, q, lim);
-            }
-            self.in_position_limit[i] = beyond;
-            let fast = self.dy.velocity_limits && qd.abs() > l.velocity;
-            if fast && !self.in_velocity_limit[i] {
-                self.push_event(EventKind::JointVelocityLimit, i, qd, l.velocity);
-            }
-            self.in_velocity_limit[i] = fast;
-        }
-    }
-
-    /// The robot joints' positions and rates, gathered from the model's.
-    pub(super) fn robot_joints(&self) -> ([f64; MAX_JOINTS], [f64; MAX_JOINTS]) {
-        let (mut q, mut qd) = ([0.0; MAX_JOINTS], [0.0; MAX_JOINTS]);
+    /// The robot joints' positions, rates (gathered from the model's) and applied efforts.
+    pub(crate) fn robot_joints(&self) -> ([f64; MAX_JOINTS], [f64; MAX_JOINTS], [f64; MAX_JOINTS]) {
+        let (mut q, mut qd, mut effort) = ([0.0; MAX_JOINTS], [0.0; MAX_JOINTS], [0.0; MAX_JOINTS]);
         for (i, &j) in self.dy.iface.iter().enumerate() {
             q[i] = self.state.qm[j];
             qd[i] = self.state.u.joints()[j];
+            effort[i] = self.dy.robot_joint_effort(i, q[i], qd[i]);
         }
-        (q, qd)
+        (q, qd, effort)
     }
 
-    pub(super) fn sample_sensors(&mut self) {
+    /// Samples every sensor due now.
+    pub(crate) fn sample_sensors(&mut self) {
         let t = self.t_ns();
         let n = self.robot.n_joints();
-        let (q, qd) = self.robot_joints();
-        let s = &self.state;
-        let ss = &mut self.sensors;
-        let none = [0.0; 4];
-        if ss.joint_encoders.due(t) {
-            ss.joint_encoders.record(t, &q[..n], none);
-        }
-        if ss.joint_rates.due(t) {
-            ss.joint_rates.record(t, &qd[..n], none);
-        }
-        if ss.star_tracker.due(t) {
-            ss.star_tracker
-                .record(t, &[0.0; 3], quat_xyzw(&s.base_quat));
-        }
-        if ss.gyro.due(t) {
-            ss.gyro.record(t, s.u.base_angular().as_slice(), none);
-        }
-        if ss.base_position.due(t) {
-            ss.base_position.record(t, s.r0.as_slice(), none);
-        }
-        if ss.base_velocity.due(t) {
-            ss.base_velocity
-                .record(t, s.u.base_linear().as_slice(), none);
-        }
-        let qb = UnitQuaternion::new_unchecked(s.base_quat);
-        if ss.target_position.due(t) {
-            let p = qb.inverse() * (s.target_position - s.r0);
-            ss.target_position.record(t, p.as_slice(), none);
-        }
-        if ss.target_attitude.due(t) {
-            let q = qb.inverse() * UnitQuaternion::new_unchecked(s.target_quat);
-            ss.target_attitude
-                .record(t, &[0.0; 3], quat_xyzw(q.quaternion()));
-        }
+        let (q, qd, _) = self.robot_joints();
+        let scene = Scene {
+            state: &self.state,
+            joint_position: &q[..n],
+            joint_rate: &qd[..n],
+        };
+        self.sensors.sample(t, &scene);
     }
 
     /// Fills truth and measurement for the current tick.
-    pub(super) fn publish(&mut self) {
+    pub(crate) fn publish(&mut self) {
         let t = self.t_ns();
         let n = self.robot.n_joints();
-        let (q, qd) = self.robot_joints();
+        let (q, qd, effort) = self.robot_joints();
         let s = &self.state;
         let tr = &mut self.truth;
         tr.header.tick = self.tick;
@@ -89,9 +52,7 @@ impl Plant {
         tr.base_velocity_o = v3(&s.u.base_linear());
         tr.joint_position[..n].copy_from_slice(&q[..n]);
         tr.joint_rate[..n].copy_from_slice(&qd[..n]);
-        for i in 0..n {
-            tr.joint_effort_applied[i] = self.dy.robot_joint_effort(i, q[i], qd[i]);
-        }
+        tr.joint_effort_applied[..n].copy_from_slice(&effort[..n]);
         tr.base_force_applied_b = v3(&self.dy.held_force_b);
         tr.base_torque_applied_b = v3(&self.dy.held_torque_b);
         tr.target_q_t_to_o = quat_xyzw(&s.target_quat);
@@ -134,46 +95,12 @@ impl Plant {
         let m = &mut self.measurement;
         m.header.tick = self.tick;
         m.header.t_ns = t;
-        let ss = &mut self.sensors;
-        if let Some(x) = ss.joint_encoders.available(t) {
-            m.joint_position[..n].copy_from_slice(&x.v[..n]);
-            m.joint_position_t_ns = x.t_ns;
-        }
-        if let Some(x) = ss.joint_rates.available(t) {
-            m.joint_rate[..n].copy_from_slice(&x.v[..n]);
-            m.joint_rate_t_ns = x.t_ns;
-        }
-        if let Some(x) = ss.star_tracker.available(t) {
-            let q = Quaternion::new(x.exact[3], x.exact[0], x.exact[1], x.exact[2]);
-            m.base_q_b_to_o = quat_xyzw(&perturb(&q, &Vector3::new(x.v[0], x.v[1], x.v[2])));
-            m.base_q_t_ns = x.t_ns;
-        }
-        if let Some(x) = ss.gyro.available(t) {
-            m.base_rate_b = [x.v[0], x.v[1], x.v[2]];
-            m.base_rate_t_ns = x.t_ns;
-        }
-        if let Some(x) = ss.base_position.available(t) {
-            m.base_position_o = [x.v[0], x.v[1], x.v[2]];
-            m.base_position_t_ns = x.t_ns;
-        }
-        if let Some(x) = ss.base_velocity.available(t) {
-            m.base_velocity_o = [x.v[0], x.v[1], x.v[2]];
-            m.base_velocity_t_ns = x.t_ns;
-        }
-        if let Some(x) = ss.target_position.available(t) {
-            m.target_position_b = [x.v[0], x.v[1], x.v[2]];
-            m.target_position_t_ns = x.t_ns;
-        }
-        if let Some(x) = ss.target_attitude.available(t) {
-            let q = Quaternion::new(x.exact[3], x.exact[0], x.exact[1], x.exact[2]);
-            m.target_q_t_to_b = quat_xyzw(&perturb(&q, &Vector3::new(x.v[0], x.v[1], x.v[2])));
-            m.target_q_t_ns = x.t_ns;
-        }
+        self.sensors.write(t, m);
     }
 }
 
 /// The contacts of the last observation, into the truth.
-pub(super) fn publish_contacts(tr: &mut Truth, c: &mut Contact) {
+pub(crate) fn publish_contacts(tr: &mut Truth, c: &mut Contact) {
     let link = |l: Option<mb::LinkId>| l.map_or(CONTACT_BODY_TARGET, |l| l.0 as u32);
     let points = c.points();
     let n = points.len().min(MAX_CONTACTS);
@@ -201,7 +128,7 @@ pub(super) fn publish_contacts(tr: &mut Truth, c: &mut Contact) {
 /// The flexible links' part of the truth: tip deflections, elastic energies, elastic
 /// coordinates, and the end-effector's offset from the rigid arm at the same robot joint
 /// positions. Needs forward kinematics at `s` in `dy.data`; leaves the rigid arm's there.
-pub(super) fn publish_flex(
+pub(crate) fn publish_flex(
     tr: &mut Truth,
     dy: &mut Dynamics,
     s: &PlantState,

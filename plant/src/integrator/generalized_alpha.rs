@@ -1,4 +1,4 @@
-//! Workspace and coefficients of the servicer's generalized-alpha step.
+//! The servicer by implicit generalized-alpha, the target and the orbit by RK4 beside it.
 //!
 //! Generalized-alpha (Chung and Hulbert 1993), in the form of Arnold and Bruls (2007) for
 //! multibody systems: the equations of motion hold at the step's end,
@@ -23,7 +23,14 @@
 //! about 1e-3 each (the neglected Jacobian is that of the slow motion, times `h`); two or
 //! three per step reach the round-off floor of the stiff springs, about 1e-11 of `u`.
 
-use nalgebra::{DMatrix, DVector};
+use nalgebra::{DMatrix, DVector, Vector3};
+use spacehil_multibody as mb;
+
+use crate::dynamics::Dynamics;
+use crate::state::{perturb, Deriv, Part, PlantState};
+
+use super::rk4;
+use super::Integrator;
 
 /// Iterations after which a step is accepted even if not converged (counted).
 pub const MAX_ITERATIONS: usize = 12;
@@ -164,4 +171,151 @@ pub fn cholesky_solve_in_place(l: &DMatrix<f64>, b: &mut DVector<f64>) {
         }
         b[i] = s / l[(i, i)];
     }
+}
+
+/// Generalized-alpha for the servicer, RK4 for the world: its workspace, a scratch state
+/// and the stage derivatives.
+pub(crate) struct GeneralizedAlpha {
+    ws: Workspace,
+    tmp: PlantState,
+    k: [Deriv; 4],
+}
+
+impl GeneralizedAlpha {
+    pub(crate) fn new(state: &PlantState, rho_infinity: f64) -> Self {
+        Self {
+            ws: Workspace::new(state.u.as_vector().len(), rho_infinity),
+            tmp: state.clone(),
+            k: rk4::stages(state),
+        }
+    }
+}
+
+impl Integrator for GeneralizedAlpha {
+    fn step(&mut self, dy: &mut Dynamics, s: &mut PlantState, t0_ns: i64, h_ns: u64) {
+        let (tmp, k, ws) = (&mut self.tmp, &mut self.k, &mut self.ws);
+        // The target and the orbit do not depend on the servicer: step them first, so the
+        // servicer's end state sees the orbit at t1.
+        rk4::stages_into(s, tmp, k, t0_ns, h_ns, Part::World, |x, _, k| {
+            dy.world_derivative(x, k)
+        });
+        servicer_step(dy, s, tmp, k, ws, t0_ns, h_ns);
+        std::mem::swap(s, tmp);
+    }
+
+    fn restart(&mut self) {
+        self.ws.started = false;
+    }
+
+    fn stats(&self) -> Stats {
+        self.ws.stats()
+    }
+}
+
+/// The servicer's generalized-alpha step from `s` into `out`, whose world part (target and
+/// orbit) is already at the step's end.
+fn servicer_step(
+    dy: &mut Dynamics,
+    s: &PlantState,
+    tmp: &mut PlantState,
+    k: &mut [Deriv; 4],
+    ws: &mut Workspace,
+    t0: i64,
+    h_ns: u64,
+) {
+    let h = h_ns as f64 * 1e-9;
+    let t1 = t0 + h_ns as i64;
+    let c = ws.c;
+    // Start of the step: a0 (with the command now held), M0 and the factored W.
+    dy.servicer_derivative(s, t0, &mut k[0]);
+    ws.a0.copy_from(&k[0].u);
+    if !ws.started {
+        ws.acc_pseudo.copy_from(&ws.a0);
+        ws.started = true;
+    }
+    dy.set_configuration(s);
+    ws.m0.copy_from(mb::crba(&dy.model, &mut dy.data, &dy.cfg));
+    ws.w.copy_from(&ws.m0);
+    ws.w.scale_mut(1.0 - c.alpha_m);
+    let (kq, kd) = (
+        (1.0 - c.alpha_f) * h * h * c.beta,
+        (1.0 - c.alpha_f) * h * c.gamma,
+    );
+    for e in &dy.elastic {
+        let i = 6 + e.joint.0;
+        ws.w[(i, i)] += kq * e.stiffness + kd * e.damping;
+    }
+    // Limit springs and brakes engaged at the start are stiff too: a robot joint next
+    // to a light beam segment has a small effective inertia.
+    for (i, &j) in dy.iface.iter().enumerate() {
+        let (q, qd, l) = (s.qm[j], s.u.joints()[j], &dy.limits[i]);
+        let d = &mut ws.w[(6 + j, 6 + j)];
+        if dy.position_limits && (q > l.upper || q < l.lower) {
+            *d += kq * dy.limit_k + kd * dy.limit_c;
+        }
+        if dy.velocity_limits && qd.abs() > l.velocity {
+            *d += kd * dy.brake_c;
+        }
+    }
+    if !cholesky_in_place(&mut ws.w) {
+        // Only a state gone non-finite gets here: carry NaN on, and the plant's
+        // finiteness check ends the run with a clear error.
+        ws.w.fill(f64::NAN);
+    }
+
+    ws.acc_pseudo_next.copy_from(&ws.acc_pseudo);
+    ws.steps += 1;
+    let mut converged = false;
+    for _ in 0..MAX_ITERATIONS {
+        alpha_state(tmp, s, &ws.acc_pseudo, &ws.acc_pseudo_next, h, &c);
+        dy.servicer_derivative(tmp, t1, &mut k[1]);
+        ws.iterations += 1;
+        // r = (1 - am) A1 + am A0 - (1 - af) a1 - af a0;  W dA = -M0 r.
+        ws.r.copy_from(&ws.acc_pseudo_next);
+        ws.r.scale_mut(1.0 - c.alpha_m);
+        ws.r.axpy(c.alpha_m, &ws.acc_pseudo, 1.0);
+        ws.r.axpy(-(1.0 - c.alpha_f), &k[1].u, 1.0);
+        ws.r.axpy(-c.alpha_f, &ws.a0, 1.0);
+        ws.rhs.gemv(-1.0, &ws.m0, &ws.r, 0.0);
+        cholesky_solve_in_place(&ws.w, &mut ws.rhs);
+        ws.acc_pseudo_next.axpy(1.0, &ws.rhs, 1.0);
+        let scale = tmp.u.as_vector().amax().max(1.0);
+        if h * c.gamma * ws.rhs.amax() <= TOLERANCE * scale {
+            converged = true;
+            break;
+        }
+    }
+    if !converged {
+        ws.unconverged += 1;
+    }
+    alpha_state(tmp, s, &ws.acc_pseudo, &ws.acc_pseudo_next, h, &c);
+    ws.acc_pseudo.copy_from(&ws.acc_pseudo_next);
+}
+
+/// The servicer's state at the step's end from the pseudo-accelerations `a0` (start) and
+/// `a1` (end): velocities and positions by the generalized-alpha update, the base attitude
+/// by the rotation vector in B.
+fn alpha_state(
+    out: &mut PlantState,
+    s: &PlantState,
+    a0: &DVector<f64>,
+    a1: &DVector<f64>,
+    h: f64,
+    c: &Coefficients,
+) {
+    let (wu0, wu1) = (h * (1.0 - c.gamma), h * c.gamma);
+    let (wq0, wq1) = (h * h * (0.5 - c.beta), h * h * c.beta);
+    let u0 = s.u.as_slice();
+    let u1 = out.u.as_mut_slice();
+    for i in 0..u0.len() {
+        u1[i] = u0[i] + wu0 * a0[i] + wu1 * a1[i];
+    }
+    let n = s.qm.len();
+    for i in 0..n {
+        out.qm[i] = s.qm[i] + h * u0[6 + i] + wq0 * a0[6 + i] + wq1 * a1[6 + i];
+    }
+    let v3_at = |v: &DVector<f64>, at: usize| Vector3::new(v[at], v[at + 1], v[at + 2]);
+    out.r0 = s.r0 + s.u.base_linear() * h + v3_at(a0, 3) * wq0 + v3_at(a1, 3) * wq1;
+    let dtheta_b = s.u.base_angular() * h + v3_at(a0, 0) * wq0 + v3_at(a1, 0) * wq1;
+    out.base_quat = perturb(&s.base_quat, &dtheta_b);
 }

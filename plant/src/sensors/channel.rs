@@ -1,5 +1,5 @@
-//! Sensor performance models: white noise, constant bias, bias random walk, quantization,
-//! sample rate and latency, one random stream per sensor.
+//! A sensor channel's performance model: white noise, constant bias, bias random walk,
+//! quantization, sample rate and latency, with its own random stream.
 
 use rand::Rng;
 use rand_chacha::ChaCha8Rng;

@@ -1,12 +1,74 @@
 //! The state derivative: joint efforts with limit reactions, disturbances, the tidal
 //! field and gravity gradient, contact, and the target's and orbit's motion.
 
-use super::*;
+use nalgebra::{DVector, Matrix3, UnitQuaternion, Vector3};
+use spacehil_interface::MAX_JOINTS;
+use spacehil_multibody as mb;
+
+use crate::contact::{Contact, TargetWrench};
+use crate::orbit::{gravity_gradient_torque, tidal_acceleration};
+use crate::state::{quat_rate, target_motion, Deriv, PlantState};
+
+/// A disturbance wrench, resolved.
+#[derive(Clone, Debug)]
+pub(crate) struct Disturbance {
+    pub link: mb::LinkId,
+    pub body_frame: bool,
+    pub force: Vector3<f64>,
+    pub torque: Vector3<f64>,
+    pub start_ns: i64,
+    pub end_ns: i64,
+}
+
+/// Per-joint limits in force.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct JointLimit {
+    pub effort: f64,
+    pub lower: f64,
+    pub upper: f64,
+    pub velocity: f64,
+}
+
+/// Everything the derivative needs: the model, its workspace, parameters, held command.
+pub(crate) struct Dynamics {
+    pub model: mb::Model,
+    pub data: mb::Data,
+    pub cfg: mb::Configuration,
+    pub tau: mb::GenForce,
+    pub ext: Vec<mb::LinkWrench>,
+    pub mu: f64,
+    pub theta0: f64,
+    pub orbit_dynamics: bool,
+    pub target_mass: f64,
+    pub target_inertia: Matrix3<f64>,
+    pub target_inertia_inv: Matrix3<f64>,
+    pub contact: Option<Contact>,
+    /// Some pair touches or could within the step: evaluate contact forces.
+    pub contact_near: bool,
+    /// Contact force and torque (about its CoM) on the target, in O, of the last
+    /// servicer derivative.
+    pub target_contact_force_o: Vector3<f64>,
+    pub target_contact_torque_o: Vector3<f64>,
+    pub limits: Vec<JointLimit>,
+    pub position_limits: bool,
+    pub velocity_limits: bool,
+    pub limit_k: f64,
+    pub limit_c: f64,
+    pub brake_c: f64,
+    pub disturbances: Vec<Disturbance>,
+    /// Model joint index of each robot (interface) joint.
+    pub iface: Vec<usize>,
+    pub elastic: Vec<mb::ElasticJoint>,
+    pub flex_links: Vec<mb::FlexLink>,
+    pub held_effort: [f64; MAX_JOINTS],
+    pub held_force_b: Vector3<f64>,
+    pub held_torque_b: Vector3<f64>,
+}
 
 impl Dynamics {
     /// Effort on robot joint `i` at position `q` and rate `qd`: the held command plus the
     /// limit reactions.
-    pub(super) fn robot_joint_effort(&self, i: usize, q: f64, qd: f64) -> f64 {
+    pub(crate) fn robot_joint_effort(&self, i: usize, q: f64, qd: f64) -> f64 {
         let l = &self.limits[i];
         let mut e = self.held_effort[i];
         if self.position_limits {
@@ -24,7 +86,7 @@ impl Dynamics {
 
     /// Every joint's effort into `tau`: robot joints from the command and the limits,
     /// elastic joints from their springs and dampers.
-    pub(super) fn joint_torques(&mut self, qm: &DVector<f64>, um: &[f64]) {
+    pub(crate) fn joint_torques(&mut self, qm: &DVector<f64>, um: &[f64]) {
         for i in 0..self.iface.len() {
             let j = self.iface[i];
             let e = self.robot_joint_effort(i, qm[j], um[j]);
@@ -37,7 +99,7 @@ impl Dynamics {
         }
     }
 
-    pub(super) fn set_configuration(&mut self, s: &PlantState) {
+    pub(crate) fn set_configuration(&mut self, s: &PlantState) {
         self.cfg.base_com_inertial = s.r0;
         self.cfg.rot_base_to_inertial = UnitQuaternion::new_unchecked(s.base_quat)
             .to_rotation_matrix()
@@ -45,13 +107,13 @@ impl Dynamics {
         self.cfg.joint_positions.copy_from(&s.qm);
     }
 
-    pub(super) fn derivative(&mut self, s: &PlantState, t_ns: i64, k: &mut Deriv) {
+    pub(crate) fn derivative(&mut self, s: &PlantState, t_ns: i64, k: &mut Deriv) {
         self.servicer_derivative(s, t_ns, k);
         self.world_derivative(s, k);
     }
 
     /// The servicer's part of the state derivative.
-    pub(super) fn servicer_derivative(&mut self, s: &PlantState, t_ns: i64, k: &mut Deriv) {
+    pub(crate) fn servicer_derivative(&mut self, s: &PlantState, t_ns: i64, k: &mut Deriv) {
         self.set_configuration(s);
         let rot0 = self.cfg.rot_base_to_inertial;
         // External wrenches: tidal forces, gravity gradient, disturbances.
@@ -117,7 +179,7 @@ impl Dynamics {
     /// The target's and the orbit's part: Euler's equations with the gravity-gradient
     /// torque, the target CoM's motion in O (tidal acceleration), both with the contact
     /// wrench of the last servicer derivative, and the two-body orbit.
-    pub(super) fn world_derivative(&self, s: &PlantState, k: &mut Deriv) {
+    pub(crate) fn world_derivative(&self, s: &PlantState, k: &mut Deriv) {
         let w = s.target_omega;
         let iw = self.target_inertia * w;
         let rt = UnitQuaternion::new_unchecked(s.target_quat).to_rotation_matrix();

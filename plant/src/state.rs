@@ -1,10 +1,59 @@
 //! The plant's state and its derivative: the one weighted sum the integrators take, over
 //! the whole state or the world alone (target and orbit).
+//!
+//! State: servicer `(q_B->O, r0, qm, u)` in SPART coordinates relative to O, target
+//! `(q_T->O, omega_T)` (its CoM is O's origin unless contact pushes it), reference orbit
+//! `(r, r', th, th')`.
 
-use super::*;
+use nalgebra::{DVector, Quaternion, UnitQuaternion, Vector3};
+use spacehil_multibody as mb;
+
+use crate::contact::TargetMotion;
+use crate::orbit::OrbitState;
+
+/// The integrated state.
+#[derive(Clone, Debug)]
+pub struct PlantState {
+    /// Base attitude B -> O (unit quaternion; renormalised after each step).
+    pub base_quat: Quaternion<f64>,
+    /// Base CoM in O [m].
+    pub r0: Vector3<f64>,
+    pub qm: DVector<f64>,
+    /// `u = [omega_B; r0_dot_O; um]`.
+    pub u: mb::GenVelocity,
+    /// Target attitude T -> O.
+    pub target_quat: Quaternion<f64>,
+    /// Target angular velocity (inertial), in T [rad/s].
+    pub target_omega: Vector3<f64>,
+    /// Target CoM position and velocity in O [m], [m/s]: zero unless contact pushes it.
+    pub target_position: Vector3<f64>,
+    pub target_velocity: Vector3<f64>,
+    /// What contact with the target has given the servicer so far, integrated with the
+    /// state (so it is the momentum the integrator exchanged): impulse [N s] and angular
+    /// impulse about the base CoM [N m s], in O.
+    pub contact_impulse: Vector3<f64>,
+    pub contact_angular_impulse: Vector3<f64>,
+    pub orbit: OrbitState,
+}
+
+/// The state's time derivative, component by component.
+#[derive(Clone, Debug)]
+pub(crate) struct Deriv {
+    pub base_quat: Quaternion<f64>,
+    pub r0: Vector3<f64>,
+    pub qm: DVector<f64>,
+    pub u: DVector<f64>,
+    pub target_quat: Quaternion<f64>,
+    pub target_omega: Vector3<f64>,
+    pub target_position: Vector3<f64>,
+    pub target_velocity: Vector3<f64>,
+    pub contact_impulse: Vector3<f64>,
+    pub contact_angular_impulse: Vector3<f64>,
+    pub orbit: OrbitState,
+}
 
 impl Deriv {
-    pub(super) fn zeros(n: usize) -> Self {
+    pub(crate) fn zeros(n: usize) -> Self {
         Self {
             base_quat: Quaternion::new(0.0, 0.0, 0.0, 0.0),
             r0: Vector3::zeros(),
@@ -29,7 +78,7 @@ impl Deriv {
 /// The part of the state a weighted sum covers: all of it, or the world alone (the target
 /// and the reference orbit, which RK4 integrates beside an implicit servicer step).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub(super) enum Part {
+pub(crate) enum Part {
     Whole,
     World,
 }
@@ -37,7 +86,7 @@ pub(super) enum Part {
 /// The one weighted sum every integrator takes, element by element over `part` of the
 /// state: `out = base + w k` with a `base`, else `out += w k`. A new state component is one
 /// line here.
-pub(super) fn axpy(out: &mut PlantState, base: Option<&PlantState>, k: &Deriv, w: f64, part: Part) {
+pub(crate) fn axpy(out: &mut PlantState, base: Option<&PlantState>, k: &Deriv, w: f64, part: Part) {
     fn each(x: &mut [f64], base: Option<&[f64]>, d: &[f64], w: f64) {
         for i in 0..x.len() {
             let b = base.map_or(x[i], |b| b[i]);
@@ -76,17 +125,17 @@ pub(super) fn axpy(out: &mut PlantState, base: Option<&PlantState>, k: &Deriv, w
 
 /// `0.5 q (0, w)`.
 #[inline]
-pub(super) fn quat_rate(q: &Quaternion<f64>, w: &Vector3<f64>) -> Quaternion<f64> {
+pub(crate) fn quat_rate(q: &Quaternion<f64>, w: &Vector3<f64>) -> Quaternion<f64> {
     q * Quaternion::new(0.0, w.x, w.y, w.z) * 0.5
 }
 
 /// `q exp(dtheta / 2)`: a body-frame error rotation applied to `q`.
-pub(super) fn perturb(q: &Quaternion<f64>, dtheta: &Vector3<f64>) -> Quaternion<f64> {
+pub(crate) fn perturb(q: &Quaternion<f64>, dtheta: &Vector3<f64>) -> Quaternion<f64> {
     (UnitQuaternion::new_unchecked(*q) * UnitQuaternion::new(*dtheta)).into_inner()
 }
 
 /// The target's pose and motion in O.
-pub(super) fn target_motion(s: &PlantState) -> TargetMotion {
+pub(crate) fn target_motion(s: &PlantState) -> TargetMotion {
     let rot = UnitQuaternion::new_unchecked(s.target_quat)
         .to_rotation_matrix()
         .into_inner();
@@ -96,4 +145,13 @@ pub(super) fn target_motion(s: &PlantState) -> TargetMotion {
         velocity: s.target_velocity,
         omega_o: rot * s.target_omega,
     }
+}
+
+/// A quaternion as `[x, y, z, w]`.
+pub(crate) fn quat_xyzw(q: &Quaternion<f64>) -> [f64; 4] {
+    [q.i, q.j, q.k, q.w]
+}
+
+pub(crate) fn v3(v: &Vector3<f64>) -> [f64; 3] {
+    [v.x, v.y, v.z]
 }

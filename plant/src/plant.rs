@@ -1,0 +1,210 @@
+//! The plant: servicer multibody (rigid or with flexible links) + tumbling target +
+//! reference orbit, integrated with a fixed step in frame O; actuator saturation, joint
+//! limits, disturbances, sensors.
+//!
+//! A plant step is a pipeline of stages, one file each: [`crate::dynamics`] (the state
+//! derivative), [`crate::integrator`] (RK4 or generalized-alpha, chosen by the scenario),
+//! [`crate::step`] (command hold, contact sub-steps, limit and contact events),
+//! [`crate::sensors`] and [`crate::truth`]; [`crate::build`] makes the plant of a scenario.
+//!
+//! Joints: the model integrated has the robot's joints (the interface's, in URDF order)
+//! and, for flexible links, the elastic joints between beam segments. Commands,
+//! measurements and the truth's joint arrays cover the robot's joints only.
+//!
+//! State: see [`crate::state`]. Time is integer nanoseconds, `t_ns = step * dt_ns`.
+
+use nalgebra::Vector3;
+use spacehil_config::Integrator as Method;
+use spacehil_interface::{Event, EventKind, Header, Kind, Measurement, Truth};
+use spacehil_mission::{CaptureTask, PoseError};
+use spacehil_multibody as mb;
+
+use crate::contact::Contact;
+use crate::dynamics::Dynamics;
+use crate::integrator::{Integrator, Stats};
+use crate::sensors::Suite;
+use crate::state::PlantState;
+
+/// The simulated world.
+pub struct Plant {
+    pub(crate) dy: Dynamics,
+    /// The robot as the interface and the flight software see it (rigid).
+    pub(crate) robot: mb::Model,
+    /// The scenario's integration method, and the integrator carrying it out.
+    pub(crate) method: Method,
+    pub(crate) integrator: Box<dyn Integrator>,
+    pub(crate) state: PlantState,
+    pub(crate) dt_ns: u64,
+    pub(crate) steps_per_control: u64,
+    pub(crate) base_force_max: f64,
+    pub(crate) base_torque_max: f64,
+    pub(crate) ee_link: mb::LinkId,
+    pub(crate) sensors: Suite,
+    pub(crate) step: u64,
+    pub(crate) tick: u64,
+    pub(crate) in_position_limit: Vec<bool>,
+    pub(crate) in_velocity_limit: Vec<bool>,
+    pub(crate) events: Vec<Event>,
+    pub(crate) event_count: u64,
+    pub(crate) truth: Truth,
+    pub(crate) measurement: Measurement,
+    pub(crate) run_id: [u8; 32],
+    /// The desired end-effector pose relative to the target.
+    pub(crate) task: CaptureTask,
+    /// A contact pair touches or could touch within the next plant step: sub-step it.
+    pub(crate) contact_near: bool,
+    /// The true end-effector pose error of the last published tick.
+    pub(crate) ee_error: PoseError,
+}
+
+impl Plant {
+    /// Stamps every message the plant produces with `run_id`.
+    pub fn set_run_id(&mut self, run_id: &str) {
+        self.run_id = spacehil_interface::name_bytes(run_id);
+        self.truth.header.run_id = self.run_id;
+        self.measurement.header.run_id = self.run_id;
+    }
+
+    /// The model the plant integrates: the robot plus, for flexible links, the elastic
+    /// joints between beam segments.
+    pub fn model(&self) -> &mb::Model {
+        &self.dy.model
+    }
+
+    /// The robot as the interface sees it: its joints are the commanded and measured ones.
+    pub fn robot(&self) -> &mb::Model {
+        &self.robot
+    }
+
+    /// Model joint index of each robot joint.
+    pub fn robot_joint_indices(&self) -> &[usize] {
+        &self.dy.iface
+    }
+
+    /// The elastic joints of the flexible links (empty when every link is rigid).
+    pub fn elastic_joints(&self) -> &[mb::ElasticJoint] {
+        &self.dy.elastic
+    }
+
+    pub fn flex_links(&self) -> &[mb::FlexLink] {
+        &self.dy.flex_links
+    }
+
+    /// What contact with the target has given the servicer so far: impulse [N s] and
+    /// angular impulse about the base CoM [N m s], in O.
+    pub fn contact_impulse(&self) -> (Vector3<f64>, Vector3<f64>) {
+        (
+            self.state.contact_impulse,
+            self.state.contact_angular_impulse,
+        )
+    }
+
+    /// Whether the next plant step will be sub-stepped for contact.
+    pub fn contact_near(&self) -> bool {
+        self.contact_near
+    }
+
+    /// The contact model, with its statistics so far (None without `[contact]`).
+    pub fn contact(&self) -> Option<&Contact> {
+        self.dy.contact.as_ref()
+    }
+
+    /// The scenario's integration method (its default resolved).
+    pub fn integrator(&self) -> Method {
+        self.method
+    }
+
+    /// Iteration counts of the integrator (the generalized-alpha steps' Newton loops).
+    pub fn integrator_stats(&self) -> Stats {
+        self.integrator.stats()
+    }
+
+    /// Kinetic plus elastic energy of the servicer at the current state [J] (without the
+    /// orbit's potential).
+    pub fn state_energy(&mut self) -> f64 {
+        let dy = &mut self.dy;
+        dy.set_configuration(&self.state);
+        let mom = mb::system_momentum(&dy.model, &mut dy.data, &dy.cfg, &self.state.u);
+        mom.kinetic_energy + self.elastic_energy()
+    }
+
+    /// Elastic energy of all flexible links [J].
+    pub fn elastic_energy(&self) -> f64 {
+        let qm = self.state.qm.as_slice();
+        self.dy
+            .flex_links
+            .iter()
+            .map(|l| mb::elastic_energy(&self.dy.elastic, l, qm))
+            .sum()
+    }
+
+    pub fn state(&self) -> &PlantState {
+        &self.state
+    }
+
+    /// Replaces the state (tests, replay); generalized-alpha restarts from it.
+    pub fn set_state(&mut self, s: &PlantState) {
+        self.state.clone_from(s);
+        self.integrator.restart();
+    }
+
+    /// Current control tick.
+    pub fn tick(&self) -> u64 {
+        self.tick
+    }
+
+    /// Simulation time [ns].
+    pub fn t_ns(&self) -> i64 {
+        (self.step * self.dt_ns) as i64
+    }
+
+    pub fn truth(&self) -> &Truth {
+        &self.truth
+    }
+
+    pub fn measurement(&self) -> &Measurement {
+        &self.measurement
+    }
+
+    /// The true end-effector pose error at the current tick.
+    pub fn ee_error(&self) -> &PoseError {
+        &self.ee_error
+    }
+
+    /// Limit events of the last control period.
+    pub fn events(&self) -> &[Event] {
+        &self.events
+    }
+
+    /// Limit events since the start.
+    pub fn event_count(&self) -> u64 {
+        self.event_count
+    }
+
+    pub fn steps_per_control(&self) -> u64 {
+        self.steps_per_control
+    }
+
+    pub(crate) fn push_event(&mut self, kind: EventKind, index: usize, value: f64, limit: f64) {
+        self.event_count += 1;
+        if self.events.len() < self.events.capacity() {
+            self.events.push(Event {
+                header: Header {
+                    run_id: self.run_id,
+                    ..Header::new(
+                        Kind::Event,
+                        "",
+                        self.robot.n_joints(),
+                        self.tick,
+                        self.t_ns(),
+                    )
+                },
+                kind: kind as u32,
+                index: index as u32,
+                value,
+                limit,
+                text: [0; 96],
+            });
+        }
+    }
+}

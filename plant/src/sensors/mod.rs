@@ -1,0 +1,145 @@
+//! The sensors: one file per kind, each saying what it measures and where its sample goes
+//! in the [`Measurement`], behind [`Sensor`]; [`SENSORS`] lists them. Every sensor has its
+//! performance model in a [`Channel`] (noise, bias, random walk, quantization, rate,
+//! latency) with its own random stream, named after it.
+//!
+//! A new sensor is a file here, its line in [`SENSORS`], its `[sensors]` entry in the
+//! scenario schema (`config::SensorsSpec`) and its fields in the `Measurement`. A test
+//! checks that the two lists agree.
+
+mod base_position;
+mod base_velocity;
+pub mod channel;
+mod gyro;
+mod joint_encoders;
+mod joint_rates;
+mod star_tracker;
+mod target_attitude;
+mod target_position;
+
+pub use channel::{Channel, Sample};
+
+use nalgebra::{Quaternion, Vector3};
+use spacehil_config::Scenario;
+use spacehil_interface::{Measurement, MAX_JOINTS};
+
+use crate::rng::stream;
+use crate::state::{perturb, PlantState};
+
+pub(crate) use crate::state::quat_xyzw;
+
+/// What a sensor can see at a sampling instant: the true state and the robot's joints.
+pub(crate) struct Scene<'a> {
+    pub state: &'a PlantState,
+    /// Robot joint positions [rad or m] and rates [rad/s or m/s].
+    pub joint_position: &'a [f64],
+    pub joint_rate: &'a [f64],
+}
+
+/// One kind of sensor.
+pub(crate) trait Sensor: Sync {
+    /// Its key under `[sensors]` (its performance model), which also names its random
+    /// stream.
+    fn name(&self) -> &'static str;
+
+    /// Values per sample for a robot of `n_joints`.
+    fn dims(&self, n_joints: usize) -> usize;
+
+    /// The true values into `out` (its `dims`), and exact values carried with the sample
+    /// unchanged (an attitude the sampled error angles apply to).
+    fn sense(&self, scene: &Scene, out: &mut [f64]) -> [f64; 4];
+
+    /// Writes a sample (taken for a robot of `n_joints`) into the measurement.
+    fn write(&self, sample: &Sample, n_joints: usize, m: &mut Measurement);
+}
+
+/// Every sensor of the plant.
+pub(crate) const SENSORS: &[&dyn Sensor] = &[
+    &joint_encoders::JointEncoders,
+    &joint_rates::JointRates,
+    &star_tracker::StarTracker,
+    &gyro::Gyro,
+    &base_position::BasePosition,
+    &base_velocity::BaseVelocity,
+    &target_position::TargetPosition,
+    &target_attitude::TargetAttitude,
+];
+
+/// The sensor suite of a plant: each sensor with its channel.
+pub(crate) struct Suite {
+    sensors: Vec<(&'static dyn Sensor, Channel)>,
+    n_joints: usize,
+}
+
+impl Suite {
+    /// Every sensor of [`SENSORS`] with the scenario's performance model and its own
+    /// random stream.
+    pub(crate) fn new(scenario: &Scenario, n_joints: usize) -> Self {
+        let (seed, cp) = (scenario.spec.run.seed, scenario.spec.run.control_period_ns);
+        let specs = &scenario.spec.sensors;
+        let sensors = SENSORS
+            .iter()
+            .map(|&s| {
+                let spec = specs
+                    .get(s.name())
+                    .expect("every sensor has a [sensors] entry");
+                let rng = stream(seed, s.name());
+                (s, Channel::new(spec, s.dims(n_joints), cp, rng))
+            })
+            .collect();
+        Self { sensors, n_joints }
+    }
+
+    /// Samples every sensor due at `t_ns`.
+    pub(crate) fn sample(&mut self, t_ns: i64, scene: &Scene) {
+        let mut truth = [0.0; MAX_JOINTS];
+        for (sensor, channel) in &mut self.sensors {
+            if channel.due(t_ns) {
+                let dims = sensor.dims(self.n_joints);
+                let exact = sensor.sense(scene, &mut truth[..dims]);
+                channel.record(t_ns, &truth[..dims], exact);
+            }
+        }
+    }
+
+    /// Writes into `m` each sensor's newest sample available at `t_ns`.
+    pub(crate) fn write(&mut self, t_ns: i64, m: &mut Measurement) {
+        for (sensor, channel) in &mut self.sensors {
+            if let Some(sample) = channel.available(t_ns) {
+                sensor.write(sample, self.n_joints, m);
+            }
+        }
+    }
+}
+
+/// No exact values carried with the sample.
+const NONE: [f64; 4] = [0.0; 4];
+
+/// The sample's first three values.
+fn xyz(sample: &Sample) -> [f64; 3] {
+    [sample.v[0], sample.v[1], sample.v[2]]
+}
+
+/// The exact attitude carried with the sample (`[x, y, z, w]`) rotated by the sampled
+/// error angles, in the body frame.
+fn with_error(sample: &Sample) -> [f64; 4] {
+    let [x, y, z, w] = sample.exact;
+    let error = Vector3::new(sample.v[0], sample.v[1], sample.v[2]);
+    quat_xyzw(&perturb(&Quaternion::new(w, x, y, z), &error))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use spacehil_config::SensorsSpec;
+
+    #[test]
+    fn every_sensor_has_its_scenario_entry_and_every_entry_its_sensor() {
+        let specs = SensorsSpec::default();
+        let mut plant: Vec<&str> = SENSORS.iter().map(|s| s.name()).collect();
+        let mut config: Vec<&str> = specs.each().iter().map(|(n, _)| *n).collect();
+        plant.sort_unstable();
+        config.sort_unstable();
+        assert_eq!(plant, config);
+    }
+}

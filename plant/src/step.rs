@@ -1,0 +1,152 @@
+//! One control period: the command held, the plant steps (sub-stepped while contact is
+//! near), limit and contact events, then the sensors and the truth.
+
+use spacehil_interface::{Command, EventKind};
+use spacehil_multibody as mb;
+
+use crate::state::target_motion;
+use crate::Plant;
+
+impl Plant {
+    /// Saturates and holds a command for the next control period.
+    pub(crate) fn hold(&mut self, cmd: &Command) {
+        let n = self.robot.n_joints();
+        for i in 0..n {
+            let lim = self.dy.limits[i].effort;
+            let c = cmd.joint_effort[i];
+            let s = c.clamp(-lim, lim);
+            if s != c {
+                self.push_event(EventKind::JointEffortSaturated, i, c, lim);
+            }
+            self.dy.held_effort[i] = s;
+        }
+        for a in 0..3 {
+            let f = cmd.base_force_b[a];
+            let fs = f.clamp(-self.base_force_max, self.base_force_max);
+            if fs != f {
+                self.push_event(EventKind::BaseForceSaturated, a, f, self.base_force_max);
+            }
+            self.dy.held_force_b[a] = fs;
+            let t = cmd.base_torque_b[a];
+            let ts = t.clamp(-self.base_torque_max, self.base_torque_max);
+            if ts != t {
+                self.push_event(EventKind::BaseTorqueSaturated, a, t, self.base_torque_max);
+            }
+            self.dy.held_torque_b[a] = ts;
+        }
+    }
+
+    /// Advances one control period under `cmd` (zero-order hold over the period's plant
+    /// steps) and publishes truth and measurement for the new tick.
+    pub fn step(&mut self, cmd: &Command) {
+        self.events.clear();
+        self.hold(cmd);
+        for _ in 0..self.steps_per_control {
+            self.substep();
+        }
+        self.tick += 1;
+        self.publish();
+    }
+
+    /// Whether the published truth is finite (the state did not diverge): positions,
+    /// attitudes and rates of the servicer and the target.
+    pub fn is_finite(&self) -> bool {
+        let t = &self.truth;
+        let n = self.robot().n_joints();
+        t.base_position_o
+            .iter()
+            .chain(&t.base_q_b_to_o)
+            .chain(&t.base_rate_b)
+            .chain(&t.base_velocity_o)
+            .chain(&t.joint_position[..n])
+            .chain(&t.joint_rate[..n])
+            .chain(&t.target_q_t_to_o)
+            .chain(&t.target_rate_t)
+            .chain(&t.target_position_o)
+            .chain(std::iter::once(&t.kinetic_energy))
+            .all(|x| x.is_finite())
+    }
+
+    /// One plant step of `dt` with the held command: `substeps` steps of the integrator
+    /// while contact is near (see [`crate::contact`]; only RK4 carries contact).
+    pub fn substep(&mut self) {
+        let start = self.t_ns();
+        if self.contact_near {
+            let n = self.dy.contact.as_ref().map_or(1, |c| c.substeps()) as u64;
+            let h_ns = self.dt_ns / n;
+            for i in 0..n {
+                let t0 = start + (i * h_ns) as i64;
+                self.integrator
+                    .step(&mut self.dy, &mut self.state, t0, h_ns);
+                self.observe_contact(t0 + h_ns as i64, h_ns as f64 * 1e-9, i + 1 == n);
+            }
+            self.step += 1;
+        } else {
+            self.integrator
+                .step(&mut self.dy, &mut self.state, start, self.dt_ns);
+            self.step += 1;
+            self.observe_contact(self.t_ns(), self.dt_ns as f64 * 1e-9, true);
+        }
+        self.check_limits();
+        self.sample_sensors();
+    }
+
+    /// Contact at the state just reached after a step of `step_s`: begins and ends as
+    /// events, statistics, and (with `rescan`, at the end of a plant step) which pairs are
+    /// near and whether the next plant step must be sub-stepped.
+    pub(crate) fn observe_contact(&mut self, t_ns: i64, step_s: f64, rescan: bool) {
+        let Some(mut c) = self.dy.contact.take() else {
+            return;
+        };
+        let dy = &mut self.dy;
+        dy.set_configuration(&self.state);
+        mb::forward_kinematics(&dy.model, &mut dy.data, &dy.cfg);
+        mb::velocities(&dy.model, &mut dy.data, &self.state.u);
+        c.place(&dy.model, &dy.data, &target_motion(&self.state));
+        if rescan {
+            self.contact_near = c.evaluate(Some(self.dt_ns as f64 * 1e-9));
+            self.dy.contact_near = self.contact_near;
+        } else {
+            c.evaluate(None);
+        }
+        let t = t_ns;
+        let mut pending = [(false, 0usize, 0.0, 0.0); 8];
+        let mut n_pending = 0;
+        c.observe(t, step_s, |begin, pair, value, limit| {
+            if n_pending < pending.len() {
+                pending[n_pending] = (begin, pair, value, limit);
+                n_pending += 1;
+            }
+        });
+        self.dy.contact = Some(c);
+        for &(begin, pair, value, limit) in &pending[..n_pending] {
+            let kind = if begin {
+                EventKind::ContactBegin
+            } else {
+                EventKind::ContactEnd
+            };
+            self.push_event(kind, pair, value, limit);
+        }
+    }
+
+    /// Counts entries into position and velocity limits.
+    pub(crate) fn check_limits(&mut self) {
+        for i in 0..self.robot.n_joints() {
+            let l = self.dy.limits[i];
+            let j = self.dy.iface[i];
+            let q = self.state.qm[j];
+            let qd = self.state.u.joints()[j];
+            let beyond = self.dy.position_limits && (q > l.upper || q < l.lower);
+            if beyond && !self.in_position_limit[i] {
+                let lim = if q > l.upper { l.upper } else { l.lower };
+                self.push_event(EventKind::JointPositionLimit, i, q, lim);
+            }
+            self.in_position_limit[i] = beyond;
+            let fast = self.dy.velocity_limits && qd.abs() > l.velocity;
+            if fast && !self.in_velocity_limit[i] {
+                self.push_event(EventKind::JointVelocityLimit, i, qd, l.velocity);
+            }
+            self.in_velocity_limit[i] = fast;
+        }
+    }
+}
