@@ -68,7 +68,8 @@ J = ctypes.c_double * MAX_JOINTS
 V3, V4 = ctypes.c_double * 3, ctypes.c_double * 4
 T = ctypes.c_int64
 Measurement = named("Measurement", [("header", Header), ("joint_position", J), ("joint_position_t_ns", T),
-                                    ("joint_rate", J), ("joint_rate_t_ns", T), ("base_q_b_to_o", V4),
+                                    ("joint_rate", J), ("joint_rate_t_ns", T),
+                                    ("joint_effort", J), ("joint_effort_t_ns", T), ("base_q_b_to_o", V4),
                                     ("base_q_t_ns", T), ("base_rate_b", V3), ("base_rate_t_ns", T),
                                     ("base_position_o", V3), ("base_position_t_ns", T),
                                     ("base_velocity_o", V3), ("base_velocity_t_ns", T),

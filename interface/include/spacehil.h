@@ -33,13 +33,13 @@
 /* "SHIL" little-endian. */
 #define SPACEHIL_MAGIC 0x4C494853u
 /* Bumped on any change of meaning or layout. */
-#define SPACEHIL_INTERFACE_VERSION 4u
+#define SPACEHIL_INTERFACE_VERSION 5u
 /* Hello.flags: a recorder is required. */
 #define SPACEHIL_HELLO_RECORDER 1u
 /* Hello.flags: only holders of the run's secret may join. */
 #define SPACEHIL_HELLO_AUTHENTICATED 2u
 /* Hash of every layout below; sent in Hello and Ready. */
-#define SPACEHIL_LAYOUT_HASH 0xcd1dad10e338da62ULL
+#define SPACEHIL_LAYOUT_HASH 0x8774643a01fb186dULL
 
 /* What a message is. */
 enum spacehil_kind {
@@ -168,6 +168,9 @@ typedef struct {
     /* Joint rate sensors [rad/s or m/s]. */
     double joint_rate[SPACEHIL_MAX_JOINTS];
     int64_t joint_rate_t_ns;
+    /* Joint torque sensors: the effort each joint applies [N m or N]. */
+    double joint_effort[SPACEHIL_MAX_JOINTS];
+    int64_t joint_effort_t_ns;
     /* Star tracker: base attitude B -> O, [x, y, z, w]. */
     double base_q_b_to_o[4];
     int64_t base_q_t_ns;

@@ -24,7 +24,7 @@ pub const CONTACT_BODY_TARGET: u32 = u32::MAX;
 /// `"SHIL"` in little-endian.
 pub const MAGIC: u32 = 0x4C49_4853;
 /// Bumped on any change of meaning or layout.
-pub const INTERFACE_VERSION: u32 = 4;
+pub const INTERFACE_VERSION: u32 = 5;
 /// Length of names (run id, joint names, texts are longer), NUL-padded UTF-8.
 pub const NAME_LEN: usize = 32;
 
@@ -195,6 +195,9 @@ message! {
         /// Joint rate sensors [rad/s or m/s].
         pub joint_rate: [f64; MAX_JOINTS],
         pub joint_rate_t_ns: i64,
+        /// Joint torque sensors: the effort each joint applies [N m or N].
+        pub joint_effort: [f64; MAX_JOINTS],
+        pub joint_effort_t_ns: i64,
         /// Star tracker: base attitude B -> O, `[x, y, z, w]`.
         pub base_q_b_to_o: [f64; 4],
         pub base_q_t_ns: i64,

@@ -28,11 +28,12 @@ impl Plant {
     pub(crate) fn sample_sensors(&mut self) {
         let t = self.t_ns();
         let n = self.robot.n_joints();
-        let (q, qd, _) = self.robot_joints();
+        let (q, qd, effort) = self.robot_joints();
         let scene = Scene {
             state: &self.state,
             joint_position: &q[..n],
             joint_rate: &qd[..n],
+            joint_effort: &effort[..n],
         };
         self.sensors.sample(t, &scene);
     }

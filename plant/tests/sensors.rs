@@ -157,3 +157,47 @@ fn plant_measurements_scatter_around_truth() {
         "gyro bias 1e-5 rad/s shows in the mean error: {gmean}"
     );
 }
+
+#[test]
+fn joint_torque_sensors_measure_the_applied_effort() {
+    // Noise-free: the sample is the applied effort itself, sampled at the tick.
+    let exact = common::default_scenario("torque_exact", &|t| {
+        t.replace(
+            "[sensors.joint_torques]        # N m, at each joint's output\nnoise_std = 0.05",
+            "[sensors.joint_torques]\nnoise_std = 0.0",
+        )
+    });
+    let noisy = common::default_scenario("torque_noisy", &|t| t);
+    assert_eq!(exact.spec.sensors.joint_torques.noise_std, 0.0);
+    assert_eq!(noisy.spec.sensors.joint_torques.noise_std, 0.05);
+    let mut errors = Vec::new();
+    for (s, is_exact) in [(&exact, true), (&noisy, false)] {
+        let mut plant = Plant::new(s).unwrap();
+        let n = plant.robot().n_joints();
+        for k in 0..1500 {
+            let mut cmd = Command::zero(k, n);
+            for i in 0..n {
+                cmd.joint_effort[i] = 2.0 * ((k as f64) * 0.01 + i as f64).sin();
+            }
+            plant.step(&cmd);
+            let (m, tr) = (plant.measurement(), plant.truth());
+            assert_eq!(m.joint_effort_t_ns, tr.header.t_ns, "sampled every tick");
+            for i in 0..n {
+                let e = m.joint_effort[i] - tr.joint_effort_applied[i];
+                if is_exact {
+                    assert_eq!(e, 0.0, "tick {k} joint {i}");
+                } else {
+                    errors.push(e);
+                }
+            }
+            assert!(tr.joint_effort_applied[..n].iter().any(|&e| e != 0.0));
+        }
+    }
+    let (mean, std) = stats(&errors);
+    let n = errors.len() as f64;
+    assert!(mean.abs() < 5.0 * 0.05 / n.sqrt(), "mean error {mean}");
+    assert!(
+        (std - 0.05).abs() < 5.0 * 0.05 / (2.0 * n).sqrt(),
+        "error std {std}, expected 0.05"
+    );
+}

@@ -128,8 +128,8 @@ pub struct SensorSpec {
     pub delay_ns: u64,
 }
 
-/// The sensor suite. Units: encoders rad (or m), star tracker rad, gyro rad/s,
-/// relative navigation m and m/s, target pose m and rad.
+/// The sensor suite. Units: encoders rad (or m), joint torques N m (or N), star tracker
+/// rad, gyro rad/s, relative navigation m and m/s, target pose m and rad.
 #[derive(Clone, Debug, Default, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields)]
 pub struct SensorsSpec {
@@ -137,6 +137,8 @@ pub struct SensorsSpec {
     pub joint_encoders: SensorSpec,
     #[serde(default)]
     pub joint_rates: SensorSpec,
+    #[serde(default)]
+    pub joint_torques: SensorSpec,
     #[serde(default)]
     pub star_tracker: SensorSpec,
     #[serde(default)]
@@ -153,10 +155,11 @@ pub struct SensorsSpec {
 
 impl SensorsSpec {
     /// Every sensor's performance model with its key under `[sensors]`.
-    pub fn each(&self) -> [(&'static str, &SensorSpec); 8] {
+    pub fn each(&self) -> [(&'static str, &SensorSpec); 9] {
         [
             ("joint_encoders", &self.joint_encoders),
             ("joint_rates", &self.joint_rates),
+            ("joint_torques", &self.joint_torques),
             ("star_tracker", &self.star_tracker),
             ("gyro", &self.gyro),
             ("base_position", &self.base_position),

@@ -13,6 +13,7 @@ pub mod channel;
 mod gyro;
 mod joint_encoders;
 mod joint_rates;
+mod joint_torques;
 mod star_tracker;
 mod target_attitude;
 mod target_position;
@@ -31,9 +32,11 @@ pub(crate) use crate::state::quat_xyzw;
 /// What a sensor can see at a sampling instant: the true state and the robot's joints.
 pub(crate) struct Scene<'a> {
     pub state: &'a PlantState,
-    /// Robot joint positions [rad or m] and rates [rad/s or m/s].
+    /// Robot joint positions [rad or m], rates [rad/s or m/s] and applied efforts [N m
+    /// or N].
     pub joint_position: &'a [f64],
     pub joint_rate: &'a [f64],
+    pub joint_effort: &'a [f64],
 }
 
 /// One kind of sensor.
@@ -57,6 +60,7 @@ pub(crate) trait Sensor: Sync {
 pub(crate) const SENSORS: &[&dyn Sensor] = &[
     &joint_encoders::JointEncoders,
     &joint_rates::JointRates,
+    &joint_torques::JointTorques,
     &star_tracker::StarTracker,
     &gyro::Gyro,
     &base_position::BasePosition,
