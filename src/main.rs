@@ -304,7 +304,7 @@ fn run_or_rerun(args: RunArgs) -> anyhow::Result<()> {
     }
     let scenario = match (&from_mc, index) {
         (Some(dir), Some(k)) => {
-            let (s, overrides, duration) = commands::montecarlo::from_mc(dir, k)?;
+            let (s, overrides, duration) = spacehil_campaign::from_mc(dir, k)?;
             if opts.overrides.is_some() {
                 return Err(anyhow::anyhow!(
                     "--from-mc sets the overrides: drop --overrides"
@@ -313,9 +313,9 @@ fn run_or_rerun(args: RunArgs) -> anyhow::Result<()> {
             opts.overrides = Some(overrides);
             opts.duration = opts.duration.or(duration);
             if log.log_run_id.is_none() {
-                let c = commands::montecarlo::read_json(&dir.join("campaign.json"))?;
+                let c = spacehil_campaign::read_json(&dir.join("campaign.json"))?;
                 let seed = c["seed"].as_u64().unwrap_or(0);
-                log.log_run_id = Some(commands::montecarlo::campaign::log_run_id(&s, seed, k));
+                log.log_run_id = Some(spacehil_campaign::campaign::log_run_id(&s, seed, k));
             }
             s
         }
@@ -324,7 +324,7 @@ fn run_or_rerun(args: RunArgs) -> anyhow::Result<()> {
     let ran = commands::run::run(&scenario, &opts, run_id, in_process, gnc_cmd, &log);
     let checked = match (&from_mc, index, &log.summary_json) {
         (Some(dir), Some(k), Some(p)) if ran.is_ok() => {
-            commands::montecarlo::campaign::check_rerun(dir, k, p)
+            spacehil_campaign::campaign::check_rerun(dir, k, p).map(|line| println!("{line}"))
         }
         _ => Ok(()),
     };

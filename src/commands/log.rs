@@ -386,7 +386,7 @@ pub fn export(path: &Path, topic: &str, out: Option<&Path>) -> Result<()> {
 /// `spacehil log plot`: the run's true end-effector errors against time, with the
 /// thresholds, as `errors.png` and `errors.svg` in `out` (default: `<log>_plots/`).
 pub fn plot(path: &Path, out: Option<&Path>) -> Result<()> {
-    use crate::commands::montecarlo::plot::{plot_errors, plot_panels, RunSeries, TimePanels};
+    use spacehil_plot::{plot_errors, plot_panels, RunSeries, TimePanels};
     let log = Log::read(path).map_err(|e| anyhow!("{e}"))?;
     let truths: Vec<spacehil_interface::Truth> =
         log.decoded("/truth").map_err(|e| anyhow!("{e}"))?;

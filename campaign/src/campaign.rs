@@ -1,5 +1,6 @@
-//! Running a campaign: draw every run, run them J at a time (process groups or threads),
-//! record each result, then write the outputs.
+//! Running a campaign: plan it, draw every run, run them J at a time (process groups or
+//! threads), record each result, then write the outputs; merging shards; checking a
+//! re-run against its campaign.
 
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
@@ -12,27 +13,105 @@ use spacehil_config::Scenario;
 use spacehil_interface::digest;
 use spacehil_multibody::Model;
 
-use super::dispersion::draw_run;
-use super::executor::{
-    result_record, Job, ProcessGroups, RunExecutor, RunRecord, RunStatus, Threads,
-};
-use super::results::write_outputs;
-use super::{read_json, run_stem, write_json, McArgs};
-use crate::commands::progress::Progress;
 use spacehil_mission::RunSummary;
 use spacehil_runtime::fresh_run_id;
+
+use crate::dispersion::{draw_run, run_seed};
+use crate::executor::{
+    result_record, Job, ProcessGroups, RunExecutor, RunRecord, RunStatus, Threads,
+};
+use crate::results::{write_outputs, Aggregate};
+use crate::{read_json, run_stem, write_json};
+
+/// A campaign: what to run, where, and how.
+#[derive(Clone, Debug)]
+pub struct Options {
+    /// The scenario; its `[montecarlo]` table says what varies.
+    pub scenario: PathBuf,
+    /// The campaign folder (created; empty, or holding the same campaign, which resumes).
+    pub out: PathBuf,
+    /// Runs in the campaign (default: the scenario's `montecarlo.runs`).
+    pub runs: Option<u64>,
+    /// Runs at a time.
+    pub jobs: usize,
+    /// Campaign seed (default: `montecarlo.seed`, else `run.seed`).
+    pub seed: Option<u64>,
+    /// Every run in a thread of this process rather than as a process group.
+    pub in_process: bool,
+    /// Keep an MCAP log per run.
+    pub logs: bool,
+    /// Run only the runs of this shard.
+    pub shard: Option<Shard>,
+    /// Override of the scenario's duration [s].
+    pub duration: Option<f64>,
+    /// Run every run again, even those an earlier call finished in this folder.
+    pub restart: bool,
+    /// The `spacehil` binary a process-group run starts (`spacehil run`).
+    pub exe: PathBuf,
+}
+
+/// Shard `index` of `count`: the runs k with k mod count = index.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Shard {
+    pub index: u64,
+    pub count: u64,
+}
+
+impl Shard {
+    /// `i/N`, with 0 <= i < N.
+    pub fn parse(s: &str) -> Result<Shard> {
+        let bad = || anyhow!("--shard {s}: expected I/N with 0 <= I < N, e.g. 0/4");
+        let (i, n) = s.split_once('/').ok_or_else(bad)?;
+        let (index, count): (u64, u64) = (
+            i.trim().parse().map_err(|_| bad())?,
+            n.trim().parse().map_err(|_| bad())?,
+        );
+        if count == 0 || index >= count {
+            return Err(bad());
+        }
+        Ok(Shard { index, count })
+    }
+}
+
+impl std::fmt::Display for Shard {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "{}/{}", self.index, self.count)
+    }
+}
+
+/// Who watches a campaign: its messages and its progress.
+pub trait Observer {
+    /// A line for the user: the plan, a warning, a run whose draw broke the scenario.
+    fn note(&mut self, line: &str);
+    /// `done` of `total` runs have finished, `failed` of them failed.
+    fn progress(&mut self, done: u64, total: u64, failed: u64);
+}
+
+/// What a campaign came to.
+pub struct Outcome {
+    /// The summary and plots, over every run the folder holds.
+    pub aggregate: Aggregate,
+    /// Runs run by this call (not counting those kept from an earlier one).
+    pub runs_run: usize,
+    pub jobs: usize,
+    /// "process groups" or "in-process".
+    pub mode: &'static str,
+    pub wall_s: f64,
+    /// Stopped by SIGINT or SIGTERM: the outputs cover the runs done so far.
+    pub interrupted: bool,
+}
 
 /// Set by SIGINT or SIGTERM: start no more runs, stop the running ones.
 static STOP: AtomicBool = AtomicBool::new(false);
 
 /// The reason recorded for a run stopped by an interrupt (it runs again on resumption).
-pub(super) const INTERRUPTED: &str = "interrupted";
+pub(crate) const INTERRUPTED: &str = "interrupted";
 
 extern "C" fn on_signal(_: libc::c_int) {
     STOP.store(true, Ordering::Relaxed);
 }
 
-pub(super) fn interrupted() -> bool {
+pub(crate) fn interrupted() -> bool {
     STOP.load(Ordering::Relaxed)
 }
 
@@ -63,20 +142,6 @@ pub fn log_run_id(scenario: &Path, campaign_seed: u64, index: u64) -> String {
     let mut id = format!("{stem}-mc{campaign_seed}-{index}");
     id.truncate(31);
     id
-}
-
-/// `i/N` into (i, N).
-fn parse_shard(s: &str) -> Result<(u64, u64)> {
-    let bad = || anyhow!("--shard {s}: expected I/N with 0 <= I < N, e.g. 0/4");
-    let (i, n) = s.split_once('/').ok_or_else(bad)?;
-    let (i, n): (u64, u64) = (
-        i.trim().parse().map_err(|_| bad())?,
-        n.trim().parse().map_err(|_| bad())?,
-    );
-    if n == 0 || i >= n {
-        return Err(bad());
-    }
-    Ok((i, n))
 }
 
 /// The identity of a campaign: equal for every shard of it.
@@ -127,7 +192,7 @@ fn prepare(dir: &Path, ident: &Value) -> Result<()> {
     Ok(())
 }
 
-/// A campaign as the command line and the scenario's `[montecarlo]` table set it.
+/// A campaign as its options and the scenario's `[montecarlo]` table set it.
 struct Plan<'a> {
     scenario: &'a Path,
     base: Scenario,
@@ -138,21 +203,15 @@ struct Plan<'a> {
     shard: (u64, u64),
 }
 
-fn plan(a: &McArgs) -> Result<Plan<'_>> {
-    let scenario = a
-        .scenario
-        .as_ref()
-        .ok_or_else(|| anyhow!("give a scenario: spacehil montecarlo <scenario.toml> --out DIR"))?;
-    if a.out.is_none() {
-        return Err(anyhow!("give the campaign folder with --out DIR"));
-    }
+fn plan<'a>(a: &'a Options, obs: &mut dyn Observer) -> Result<Plan<'a>> {
+    let scenario = &a.scenario;
     let base = Scenario::from_file(scenario)?;
     let mc = base.spec.montecarlo.clone().unwrap_or_default();
     if base.spec.montecarlo.is_none() {
-        eprintln!(
+        obs.note(&format!(
             "warning: {} has no [montecarlo] table: the runs differ only in their seeds",
             scenario.display()
-        );
+        ));
     }
     if let Some(d) = a.duration {
         if !(d.is_finite() && d > 0.0) {
@@ -169,10 +228,7 @@ fn plan(a: &McArgs) -> Result<Plan<'_>> {
     }
     let seed = a.seed.or(mc.seed).unwrap_or(base.spec.run.seed);
     let jobs = a.jobs.max(1);
-    let (shard_i, shard_n) = match &a.shard {
-        Some(s) => parse_shard(s)?,
-        None => (0, 1),
-    };
+    let (shard_i, shard_n) = a.shard.map_or((0, 1), |s| (s.index, s.count));
     Ok(Plan {
         scenario,
         base,
@@ -185,7 +241,12 @@ fn plan(a: &McArgs) -> Result<Plan<'_>> {
 
 /// Draws every run of this shard into `runs/`: the runs to do (a draw that breaks the
 /// scenario is recorded as failed, with why) and how many were already done.
-fn draw_all(a: &McArgs, p: &Plan, dir: &Path) -> Result<(Vec<u64>, usize)> {
+fn draw_all(
+    a: &Options,
+    p: &Plan,
+    dir: &Path,
+    obs: &mut dyn Observer,
+) -> Result<(Vec<u64>, usize)> {
     let (base, seed) = (&p.base, p.seed);
     let (shard_i, shard_n) = p.shard;
     let joints = joint_names(base)?;
@@ -204,7 +265,7 @@ fn draw_all(a: &McArgs, p: &Plan, dir: &Path) -> Result<(Vec<u64>, usize)> {
             Ok(_) => indices.push(k),
             Err(e) => {
                 let why = format!("its dispersed values break the scenario: {e}");
-                eprintln!("  run {k}: {why}");
+                obs.note(&format!("  run {k}: {why}"));
                 let r = result_record(k, d.seed, None, Some(why), 0.0, None);
                 r.write(
                     &dir.join("runs")
@@ -218,19 +279,18 @@ fn draw_all(a: &McArgs, p: &Plan, dir: &Path) -> Result<(Vec<u64>, usize)> {
 
 /// Runs `indices` `jobs` at a time with `executor`, recording each result as it comes.
 fn execute(
-    a: &McArgs,
+    a: &Options,
     p: &Plan,
     dir: &Path,
     scenario_abs: &Path,
     indices: &[u64],
     executor: &dyn RunExecutor,
-    logs: bool,
+    obs: &mut dyn Observer,
 ) {
-    let (base, seed, jobs) = (&p.base, p.seed, p.jobs);
+    let (base, seed, jobs, logs) = (&p.base, p.seed, p.jobs, a.logs);
     let campaign_id = fresh_run_id();
     let next = AtomicUsize::new(0);
     let (tx, rx) = mpsc::channel::<RunRecord>();
-    let mut bar = Progress::counting("run");
     let mut failed = 0;
     std::thread::scope(|scope| {
         for _ in 0..jobs.min(indices.len()) {
@@ -243,7 +303,7 @@ fn execute(
                 }
                 let i = next.fetch_add(1, Ordering::Relaxed);
                 let Some(&k) = indices.get(i) else { break };
-                let seed_k = super::dispersion::run_seed(seed, k) & i64::MAX as u64;
+                let seed_k = run_seed(seed, k) & i64::MAX as u64;
                 let log = logs.then(|| dir.join("logs").join(format!("{}.mcap", run_stem(k))));
                 let r = executor.execute(&Job {
                     base,
@@ -263,37 +323,38 @@ fn execute(
         }
         drop(tx);
         let mut done = 0;
-        bar.update(0, indices.len() as u64);
+        obs.progress(0, indices.len() as u64, 0);
         for r in rx {
             if r.status != RunStatus::Completed {
                 failed += 1;
-                bar.note = format!("  ({failed} failed)");
             }
             let _ = r.write(
                 &dir.join("runs")
                     .join(format!("{}.result.json", run_stem(r.index))),
             );
             done += 1;
-            bar.update(done, indices.len() as u64);
+            obs.progress(done, indices.len() as u64, failed);
         }
     });
 }
 
-pub fn campaign(a: &McArgs) -> Result<()> {
-    let p = plan(a)?;
+/// Runs the campaign `a` into its folder: plans it, draws every run, executes the runs
+/// not yet done `jobs` at a time, and writes the outputs. SIGINT and SIGTERM stop it
+/// cleanly (the same call resumes it).
+pub fn run(a: &Options, obs: &mut dyn Observer) -> Result<Outcome> {
+    let p = plan(a, obs)?;
     let (scenario, seed, runs, jobs) = (p.scenario, p.seed, p.runs, p.jobs);
-    let (shard_i, shard_n) = p.shard;
-    let dir = a.out.as_ref().expect("checked by plan");
+    let shard = a.shard.map(|s| (s.index, s.count));
+    let dir = &a.out;
     let scenario_abs = std::fs::canonicalize(scenario)?;
     let ident = identity(&p.base, &scenario_abs, seed, runs, a.duration);
     prepare(dir, &ident)?;
     let dir = std::fs::canonicalize(dir)?;
     let mut c = ident.clone();
-    c["shard"] = json!(a.shard);
+    c["shard"] = json!(a.shard.map(|s| s.to_string()));
     write_json(&dir.join("campaign.json"), &c)?;
-    let (indices, resumed) = draw_all(a, &p, &dir)?;
-    let logs = !a.no_logs;
-    if logs {
+    let (indices, resumed) = draw_all(a, &p, &dir, obs)?;
+    if a.logs {
         std::fs::create_dir_all(dir.join("logs"))?;
     }
     let mode = if a.in_process {
@@ -301,18 +362,18 @@ pub fn campaign(a: &McArgs) -> Result<()> {
     } else {
         "process groups"
     };
-    eprintln!(
+    obs.note(&format!(
         "spacehil montecarlo: {} runs to run of {} (campaign seed {seed}{}), {jobs} at a time, {mode}, into {}",
         indices.len(),
         scenario.display(),
-        a.shard.as_ref().map(|s| format!(", shard {s} of {runs} runs")).unwrap_or_default(),
+        a.shard.map(|s| format!(", shard {s} of {runs} runs")).unwrap_or_default(),
         dir.display()
-    );
+    ));
     if resumed > 0 {
-        eprintln!(
+        obs.note(&format!(
             "  {resumed} runs already done in {} are kept (--restart runs them again)",
             dir.display()
-        );
+        ));
     }
     catch_interrupts();
     let cores = std::thread::available_parallelism()
@@ -320,48 +381,39 @@ pub fn campaign(a: &McArgs) -> Result<()> {
         .unwrap_or(1);
     // Spinning peers only pay when every process of every run has a core of its own.
     let spin_us = if 2 * jobs <= cores { 300 } else { 0 };
+    let process_groups = ProcessGroups {
+        exe: a.exe.clone(),
+        spin_us,
+    };
     let executor: &dyn RunExecutor = if a.in_process {
         &Threads
     } else {
-        &ProcessGroups { spin_us }
+        &process_groups
     };
     let start = Instant::now();
-    execute(a, &p, &dir, &scenario_abs, &indices, executor, logs);
-    let wall = start.elapsed().as_secs_f64();
-    if interrupted() {
-        let agg = write_outputs(
-            &dir,
-            &ident,
-            &p.base,
-            a.shard.as_ref().map(|_| (shard_i, shard_n)),
-        )?;
-        agg.print(&dir);
-        return Err(anyhow!(
-            "interrupted after {wall:.1} s: the outputs cover the runs done so far; the same command resumes the campaign in {}",
-            dir.display()
-        ));
+    execute(a, &p, &dir, &scenario_abs, &indices, executor, obs);
+    let wall_s = start.elapsed().as_secs_f64();
+    let interrupted = interrupted();
+    if !interrupted {
+        let timing = json!({
+            "runs": indices.len(), "jobs": jobs, "mode": mode, "logs": a.logs, "wall_s": wall_s,
+            "runs_per_minute": indices.len() as f64 / wall_s * 60.0, "cores": cores,
+        });
+        write_json(&dir.join("timing.json"), &timing)?;
     }
-    let timing = json!({
-        "runs": indices.len(), "jobs": jobs, "mode": mode, "logs": logs, "wall_s": wall,
-        "runs_per_minute": indices.len() as f64 / wall * 60.0, "cores": cores,
-    });
-    write_json(&dir.join("timing.json"), &timing)?;
-    let agg = write_outputs(
-        &dir,
-        &ident,
-        &p.base,
-        a.shard.as_ref().map(|_| (shard_i, shard_n)),
-    )?;
-    agg.print(&dir);
-    println!(
-        "  took {wall:.1} s: {:.1} runs per minute ({jobs} at a time, {mode})",
-        indices.len() as f64 / wall * 60.0
-    );
-    Ok(())
+    Ok(Outcome {
+        aggregate: write_outputs(&dir, &ident, &p.base, shard)?,
+        runs_run: indices.len(),
+        jobs,
+        mode,
+        wall_s,
+        interrupted,
+    })
 }
 
-/// `montecarlo merge`.
-pub fn merge(dirs: &[PathBuf], out: &Path) -> Result<()> {
+/// Combines the shards of one campaign (folders written with a [`Shard`]) into `out`,
+/// with the outputs of the whole campaign.
+pub fn merge(dirs: &[PathBuf], out: &Path) -> Result<Aggregate> {
     let mut ident: Option<Value> = None;
     let mut sources: Vec<(u64, PathBuf)> = Vec::new();
     for d in dirs {
@@ -421,35 +473,31 @@ pub fn merge(dirs: &[PathBuf], out: &Path) -> Result<()> {
             std::fs::copy(d.join("runs").join(&f), out.join("runs").join(&f))?;
         }
     }
-    let agg = write_outputs(out, &ident, &base, None)?;
-    agg.print(out);
-    Ok(())
+    write_outputs(out, &ident, &base, None)
 }
 
-/// After `run --from-mc DIR --index K`: the re-run's stream digest against the campaign's.
-pub fn check_rerun(dir: &Path, index: u64, summary: &Path) -> Result<()> {
+/// After `run --from-mc DIR --index K`: the re-run's stream digest against the campaign's,
+/// as a line for the user; an error when they differ.
+pub fn check_rerun(dir: &Path, index: u64, summary: &Path) -> Result<String> {
     let now: RunSummary = serde_json::from_value(read_json(summary)?)
         .map_err(|e| anyhow!("{}: not a run summary: {e}", summary.display()))?;
     let rec = dir
         .join("runs")
         .join(format!("{}.result.json", run_stem(index)));
     let Ok(then) = RunRecord::read(&rec) else {
-        println!("  (the campaign has no result for run {index} to compare with)");
-        return Ok(());
+        return Ok(format!(
+            "  (the campaign has no result for run {index} to compare with)"
+        ));
     };
     let (a, b) = (now.stream_digest, then.summary.map(|s| s.stream_digest));
     match b {
-        None => {
-            println!(
-                "  (run {index} of the campaign failed before it had a digest: {})",
-                then.reason.as_deref().unwrap_or("no reason recorded")
-            );
-            Ok(())
-        }
-        Some(b) if a == b => {
-            println!("  identical to run {index} of the campaign (stream digest {a:016x})");
-            Ok(())
-        }
+        None => Ok(format!(
+            "  (run {index} of the campaign failed before it had a digest: {})",
+            then.reason.as_deref().unwrap_or("no reason recorded")
+        )),
+        Some(b) if a == b => Ok(format!(
+            "  identical to run {index} of the campaign (stream digest {a:016x})"
+        )),
         Some(b) => Err(anyhow!(
             "this re-run DIFFERS from run {index} of the campaign (stream digest {a:016x} vs {b:016x}): another binary or a changed scenario?"
         )),

@@ -1,5 +1,7 @@
-//! The campaign's figures, as PNG and SVG: the end-effector errors of every run against
-//! time with the thresholds (Fig. 4 of *Design of a versatile space manipulator functional engineering simulator for IOS*), and a histogram of settle times.
+//! spacehil's figures, as PNG and SVG: the end-effector errors of runs against time with
+//! the thresholds (Fig. 4 of *Design of a versatile space manipulator functional
+//! engineering simulator for IOS*), a histogram of settle times (both for a campaign), and
+//! panels of time series (`spacehil log plot`).
 
 use std::path::Path;
 use std::sync::OnceLock;

@@ -9,9 +9,10 @@ use anyhow::{anyhow, Result};
 use serde_json::{json, Value};
 use spacehil_config::Scenario;
 
-use super::executor::{RunRecord, RunStatus};
-use super::plot::{plot_errors, plot_settle_times, RunSeries};
-use super::{read_json, write_json};
+use spacehil_plot::{plot_errors, plot_settle_times, RunSeries};
+
+use crate::executor::{RunRecord, RunStatus};
+use crate::{read_json, run_stem, write_json};
 
 /// One run's row.
 #[derive(Clone, Debug)]
@@ -174,9 +175,13 @@ pub struct Aggregate {
 }
 
 impl Aggregate {
-    pub fn print(&self, dir: &Path) {
+    /// The campaign's summary for the user: success rate, error and settle-time
+    /// statistics, failed and missing runs, where the outputs are.
+    pub fn text(&self, dir: &Path) -> String {
+        let mut out = String::new();
         let s = &self.summary;
-        println!(
+        let _ = writeln!(
+            out,
             "campaign: {} of {} runs succeeded (success rate {:.3}), {} failed{}",
             s["successes"],
             s["runs"],
@@ -188,9 +193,10 @@ impl Aggregate {
             }
         );
         let st = &s["statistics"];
-        let show = |name: &str, unit: &str, v: &Value| {
+        let mut show = |name: &str, unit: &str, v: &Value| {
             if !v.is_null() {
-                println!(
+                let _ = writeln!(
+                    out,
                     "  {name:<24} mean {:.4} {unit}, p95 {:.4} {unit}, max {:.4} {unit}",
                     f(&v["mean"]),
                     f(&v["p95"]),
@@ -203,7 +209,8 @@ impl Aggregate {
         show("settle time", "s", &st["settle_time_s"]);
         if let Some(failed) = s["failed_runs"].as_array() {
             for r in failed {
-                println!(
+                let _ = writeln!(
+                    out,
                     "  run {} failed: {}",
                     r["index"],
                     r["reason"].as_str().unwrap_or("?")
@@ -211,11 +218,13 @@ impl Aggregate {
             }
         }
         for m in s["missing"].as_array().into_iter().flatten() {
-            println!(
+            let _ = writeln!(
+                out,
                 "  run {m} not run (the campaign was interrupted, or its shard is not merged)"
             );
         }
-        println!(
+        let _ = writeln!(
+            out,
             "  outputs in {}: summary.json, runs.csv, report.md{}",
             dir.display(),
             if self.plots.is_empty() {
@@ -225,8 +234,9 @@ impl Aggregate {
             }
         );
         if let Some(e) = &self.plot_error {
-            println!("  no plots: {e}");
+            let _ = writeln!(out, "  no plots: {e}");
         }
+        out
     }
 }
 
@@ -246,7 +256,7 @@ pub fn write_outputs(
     for k in 0..runs {
         let p = dir
             .join("runs")
-            .join(format!("{}.result.json", super::run_stem(k)));
+            .join(format!("{}.result.json", run_stem(k)));
         let ours = shard.is_none_or(|(i, n)| k % n == i);
         if !p.exists() {
             if ours {
@@ -255,9 +265,7 @@ pub fn write_outputs(
             continue;
         }
         let mut row = Row::from_record(&RunRecord::read(&p)?);
-        let draw = dir
-            .join("runs")
-            .join(format!("{}.json", super::run_stem(k)));
+        let draw = dir.join("runs").join(format!("{}.json", run_stem(k)));
         if let Ok(d) = read_json(&draw) {
             row.drawn = scalar_draws(&d["drawn"]);
         }

@@ -17,43 +17,45 @@ use spacehil_recorder::LogOptions;
 use spacehil_runtime::lockstep::{BadCommandPolicy, NodeOptions};
 use spacehil_runtime::run_in_process;
 
-use super::campaign::{interrupted, log_run_id, INTERRUPTED};
-use super::{read_json, run_stem, write_json};
+use crate::campaign::{interrupted, log_run_id, INTERRUPTED};
+use crate::{read_json, run_stem, write_json};
 
 /// One run of a campaign.
-pub(super) struct Job<'a> {
-    pub(super) base: &'a Scenario,
-    pub(super) scenario_abs: &'a Path,
+pub struct Job<'a> {
+    pub base: &'a Scenario,
+    pub scenario_abs: &'a Path,
     /// The campaign folder.
-    pub(super) dir: &'a Path,
-    pub(super) campaign_seed: u64,
-    pub(super) campaign_id: &'a str,
+    pub dir: &'a Path,
+    pub campaign_seed: u64,
+    pub campaign_id: &'a str,
     /// `--duration`, if given.
-    pub(super) duration: Option<f64>,
-    pub(super) index: u64,
+    pub duration: Option<f64>,
+    pub index: u64,
     /// The run's own seed.
-    pub(super) seed: u64,
+    pub seed: u64,
     /// Its log, unless `--no-logs`.
-    pub(super) log: Option<PathBuf>,
+    pub log: Option<PathBuf>,
 }
 
 /// Executes one run and says how it went (the `runs/NNNNN.result.json` record).
-pub(super) trait RunExecutor: Sync {
+pub trait RunExecutor: Sync {
     fn execute(&self, job: &Job) -> RunRecord;
 }
 
 /// Each run as a process group: `spacehil run` with the run's overrides.
-pub(super) struct ProcessGroups {
+pub struct ProcessGroups {
+    /// The `spacehil` binary.
+    pub exe: PathBuf,
     /// `--spin-us` of every run's participants.
-    pub(super) spin_us: u64,
+    pub spin_us: u64,
 }
 
 /// Each run in a thread of this process.
-pub(super) struct Threads;
+pub struct Threads;
 
 impl RunExecutor for ProcessGroups {
     fn execute(&self, job: &Job) -> RunRecord {
-        run_process(job, self.spin_us)
+        run_process(job, &self.exe, self.spin_us)
     }
 }
 
@@ -101,7 +103,7 @@ impl RunRecord {
 }
 
 /// How one run went: completed when it ended without a reason and its summary says so.
-pub(super) fn result_record(
+pub(crate) fn result_record(
     index: u64,
     seed: u64,
     summary: Option<RunSummary>,
@@ -126,7 +128,7 @@ pub(super) fn result_record(
 }
 
 /// A run as a process group: `spacehil run` with the run's overrides.
-fn run_process(job: &Job, spin_us: u64) -> RunRecord {
+fn run_process(job: &Job, exe: &Path, spin_us: u64) -> RunRecord {
     let (scenario_abs, dir, campaign_seed) = (job.scenario_abs, job.dir, job.campaign_seed);
     let (index, seed, campaign_id) = (job.index, job.seed, job.campaign_id);
     let (duration, log) = (job.duration, job.log.as_deref());
@@ -134,10 +136,6 @@ fn run_process(job: &Job, spin_us: u64) -> RunRecord {
     let stem = run_stem(index);
     let summary_path = dir.join("runs").join(format!("{stem}.summary.json"));
     let _ = std::fs::remove_file(&summary_path);
-    let exe = match std::env::current_exe() {
-        Ok(e) => e,
-        Err(e) => return result_record(index, seed, None, Some(e.to_string()), 0.0, None),
-    };
     let mut cmd = Proc::new(exe);
     cmd.arg("run")
         .arg(scenario_abs)

@@ -1,0 +1,67 @@
+//! Monte Carlo campaigns of a scenario: dispersed runs in parallel, with a summary, a CSV,
+//! plots and a report; sharded for clusters and merged afterwards.
+//!
+//! - [`dispersion`]: what varies, as a table of `{name, apply}` entries (the names and
+//!   what they vary are `config::DISPERSIONS`); each draws from its own random stream.
+//! - [`executor`]: the [`RunExecutor`] trait and its two executors, [`ProcessGroups`]
+//!   (each run as `spacehil run`) and [`Threads`] (each run in a thread of this process),
+//!   each taking one [`Job`] and returning a typed [`RunRecord`].
+//! - [`campaign`]: plan, draw every run, execute them `jobs` at a time, write outputs
+//!   ([`campaign::run`]); [`campaign::merge`] combines shards.
+//! - [`results`]: the campaign's summary, CSV, report and plots from its run records.
+//!
+//! A campaign folder holds `campaign.json` (what was run), `runs/NNNNN.json` (each run's
+//! seed and overrides: `spacehil run --from-mc DIR --index K` re-runs it),
+//! `runs/NNNNN.result.json` (how it went), `logs/NNNNN.mcap` and the outputs.
+
+pub mod campaign;
+pub mod dispersion;
+pub mod executor;
+pub mod results;
+
+pub use campaign::{Observer, Options, Outcome};
+pub use executor::{Job, ProcessGroups, RunExecutor, RunRecord, RunStatus, Threads};
+
+use std::path::{Path, PathBuf};
+
+use anyhow::{anyhow, Result};
+use serde_json::Value;
+
+/// A run's file name stem.
+pub fn run_stem(index: u64) -> String {
+    format!("{index:05}")
+}
+
+/// Reads a JSON file, saying which on failure.
+pub fn read_json(path: &Path) -> Result<Value> {
+    let text = std::fs::read_to_string(path).map_err(|e| anyhow!("{}: {e}", path.display()))?;
+    serde_json::from_str(&text).map_err(|e| anyhow!("{}: {e}", path.display()))
+}
+
+/// Writes pretty JSON.
+pub fn write_json(path: &Path, v: &Value) -> Result<()> {
+    std::fs::write(path, serde_json::to_string_pretty(v)? + "\n")
+        .map_err(|e| anyhow!("{}: {e}", path.display()))
+}
+
+/// What `run --from-mc DIR --index K` runs: the campaign's scenario, the run's overrides
+/// file, and the campaign's duration override.
+pub fn from_mc(dir: &Path, index: u64) -> Result<(PathBuf, PathBuf, Option<f64>)> {
+    let c = read_json(&dir.join("campaign.json"))
+        .map_err(|e| anyhow!("{e} (is {} a campaign folder?)", dir.display()))?;
+    let scenario = PathBuf::from(
+        c["scenario"]
+            .as_str()
+            .ok_or_else(|| anyhow!("{}: campaign.json names no scenario", dir.display()))?,
+    );
+    let overrides = dir.join("runs").join(format!("{}.json", run_stem(index)));
+    if !overrides.exists() {
+        let runs = c["runs"].as_u64().unwrap_or(0);
+        return Err(anyhow!(
+            "{}: no run {index} in this folder (the campaign has runs 0..{}; a shard holds only its own)",
+            dir.display(),
+            runs.saturating_sub(1)
+        ));
+    }
+    Ok((scenario, overrides, c["duration_s"].as_f64()))
+}
