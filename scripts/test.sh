@@ -9,6 +9,8 @@ if ! .venv/bin/python -c "import pinocchio, pytest, numpy, iceoryx2, mcap, mcap_
   .venv/bin/pip install --disable-pip-version-check -q -r scripts/requirements.txt
 fi
 echo "== cargo test"
+# The SDK's shared and static libraries, which tests/sdk.rs installs and links against.
+cargo build -p spacehil-fsw
 cargo test --workspace --all-targets
 echo "== python oracle tests"
 SPACEHIL_BIN="$PWD/target/debug/spacehil" .venv/bin/python -m pytest -q tests/python

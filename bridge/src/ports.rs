@@ -391,7 +391,9 @@ impl<C: Controller> PlantPort for InProcessPort<C> {
     }
 }
 
-/// The flight software's ports on iceoryx2.
+/// The flight software's ports on iceoryx2, used step by step ([`IpcGncPort::handshake`],
+/// then [`IpcGncPort::next`] and [`IpcGncPort::send_command`] each tick) or all at once
+/// with a [`Controller`] ([`IpcGncPort::serve`]).
 pub struct IpcGncPort {
     part: Participant,
     policy: WaitPolicy,
@@ -402,6 +404,20 @@ pub struct IpcGncPort {
     command: Tx<Command>,
     telemetry: Tx<Telemetry>,
     secret: Option<RunSecret>,
+    session: Option<Session>,
+}
+
+/// A run after the handshake.
+struct Session {
+    hello: Hello,
+    plant: Peer,
+    /// Measurements received.
+    ticks: u64,
+    /// The header of the last measurement (a command answers it).
+    last: Header,
+    /// With a recorder: telemetry to it, losslessly, before each command.
+    rec_telemetry: Option<Tx<Telemetry>>,
+    rec_connected: bool,
 }
 
 /// How a flight-software run ended.
@@ -409,6 +425,15 @@ pub struct IpcGncPort {
 pub struct GncOutcome {
     pub ticks: u64,
     pub end: End,
+}
+
+/// What the plant sent next.
+// On the stack: boxing the larger variant would allocate every cycle.
+#[allow(clippy::large_enum_variant)]
+#[derive(Clone, Copy, Debug)]
+pub enum Next {
+    Measurement(Measurement),
+    End(End),
 }
 
 impl IpcGncPort {
@@ -429,16 +454,27 @@ impl IpcGncPort {
             part,
             policy,
             secret,
+            session: None,
         })
     }
 
-    /// Runs `controller` until the plant ends the run: waits for Hello (up to
-    /// `startup`), answers Ready, then one command per measurement.
-    pub fn serve(
+    pub fn run_id(&self) -> &str {
+        self.part.run_id()
+    }
+
+    /// The plant's Hello, once the handshake is done.
+    pub fn hello(&self) -> Option<&Hello> {
+        self.session.as_ref().map(|s| &s.hello)
+    }
+
+    /// Waits for the plant's Hello (up to `startup`), checks it (version, layout, run id,
+    /// the run's secret), lets `accept` refuse it, and answers Ready. Every port exists
+    /// before Ready is sent, so nothing of tick 0 is missed.
+    pub fn handshake(
         &mut self,
-        controller: &mut dyn Controller,
         startup: Duration,
-    ) -> Result<GncOutcome, BridgeError> {
+        accept: &mut dyn FnMut(&Hello) -> Result<(), String>,
+    ) -> Result<Hello, BridgeError> {
         let run_id = self.part.run_id().to_string();
         let deadline = Instant::now() + startup;
         let hello = wait_until(&self.hello, &self.policy, deadline, None, || {
@@ -464,7 +500,7 @@ impl IpcGncPort {
             return Err(BridgeError::Mismatch(m));
         }
         check_hello_auth(self.secret.as_ref(), &hello)?;
-        controller.on_hello(&hello).map_err(BridgeError::Mismatch)?;
+        accept(&hello).map_err(BridgeError::Mismatch)?;
         // With a recorder, telemetry also goes to it losslessly, before each command (so
         // that it is queued before the plant forwards that command).
         let rec_telemetry = if hello.flags & HELLO_RECORDER != 0 {
@@ -480,65 +516,143 @@ impl IpcGncPort {
         } else {
             None
         };
-        let mut rec_connected = false;
         self.ready.send(&ready)?;
-        let mut plant = Peer {
-            role: "plant",
-            pid: hello.pid,
-            last_tick: 0,
+        self.session = Some(Session {
+            hello,
+            plant: Peer {
+                role: "plant",
+                pid: hello.pid,
+                last_tick: 0,
+            },
+            ticks: 0,
+            last: hello.header,
+            rec_telemetry,
+            rec_connected: false,
+        });
+        Ok(hello)
+    }
+
+    /// The longest wait for the next message before the plant counts as silent: the
+    /// startup bound before the first measurement (the plant may still wait for the
+    /// recorder), then the stall bound plus a control period (realtime runs pace ticks).
+    pub fn tick_bound(&self, startup: Duration) -> Duration {
+        match &self.session {
+            Some(s) if s.ticks > 0 => {
+                self.policy.stall_timeout + Duration::from_nanos(s.hello.control_period_ns)
+            }
+            _ => startup,
+        }
+    }
+
+    /// The next Measurement or End, waiting until `deadline`; `Ok(None)` if neither came
+    /// and the plant is alive. A dead plant, or a measurement of another run or version,
+    /// is an error.
+    pub fn next(&mut self, deadline: Instant) -> Result<Option<Next>, BridgeError> {
+        let run_id = self.part.run_id();
+        let Some(session) = self.session.as_mut() else {
+            return Err(BridgeError::Mismatch(
+                "next() before the handshake: call handshake() first".into(),
+            ));
         };
+        let (measurement, end) = (&self.measurement, &self.end);
+        let got = wait_until(
+            measurement,
+            &self.policy,
+            deadline,
+            Some(&session.plant),
+            || {
+                if let Some(e) = end.try_recv()? {
+                    return Ok(Some(Next::End(e)));
+                }
+                Ok(measurement.try_recv()?.map(Next::Measurement))
+            },
+        )?;
+        if let Some(Next::Measurement(m)) = &got {
+            check_header(&m.header, Kind::Measurement, run_id).map_err(BridgeError::Mismatch)?;
+            session.plant.last_tick = m.header.tick;
+            session.last = m.header;
+            session.ticks += 1;
+        }
+        Ok(got)
+    }
+
+    /// The error for a plant silent for `waited`.
+    pub fn silent_plant(&self, waited: Duration) -> BridgeError {
+        let plant = self.session.as_ref().map_or(
+            Peer {
+                role: "plant",
+                pid: 0,
+                last_tick: 0,
+            },
+            |s| s.plant.clone(),
+        );
+        silent_peer(&plant, waited)
+    }
+
+    /// Sends the command for the last measurement; its header (kind, run id, joint count,
+    /// tick, time) is stamped here.
+    pub fn send_command(&mut self, cmd: &Command) -> Result<(), BridgeError> {
+        let Some(s) = &self.session else {
+            return Err(BridgeError::Mismatch(
+                "send_command() before the handshake".into(),
+            ));
+        };
+        let mut c = *cmd;
+        c.header = self.command_header(&s.last);
+        self.command.send(&c)
+    }
+
+    fn command_header(&self, m: &Header) -> Header {
+        Header::new(
+            Kind::Command,
+            self.part.run_id(),
+            m.n as usize,
+            m.tick,
+            m.t_ns,
+        )
+    }
+
+    /// Sends telemetry of the last measurement's tick: to the recorder (losslessly, when
+    /// the run has one) and to the telemetry topic. Send it before that tick's command.
+    pub fn send_telemetry(&mut self, t: &Telemetry) -> Result<(), BridgeError> {
+        self.telemetry_to_recorder(t)?;
+        self.telemetry.send(t)
+    }
+
+    fn telemetry_to_recorder(&mut self, t: &Telemetry) -> Result<(), BridgeError> {
+        if let Some(s) = self.session.as_mut() {
+            if let Some(tx) = &s.rec_telemetry {
+                // The recorder is ready by the first measurement.
+                if !s.rec_connected {
+                    tx.connect()?;
+                    s.rec_connected = true;
+                }
+                tx.send(t)?;
+            }
+        }
+        Ok(())
+    }
+
+    /// Runs `controller` until the plant ends the run: waits for Hello (up to
+    /// `startup`), answers Ready, then one command per measurement.
+    pub fn serve(
+        &mut self,
+        controller: &mut dyn Controller,
+        startup: Duration,
+    ) -> Result<GncOutcome, BridgeError> {
+        let hello = self.handshake(startup, &mut |h| controller.on_hello(h))?;
         let mut cmd = Command::zero(0, hello.header.n as usize);
         let mut ticks = 0;
         loop {
-            // Realtime runs pace ticks to the wall clock; allow a period on top of the bound.
-            // Before the first measurement the plant may still wait for the other
-            // participants (the recorder): that is the startup bound, not a stall.
-            let wait = if ticks == 0 {
-                startup
-            } else {
-                self.policy.stall_timeout + Duration::from_nanos(hello.control_period_ns)
-            };
-            let deadline = Instant::now() + wait;
-            // On the stack: boxing the larger variant would allocate every cycle.
-            #[allow(clippy::large_enum_variant)]
-            enum Got {
-                M(Measurement),
-                E(End),
-            }
-            let got = wait_until(
-                &self.measurement,
-                &self.policy,
-                deadline,
-                Some(&plant),
-                || {
-                    if let Some(e) = self.end.try_recv()? {
-                        return Ok(Some(Got::E(e)));
-                    }
-                    Ok(self.measurement.try_recv()?.map(Got::M))
-                },
-            )?;
-            match got {
-                None => return Err(silent_peer(&plant, wait)),
-                Some(Got::E(end)) => return Ok(GncOutcome { ticks, end }),
-                Some(Got::M(m)) => {
-                    check_header(&m.header, Kind::Measurement, &run_id)
-                        .map_err(BridgeError::Mismatch)?;
-                    plant.last_tick = m.header.tick;
-                    cmd.header = Header::new(
-                        Kind::Command,
-                        &run_id,
-                        m.header.n as usize,
-                        m.header.tick,
-                        m.header.t_ns,
-                    );
+            let wait = self.tick_bound(startup);
+            match self.next(Instant::now() + wait)? {
+                None => return Err(self.silent_plant(wait)),
+                Some(Next::End(end)) => return Ok(GncOutcome { ticks, end }),
+                Some(Next::Measurement(m)) => {
+                    cmd.header = self.command_header(&m.header);
                     controller.on_measurement(&m, &mut cmd);
-                    if let (Some(tx), Some(t)) = (&rec_telemetry, controller.telemetry()) {
-                        // The recorder is ready by the first measurement.
-                        if !rec_connected {
-                            tx.connect()?;
-                            rec_connected = true;
-                        }
-                        tx.send(t)?;
+                    if let Some(t) = controller.telemetry() {
+                        self.telemetry_to_recorder(t)?;
                     }
                     self.command.send(&cmd)?;
                     if let Some(t) = controller.telemetry() {

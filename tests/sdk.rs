@@ -1,0 +1,285 @@
+//! The flight-software SDK as a flight team uses it: installed to a prefix by
+//! scripts/install_sdk.sh, the C and C++ examples built against it with cc/c++ and
+//! pkg-config (and CMake where installed), statically too, then run through `spacehil run`
+//! and `spacehil replay gnc` over real iceoryx2 shared memory.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+fn exe() -> &'static str {
+    env!("CARGO_BIN_EXE_spacehil")
+}
+
+fn repo() -> &'static Path {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+}
+
+fn tempdir(tag: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("spacehil-sdk-{tag}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+fn ok(what: &str, out: Output) -> Output {
+    assert!(
+        out.status.success(),
+        "{what} failed ({}):\n{}\n{}",
+        out.status,
+        String::from_utf8_lossy(&out.stdout),
+        String::from_utf8_lossy(&out.stderr)
+    );
+    out
+}
+
+/// Installs the SDK (the debug build scripts/test.sh made) under a fresh prefix.
+fn install(tag: &str) -> PathBuf {
+    let prefix = tempdir(tag).join("prefix");
+    ok(
+        "scripts/install_sdk.sh",
+        Command::new("bash")
+            .arg(repo().join("scripts/install_sdk.sh"))
+            .arg(&prefix)
+            .args(["--debug", "--no-build"])
+            .output()
+            .unwrap(),
+    );
+    prefix
+}
+
+fn pkg_config(prefix: &Path, args: &[&str]) -> Vec<String> {
+    let out = ok(
+        "pkg-config",
+        Command::new("pkg-config")
+            .args(args)
+            .arg("spacehil_fsw")
+            .env("PKG_CONFIG_PATH", prefix.join("lib/pkgconfig"))
+            .output()
+            .unwrap(),
+    );
+    String::from_utf8(out.stdout)
+        .unwrap()
+        .split_whitespace()
+        .map(String::from)
+        .collect()
+}
+
+/// `compiler std source -o out` with the SDK's flags from pkg-config.
+fn build(prefix: &Path, compiler: &str, std: &str, source: &str, out: &Path) {
+    ok(
+        &format!("{compiler} {source}"),
+        Command::new(compiler)
+            .args([std, "-Wall", "-Wextra", "-Werror"])
+            .arg(repo().join(source))
+            .args(pkg_config(prefix, &["--cflags", "--libs"]))
+            .arg("-o")
+            .arg(out)
+            .output()
+            .unwrap(),
+    );
+}
+
+/// A run of the shipped scenario with `gnc` as its flight software: its summary JSON.
+fn run_with(gnc: &Path, log: &Path) -> serde_json::Value {
+    let summary = log.with_extension("json");
+    ok(
+        &format!("spacehil run --gnc-cmd {}", gnc.display()),
+        Command::new(exe())
+            .arg("run")
+            .arg(repo().join("config/scenarios/motion_sync.toml"))
+            .args(["--duration", "1", "--force"])
+            .arg("--gnc-cmd")
+            .arg(gnc)
+            .arg("--log")
+            .arg(log)
+            .arg("--summary-json")
+            .arg(&summary)
+            .output()
+            .unwrap(),
+    );
+    serde_json::from_str(&std::fs::read_to_string(&summary).unwrap()).unwrap()
+}
+
+#[test]
+fn c_and_cpp_examples_build_against_the_installed_sdk_and_fly_a_run() {
+    let prefix = install("examples");
+    for f in [
+        "include/spacehil.h",
+        "include/spacehil_fsw.h",
+        "include/spacehil_fsw.hpp",
+        "lib/libspacehil_fsw.so",
+        "lib/libspacehil_fsw.a",
+        "lib/pkgconfig/spacehil_fsw.pc",
+        "lib/cmake/spacehil_fsw/spacehil_fswConfig.cmake",
+        "lib/cmake/spacehil_fsw/spacehil_fswConfigVersion.cmake",
+    ] {
+        assert!(prefix.join(f).is_file(), "{f} is installed");
+    }
+    let cflags = pkg_config(&prefix, &["--cflags"]);
+    assert_eq!(cflags, [format!("-I{}", prefix.join("include").display())]);
+    let dir = prefix.parent().unwrap().to_path_buf();
+    let c = dir.join("pd_hold");
+    let cpp = dir.join("pd_hold_cpp");
+    build(&prefix, "cc", "-std=c11", "examples/c/pd_hold.c", &c);
+    build(
+        &prefix,
+        "c++",
+        "-std=c++17",
+        "examples/cpp/pd_hold.cpp",
+        &cpp,
+    );
+    // Static: the archive and what it needs from the system.
+    let c_static = dir.join("pd_hold_static");
+    let libs: Vec<String> = pkg_config(&prefix, &["--static", "--libs"])
+        .into_iter()
+        .filter(|f| f != "-lspacehil_fsw" && !f.starts_with("-Wl,-rpath"))
+        .collect();
+    ok(
+        "cc (static)",
+        Command::new("cc")
+            .arg("-std=c11")
+            .arg(repo().join("examples/c/pd_hold.c"))
+            .arg(format!("-I{}", prefix.join("include").display()))
+            .arg(prefix.join("lib/libspacehil_fsw.a"))
+            .args(&libs)
+            .arg("-o")
+            .arg(&c_static)
+            .output()
+            .unwrap(),
+    );
+    let ldd = String::from_utf8(Command::new("ldd").arg(&c_static).output().unwrap().stdout)
+        .unwrap_or_default();
+    assert!(!ldd.contains("spacehil_fsw"), "linked statically: {ldd}");
+
+    let mut digests = Vec::new();
+    for (name, gnc) in [("c", &c), ("cpp", &cpp), ("static", &c_static)] {
+        let s = run_with(gnc, &dir.join(format!("{name}.mcap")));
+        assert_eq!(s["completed"], true, "{name}: {s}");
+        assert_eq!(s["ticks_done"], 100, "{name}");
+        assert!(s["rejected_commands"].as_u64() == Some(0), "{name}: {s}");
+        digests.push(s["stream_digest"].as_str().unwrap().to_string());
+    }
+    // The same control law in C and C++, shared or static: the same stream.
+    assert!(digests.iter().all(|d| *d == digests[0]), "{digests:?}");
+    // The C binary replays its own log, and the C++ one's, bit for bit.
+    for log in ["c.mcap", "cpp.mcap"] {
+        let out = ok(
+            "replay gnc",
+            Command::new(exe())
+                .args(["replay", "gnc"])
+                .arg(dir.join(log))
+                .arg("--gnc-cmd")
+                .arg(&c)
+                .output()
+                .unwrap(),
+        );
+        let text = String::from_utf8_lossy(&out.stdout);
+        assert!(text.contains("identical: 100 messages"), "{log}: {text}");
+    }
+}
+
+#[test]
+fn a_cmake_project_finds_the_installed_sdk() {
+    if Command::new("cmake").arg("--version").output().is_err() {
+        eprintln!("cmake is not installed: skipped (.ci/run installs it)");
+        return;
+    }
+    let prefix = install("cmake");
+    let dir = prefix.parent().unwrap().join("project");
+    std::fs::create_dir_all(&dir).unwrap();
+    std::fs::write(
+        dir.join("CMakeLists.txt"),
+        format!(
+            "cmake_minimum_required(VERSION 3.10)\nproject(pd_hold C)\n\
+             find_package(spacehil_fsw 1 REQUIRED)\n\
+             add_executable(pd_hold {})\n\
+             target_link_libraries(pd_hold spacehil_fsw::spacehil_fsw)\n",
+            repo().join("examples/c/pd_hold.c").display()
+        ),
+    )
+    .unwrap();
+    let build = dir.join("build");
+    ok(
+        "cmake configure",
+        Command::new("cmake")
+            .arg("-S")
+            .arg(&dir)
+            .arg("-B")
+            .arg(&build)
+            .arg(format!("-DCMAKE_PREFIX_PATH={}", prefix.display()))
+            .output()
+            .unwrap(),
+    );
+    ok(
+        "cmake build",
+        Command::new("cmake")
+            .arg("--build")
+            .arg(&build)
+            .output()
+            .unwrap(),
+    );
+    let s = run_with(&build.join("pd_hold"), &dir.join("run.mcap"));
+    assert_eq!(s["completed"], true, "{s}");
+}
+
+#[test]
+fn the_header_declares_exactly_what_the_library_exports() {
+    let prefix = install("symbols");
+    let nm = ok(
+        "nm -D",
+        Command::new("nm")
+            .args(["-D", "--defined-only"])
+            .arg(prefix.join("lib/libspacehil_fsw.so"))
+            .output()
+            .unwrap(),
+    );
+    let mut exported: Vec<String> = String::from_utf8(nm.stdout)
+        .unwrap()
+        .lines()
+        .filter_map(|l| l.split_whitespace().last())
+        .filter(|s| s.starts_with("spacehil_fsw_"))
+        .map(String::from)
+        .collect();
+    let header = std::fs::read_to_string(prefix.join("include/spacehil_fsw.h")).unwrap();
+    let mut declared: Vec<String> = header
+        .lines()
+        .filter(|l| !l.starts_with('#') && !l.trim_start().starts_with('*'))
+        .filter_map(|l| {
+            let at = l.find("spacehil_fsw_")?;
+            let name: String = l[at..]
+                .chars()
+                .take_while(|c| c.is_ascii_alphanumeric() || *c == '_')
+                .collect();
+            l[at + name.len()..].starts_with('(').then_some(name)
+        })
+        .collect();
+    exported.sort();
+    declared.sort();
+    assert!(exported.len() >= 11, "{exported:?}");
+    assert_eq!(exported, declared);
+}
+
+#[test]
+fn a_bad_run_id_is_refused_with_the_reason() {
+    let prefix = install("badid");
+    let c = prefix.parent().unwrap().join("pd_hold");
+    build(&prefix, "cc", "-std=c11", "examples/c/pd_hold.c", &c);
+    let out = Command::new(&c).arg("no/such run").output().unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    let text = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        text.contains("error: pd_hold: open:") && text.contains("run id"),
+        "{text}"
+    );
+    // Nobody there: the handshake gives up after its bound, naming the plant.
+    let out = Command::new(&c)
+        .env("SPACEHIL_RUN_ID", format!("nobody{}", std::process::id()))
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    let text = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        text.contains("handshake") && text.contains("plant"),
+        "{text}"
+    );
+}
