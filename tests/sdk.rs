@@ -6,6 +6,12 @@
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
+use spacehil_fsw as fsw;
+use spacehil_interface::{Command as Cmd, End, Hello, Measurement};
+
+#[global_allocator]
+static GLOBAL: spacehil_testkit::Counting = spacehil_testkit::Counting;
+
 fn exe() -> &'static str {
     env!("CARGO_BIN_EXE_spacehil")
 }
@@ -282,4 +288,77 @@ fn a_bad_run_id_is_refused_with_the_reason() {
         text.contains("handshake") && text.contains("plant"),
         "{text}"
     );
+}
+
+#[test]
+fn a_tick_through_the_sdk_allocates_only_iceoryx2s_sample_loan() {
+    // A plant by hand (no secret: an open run), and this thread its flight software.
+    let run_id = format!("sdkalloc{}", std::process::id());
+    let mut plant = Command::new(exe())
+        .arg("plant")
+        .arg("--scenario")
+        .arg(repo().join("config/scenarios/motion_sync.toml"))
+        .args(["--run-id", &run_id, "--duration", "2"])
+        .env_remove("SPACEHIL_RUN_SECRET")
+        .spawn()
+        .unwrap();
+    let id = std::ffi::CString::new(run_id).unwrap();
+    let mut h = std::ptr::null_mut();
+    let mut hello: Hello = zeroed();
+    let (mut m, mut e): (Measurement, End) = (zeroed(), zeroed());
+    let mut cmd: Cmd = zeroed();
+    let last_error = |h| unsafe {
+        std::ffi::CStr::from_ptr(fsw::spacehil_fsw_last_error(h))
+            .to_string_lossy()
+            .to_string()
+    };
+    // SAFETY: the handle and the pointers are valid for every call below.
+    unsafe {
+        assert_eq!(
+            fsw::spacehil_fsw_open(&mut h, id.as_ptr()),
+            fsw::OK,
+            "{}",
+            last_error(h)
+        );
+        let rc = fsw::spacehil_fsw_handshake(h, &mut hello, fsw::DEFAULT_TIMEOUT);
+        assert_eq!(rc, fsw::OK, "{}", last_error(h));
+        let mut ticks = 0u64;
+        let mut before = None;
+        loop {
+            let got = fsw::spacehil_fsw_next(h, &mut m, &mut e, fsw::DEFAULT_TIMEOUT);
+            if got == fsw::END {
+                break;
+            }
+            assert_eq!(got, fsw::MEASUREMENT, "{}", last_error(h));
+            if m.header.tick < hello.ticks {
+                for i in 0..m.header.n as usize {
+                    cmd.joint_effort[i] = -0.5 * m.joint_rate[i];
+                }
+                assert_eq!(fsw::spacehil_fsw_send_command(h, &cmd), fsw::OK);
+            }
+            ticks += 1;
+            if ticks == 5 {
+                before = Some(spacehil_testkit::allocations());
+            }
+        }
+        let after = spacehil_testkit::allocations();
+        assert_eq!(e.reason, 0, "the run completed");
+        assert!(ticks > 150, "{ticks} ticks");
+        // The SDK allocates nothing; iceoryx2 0.10's publisher makes one small shared
+        // state (48 bytes) for every sample it loans, here the command of each tick.
+        let commands = ticks - 5 - 1;
+        assert_eq!(
+            after - before.unwrap(),
+            commands as usize,
+            "heap allocations in {commands} SDK ticks (one per command is iceoryx2's loan)"
+        );
+        fsw::spacehil_fsw_close(h);
+    }
+    assert!(plant.wait().unwrap().success());
+}
+
+/// A message filled with zeros (every message is plain old data).
+fn zeroed<T: Copy>() -> T {
+    // SAFETY: only called for the interface's messages: repr(C), Pod, valid when zeroed.
+    unsafe { std::mem::zeroed() }
 }

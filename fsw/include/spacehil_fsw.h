@@ -11,8 +11,9 @@
  * hello.ticks) needs no command. SPACEHIL_FSW_END ends the run: the End says why (reason
  * SPACEHIL_END_COMPLETED, _FAULT or _PEER_LOST, and a text); exit then, 0 if it completed.
  *
- * One handle per process, used by one thread at a time; no global state; nothing is
- * allocated per tick. Every wait is bounded.
+ * One handle per process, used by one thread at a time; no global state. The SDK allocates
+ * nothing per tick (the iceoryx2 publisher inside allocates 48 bytes per command sent).
+ * Every wait is bounded.
  */
 #ifndef SPACEHIL_FSW_H
 #define SPACEHIL_FSW_H

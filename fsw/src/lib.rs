@@ -5,8 +5,9 @@
 //! `SPACEHIL_RUN_ID`, the run's secret from `SPACEHIL_RUN_SECRET`, as the launcher sets
 //! them), do the handshake, then per tick wait for the next Measurement (or End) and send
 //! the Command. A handle is used by one thread at a time (thread-compatible, no global
-//! state); nothing is allocated per tick. No panic crosses the C boundary: a call that
-//! would panic returns [`ERR_INTERNAL`] with the reason in the last error.
+//! state). The SDK allocates nothing per tick (iceoryx2 0.10's publisher allocates 48
+//! bytes for each sample it sends: one per command). No panic crosses the C boundary: a
+//! call that would panic returns [`ERR_INTERNAL`] with the reason in the last error.
 
 use std::ffi::{c_char, CStr, CString};
 use std::panic::{catch_unwind, AssertUnwindSafe};

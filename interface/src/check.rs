@@ -4,7 +4,7 @@ use crate::layout::layout_hash;
 use crate::messages::{name_str, Command, Header, Kind, INTERFACE_VERSION, MAGIC};
 
 /// Whether a header comes from a peer that speaks this interface, naming both versions
-/// if not.
+/// if not. Allocates nothing unless it fails (it runs on every message).
 pub fn check_header(h: &Header, kind: Kind, run_id: &str) -> Result<(), String> {
     if h.magic != MAGIC {
         return Err(format!(
@@ -24,8 +24,13 @@ pub fn check_header(h: &Header, kind: Kind, run_id: &str) -> Result<(), String> 
             h.kind, kind, kind as u32
         ));
     }
-    let theirs = name_str(&h.run_id);
-    if theirs != run_id {
+    let end = h
+        .run_id
+        .iter()
+        .position(|&c| c == 0)
+        .unwrap_or(h.run_id.len());
+    if &h.run_id[..end] != run_id.as_bytes() {
+        let theirs = name_str(&h.run_id);
         return Err(format!("message of run \"{theirs}\" on run \"{run_id}\""));
     }
     Ok(())
