@@ -86,7 +86,10 @@ mod tests {
     fn pid_state_reads_proc() {
         assert_eq!(pid_state(std::process::id()), PidState::Alive);
         assert_eq!(pid_state(0), PidState::Gone);
-        let mut child = std::process::Command::new("sleep").arg("5").spawn().unwrap();
+        let mut child = std::process::Command::new("sleep")
+            .arg("5")
+            .spawn()
+            .unwrap();
         let pid = child.id();
         assert_eq!(pid_state(pid), PidState::Alive);
         // SAFETY: kill(2) on our own child; no memory is touched.
