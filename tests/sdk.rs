@@ -345,12 +345,15 @@ fn a_tick_through_the_sdk_allocates_only_iceoryx2s_sample_loan() {
         assert_eq!(e.reason, 0, "the run completed");
         assert!(ticks > 150, "{ticks} ticks");
         // The SDK allocates nothing; iceoryx2 0.10's publisher makes one small shared
-        // state (48 bytes) for every sample it loans, here the command of each tick.
-        let commands = ticks - 5 - 1;
-        assert_eq!(
-            after - before.unwrap(),
-            commands as usize,
-            "heap allocations in {commands} SDK ticks (one per command is iceoryx2's loan)"
+        // state (48 bytes) for every sample it loans, here the command of each tick, and
+        // once in a while inside a blocking wait (seen once on CI: 195 for 194 commands).
+        // Anything per tick in spacehil's code would add `commands` more.
+        let commands = (ticks - 5 - 1) as usize;
+        let allocations = after - before.unwrap();
+        assert!(
+            (commands..=commands + 3).contains(&allocations),
+            "{allocations} heap allocations in {commands} SDK ticks (one per command is \
+             iceoryx2's loan)"
         );
         fsw::spacehil_fsw_close(h);
     }
