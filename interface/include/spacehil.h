@@ -177,10 +177,11 @@ typedef struct {
     /* Gyro: base angular velocity w.r.t. inertial space, in B [rad/s]. */
     double base_rate_b[3];
     int64_t base_rate_t_ns;
-    /* Relative navigation: base CoM position relative to the target CoM, in O [m]. */
+    /* Relative navigation: base CoM position in O [m] (O's origin is where the target
+     * CoM starts; it stays there unless contact pushes the target). */
     double base_position_o[3];
     int64_t base_position_t_ns;
-    /* Relative navigation: base CoM velocity relative to the target CoM, in O [m/s]. */
+    /* Relative navigation: base CoM velocity in O [m/s]. */
     double base_velocity_o[3];
     int64_t base_velocity_t_ns;
     /* Camera/lidar: target CoM relative to the base CoM, in B [m]. */

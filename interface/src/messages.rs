@@ -204,10 +204,11 @@ message! {
         /// Gyro: base angular velocity w.r.t. inertial space, in B [rad/s].
         pub base_rate_b: [f64; 3],
         pub base_rate_t_ns: i64,
-        /// Relative navigation: base CoM position relative to the target CoM, in O [m].
+        /// Relative navigation: base CoM position in O [m] (O's origin is where the target
+        /// CoM starts; it stays there unless contact pushes the target).
         pub base_position_o: [f64; 3],
         pub base_position_t_ns: i64,
-        /// Relative navigation: base CoM velocity relative to the target CoM, in O [m/s].
+        /// Relative navigation: base CoM velocity in O [m/s].
         pub base_velocity_o: [f64; 3],
         pub base_velocity_t_ns: i64,
         /// Camera/lidar: target CoM relative to the base CoM, in B [m].
