@@ -6,6 +6,7 @@
 
 pub mod auth;
 pub mod error;
+mod gnc_port;
 pub mod ipc;
 pub mod liveness;
 pub mod ports;

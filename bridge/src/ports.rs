@@ -1,15 +1,17 @@
 //! The two sides of the lockstep protocol behind one interface, over iceoryx2
-//! ([`IpcPlantPort`], [`IpcGncPort`]) or in memory ([`InProcessPort`]).
+//! ([`IpcPlantPort`], [`IpcGncPort`] in `gnc_port.rs`) or in memory ([`InProcessPort`]).
+
+pub use crate::gnc_port::{GncOutcome, IpcGncPort, Next};
 
 use std::time::{Duration, Instant};
 
 use crate::auth::{seal, verify, RunSecret};
 use crate::error::{BridgeError, Peer};
-use crate::ipc::{silent_peer, wait_until, Participant, Rx, Tx, WaitPolicy};
+use crate::ipc::{wait_until, Participant, Rx, Tx, WaitPolicy};
 use spacehil_interface::check::{check_header, check_layout};
 use spacehil_interface::{
-    layout_hash, name_str, Command, Controller, End, Event, Header, Hello, Kind, Measurement,
-    Ready, Role, Telemetry, Truth, HELLO_AUTHENTICATED, HELLO_RECORDER,
+    name_str, Command, Controller, End, Event, Header, Hello, Kind, Measurement, Ready, Role,
+    Truth, HELLO_AUTHENTICATED,
 };
 
 /// The plant's side of a run.
@@ -34,8 +36,8 @@ pub trait PlantPort {
 const END_LINGER: Duration = Duration::from_millis(300);
 
 /// Buffer sizes: commands and measurements are one per tick; Hello is kept for late joiners.
-const CMD_BUFFER: usize = 16;
-const TICK_BUFFER: usize = 16;
+pub(crate) const CMD_BUFFER: usize = 16;
+pub(crate) const TICK_BUFFER: usize = 16;
 
 /// Lossless copies of every tick's messages for the recorder, under `rec/<topic>`. None
 /// wakes the recorder: it polls in batches (no wake-up syscall per tick on the plant's
@@ -388,280 +390,6 @@ impl<C: Controller> PlantPort for InProcessPort<C> {
             pid: std::process::id(),
             last_tick: 0,
         })
-    }
-}
-
-/// The flight software's ports on iceoryx2, used step by step ([`IpcGncPort::handshake`],
-/// then [`IpcGncPort::next`] and [`IpcGncPort::send_command`] each tick) or all at once
-/// with a [`Controller`] ([`IpcGncPort::serve`]).
-pub struct IpcGncPort {
-    part: Participant,
-    policy: WaitPolicy,
-    hello: Rx<Hello>,
-    ready: Tx<Ready>,
-    measurement: Rx<Measurement>,
-    end: Rx<End>,
-    command: Tx<Command>,
-    telemetry: Tx<Telemetry>,
-    secret: Option<RunSecret>,
-    session: Option<Session>,
-}
-
-/// A run after the handshake.
-struct Session {
-    hello: Hello,
-    plant: Peer,
-    /// Measurements received.
-    ticks: u64,
-    /// The header of the last measurement (a command answers it).
-    last: Header,
-    /// With a recorder: telemetry to it, losslessly, before each command.
-    rec_telemetry: Option<Tx<Telemetry>>,
-    rec_connected: bool,
-}
-
-/// How a flight-software run ended.
-#[derive(Clone, Debug, PartialEq)]
-pub struct GncOutcome {
-    pub ticks: u64,
-    pub end: End,
-}
-
-/// What the plant sent next.
-// On the stack: boxing the larger variant would allocate every cycle.
-#[allow(clippy::large_enum_variant)]
-#[derive(Clone, Copy, Debug)]
-pub enum Next {
-    Measurement(Measurement),
-    End(End),
-}
-
-impl IpcGncPort {
-    /// The flight software's ports; with a `secret`, it answers only a plant holding it.
-    pub fn new(
-        run_id: &str,
-        policy: WaitPolicy,
-        secret: Option<RunSecret>,
-    ) -> Result<Self, BridgeError> {
-        let part = Participant::new("gnc", run_id)?;
-        Ok(Self {
-            hello: part.receiver("hello", 1, 1)?,
-            ready: part.sender("ready", CMD_BUFFER, 0)?,
-            measurement: part.receiver("measurement", TICK_BUFFER, 0)?,
-            end: part.receiver("end", 1, 1)?,
-            command: part.sender("command", CMD_BUFFER, 0)?,
-            telemetry: part.sender("telemetry", TICK_BUFFER, 0)?.quiet(),
-            part,
-            policy,
-            secret,
-            session: None,
-        })
-    }
-
-    pub fn run_id(&self) -> &str {
-        self.part.run_id()
-    }
-
-    /// The plant's Hello, once the handshake is done.
-    pub fn hello(&self) -> Option<&Hello> {
-        self.session.as_ref().map(|s| &s.hello)
-    }
-
-    /// Waits for the plant's Hello (up to `startup`), checks it (version, layout, run id,
-    /// the run's secret), lets `accept` refuse it, and answers Ready. Every port exists
-    /// before Ready is sent, so nothing of tick 0 is missed.
-    pub fn handshake(
-        &mut self,
-        startup: Duration,
-        accept: &mut dyn FnMut(&Hello) -> Result<(), String>,
-    ) -> Result<Hello, BridgeError> {
-        let run_id = self.part.run_id().to_string();
-        let deadline = Instant::now() + startup;
-        let hello = wait_until(&self.hello, &self.policy, deadline, None, || {
-            self.hello.try_recv()
-        })?
-        .ok_or(BridgeError::NoPeer {
-            role: "plant",
-            waited_ms: startup.as_millis() as u64,
-        })?;
-        let mut ready = Ready {
-            header: Header::new(Kind::Ready, &run_id, hello.header.n as usize, 0, 0),
-            layout_hash: layout_hash(),
-            role: Role::Gnc as u32,
-            pid: std::process::id(),
-            auth: 0,
-        };
-        seal(self.secret.as_ref(), &mut ready);
-        let mismatch = check_header(&hello.header, Kind::Hello, &run_id)
-            .and_then(|_| check_layout(hello.layout_hash));
-        if let Err(m) = mismatch {
-            // Answer anyway so that the plant names the mismatch too.
-            self.ready.send(&ready)?;
-            return Err(BridgeError::Mismatch(m));
-        }
-        check_hello_auth(self.secret.as_ref(), &hello)?;
-        accept(&hello).map_err(BridgeError::Mismatch)?;
-        // With a recorder, telemetry also goes to it losslessly, before each command (so
-        // that it is queued before the plant forwards that command).
-        let rec_telemetry = if hello.flags & HELLO_RECORDER != 0 {
-            Some(
-                self.part
-                    .lossless_sender::<Telemetry>(
-                        "rec/telemetry",
-                        RECORDER_BUFFER,
-                        self.policy.stall_timeout,
-                    )?
-                    .quiet(),
-            )
-        } else {
-            None
-        };
-        self.ready.send(&ready)?;
-        self.session = Some(Session {
-            hello,
-            plant: Peer {
-                role: "plant",
-                pid: hello.pid,
-                last_tick: 0,
-            },
-            ticks: 0,
-            last: hello.header,
-            rec_telemetry,
-            rec_connected: false,
-        });
-        Ok(hello)
-    }
-
-    /// The longest wait for the next message before the plant counts as silent: the
-    /// startup bound before the first measurement (the plant may still wait for the
-    /// recorder), then the stall bound plus a control period (realtime runs pace ticks).
-    pub fn tick_bound(&self, startup: Duration) -> Duration {
-        match &self.session {
-            Some(s) if s.ticks > 0 => {
-                self.policy.stall_timeout + Duration::from_nanos(s.hello.control_period_ns)
-            }
-            _ => startup,
-        }
-    }
-
-    /// The next Measurement or End, waiting until `deadline`; `Ok(None)` if neither came
-    /// and the plant is alive. A dead plant, or a measurement of another run or version,
-    /// is an error.
-    pub fn next(&mut self, deadline: Instant) -> Result<Option<Next>, BridgeError> {
-        let run_id = self.part.run_id();
-        let Some(session) = self.session.as_mut() else {
-            return Err(BridgeError::Mismatch(
-                "next() before the handshake: call handshake() first".into(),
-            ));
-        };
-        let (measurement, end) = (&self.measurement, &self.end);
-        let got = wait_until(
-            measurement,
-            &self.policy,
-            deadline,
-            Some(&session.plant),
-            || {
-                if let Some(e) = end.try_recv()? {
-                    return Ok(Some(Next::End(e)));
-                }
-                Ok(measurement.try_recv()?.map(Next::Measurement))
-            },
-        )?;
-        if let Some(Next::Measurement(m)) = &got {
-            check_header(&m.header, Kind::Measurement, run_id).map_err(BridgeError::Mismatch)?;
-            session.plant.last_tick = m.header.tick;
-            session.last = m.header;
-            session.ticks += 1;
-        }
-        Ok(got)
-    }
-
-    /// The error for a plant silent for `waited`.
-    pub fn silent_plant(&self, waited: Duration) -> BridgeError {
-        let plant = self.session.as_ref().map_or(
-            Peer {
-                role: "plant",
-                pid: 0,
-                last_tick: 0,
-            },
-            |s| s.plant.clone(),
-        );
-        silent_peer(&plant, waited)
-    }
-
-    /// Sends the command for the last measurement; its header (kind, run id, joint count,
-    /// tick, time) is stamped here.
-    pub fn send_command(&mut self, cmd: &Command) -> Result<(), BridgeError> {
-        let Some(s) = &self.session else {
-            return Err(BridgeError::Mismatch(
-                "send_command() before the handshake".into(),
-            ));
-        };
-        let mut c = *cmd;
-        c.header = self.command_header(&s.last);
-        self.command.send(&c)
-    }
-
-    fn command_header(&self, m: &Header) -> Header {
-        Header::new(
-            Kind::Command,
-            self.part.run_id(),
-            m.n as usize,
-            m.tick,
-            m.t_ns,
-        )
-    }
-
-    /// Sends telemetry of the last measurement's tick: to the recorder (losslessly, when
-    /// the run has one) and to the telemetry topic. Send it before that tick's command.
-    pub fn send_telemetry(&mut self, t: &Telemetry) -> Result<(), BridgeError> {
-        self.telemetry_to_recorder(t)?;
-        self.telemetry.send(t)
-    }
-
-    fn telemetry_to_recorder(&mut self, t: &Telemetry) -> Result<(), BridgeError> {
-        if let Some(s) = self.session.as_mut() {
-            if let Some(tx) = &s.rec_telemetry {
-                // The recorder is ready by the first measurement.
-                if !s.rec_connected {
-                    tx.connect()?;
-                    s.rec_connected = true;
-                }
-                tx.send(t)?;
-            }
-        }
-        Ok(())
-    }
-
-    /// Runs `controller` until the plant ends the run: waits for Hello (up to
-    /// `startup`), answers Ready, then one command per measurement.
-    pub fn serve(
-        &mut self,
-        controller: &mut dyn Controller,
-        startup: Duration,
-    ) -> Result<GncOutcome, BridgeError> {
-        let hello = self.handshake(startup, &mut |h| controller.on_hello(h))?;
-        let mut cmd = Command::zero(0, hello.header.n as usize);
-        let mut ticks = 0;
-        loop {
-            let wait = self.tick_bound(startup);
-            match self.next(Instant::now() + wait)? {
-                None => return Err(self.silent_plant(wait)),
-                Some(Next::End(end)) => return Ok(GncOutcome { ticks, end }),
-                Some(Next::Measurement(m)) => {
-                    cmd.header = self.command_header(&m.header);
-                    controller.on_measurement(&m, &mut cmd);
-                    if let Some(t) = controller.telemetry() {
-                        self.telemetry_to_recorder(t)?;
-                    }
-                    self.command.send(&cmd)?;
-                    if let Some(t) = controller.telemetry() {
-                        self.telemetry.send(t)?;
-                    }
-                    ticks += 1;
-                }
-            }
-        }
     }
 }
 

@@ -93,6 +93,24 @@ fn with(h: *mut SpacehilFsw, f: impl FnOnce(&mut SpacehilFsw) -> i32) -> i32 {
     }
 }
 
+/// Sends `what` with `f` once the handshake is done.
+fn send(
+    h: *mut SpacehilFsw,
+    what: &str,
+    f: impl FnOnce(&mut IpcGncPort) -> Result<(), BridgeError>,
+) -> i32 {
+    with(h, |h| {
+        let port = match h.port() {
+            Ok(p) if p.hello().is_some() => p,
+            _ => return h.fail(ERR_STATE, format!("{what} before the handshake")),
+        };
+        match f(port) {
+            Ok(()) => OK,
+            Err(e) => h.bridge_error(e),
+        }
+    })
+}
+
 fn timeout_of(timeout_ms: u32) -> Option<Duration> {
     (timeout_ms != DEFAULT_TIMEOUT).then(|| Duration::from_millis(timeout_ms as u64))
 }
@@ -262,16 +280,7 @@ pub unsafe extern "C" fn spacehil_fsw_send_command(
     let Some(cmd) = (unsafe { cmd.as_ref() }) else {
         return ERR_ARGUMENT;
     };
-    with(h, |h| {
-        let port = match h.port() {
-            Ok(p) if p.hello().is_some() => p,
-            _ => return h.fail(ERR_STATE, "a command before the handshake"),
-        };
-        match port.send_command(cmd) {
-            Ok(()) => OK,
-            Err(e) => h.bridge_error(e),
-        }
-    })
+    send(h, "a command", |port| port.send_command(cmd))
 }
 
 /// Sends telemetry for the last measurement's tick (to the recorder too, when the run has
@@ -288,16 +297,7 @@ pub unsafe extern "C" fn spacehil_fsw_send_telemetry(
     let Some(t) = (unsafe { t.as_ref() }) else {
         return ERR_ARGUMENT;
     };
-    with(h, |h| {
-        let port = match h.port() {
-            Ok(p) if p.hello().is_some() => p,
-            _ => return h.fail(ERR_STATE, "telemetry before the handshake"),
-        };
-        match port.send_telemetry(t) {
-            Ok(()) => OK,
-            Err(e) => h.bridge_error(e),
-        }
-    })
+    send(h, "telemetry", |port| port.send_telemetry(t))
 }
 
 /// The last error's text ("" if none), valid until the next call on `h`.
