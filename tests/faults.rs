@@ -772,13 +772,14 @@ fn wait_child(mut c: Child, bound: Duration) -> (std::process::ExitStatus, Strin
 #[test]
 fn a_ready_without_the_run_secret_is_refused_and_the_intruder_named() {
     use spacehil_bridge::ipc::{wait_until, Participant, WaitPolicy};
-    use spacehil_interface::{layout_hash, Header, Hello, Kind, Ready, Role};
+    use spacehil_interface::{layout_hash, End, EndReason, Header, Hello, Kind, Ready, Role};
     let _one = serial();
     let id = unique("rogue");
     let plant = authenticated_plant(&id);
     let rogue = Participant::new("rogue", &id).unwrap();
     let hello_rx = rogue.receiver::<Hello>("hello", 1, 1).unwrap();
     let ready_tx = rogue.sender::<Ready>("ready", 16, 0).unwrap();
+    let end_rx = rogue.receiver::<End>("end", 1, 1).unwrap();
     let hello = wait_until(
         &hello_rx,
         &WaitPolicy::default(),
@@ -798,6 +799,19 @@ fn a_ready_without_the_run_secret_is_refused_and_the_intruder_named() {
             auth: 0,
         })
         .unwrap();
+    // The refused side hears why: an End (fault) while the plant lingers for it.
+    let end = wait_until(
+        &end_rx,
+        &WaitPolicy::default(),
+        Instant::now() + Duration::from_secs(10),
+        None,
+        || end_rx.try_recv(),
+    )
+    .unwrap()
+    .expect("the plant's End after refusing the handshake");
+    assert_eq!(end.reason, EndReason::Fault as u32);
+    let text = spacehil_bridge::ports::end_text(&end);
+    assert!(text.contains("handshake failed: intruder"), "{text}");
     let (status, err) = wait_child(plant, Duration::from_secs(20));
     assert!(!status.success());
     assert!(

@@ -1,7 +1,8 @@
 //! The flight-software SDK as a flight team uses it: installed to a prefix by
 //! scripts/install_sdk.sh, the C and C++ examples built against it with cc/c++ and
-//! pkg-config (and CMake where installed), statically too, then run through `spacehil run`
-//! and `spacehil replay gnc` over real iceoryx2 shared memory.
+//! pkg-config (and CMake where installed), statically too, the Python package
+//! pip-installed, then all run through `spacehil run` and `spacehil replay gnc` over real
+//! iceoryx2 shared memory.
 
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
@@ -106,6 +107,55 @@ fn run_with(gnc: &Path, log: &Path) -> serde_json::Value {
     serde_json::from_str(&std::fs::read_to_string(&summary).unwrap()).unwrap()
 }
 
+/// The Python package pip-installed from fsw/python into `dir/site`, and a script there
+/// that runs the Python example with it, finding the library through pkg-config. None
+/// without the test .venv (which scripts/test.sh makes; CI always has it).
+fn python_example(prefix: &Path, dir: &Path) -> Option<PathBuf> {
+    let python = repo().join(".venv/bin/python");
+    if !python.is_file() {
+        assert!(std::env::var("CI").is_err(), "CI has .venv");
+        eprintln!("the Python example skipped: no .venv (run scripts/test.sh once)");
+        return None;
+    }
+    // pip builds in the source folder: build a copy, so the checkout stays clean.
+    let source = dir.join("fsw-python");
+    std::fs::create_dir_all(source.join("spacehil_fsw")).unwrap();
+    for f in [
+        "pyproject.toml",
+        "spacehil_fsw/__init__.py",
+        "spacehil_fsw/messages.py",
+    ] {
+        std::fs::copy(repo().join("fsw/python").join(f), source.join(f)).unwrap();
+    }
+    let site = dir.join("site");
+    ok(
+        "pip install ./fsw/python",
+        Command::new(&python)
+            .args(["-m", "pip", "install", "-q", "--disable-pip-version-check"])
+            .args(["--no-build-isolation", "--no-deps", "--target"])
+            .arg(&site)
+            .arg(&source)
+            .output()
+            .unwrap(),
+    );
+    assert!(site.join("spacehil_fsw/messages.py").is_file());
+    let script = dir.join("pd_hold_py");
+    std::fs::write(
+        &script,
+        format!(
+            "#!/bin/sh\nPYTHONPATH='{}' PKG_CONFIG_PATH='{}' exec '{}' '{}' \"$@\"\n",
+            site.display(),
+            prefix.join("lib/pkgconfig").display(),
+            python.display(),
+            repo().join("examples/python/pd_hold.py").display()
+        ),
+    )
+    .unwrap();
+    use std::os::unix::fs::PermissionsExt;
+    std::fs::set_permissions(&script, std::fs::Permissions::from_mode(0o755)).unwrap();
+    Some(script)
+}
+
 #[test]
 fn c_and_cpp_examples_build_against_the_installed_sdk_and_fly_a_run() {
     let prefix = install("examples");
@@ -157,25 +207,30 @@ fn c_and_cpp_examples_build_against_the_installed_sdk_and_fly_a_run() {
         .unwrap_or_default();
     assert!(!ldd.contains("spacehil_fsw"), "linked statically: {ldd}");
 
+    let python = python_example(&prefix, &dir);
+    let mut gncs = vec![("c", &c), ("cpp", &cpp), ("static", &c_static)];
+    gncs.extend(python.as_ref().map(|p| ("python", p)));
     let mut digests = Vec::new();
-    for (name, gnc) in [("c", &c), ("cpp", &cpp), ("static", &c_static)] {
+    for (name, gnc) in gncs {
         let s = run_with(gnc, &dir.join(format!("{name}.mcap")));
         assert_eq!(s["completed"], true, "{name}: {s}");
         assert_eq!(s["ticks_done"], 100, "{name}");
         assert!(s["rejected_commands"].as_u64() == Some(0), "{name}: {s}");
         digests.push(s["stream_digest"].as_str().unwrap().to_string());
     }
-    // The same control law in C and C++, shared or static: the same stream.
+    // The same control law in C, C++ and Python, shared or static: the same stream.
     assert!(digests.iter().all(|d| *d == digests[0]), "{digests:?}");
-    // The C binary replays its own log, and the C++ one's, bit for bit.
-    for log in ["c.mcap", "cpp.mcap"] {
+    // The C binary replays its own log, and the C++ one's, bit for bit; Python the C log.
+    let mut replays = vec![("c.mcap", &c), ("cpp.mcap", &c)];
+    replays.extend(python.as_ref().map(|p| ("c.mcap", p)));
+    for (log, gnc) in replays {
         let out = ok(
             "replay gnc",
             Command::new(exe())
                 .args(["replay", "gnc"])
                 .arg(dir.join(log))
                 .arg("--gnc-cmd")
-                .arg(&c)
+                .arg(gnc)
                 .output()
                 .unwrap(),
         );

@@ -165,6 +165,24 @@ impl IpcPlantPort {
     }
 }
 
+impl IpcPlantPort {
+    /// Checks a Ready: this run, this interface and layout, this run's secret.
+    fn check_ready(&self, r: &Ready, run_id: &str) -> Result<(), BridgeError> {
+        check_header(&r.header, Kind::Ready, run_id).map_err(BridgeError::Mismatch)?;
+        check_layout(r.layout_hash).map_err(BridgeError::Mismatch)?;
+        if !verify(self.secret.as_ref(), r) {
+            let role = Role::from_u32(r.role).map(|r| r.as_str()).unwrap_or("?");
+            return Err(BridgeError::Intruder(format!(
+                "process {} answered as {role} without this run's secret \
+                 ({}; the launcher hands it to the processes it starts)",
+                r.pid,
+                crate::auth::SECRET_ENV
+            )));
+        }
+        Ok(())
+    }
+}
+
 impl PlantPort for IpcPlantPort {
     fn handshake(
         &mut self,
@@ -193,16 +211,14 @@ impl PlantPort for IpcPlantPort {
                 self.ready.try_recv()
             })?;
             if let Some(r) = got {
-                check_header(&r.header, Kind::Ready, &run_id).map_err(BridgeError::Mismatch)?;
-                check_layout(r.layout_hash).map_err(BridgeError::Mismatch)?;
-                if !verify(self.secret.as_ref(), &r) {
-                    let role = Role::from_u32(r.role).map(|r| r.as_str()).unwrap_or("?");
-                    return Err(BridgeError::Intruder(format!(
-                        "process {} answered as {role} without this run's secret \
-                         ({}; the launcher hands it to the processes it starts)",
-                        r.pid,
-                        crate::auth::SECRET_ENV
-                    )));
+                if let Err(e) = self.check_ready(&r, &run_id) {
+                    // Refused: the End that follows lingers until this process has read it.
+                    self.gnc = Some(Peer {
+                        role: "gnc",
+                        pid: r.pid,
+                        last_tick: 0,
+                    });
+                    return Err(e);
                 }
                 match Role::from_u32(r.role) {
                     Some(Role::Gnc) => {

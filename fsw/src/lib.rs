@@ -324,3 +324,25 @@ pub unsafe extern "C" fn spacehil_fsw_close(h: *mut SpacehilFsw) {
         drop(unsafe { Box::from_raw(h) });
     }
 }
+
+#[cfg(test)]
+mod tests {
+    /// The Python package's message module is the generated one, byte for byte.
+    #[test]
+    fn the_committed_python_messages_are_the_generated_ones() {
+        let path = concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/python/spacehil_fsw/messages.py"
+        );
+        let generated = spacehil_interface::py_module::generate();
+        if std::env::var_os("SPACEHIL_BLESS").is_some() {
+            std::fs::write(path, &generated).unwrap();
+        }
+        let committed = std::fs::read_to_string(path).unwrap_or_default();
+        assert!(
+            committed == generated,
+            "fsw/python/spacehil_fsw/messages.py is not what the declarations generate; run \
+             `SPACEHIL_BLESS=1 cargo test -p spacehil-fsw --lib` and commit it"
+        );
+    }
+}

@@ -1,7 +1,8 @@
 #!/usr/bin/env python3
-"""A foreign flight software in Python: PyPI `iceoryx2` and ctypes structs that mirror
-interface/include/spacehil.h. It answers the plant's Hello, then commands joint damping
-(tau = -c q_dot) for every measurement until the plant ends the run.
+"""A foreign flight software in Python straight on PyPI `iceoryx2` (no SDK library): the
+ctypes structs of spacehil_fsw.messages, generated from the declaration spacehil.h comes
+from. It answers the plant's Hello, then commands joint damping (tau = -c q_dot) for every
+measurement until the plant ends the run. For the easy way, see examples/python/pd_hold.py.
 
 Run it through the launcher:  spacehil run SCENARIO --gnc-cmd "python3 python_damping_controller.py"
 (the run id comes in SPACEHIL_RUN_ID, the run's secret in SPACEHIL_RUN_SECRET)."""
@@ -14,46 +15,13 @@ import time
 
 import iceoryx2 as iox
 
-MAX_JOINTS, NAME_LEN = 16, 32
-MAGIC = 0x4C494853
-KIND_READY, KIND_COMMAND, ROLE_GNC = 2, 5, 2
-HELLO_AUTHENTICATED = 2
-
-
-def read_define(name):
-    """A number #defined in spacehil.h (the interface version, the layout hash)."""
-    here = os.path.dirname(os.path.abspath(__file__))
-    header = os.path.join(here, "..", "..", "interface", "include", "spacehil.h")
-    for line in open(header):
-        if line.startswith(f"#define {name} "):
-            return int(line.split()[2].rstrip("ULL").rstrip("u").rstrip("U"), 0)
-    raise RuntimeError(f"{name} not found in spacehil.h")
-
-
-VERSION = read_define("SPACEHIL_INTERFACE_VERSION")
-
-
-def read_layout_hash():
-    return read_define("SPACEHIL_LAYOUT_HASH")
-
-
-def named(name, fields):
-    cls = type(name, (ctypes.Structure,), {"_fields_": fields})
-    cls.type_name = staticmethod(lambda: "spacehil_" + name)
-    return cls
-
-
-Header = named("Header", [("magic", ctypes.c_uint32), ("interface_version", ctypes.c_uint32),
-                          ("kind", ctypes.c_uint32), ("n", ctypes.c_uint32),
-                          ("run_id", ctypes.c_uint8 * NAME_LEN), ("tick", ctypes.c_uint64),
-                          ("t_ns", ctypes.c_int64)])
-Hello = named("Hello", [("header", Header), ("layout_hash", ctypes.c_uint64), ("dt_ns", ctypes.c_uint64),
-                        ("control_period_ns", ctypes.c_uint64), ("ticks", ctypes.c_uint64),
-                        ("seed", ctypes.c_uint64), ("pid", ctypes.c_uint32), ("realtime", ctypes.c_uint32),
-                        ("command_latency_ticks", ctypes.c_uint32), ("flags", ctypes.c_uint32),
-                        ("auth", ctypes.c_uint64), ("joint_names", (ctypes.c_uint8 * NAME_LEN) * MAX_JOINTS)])
-Ready = named("Ready", [("header", Header), ("layout_hash", ctypes.c_uint64), ("role", ctypes.c_uint32),
-                        ("pid", ctypes.c_uint32), ("auth", ctypes.c_uint64)])
+# The message layouts, generated from the same declaration as spacehil.h (pure ctypes: the
+# SDK's library is not loaded).
+sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "..", "fsw", "python"))
+from spacehil_fsw.messages import (  # noqa: E402
+    HELLO_AUTHENTICATED, INTERFACE_VERSION, LAYOUT_HASH, MAGIC, NAME_LEN,
+    Command, End, Header, Hello, Kind, Measurement, Ready, Role,
+)
 
 
 def auth_tag(secret, message):
@@ -62,21 +30,7 @@ def auth_tag(secret, message):
     copy.auth = 0
     tag = hashlib.blake2b(bytes(copy), digest_size=8, key=secret).digest()
     return int.from_bytes(tag, "little")
-Command = named("Command", [("header", Header), ("joint_effort", ctypes.c_double * MAX_JOINTS),
-                            ("base_force_b", ctypes.c_double * 3), ("base_torque_b", ctypes.c_double * 3)])
-J = ctypes.c_double * MAX_JOINTS
-V3, V4 = ctypes.c_double * 3, ctypes.c_double * 4
-T = ctypes.c_int64
-Measurement = named("Measurement", [("header", Header), ("joint_position", J), ("joint_position_t_ns", T),
-                                    ("joint_rate", J), ("joint_rate_t_ns", T),
-                                    ("joint_effort", J), ("joint_effort_t_ns", T), ("base_q_b_to_o", V4),
-                                    ("base_q_t_ns", T), ("base_rate_b", V3), ("base_rate_t_ns", T),
-                                    ("base_position_o", V3), ("base_position_t_ns", T),
-                                    ("base_velocity_o", V3), ("base_velocity_t_ns", T),
-                                    ("target_position_b", V3), ("target_position_t_ns", T),
-                                    ("target_q_t_to_b", V4), ("target_q_t_ns", T)])
-End = named("End", [("header", Header), ("reason", ctypes.c_uint32), ("_pad", ctypes.c_uint32),
-                    ("text", ctypes.c_uint8 * 128)])
+
 
 MAX_PORTS = 8
 
@@ -130,7 +84,7 @@ def main():
     secret_hex = os.environ.get("SPACEHIL_RUN_SECRET", "")
     secret = bytes.fromhex(secret_hex) if secret_hex else None
     iox.set_log_level(iox.LogLevel.Error)
-    layout_hash = read_layout_hash()
+    layout_hash = LAYOUT_HASH
     run = Run(run_id)
     hello_rx = run.receiver("hello", Hello, 1, 1)
     ready_tx = run.sender("ready", Ready, 16, 0)
@@ -146,16 +100,16 @@ def main():
             if time.monotonic() > deadline:
                 sys.exit("error: python gnc: no plant joined the run within 10 s")
             time.sleep(0.001)
-    if hello.header.interface_version != VERSION or hello.layout_hash != layout_hash:
+    if hello.header.interface_version != INTERFACE_VERSION or hello.layout_hash != layout_hash:
         sys.exit(f"error: python gnc: plant speaks interface {hello.header.interface_version}, "
-                 f"layout 0x{hello.layout_hash:016x}; this controller {VERSION}, 0x{layout_hash:016x}")
+                 f"layout 0x{hello.layout_hash:016x}; this controller {INTERFACE_VERSION}, 0x{layout_hash:016x}")
     if secret is not None and hello.auth != auth_tag(secret, hello):
         sys.exit(f"error: python gnc: intruder: a Hello from pid {hello.pid} without this run's secret")
     if secret is None and hello.flags & HELLO_AUTHENTICATED:
         sys.exit("error: python gnc: the run is authenticated: SPACEHIL_RUN_SECRET is needed")
     n = hello.header.n
-    header = Header(MAGIC, VERSION, KIND_READY, n, (ctypes.c_uint8 * NAME_LEN)(*run_id.encode()), 0, 0)
-    ready = Ready(header, layout_hash, ROLE_GNC, os.getpid(), 0)
+    header = Header(MAGIC, INTERFACE_VERSION, Kind.READY, n, (ctypes.c_uint8 * NAME_LEN)(*run_id.encode()), 0, 0)
+    ready = Ready(header, layout_hash, Role.GNC, os.getpid(), 0)
     if secret is not None:
         ready.auth = auth_tag(secret, ready)
     send(ready_tx, ready)
@@ -174,7 +128,7 @@ def main():
             continue
         last = time.monotonic()
         cmd = Command()
-        cmd.header = Header(MAGIC, VERSION, KIND_COMMAND, m.header.n, m.header.run_id, m.header.tick, m.header.t_ns)
+        cmd.header = Header(MAGIC, INTERFACE_VERSION, Kind.COMMAND, m.header.n, m.header.run_id, m.header.tick, m.header.t_ns)
         for i in range(n):
             cmd.joint_effort[i] = -damping * m.joint_rate[i]
         send(cmd_tx, cmd)

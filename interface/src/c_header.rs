@@ -87,7 +87,7 @@ are Hamilton [x, y, z, w], rotating the named frame into its parent.
 ";
 
 /// A doc comment as C comment text: one line per doc line, Rust link marks removed.
-fn comment_lines(doc: &str) -> Vec<String> {
+pub(crate) fn comment_lines(doc: &str) -> Vec<String> {
     doc.lines()
         .map(|l| {
             l.trim()
@@ -130,20 +130,30 @@ fn c_length(rust: &str) -> String {
         .join(" ")
 }
 
-/// A field's C declaration: `double joint_position[SPACEHIL_MAX_JOINTS]`.
-fn declaration(f: &Field) -> String {
-    let mut ty = f.rust_type.trim();
-    let mut dims = String::new();
+/// The array lengths of a Rust field type as written, outermost first:
+/// `[[u8; NAME_LEN]; MAX_JOINTS]` gives `["MAX_JOINTS", "NAME_LEN"]`.
+pub(crate) fn array_lengths(rust_type: &str) -> Vec<&str> {
+    let mut ty = rust_type.trim();
+    let mut lengths = Vec::new();
     while let Some(inner) = ty.strip_prefix('[').and_then(|t| t.strip_suffix(']')) {
         let semi = inner.rfind(';').expect("an array type has a length");
-        dims.push_str(&format!("[{}]", c_length(inner[semi + 1..].trim())));
+        lengths.push(inner[semi + 1..].trim());
         ty = inner[..semi].trim();
     }
+    lengths
+}
+
+/// A field's C declaration: `double joint_position[SPACEHIL_MAX_JOINTS]`.
+fn declaration(f: &Field) -> String {
+    let dims: String = array_lengths(f.rust_type)
+        .iter()
+        .map(|l| format!("[{}]", c_length(l)))
+        .collect();
     format!("{} {}{dims};", f.prim.c_name(), f.name)
 }
 
 /// `JointEffortSaturated` as `JOINT_EFFORT_SATURATED`.
-fn upper_snake(camel: &str) -> String {
+pub(crate) fn upper_snake(camel: &str) -> String {
     let mut out = String::new();
     for (i, c) in camel.chars().enumerate() {
         if c.is_ascii_uppercase() && i > 0 {
@@ -179,6 +189,17 @@ fn c_struct(out: &mut String, m: &MessageInfo) {
         let _ = writeln!(out, "    {}", declaration(f));
     }
     let _ = writeln!(out, "}} spacehil_{};\n", m.name);
+}
+
+/// The header's constants as `(name, value, doc)`, the value a Python literal.
+pub(crate) fn constant_values() -> Vec<(&'static str, String, &'static str)> {
+    constants()
+        .into_iter()
+        .map(|(name, c, doc)| {
+            let value = c.trim_end_matches(['U', 'L', 'u']).to_lowercase();
+            (name, value, doc)
+        })
+        .collect()
 }
 
 /// The text of `include/spacehil.h`.

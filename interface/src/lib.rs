@@ -1,7 +1,7 @@
 //! spacehil's flight-computer interface, declared once: every message (`#[repr(C)]`,
 //! `bytemuck::Pod`) with its field table, the layouts and their hash, the log schemas'
-//! facts, the generated C header (`include/spacehil.h`), the protocol checks a receiver
-//! makes and the stream digest. Knows nothing of transports, physics or files; the
+//! facts, the generated C header (`include/spacehil.h`) and Python module, the protocol
+//! checks a receiver makes and the stream digest. Knows nothing of transports, physics or files; the
 //! `iceoryx2` feature adds `ZeroCopySend` to every message.
 
 pub mod c_header;
@@ -11,6 +11,7 @@ mod declare;
 pub mod digest;
 pub mod layout;
 pub mod messages;
+pub mod py_module;
 
 pub use controller::Controller;
 pub use declare::{CEnum, Elem, Field, LogChannel, Message, MessageInfo, Prim};

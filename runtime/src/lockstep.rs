@@ -328,6 +328,14 @@ pub fn run_node(
     plant.set_run_id(&opts.run_id);
     let hello = hello(plant, scenario, opts);
     if let Err(e) = port.handshake(&hello, opts.require_recorder, opts.startup_timeout) {
+        // A refused or missing participant still hears why (a flight side that answered
+        // Ready waits for its first Measurement and gets this End instead).
+        let reason = match e {
+            BridgeError::NoPeer { .. } => EndReason::PeerLost,
+            _ => EndReason::Fault,
+        };
+        let text = format!("plant: handshake failed: {e}");
+        let _ = port.end(&end_msg(&opts.run_id, n, 0, 0, reason, &text));
         let s = unstarted(e.to_string());
         return Err(Box::new((e, s)));
     }
