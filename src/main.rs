@@ -103,6 +103,11 @@ enum Command {
         #[arg(long)]
         echo: bool,
     },
+    /// Test a flight-software binary before trusting a HIL result with it: handshake and
+    /// version refusal, End handling, determinism, replay of its own log, the final
+    /// measurement, response time and realtime deadlines, a NaN and a late measurement.
+    /// PASS/FAIL per check with the reason; exits non-zero on any FAIL.
+    Conformance(commands::conformance::ConformanceArgs),
     /// Validate a scenario (and its robot) and print what it sets up.
     Check {
         /// Scenario TOML file.
@@ -352,6 +357,7 @@ fn main() -> ExitCode {
                 },
         } => commands::bench::dynamics(&urdf, json, repeats),
         Command::Check { scenario } => commands::check::run(&scenario),
+        Command::Conformance(args) => commands::conformance::run(&args),
         Command::Run(args) => run_or_rerun(args),
         Command::Montecarlo { sub, args } => commands::montecarlo::run(&args, &sub),
         Command::Replay {

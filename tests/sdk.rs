@@ -13,6 +13,14 @@ use spacehil_interface::{Command as Cmd, End, Hello, Measurement};
 #[global_allocator]
 static GLOBAL: spacehil_testkit::Counting = spacehil_testkit::Counting;
 
+/// The tests that build and fly run one at a time: the conformance battery's realtime
+/// check measures deadlines, which a compiler on the other core must not decide.
+static SERIAL: std::sync::Mutex<()> = std::sync::Mutex::new(());
+
+fn serial() -> std::sync::MutexGuard<'static, ()> {
+    SERIAL.lock().unwrap_or_else(|e| e.into_inner())
+}
+
 fn exe() -> &'static str {
     env!("CARGO_BIN_EXE_spacehil")
 }
@@ -158,6 +166,7 @@ fn python_example(prefix: &Path, dir: &Path) -> Option<PathBuf> {
 
 #[test]
 fn c_and_cpp_examples_build_against_the_installed_sdk_and_fly_a_run() {
+    let _one = serial();
     let prefix = install("examples");
     for f in [
         "include/spacehil.h",
@@ -241,6 +250,7 @@ fn c_and_cpp_examples_build_against_the_installed_sdk_and_fly_a_run() {
 
 #[test]
 fn a_cmake_project_finds_the_installed_sdk() {
+    let _one = serial();
     if Command::new("cmake").arg("--version").output().is_err() {
         eprintln!("cmake is not installed: skipped (.ci/run installs it)");
         return;
@@ -419,4 +429,108 @@ fn a_tick_through_the_sdk_allocates_only_iceoryx2s_sample_loan() {
 fn zeroed<T: Copy>() -> T {
     // SAFETY: only called for the interface's messages: repr(C), Pod, valid when zeroed.
     unsafe { std::mem::zeroed() }
+}
+
+/// `spacehil conformance` of `gnc` (1 s flights): whether it passed, and its JSON verdicts.
+fn conformance(gnc: &str, junit: &Path) -> (bool, serde_json::Value) {
+    let out = Command::new(exe())
+        .current_dir(repo())
+        .args([
+            "conformance",
+            "--duration",
+            "1",
+            "--json",
+            "--force",
+            "--gnc-cmd",
+            gnc,
+        ])
+        .arg("--junit")
+        .arg(junit)
+        .output()
+        .unwrap();
+    let text = String::from_utf8_lossy(&out.stdout);
+    let v: serde_json::Value = serde_json::from_str(text.trim()).unwrap_or_else(|e| {
+        panic!(
+            "conformance of {gnc}: {e}\n{text}\n{}",
+            String::from_utf8_lossy(&out.stderr)
+        )
+    });
+    assert_eq!(
+        v["passed"],
+        out.status.success(),
+        "the exit status says it: {v}"
+    );
+    (out.status.success(), v)
+}
+
+fn failed_checks(v: &serde_json::Value) -> Vec<String> {
+    v["checks"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .filter(|c| c["passed"] == false)
+        .map(|c| c["name"].as_str().unwrap().to_string())
+        .collect()
+}
+
+#[test]
+fn conformance_passes_good_flight_software_and_fails_each_bad_one_on_its_check() {
+    let _one = serial();
+    let prefix = install("conformance");
+    let dir = prefix.parent().unwrap().to_path_buf();
+    let pd_hold = dir.join("pd_hold");
+    build(&prefix, "cc", "-std=c11", "examples/c/pd_hold.c", &pd_hold);
+    let bad = dir.join("misbehaving");
+    build(
+        &prefix,
+        "cc",
+        "-std=c11",
+        "tests/fixtures/misbehaving.c",
+        &bad,
+    );
+    let junit = dir.join("conformance.xml");
+    let ours = format!("{} gnc --scenario {{scenario}} --run-id {{run_id}}", exe());
+    for gnc in [ours.as_str(), pd_hold.to_str().unwrap()] {
+        let (passed, v) = conformance(gnc, &junit);
+        assert!(passed, "{gnc}: {:?}\n{v:#}", failed_checks(&v));
+        assert_eq!(v["checks"].as_array().unwrap().len(), 13, "{v}");
+        assert!(v["response_time"]["p99_us"].as_f64().unwrap() > 0.0, "{v}");
+        // The JUnit file, read by Python's XML parser: a test case per check, none failed.
+        let counts = Command::new("python3")
+            .arg("-c")
+            .arg(
+                "import sys, xml.etree.ElementTree as E; r = E.parse(sys.argv[1]).getroot(); \
+                 c = r.findall('./testsuite/testcase'); \
+                 print(len(c), sum(1 for t in c if t.find('failure') is not None), r.get('failures'))",
+            )
+            .arg(&junit)
+            .output()
+            .unwrap();
+        assert_eq!(
+            String::from_utf8_lossy(&counts.stdout).trim(),
+            "13 0 0",
+            "{gnc}"
+        );
+    }
+    for (mode, checks) in [
+        (
+            "ignore_end",
+            &["end_completed", "end_fault", "end_peer_lost"][..],
+        ),
+        ("nondeterministic", &["determinism", "replay"][..]),
+        ("late", &["realtime_deadlines", "response_time"][..]),
+    ] {
+        let (passed, v) = conformance(&format!("{} {mode}", bad.display()), &junit);
+        assert!(!passed, "{mode} fails");
+        let failed = failed_checks(&v);
+        for c in checks {
+            assert!(failed.iter().any(|f| f == c), "{mode} fails {c}: {v:#}");
+        }
+        assert!(
+            !failed.iter().any(|f| f == "handshake"),
+            "{mode}: {failed:?}"
+        );
+        let xml = std::fs::read_to_string(&junit).unwrap();
+        assert!(xml.contains(&format!("name=\"{}\"", checks[0])) && xml.contains("<failure"));
+    }
 }

@@ -256,7 +256,7 @@ impl IpcGncPort {
     }
 
     /// Runs `controller` until the plant ends the run: waits for Hello (up to
-    /// `startup`), answers Ready, then one command per measurement.
+    /// `startup`), answers Ready, then one command per measurement but the final one.
     pub fn serve(
         &mut self,
         controller: &mut dyn Controller,
@@ -276,11 +276,15 @@ impl IpcGncPort {
                     if let Some(t) = controller.telemetry() {
                         self.telemetry_to_recorder(t)?;
                     }
-                    self.command.send(&cmd)?;
+                    // The final Measurement (tick == Hello.ticks) is the end state: the
+                    // plant reads no command for it.
+                    if m.header.tick < hello.ticks {
+                        self.command.send(&cmd)?;
+                        ticks += 1;
+                    }
                     if let Some(t) = controller.telemetry() {
                         self.telemetry.send(t)?;
                     }
-                    ticks += 1;
                 }
             }
         }

@@ -1,10 +1,12 @@
 /* A flight-software example in plain C11 over the spacehil SDK: holds every joint at the
  * position of the first measurement with a PD law, tau = -kp (q - q0) - kd q_dot, and
- * exits when the plant ends the run (0 if it completed).
+ * exits when the plant ends the run (0 if it completed). A non-finite measured value (a
+ * failed sensor) is replaced by the last good one.
  *
  *   cc -std=c11 pd_hold.c $(pkg-config --cflags --libs spacehil_fsw) -o pd_hold
  *   spacehil run config/scenarios/motion_sync.toml --gnc-cmd ./pd_hold
  */
+#include <math.h>
 #include <stdio.h>
 #include <string.h>
 
@@ -29,6 +31,7 @@ int main(int argc, char **argv) {
             spacehil_fsw_version_string(), hello.header.n,
             (unsigned long long)hello.ticks, (unsigned long long)hello.control_period_ns);
     double q0[SPACEHIL_MAX_JOINTS];
+    double q[SPACEHIL_MAX_JOINTS] = {0}, qd[SPACEHIL_MAX_JOINTS] = {0};
     spacehil_Measurement m;
     spacehil_End end;
     spacehil_Command cmd;
@@ -45,8 +48,13 @@ int main(int argc, char **argv) {
             memcpy(q0, m.joint_position, n * sizeof(double));
         if (m.header.tick == hello.ticks)
             continue; /* the last measurement needs no command */
-        for (unsigned i = 0; i < n; i++)
-            cmd.joint_effort[i] = -kp * (m.joint_position[i] - q0[i]) - kd * m.joint_rate[i];
+        for (unsigned i = 0; i < n; i++) {
+            if (isfinite(m.joint_position[i]))
+                q[i] = m.joint_position[i];
+            if (isfinite(m.joint_rate[i]))
+                qd[i] = m.joint_rate[i];
+            cmd.joint_effort[i] = -kp * (q[i] - q0[i]) - kd * qd[i];
+        }
         if (spacehil_fsw_send_command(h, &cmd) != SPACEHIL_FSW_OK)
             return fail(h, "command");
         commands++;

@@ -1,9 +1,11 @@
 // A flight-software example in C++17 over the spacehil SDK's RAII wrapper: holds every
-// joint at its first measured position (PD), and exits 0 when the run completed.
+// joint at its first measured position (PD), and exits 0 when the run completed. A
+// non-finite measured value (a failed sensor) is replaced by the last good one.
 //
 //   c++ -std=c++17 pd_hold.cpp $(pkg-config --cflags --libs spacehil_fsw) -o pd_hold_cpp
 //   spacehil run config/scenarios/motion_sync.toml --gnc-cmd ./pd_hold_cpp
 #include <array>
+#include <cmath>
 #include <cstdio>
 #include <exception>
 
@@ -13,7 +15,7 @@ int main(int argc, char **argv) {
     try {
         spacehil::Run run(argc > 1 ? argv[1] : nullptr);
         const spacehil_Hello hello = run.handshake();
-        std::array<double, SPACEHIL_MAX_JOINTS> q0{};
+        std::array<double, SPACEHIL_MAX_JOINTS> q0{}, q{}, qd{};
         bool first = true;
         unsigned long long commands = 0;
         while (auto m = run.next()) {
@@ -24,8 +26,11 @@ int main(int argc, char **argv) {
             }
             if (m->header.tick == hello.ticks) continue;  // the last one needs no command
             spacehil_Command cmd{};
-            for (unsigned i = 0; i < n; i++)
-                cmd.joint_effort[i] = -40.0 * (m->joint_position[i] - q0[i]) - 8.0 * m->joint_rate[i];
+            for (unsigned i = 0; i < n; i++) {
+                if (std::isfinite(m->joint_position[i])) q[i] = m->joint_position[i];
+                if (std::isfinite(m->joint_rate[i])) qd[i] = m->joint_rate[i];
+                cmd.joint_effort[i] = -40.0 * (q[i] - q0[i]) - 8.0 * qd[i];
+            }
             run.send(cmd);
             commands++;
         }

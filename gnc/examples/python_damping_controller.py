@@ -9,6 +9,7 @@ Run it through the launcher:  spacehil run SCENARIO --gnc-cmd "python3 python_da
 
 import ctypes
 import hashlib
+import math
 import os
 import sys
 import time
@@ -20,7 +21,7 @@ import iceoryx2 as iox
 sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "..", "fsw", "python"))
 from spacehil_fsw.messages import (  # noqa: E402
     HELLO_AUTHENTICATED, INTERFACE_VERSION, LAYOUT_HASH, MAGIC, NAME_LEN,
-    Command, End, Header, Hello, Kind, Measurement, Ready, Role,
+    Command, End, EndReason, Header, Hello, Kind, Measurement, Ready, Role,
 )
 
 
@@ -107,7 +108,7 @@ def main():
         sys.exit(f"error: python gnc: intruder: a Hello from pid {hello.pid} without this run's secret")
     if secret is None and hello.flags & HELLO_AUTHENTICATED:
         sys.exit("error: python gnc: the run is authenticated: SPACEHIL_RUN_SECRET is needed")
-    n = hello.header.n
+    n, final_tick = hello.header.n, hello.ticks
     header = Header(MAGIC, INTERFACE_VERSION, Kind.READY, n, (ctypes.c_uint8 * NAME_LEN)(*run_id.encode()), 0, 0)
     ready = Ready(header, layout_hash, Role.GNC, os.getpid(), 0)
     if secret is not None:
@@ -117,20 +118,27 @@ def main():
     last = time.monotonic()
     ticks = 0
     while True:
-        if receive(end_rx) is not None:
+        end = receive(end_rx)
+        if end is not None:
+            if end.reason != EndReason.COMPLETED:
+                text = bytes(end.text).split(b"\0", 1)[0].decode("utf-8", "replace")
+                sys.exit(f"error: python gnc: the plant ended the run: {text}")
             print(f"python gnc: {ticks} commands sent", file=sys.stderr)
             return
         m = receive(meas_rx)
         if m is None:
-            if time.monotonic() - last > 5.0:
-                sys.exit("error: python gnc: the plant went silent for 5 s")
+            if time.monotonic() - last > 2.0:
+                sys.exit("error: python gnc: the plant went silent for 2 s")
             time.sleep(0.00005)
             continue
         last = time.monotonic()
+        if m.header.tick == final_tick:
+            continue  # the final measurement needs no command
         cmd = Command()
         cmd.header = Header(MAGIC, INTERFACE_VERSION, Kind.COMMAND, m.header.n, m.header.run_id, m.header.tick, m.header.t_ns)
         for i in range(n):
-            cmd.joint_effort[i] = -damping * m.joint_rate[i]
+            rate = m.joint_rate[i]
+            cmd.joint_effort[i] = -damping * rate if math.isfinite(rate) else 0.0
         send(cmd_tx, cmd)
         ticks += 1
 

@@ -2,6 +2,7 @@
 
 use crate::layout::layout_hash;
 use crate::messages::{name_str, Command, Header, Kind, INTERFACE_VERSION, MAGIC};
+use crate::{Message, Prim};
 
 /// Whether a header comes from a peer that speaks this interface, naming both versions
 /// if not. Allocates nothing unless it fails (it runs on every message).
@@ -75,4 +76,46 @@ pub fn check_command(c: &Command, tick: u64, n: usize, run_id: &str) -> Result<(
         return Err(format!("{what} is {v} at tick {tick}"));
     }
     Ok(())
+}
+
+/// Replaces every non-finite `f64` of `m` by the same element of `fallback` (a receiver's
+/// last good message); returns how many it replaced. Allocates nothing.
+pub fn replace_non_finite<M: Message>(m: &mut M, fallback: &M) -> usize {
+    let good = bytemuck::bytes_of(fallback);
+    let bytes = bytemuck::bytes_of_mut(m);
+    let mut replaced = 0;
+    for f in M::INFO.fields.iter().filter(|f| f.prim == Prim::F64) {
+        for i in 0..f.count.max(1) {
+            let at = f.offset + 8 * i;
+            let v = f64::from_ne_bytes(bytes[at..at + 8].try_into().expect("8 bytes"));
+            if !v.is_finite() {
+                bytes[at..at + 8].copy_from_slice(&good[at..at + 8]);
+                replaced += 1;
+            }
+        }
+    }
+    replaced
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::messages::Measurement;
+    use bytemuck::Zeroable;
+
+    #[test]
+    fn non_finite_values_are_replaced_by_the_fallbacks() {
+        let mut m = Measurement::zeroed();
+        let mut good = Measurement::zeroed();
+        good.joint_position[3] = 0.25;
+        good.base_rate_b[2] = -1.5;
+        m.joint_position[3] = f64::NAN;
+        m.base_rate_b[2] = f64::INFINITY;
+        m.joint_rate[0] = 2.0;
+        assert_eq!(replace_non_finite(&mut m, &good), 2);
+        assert_eq!(m.joint_position[3], 0.25);
+        assert_eq!(m.base_rate_b[2], -1.5);
+        assert_eq!(m.joint_rate[0], 2.0, "finite values stay");
+        assert_eq!(replace_non_finite(&mut m, &good), 0);
+    }
 }

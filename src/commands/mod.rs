@@ -1,5 +1,6 @@
 pub mod bench;
 pub mod check;
+pub mod conformance;
 pub mod dynamics;
 pub mod log;
 pub mod model;

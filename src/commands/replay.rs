@@ -20,10 +20,10 @@ use spacehil_runtime::lockstep::{run_node, BadCommandPolicy, NodeOptions};
 use spacehil_runtime::fresh_run_id;
 
 /// A scratch folder removed on drop.
-struct Scratch(std::path::PathBuf);
+pub(crate) struct Scratch(pub std::path::PathBuf);
 
 impl Scratch {
-    fn new(what: &str) -> Result<Self> {
+    pub fn new(what: &str) -> Result<Self> {
         let d = std::env::temp_dir().join(format!("spacehil-{what}-{}", fresh_run_id()));
         std::fs::create_dir_all(&d)?;
         Ok(Self(d))
@@ -106,17 +106,7 @@ pub fn gnc(
     let seed = rec.hello.seed.to_string();
     let secret = RunSecret::generate().map_err(|e| anyhow!("{e}"))?;
     let mut cmd = match gnc_cmd {
-        Some(cmd) => {
-            let cmd = cmd
-                .replace("{run_id}", &run_id)
-                .replace("{scenario}", &scenario.display().to_string());
-            let mut c = Proc::new("sh");
-            c.arg("-c")
-                .arg(cmd)
-                .env("SPACEHIL_RUN_ID", &run_id)
-                .env("SPACEHIL_SCENARIO", &scenario);
-            c
-        }
+        Some(line) => super::node::foreign_gnc(line, &run_id, &scenario),
         None => {
             let mut c = Proc::new(std::env::current_exe()?);
             c.args(["gnc", "--scenario"])

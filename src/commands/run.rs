@@ -239,17 +239,7 @@ fn gnc_command(
     overrides_args: &[String],
 ) -> Proc {
     match gnc_cmd {
-        Some(line) => {
-            let line = line
-                .replace("{run_id}", run_id)
-                .replace("{scenario}", &scenario_abs.display().to_string());
-            let mut c = Proc::new("sh");
-            c.arg("-c")
-                .arg(line)
-                .env("SPACEHIL_RUN_ID", run_id)
-                .env("SPACEHIL_SCENARIO", scenario_abs);
-            c
-        }
+        Some(line) => super::node::foreign_gnc(line, run_id, scenario_abs),
         None => {
             let mut c = Proc::new(exe);
             c.args([

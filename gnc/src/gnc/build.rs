@@ -73,6 +73,8 @@ impl Gnc {
         let nd = model.n_dof();
         let sp = &s.spec.success;
         Ok(Gnc {
+            last_good: bytemuck::Zeroable::zeroed(),
+            replaced_values: 0,
             data: mb::Data::new(&model),
             cfg: mb::Configuration::neutral(&model),
             u: mb::GenVelocity::zeros(&model),

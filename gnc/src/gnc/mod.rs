@@ -17,7 +17,8 @@ use nalgebra::{DMatrix, DVector, Matrix3, Matrix6, UnitQuaternion, Vector3, Vect
 use spacehil_config::{BaseMode, Scenario, Seg, TaskMode};
 use spacehil_interface::Controller;
 use spacehil_interface::{
-    name_str, Command, Header, Hello, Kind, Measurement, Telemetry, MAX_JOINTS,
+    check::replace_non_finite, name_str, Command, Header, Hello, Kind, Measurement, Telemetry,
+    MAX_JOINTS,
 };
 use spacehil_multibody as mb;
 
@@ -86,6 +87,11 @@ pub struct Gnc {
     ramp_s: f64,
     p_des_start: Option<Vector3<f64>>,
     run_id: String,
+    /// The last measurement with every value finite: what a non-finite value is replaced
+    /// by (sensor data validation).
+    last_good: Measurement,
+    /// Values replaced so far.
+    pub replaced_values: u64,
     pub telemetry: Telemetry,
 }
 
@@ -494,7 +500,10 @@ impl Controller for Gnc {
     }
 
     fn on_measurement(&mut self, m: &Measurement, cmd: &mut Command) {
-        self.cycle(m, cmd);
+        let mut screened = *m;
+        self.replaced_values += replace_non_finite(&mut screened, &self.last_good) as u64;
+        self.last_good = screened;
+        self.cycle(&screened, cmd);
     }
 
     fn telemetry(&self) -> Option<&Telemetry> {
