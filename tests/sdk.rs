@@ -480,6 +480,14 @@ fn conformance_passes_good_flight_software_and_fails_each_bad_one_on_its_check()
     let dir = prefix.parent().unwrap().to_path_buf();
     let pd_hold = dir.join("pd_hold");
     build(&prefix, "cc", "-std=c11", "examples/c/pd_hold.c", &pd_hold);
+    let pd_hold_cpp = dir.join("pd_hold_cpp");
+    build(
+        &prefix,
+        "c++",
+        "-std=c++17",
+        "examples/cpp/pd_hold.cpp",
+        &pd_hold_cpp,
+    );
     let bad = dir.join("misbehaving");
     build(
         &prefix,
@@ -490,7 +498,11 @@ fn conformance_passes_good_flight_software_and_fails_each_bad_one_on_its_check()
     );
     let junit = dir.join("conformance.xml");
     let ours = format!("{} gnc --scenario {{scenario}} --run-id {{run_id}}", exe());
-    for gnc in [ours.as_str(), pd_hold.to_str().unwrap()] {
+    for gnc in [
+        ours.as_str(),
+        pd_hold.to_str().unwrap(),
+        pd_hold_cpp.to_str().unwrap(),
+    ] {
         let (passed, v) = conformance(gnc, &junit);
         assert!(passed, "{gnc}: {:?}\n{v:#}", failed_checks(&v));
         assert_eq!(v["checks"].as_array().unwrap().len(), 13, "{v}");
