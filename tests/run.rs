@@ -277,7 +277,10 @@ fn parallel_runs_with_different_ids_do_not_interfere() {
 
 /// Starts a long run; returns the launcher, its stderr lines, and the (plant, gnc) pids.
 #[allow(clippy::zombie_processes)] // the callers wait for (or kill) the launcher
+/// A long run, returned once its pids are known and (lockstep: its first progress is
+/// every 1% of ticks, a while in realtime) it ticks.
 fn start_long_run(tag: &str, extra: &[&str]) -> (Child, mpsc::Receiver<String>, u32, u32, String) {
+    let lockstep = !extra.contains(&"--realtime");
     let sc = scenario();
     let id = unique(tag);
     let mut args = vec![
@@ -311,6 +314,13 @@ fn start_long_run(tag: &str, extra: &[&str]) -> (Child, mpsc::Receiver<String>, 
             let mut it = rest.split(", gnc pid ");
             let plant = it.next().unwrap().parse().unwrap();
             let gnc = it.next().unwrap().parse().unwrap();
+            // A fault after the start, while ticking (a kill in startup is another test).
+            while lockstep
+                && !rx
+                    .recv_timeout(deadline - Instant::now())
+                    .expect("the run starts ticking")
+                    .contains("ticking; joined")
+            {}
             return (child, rx, plant, gnc, id);
         }
     }
@@ -411,6 +421,8 @@ enum Fault {
     WrongLength(u64),
     /// Answers this tick only after sleeping this long.
     Late(u64, Duration),
+    /// Computes (spins on the CPU) this long before answering this tick.
+    Busy(u64, Duration),
 }
 
 /// A hand-written flight software on the bridge API: answers Hello with `version`, then
@@ -493,6 +505,12 @@ fn fake_gnc_with(
                 Some(Fault::WrongTick(k)) if k == m.header.tick => c.header.tick += 1,
                 Some(Fault::WrongLength(k)) if k == m.header.tick => c.header.n -= 1,
                 Some(Fault::Late(k, d)) if k == m.header.tick => std::thread::sleep(d),
+                Some(Fault::Busy(k, d)) if k == m.header.tick => {
+                    let t = Instant::now();
+                    while t.elapsed() < d {
+                        std::hint::spin_loop();
+                    }
+                }
                 _ => {}
             }
             cmd_tx.send(&c).map_err(|e| e.to_string())?;
@@ -829,6 +847,25 @@ fn wrong_tick_and_wrong_length_commands_are_rejected() {
     let id = unique("badzero");
     let fake = fake_gnc_with(&id, INTERFACE_VERSION, Some(Fault::WrongTick(4)));
     let out = plant_alone(&id, &["--on-bad-command", "zero"]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let _ = fake.join();
+}
+
+#[test]
+fn a_slow_flight_software_at_work_is_no_stall_in_lockstep() {
+    // Silent 2.5 times the peer timeout, but using the CPU all along (a busy machine, a
+    // heavy cycle): lockstep waits for it.
+    let id = unique("busy");
+    let fake = fake_gnc_with(
+        &id,
+        INTERFACE_VERSION,
+        Some(Fault::Busy(3, Duration::from_millis(2500))),
+    );
+    let out = plant_alone(&id, &["--peer-timeout-ms", "1000"]);
     assert!(
         out.status.success(),
         "{}",

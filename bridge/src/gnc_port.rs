@@ -6,6 +6,7 @@ use std::time::{Duration, Instant};
 use crate::auth::{seal, RunSecret};
 use crate::error::{BridgeError, Peer};
 use crate::ipc::{silent_peer, wait_until, Participant, Rx, Tx, WaitPolicy};
+use crate::liveness::Progress;
 use crate::ports::{check_hello_auth, CMD_BUFFER, RECORDER_BUFFER, TICK_BUFFER};
 use spacehil_interface::check::{check_header, check_layout};
 use spacehil_interface::{
@@ -198,6 +199,30 @@ impl IpcGncPort {
         Ok(got)
     }
 
+    /// The next Measurement or End within the protocol's bound ([`Self::tick_bound`]); in
+    /// lockstep it bears with a plant that is at work (slow on a busy machine, see
+    /// [`Progress`]). The error names a plant that died, stopped or went silent.
+    pub fn next_within_bound(&mut self, startup: Duration) -> Result<Next, BridgeError> {
+        let bound = self.tick_bound(startup);
+        let since = Instant::now();
+        let mut deadline = since + bound;
+        let mut progress: Option<Progress> = None;
+        loop {
+            if let Some(next) = self.next(deadline)? {
+                return Ok(next);
+            }
+            let (realtime, pid) = self
+                .session
+                .as_ref()
+                .map_or((false, 0), |s| (s.hello.realtime != 0, s.plant.pid));
+            let p = progress.get_or_insert_with(|| Progress::new(pid));
+            if realtime || !p.bear_with(since.elapsed(), bound) {
+                return Err(self.silent_plant(since.elapsed()));
+            }
+            deadline = Instant::now() + bound;
+        }
+    }
+
     /// The error for a plant silent for `waited`.
     pub fn silent_plant(&self, waited: Duration) -> BridgeError {
         let plant = self.session.as_ref().map_or(
@@ -266,11 +291,9 @@ impl IpcGncPort {
         let mut cmd = Command::zero(0, hello.header.n as usize);
         let mut ticks = 0;
         loop {
-            let wait = self.tick_bound(startup);
-            match self.next(Instant::now() + wait)? {
-                None => return Err(self.silent_plant(wait)),
-                Some(Next::End(end)) => return Ok(GncOutcome { ticks, end }),
-                Some(Next::Measurement(m)) => {
+            match self.next_within_bound(startup)? {
+                Next::End(end) => return Ok(GncOutcome { ticks, end }),
+                Next::Measurement(m) => {
                     cmd.header = self.command_header(&m.header);
                     controller.on_measurement(&m, &mut cmd);
                     if let Some(t) = controller.telemetry() {

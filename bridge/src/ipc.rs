@@ -29,6 +29,7 @@ use crate::reclaim::{
     UNFINISHED_SERVICE_AFTER,
 };
 pub use crate::reclaim::{participants_of, reclaim_run};
+use crate::spin::{preemptions, Spin};
 
 /// Most processes on one run (plant, gnc, recorder, observers).
 const MAX_PORTS: usize = 8;
@@ -419,6 +420,8 @@ pub struct Rx<M: ZeroCopySend + Copy + std::fmt::Debug + 'static> {
     service: PubSub<M>,
     subscriber: Subscriber<ipc::Service, M, ()>,
     listener: Listener<ipc::Service>,
+    /// What this receiver's waits have taught it about spinning.
+    spin: Spin,
 }
 
 impl<M: ZeroCopySend + Copy + std::fmt::Debug + 'static> Rx<M> {
@@ -437,6 +440,7 @@ impl<M: ZeroCopySend + Copy + std::fmt::Debug + 'static> Rx<M> {
                 .create()
                 .map_err(|e| ipc_err(&format!("listener on {topic}"), e))?,
             service,
+            spin: Spin::default(),
         })
     }
 
@@ -488,9 +492,10 @@ impl<M: ZeroCopySend + Copy + std::fmt::Debug + 'static> Rx<M> {
     }
 }
 
-/// Waits until `poll` yields a value: spins for `policy.spin`, then blocks on `rx`'s
-/// listener in slices of at most 20 ms, checking `peer` between slices. Gives up at
-/// `deadline` with `Ok(None)`, or with an error naming the peer if it died.
+/// Waits until `poll` yields a value: spins for what `rx` has learnt pays (at most
+/// `policy.spin`; see [`crate::spin`]), then blocks on `rx`'s listener in slices of at
+/// most 20 ms, checking `peer` between slices. Gives up at `deadline` with `Ok(None)`, or
+/// with an error naming the peer if it died.
 pub fn wait_until<M, T>(
     rx: &Rx<M>,
     policy: &WaitPolicy,
@@ -502,15 +507,21 @@ where
     M: ZeroCopySend + Copy + std::fmt::Debug + 'static,
 {
     let start = Instant::now();
+    let budget = rx.spin.budget(policy.spin);
+    let preempted_before = if budget.is_zero() { 0 } else { preemptions() };
+    let mut spun = false;
     loop {
         if let Some(v) = poll()? {
+            let preempted = spun && preemptions() != preempted_before;
+            rx.spin.observe(start.elapsed(), policy.spin, preempted);
             return Ok(Some(v));
         }
         let now = Instant::now();
         if now >= deadline {
             return Ok(None);
         }
-        if now - start < policy.spin {
+        if now - start < budget {
+            spun = true;
             std::hint::spin_loop();
             continue;
         }

@@ -11,5 +11,6 @@ pub mod ipc;
 pub mod liveness;
 pub mod ports;
 pub mod reclaim;
+pub mod spin;
 
 pub use error::{BridgeError, Peer};

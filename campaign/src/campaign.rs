@@ -14,11 +14,12 @@ use spacehil_interface::digest;
 use spacehil_multibody::Model;
 
 use spacehil_mission::RunSummary;
-use spacehil_runtime::fresh_run_id;
+use spacehil_runtime::{fresh_run_id, infrastructure_failure};
 
 use crate::dispersion::{draw_run, run_seed};
 use crate::executor::{
-    result_record, Job, ProcessGroups, RunExecutor, RunRecord, RunStatus, Threads,
+    execute_with_retries, result_record, Job, ProcessGroups, RunExecutor, RunRecord, RunStatus,
+    Threads,
 };
 use crate::results::{write_outputs, Aggregate};
 use crate::{read_json, run_stem, write_json};
@@ -124,13 +125,20 @@ fn catch_interrupts() {
     }
 }
 
-/// Whether run `index` already completed in this folder (a resumed campaign skips it).
+/// Whether run `index` is done in this folder (a resumed campaign skips it): completed,
+/// or failed for what it simulates. A run that was interrupted, or failed for the machine,
+/// runs again.
 fn already_done(dir: &Path, index: u64) -> bool {
     RunRecord::read(
         &dir.join("runs")
             .join(format!("{}.result.json", run_stem(index))),
     )
-    .is_ok_and(|r| r.status == RunStatus::Completed || r.reason.as_deref() != Some(INTERRUPTED))
+    .is_ok_and(|r| {
+        r.status == RunStatus::Completed
+            || r.reason
+                .as_deref()
+                .is_some_and(|why| why != INTERRUPTED && !infrastructure_failure(why))
+    })
 }
 
 /// The run id in run K's log: the same in every mode and in a `--from-mc` re-run.
@@ -305,17 +313,20 @@ fn execute(
                 let Some(&k) = indices.get(i) else { break };
                 let seed_k = run_seed(seed, k) & i64::MAX as u64;
                 let log = logs.then(|| dir.join("logs").join(format!("{}.mcap", run_stem(k))));
-                let r = executor.execute(&Job {
-                    base,
-                    scenario_abs,
-                    dir,
-                    campaign_seed: seed,
-                    campaign_id,
-                    duration: a.duration,
-                    index: k,
-                    seed: seed_k,
-                    log,
-                });
+                let r = execute_with_retries(
+                    executor,
+                    &Job {
+                        base,
+                        scenario_abs,
+                        dir,
+                        campaign_seed: seed,
+                        campaign_id,
+                        duration: a.duration,
+                        index: k,
+                        seed: seed_k,
+                        log,
+                    },
+                );
                 if tx.send(r).is_err() {
                     break;
                 }

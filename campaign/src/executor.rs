@@ -15,7 +15,7 @@ use spacehil_mission::RunSummary;
 use spacehil_recorder::in_process::ThreadLog;
 use spacehil_recorder::LogOptions;
 use spacehil_runtime::lockstep::{BadCommandPolicy, NodeOptions};
-use spacehil_runtime::run_in_process;
+use spacehil_runtime::{infrastructure_failure, run_in_process};
 
 use crate::campaign::{interrupted, log_run_id, INTERRUPTED};
 use crate::{read_json, run_stem, write_json};
@@ -87,6 +87,41 @@ pub struct RunRecord {
     pub wall_s: f64,
     /// Its log, if one was kept.
     pub log: Option<String>,
+    /// How many times it ran: more than once after failures of the machine (a peer that
+    /// never joined, a transport error), whose reasons are in `retried_for`.
+    #[serde(default = "one", skip_serializing_if = "is_one")]
+    pub attempts: u32,
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub retried_for: Vec<String>,
+}
+
+fn one() -> u32 {
+    1
+}
+
+fn is_one(n: &u32) -> bool {
+    *n == 1
+}
+
+/// Most times one run is tried.
+pub const MAX_ATTEMPTS: u32 = 3;
+
+/// Runs `job`, again (up to [`MAX_ATTEMPTS`] times, after a growing pause) while it fails
+/// for the machine rather than for what it simulates; the record says how often and why.
+pub fn execute_with_retries(executor: &dyn RunExecutor, job: &Job) -> RunRecord {
+    let mut retried_for = Vec::new();
+    loop {
+        let mut r = executor.execute(job);
+        let machine = r.status == RunStatus::Failed
+            && r.reason.as_deref().is_some_and(infrastructure_failure);
+        if !machine || retried_for.len() as u32 + 1 >= MAX_ATTEMPTS || interrupted() {
+            r.attempts = retried_for.len() as u32 + 1;
+            r.retried_for = retried_for;
+            return r;
+        }
+        retried_for.extend(r.reason);
+        std::thread::sleep(Duration::from_millis(200) * retried_for.len() as u32);
+    }
 }
 
 impl RunRecord {
@@ -124,6 +159,8 @@ pub(crate) fn result_record(
         summary,
         wall_s,
         log: log.map(|p| p.display().to_string()),
+        attempts: 1,
+        retried_for: Vec::new(),
     }
 }
 
@@ -286,5 +323,76 @@ fn run_thread(job: &Job) -> RunRecord {
             t.elapsed().as_secs_f64(),
             None,
         ),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::sync::atomic::{AtomicU32, Ordering};
+
+    /// Fails its first `failures` runs with `reason`, then completes.
+    struct Flaky {
+        reason: &'static str,
+        failures: u32,
+        calls: AtomicU32,
+    }
+
+    impl RunExecutor for Flaky {
+        fn execute(&self, job: &Job) -> RunRecord {
+            let call = self.calls.fetch_add(1, Ordering::Relaxed);
+            let summary = RunSummary {
+                completed: true,
+                ..RunSummary::default()
+            };
+            let reason = (call < self.failures).then(|| self.reason.to_string());
+            result_record(job.index, job.seed, Some(summary), reason, 0.0, None)
+        }
+    }
+
+    fn attempts(reason: &'static str, failures: u32) -> RunRecord {
+        let scenario = Scenario::from_file(Path::new(concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/../config/scenarios/motion_sync.toml"
+        )))
+        .unwrap();
+        let job = Job {
+            base: &scenario,
+            scenario_abs: Path::new("motion_sync.toml"),
+            dir: Path::new("."),
+            campaign_seed: 1,
+            campaign_id: "t",
+            duration: None,
+            index: 4,
+            seed: 9,
+            log: None,
+        };
+        let flaky = Flaky {
+            reason,
+            failures,
+            calls: AtomicU32::new(0),
+        };
+        execute_with_retries(&flaky, &job)
+    }
+
+    #[test]
+    fn a_run_that_failed_for_the_machine_is_retried_and_says_so() {
+        let joined =
+            "plant: no gnc joined the run within 10000 ms (is it running with the same --run-id?)";
+        let r = attempts(joined, 1);
+        assert_eq!(r.status, RunStatus::Completed);
+        assert_eq!((r.attempts, r.retried_for.len()), (2, 1));
+        let r = attempts(joined, 10);
+        assert_eq!(r.status, RunStatus::Failed, "bounded");
+        assert_eq!(r.attempts, MAX_ATTEMPTS);
+        let physics = "plant: command rejected: joint_effort[0] is NaN at tick 5 (policy: abort)";
+        let r = attempts(physics, 1);
+        assert_eq!(
+            (r.status, r.attempts),
+            (RunStatus::Failed, 1),
+            "never for physics"
+        );
+        let json = serde_json::to_value(attempts(joined, 0)).unwrap();
+        assert!(json.get("attempts").is_none() && json.get("retried_for").is_none());
     }
 }

@@ -42,7 +42,8 @@ pub const ERR_STATE: i32 = -5;
 pub const ERR_INTERNAL: i32 = -6;
 
 /// `timeout_ms` meaning "the protocol's own bound": 10 s for the handshake and the first
-/// measurement, then the plant's stall bound plus a control period.
+/// measurement, then the plant's stall bound plus a control period (in lockstep, longer
+/// while the plant is at work on a busy machine: see `IpcGncPort::next_within_bound`).
 pub const DEFAULT_TIMEOUT: u32 = u32::MAX;
 
 /// The startup bound of [`DEFAULT_TIMEOUT`].
@@ -244,8 +245,11 @@ pub unsafe extern "C" fn spacehil_fsw_next(
             _ => return h.fail(ERR_STATE, "next before the handshake"),
         };
         let explicit = timeout_of(timeout_ms);
-        let wait = explicit.unwrap_or_else(|| port.tick_bound(STARTUP));
-        match port.next(Instant::now() + wait) {
+        let got = match explicit {
+            Some(wait) => port.next(Instant::now() + wait),
+            None => port.next_within_bound(STARTUP).map(Some),
+        };
+        match got {
             Ok(Some(Next::Measurement(got))) => {
                 // SAFETY: valid (checked non-null; the caller's contract).
                 unsafe { *m = got };
@@ -256,11 +260,7 @@ pub unsafe extern "C" fn spacehil_fsw_next(
                 unsafe { *e = got };
                 END
             }
-            Ok(None) if explicit.is_some() => TIMEOUT,
-            Ok(None) => {
-                let err = port.silent_plant(wait);
-                h.bridge_error(err)
-            }
+            Ok(None) => TIMEOUT,
             Err(err) => h.bridge_error(err),
         }
     })

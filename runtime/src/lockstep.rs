@@ -1,11 +1,13 @@
 //! The plant behind the bridge: handshake, then per control tick k publish Measurement k and
 //! Truth k, take Command k (tick-matched, checked), hold it over the period, step, repeat;
 //! finally End. Lockstep waits for every command (a silent peer is a fault after the stall
-//! bound); realtime paces ticks to the wall clock and holds the last command on a miss.
+//! bound, unless it is at work: see [`Progress`]); realtime paces ticks to the wall clock
+//! and holds the last command on a miss.
 
 use std::time::{Duration, Instant};
 
 use spacehil_bridge::ipc::silent_peer;
+use spacehil_bridge::liveness::Progress;
 use spacehil_bridge::ports::PlantPort;
 use spacehil_bridge::BridgeError;
 use spacehil_config::Scenario;
@@ -133,6 +135,8 @@ struct Run<'a> {
     start: Instant,
     period: Duration,
     last_answer: Instant,
+    /// How long the last lockstep wait went without an answer.
+    silent_for: Duration,
     zero: Command,
     last_good: Command,
     /// Commands by tick, for the command latency.
@@ -190,14 +194,30 @@ impl Run<'_> {
     /// The next command from the port: `Some` if a good one for tick `k` came, `None` on a
     /// deadline (realtime), and the reason if one was rejected.
     fn receive(&mut self, k: u64) -> Result<(Option<Command>, Option<String>), Failure> {
-        let deadline = if self.opts.realtime {
+        let waiting_since = Instant::now();
+        let stall = self.opts.stall_timeout;
+        let mut deadline = if self.opts.realtime {
             self.start + self.period * (k as u32 + 1)
         } else {
-            Instant::now() + self.opts.stall_timeout
+            waiting_since + stall
         };
+        // Lockstep bears with a flight software that is at work (slow on a busy machine),
+        // up to `liveness::PATIENCE` stall bounds; a sleeping, stopped or dead one is
+        // reported.
+        let mut progress: Option<Progress> = None;
         loop {
             match self.port.command(deadline) {
                 Err(e) => return Err(self.lost(e, k)),
+                Ok(None) if !self.opts.realtime => {
+                    let gnc = self.port.gnc().map(|p| p.pid).unwrap_or(0);
+                    let p = progress.get_or_insert_with(|| Progress::new(gnc));
+                    self.silent_for = waiting_since.elapsed();
+                    if p.bear_with(self.silent_for, stall) {
+                        deadline = Instant::now() + stall;
+                        continue;
+                    }
+                    return Ok((None, None));
+                }
                 Ok(None) => return Ok((None, None)),
                 // Late: already counted as a miss.
                 Ok(Some(c)) if self.opts.realtime && c.header.tick < k => continue,
@@ -254,7 +274,7 @@ impl Run<'_> {
             (None, None) => {
                 let mut peer = self.port.gnc().expect("known after the handshake");
                 peer.last_tick = k.saturating_sub(1);
-                let e = silent_peer(&peer, self.opts.stall_timeout);
+                let e = silent_peer(&peer, self.silent_for);
                 return Err(self.lost(e, k));
             }
         };
@@ -354,6 +374,7 @@ pub fn run_node(
         start,
         period,
         last_answer: start,
+        silent_for: Duration::ZERO,
         zero,
         last_good: zero,
         queue: [zero; LATENCY_RING],

@@ -35,7 +35,9 @@ pub struct RunOptions {
     /// What to do with a rejected command (wrong tick, NaN/Inf, wrong length or version).
     #[arg(long, value_enum, default_value_t = BadCommand::Abort)]
     pub on_bad_command: BadCommand,
-    /// Longest silence of a peer before it counts as stalled [ms].
+    /// Longest silence of a peer before it counts as stalled [ms]. In lockstep a silent
+    /// peer that is at work (using CPU time, or runnable on busy cores) is waited for up
+    /// to 60 times as long; realtime runs keep the bound.
     #[arg(long, default_value_t = 1000)]
     pub peer_timeout_ms: u64,
     /// Require a recorder in the handshake and send it every sample losslessly.
@@ -47,9 +49,9 @@ pub struct RunOptions {
     /// How long to wait for the other participants to join at start [ms].
     #[arg(long, default_value_t = 10_000)]
     pub startup_timeout_ms: u64,
-    /// Busy-wait this long before blocking when waiting for a peer [us]. Longer than a
-    /// control period's plant work keeps both sides awake in lockstep (no wake-up cost);
-    /// 0 saves CPU when many runs share the cores.
+    /// Busy-wait at most this long before blocking when waiting for a peer [us]. Each
+    /// receiver spins only while it pays: not while answers take longer than this, nor
+    /// for a while after it was preempted (busy cores). 0 never spins.
     #[arg(long, default_value_t = 300)]
     pub spin_us: u64,
 }
