@@ -700,8 +700,14 @@ fn a_brief_stop_of_a_realtime_run_is_no_fault() {
     // Ctrl-Z then `fg` interrupts the waits (EINTR): the run goes on, a few deadlines missed.
     let id = unique("ctrlz");
     let child = realtime_run(&id, "3");
-    std::thread::sleep(Duration::from_millis(1200));
-    let ids = bridge_pids(&id);
+    // Once plant and gnc are started (slow on a busy machine), a little into the run.
+    let found_by = Instant::now() + Duration::from_secs(20);
+    let mut ids = bridge_pids(&id);
+    while ids.len() < 2 && Instant::now() < found_by {
+        std::thread::sleep(Duration::from_millis(50));
+        ids = bridge_pids(&id);
+    }
+    std::thread::sleep(Duration::from_millis(300));
     assert!(!ids.is_empty(), "no participants of {id} found");
     for pid in &ids {
         signal(*pid, "STOP");
