@@ -251,6 +251,7 @@ fn replay_reproduces_the_controller_and_the_plant_and_catches_a_changed_gain() {
 /// (plant, gnc, recorder) pids.
 #[allow(clippy::zombie_processes)] // the callers wait for (or kill) the launcher
 fn start_logged(log: &Path, extra: &[&str]) -> (Child, mpsc::Receiver<String>, [u32; 3]) {
+    let lockstep = !extra.contains(&"--realtime");
     let sc = scenario();
     let mut args = vec![
         "run",
@@ -291,6 +292,15 @@ fn start_logged(log: &Path, extra: &[&str]) -> (Child, mpsc::Receiver<String>, [
                 .split(|c: char| !c.is_ascii_digit())
                 .filter_map(|x| x.parse().ok())
                 .collect();
+            // Lockstep: once it ticks (every participant joined, the log created), so
+            // that a fault hits a running run however slow the start (realtime's first
+            // progress comes after 1% of the run).
+            while lockstep
+                && !rx
+                    .recv_timeout(deadline - Instant::now())
+                    .expect("the run starts ticking")
+                    .contains("ticking; joined")
+            {}
             return (child, rx, [nums[0], nums[1], nums[2]]);
         }
     }
@@ -325,7 +335,19 @@ fn killing_the_recorder_of_a_realtime_run_stops_it_and_leaves_a_readable_log() {
     let d = scratch("killrec");
     let f = d.join("run.mcap");
     let (child, rx, [_, _, recorder]) = start_logged(&f, &["--realtime"]);
-    std::thread::sleep(Duration::from_millis(2600));
+    // Once a second of it is flushed (the recorder flushes every simulated second),
+    // however slow the start.
+    let flushed_by = Instant::now() + Duration::from_secs(20);
+    let flushed = || {
+        Log::read(&f)
+            .ok()
+            .and_then(|l| l.decoded::<Truth>("/truth").ok())
+            .map_or(0, |t| t.len())
+    };
+    while flushed() < 100 && Instant::now() < flushed_by {
+        std::thread::sleep(Duration::from_millis(100));
+    }
+    std::thread::sleep(Duration::from_millis(300));
     kill9(recorder);
     let (ok, err) = wait_bounded(child, &rx, Duration::from_secs(5));
     assert!(!ok, "the run must fail without its recorder");
