@@ -161,7 +161,9 @@ pub fn fly(
             kill_group(&mut child);
             break Exit::Killed;
         }
-        std::thread::sleep(Duration::from_millis(2));
+        // Seldom: a silent plant must also be idle, or the binary rightly waits for a
+        // plant at work (bridge/README.md, "stalled").
+        std::thread::sleep(Duration::from_millis(20));
     };
     // The binary's children may hold the pipe: wait for them only briefly.
     let drained = Instant::now();
