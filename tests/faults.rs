@@ -863,15 +863,29 @@ fn nobody_else_can_publish_commands_or_end_a_running_run() {
     let _one = serial();
     let id = unique("hijack");
     let child = realtime_run(&id, "2");
-    std::thread::sleep(Duration::from_millis(800));
-    let rogue = Participant::new("rogue", &id).unwrap();
-    let gnc_pid = bridge_pids(&id)
-        .into_iter()
-        .find(|p| {
+    // Once the gnc publishes its commands (slow to start on a busy machine): a
+    // subscriber, which anyone may add, lists the publishers.
+    let found_by = Instant::now() + Duration::from_secs(20);
+    let gnc_pid = loop {
+        let gnc = bridge_pids(&id).into_iter().find(|p| {
             std::fs::read(format!("/proc/{p}/cmdline"))
                 .is_ok_and(|c| String::from_utf8_lossy(&c).contains("gnc"))
-        })
-        .expect("the run's gnc");
+        });
+        if let Some(pid) = gnc {
+            break pid;
+        }
+        assert!(Instant::now() < found_by, "the run's gnc did not start");
+        std::thread::sleep(Duration::from_millis(50));
+    };
+    let rogue = Participant::new("rogue", &id).unwrap();
+    let listener = rogue.receiver::<Cmd>("command", 16, 0).unwrap();
+    while !listener.publishers().iter().any(|(_, p)| *p == gnc_pid) {
+        assert!(
+            Instant::now() < found_by,
+            "the gnc never published commands"
+        );
+        std::thread::sleep(Duration::from_millis(20));
+    }
     match rogue.sender::<Cmd>("command", 16, 0) {
         Err(BridgeError::Intruder(m)) => assert!(
             m.contains(&format!(
