@@ -438,10 +438,21 @@ fn killed_plant(run_id: &str) -> Vec<PathBuf> {
         .stderr(Stdio::null())
         .spawn()
         .unwrap();
+    wait_for_node(run_id);
     std::thread::sleep(Duration::from_millis(700));
     signal(plant.id(), "KILL");
     let _ = plant.wait();
     iceoryx2_files().difference(&before).cloned().collect()
+}
+
+/// Waits (bounded) until a participant of `run_id` has its iceoryx2 node: a fixed sleep
+/// is outlasted by a slow start on a loaded machine.
+fn wait_for_node(run_id: &str) {
+    let by = Instant::now() + Duration::from_secs(20);
+    while spacehil_bridge::ipc::participants_of(run_id).is_empty() {
+        assert!(Instant::now() < by, "no participant of {run_id} started");
+        std::thread::sleep(Duration::from_millis(20));
+    }
 }
 
 /// What a creator killed between creating a segment and sizing it leaves.
@@ -590,7 +601,7 @@ fn a_run_id_in_use_by_a_live_process_is_refused_naming_it() {
         .stderr(Stdio::null())
         .spawn()
         .unwrap();
-    std::thread::sleep(Duration::from_millis(500));
+    wait_for_node(&id);
     let out = bounded(
         &[
             "plant",
