@@ -890,13 +890,19 @@ fn nobody_else_can_publish_commands_or_end_a_running_run() {
     };
     let rogue = Participant::new("rogue", &id).unwrap();
     let listener = rogue.receiver::<Cmd>("command", 16, 0).unwrap();
-    while !listener.publishers().iter().any(|(_, p)| *p == gnc_pid) {
+    // The plant may make its End publisher after the gnc started (a slow start on a
+    // loaded machine): wait for both holders before trying to take their places.
+    let end_listener = rogue.receiver::<End>("end", 1, 1).unwrap();
+    while !listener.publishers().iter().any(|(_, p)| *p == gnc_pid)
+        || end_listener.publishers().is_empty()
+    {
         assert!(
             Instant::now() < found_by,
-            "the gnc never published commands"
+            "the gnc never published commands, or the plant never published End"
         );
         std::thread::sleep(Duration::from_millis(20));
     }
+    let plant_pid = end_listener.publishers()[0].1;
     match rogue.sender::<Cmd>("command", 16, 0) {
         Err(BridgeError::Intruder(m)) => assert!(
             m.contains(&format!(
@@ -907,13 +913,16 @@ fn nobody_else_can_publish_commands_or_end_a_running_run() {
         Err(e) => panic!("refused for another reason: {e}"),
         Ok(_) => panic!("a second command publisher was admitted"),
     }
-    assert!(
-        matches!(
-            rogue.sender::<End>("end", 1, 1),
-            Err(BridgeError::Intruder(_))
+    match rogue.sender::<End>("end", 1, 1) {
+        Err(BridgeError::Intruder(m)) => assert!(
+            m.contains(&format!(
+                "process {plant_pid} already publishes on spacehil/{id}/end"
+            )),
+            "{m}"
         ),
-        "a forged End publisher was admitted"
-    );
+        Err(e) => panic!("a forged End publisher refused for another reason: {e}"),
+        Ok(_) => panic!("a forged End publisher was admitted"),
+    }
     let out = child.wait_bounded(Duration::from_secs(30));
     let text = String::from_utf8_lossy(&out.stdout);
     assert!(out.status.success(), "the run did not complete: {text}");
