@@ -1,17 +1,26 @@
 #!/usr/bin/env bash
 # Runs every test: the Rust unit and integration tests, then the Python oracle tests
-# (Pinocchio) against the built `spacehil` binary. Creates .venv on first use.
+# (Pinocchio) against the built `spacehil` binary. Checks the prerequisites first and
+# creates .venv on first use.
+#
+# Everything builds in the release profile, the one `cargo run --release` (README) uses:
+# one compile serves the tests and the runs.
 set -euo pipefail
 cd "$(dirname "$0")/.."
+scripts/prereqs.sh
 if ! .venv/bin/python -c "import pinocchio, pytest, numpy, iceoryx2, mcap, mcap_ros2, zstandard, foxglove_schemas_protobuf, setuptools" 2>/dev/null; then
-  echo "== creating .venv with the test oracles (scripts/requirements.txt)"
+  echo "== creating .venv with the test oracles (scripts/requirements.txt: about 530 MB from PyPI, once)"
   python3 -m venv .venv
-  .venv/bin/pip install --disable-pip-version-check -q -r scripts/requirements.txt
+  if ! .venv/bin/pip install --disable-pip-version-check -q -r scripts/requirements.txt; then
+    echo "test.sh: pip could not install scripts/requirements.txt. The oracles come from PyPI" >&2
+    echo "  (or the index in PIP_INDEX_URL): check the network or proxy, then run scripts/test.sh again." >&2
+    exit 1
+  fi
 fi
-echo "== cargo test"
-# Builds everything the tests build, and with the same features, plus the SDK's shared
-# and static libraries in target/debug, which tests/sdk.rs installs and links against.
-cargo build --workspace --all-targets
-cargo test --workspace --all-targets
+echo "== cargo test (release profile)"
+# Builds everything the tests use with the same features, the examples and the SDK's
+# shared and static libraries included (tests/sdk.rs installs and links against them).
+cargo build --release --workspace --all-targets
+cargo test --release --workspace --all-targets
 echo "== python oracle tests"
-SPACEHIL_BIN="$PWD/target/debug/spacehil" .venv/bin/python -m pytest -q tests/python
+SPACEHIL_BIN="$PWD/target/release/spacehil" .venv/bin/python -m pytest -q tests/python

@@ -80,8 +80,10 @@ enum Command {
     },
     /// The plant side of a run, as a process (normally started by `spacehil run`).
     Plant {
+        /// Scenario TOML file.
         #[arg(long)]
         scenario: PathBuf,
+        /// Run id: the flight software and the recorder join the same one.
         #[arg(long)]
         run_id: String,
         #[command(flatten)]
@@ -93,8 +95,10 @@ enum Command {
     /// The flight-software side of a run, as a process: navigation, motion-synchronization
     /// guidance and computed-torque control (the scenario's [gnc] table).
     Gnc {
+        /// Scenario TOML file (its [gnc] table and robot).
         #[arg(long)]
         scenario: PathBuf,
+        /// Run id of the plant to join.
         #[arg(long)]
         run_id: String,
         #[command(flatten)]

@@ -41,17 +41,184 @@ fn write_state(dir: &Path, name: &str, text: &str) -> PathBuf {
 
 #[test]
 fn every_command_has_help() {
-    for args in [
-        vec!["--help"],
-        vec!["model", "--help"],
-        vec!["dynamics", "--help"],
-        vec!["bench", "dynamics", "--help"],
-        vec!["bench", "plant", "--help"],
-        vec!["check", "--help"],
-    ] {
+    let commands: &[&[&str]] = &[
+        &[],
+        &["model"],
+        &["dynamics"],
+        &["run"],
+        &["montecarlo"],
+        &["montecarlo", "merge"],
+        &["recorder"],
+        &["log"],
+        &["log", "info"],
+        &["log", "plot"],
+        &["log", "export"],
+        &["replay"],
+        &["replay", "gnc"],
+        &["replay", "plant"],
+        &["plant"],
+        &["gnc"],
+        &["conformance"],
+        &["check"],
+        &["bench"],
+        &["bench", "dynamics"],
+        &["bench", "bridge"],
+        &["bench", "recorder"],
+        &["bench", "contact"],
+        &["bench", "plant"],
+    ];
+    for command in commands {
+        let args = [*command, &["--help"]].concat();
         let o = run(&args);
         assert!(o.status.success(), "{args:?}");
-        assert!(stdout(&o).contains("Usage"), "{args:?}");
+        let text = stdout(&o);
+        assert!(text.contains("Usage"), "{args:?}");
+        // Every option says what it is.
+        for line in text.lines().filter(|l| l.trim_start().starts_with("--")) {
+            let described = line.trim().split_once("  ").is_some();
+            let next_described = text
+                .lines()
+                .skip_while(|l| *l != line)
+                .nth(1)
+                .is_some_and(|l| l.starts_with("          ") && !l.trim().is_empty());
+            assert!(described || next_described, "{args:?}: undocumented {line}");
+        }
+    }
+    // What a campaign cannot do without is marked as required.
+    let o = run(&["montecarlo", "--help"]);
+    assert!(
+        stdout(&o).contains("--out <OUT> <SCENARIO>"),
+        "{}",
+        stdout(&o)
+    );
+}
+
+#[test]
+fn a_count_of_zero_jobs_is_an_error_not_one() {
+    let sc = repo("config/scenarios/motion_sync.toml");
+    let out = tempdir().join("mc");
+    let o = run(&[
+        "montecarlo",
+        sc.to_str().unwrap(),
+        "--runs",
+        "1",
+        "--jobs",
+        "0",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(!o.status.success());
+    assert!(
+        stderr(&o).contains("invalid value '0' for '--jobs <JOBS>': must be at least 1"),
+        "{}",
+        stderr(&o)
+    );
+    assert!(!out.exists(), "nothing written");
+}
+
+/// Numbers a person reads: no float noise (`16.020000000000003`), units that suit the
+/// size (`1 ms`, not `1000000 ns`), names rather than code identifiers.
+fn assert_readable(what: &str, text: &str) {
+    let bytes = text.as_bytes();
+    for (i, _) in text.match_indices('.') {
+        let decimals = bytes[i + 1..]
+            .iter()
+            .take_while(|b| b.is_ascii_digit())
+            .count();
+        let after_digit = i > 0 && bytes[i - 1].is_ascii_digit();
+        assert!(
+            !(after_digit && decimals > 6),
+            "{what}: a number with {decimals} decimals in\n{text}"
+        );
+    }
+    for noise in [
+        "GeneralizedAlpha",
+        "000000 ns",
+        "(completed)",
+        "stretch 0.0 Hz",
+    ] {
+        assert!(!text.contains(noise), "{what}: {noise:?} in\n{text}");
+    }
+}
+
+#[test]
+fn check_and_log_info_print_numbers_for_people() {
+    for sc in ["motion_sync", "motion_sync_flexible", "capture_contact"] {
+        let path = repo(&format!("config/scenarios/{sc}.toml"));
+        let o = run(&["check", path.to_str().unwrap()]);
+        assert!(o.status.success(), "{sc}: {}", stderr(&o));
+        let text = stdout(&o);
+        assert!(
+            text.contains("plant step 1 ms, control period 10 ms (10 steps)"),
+            "{text}"
+        );
+        assert_readable(sc, &text);
+    }
+    let dir = tempdir();
+    let log = dir.join("run.mcap");
+    let sc = repo("config/scenarios/capture_contact.toml");
+    let o = run(&[
+        "run",
+        sc.to_str().unwrap(),
+        "--in-process",
+        "--duration",
+        "3",
+        "--log",
+        log.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert_readable("run", &stdout(&o));
+    let o = run(&["log", "info", log.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let text = stdout(&o);
+    assert!(
+        text.contains("dt_ns                  1000000 (1 ms)"),
+        "{text}"
+    );
+    assert!(text.contains("    end            completed\n"), "{text}");
+    assert_readable("log info", &text);
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// The README's paths are in the repository, and its commands name what they need.
+#[test]
+fn the_readme_points_only_inside_the_repository() {
+    for doc in ["README.md", "bridge/README.md", "ARCHITECTURE.md"] {
+        let text = std::fs::read_to_string(repo(doc)).unwrap();
+        assert!(!text.contains("../"), "{doc} points outside the repository");
+        // Every `path/with/a/file.ext` in backticks exists.
+        for quoted in text.split('`').skip(1).step_by(2) {
+            let looks_like_path = !quoted.contains(' ')
+                && quoted.contains('/')
+                && !quoted.starts_with('/')
+                && !quoted.contains('<')
+                && !quoted.contains('*')
+                && !quoted.contains('{')
+                && [
+                    ".toml", ".rs", ".json", ".md", ".h", ".hpp", ".c", ".cpp", ".py", ".sh",
+                    ".urdf", ".txt",
+                ]
+                .iter()
+                .any(|e| quoted.ends_with(e));
+            // What runs write (target/, a campaign's mc/ and runs/) is not in a clone.
+            let output = ["target/", "mc/", "runs/"]
+                .iter()
+                .any(|o| quoted.starts_with(o));
+            if looks_like_path && !output {
+                // From the root, or from the crate a table row is about.
+                let in_a_crate = std::fs::read_dir(repo(".")).unwrap().flatten().any(|d| {
+                    d.path().join(quoted).exists() || d.path().join("src").join(quoted).exists()
+                });
+                assert!(
+                    repo(quoted).exists() || in_a_crate,
+                    "{doc} names {quoted}, which is not there"
+                );
+            }
+        }
+        // Examples live in packages: cargo needs `-p` to find them.
+        for line in text.lines().filter(|l| l.contains("--example")) {
+            assert!(line.contains(" -p "), "{doc}: {line}");
+        }
     }
 }
 

@@ -439,7 +439,22 @@ fn killed_plant(run_id: &str) -> Vec<PathBuf> {
         .spawn()
         .unwrap();
     wait_for_node(run_id);
-    std::thread::sleep(Duration::from_millis(700));
+    // Its services made (the command topic is the last), however slow the machine.
+    let by = Instant::now() + Duration::from_secs(20);
+    let last = format!("service_name = \"spacehil/{run_id}/command\"");
+    while !std::fs::read_dir("/tmp/iceoryx2/services")
+        .into_iter()
+        .flatten()
+        .flatten()
+        .any(|e| std::fs::read_to_string(e.path()).is_ok_and(|t| t.contains(&last)))
+    {
+        assert!(
+            Instant::now() < by,
+            "the plant of {run_id} made no command service"
+        );
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    std::thread::sleep(Duration::from_millis(200));
     signal(plant.id(), "KILL");
     let _ = plant.wait();
     iceoryx2_files().difference(&before).cloned().collect()

@@ -126,7 +126,9 @@ fn a_logged_run_holds_every_sample_and_two_runs_give_identical_files() {
         h = digest_message(h, &cmds[k]);
     }
     assert_eq!(format!("{h:016x}"), printed_digest(&out));
-    // Log time is simulation time.
+    // Log time is the scenario's epoch (2030-01-01T00:00:00Z) plus simulation time.
+    let epoch = 1_893_456_000_000_000_000;
+    assert_eq!(log.epoch_ns(), epoch);
     let truth_ch = log.channel("/truth").unwrap().id;
     let times: Vec<u64> = log
         .messages
@@ -134,8 +136,9 @@ fn a_logged_run_holds_every_sample_and_two_runs_give_identical_files() {
         .filter(|x| x.channel == truth_ch)
         .map(|x| x.log_time_ns)
         .collect();
-    assert_eq!(times[1], 10_000_000);
-    assert_eq!(*times.last().unwrap(), 3_000_000_000);
+    assert_eq!(times[1], epoch + 10_000_000);
+    assert_eq!(*times.last().unwrap(), epoch + 3_000_000_000);
+    assert_eq!(log.sim_time_ns(times[1]), 10_000_000);
     // Metadata, attachments and summary.
     let run_md = log.run().unwrap();
     assert_eq!(run_md["seed"], "7");
@@ -549,7 +552,7 @@ fn a_flexible_run_logs_plots_and_exports_its_beam() {
     // The summary metadata carries the flexible peaks.
     let info = run(&["log", "info", fs]);
     assert!(
-        text(&info).contains("peak_ee_flex_offset_m"),
+        text(&info).contains("flexible       end-effector offset from the rigid arm"),
         "{}",
         text(&info)
     );

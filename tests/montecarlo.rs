@@ -245,7 +245,11 @@ fn bad_campaign_input_is_refused_clearly() {
     assert!(text(&o).contains("at least one run"), "{}", text(&o));
     let o = run(&["montecarlo", &sc, "--runs", "2"]);
     assert!(!o.status.success());
-    assert!(text(&o).contains("--out DIR"), "{}", text(&o));
+    assert!(
+        text(&o).contains("the following required arguments were not provided:\n  --out <OUT>"),
+        "{}",
+        text(&o)
+    );
     std::fs::create_dir_all(&d).unwrap();
     std::fs::write(d.join("something"), "x").unwrap();
     let o = run(&["montecarlo", &sc, "--runs", "2", "--out", ds]);

@@ -220,9 +220,19 @@ fn the_capture_contact_scenario_touches_the_handle_and_reports_it() {
     );
     let info = run(&["log", "info", log.to_str().unwrap()]);
     let info = String::from_utf8_lossy(&info.stdout);
-    assert!(
-        info.contains("contact        peak_contact_force_n"),
-        "{info}"
+    assert!(info.contains("contact        first at "), "{info}");
+    // The log's summary times contact from the events, at the plant's step, as the run's
+    // summary does: the two agree on the first touch.
+    let logged: serde_json::Value =
+        serde_json::from_slice(&run(&["log", "info", log.to_str().unwrap(), "--json"]).stdout)
+            .unwrap();
+    let logged_first: f64 = logged["summary"]["first_contact_s"]
+        .as_str()
+        .and_then(|t| t.parse().ok())
+        .unwrap();
+    assert_eq!(
+        logged_first, first,
+        "the log and the run on the first contact"
     );
     let replay = run(&["replay", "plant", log.to_str().unwrap()]);
     let replayed = String::from_utf8_lossy(&replay.stdout);
@@ -632,24 +642,14 @@ fn foreign_run(gnc_cmd: &str) -> std::process::Output {
 
 #[test]
 fn a_rust_controller_built_on_the_bridge_alone_drives_the_plant() {
-    let example =
-        Path::new(env!("CARGO_MANIFEST_DIR")).join("target/debug/examples/damping_controller");
-    {
-        // Always (re)build: a stale example would be refused for its layout hash.
-        let ok = Command::new(env!("CARGO"))
-            .args([
-                "build",
-                "-q",
-                "-p",
-                "spacehil-gnc",
-                "--example",
-                "damping_controller",
-            ])
-            .status()
-            .unwrap()
-            .success();
-        assert!(ok, "building the example");
-    }
+    // Built with the tests (`cargo test --all-targets` builds the examples): a test never
+    // runs cargo itself.
+    let example = spacehil_testkit::profile_dir().join("examples/damping_controller");
+    assert!(
+        example.exists(),
+        "{} is not built: run the tests with --all-targets (scripts/test.sh does)",
+        example.display()
+    );
     foreign_run(example.to_str().unwrap());
 }
 

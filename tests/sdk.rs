@@ -47,15 +47,21 @@ fn ok(what: &str, out: Output) -> Output {
     out
 }
 
-/// Installs the SDK (the debug build scripts/test.sh made) under a fresh prefix.
+/// Installs the SDK (built with these tests, in their profile: scripts/test.sh builds
+/// every target) under a fresh prefix.
 fn install(tag: &str) -> PathBuf {
     let prefix = tempdir(tag).join("prefix");
+    let debug = spacehil_testkit::profile_dir().ends_with("debug");
     ok(
         "scripts/install_sdk.sh",
         Command::new("bash")
             .arg(repo().join("scripts/install_sdk.sh"))
             .arg(&prefix)
-            .args(["--debug", "--no-build"])
+            .args(if debug {
+                &["--debug", "--no-build"][..]
+            } else {
+                &["--no-build"][..]
+            })
             .output()
             .unwrap(),
     );

@@ -165,17 +165,25 @@ pub(crate) fn reclaim_unused_services(
     run_id: &str,
     min_age: Duration,
 ) -> usize {
+    reclaim_unused(node, &format!("spacehil/{run_id}/"), min_age)
+}
+
+/// Removes the services named `prefix...` that no live process uses and that were made
+/// more than `min_age` ago.
+fn reclaim_unused(node: &Node<ipc::Service>, prefix: &str, min_age: Duration) -> usize {
     use iceoryx2::service::messaging_pattern::MessagingPattern as Pattern;
     use iceoryx2::service::static_config::messaging_pattern::MessagingPattern as Static;
-    let prefix = format!("spacehil/{run_id}/");
     let mut unused = Vec::new();
     let _ = ipc::Service::list(node.config(), |s| {
         let d = &s.static_details;
-        if d.name().as_str().starts_with(&prefix) {
-            let used = s
-                .dynamic_details
-                .as_ref()
-                .is_some_and(|dd| dd.nodes.iter().any(|n| !matches!(n, NodeState::Dead(_))));
+        if d.name().as_str().starts_with(prefix) {
+            // Used while a registered node is alive (or another user's, which this one
+            // cannot tell): a dead node, or one whose records are gone, uses nothing.
+            let used = s.dynamic_details.as_ref().is_some_and(|dd| {
+                dd.nodes
+                    .iter()
+                    .any(|n| matches!(n, NodeState::Alive(_) | NodeState::Inaccessible(_)))
+            });
             let file = std::path::Path::new(IOX2_ROOT)
                 .join("services")
                 .join(format!(
@@ -216,7 +224,50 @@ pub fn reclaim_run(run_id: &str) -> Result<usize, BridgeError> {
         .map_err(|e| ipc_err("node name", e))?;
     let node = spacehil_node(&name)?;
     removed += reclaim_unused_services(&node, run_id, Duration::ZERO);
+    // What dead runs of any id left (processes killed, SIGKILL, a crashed machine):
+    // otherwise every later participant reads it all again as it starts, and a start
+    // that takes milliseconds on a clean host takes seconds on one that ran thousands.
+    removed += remove_dead_spacehil_nodes(ORPHANED_AFTER);
+    removed += reclaim_unused(&node, "spacehil/", ORPHANED_AFTER);
     Ok(removed)
+}
+
+/// How old what a dead run left must be before a launcher of another run removes it: far
+/// longer than any participant takes to register on what it makes.
+const ORPHANED_AFTER: Duration = Duration::from_secs(60);
+
+/// Removes the records of spacehil nodes whose process is gone and that iceoryx2's own
+/// dead-node cleanup could not remove (their services were already removed, or left
+/// inconsistent by a kill), once they are older than `min_age`. Returns how many.
+fn remove_dead_spacehil_nodes(min_age: Duration) -> usize {
+    let mut dead = Vec::new();
+    let _ = Node::<ipc::Service>::list(Config::global_config(), |state| {
+        if let NodeState::Dead(view) = &state {
+            let ours = view
+                .details()
+                .as_ref()
+                .filter(|d| d.name().as_str().starts_with("spacehil-"))
+                .map(|d| d.process_id().value() as u32);
+            if ours.is_some_and(|pid| !pid_alive(pid)) {
+                if let Ok(id) = u128::from_str_radix(&view.id().to_string(), 16) {
+                    dead.push(id);
+                }
+            }
+        }
+        CallbackProgression::Continue
+    });
+    let nodes = std::path::Path::new(IOX2_ROOT).join("nodes");
+    let mut removed = 0;
+    for id in dead {
+        let dir = nodes.join(id.to_string());
+        let old = dir.metadata().is_ok_and(|m| older_than(&m, min_age));
+        if old && std::fs::remove_dir_all(&dir).is_ok() {
+            let _ =
+                std::fs::remove_file(nodes.join(format!("{IOX2_PREFIX}{id}.node_monitor_context")));
+            removed += 1;
+        }
+    }
+    removed
 }
 
 /// The pid of a live process, other than this one, with an iceoryx2 node named `name`.

@@ -9,7 +9,7 @@ use anyhow::{anyhow, Result};
 use serde_json::{json, Value};
 use spacehil_config::Scenario;
 
-use spacehil_plot::{plot_errors, plot_settle_times, RunSeries};
+use spacehil_plot::{plot_errors, plot_settle_times, Criterion, RunSeries};
 
 use crate::executor::{RunRecord, RunStatus};
 use crate::{read_json, run_stem, write_json};
@@ -317,6 +317,7 @@ pub fn write_outputs(
         .map(|r| RunSeries {
             points: r.series.clone(),
             success: r.success,
+            settle_time_s: r.settle_s,
         })
         .collect();
     let mut plots = Vec::new();
@@ -328,11 +329,15 @@ pub fn write_outputs(
         ident["seed"]
     );
     let settles: Vec<f64> = done.iter().filter_map(|r| r.settle_s).collect();
-    let drawn =
-        plot_errors(dir, &series, sp.position_m, sp.attitude_deg, &title).and_then(|mut p| {
-            p.extend(plot_settle_times(dir, &settles, sp.settle_by_s, &title)?);
-            Ok(p)
-        });
+    let criterion = Criterion {
+        position_m: sp.position_m,
+        attitude_deg: sp.attitude_deg,
+        settle_by_s: sp.settle_by_s,
+    };
+    let drawn = plot_errors(dir, &series, criterion, &title).and_then(|mut p| {
+        p.extend(plot_settle_times(dir, &settles, sp.settle_by_s, &title)?);
+        Ok(p)
+    });
     match drawn {
         Ok(p) => plots = p,
         Err(e) => plot_error = Some(e.to_string()),

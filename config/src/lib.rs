@@ -3,19 +3,23 @@
 //! No physics here: checks that need the robot (joint names) are made by whoever loads it,
 //! with [`Scenario::error_at`] to point at the offending key.
 
+mod epoch;
 mod error;
 mod numbers;
 mod overrides;
 pub mod schema;
+mod tables;
 mod validate;
 
 use std::path::{Path, PathBuf};
 
+pub use epoch::parse_utc;
 use error::{expected_hint, key_at, line_of, locate, path_string};
 pub use error::{ConfigError, Seg};
 use numbers::check_numbers;
 pub use overrides::Override;
 pub use schema::*;
+use tables::unknown_table;
 
 /// A validated scenario with its source kept for error reporting and for logs.
 #[derive(Clone, Debug)]
@@ -50,11 +54,24 @@ impl Scenario {
     pub fn from_str_at(text: &str, path: &Path) -> Result<Scenario, ConfigError> {
         let file = path.display().to_string();
         check_numbers(text, &file)?;
-        let spec: ScenarioFile = toml::from_str(text).map_err(|e| ConfigError {
-            file: file.clone(),
-            line: e.span().map(|s| line_of(text, s.start)),
-            key: e.span().and_then(|s| key_at(text, s.start)),
-            message: e.message().trim().replace('\n', "; ") + expected_hint(e.message()),
+        let spec: ScenarioFile = toml::from_str(text).map_err(|e| {
+            let parsed = ConfigError {
+                file: file.clone(),
+                line: e.span().map(|s| line_of(text, s.start)),
+                key: e.span().and_then(|s| key_at(text, s.start)),
+                message: e.message().trim().replace('\n', "; ") + expected_hint(e.message()),
+            };
+            // A misspelt table first, unless serde found an earlier mistake that is not
+            // the table it left incomplete.
+            match unknown_table(text, &file) {
+                Some(t)
+                    if e.message().contains("missing field")
+                        || parsed.line.is_none_or(|l| t.line.unwrap_or(0) <= l) =>
+                {
+                    t
+                }
+                _ => parsed,
+            }
         })?;
         let dir = path.parent().unwrap_or(Path::new("."));
         let robot_path = dir.join(&spec.run.robot);
@@ -76,6 +93,17 @@ impl Scenario {
             key: Some(path_string(path)),
             message: message.into(),
         }
+    }
+
+    /// `[orbit] epoch_utc` in nanoseconds since 1970-01-01T00:00:00Z (0 without one;
+    /// checked when the scenario was read).
+    pub fn epoch_unix_ns(&self) -> i64 {
+        self.spec
+            .orbit
+            .epoch_utc
+            .as_deref()
+            .and_then(|t| parse_utc(t).ok())
+            .unwrap_or(0)
     }
 
     /// Number of plant steps per control period.

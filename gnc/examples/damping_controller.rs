@@ -2,9 +2,10 @@
 //! `spacehil-interface`: it answers the plant's Hello and commands joint damping `tau = -c q_dot` until the plant ends the run.
 //!
 //! ```sh
-//! cargo build --example damping_controller
-//! spacehil run config/scenarios/motion_sync.toml --gnc-cmd "target/debug/examples/damping_controller"
+//! cargo build --release -p spacehil-gnc --example damping_controller
+//! spacehil run config/scenarios/motion_sync.toml --gnc-cmd "target/release/examples/damping_controller"
 //! ```
+//! Damping alone does not track the capture point: the run completes and FAILs Eq. 7.
 //! The run id comes in `SPACEHIL_RUN_ID` (or as the first argument).
 
 use std::process::ExitCode;

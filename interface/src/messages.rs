@@ -106,6 +106,33 @@ pub fn name_bytes<const N: usize>(s: &str) -> [u8; N] {
     out
 }
 
+/// Formats `args` into `out` as NUL-padded text, truncated at a char boundary (one byte is
+/// kept for the NUL). Allocates nothing: for the plant step and the GNC cycle.
+pub fn write_text(out: &mut [u8], args: std::fmt::Arguments) {
+    struct Fixed<'a> {
+        out: &'a mut [u8],
+        len: usize,
+    }
+    impl std::fmt::Write for Fixed<'_> {
+        fn write_str(&mut self, s: &str) -> std::fmt::Result {
+            let room = self.out.len().saturating_sub(1) - self.len;
+            let mut take = s.len().min(room);
+            while !s.is_char_boundary(take) {
+                take -= 1;
+            }
+            self.out[self.len..self.len + take].copy_from_slice(&s.as_bytes()[..take]);
+            self.len += take;
+            Ok(())
+        }
+    }
+    out.fill(0);
+    if out.is_empty() {
+        return;
+    }
+    let mut w = Fixed { out, len: 0 };
+    let _ = std::fmt::Write::write_fmt(&mut w, args);
+}
+
 /// A NUL-padded fixed array as a string.
 pub fn name_str(b: &[u8]) -> String {
     let end = b.iter().position(|&c| c == 0).unwrap_or(b.len());
@@ -419,4 +446,20 @@ message! {
 impl Elem for Header {
     const PRIM: Prim = Prim::Header;
     const COUNT: usize = 0;
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn text_is_formatted_nul_padded_and_cut_at_a_char_boundary() {
+        let mut b = [0xffu8; 8];
+        write_text(&mut b, format_args!("ab {}", 12));
+        assert_eq!(name_str(&b), "ab 12");
+        assert_eq!(&b[5..], &[0, 0, 0]);
+        write_text(&mut b, format_args!("{}", "é".repeat(10)));
+        assert_eq!(name_str(&b), "ééé", "7 bytes of room, 2 per char");
+        assert_eq!(b[7], 0);
+    }
 }

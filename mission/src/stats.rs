@@ -2,7 +2,7 @@
 //! feed it the same messages, so the verdict they report is one.
 
 use spacehil_config::Scenario;
-use spacehil_interface::Truth;
+use spacehil_interface::{Event, EventKind, Truth};
 
 use crate::summary::{ContactSummary, FinalError, FlexOffset, FlexSummary, SERIES_PERIOD_NS};
 use crate::{PoseError, RunSummary, SettleTracker};
@@ -22,9 +22,13 @@ pub struct RunStats {
     ee_flex_offset_sq_sum: f64,
     /// Base rate in B at the first tick after a contact began.
     base_rate_at_contact: Option<[f64; 3]>,
-    /// Time with a contact touching at a tick [s] and the first such tick [s].
-    contact_ticks_s: f64,
-    first_contact_tick_s: Option<f64>,
+    /// Contact from the Event stream (plant-step resolution): pairs touching now, since
+    /// when any pair touches [ns], the time any pair touched before that [ns], and the
+    /// first touch [ns].
+    touching_pairs: u32,
+    touching_since_ns: i64,
+    touched_ns: i64,
+    first_touch_ns: Option<i64>,
 }
 
 fn norm3(v: &[f64]) -> f64 {
@@ -68,8 +72,10 @@ impl RunStats {
             base_rate_change_rad_s: 0.0,
             ee_flex_offset_sq_sum: 0.0,
             base_rate_at_contact: None,
-            contact_ticks_s: 0.0,
-            first_contact_tick_s: None,
+            touching_pairs: 0,
+            touching_since_ns: 0,
+            touched_ns: 0,
+            first_touch_ns: None,
         }
     }
 
@@ -118,10 +124,6 @@ impl RunStats {
                     .sqrt();
                 self.base_rate_change_rad_s = self.base_rate_change_rad_s.max(d);
             }
-            if t.n_contacts > 0 {
-                self.first_contact_tick_s.get_or_insert(t_s);
-                self.contact_ticks_s += self.period_s;
-            }
         }
         if sample {
             s.error_series
@@ -145,10 +147,36 @@ impl RunStats {
         completed && self.settle_time_s().is_some_and(|t| t <= self.settle_by_s)
     }
 
-    /// Time with a contact touching at the observed ticks [s], and the first such tick [s]
-    /// (the plant's own contact statistics resolve plant steps).
-    pub fn contact_at_ticks(&self) -> (f64, Option<f64>) {
-        (self.contact_ticks_s, self.first_contact_tick_s)
+    /// A contact event (others are ignored): the Event stream times contact at the
+    /// plant's step, as the plant's own statistics do.
+    pub fn observe_event(&mut self, e: &Event) {
+        let t = e.header.t_ns;
+        if e.kind == EventKind::ContactBegin as u32 {
+            self.first_touch_ns.get_or_insert(t);
+            if self.touching_pairs == 0 {
+                self.touching_since_ns = t;
+            }
+            self.touching_pairs += 1;
+        } else if e.kind == EventKind::ContactEnd as u32 && self.touching_pairs > 0 {
+            self.touching_pairs -= 1;
+            if self.touching_pairs == 0 {
+                self.touched_ns += t - self.touching_since_ns;
+            }
+        }
+    }
+
+    /// From the contact events observed: the time any pair touched up to `t_ns` [s], and
+    /// the first touch [s].
+    pub fn contact_from_events(&self, t_ns: i64) -> (f64, Option<f64>) {
+        let open = if self.touching_pairs > 0 {
+            t_ns - self.touching_since_ns
+        } else {
+            0
+        };
+        (
+            (self.touched_ns + open) as f64 * 1e-9,
+            self.first_touch_ns.map(|t| t as f64 * 1e-9),
+        )
     }
 
     /// The summary of the ticks observed, its final values from `last` (the current

@@ -330,7 +330,7 @@ impl Plant {
             in_position_limit: vec![false; n],
             in_velocity_limit: vec![false; n],
             events: Vec::with_capacity(4 * MAX_JOINTS + 8),
-            event_count: 0,
+            limit_count: 0,
             truth: Truth::empty(n),
             measurement: Measurement::empty(n),
             run_id: [0; 32],

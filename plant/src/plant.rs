@@ -15,7 +15,7 @@
 
 use nalgebra::Vector3;
 use spacehil_config::Integrator as Method;
-use spacehil_interface::{Event, EventKind, Header, Kind, Measurement, Truth};
+use spacehil_interface::{write_text, Event, EventKind, Header, Kind, Measurement, Truth};
 use spacehil_mission::{CaptureTask, PoseError};
 use spacehil_multibody as mb;
 
@@ -45,7 +45,7 @@ pub struct Plant {
     pub(crate) in_position_limit: Vec<bool>,
     pub(crate) in_velocity_limit: Vec<bool>,
     pub(crate) events: Vec<Event>,
-    pub(crate) event_count: u64,
+    pub(crate) limit_count: u64,
     pub(crate) truth: Truth,
     pub(crate) measurement: Measurement,
     pub(crate) run_id: [u8; 32],
@@ -176,35 +176,101 @@ impl Plant {
         &self.events
     }
 
-    /// Limit events since the start.
-    pub fn event_count(&self) -> u64 {
-        self.event_count
+    /// Limit events (saturations, joint limits) since the start; contacts not counted.
+    pub fn limit_count(&self) -> u64 {
+        self.limit_count
     }
 
     pub fn steps_per_control(&self) -> u64 {
         self.steps_per_control
     }
 
-    pub(crate) fn push_event(&mut self, kind: EventKind, index: usize, value: f64, limit: f64) {
-        self.event_count += 1;
+    /// Records an event at `t_ns` with a sentence for people (allocation-free). Limit
+    /// events are counted in the truth's `limit_events`; contact events are not.
+    pub(crate) fn push_event(
+        &mut self,
+        kind: EventKind,
+        index: usize,
+        value: f64,
+        limit: f64,
+        t_ns: i64,
+    ) {
+        if !matches!(kind, EventKind::ContactBegin | EventKind::ContactEnd) {
+            self.limit_count += 1;
+        }
         if self.events.len() < self.events.capacity() {
-            self.events.push(Event {
+            let mut event = Event {
                 header: Header {
                     run_id: self.run_id,
-                    ..Header::new(
-                        Kind::Event,
-                        "",
-                        self.robot.n_joints(),
-                        self.tick,
-                        self.t_ns(),
-                    )
+                    ..Header::new(Kind::Event, "", self.robot.n_joints(), self.tick, t_ns)
                 },
                 kind: kind as u32,
                 index: index as u32,
                 value,
                 limit,
                 text: [0; 96],
-            });
+            };
+            self.describe(&mut event.text, kind, index, value, limit);
+            self.events.push(event);
+        }
+    }
+
+    /// An event as a sentence, with names and units.
+    fn describe(&self, out: &mut [u8], kind: EventKind, index: usize, value: f64, limit: f64) {
+        const AXES: [&str; 3] = ["x", "y", "z"];
+        let joint = self.robot.joints().get(index);
+        let name = joint.map_or("?", |j| j.name.as_str());
+        let prismatic = joint.is_some_and(|j| j.joint_type == mb::JointType::Prismatic);
+        let (effort, position) = if prismatic {
+            ("N", "m")
+        } else {
+            ("N m", "rad")
+        };
+        let axis = AXES.get(index).copied().unwrap_or("?");
+        let pair = self
+            .dy
+            .contact
+            .as_ref()
+            .and_then(|c| c.pair_names().get(index))
+            .map_or(("?", "?"), |(a, b)| (a.as_str(), b.as_str()));
+        match kind {
+            EventKind::JointEffortSaturated => write_text(
+                out,
+                format_args!("{name}: effort {value:.3} {effort} saturated at {limit:.3} {effort}"),
+            ),
+            EventKind::BaseForceSaturated => write_text(
+                out,
+                format_args!("base force {axis}: {value:.3} N saturated at {limit:.3} N"),
+            ),
+            EventKind::BaseTorqueSaturated => write_text(
+                out,
+                format_args!("base torque {axis}: {value:.3} N m saturated at {limit:.3} N m"),
+            ),
+            EventKind::JointPositionLimit => write_text(
+                out,
+                format_args!("{name}: position {value:.4} {position} beyond its limit {limit:.4}"),
+            ),
+            EventKind::JointVelocityLimit => write_text(
+                out,
+                format_args!("{name}: rate {value:.4} {position}/s beyond its limit {limit:.4}"),
+            ),
+            EventKind::ContactBegin => write_text(
+                out,
+                format_args!(
+                    "contact began: {} / {}, approaching at {:.2} mm/s",
+                    pair.0,
+                    pair.1,
+                    value * 1e3
+                ),
+            ),
+            EventKind::ContactEnd => write_text(
+                out,
+                format_args!(
+                    "contact ended: {} / {} after {limit:.3} s, peak normal force {value:.2} N",
+                    pair.0, pair.1
+                ),
+            ),
+            EventKind::CommandRejected | EventKind::DeadlineMiss => {}
         }
     }
 }

@@ -16,7 +16,7 @@ impl Plant {
             let c = cmd.joint_effort[i];
             let s = c.clamp(-lim, lim);
             if s != c {
-                self.push_event(EventKind::JointEffortSaturated, i, c, lim);
+                self.push_event(EventKind::JointEffortSaturated, i, c, lim, self.t_ns());
             }
             self.dy.held_effort[i] = s;
         }
@@ -24,13 +24,25 @@ impl Plant {
             let f = cmd.base_force_b[a];
             let fs = f.clamp(-self.base_force_max, self.base_force_max);
             if fs != f {
-                self.push_event(EventKind::BaseForceSaturated, a, f, self.base_force_max);
+                self.push_event(
+                    EventKind::BaseForceSaturated,
+                    a,
+                    f,
+                    self.base_force_max,
+                    self.t_ns(),
+                );
             }
             self.dy.held_force_b[a] = fs;
             let t = cmd.base_torque_b[a];
             let ts = t.clamp(-self.base_torque_max, self.base_torque_max);
             if ts != t {
-                self.push_event(EventKind::BaseTorqueSaturated, a, t, self.base_torque_max);
+                self.push_event(
+                    EventKind::BaseTorqueSaturated,
+                    a,
+                    t,
+                    self.base_torque_max,
+                    self.t_ns(),
+                );
             }
             self.dy.held_torque_b[a] = ts;
         }
@@ -125,7 +137,7 @@ impl Plant {
             } else {
                 EventKind::ContactEnd
             };
-            self.push_event(kind, pair, value, limit);
+            self.push_event(kind, pair, value, limit, t);
         }
     }
 
@@ -139,12 +151,18 @@ impl Plant {
             let beyond = self.dy.position_limits && (q > l.upper || q < l.lower);
             if beyond && !self.in_position_limit[i] {
                 let lim = if q > l.upper { l.upper } else { l.lower };
-                self.push_event(EventKind::JointPositionLimit, i, q, lim);
+                self.push_event(EventKind::JointPositionLimit, i, q, lim, self.t_ns());
             }
             self.in_position_limit[i] = beyond;
             let fast = self.dy.velocity_limits && qd.abs() > l.velocity;
             if fast && !self.in_velocity_limit[i] {
-                self.push_event(EventKind::JointVelocityLimit, i, qd, l.velocity);
+                self.push_event(
+                    EventKind::JointVelocityLimit,
+                    i,
+                    qd,
+                    l.velocity,
+                    self.t_ns(),
+                );
             }
             self.in_velocity_limit[i] = fast;
         }

@@ -71,7 +71,7 @@ impl Plant {
         let (r_ee, p_ee) = mb::link_pose(&dy.model, &dy.data, self.ee_link);
         tr.ee_position_o = v3(&p_ee);
         tr.ee_q_to_o = quat_xyzw(mb::quaternion_of(&r_ee).quaternion());
-        tr.limit_events = self.event_count;
+        tr.limit_events = self.limit_count;
         let r_t = UnitQuaternion::new_unchecked(s.target_quat)
             .to_rotation_matrix()
             .into_inner();

@@ -48,7 +48,7 @@ fn momentum_and_energy_are_conserved_for_100_s() {
         dtl = dtl.max((tl - tl0).norm() / tl0.norm());
     }
     eprintln!("100 s free: servicer P {dp:.2e}, L {dl:.2e}, KE {de:.2e}; target KE {dte:.2e}, L {dtl:.2e} (relative drift)");
-    assert_eq!(plant.event_count(), 0, "no limit was touched");
+    assert_eq!(plant.limit_count(), 0, "no limit was touched");
     for (what, d) in [
         ("P", dp),
         ("L", dl),

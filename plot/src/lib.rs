@@ -10,10 +10,43 @@ use anyhow::{anyhow, Result};
 use plotters::coord::Shift;
 use plotters::prelude::*;
 
-/// One run's error series `[t_s, axial_m, normal_m, attitude_deg]` and its verdict.
+/// One run's error series `[t_s, axial_m, normal_m, attitude_deg]`, its verdict and its
+/// settle time [s] (None when it did not settle).
 pub struct RunSeries {
     pub points: Vec<[f64; 4]>,
     pub success: bool,
+    pub settle_time_s: Option<f64>,
+}
+
+/// Eq. 7's criterion, as the plots mark it: tolerances and the settle-by time.
+#[derive(Clone, Copy, Debug)]
+pub struct Criterion {
+    pub position_m: f64,
+    pub attitude_deg: f64,
+    pub settle_by_s: f64,
+}
+
+const BLUE: RGBColor = RGBColor(31, 119, 180);
+const RED: RGBColor = RGBColor(214, 39, 40);
+const ORANGE: RGBColor = RGBColor(230, 100, 0);
+const GREEN: RGBColor = RGBColor(44, 160, 44);
+const GREY: RGBColor = RGBColor(90, 90, 90);
+
+/// The 5th, 50th and 95th percentiles of `|column|` across the runs at each sample (the
+/// runs of a campaign share their sample times); samples only some runs reached are left
+/// out.
+fn envelope(runs: &[RunSeries], column: usize, floor: f64) -> Vec<(f64, f64, f64, f64)> {
+    let samples = runs.iter().map(|r| r.points.len()).min().unwrap_or(0);
+    let mut values = Vec::with_capacity(runs.len());
+    (0..samples)
+        .map(|i| {
+            values.clear();
+            values.extend(runs.iter().map(|r| r.points[i][column].abs().max(floor)));
+            values.sort_by(f64::total_cmp);
+            let at = |q: f64| values[((values.len() - 1) as f64 * q).round() as usize];
+            (runs[0].points[i][0], at(0.05), at(0.5), at(0.95))
+        })
+        .collect()
 }
 
 const FONT_PATHS: &[&str] = &[
@@ -55,14 +88,14 @@ struct Panel<'a> {
     label: &'a str,
     column: usize,
     threshold: f64,
+    unit: &'a str,
     floor: f64,
 }
 
 fn draw_errors<DB: DrawingBackend>(
     root: DrawingArea<DB, Shift>,
     runs: &[RunSeries],
-    pos_thr: f64,
-    att_thr: f64,
+    criterion: Criterion,
     title: &str,
 ) -> DrawResult
 where
@@ -78,19 +111,22 @@ where
         Panel {
             label: "|e_axial| [m]",
             column: 1,
-            threshold: pos_thr,
+            threshold: criterion.position_m,
+            unit: "m",
             floor: 1e-5,
         },
         Panel {
             label: "e_normal [m]",
             column: 2,
-            threshold: pos_thr,
+            threshold: criterion.position_m,
+            unit: "m",
             floor: 1e-5,
         },
         Panel {
             label: "e_att [deg]",
             column: 3,
-            threshold: att_thr,
+            threshold: criterion.attitude_deg,
+            unit: "deg",
             floor: 1e-3,
         },
     ];
@@ -98,6 +134,12 @@ where
         .iter()
         .flat_map(|r| r.points.last().map(|p| p[0]))
         .fold(1.0, f64::max);
+    let settle_by = criterion.settle_by_s;
+    let single = match runs {
+        [r] => Some(r),
+        _ => None,
+    };
+    let failed = runs.iter().filter(|r| !r.success).count();
     let areas = root.split_evenly((3, 1));
     for (area, p) in areas.iter().zip(&panels) {
         let y_max = runs
@@ -105,8 +147,10 @@ where
             .flat_map(|r| r.points.iter().map(|x| x[p.column].abs()))
             .fold(p.threshold * 2.0, f64::max)
             * 1.5;
+        // Room on the right so that the last time label is not cut.
         let mut chart = ChartBuilder::on(area)
             .margin(8)
+            .margin_right(28)
             .x_label_area_size(36)
             .y_label_area_size(70)
             .build_cartesian_2d(0.0..t_max, (p.floor..y_max).log_scale())?;
@@ -117,11 +161,16 @@ where
             .label_style(("sans-serif", 14))
             .y_label_formatter(&|v| format!("{v:.0e}"))
             .draw()?;
-        for r in runs {
-            let color = if r.success {
-                RGBColor(31, 119, 180).mix(0.45)
-            } else {
-                RGBColor(214, 39, 40).mix(0.8)
+        // Passed runs first and faint, failed ones on top in red.
+        for r in runs
+            .iter()
+            .filter(|r| r.success)
+            .chain(runs.iter().filter(|r| !r.success))
+        {
+            let color = match (r.success, single.is_some()) {
+                (_, true) => BLUE.mix(1.0),
+                (true, false) => BLUE.mix(0.25),
+                (false, false) => RED.mix(0.8),
             };
             chart.draw_series(LineSeries::new(
                 r.points
@@ -130,18 +179,66 @@ where
                 color.stroke_width(1),
             ))?;
         }
+        if failed > 0 && single.is_none() {
+            chart
+                .draw_series(std::iter::empty::<PathElement<(f64, f64)>>())?
+                .label(format!("failed runs ({failed})"))
+                .legend(|(x, y)| PathElement::new([(x, y), (x + 20, y)], RED));
+        }
+        if runs.len() >= 5 {
+            let band = envelope(runs, p.column, p.floor);
+            let outline: Vec<(f64, f64)> = band
+                .iter()
+                .map(|b| (b.0, b.3))
+                .chain(band.iter().rev().map(|b| (b.0, b.1)))
+                .collect();
+            chart
+                .draw_series(std::iter::once(Polygon::new(outline, GREY.mix(0.18))))?
+                .label("5-95 % of the runs")
+                .legend(|(x, y)| {
+                    Rectangle::new([(x, y - 5), (x + 20, y + 5)], GREY.mix(0.3).filled())
+                });
+            chart
+                .draw_series(LineSeries::new(
+                    band.iter().map(|b| (b.0, b.2)),
+                    BLACK.stroke_width(2),
+                ))?
+                .label("median")
+                .legend(|(x, y)| PathElement::new([(x, y), (x + 20, y)], BLACK.stroke_width(2)));
+        }
         chart
             .draw_series(LineSeries::new(
                 [(0.0, p.threshold), (t_max, p.threshold)],
-                RGBColor(230, 100, 0).stroke_width(2),
+                ORANGE.stroke_width(2),
             ))?
-            .label(format!("threshold {}", p.threshold))
-            .legend(|(x, y)| PathElement::new([(x, y), (x + 20, y)], RGBColor(230, 100, 0)));
+            .label(format!("Eq. 7 tolerance {} {}", p.threshold, p.unit))
+            .legend(|(x, y)| PathElement::new([(x, y), (x + 20, y)], ORANGE.stroke_width(2)));
+        if settle_by <= t_max {
+            chart
+                .draw_series(DashedLineSeries::new(
+                    [(settle_by, p.floor), (settle_by, y_max)],
+                    6,
+                    4,
+                    ORANGE.stroke_width(2),
+                ))?
+                .label(format!("settle by {settle_by} s"))
+                .legend(|(x, y)| PathElement::new([(x, y), (x + 20, y)], ORANGE));
+        }
+        if let Some(t) = single.and_then(|r| r.settle_time_s) {
+            chart
+                .draw_series(LineSeries::new(
+                    [(t, p.floor), (t, y_max)],
+                    GREEN.stroke_width(2),
+                ))?
+                .label(format!("settled at {t:.2} s"))
+                .legend(|(x, y)| PathElement::new([(x, y), (x + 20, y)], GREEN.stroke_width(2)));
+        }
         chart
             .configure_series_labels()
             .position(SeriesLabelPosition::UpperRight)
             .label_font(("sans-serif", 14))
             .background_style(WHITE.mix(0.8))
+            .border_style(GREY.mix(0.5))
             .draw()?;
     }
     root.present()?;
@@ -158,7 +255,7 @@ where
     DB::ErrorType: 'static,
 {
     root.fill(&WHITE)?;
-    // The span of the data, a little wider; the settle-by limit only if it falls inside.
+    // The span of the data, a little wider (the axis then stretches to the settle-by limit).
     let (lo, hi) = settles
         .iter()
         .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &t| {
@@ -176,62 +273,51 @@ where
         counts[(((t - lo) / width) as usize).min(bins - 1)] += 1;
     }
     let top = counts.iter().copied().max().unwrap_or(0).max(1) + 1;
-    let limit_inside = settle_by <= hi;
-    let caption = if limit_inside {
-        format!(
-            "Settle times of the {} settled runs — {title}",
-            settles.len()
-        )
-    } else {
-        format!(
-            "Settle times of the {} settled runs, all before the {settle_by} s limit — {title}",
-            settles.len()
-        )
-    };
+    let caption = format!(
+        "Settle times of the {} settled runs — {title}",
+        settles.len()
+    );
+    // The x axis always reaches the settle-by limit, drawn as a line.
+    let x_max = hi.max(settle_by * 1.05);
     let mut chart = ChartBuilder::on(&root)
         .caption(caption, ("sans-serif", 20))
         .margin(10)
+        .margin_right(28)
         .x_label_area_size(40)
         .y_label_area_size(50)
-        .build_cartesian_2d(
-            lo..hi.max(if limit_inside { settle_by * 1.02 } else { hi }),
-            0u32..top,
-        )?;
+        .build_cartesian_2d(lo.min(settle_by)..x_max, 0u32..top)?;
     chart
         .configure_mesh()
         .x_desc("settle time [s]")
         .y_desc("runs")
         .label_style(("sans-serif", 14))
         .draw()?;
-    chart.draw_series(
-        counts
-            .iter()
-            .enumerate()
-            .filter(|(_, c)| **c > 0)
-            .map(|(i, c)| {
-                let x0 = lo + i as f64 * width;
-                Rectangle::new(
-                    [(x0, 0), (x0 + width * 0.92, *c)],
-                    RGBColor(31, 119, 180).filled(),
-                )
-            }),
-    )?;
-    if !limit_inside {
-        root.present()?;
-        return Ok(());
-    }
+    chart
+        .draw_series(
+            counts
+                .iter()
+                .enumerate()
+                .filter(|(_, c)| **c > 0)
+                .map(|(i, c)| {
+                    let x0 = lo + i as f64 * width;
+                    Rectangle::new([(x0, 0), (x0 + width * 0.92, *c)], BLUE.filled())
+                }),
+        )?
+        .label(format!("runs per {width:.2} s bin"))
+        .legend(|(x, y)| Rectangle::new([(x, y - 5), (x + 20, y + 5)], BLUE.filled()));
     chart
         .draw_series(LineSeries::new(
             [(settle_by, 0), (settle_by, top)],
-            RGBColor(230, 100, 0).stroke_width(2),
+            ORANGE.stroke_width(2),
         ))?
-        .label(format!("settle by {settle_by} s"))
-        .legend(|(x, y)| PathElement::new([(x, y), (x + 20, y)], RGBColor(230, 100, 0)));
+        .label(format!("Eq. 7: settle by {settle_by} s"))
+        .legend(|(x, y)| PathElement::new([(x, y), (x + 20, y)], ORANGE.stroke_width(2)));
     chart
         .configure_series_labels()
         .position(SeriesLabelPosition::UpperLeft)
         .label_font(("sans-serif", 14))
         .background_style(WHITE.mix(0.8))
+        .border_style(GREY.mix(0.5))
         .draw()?;
     root.present()?;
     Ok(())
@@ -256,20 +342,21 @@ fn both(
     Ok(vec![format!("{stem}.png"), format!("{stem}.svg")])
 }
 
-/// `errors.png` and `errors.svg`.
+/// `errors.png` and `errors.svg`: every run's errors against time with Eq. 7's
+/// tolerances and settle-by time; for one run its settle time, for five or more the median
+/// and the 5-95 % envelope; failed runs in red.
 pub fn plot_errors(
     dir: &Path,
     runs: &[RunSeries],
-    pos_thr: f64,
-    att_thr: f64,
+    criterion: Criterion,
     title: &str,
 ) -> Result<Vec<String>> {
     both(
         dir,
         "errors",
         (1200, 1100),
-        |a| draw_errors(a, runs, pos_thr, att_thr, title),
-        |a| draw_errors(a, runs, pos_thr, att_thr, title),
+        |a| draw_errors(a, runs, criterion, title),
+        |a| draw_errors(a, runs, criterion, title),
     )
 }
 

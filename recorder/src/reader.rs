@@ -139,6 +139,20 @@ impl Log {
         self.metadata.get(RUN_METADATA)
     }
 
+    /// The UTC instant of t = 0 the log's times count from [ns since 1970] (0 for a run
+    /// without `[orbit] epoch_utc`).
+    pub fn epoch_ns(&self) -> u64 {
+        self.run()
+            .and_then(|r| r.get("epoch_ns"))
+            .and_then(|e| e.parse().ok())
+            .unwrap_or(0)
+    }
+
+    /// The simulation time of a message's log time [ns].
+    pub fn sim_time_ns(&self, log_time_ns: u64) -> u64 {
+        log_time_ns.saturating_sub(self.epoch_ns())
+    }
+
     /// The summary metadata (`spacehil.summary`, written when the log was closed).
     pub fn summary(&self) -> Option<&BTreeMap<String, String>> {
         self.metadata.get(SUMMARY_METADATA)

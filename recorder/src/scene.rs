@@ -359,9 +359,10 @@ impl Scene {
     }
 
     /// `foxglove.SceneUpdate` JSON of the contact forces of a Truth sample (None when
-    /// nothing touches): an arrow per contact in O, from the contact point along the force
-    /// on body b, 2 cm per newton (2 cm to 1 m long), living `lifetime_ns` so arrows vanish
-    /// when contact ends.
+    /// nothing touches): an arrow per contact in O along the force on body b, its head at
+    /// the contact point (it pushes b; the shaft stands out of a), 10 cm per newton (10 cm
+    /// to 1 m long, 2.5 cm thick, so that it shows beyond the touching bodies), living
+    /// `lifetime_ns` so arrows vanish when contact ends.
     pub fn contact_update(&mut self, truth: &Truth, t_ns: i64, lifetime_ns: i64) -> Option<&[u8]> {
         let n = (truth.n_contacts as usize).min(MAX_CONTACTS);
         if n == 0 {
@@ -377,15 +378,17 @@ impl Scene {
             let q = UnitQuaternion::rotation_between(&Vector3::x(), &f).unwrap_or_else(|| {
                 UnitQuaternion::from_axis_angle(&Vector3::z_axis(), std::f64::consts::PI)
             });
-            let p = &truth.contact_point_o[3 * i..3 * i + 3];
+            let length = (0.1 * magnitude).clamp(0.1, 1.0);
+            let p = Vector3::from_column_slice(&truth.contact_point_o[3 * i..3 * i + 3]);
+            let tail = p - f * (length / magnitude);
             primitives.push(Primitive {
-                position: [p[0], p[1], p[2]],
+                position: [tail.x, tail.y, tail.z],
                 q: [q.i, q.j, q.k, q.w],
                 shape: Shape::Arrow {
-                    length: (0.02 * magnitude).clamp(0.02, 1.0),
-                    diameter: 0.01,
+                    length,
+                    diameter: 0.025,
                 },
-                color: [0.9, 0.1, 0.1, 1.0],
+                color: [1.0, 0.15, 0.0, 1.0],
             });
         }
         let e = Entity {

@@ -54,6 +54,10 @@ struct Channels {
     tf: u16,
     scene: u16,
     log: u16,
+    /// The contact force arrows (scenarios with `[contact]`): fast updates on their own
+    /// topic, so that the last `/scene` message is always the whole scene (a viewer that
+    /// seeks shows the last message of each topic).
+    contact_forces: Option<u16>,
 }
 
 /// What a finished log holds.
@@ -73,11 +77,12 @@ pub struct LogSummary {
     pub peak_ee_flex_offset_m: Option<f64>,
     pub peak_tip_deflection_m: Option<f64>,
     /// Contact (None without `[contact]`): the largest normal force [N], the contact
-    /// begins, the first tick touching [s] and the time touching at ticks [s].
+    /// begins, the first touch [s] and the time any pair touched [s] (from the events, at
+    /// the plant's step, as the run's summary has them).
     pub peak_contact_force_n: Option<f64>,
     pub contact_begins: u64,
     pub first_contact_s: Option<f64>,
-    pub contact_ticks_s: f64,
+    pub contact_s: f64,
 }
 
 /// Writes one run's MCAP file.
@@ -88,6 +93,12 @@ pub struct LogWriter {
     scene: Scene,
     opts: LogOptions,
     control_period_ns: i64,
+    /// The UTC instant of t = 0 [ns since 1970]: log times and the viewer messages' stamps
+    /// are `epoch_ns + t_ns` (the interface messages keep their simulation time).
+    epoch_ns: i64,
+    /// The run id every logged message carries (the run metadata's, the same from run to
+    /// run of a stream; the IPC run id is not).
+    log_run_id: [u8; NAME_LEN],
     next_flush_ns: i64,
     cdr: Vec<u8>,
     /// The run's statistics, the same as the plant's node keeps (one verdict).
@@ -129,6 +140,11 @@ pub fn run_metadata(
     put("robot", scenario.spec.run.robot.clone());
     if let Some(r) = &scenario.spec.gnc.robot {
         put("gnc_robot", r.clone());
+    }
+    if let Some(epoch) = &scenario.spec.orbit.epoch_utc {
+        // Log times are this instant plus the simulation time.
+        put("epoch_utc", epoch.clone());
+        put("epoch_ns", scenario.epoch_unix_ns().to_string());
     }
     put("dt_ns", hello.dt_ns.to_string());
     put("control_period_ns", hello.control_period_ns.to_string());
@@ -207,6 +223,15 @@ impl LogWriter {
             "/scene",
         )?;
         let log = json_channel(&mut mcap, schema::LOG, schema::log_jsonschema(), "/log")?;
+        let contact_forces = match scenario.spec.contact {
+            Some(_) => Some(json_channel(
+                &mut mcap,
+                schema::SCENE_UPDATE,
+                schema::scene_update_jsonschema(),
+                "/contact_forces",
+            )?),
+            None => None,
+        };
         mcap.write_metadata(&mcap::records::Metadata {
             name: RUN_METADATA.into(),
             metadata: metadata.clone(),
@@ -253,10 +278,15 @@ impl LogWriter {
                 tf,
                 scene: scene_ch,
                 log,
+                contact_forces,
             },
             sequence: BTreeMap::new(),
             scene,
             control_period_ns: hello.control_period_ns as i64,
+            epoch_ns: scenario.epoch_unix_ns(),
+            log_run_id: spacehil_interface::name_bytes(
+                metadata.get("run_id").map_or("", |s| s.as_str()),
+            ),
             next_flush_ns: opts.flush_every_ns,
             opts,
             cdr: Vec::with_capacity(4096),
@@ -275,7 +305,7 @@ impl LogWriter {
         h.flags &= !spacehil_interface::HELLO_AUTHENTICATED;
         h.header.run_id = [0; NAME_LEN];
         w.cdr_message(w.ch.hello, 0, &h)?;
-        let scene = w.scene.scene_update(0).to_vec();
+        let scene = w.scene.scene_update(w.epoch_ns).to_vec();
         w.raw(w.ch.scene, 0, &scene)?;
         for warning in std::mem::take(&mut w.scene.warnings) {
             w.log(0, 3, &format!("recorder: {warning}"))?;
@@ -286,7 +316,7 @@ impl LogWriter {
     fn raw(&mut self, channel: u16, t_ns: i64, data: &[u8]) -> Result<(), String> {
         let seq = self.sequence.entry(channel).or_insert(0);
         *seq += 1;
-        let t = t_ns.max(0) as u64;
+        let t = (self.epoch_ns + t_ns).max(0) as u64;
         self.summary.messages += 1;
         self.summary.payload_bytes += data.len() as u64;
         self.mcap
@@ -310,9 +340,9 @@ impl LogWriter {
     ) -> Result<(), String> {
         let mut buf = std::mem::take(&mut self.cdr);
         encode_cdr(m, &mut buf);
-        // The IPC run id is not part of the data (it changes from run to run).
+        // The IPC run id changes from run to run: the log's own goes in its place.
         let run_id = 4 + std::mem::offset_of!(spacehil_interface::Header, run_id);
-        buf[run_id..run_id + NAME_LEN].fill(0);
+        buf[run_id..run_id + NAME_LEN].copy_from_slice(&self.log_run_id);
         let r = self.raw(channel, t_ns, &buf);
         self.cdr = buf;
         r
@@ -322,7 +352,7 @@ impl LogWriter {
     pub fn log(&mut self, t_ns: i64, level: i64, text: &str) -> Result<(), String> {
         let mut j = crate::json::Json::default();
         j.open();
-        j.time("timestamp", t_ns);
+        j.time("timestamp", self.epoch_ns + t_ns);
         j.int("level", level);
         j.string("message", text);
         j.string("name", "spacehil");
@@ -346,7 +376,7 @@ impl LogWriter {
             self.next_flush_ns += self.opts.flush_every_ns;
         }
         self.mcap.flush().map_err(mcap_err)?;
-        let scene = self.scene.scene_update(t_ns).to_vec();
+        let scene = self.scene.scene_update(self.epoch_ns + t_ns).to_vec();
         self.raw(self.ch.scene, t_ns, &scene)
     }
 
@@ -376,12 +406,15 @@ impl LogWriter {
             }
             while let Some(t) = self.pending.truth.pop_through(k) {
                 self.cdr_message(self.ch.truth, t_ns, &t)?;
-                let tf = self.scene.frame_transforms(&t, t_ns).to_vec();
+                let stamp = self.epoch_ns + t_ns;
+                let tf = self.scene.frame_transforms(&t, stamp).to_vec();
                 self.raw(self.ch.tf, t_ns, &tf)?;
                 let lifetime = 2 * self.control_period_ns;
-                if let Some(arrows) = self.scene.contact_update(&t, t_ns, lifetime) {
-                    let arrows = arrows.to_vec();
-                    self.raw(self.ch.scene, t_ns, &arrows)?;
+                if let Some(ch) = self.ch.contact_forces {
+                    if let Some(arrows) = self.scene.contact_update(&t, stamp, lifetime) {
+                        let arrows = arrows.to_vec();
+                        self.raw(ch, t_ns, &arrows)?;
+                    }
                 }
                 self.stats.observe(&t);
                 self.summary.ticks = k;
@@ -395,6 +428,7 @@ impl LogWriter {
             }
             while let Some(e) = self.pending.event.pop_through(k) {
                 self.cdr_message(self.ch.event, t_ns, &e)?;
+                self.stats.observe_event(&e);
                 let text = format!("tick {k}: {}", name_str(&e.text));
                 self.log(t_ns, 3, &text)?;
             }
@@ -447,7 +481,7 @@ impl LogWriter {
             if let Some(c) = &run.contact {
                 s.peak_contact_force_n = Some(c.peak_normal_force_n);
                 s.contact_begins = c.begins;
-                (s.contact_ticks_s, s.first_contact_s) = self.stats.contact_at_ticks();
+                (s.contact_s, s.first_contact_s) = self.stats.contact_from_events(t.header.t_ns);
             }
         }
         s.settle_time_s = self.stats.settle_time_s();
@@ -483,7 +517,7 @@ impl LogWriter {
         if let Some(peak) = summary.peak_contact_force_n {
             m.insert("peak_contact_force_n".into(), peak.to_string());
             m.insert("contact_begins".into(), summary.contact_begins.to_string());
-            m.insert("contact_s".into(), summary.contact_ticks_s.to_string());
+            m.insert("contact_s".into(), summary.contact_s.to_string());
             if let Some(t) = summary.first_contact_s {
                 m.insert("first_contact_s".into(), t.to_string());
             }

@@ -304,22 +304,34 @@ fn supervise(
         }
         std::thread::sleep(Duration::from_millis(10));
     }
-    for line in plant_out.try_iter() {
+    // Every participant has exited: their streams end once the reader threads have passed
+    // on what was left in the pipes (on a busy machine that can take a while; a stream
+    // still held open by a process they left behind is given up after the bound).
+    let deadline = Instant::now() + DRAIN_BOUND;
+    for line in drain(plant_out, deadline) {
         if let Some(rest) = line.strip_prefix("summary ") {
             out.summary = parse_summary(rest);
         }
     }
     if let Some(rx) = recorder_out {
-        // The recorder is gone: its stream ends at once (bounded all the same).
-        let deadline = Instant::now() + Duration::from_millis(200);
-        while let Some(left) = deadline.checked_duration_since(Instant::now()) {
-            match rx.recv_timeout(left) {
-                Ok(l) => out.recorder_lines.push(l),
-                Err(_) => break,
-            }
-        }
+        out.recorder_lines = drain(&rx, deadline);
     }
     out
+}
+
+/// How long the launcher waits for the last lines of participants that have exited.
+const DRAIN_BOUND: Duration = Duration::from_secs(5);
+
+/// The lines left in `rx` until its stream ends, or until `deadline`.
+fn drain(rx: &mpsc::Receiver<String>, deadline: Instant) -> Vec<String> {
+    let mut lines = Vec::new();
+    while let Some(left) = deadline.checked_duration_since(Instant::now()) {
+        match rx.recv_timeout(left) {
+            Ok(l) => lines.push(l),
+            Err(_) => break,
+        }
+    }
+    lines
 }
 
 /// The plant's `summary {json}` line, typed. The plant is this same binary, so a line that

@@ -6,6 +6,8 @@ use anyhow::Result;
 use spacehil_config::Scenario;
 use spacehil_plant::Plant;
 
+use super::human::{duration_ns, significant};
+
 pub fn run(path: &Path) -> Result<()> {
     let s = Scenario::from_file(path)?;
     let plant = Plant::new(&s)?;
@@ -22,24 +24,31 @@ pub fn run(path: &Path) -> Result<()> {
         m.total_mass()
     );
     println!(
-        "  time       dt {} ns, control period {} ns ({} steps), {} s = {} ticks, seed {}",
-        r.dt_ns,
-        r.control_period_ns,
+        "  time       plant step {}, control period {} ({} steps), {} s = {} ticks, seed {}",
+        duration_ns(r.dt_ns),
+        duration_ns(r.control_period_ns),
         s.steps_per_control(),
-        r.duration_s,
+        significant(r.duration_s, 6),
         s.control_ticks(),
         r.seed
     );
     for l in plant.flex_links() {
+        // The kinds of modes the link has (its elastic coordinates; 0 as mounted where
+        // it has none).
+        let has = l.mounted_rad_s.map(|w| w > 0.0);
         let hz = |w: &[f64; 4]| {
-            let f: Vec<String> = w
-                .iter()
-                .map(|w| format!("{:.1}", w / std::f64::consts::TAU))
-                .collect();
-            format!(
-                "bending {} / {} Hz, twist {} Hz, stretch {} Hz",
-                f[0], f[1], f[2], f[3]
-            )
+            let f = |i: usize| significant(w[i] / std::f64::consts::TAU, 4);
+            let mut kinds = Vec::new();
+            if has[0] || has[1] {
+                kinds.push(format!("bending {} / {} Hz", f(0), f(1)));
+            }
+            if has[2] {
+                kinds.push(format!("twist {} Hz", f(2)));
+            }
+            if has[3] {
+                kinds.push(format!("stretch {} Hz", f(3)));
+            }
+            kinds.join(", ")
         };
         println!(
             "  flexible   {}: {:.3} m beam, {} elements, {:.2} kg/m",
@@ -55,9 +64,15 @@ pub fn run(path: &Path) -> Result<()> {
         );
     }
     if !plant.flex_links().is_empty() {
+        let method = match plant.integrator() {
+            spacehil_config::Integrator::Rk4 => "RK4".to_string(),
+            spacehil_config::Integrator::GeneralizedAlpha => match r.rho_infinity {
+                Some(rho) => format!("generalized-alpha (rho_infinity {})", significant(rho, 3)),
+                None => "generalized-alpha (default rho_infinity)".to_string(),
+            },
+        };
         println!(
-            "  integrator {:?} ({} elastic coordinates)",
-            plant.integrator(),
+            "  integrator {method} ({} elastic coordinates)",
             plant.elastic_joints().len()
         );
     }
@@ -70,12 +85,25 @@ pub fn run(path: &Path) -> Result<()> {
         if s.spec.orbit.dynamics { "on" } else { "off" }
     );
     println!(
-        "  servicer   base at {:?} m, end-effector at [{:.3}, {:.3}, {:.3}] m (frame O)",
-        tr.base_position_o, tr.ee_position_o[0], tr.ee_position_o[1], tr.ee_position_o[2]
+        "  servicer   base at [{:.3}, {:.3}, {:.3}] m, end-effector at [{:.3}, {:.3}, {:.3}] m (frame O)",
+        tr.base_position_o[0],
+        tr.base_position_o[1],
+        tr.base_position_o[2],
+        tr.ee_position_o[0],
+        tr.ee_position_o[1],
+        tr.ee_position_o[2]
     );
+    let rate: Vec<String> = tr
+        .target_rate_t
+        .iter()
+        .map(|w| format!("{:.3}", w.to_degrees()))
+        .collect();
     println!(
-        "  target     {:.0} kg cylinder r {} m, L {} m, rate {:?} rad/s",
-        s.spec.target.mass_kg, s.spec.target.radius_m, s.spec.target.length_m, tr.target_rate_t
+        "  target     {:.0} kg cylinder r {} m, L {} m, body rate [{}] deg/s",
+        s.spec.target.mass_kg,
+        significant(s.spec.target.radius_m, 4),
+        significant(s.spec.target.length_m, 4),
+        rate.join(", ")
     );
     if let (Some(c), Some(spec)) = (plant.contact(), &s.spec.contact) {
         println!(

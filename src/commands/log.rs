@@ -15,6 +15,8 @@ use spacehil_recorder::reader::interface_schema;
 use spacehil_recorder::schema::{read_number, Prim, Value};
 use spacehil_recorder::{Log, LogOptions};
 
+use super::human::{duration_ns, fixed};
+
 /// Options of the recorder process.
 #[derive(Clone, Debug, clap::Args)]
 pub struct RecorderArgs {
@@ -122,6 +124,7 @@ pub fn info(path: &Path, as_json: bool) -> Result<()> {
         (a.min(m.log_time_ns), b.max(m.log_time_ns))
     });
     let t0 = if t0 == u64::MAX { 0 } else { t0 };
+    let (t0, t1) = (log.sim_time_ns(t0), log.sim_time_ns(t1));
     let run = log.run().cloned().unwrap_or_default();
     let summary = log.summary().cloned();
     let expected_ticks: Option<u64> = run.get("ticks").and_then(|t| t.parse().ok());
@@ -198,39 +201,72 @@ pub fn info(path: &Path, as_json: bool) -> Result<()> {
     }
     println!("  run:");
     for (k, v) in &run {
-        println!("    {k:<22} {v}");
+        // Nanosecond counts also in the unit that suits them.
+        match (k.ends_with("_ns"), v.parse::<u64>()) {
+            (true, Ok(ns)) => println!("    {k:<22} {v} ({})", duration_ns(ns)),
+            _ => println!("    {k:<22} {v}"),
+        }
     }
     match summary {
         Some(s) => {
             let g = |k: &str| s.get(k).cloned().unwrap_or_default();
+            let (reason, text) = (g("end_reason"), g("end_text"));
             println!("  summary:");
-            println!("    end            {} ({})", g("end_reason"), g("end_text"));
+            if text.is_empty() || text == reason {
+                println!("    end            {reason}");
+            } else {
+                println!("    end            {reason}: {text}");
+            }
             println!(
                 "    final error    axial {} m, normal {} m, attitude {} deg",
-                g("final_axial_m"),
-                g("final_normal_m"),
-                g("final_attitude_deg")
+                fixed(&g("final_axial_m"), 4),
+                fixed(&g("final_normal_m"), 4),
+                fixed(&g("final_attitude_deg"), 3)
             );
-            println!("    settle time    {} s", g("settle_time_s"));
+            println!(
+                "    settle time    {}",
+                with_unit(&g("settle_time_s"), 2, "s")
+            );
             println!("    Eq. 7          {}", g("success"));
             if let (Some(o), Some(t)) = (
                 s.get("peak_ee_flex_offset_m"),
                 s.get("peak_tip_deflection_m"),
             ) {
-                println!("    flexible       peak_ee_flex_offset_m {o}, peak_tip_deflection_m {t}");
+                println!(
+                    "    flexible       end-effector offset from the rigid arm {} mm at most, \
+                     peak tip deflection {} mm",
+                    fixed(&milli(o), 3),
+                    fixed(&milli(t), 3)
+                );
             }
             if let Some(peak) = s.get("peak_contact_force_n") {
                 println!(
-                    "    contact        peak_contact_force_n {peak}, contact_begins {}, contact_s {}, first_contact_s {}",
+                    "    contact        first at {}, {} begins, {} touching, peak normal force {} N",
+                    with_unit(&g("first_contact_s"), 2, "s"),
                     g("contact_begins"),
-                    g("contact_s"),
-                    s.get("first_contact_s").map(|v| v.as_str()).unwrap_or("none")
+                    with_unit(&g("contact_s"), 2, "s"),
+                    fixed(peak, 2)
                 );
             }
         }
         None => println!("  summary: none (the log was not closed; see above)"),
     }
     Ok(())
+}
+
+/// A metadata number with `decimals` decimals and its unit, or `none`.
+fn with_unit(text: &str, decimals: usize, unit: &str) -> String {
+    match text.parse::<f64>() {
+        Ok(_) => format!("{} {unit}", fixed(text, decimals)),
+        Err(_) if text.is_empty() => "none".into(),
+        Err(_) => text.to_string(),
+    }
+}
+
+/// A metadata length in metres, in millimetres.
+fn milli(text: &str) -> String {
+    text.parse::<f64>()
+        .map_or(text.to_string(), |m| (m * 1e3).to_string())
 }
 
 fn cell(v: Value, out: &mut String) {
@@ -345,7 +381,10 @@ pub fn export(path: &Path, topic: &str, out: Option<&Path>) -> Result<()> {
             ));
         }
         row.clear();
-        row.push_str(&format!("{:?}", m.log_time_ns as f64 * 1e-9));
+        row.push_str(&format!(
+            "{:?}",
+            log.sim_time_ns(m.log_time_ns) as f64 * 1e-9
+        ));
         for f in header.iter().filter(|f| f.name != "run_id") {
             row.push(',');
             cell(read_number(bytes, f, 0), &mut row);
@@ -386,7 +425,7 @@ pub fn export(path: &Path, topic: &str, out: Option<&Path>) -> Result<()> {
 /// `spacehil log plot`: the run's true end-effector errors against time, with the
 /// thresholds, as `errors.png` and `errors.svg` in `out` (default: `<log>_plots/`).
 pub fn plot(path: &Path, out: Option<&Path>) -> Result<()> {
-    use spacehil_plot::{plot_errors, plot_panels, RunSeries, TimePanels};
+    use spacehil_plot::{plot_errors, plot_panels, Criterion, RunSeries, TimePanels};
     let log = Log::read(path).map_err(|e| anyhow!("{e}"))?;
     let truths: Vec<spacehil_interface::Truth> =
         log.decoded("/truth").map_err(|e| anyhow!("{e}"))?;
@@ -416,6 +455,10 @@ pub fn plot(path: &Path, out: Option<&Path>) -> Result<()> {
         .summary()
         .and_then(|s| s.get("success"))
         .is_some_and(|s| s == "PASS");
+    let settle_time_s = log
+        .summary()
+        .and_then(|s| s.get("settle_time_s"))
+        .and_then(|t| t.parse::<f64>().ok());
     let dir = match out {
         Some(d) => d.to_path_buf(),
         None => {
@@ -431,13 +474,17 @@ pub fn plot(path: &Path, out: Option<&Path>) -> Result<()> {
         .run()
         .and_then(|r| r.get("run_id").cloned())
         .unwrap_or_default();
-    let files = plot_errors(
-        &dir,
-        &[RunSeries { points, success }],
-        sp.position_m,
-        sp.attitude_deg,
-        &run_id,
-    )?;
+    let criterion = Criterion {
+        position_m: sp.position_m,
+        attitude_deg: sp.attitude_deg,
+        settle_by_s: sp.settle_by_s,
+    };
+    let series = RunSeries {
+        points,
+        success,
+        settle_time_s,
+    };
+    let files = plot_errors(&dir, &[series], criterion, &run_id)?;
     let mut files = files;
     let n_flex = truths[0].n_flex_links as usize;
     if n_flex > 0 {

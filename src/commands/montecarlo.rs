@@ -13,19 +13,20 @@ use crate::commands::progress::Progress;
 #[derive(Clone, Debug, clap::Args)]
 pub struct McArgs {
     /// Scenario TOML file; its [montecarlo] table says what varies.
+    #[arg(required = true)]
     pub scenario: Option<PathBuf>,
     /// Runs in the campaign (default: montecarlo.runs of the scenario).
     #[arg(long)]
     pub runs: Option<u64>,
-    /// Runs at a time.
-    #[arg(long, default_value_t = 1)]
+    /// Runs at a time (at least 1).
+    #[arg(long, default_value_t = 1, value_parser = at_least_one)]
     pub jobs: usize,
     /// Campaign seed (default: montecarlo.seed, else run.seed of the scenario).
     #[arg(long)]
     pub seed: Option<u64>,
     /// Campaign folder (created; must be empty or hold the same campaign, which then
     /// resumes: runs already done are kept, see --restart).
-    #[arg(long)]
+    #[arg(long, required = true)]
     pub out: Option<PathBuf>,
     /// Plant and GNC of every run in this process (threads), not as process groups.
     #[arg(long)]
@@ -43,6 +44,15 @@ pub struct McArgs {
     /// finished in this folder.
     #[arg(long)]
     pub restart: bool,
+}
+
+/// A count that must be at least 1 (`--jobs 0` is a mistake, not "one").
+fn at_least_one(text: &str) -> Result<usize, String> {
+    match text.parse::<usize>() {
+        Ok(0) => Err("must be at least 1".into()),
+        Ok(n) => Ok(n),
+        Err(e) => Err(format!("{e}: expected a whole number of at least 1")),
+    }
 }
 
 /// `montecarlo merge`.

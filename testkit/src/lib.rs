@@ -45,3 +45,14 @@ pub fn allocations() -> usize {
 pub fn all_allocations() -> usize {
     ALLOCS.load(Ordering::Relaxed)
 }
+
+/// The cargo profile folder the running test was built into (`target/debug` or
+/// `target/release`): where its siblings, the examples and the libraries, are.
+pub fn profile_dir() -> std::path::PathBuf {
+    let exe = std::env::current_exe().expect("the test binary's path");
+    // target/<profile>/deps/<test>-<hash>
+    exe.parent()
+        .and_then(|deps| deps.parent())
+        .expect("a test binary in target/<profile>/deps")
+        .to_path_buf()
+}

@@ -19,7 +19,7 @@ import pinocchio as pin
 import pytest
 
 ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
-BIN = os.environ.get("SPACEHIL_BIN", os.path.join(ROOT, "target", "debug", "spacehil"))
+BIN = os.environ.get("SPACEHIL_BIN", os.path.join(ROOT, "target", "release", "spacehil"))
 REL = 1e-9
 
 

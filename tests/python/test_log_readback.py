@@ -21,8 +21,11 @@ from foxglove_schemas_protobuf.Log_pb2 import Log
 from foxglove_schemas_protobuf.SceneUpdate_pb2 import SceneUpdate
 
 ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
-BIN = os.environ.get("SPACEHIL_BIN", os.path.join(ROOT, "target", "debug", "spacehil"))
+BIN = os.environ.get("SPACEHIL_BIN", os.path.join(ROOT, "target", "release", "spacehil"))
 SCENARIO = os.path.join(ROOT, "config", "scenarios", "motion_sync.toml")
+# The shipped scenarios start at [orbit] epoch_utc = "2030-01-01T00:00:00Z": log times
+# count from it (computed here by Python's own calendar).
+EPOCH_NS = int(datetime.datetime(2030, 1, 1, tzinfo=datetime.timezone.utc).timestamp()) * 10**9
 
 
 @pytest.fixture(scope="module")
@@ -55,8 +58,8 @@ def test_summary_schemas_and_counts(log_path):
         assert counts["/truth"] == 251 and counts["/measurement"] == 251
         assert counts["/command"] == 250 and counts["/tf"] == 251
         assert counts["/end"] == 1 and counts["/hello"] == 1
-        assert summary.statistics.message_start_time == 0
-        assert summary.statistics.message_end_time == 2_500_000_000
+        assert summary.statistics.message_start_time == EPOCH_NS
+        assert summary.statistics.message_end_time == EPOCH_NS + 2_500_000_000
         assert len(summary.chunk_indexes) >= 3, "a chunk per simulated second"
         for ci in summary.chunk_indexes:
             assert ci.compression == "zstd"
@@ -83,7 +86,8 @@ def test_interface_messages_decode_from_their_own_schemas(log_path):
     assert names[:6] == b"joint1" and names[32:38] == b"joint2"
     assert [t.header.tick for _, t in truths] == list(range(251))
     for log_time, t in truths:
-        assert log_time == t.header.t_ns == t.header.tick * 10_000_000
+        assert log_time - EPOCH_NS == t.header.t_ns == t.header.tick * 10_000_000
+        assert bytes(t.header.run_id).rstrip(b"\0") == b"motion_sync-seed7", "the log's own run id"
         q = t.base_q_b_to_o
         assert abs(sum(x * x for x in q) - 1.0) < 1e-12
         assert len(t.joint_position) == 16
@@ -108,7 +112,7 @@ def test_foxglove_channels_are_valid_json_of_their_schemas(log_path):
     for t in first["transforms"]:
         r = t["rotation"]
         assert abs(r["x"] ** 2 + r["y"] ** 2 + r["z"] ** 2 + r["w"] ** 2 - 1) < 1e-9
-        assert t["timestamp"] == {"sec": 0, "nsec": 0}
+        assert t["timestamp"] == {"sec": EPOCH_NS // 10**9, "nsec": 0}
     _, scene = scenes[0]
     ids = {e["id"]: e for e in scene["entities"]}
     assert ids["target"]["cylinders"][0]["size"]["z"] > 0
@@ -151,7 +155,7 @@ def test_a_truncated_log_streams_up_to_its_last_whole_chunk(log_path):
                 if isinstance(record, Channel):
                     channels[record.id] = record.topic
                 elif isinstance(record, Message) and channels[record.channel_id] == "/truth":
-                    ticks.append(record.log_time // 10_000_000)
+                    ticks.append((record.log_time - EPOCH_NS) // 10_000_000)
         except Exception:
             pass  # the torn last chunk
     assert ticks == list(range(len(ticks))) and len(ticks) >= 100
@@ -251,6 +255,9 @@ def test_a_contact_run_logs_its_contacts_and_draws_their_forces():
         for schema, channel, _, m in reader.iter_decoded_messages(topics=["/truth", "/event"]):
             if channel.topic == "/event":
                 begins += m.kind == 6
+                text = bytes(m.text).rstrip(b"\0").decode()
+                assert text.startswith("contact began: ee_link / target") or m.kind != 6, text
+                assert text and bytes(m.header.run_id).rstrip(b"\0"), "events say what happened, in which run"
                 continue
             for i in range(m.n_contacts):
                 touching += 1
@@ -270,13 +277,56 @@ def test_a_contact_run_logs_its_contacts_and_draws_their_forces():
                 pt = [p[k] + w * t[k] + (qv[(k + 1) % 3] * t[(k + 2) % 3] - qv[(k + 2) % 3] * t[(k + 1) % 3]) for k in range(3)]
                 assert abs(pt[2] - 1.56) < 2e-3, pt
                 assert abs(pt[0]) <= 0.1 + 1e-3 and abs(pt[1]) <= 0.02 + 1e-3, pt
-        for schema, channel, message in make_reader(open(path, "rb")).iter_messages(topics=["/scene"]):
+        scenes = []
+        for schema, channel, message in make_reader(open(path, "rb")).iter_messages(topics=["/scene", "/contact_forces"]):
             msg = Parse(json.dumps(foxglove_json_to_protobuf_json(json.loads(message.data))), SceneUpdate())
+            if channel.topic == "/scene":
+                scenes.append(sorted(e.id for e in msg.entities))
+                assert "target_features" in scenes[-1]
+                for e in msg.entities:
+                    if e.id == "target_features":
+                        assert len(e.cubes) == 1, "the handle is drawn"
+                continue
             for e in msg.entities:
-                if e.id == "contact_forces":
-                    assert e.frame_id == "O" and len(e.arrows) >= 1
-                    arrows += 1
-                if e.id == "target_features":
-                    assert len(e.cubes) == 1, "the handle is drawn"
+                assert e.id == "contact_forces" and e.frame_id == "O" and len(e.arrows) >= 1
+                for a in e.arrows:
+                    assert a.shaft_length + a.head_length >= 0.1 - 1e-12, "long enough to see"
+                arrows += 1
+        # A viewer that seeks shows the last message of each topic: every /scene message
+        # is the whole scene.
+        assert len(scenes) >= 3 and all(s == scenes[0] for s in scenes), scenes[:3]
     assert touching > 100, touching
     assert begins >= 1 and arrows == touching
+
+
+def test_the_shipped_viewer_layout_names_what_the_log_holds(log_path):
+    """config/foxglove/spacehil.json: every plotted path is a field of a logged topic, the
+    3D panel follows the root frame the /tf tree hangs from and shows /scene."""
+    with open(os.path.join(ROOT, "config", "foxglove", "spacehil.json")) as f:
+        layout = json.load(f)
+    panels = layout["configById"]
+    with open(log_path, "rb") as f:
+        reader = make_reader(f, decoder_factories=[DecoderFactory()])
+        topics = {c.topic for c in reader.get_summary().channels.values()}
+        first = {}
+        for _, channel, _, m in reader.iter_decoded_messages(topics=["/truth", "/telemetry"]):
+            first.setdefault(channel.topic, m)
+    plotted = 0
+    for pid, cfg in panels.items():
+        if pid.startswith("Plot!"):
+            for p in cfg["paths"]:
+                topic, field = p["value"][1:].split(".", 1)
+                assert "/" + topic in topics, p["value"]
+                assert isinstance(getattr(first["/" + topic], field), float), p["value"]
+                plotted += 1
+        if pid.startswith("3D!"):
+            assert cfg["followTf"] == "O"
+            assert cfg["topics"]["/scene"]["visible"]
+            assert set(cfg["topics"]) <= topics | {"/contact_forces"}
+        if pid.startswith("RosOut!"):
+            assert cfg["topicToRender"] in topics
+    assert plotted >= 3
+    # The panels the layout tree places are the panels it configures.
+    def leaves(node):
+        return [node] if isinstance(node, str) else leaves(node["first"]) + leaves(node["second"])
+    assert sorted(leaves(layout["layout"])) == sorted(panels)

@@ -10,7 +10,8 @@ use super::one;
 #[derive(Clone, Copy, Debug, Deserialize, PartialEq, Eq, Default)]
 #[serde(rename_all = "snake_case")]
 pub enum BaseMode {
-    /// Base wrench actuated: the base holds its initial pose.
+    /// Base wrench actuated: the base holds its initial attitude and follows the capture
+    /// point's translation (the arm's reach stays what it was when tracking began).
     #[default]
     Flying,
     /// No base actuation; the arm moves through the generalized Jacobian.

@@ -116,6 +116,10 @@ pub struct OrbitSpec {
     /// Tidal forces and gravity-gradient torques on (true) or off (free space).
     #[serde(default = "yes")]
     pub dynamics: bool,
+    /// The UTC instant of t = 0, `"2030-01-01T00:00:00Z"`: logs stamp their times from it
+    /// (without it, from 1970-01-01).
+    #[serde(default)]
+    pub epoch_utc: Option<String>,
 }
 
 fn default_mu() -> f64 {

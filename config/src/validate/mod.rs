@@ -178,6 +178,10 @@ impl Scenario {
             &[K("orbit"), K("perigee_altitude_m")],
             "an altitude",
         )?;
+        if let Some(epoch) = &s.orbit.epoch_utc {
+            crate::parse_utc(epoch)
+                .map_err(|why| self.error_at(&[K("orbit"), K("epoch_utc")], why))?;
+        }
         if !(0.0..1.0).contains(&s.orbit.eccentricity) {
             return Err(self.error_at(
                 &[K("orbit"), K("eccentricity")],

@@ -187,7 +187,7 @@ impl Gnc {
     fn cycle(&mut self, m: &Measurement, cmd: &mut Command) {
         let k = self.kinematics(m);
         let g = self.guidance(m);
-        // Base: hold the initial pose (flying).
+        // Base: hold the initial pose (flying; its position follows the capture point below).
         let (kb, db) = self.base_gains;
         let e_rot_b = log(&(k.base_rot.transpose() * k.rot_hold));
         let base_ang = e_rot_b * kb - self.nav.base_rate_b * db;
