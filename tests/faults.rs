@@ -547,6 +547,48 @@ fn a_segment_left_empty_by_a_killed_creator_is_reclaimed() {
 }
 
 #[test]
+fn what_a_dead_run_left_is_removed_by_the_next_launcher_of_any_id() {
+    let _one = serial();
+    // Without it every later participant reads it all as it starts: on a host that ran
+    // thousands of killed runs a start took seconds instead of milliseconds.
+    let dead = unique("left");
+    killed_plant(&dead);
+    // What iceoryx2's own dead-node cleanup cannot reclaim: the dead node's records are
+    // gone (a cleanup killed halfway), its services still list it.
+    let nodes = Path::new("/tmp/iceoryx2/nodes");
+    let mut removed_nodes = 0;
+    for d in std::fs::read_dir(nodes).unwrap().flatten() {
+        let names_the_run = std::fs::read_dir(d.path())
+            .into_iter()
+            .flatten()
+            .flatten()
+            .any(|f| {
+                std::fs::read(f.path()).is_ok_and(|b| String::from_utf8_lossy(&b).contains(&dead))
+            });
+        if d.path().is_dir() && names_the_run {
+            let id = d.file_name().to_string_lossy().to_string();
+            std::fs::remove_dir_all(d.path()).unwrap();
+            let _ = std::fs::remove_file(nodes.join(format!("iox2_{id}.node_monitor_context")));
+            removed_nodes += 1;
+        }
+    }
+    assert_eq!(removed_nodes, 1, "the dead plant's node records");
+    let services = services_of_run(&dead);
+    assert!(!services.is_empty(), "the killed plant left its services");
+    for (file, _) in &services {
+        // As if the run had been killed two minutes ago.
+        std::fs::File::open(file)
+            .unwrap()
+            .set_modified(std::time::SystemTime::now() - Duration::from_secs(120))
+            .unwrap();
+    }
+    let out = short_run(&unique("next"));
+    assert!(out.status.success(), "{}", stderr(&out));
+    let left = services_of_run(&dead);
+    assert!(left.is_empty(), "still there: {left:?}");
+}
+
+#[test]
 fn a_service_left_half_made_by_a_killed_creator_is_reclaimed() {
     let _one = serial();
     // A creator killed while it made a service leaves its file read-write (unfinished) and

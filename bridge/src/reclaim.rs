@@ -236,22 +236,34 @@ pub fn reclaim_run(run_id: &str) -> Result<usize, BridgeError> {
 /// longer than any participant takes to register on what it makes.
 const ORPHANED_AFTER: Duration = Duration::from_secs(60);
 
-/// Removes the records of spacehil nodes whose process is gone and that iceoryx2's own
-/// dead-node cleanup could not remove (their services were already removed, or left
-/// inconsistent by a kill), once they are older than `min_age`. Returns how many.
+/// Removes the records of dead nodes that iceoryx2's own dead-node cleanup could not
+/// remove (their services were already removed, or left inconsistent by a kill): spacehil
+/// nodes whose process is gone, dead nodes without details and records left inconsistent,
+/// once they are older than `min_age`. Returns how many.
 fn remove_dead_spacehil_nodes(min_age: Duration) -> usize {
     let mut dead = Vec::new();
     let _ = Node::<ipc::Service>::list(Config::global_config(), |state| {
         if let NodeState::Dead(view) = &state {
-            let ours = view
-                .details()
-                .as_ref()
-                .filter(|d| d.name().as_str().starts_with("spacehil-"))
-                .map(|d| d.process_id().value() as u32);
-            if ours.is_some_and(|pid| !pid_alive(pid)) {
+            // A spacehil node whose process is gone, or a dead node whose details a
+            // cleanup already removed (nothing of it is left to clean but its records).
+            let removable = match view.details() {
+                Some(d) => {
+                    d.name().as_str().starts_with("spacehil-")
+                        && !pid_alive(d.process_id().value() as u32)
+                }
+                None => true,
+            };
+            if removable {
                 if let Ok(id) = u128::from_str_radix(&view.id().to_string(), 16) {
                     dead.push(id);
                 }
+            }
+        }
+        // Records left half made or half removed (a process killed meanwhile): old ones
+        // belong to no live process.
+        if let NodeState::Undefined(id) = &state {
+            if let Ok(id) = u128::from_str_radix(&id.to_string(), 16) {
+                dead.push(id);
             }
         }
         CallbackProgression::Continue
