@@ -69,6 +69,10 @@ for n in 0 "$cores" $((2 * cores)); do
   done
   stop_hogs
   two=$(median <"$work/two"); inp=$(median <"$work/one")
+  if [ "$two" = nan ] || [ "$inp" = nan ]; then
+    printf '%-8s %14s %14s %8s  %s\n' "$n" "$two" "$inp" "-" "runs FAILED (see above)"
+    continue
+  fi
   same=$(echo "$digests" | tr ' ' '\n' | sort -u | grep -c . || true)
   printf '%-8s %14.2f %14.2f %8.2f  %s\n' "$n" "$two" "$inp" "$(echo "$two / $inp" | bc -l)" \
     "$([ "$same" = 1 ] && echo "all equal" || echo "DIFFER: $digests")"
