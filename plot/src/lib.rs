@@ -7,6 +7,7 @@ use std::path::Path;
 use std::sync::OnceLock;
 
 use anyhow::{anyhow, Result};
+use plotters::coord::types::RangedCoordf64;
 use plotters::coord::Shift;
 use plotters::prelude::*;
 
@@ -186,25 +187,7 @@ where
                 .legend(|(x, y)| PathElement::new([(x, y), (x + 20, y)], RED));
         }
         if runs.len() >= 5 {
-            let band = envelope(runs, p.column, p.floor);
-            let outline: Vec<(f64, f64)> = band
-                .iter()
-                .map(|b| (b.0, b.3))
-                .chain(band.iter().rev().map(|b| (b.0, b.1)))
-                .collect();
-            chart
-                .draw_series(std::iter::once(Polygon::new(outline, GREY.mix(0.18))))?
-                .label("5-95 % of the runs")
-                .legend(|(x, y)| {
-                    Rectangle::new([(x, y - 5), (x + 20, y + 5)], GREY.mix(0.3).filled())
-                });
-            chart
-                .draw_series(LineSeries::new(
-                    band.iter().map(|b| (b.0, b.2)),
-                    BLACK.stroke_width(2),
-                ))?
-                .label("median")
-                .legend(|(x, y)| PathElement::new([(x, y), (x + 20, y)], BLACK.stroke_width(2)));
+            draw_envelope(&mut chart, runs, p)?;
         }
         chart
             .draw_series(LineSeries::new(
@@ -242,6 +225,35 @@ where
             .draw()?;
     }
     root.present()?;
+    Ok(())
+}
+
+/// The median and the 5-95 % band of the runs' `|p.column|`, into `chart`.
+fn draw_envelope<DB: DrawingBackend>(
+    chart: &mut ChartContext<'_, DB, Cartesian2d<RangedCoordf64, LogCoord<f64>>>,
+    runs: &[RunSeries],
+    p: &Panel,
+) -> DrawResult
+where
+    DB::ErrorType: 'static,
+{
+    let band = envelope(runs, p.column, p.floor);
+    let outline: Vec<(f64, f64)> = band
+        .iter()
+        .map(|b| (b.0, b.3))
+        .chain(band.iter().rev().map(|b| (b.0, b.1)))
+        .collect();
+    chart
+        .draw_series(std::iter::once(Polygon::new(outline, GREY.mix(0.18))))?
+        .label("5-95 % of the runs")
+        .legend(|(x, y)| Rectangle::new([(x, y - 5), (x + 20, y + 5)], GREY.mix(0.3).filled()));
+    chart
+        .draw_series(LineSeries::new(
+            band.iter().map(|b| (b.0, b.2)),
+            BLACK.stroke_width(2),
+        ))?
+        .label("median")
+        .legend(|(x, y)| PathElement::new([(x, y), (x + 20, y)], BLACK.stroke_width(2)));
     Ok(())
 }
 
