@@ -930,7 +930,9 @@ fn nobody_else_can_publish_commands_or_end_a_running_run() {
     use spacehil_interface::{Command as Cmd, End};
     let _one = serial();
     let id = unique("hijack");
-    let child = realtime_run(&id, "2");
+    // Long enough that the run still holds its ports while a slow, loaded machine gets
+    // the gnc going and the rogue tries to take them.
+    let child = realtime_run(&id, "8");
     // Once the gnc publishes its commands (slow to start on a busy machine): a
     // subscriber, which anyone may add, lists the publishers.
     let found_by = Instant::now() + Duration::from_secs(20);
@@ -978,7 +980,11 @@ fn nobody_else_can_publish_commands_or_end_a_running_run() {
             "{m}"
         ),
         Err(e) => panic!("a forged End publisher refused for another reason: {e}"),
-        Ok(_) => panic!("a forged End publisher was admitted"),
+        Ok(_) => panic!(
+            "a forged End publisher was admitted (the plant {} still running: {})",
+            plant_pid,
+            spacehil_bridge::ipc::pid_alive(plant_pid)
+        ),
     }
     let out = child.wait_bounded(Duration::from_secs(30));
     let text = String::from_utf8_lossy(&out.stdout);
