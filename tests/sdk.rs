@@ -231,6 +231,8 @@ fn c_and_cpp_examples_build_against_the_installed_sdk_and_fly_a_run() {
         assert_eq!(s["completed"], true, "{name}: {s}");
         assert_eq!(s["ticks_done"], 100, "{name}");
         assert!(s["rejected_commands"].as_u64() == Some(0), "{name}: {s}");
+        // Gains too high for the light wrist spin it past its rate limit within a tick.
+        assert_eq!(s["limit_events"], 0, "{name}: a stable hold: {s}");
         digests.push(s["stream_digest"].as_str().unwrap().to_string());
     }
     // The same control law in C, C++ and Python, shared or static: the same stream.

@@ -1,7 +1,10 @@
 /* A flight-software example in plain C11 over the spacehil SDK: holds every joint at the
  * position of the first measurement with a PD law, tau = -kp (q - q0) - kd q_dot, and
  * exits when the plant ends the run (0 if it completed). A non-finite measured value (a
- * failed sensor) is replaced by the last good one.
+ * failed sensor) is replaced by the last good one. The gains are stable at the 100 Hz
+ * control rate on the lightest joint (joint 7, about 0.014 kg m^2 about its axis:
+ * kd T / I = 0.7, below the limit of 2); it holds the arm, not the capture point, so the
+ * run's summary says FAIL against Eq. 7.
  *
  *   cc -std=c11 pd_hold.c $(pkg-config --cflags --libs spacehil_fsw) -o pd_hold
  *   spacehil run config/scenarios/motion_sync.toml --gnc-cmd ./pd_hold
@@ -19,7 +22,7 @@ static int fail(spacehil_fsw *h, const char *what) {
 }
 
 int main(int argc, char **argv) {
-    const double kp = 40.0, kd = 8.0;
+    const double kp = 10.0, kd = 1.0;
     spacehil_fsw *h = NULL;
     /* The run id: the first argument, else SPACEHIL_RUN_ID (set by spacehil run). */
     if (spacehil_fsw_open(&h, argc > 1 ? argv[1] : NULL) != SPACEHIL_FSW_OK)

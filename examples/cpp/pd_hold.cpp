@@ -29,7 +29,7 @@ int main(int argc, char **argv) {
             for (unsigned i = 0; i < n; i++) {
                 if (std::isfinite(m->joint_position[i])) q[i] = m->joint_position[i];
                 if (std::isfinite(m->joint_rate[i])) qd[i] = m->joint_rate[i];
-                cmd.joint_effort[i] = -40.0 * (q[i] - q0[i]) - 8.0 * qd[i];
+                cmd.joint_effort[i] = -10.0 * (q[i] - q0[i]) - 1.0 * qd[i];
             }
             run.send(cmd);
             commands++;

@@ -14,7 +14,7 @@ import sys
 
 import spacehil_fsw as fsw
 
-KP, KD = 40.0, 8.0
+KP, KD = 10.0, 1.0
 
 
 def main():
