@@ -555,24 +555,13 @@ fn what_a_dead_run_left_is_removed_by_the_next_launcher_of_any_id() {
     killed_plant(&dead);
     // What iceoryx2's own dead-node cleanup cannot reclaim: the dead node's records are
     // gone (a cleanup killed halfway), its services still list it.
-    let nodes = Path::new("/tmp/iceoryx2/nodes");
-    let mut removed_nodes = 0;
-    for d in std::fs::read_dir(nodes).unwrap().flatten() {
-        let names_the_run = std::fs::read_dir(d.path())
-            .into_iter()
-            .flatten()
-            .flatten()
-            .any(|f| {
-                std::fs::read(f.path()).is_ok_and(|b| String::from_utf8_lossy(&b).contains(&dead))
-            });
-        if d.path().is_dir() && names_the_run {
-            let id = d.file_name().to_string_lossy().to_string();
-            std::fs::remove_dir_all(d.path()).unwrap();
-            let _ = std::fs::remove_file(nodes.join(format!("iox2_{id}.node_monitor_context")));
-            removed_nodes += 1;
-        }
+    let nodes = Path::new(NODES);
+    let records = node_records_of_run(&dead);
+    assert_eq!(records.len(), 1, "the dead plant's node records");
+    for id in &records {
+        std::fs::remove_dir_all(nodes.join(id)).unwrap();
+        let _ = std::fs::remove_file(nodes.join(format!("iox2_{id}.node_monitor_context")));
     }
-    assert_eq!(removed_nodes, 1, "the dead plant's node records");
     let services = services_of_run(&dead);
     assert!(!services.is_empty(), "the killed plant left its services");
     for (file, _) in &services {
@@ -586,6 +575,53 @@ fn what_a_dead_run_left_is_removed_by_the_next_launcher_of_any_id() {
     assert!(out.status.success(), "{}", stderr(&out));
     let left = services_of_run(&dead);
     assert!(left.is_empty(), "still there: {left:?}");
+}
+
+const NODES: &str = "/tmp/iceoryx2/nodes";
+
+/// The ids of the node records (directories under [`NODES`]) whose files name `run_id`.
+fn node_records_of_run(run_id: &str) -> Vec<String> {
+    let mut ids = Vec::new();
+    for d in std::fs::read_dir(NODES).unwrap().flatten() {
+        let names_the_run = std::fs::read_dir(d.path())
+            .into_iter()
+            .flatten()
+            .flatten()
+            .any(|f| {
+                std::fs::read(f.path()).is_ok_and(|b| String::from_utf8_lossy(&b).contains(run_id))
+            });
+        if d.path().is_dir() && names_the_run {
+            ids.push(d.file_name().to_string_lossy().to_string());
+        }
+    }
+    ids
+}
+
+#[test]
+fn node_records_without_a_monitor_token_are_removed_by_the_next_launcher() {
+    let _one = serial();
+    // A dead node's cleanup interrupted after it removed the monitor token leaves records
+    // iceoryx2 never lists again (the test suite left dozens): the sweep finds them on disk.
+    let dead = unique("tokenless");
+    killed_plant(&dead);
+    let nodes = Path::new(NODES);
+    let records = node_records_of_run(&dead);
+    assert_eq!(records.len(), 1, "the dead plant's node records");
+    let id = &records[0];
+    std::fs::remove_file(nodes.join(format!("iox2_{id}.node_monitor"))).unwrap();
+    std::fs::File::open(nodes.join(id))
+        .unwrap()
+        .set_modified(std::time::SystemTime::now() - Duration::from_secs(120))
+        .unwrap();
+    let out = short_run(&unique("after"));
+    assert!(out.status.success(), "{}", stderr(&out));
+    assert!(
+        !nodes.join(id).exists(),
+        "the token-less records of {id} are left"
+    );
+    assert!(!nodes
+        .join(format!("iox2_{id}.node_monitor_context"))
+        .exists());
 }
 
 #[test]

@@ -238,8 +238,8 @@ const ORPHANED_AFTER: Duration = Duration::from_secs(60);
 
 /// Removes the records of dead nodes that iceoryx2's own dead-node cleanup could not
 /// remove (their services were already removed, or left inconsistent by a kill): spacehil
-/// nodes whose process is gone, dead nodes without details and records left inconsistent,
-/// once they are older than `min_age`. Returns how many.
+/// nodes whose process is gone, dead nodes without details, records left inconsistent and
+/// records without a monitor token, once they are older than `min_age`. Returns how many.
 fn remove_dead_spacehil_nodes(min_age: Duration) -> usize {
     let mut dead = Vec::new();
     let _ = Node::<ipc::Service>::list(Config::global_config(), |state| {
@@ -269,6 +269,7 @@ fn remove_dead_spacehil_nodes(min_age: Duration) -> usize {
         CallbackProgression::Continue
     });
     let nodes = std::path::Path::new(IOX2_ROOT).join("nodes");
+    dead.extend(tokenless_nodes(&nodes));
     let mut removed = 0;
     for id in dead {
         let dir = nodes.join(id.to_string());
@@ -280,6 +281,36 @@ fn remove_dead_spacehil_nodes(min_age: Duration) -> usize {
         }
     }
     removed
+}
+
+/// Node records without a monitor token (`iox2_ID.node_monitor`): iceoryx2 lists only
+/// nodes with a token, so it never sees these again (a dead node's cleanup interrupted
+/// after it removed the token). A live node holds its token from the moment it has made
+/// its records, so only ones older than a creation (see the caller) are taken, and only
+/// spacehil's or ones without details.
+fn tokenless_nodes(nodes: &std::path::Path) -> Vec<u128> {
+    let mut found = Vec::new();
+    for e in std::fs::read_dir(nodes).into_iter().flatten().flatten() {
+        let name = e.file_name().to_string_lossy().to_string();
+        let Ok(id) = name.parse::<u128>() else {
+            continue;
+        };
+        if nodes
+            .join(format!("{IOX2_PREFIX}{id}.node_monitor"))
+            .exists()
+        {
+            continue;
+        }
+        let details = std::fs::read_to_string(e.path().join("iox2_node.details"));
+        let spacehil = details.as_ref().map_or(true, |d| {
+            d.lines()
+                .any(|l| l.trim_start().starts_with("name = \"spacehil-"))
+        });
+        if spacehil {
+            found.push(id);
+        }
+    }
+    found
 }
 
 /// The pid of a live process, other than this one, with an iceoryx2 node named `name`.
