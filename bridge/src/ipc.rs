@@ -29,7 +29,7 @@ use crate::reclaim::{
     UNFINISHED_SERVICE_AFTER,
 };
 pub use crate::reclaim::{participants_of, reclaim_run};
-use crate::spin::{preemptions, Spin};
+use crate::spin::{Spin, Usage};
 
 /// Most processes on one run (plant, gnc, recorder, observers).
 const MAX_PORTS: usize = 8;
@@ -508,11 +508,20 @@ where
 {
     let start = Instant::now();
     let budget = rx.spin.budget(policy.spin);
-    let preempted_before = if budget.is_zero() { 0 } else { preemptions() };
-    let mut spun = false;
+    let before = if budget.is_zero() {
+        Usage::default()
+    } else {
+        Usage::now()
+    };
+    // Whether the spin lost its core, judged over the spin alone (blocking is no loss).
+    let mut preempted = None;
+    let mut blocked = false;
     loop {
         if let Some(v) = poll()? {
-            let preempted = spun && preemptions() != preempted_before;
+            let preempted = match preempted {
+                Some(p) => p,
+                None => !budget.is_zero() && before.lost_core(start.elapsed()),
+            };
             rx.spin.observe(start.elapsed(), policy.spin, preempted);
             return Ok(Some(v));
         }
@@ -521,11 +530,15 @@ where
             return Ok(None);
         }
         if now - start < budget {
-            spun = true;
             std::hint::spin_loop();
             continue;
         }
-        if let Some(p) = peer {
+        if preempted.is_none() {
+            preempted = Some(!budget.is_zero() && before.lost_core(now - start));
+        }
+        // The peer is looked at after a slice that brought nothing (not before the first:
+        // that would cost a /proc read on every wait that blocks).
+        if let (Some(p), true) = (peer, blocked) {
             if !pid_alive(p.pid) {
                 // One last look: it may have answered just before dying.
                 if let Some(v) = poll()? {
@@ -536,6 +549,7 @@ where
         }
         let slice = (deadline - now).clamp(MIN_SLICE, Duration::from_millis(20));
         rx.block(slice)?;
+        blocked = true;
     }
 }
 
