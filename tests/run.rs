@@ -875,6 +875,25 @@ fn a_slow_flight_software_at_work_is_no_stall_in_lockstep() {
 }
 
 #[test]
+fn a_silent_flight_software_that_sleeps_is_a_stall_in_lockstep_named_in_bounded_time() {
+    // Alive but asleep, using no CPU: not at work, so a stall after the first look (one
+    // bound for the baseline, one more), however busy the machine.
+    let id = unique("sleepy");
+    let fake = fake_gnc_with(
+        &id,
+        INTERFACE_VERSION,
+        Some(Fault::Late(3, Duration::from_secs(5))),
+    );
+    // Named before the peer wakes (it would answer then, and the run complete).
+    let out = plant_alone(&id, &["--peer-timeout-ms", "500"]);
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("peer gnc"), "{err}");
+    assert!(err.contains("stalled: no answer for"), "{err}");
+    let _ = fake.join();
+}
+
+#[test]
 fn a_late_command_in_realtime_is_a_counted_deadline_miss() {
     let id = unique("late");
     let fake = fake_gnc_with(
