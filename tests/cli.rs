@@ -182,6 +182,19 @@ fn check_and_log_info_print_numbers_for_people() {
 
 /// The README's paths are in the repository, and its commands name what they need.
 #[test]
+fn the_readme_shows_the_slurm_job_array_that_ci_submits() {
+    // scripts/slurm_local.sh submits this file on a Slurm of its own (in CI): the README's
+    // cluster recipe is the tested text, word for word.
+    let readme = std::fs::read_to_string(repo("README.md")).unwrap();
+    let job = std::fs::read_to_string(repo("scripts/slurm/montecarlo.sbatch")).unwrap();
+    assert!(
+        readme.contains(&format!("```sh\n{job}```")),
+        "README.md does not show scripts/slurm/montecarlo.sbatch as it is"
+    );
+    assert!(job.contains("#SBATCH --job-name=spacehil-mc --array=0-7"));
+}
+
+#[test]
 fn the_readme_points_only_inside_the_repository() {
     for doc in ["README.md", "bridge/README.md", "ARCHITECTURE.md"] {
         let text = std::fs::read_to_string(repo(doc)).unwrap();
