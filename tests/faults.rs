@@ -598,6 +598,80 @@ fn node_records_of_run(run_id: &str) -> Vec<String> {
 }
 
 #[test]
+fn a_run_and_its_sweep_follow_an_iceoryx2_config_that_moves_its_root() {
+    let _one = serial();
+    // iceoryx2 reads `config/iceoryx2.toml` in the working folder (then the user's, then
+    // /etc/iceoryx2): every participant, and the launcher's sweep, use the root it names.
+    let dir = std::env::temp_dir().join(format!("spacehil-root-{}", unique("")));
+    let root = dir.join("iox2");
+    std::fs::create_dir_all(dir.join("config")).unwrap();
+    std::fs::write(
+        dir.join("config/iceoryx2.toml"),
+        format!("[global]\nroot-path = \"{}/\"\n", root.display()),
+    )
+    .unwrap();
+    let in_dir = |args: &[&str]| {
+        let mut cmd = Command::new(exe());
+        cmd.current_dir(&dir)
+            .args(args)
+            .stdin(Stdio::null())
+            .stdout(Stdio::piped())
+            .stderr(Stdio::piped());
+        Spawned(cmd.spawn().unwrap())
+    };
+    let sc = scenario();
+    let sc = sc.to_str().unwrap();
+    // A plant killed there leaves its node records; without their token (a cleanup
+    // interrupted) only the sweep removes them.
+    let dead = unique("moved");
+    let plant = in_dir(&["plant", "--scenario", sc, "--run-id", &dead]);
+    let nodes = root.join("nodes");
+    let by = Instant::now() + Duration::from_secs(20);
+    let id = loop {
+        let made = std::fs::read_dir(&nodes)
+            .into_iter()
+            .flatten()
+            .flatten()
+            .find(|d| {
+                std::fs::read_to_string(d.path().join("iox2_node.details"))
+                    .is_ok_and(|t| t.contains(&dead))
+            });
+        if let Some(d) = made {
+            break d.file_name().to_string_lossy().to_string();
+        }
+        assert!(
+            Instant::now() < by,
+            "the plant made no node under {}",
+            root.display()
+        );
+        std::thread::sleep(Duration::from_millis(20));
+    };
+    signal(plant.0.id(), "KILL");
+    let _ = plant.wait_bounded(Duration::from_secs(10));
+    std::fs::remove_file(nodes.join(format!("iox2_{id}.node_monitor"))).unwrap();
+    std::fs::File::open(nodes.join(&id))
+        .unwrap()
+        .set_modified(std::time::SystemTime::now() - Duration::from_secs(120))
+        .unwrap();
+    let next = unique("moved");
+    let out = in_dir(&["run", sc, "--duration", "0.3", "--run-id", &next])
+        .wait_bounded(Duration::from_secs(60));
+    assert!(out.status.success(), "{}", stderr(&out));
+    assert!(!nodes.join(&id).exists(), "the sweep looked elsewhere");
+    // Nothing of either run under the default root.
+    let default_services = std::fs::read_dir("/tmp/iceoryx2/services")
+        .into_iter()
+        .flatten()
+        .flatten()
+        .filter(|e| {
+            std::fs::read_to_string(e.path()).is_ok_and(|t| t.contains(&dead) || t.contains(&next))
+        })
+        .count();
+    assert_eq!(default_services, 0);
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
 fn node_records_without_a_monitor_token_are_removed_by_the_next_launcher() {
     let _one = serial();
     // A dead node's cleanup interrupted after it removed the monitor token leaves records

@@ -4,6 +4,7 @@
 //! (`/dev/shm/iox2_*`, `/tmp/iceoryx2/services/*.service`: 0600 while a service is made,
 //! 0400 once complete). `tests/faults.rs` leaves such resources behind on purpose.
 
+use std::path::PathBuf;
 use std::time::Duration;
 
 use iceoryx2::node::NodeView;
@@ -13,10 +14,33 @@ use crate::error::BridgeError;
 use crate::ipc::{check_run_id, ipc_err, spacehil_node};
 use crate::liveness::pid_alive;
 
-/// Where iceoryx2 keeps its shared memory and its files (its default configuration).
+/// Where POSIX shared memory lives on Linux (iceoryx2's segments).
 const SHM_DIR: &str = "/dev/shm";
-const IOX2_PREFIX: &str = "iox2_";
-const IOX2_ROOT: &str = "/tmp/iceoryx2";
+
+/// Where iceoryx2 keeps its files and how it names them, from its configuration (a config
+/// file, `/etc/iceoryx2/iceoryx2.toml` for instance, may move its root or rename them).
+struct Files {
+    root: PathBuf,
+    prefix: String,
+    services: PathBuf,
+    nodes: PathBuf,
+    service_suffix: String,
+    monitor_suffix: String,
+    details_suffix: String,
+}
+
+fn files() -> Files {
+    let g = &Config::global_config().global;
+    Files {
+        root: PathBuf::from(g.root_path().to_string()),
+        prefix: g.prefix.to_string(),
+        services: PathBuf::from(g.service_dir().to_string()),
+        nodes: PathBuf::from(g.node_dir().to_string()),
+        service_suffix: g.service.static_config_storage_suffix.to_string(),
+        monitor_suffix: g.node.monitor_suffix.to_string(),
+        details_suffix: g.node.static_config_suffix.to_string(),
+    }
+}
 
 /// How old a zero-size segment must be to count as abandoned: its creator sizes it right
 /// after creating it (microseconds), so one this old belongs to a process that died.
@@ -47,11 +71,12 @@ fn reclaim(unfinished_after: Duration, wait_young: bool) -> usize {
     use std::os::unix::fs::{MetadataExt, PermissionsExt};
     // SAFETY: geteuid(2) has no preconditions.
     let uid = unsafe { libc::geteuid() };
+    let prefix = files().prefix;
     let mut removed = 0;
     for attempt in 0..2 {
         let mut young = false;
         for e in std::fs::read_dir(SHM_DIR).into_iter().flatten().flatten() {
-            if !e.file_name().to_string_lossy().starts_with(IOX2_PREFIX) {
+            if !e.file_name().to_string_lossy().starts_with(&prefix) {
                 continue;
             }
             let Ok(meta) = e.path().symlink_metadata() else {
@@ -76,7 +101,7 @@ fn reclaim(unfinished_after: Duration, wait_young: bool) -> usize {
     // creator finishes in microseconds, so what is still unfinished then is abandoned.
     for attempt in 0..2 {
         let mut young = false;
-        let mut stack = vec![std::path::PathBuf::from(IOX2_ROOT)];
+        let mut stack = vec![files().root];
         while let Some(d) = stack.pop() {
             for e in std::fs::read_dir(&d).into_iter().flatten().flatten() {
                 let Ok(meta) = e.path().symlink_metadata() else {
@@ -174,6 +199,7 @@ fn reclaim_unused(node: &Node<ipc::Service>, prefix: &str, min_age: Duration) ->
     use iceoryx2::service::messaging_pattern::MessagingPattern as Pattern;
     use iceoryx2::service::static_config::messaging_pattern::MessagingPattern as Static;
     let mut unused = Vec::new();
+    let f = files();
     let _ = ipc::Service::list(node.config(), |s| {
         let d = &s.static_details;
         if d.name().as_str().starts_with(prefix) {
@@ -184,12 +210,12 @@ fn reclaim_unused(node: &Node<ipc::Service>, prefix: &str, min_age: Duration) ->
                     .iter()
                     .any(|n| matches!(n, NodeState::Alive(_) | NodeState::Inaccessible(_)))
             });
-            let file = std::path::Path::new(IOX2_ROOT)
-                .join("services")
-                .join(format!(
-                    "{IOX2_PREFIX}{}.service",
-                    d.service_hash().as_str()
-                ));
+            let file = f.services.join(format!(
+                "{}{}{}",
+                f.prefix,
+                d.service_hash().as_str(),
+                f.service_suffix
+            ));
             let old = file.metadata().is_ok_and(|m| older_than(&m, min_age));
             let pattern = match d.messaging_pattern() {
                 Static::PublishSubscribe(_) => Some(Pattern::PublishSubscribe),
@@ -268,15 +294,17 @@ fn remove_dead_spacehil_nodes(min_age: Duration) -> usize {
         }
         CallbackProgression::Continue
     });
-    let nodes = std::path::Path::new(IOX2_ROOT).join("nodes");
-    dead.extend(tokenless_nodes(&nodes));
+    let f = files();
+    let nodes = &f.nodes;
+    dead.extend(tokenless_nodes(&f));
     let mut removed = 0;
     for id in dead {
         let dir = nodes.join(id.to_string());
         let old = dir.metadata().is_ok_and(|m| older_than(&m, min_age));
         if old && std::fs::remove_dir_all(&dir).is_ok() {
-            let _ =
-                std::fs::remove_file(nodes.join(format!("{IOX2_PREFIX}{id}.node_monitor_context")));
+            let _ = std::fs::remove_file(
+                nodes.join(format!("{}{id}{}_context", f.prefix, f.monitor_suffix)),
+            );
             removed += 1;
         }
     }
@@ -288,20 +316,23 @@ fn remove_dead_spacehil_nodes(min_age: Duration) -> usize {
 /// after it removed the token). A live node holds its token from the moment it has made
 /// its records, so only ones older than a creation (see the caller) are taken, and only
 /// spacehil's or ones without details.
-fn tokenless_nodes(nodes: &std::path::Path) -> Vec<u128> {
+fn tokenless_nodes(f: &Files) -> Vec<u128> {
     let mut found = Vec::new();
-    for e in std::fs::read_dir(nodes).into_iter().flatten().flatten() {
+    for e in std::fs::read_dir(&f.nodes).into_iter().flatten().flatten() {
         let name = e.file_name().to_string_lossy().to_string();
         let Ok(id) = name.parse::<u128>() else {
             continue;
         };
-        if nodes
-            .join(format!("{IOX2_PREFIX}{id}.node_monitor"))
+        if f.nodes
+            .join(format!("{}{id}{}", f.prefix, f.monitor_suffix))
             .exists()
         {
             continue;
         }
-        let details = std::fs::read_to_string(e.path().join("iox2_node.details"));
+        let details = std::fs::read_to_string(
+            e.path()
+                .join(format!("{}node{}", f.prefix, f.details_suffix)),
+        );
         let spacehil = details.as_ref().map_or(true, |d| {
             d.lines()
                 .any(|l| l.trim_start().starts_with("name = \"spacehil-"))
