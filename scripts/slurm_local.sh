@@ -121,12 +121,12 @@ until_ok 30 node_idle || fail "the node did not come up idle: $(sinfo -h -o '%T 
 sinfo
 
 echo "== the README's job array: $runs runs, $shards shards, --duration $duration"
-t0=$(date +%s.%N)
+t0=$(date +%s%N)
 RUNS=$runs DURATION=$duration OUT="$work/mc" SPACEHIL=$bin timeout 300 \
   sbatch --wait --quiet --array=0-$((shards - 1)) --cpus-per-task=1 --chdir="$PWD" \
   --output="$work/shard-%a.out" scripts/slurm/montecarlo.sbatch ||
   fail "the job array failed: $(cat "$work"/shard-*.out 2>/dev/null | tail -5)"
-t1=$(date +%s.%N)
+t1=$(date +%s%N)
 "$bin" montecarlo merge "$work"/mc/shard-* --out "$work/mc/all" >"$work/merge.log" 2>&1 ||
   fail "merge failed: $(tail -3 "$work/merge.log")"
 echo "== the same campaign unsharded"
@@ -134,8 +134,9 @@ echo "== the same campaign unsharded"
   --in-process --duration "$duration" --out "$work/one" >"$work/one.log" 2>&1 ||
   fail "the unsharded campaign failed: $(tail -3 "$work/one.log")"
 if cmp -s "$work/mc/all/summary.json" "$work/one/summary.json"; then
-  printf 'Slurm: %d runs in %d shards took %.1f s; the merged summary.json is byte-identical to the unsharded one\n' \
-    "$runs" "$shards" "$(echo "$t1 - $t0" | bc -l)"
+  ms=$(((t1 - t0) / 1000000))
+  printf 'Slurm: %d runs in %d shards took %d.%01d s; the merged summary.json is byte-identical to the unsharded one\n' \
+    "$runs" "$shards" $((ms / 1000)) $((ms % 1000 / 100))
 else
   diff <(python3 -m json.tool "$work/mc/all/summary.json") <(python3 -m json.tool "$work/one/summary.json") | head -20 >&2
   fail "the merged summary.json differs from the unsharded one"
