@@ -544,6 +544,24 @@ fn plant_alone(run_id: &str, extra: &[&str]) -> std::process::Output {
     Command::new(exe()).args(&args).output().unwrap()
 }
 
+/// The plant alone (with `extra` arguments) against a fake flight software that commits
+/// `fault`; the fake's end awaited.
+fn plant_against(tag: &str, fault: Fault, extra: &[&str]) -> std::process::Output {
+    let id = unique(tag);
+    let fake = fake_gnc_with(&id, INTERFACE_VERSION, Some(fault));
+    let out = plant_alone(&id, extra);
+    let _ = fake.join();
+    out
+}
+
+fn succeeded(out: &std::process::Output) {
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+}
+
 #[test]
 fn a_peer_with_another_interface_version_is_refused() {
     let id = unique("ver");
@@ -834,9 +852,7 @@ fn wrong_tick_and_wrong_length_commands_are_rejected() {
             "command for 6 joints; the robot has 7",
         ),
     ] {
-        let id = unique("bad");
-        let _fake = fake_gnc_with(&id, INTERFACE_VERSION, Some(fault));
-        let out = plant_alone(&id, &[]);
+        let out = plant_against("bad", fault, &[]);
         assert!(!out.status.success());
         let err = String::from_utf8_lossy(&out.stderr);
         assert!(
@@ -844,53 +860,61 @@ fn wrong_tick_and_wrong_length_commands_are_rejected() {
             "{err}"
         );
     }
-    let id = unique("badzero");
-    let fake = fake_gnc_with(&id, INTERFACE_VERSION, Some(Fault::WrongTick(4)));
-    let out = plant_alone(&id, &["--on-bad-command", "zero"]);
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let _ = fake.join();
+    succeeded(&plant_against(
+        "badzero",
+        Fault::WrongTick(4),
+        &["--on-bad-command", "zero"],
+    ));
 }
 
 #[test]
 fn a_slow_flight_software_at_work_is_no_stall_in_lockstep() {
     // Silent 2.5 times the peer timeout, but using the CPU all along (a busy machine, a
     // heavy cycle): lockstep waits for it.
-    let id = unique("busy");
-    let fake = fake_gnc_with(
-        &id,
-        INTERFACE_VERSION,
-        Some(Fault::Busy(3, Duration::from_millis(2500))),
-    );
-    let out = plant_alone(&id, &["--peer-timeout-ms", "1000"]);
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let _ = fake.join();
+    succeeded(&plant_against(
+        "busy",
+        Fault::Busy(3, Duration::from_millis(2500)),
+        &["--peer-timeout-ms", "1000"],
+    ));
 }
 
 #[test]
 fn a_silent_flight_software_that_sleeps_is_a_stall_in_lockstep_named_in_bounded_time() {
     // Alive but asleep, using no CPU: not at work, so a stall after the first look (one
     // bound for the baseline, one more), however busy the machine.
+    // The fake in a process of its own: its pid's CPU time is the plant's sign of work,
+    // and the other tests' fakes, threads of this process, keep polling.
     let id = unique("sleepy");
-    let fake = fake_gnc_with(
-        &id,
-        INTERFACE_VERSION,
-        Some(Fault::Late(3, Duration::from_secs(5))),
-    );
+    let mut fake = Command::new(std::env::current_exe().unwrap())
+        .args(["--ignored", "--exact", "sleeping_fake_flight_software"])
+        .env("SPACEHIL_TEST_FAKE_RUN_ID", &id)
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
     // Named before the peer wakes (it would answer then, and the run complete).
     let out = plant_alone(&id, &["--peer-timeout-ms", "500"]);
+    let _ = fake.kill();
+    let _ = fake.wait();
     assert!(!out.status.success());
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(err.contains("peer gnc"), "{err}");
     assert!(err.contains("stalled: no answer for"), "{err}");
-    let _ = fake.join();
+}
+
+/// Not a test of its own: the sleeping flight software of the test above, run by it as a
+/// process (`SPACEHIL_TEST_FAKE_RUN_ID` names the run; without it, nothing to do).
+#[test]
+#[ignore]
+fn sleeping_fake_flight_software() {
+    if let Ok(id) = std::env::var("SPACEHIL_TEST_FAKE_RUN_ID") {
+        let fake = fake_gnc_with(
+            &id,
+            INTERFACE_VERSION,
+            Some(Fault::Late(3, Duration::from_secs(5))),
+        );
+        let _ = fake.join();
+    }
 }
 
 #[test]
