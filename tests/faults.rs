@@ -597,6 +597,16 @@ fn node_records_of_run(run_id: &str) -> Vec<String> {
     ids
 }
 
+/// Node `id`'s records under `nodes` as an interrupted cleanup leaves them two minutes
+/// later: no monitor token, nothing changed since.
+fn tokenless_and_old(nodes: &Path, id: &str) {
+    std::fs::remove_file(nodes.join(format!("iox2_{id}.node_monitor"))).unwrap();
+    std::fs::File::open(nodes.join(id))
+        .unwrap()
+        .set_modified(std::time::SystemTime::now() - Duration::from_secs(120))
+        .unwrap();
+}
+
 #[test]
 fn a_run_and_its_sweep_follow_an_iceoryx2_config_that_moves_its_root() {
     let _one = serial();
@@ -648,11 +658,7 @@ fn a_run_and_its_sweep_follow_an_iceoryx2_config_that_moves_its_root() {
     };
     signal(plant.0.id(), "KILL");
     let _ = plant.wait_bounded(Duration::from_secs(10));
-    std::fs::remove_file(nodes.join(format!("iox2_{id}.node_monitor"))).unwrap();
-    std::fs::File::open(nodes.join(&id))
-        .unwrap()
-        .set_modified(std::time::SystemTime::now() - Duration::from_secs(120))
-        .unwrap();
+    tokenless_and_old(&nodes, &id);
     let next = unique("moved");
     let out = in_dir(&["run", sc, "--duration", "0.3", "--run-id", &next])
         .wait_bounded(Duration::from_secs(60));
@@ -682,11 +688,7 @@ fn node_records_without_a_monitor_token_are_removed_by_the_next_launcher() {
     let records = node_records_of_run(&dead);
     assert_eq!(records.len(), 1, "the dead plant's node records");
     let id = &records[0];
-    std::fs::remove_file(nodes.join(format!("iox2_{id}.node_monitor"))).unwrap();
-    std::fs::File::open(nodes.join(id))
-        .unwrap()
-        .set_modified(std::time::SystemTime::now() - Duration::from_secs(120))
-        .unwrap();
+    tokenless_and_old(nodes, id);
     let out = short_run(&unique("after"));
     assert!(out.status.success(), "{}", stderr(&out));
     assert!(

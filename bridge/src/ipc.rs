@@ -508,20 +508,14 @@ where
 {
     let start = Instant::now();
     let budget = rx.spin.budget(policy.spin);
-    let before = if budget.is_zero() {
-        Usage::default()
-    } else {
-        Usage::now()
-    };
+    let before = (!budget.is_zero()).then(Usage::now);
+    let lost_core = |spun: Duration| before.is_some_and(|u| u.lost_core(spun));
     // Whether the spin lost its core, judged over the spin alone (blocking is no loss).
     let mut preempted = None;
     let mut blocked = false;
     loop {
         if let Some(v) = poll()? {
-            let preempted = match preempted {
-                Some(p) => p,
-                None => !budget.is_zero() && before.lost_core(start.elapsed()),
-            };
+            let preempted = preempted.unwrap_or_else(|| lost_core(start.elapsed()));
             rx.spin.observe(start.elapsed(), policy.spin, preempted);
             return Ok(Some(v));
         }
@@ -534,7 +528,7 @@ where
             continue;
         }
         if preempted.is_none() {
-            preempted = Some(!budget.is_zero() && before.lost_core(now - start));
+            preempted = Some(lost_core(now - start));
         }
         // The peer is looked at after a slice that brought nothing (not before the first:
         // that would cost a /proc read on every wait that blocks).

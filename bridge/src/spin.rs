@@ -111,28 +111,17 @@ impl Spin {
 }
 
 /// The calling thread's run delay so far (ns runnable but waiting for a core), from
-/// `/proc/thread-self/schedstat`; read without allocating. `None` where it is not there.
+/// `/proc/thread-self/schedstat`. Allocates nothing (a path this short is made a C string
+/// on the stack). `None` where it is not there.
 pub fn run_delay_ns() -> Option<u64> {
+    use std::io::Read;
     let mut buf = [0u8; 96];
-    // SAFETY: open(2) of a NUL-terminated path, read(2) into a buffer of the length
-    // given, close(2) of the descriptor opened here.
-    let n = unsafe {
-        let fd = libc::open(
-            c"/proc/thread-self/schedstat".as_ptr(),
-            libc::O_RDONLY | libc::O_CLOEXEC,
-        );
-        if fd < 0 {
-            return None;
-        }
-        let n = libc::read(fd, buf.as_mut_ptr().cast(), buf.len());
-        libc::close(fd);
-        n
-    };
-    if n <= 0 {
-        return None;
-    }
+    let n = std::fs::File::open("/proc/thread-self/schedstat")
+        .ok()?
+        .read(&mut buf)
+        .ok()?;
     // "<run ns> <delay ns> <slices>\n"
-    let text = std::str::from_utf8(&buf[..n as usize]).ok()?;
+    let text = std::str::from_utf8(&buf[..n]).ok()?;
     text.split_ascii_whitespace().nth(1)?.parse().ok()
 }
 
