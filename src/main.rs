@@ -106,6 +106,25 @@ enum Command {
         /// Answer every measurement with a zero command at once (for transport benchmarks).
         #[arg(long)]
         echo: bool,
+        /// Fly against a bench on another host: start `spacehil gateway --connect` to it
+        /// first (tcp/BENCH:PORT, the bench's `spacehil run --remote-gnc`), and wait up to
+        /// 120 s (or --startup-timeout-ms, if longer) for its plant.
+        #[arg(long, value_name = "tcp/BENCH:PORT")]
+        connect: Option<String>,
+    },
+    /// Carry a run between two hosts over Zenoh (the `spacehil-gateway` binary: build it
+    /// with `cargo build --release -p spacehil-gateway`). On the flight host: `spacehil
+    /// gateway --connect tcp/BENCH:PORT --run-id ID`, then start the flight software with
+    /// that run id; `spacehil gateway --help` lists every option.
+    #[command(disable_help_flag = true)]
+    Gateway {
+        /// The gateway's arguments (`--connect tcp/BENCH:PORT --run-id ID`, `--help`).
+        #[arg(
+            trailing_var_arg = true,
+            allow_hyphen_values = true,
+            value_name = "ARGS"
+        )]
+        args: Vec<String>,
     },
     /// Test a flight-software binary before trusting a HIL result with it: handshake and
     /// version refusal, End handling, determinism, replay of its own log, the final
@@ -288,6 +307,14 @@ struct RunArgs {
     /// Flight software to run instead of `spacehil gnc`.
     #[arg(long, value_name = "CMD")]
     gnc_cmd: Option<String>,
+    /// Fly against flight software on another host: start no local flight software, listen
+    /// on this endpoint (tcp/ADDR:PORT; the gateway carries the run over Zenoh) and print
+    /// the command to start there.
+    #[arg(long, value_name = "tcp/ADDR:PORT", conflicts_with_all = ["gnc_cmd", "in_process"])]
+    remote_gnc: Option<String>,
+    /// With --remote-gnc: how long to wait for the flight host to join [s].
+    #[arg(long, default_value_t = commands::gateway::REMOTE_WAIT_S, requires = "remote_gnc")]
+    remote_wait_s: u64,
     #[command(flatten)]
     log: commands::run::LogArgs,
 }
@@ -303,6 +330,8 @@ fn run_or_rerun(args: RunArgs) -> anyhow::Result<()> {
         run_id,
         in_process,
         gnc_cmd,
+        remote_gnc,
+        remote_wait_s,
         mut log,
     } = args;
     let mut scratch_summary = None;
@@ -330,7 +359,11 @@ fn run_or_rerun(args: RunArgs) -> anyhow::Result<()> {
         }
         _ => scenario.expect("clap requires a scenario without --from-mc"),
     };
-    let ran = commands::run::run(&scenario, &opts, run_id, in_process, gnc_cmd, &log);
+    let remote = remote_gnc.map(|endpoint| commands::run::Remote {
+        endpoint,
+        wait: std::time::Duration::from_secs(remote_wait_s),
+    });
+    let ran = commands::run::run(&scenario, &opts, run_id, in_process, gnc_cmd, remote, &log);
     let checked = match (&from_mc, index, &log.summary_json) {
         (Some(dir), Some(k), Some(p)) if ran.is_ok() => {
             spacehil_campaign::campaign::check_rerun(dir, k, p).map(|line| println!("{line}"))
@@ -417,7 +450,9 @@ fn main() -> ExitCode {
             run_id,
             opts,
             echo,
-        } => commands::node::gnc(&scenario, &run_id, &opts, echo),
+            connect,
+        } => commands::node::gnc(&scenario, &run_id, &opts, echo, connect.as_deref()),
+        Command::Gateway { args } => commands::gateway::exec(&args),
         Command::Bench {
             what:
                 BenchCommand::Plant {

@@ -58,6 +58,7 @@ fn every_command_has_help() {
         &["replay", "plant"],
         &["plant"],
         &["gnc"],
+        &["gateway"],
         &["conformance"],
         &["check"],
         &["bench"],

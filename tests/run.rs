@@ -13,6 +13,9 @@ use spacehil_interface::{
     INTERFACE_VERSION,
 };
 
+#[path = "run/remote.rs"]
+mod remote;
+
 fn exe() -> &'static str {
     env!("CARGO_BIN_EXE_spacehil")
 }

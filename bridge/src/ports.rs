@@ -36,8 +36,8 @@ pub trait PlantPort {
 const END_LINGER: Duration = Duration::from_millis(300);
 
 /// Buffer sizes: commands and measurements are one per tick; Hello is kept for late joiners.
-pub(crate) const CMD_BUFFER: usize = 16;
-pub(crate) const TICK_BUFFER: usize = 16;
+pub const CMD_BUFFER: usize = 16;
+pub const TICK_BUFFER: usize = 16;
 
 /// Lossless copies of every tick's messages for the recorder, under `rec/<topic>`. None
 /// wakes the recorder: it polls in batches (no wake-up syscall per tick on the plant's

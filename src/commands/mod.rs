@@ -2,6 +2,7 @@ pub mod bench;
 pub mod check;
 pub mod conformance;
 pub mod dynamics;
+pub mod gateway;
 pub mod human;
 pub mod log;
 pub mod model;

@@ -198,7 +198,38 @@ impl spacehil_interface::Controller for Echo {
     }
 }
 
-pub fn gnc(scenario: &Path, run_id: &str, opts: &RunOptions, echo: bool) -> Result<()> {
+pub fn gnc(
+    scenario: &Path,
+    run_id: &str,
+    opts: &RunOptions,
+    echo: bool,
+    connect: Option<&str>,
+) -> Result<()> {
+    let Some(endpoint) = connect else {
+        return serve_gnc(scenario, run_id, opts, echo);
+    };
+    // The bench may start later: wait for it as long as it waits for this host.
+    let wait = Duration::from_millis(
+        opts.startup_timeout_ms
+            .max(super::gateway::REMOTE_WAIT_S * 1000),
+    );
+    let mut gateway =
+        super::gateway::start_flight_side(endpoint, run_id, wait, opts.peer_timeout_ms)?;
+    let mut opts = opts.clone();
+    opts.startup_timeout_ms = wait.as_millis() as u64;
+    let (scenario, run_id) = (scenario.to_path_buf(), run_id.to_string());
+    let flight = std::thread::spawn(move || serve_gnc(&scenario, &run_id, &opts, echo));
+    // A gateway that gives up (no bench, a lost link) ends the flight software with it.
+    gateway.watch(|| flight.is_finished())?;
+    let flown = flight
+        .join()
+        .unwrap_or_else(|_| Err(anyhow!("gnc: the flight software's thread panicked")));
+    let relayed = gateway.finish(Duration::from_secs(3));
+    flown.and(relayed)
+}
+
+/// Our flight software on this host's run `run_id`.
+fn serve_gnc(scenario: &Path, run_id: &str, opts: &RunOptions, echo: bool) -> Result<()> {
     let s = opts.scenario(scenario)?;
     let secret = RunSecret::from_env().map_err(|e| anyhow!("gnc: {e}"))?;
     let mut port =

@@ -8,7 +8,7 @@ use std::time::Duration;
 
 use anyhow::{anyhow, Result};
 use serde_json::Value;
-use spacehil_bridge::auth::RunSecret;
+use spacehil_bridge::auth::{RunSecret, SECRET_ENV};
 use spacehil_config::Scenario;
 use spacehil_mission::{ContactSummary, RunSummary};
 use spacehil_recorder::in_process::ThreadLog;
@@ -298,12 +298,22 @@ fn report_log(sup: &mut Supervisor, path: &Path, outcome: &Supervised) {
     }
 }
 
+/// Flight software on another host, reached through the gateway (`--remote-gnc`).
+#[derive(Clone, Debug)]
+pub struct Remote {
+    /// Where the bench side listens: tcp/ADDR:PORT.
+    pub endpoint: String,
+    /// How long to wait for the flight host to join.
+    pub wait: Duration,
+}
+
 pub fn run(
     scenario: &Path,
     opts: &RunOptions,
     run_id: Option<String>,
     in_process: bool,
     gnc_cmd: Option<String>,
+    remote: Option<Remote>,
     log: &LogArgs,
 ) -> Result<()> {
     let s = opts.scenario(scenario)?;
@@ -350,7 +360,15 @@ pub fn run(
     if in_process {
         return run_here(&s, opts, &run_id, log_run_id, &gnc_cmd, log);
     }
-    run_processes(scenario, opts, &run_id, &log_run_id, &gnc_cmd, log)
+    run_processes(
+        scenario,
+        opts,
+        &run_id,
+        &log_run_id,
+        &gnc_cmd,
+        remote.as_ref(),
+        log,
+    )
 }
 
 /// The run as processes: plant, flight software and (with --log) recorder, supervised.
@@ -360,11 +378,26 @@ fn run_processes(
     run_id: &str,
     log_run_id: &str,
     gnc_cmd: &Option<String>,
+    remote: Option<&Remote>,
     log: &LogArgs,
 ) -> Result<()> {
     let exe = std::env::current_exe()?;
     let scenario_abs = std::fs::canonicalize(scenario)?;
-    let secret = RunSecret::generate().map_err(|e| anyhow!("{e}"))?;
+    // A remote run's secret must be known on both hosts: the one exported here, else a
+    // fresh one shown in the flight host's command.
+    let (secret, exported) = match (remote, RunSecret::from_env().map_err(|e| anyhow!("{e}"))?) {
+        (Some(_), Some(s)) => (s, true),
+        _ => (RunSecret::generate().map_err(|e| anyhow!("{e}"))?, false),
+    };
+    let mut opts = opts.clone();
+    if let Some(r) = remote {
+        // The flight host joins when someone starts it; its flight software's silence is
+        // judged there first (the link timeout later), so that the right one is named.
+        opts.startup_timeout_ms = opts.startup_timeout_ms.max(r.wait.as_millis() as u64);
+        opts.peer_timeout_ms += LINK_TIMEOUT_MS;
+    }
+    let opts = &opts;
+    let hint = secret_hint(&secret, exported);
     // What an earlier run under this id left goes before anyone of this run joins.
     spacehil_bridge::ipc::reclaim_run(run_id)?;
     let mut plant_args: Vec<String> = vec![
@@ -445,11 +478,26 @@ fn run_processes(
         .stdout(Stdio::piped())
         .stderr(Stdio::piped());
     sup.spawn("plant", "plant", cmd).map_err(|e| anyhow!(e))?;
-    let mut cmd = gnc_command(&exe, &scenario_abs, run_id, opts, gnc_cmd, &overrides_args);
+    let mut cmd = match remote {
+        Some(r) => super::gateway::bench_command(
+            &r.endpoint,
+            run_id,
+            r.wait,
+            opts.peer_timeout_ms - LINK_TIMEOUT_MS,
+        )?,
+        None => gnc_command(&exe, &scenario_abs, run_id, opts, gnc_cmd, &overrides_args),
+    };
     cmd.stdout(Stdio::null()).stderr(Stdio::piped());
-    sup.spawn("gnc", "flight software", cmd)
-        .map_err(|e| anyhow!(e))?;
+    let what = if remote.is_some() {
+        "gateway to the remote flight software"
+    } else {
+        "flight software"
+    };
+    sup.spawn("gnc", what, cmd).map_err(|e| anyhow!(e))?;
     eprintln!("  {}", sup.pids());
+    if let Some(r) = remote {
+        print_flight_host_command(r, run_id, &hint, scenario);
+    }
     let mut bar = Progress::new();
     let outcome = sup.watch(&mut |k, n| bar.update(k, n));
     let summary = outcome.summary.clone();
@@ -459,6 +507,9 @@ fn run_processes(
     }
     if let Some(path) = &log.log {
         report_log(&mut sup, path, &outcome);
+    }
+    if remote.is_some() {
+        report_link(&mut sup);
     }
     if let Some(sig) = outcome.interrupted {
         return Err(anyhow!(
@@ -475,4 +526,51 @@ fn run_processes(
     }
     let why = sup.blame().unwrap_or_else(|| "the run failed".into());
     Err(anyhow!("{why}"))
+}
+
+/// The link timeout of the gateway (its default) [ms].
+const LINK_TIMEOUT_MS: u64 = 1000;
+
+/// How the flight host gets the run's secret: the value exported here, or this run's.
+fn secret_hint(secret: &RunSecret, exported: bool) -> String {
+    if exported {
+        format!("{SECRET_ENV}=<the value exported here>")
+    } else {
+        format!("{SECRET_ENV}={}", secret.to_hex())
+    }
+}
+
+/// Tells the user what to start on the flight host.
+fn print_flight_host_command(r: &Remote, run_id: &str, secret: &str, scenario: &Path) {
+    let (_, port) = r.endpoint.rsplit_once(':').unwrap_or(("", "PORT"));
+    eprintln!(
+        "  waiting up to {} s for the flight host; start there (with this bench's address):\n    \
+         {secret} spacehil gnc --scenario {} --run-id {run_id} --connect tcp/BENCH_ADDRESS:{port}\n  \
+         or `spacehil gateway --connect tcp/BENCH_ADDRESS:{port} --run-id {run_id}` and any flight \
+         software with that run id",
+        r.wait.as_secs(),
+        scenario.display()
+    );
+}
+
+/// The link's round trips, from the gateway's `link {json}` line.
+fn report_link(sup: &mut Supervisor) {
+    let Some(gw) = sup.part("gnc") else { return };
+    let _ = gw.last_words();
+    let link: Option<Value> = gw
+        .stderr_lines
+        .iter()
+        .filter_map(|l| l.strip_prefix("link "))
+        .filter_map(|r| serde_json::from_str(r).ok())
+        .next_back();
+    if let Some(l) = link {
+        println!(
+            "  link       {}: round trip p50 {:.0} us, p99 {:.0} us, max {:.0} us over {} ticks",
+            l["endpoint"].as_str().unwrap_or("?"),
+            l["p50_us"].as_f64().unwrap_or(f64::NAN),
+            l["p99_us"].as_f64().unwrap_or(f64::NAN),
+            l["max_us"].as_f64().unwrap_or(f64::NAN),
+            l["ticks"].as_u64().unwrap_or(0)
+        );
+    }
 }
