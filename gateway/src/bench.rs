@@ -140,7 +140,8 @@ fn plant_to_link(tx: &LinkTx, shared: &Shared, o: &Options) -> Result<(), String
         last_tick: 0,
     };
     // The handshake: Hello over the link until the flight software there answered.
-    let give_up = Instant::now() + o.startup;
+    // A little after the link thread's own bound, whose message says more (frames refused).
+    let give_up = Instant::now() + o.startup + Duration::from_millis(250);
     let mut last_hello: Option<Instant> = None;
     while !shared.joined.load(Ordering::Acquire) {
         if let Some(why) = shared.failed() {

@@ -118,6 +118,14 @@ pub fn open(
         ("connect/endpoints", connect),
         ("scouting/multicast/enabled", "false".to_string()),
         ("scouting/gossip/enabled", "false".to_string()),
+        // One message per write, no batching or priority queues: the lowest latency.
+        ("transport/unicast/lowlatency", "true".to_string()),
+        ("transport/unicast/qos/enabled", "false".to_string()),
+        // A flight host started before the bench finds it within 0.1-0.5 s, not 1-4 s.
+        (
+            "connect/retry",
+            "{period_init_ms: 100, period_max_ms: 500, period_increase_factor: 2}".to_string(),
+        ),
     ] {
         config
             .insert_json5(key, &value)

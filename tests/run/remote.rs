@@ -266,6 +266,51 @@ fn a_flight_host_in_another_network_namespace_flies_the_run_and_its_faults_are_n
     );
     println!("{}", text(&remote));
 
+    // A flight host without this run's secret is not let in, and the bench says why.
+    let id = unique("rs");
+    let ep = hosts.endpoint(7449);
+    let bench = hosts
+        .spacehil(
+            true,
+            &key,
+            &[
+                "run",
+                sc,
+                "--run-id",
+                &id,
+                "--remote-gnc",
+                &ep,
+                "--remote-wait-s",
+                "3",
+            ],
+        )
+        .spawn()
+        .unwrap();
+    let intruder = hosts
+        .spacehil(
+            false,
+            &secret().replace(|c: char| c != '0', "7"),
+            &[
+                "gateway",
+                "--connect",
+                &ep,
+                "--run-id",
+                &id,
+                "--startup-timeout-ms",
+                "5000",
+            ],
+        )
+        .spawn()
+        .unwrap();
+    let refused = output_within(bench, Duration::from_secs(30));
+    let _ = output_within(intruder, Duration::from_secs(30));
+    assert!(!refused.status.success());
+    assert!(
+        text(&refused).contains("sealed with another secret"),
+        "{}",
+        text(&refused)
+    );
+
     // A killed flight software, a killed flight-side gateway, a cut link: each named on
     // the bench, within 2 s of the fault.
     for (n, fault) in ["gnc", "gateway", "link"].into_iter().enumerate() {
