@@ -20,7 +20,7 @@ use spacehil_interface::{
 
 use crate::frame::Frame;
 use crate::link::{self, LinkRx, LinkTx, Side};
-use crate::{Options, RoundTrips};
+use crate::{FirstError, Options, RoundTrips};
 
 /// How often Hello is sent over the link until the flight host answers.
 const HELLO_EVERY: Duration = Duration::from_millis(200);
@@ -35,7 +35,7 @@ struct Shared {
     joined: AtomicBool,
     hello_flags: AtomicU32,
     /// The first fatal error of either thread.
-    failed: Mutex<Option<String>>,
+    failed: FirstError,
     /// The flight host's word after End.
     done: Mutex<Option<String>>,
     /// The main thread is finished: the link thread stops.
@@ -44,22 +44,6 @@ struct Shared {
     /// When Measurement k went out (ns since `epoch`), at k % 64.
     sent_ns: [AtomicU64; 64],
     round_trips: Mutex<RoundTrips>,
-}
-
-impl Shared {
-    fn fail(&self, why: String) {
-        let mut f = self.failed.lock().unwrap_or_else(|e| e.into_inner());
-        if f.is_none() {
-            *f = Some(why);
-        }
-    }
-
-    fn failed(&self) -> Option<String> {
-        self.failed
-            .lock()
-            .unwrap_or_else(|e| e.into_inner())
-            .clone()
-    }
 }
 
 /// Runs the bench side until the run ends; `Ok(())` when it completed.
@@ -78,7 +62,7 @@ pub fn run(o: &Options) -> Result<(), String> {
     let shared = Arc::new(Shared {
         joined: AtomicBool::new(false),
         hello_flags: AtomicU32::new(0),
-        failed: Mutex::new(None),
+        failed: FirstError::default(),
         done: Mutex::new(None),
         finished: AtomicBool::new(false),
         epoch: Instant::now(),
@@ -91,7 +75,7 @@ pub fn run(o: &Options) -> Result<(), String> {
             .name("link-to-plant".into())
             .spawn(move || {
                 if let Err(e) = link_to_plant(rx, &shared, &o) {
-                    shared.fail(e.clone());
+                    shared.failed.set(e.clone());
                     crate::exit_if_stuck(&shared.finished, &e);
                 }
             })
@@ -144,7 +128,7 @@ fn plant_to_link(tx: &LinkTx, shared: &Shared, o: &Options) -> Result<(), String
     let give_up = Instant::now() + o.startup + Duration::from_millis(250);
     let mut last_hello: Option<Instant> = None;
     while !shared.joined.load(Ordering::Acquire) {
-        if let Some(why) = shared.failed() {
+        if let Some(why) = shared.failed.get() {
             return Err(why);
         }
         if Instant::now() > give_up {
@@ -177,7 +161,7 @@ fn plant_to_link(tx: &LinkTx, shared: &Shared, o: &Options) -> Result<(), String
         }
     }
     loop {
-        if let Some(why) = shared.failed() {
+        if let Some(why) = shared.failed.get() {
             return Err(why);
         }
         let got = wait_until(
@@ -228,12 +212,12 @@ fn finish(tx: &LinkTx, shared: &Shared, e: &End) -> Result<(), String> {
             .lock()
             .unwrap_or_else(|e| e.into_inner())
             .clone();
-        if done.is_none() && shared.failed().is_some() {
+        if done.is_none() && shared.failed.get().is_some() {
             break;
         }
         std::thread::sleep(Duration::from_millis(2));
     }
-    let remote = match (done, shared.failed()) {
+    let remote = match (done, shared.failed.get()) {
         (Some(d), _) => d,
         (None, Some(f)) => f,
         (None, None) => format!(

@@ -4,7 +4,7 @@
 //! flight software's Ready, Telemetry and Commands out, watching that it lives.
 
 use std::sync::atomic::{AtomicBool, AtomicU32, AtomicU64, Ordering};
-use std::sync::{mpsc, Arc, Mutex};
+use std::sync::{mpsc, Arc};
 use std::time::{Duration, Instant};
 
 use spacehil_bridge::auth::seal;
@@ -20,7 +20,7 @@ use spacehil_interface::{
 
 use crate::frame::Frame;
 use crate::link::{self, LinkRx, LinkTx, Side};
-use crate::Options;
+use crate::{FirstError, Options};
 
 /// How often Hello is published locally until the flight software answers.
 const HELLO_EVERY: Duration = Duration::from_millis(100);
@@ -39,24 +39,8 @@ struct Shared {
     answered: AtomicU64,
     /// Ticks in the run (the final Measurement needs no command).
     ticks: AtomicU64,
-    failed: Mutex<Option<String>>,
+    failed: FirstError,
     finished: AtomicBool,
-}
-
-impl Shared {
-    fn fail(&self, why: String) {
-        let mut f = self.failed.lock().unwrap_or_else(|e| e.into_inner());
-        if f.is_none() {
-            *f = Some(why);
-        }
-    }
-
-    fn failed(&self) -> Option<String> {
-        self.failed
-            .lock()
-            .unwrap_or_else(|e| e.into_inner())
-            .clone()
-    }
 }
 
 /// Runs the flight side until the run ends; `Ok(())` when it completed.
@@ -80,7 +64,7 @@ pub fn run(o: &Options) -> Result<(), String> {
         measured: AtomicU64::new(0),
         answered: AtomicU64::new(0),
         ticks: AtomicU64::new(u64::MAX),
-        failed: Mutex::new(None),
+        failed: FirstError::default(),
         finished: AtomicBool::new(false),
     });
     let (ports_made, ports) = mpsc::channel::<Result<(), String>>();
@@ -91,7 +75,7 @@ pub fn run(o: &Options) -> Result<(), String> {
             .spawn(move || {
                 if let Err(e) = gnc_to_link(&tx, &shared, &o, &ports_made) {
                     let _ = ports_made.send(Err(e.clone()));
-                    shared.fail(e.clone());
+                    shared.failed.set(e.clone());
                     crate::exit_if_stuck(&shared.finished, &e);
                 }
             })
@@ -138,7 +122,7 @@ fn link_to_gnc(mut rx: LinkRx, tx: &LinkTx, shared: &Shared, o: &Options) -> Res
         linger(shared)
     };
     loop {
-        if let Some(why) = shared.failed() {
+        if let Some(why) = shared.failed.get() {
             end_local(hello.as_ref(), tick, EndReason::PeerLost, &why);
             return Err(why);
         }

@@ -95,6 +95,24 @@ impl RoundTrips {
     }
 }
 
+/// The first fatal error of any of a side's threads.
+#[derive(Default)]
+pub struct FirstError(std::sync::Mutex<Option<String>>);
+
+impl FirstError {
+    /// Keeps `why` unless an error came first.
+    pub fn set(&self, why: String) {
+        let mut f = self.0.lock().unwrap_or_else(|e| e.into_inner());
+        if f.is_none() {
+            *f = Some(why);
+        }
+    }
+
+    pub fn get(&self) -> Option<String> {
+        self.0.lock().unwrap_or_else(|e| e.into_inner()).clone()
+    }
+}
+
 /// After a fatal error in a helper thread: the main thread notices within a slice and ends
 /// the run in order; if it has not within 300 ms (stuck sending on a dead link), the process
 /// ends here, saying why.

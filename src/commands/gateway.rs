@@ -32,8 +32,9 @@ pub fn exec(args: &[String]) -> Result<()> {
     Err(anyhow!("cannot start spacehil-gateway: {err}"))
 }
 
-/// The bench side's command line, for the launcher (which sets the secret).
-pub fn bench_command(
+/// The gateway's command line: `side` is `--listen` (bench) or `--connect` (flight host).
+fn command(
+    side: &str,
     endpoint: &str,
     run_id: &str,
     wait: Duration,
@@ -41,7 +42,7 @@ pub fn bench_command(
 ) -> Result<Command> {
     let mut c = Command::new(exe()?);
     c.args([
-        "--listen",
+        side,
         endpoint,
         "--run-id",
         run_id,
@@ -53,6 +54,16 @@ pub fn bench_command(
     Ok(c)
 }
 
+/// The bench side's command line, for the launcher (which sets the secret).
+pub fn bench_command(
+    endpoint: &str,
+    run_id: &str,
+    wait: Duration,
+    peer_timeout_ms: u64,
+) -> Result<Command> {
+    command("--listen", endpoint, run_id, wait, peer_timeout_ms)
+}
+
 /// The flight side for `spacehil gnc --connect`, started before the flight software; it
 /// dies with this process.
 pub fn start_flight_side(
@@ -62,17 +73,7 @@ pub fn start_flight_side(
     peer_timeout_ms: u64,
 ) -> Result<FlightSide> {
     use std::os::unix::process::CommandExt;
-    let mut c = Command::new(exe()?);
-    c.args([
-        "--connect",
-        endpoint,
-        "--run-id",
-        run_id,
-        "--startup-timeout-ms",
-        &wait.as_millis().to_string(),
-        "--peer-timeout-ms",
-        &peer_timeout_ms.to_string(),
-    ]);
+    let mut c = command("--connect", endpoint, run_id, wait, peer_timeout_ms)?;
     // SAFETY: prctl(2) in the child between fork and exec: async-signal-safe.
     unsafe {
         c.pre_exec(|| {

@@ -112,6 +112,12 @@ impl Hosts {
     }
 }
 
+impl Hosts {
+    fn start(&self, bench: bool, secret: &str, args: &[&str]) -> Child {
+        self.spacehil(bench, secret, args).spawn().unwrap()
+    }
+}
+
 impl Drop for Hosts {
     fn drop(&mut self) {
         let _ = ip(&["netns", "del", &self.bench_ns]);
@@ -222,33 +228,27 @@ fn a_flight_host_in_another_network_namespace_flies_the_run_and_its_faults_are_n
     // The same stream as a local run with the same seed.
     let id = unique("rm");
     let ep = hosts.endpoint(7447);
-    let bench = hosts
-        .spacehil(
-            true,
-            &key,
-            &[
-                "run",
-                sc,
-                "--duration",
-                "3",
-                "--seed",
-                "5",
-                "--run-id",
-                &id,
-                "--remote-gnc",
-                &ep,
-            ],
-        )
-        .spawn()
-        .unwrap();
-    let flight = hosts
-        .spacehil(
-            false,
-            &key,
-            &["gnc", "--scenario", sc, "--run-id", &id, "--connect", &ep],
-        )
-        .spawn()
-        .unwrap();
+    let bench = hosts.start(
+        true,
+        &key,
+        &[
+            "run",
+            sc,
+            "--duration",
+            "3",
+            "--seed",
+            "5",
+            "--run-id",
+            &id,
+            "--remote-gnc",
+            &ep,
+        ],
+    );
+    let flight = hosts.start(
+        false,
+        &key,
+        &["gnc", "--scenario", sc, "--run-id", &id, "--connect", &ep],
+    );
     let remote = output_within(bench, Duration::from_secs(120));
     let flown = output_within(flight, Duration::from_secs(30));
     assert!(remote.status.success(), "{}", text(&remote));
@@ -269,39 +269,33 @@ fn a_flight_host_in_another_network_namespace_flies_the_run_and_its_faults_are_n
     // A flight host without this run's secret is not let in, and the bench says why.
     let id = unique("rs");
     let ep = hosts.endpoint(7449);
-    let bench = hosts
-        .spacehil(
-            true,
-            &key,
-            &[
-                "run",
-                sc,
-                "--run-id",
-                &id,
-                "--remote-gnc",
-                &ep,
-                "--remote-wait-s",
-                "3",
-            ],
-        )
-        .spawn()
-        .unwrap();
-    let intruder = hosts
-        .spacehil(
-            false,
-            &secret().replace(|c: char| c != '0', "7"),
-            &[
-                "gateway",
-                "--connect",
-                &ep,
-                "--run-id",
-                &id,
-                "--startup-timeout-ms",
-                "5000",
-            ],
-        )
-        .spawn()
-        .unwrap();
+    let bench = hosts.start(
+        true,
+        &key,
+        &[
+            "run",
+            sc,
+            "--run-id",
+            &id,
+            "--remote-gnc",
+            &ep,
+            "--remote-wait-s",
+            "3",
+        ],
+    );
+    let intruder = hosts.start(
+        false,
+        &secret().replace(|c: char| c != '0', "7"),
+        &[
+            "gateway",
+            "--connect",
+            &ep,
+            "--run-id",
+            &id,
+            "--startup-timeout-ms",
+            "5000",
+        ],
+    );
     let refused = output_within(bench, Duration::from_secs(30));
     let _ = output_within(intruder, Duration::from_secs(30));
     assert!(!refused.status.success());
@@ -316,31 +310,22 @@ fn a_flight_host_in_another_network_namespace_flies_the_run_and_its_faults_are_n
     for (n, fault) in ["gnc", "gateway", "link"].into_iter().enumerate() {
         let id = unique(&format!("rf{n}"));
         let ep = hosts.endpoint(7450 + n as u16);
-        let bench = hosts
-            .spacehil(
-                true,
-                &key,
-                &[
-                    "run",
-                    sc,
-                    "--duration",
-                    "600",
-                    "--run-id",
-                    &id,
-                    "--remote-gnc",
-                    &ep,
-                ],
-            )
-            .spawn()
-            .unwrap();
-        let gateway = hosts
-            .spacehil(false, &key, &["gateway", "--connect", &ep, "--run-id", &id])
-            .spawn()
-            .unwrap();
-        let gnc = hosts
-            .spacehil(false, &key, &["gnc", "--scenario", sc, "--run-id", &id])
-            .spawn()
-            .unwrap();
+        let bench = hosts.start(
+            true,
+            &key,
+            &[
+                "run",
+                sc,
+                "--duration",
+                "600",
+                "--run-id",
+                &id,
+                "--remote-gnc",
+                &ep,
+            ],
+        );
+        let gateway = hosts.start(false, &key, &["gateway", "--connect", &ep, "--run-id", &id]);
+        let gnc = hosts.start(false, &key, &["gnc", "--scenario", sc, "--run-id", &id]);
         // Flying: the flight software has joined and the run is under way.
         let gnc_pid = pid_of(&["gnc", "--run-id", &id], Duration::from_secs(20));
         std::thread::sleep(Duration::from_millis(1500));
