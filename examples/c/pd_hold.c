@@ -63,8 +63,8 @@ int main(int argc, char **argv) {
         commands++;
     }
     int completed = end.reason == SPACEHIL_END_COMPLETED;
-    fprintf(stderr, "pd_hold: %llu commands; the run ended: %s (%.*s)\n", commands,
-            completed ? "completed" : "not completed", (int)sizeof end.text, (const char *)end.text);
+    fprintf(stderr, "pd_hold: %llu commands; the plant ended the run: %.*s\n", commands,
+            (int)sizeof end.text, (const char *)end.text);
     spacehil_fsw_close(h);
     return completed ? 0 : 1;
 }

@@ -40,9 +40,8 @@ def main():
                 run.send_command(run.command)
                 commands += 1
             completed = run.end.reason == fsw.EndReason.COMPLETED
-            print(f"pd_hold.py: {commands} commands; the run ended: "
-                  f"{'completed' if completed else 'not completed'} ({fsw.text(run.end.text)})",
-                  file=sys.stderr)
+            print(f"pd_hold.py: {commands} commands; the plant ended the run: "
+                  f"{fsw.text(run.end.text)}", file=sys.stderr)
             return 0 if completed else 1
     except fsw.Error as e:
         print(f"error: pd_hold.py: {e}", file=sys.stderr)
