@@ -5,12 +5,18 @@
 # count under hogs, checked against the same campaign run idle with --jobs 1.
 #
 #   scripts/bench_load.sh [--repeats 3] [--duration S] [--runs 100] [--mc-duration 20] [--no-mc]
+#                         [--hogs-in-this-session]
+#
+# The hogs run in a session of their own (setsid), as another user's job or a build in
+# another terminal does: Linux's autogroup scheduling then shares the cores between their
+# session and this one. --hogs-in-this-session starts them in this script's session
+# instead, where every process competes one by one (the harder case for two processes).
 #
 # SPACEHIL_BIN picks the binary (default target/release/spacehil, built when missing).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
-repeats=3 duration="" runs=100 mc_duration=20 mc=1
+repeats=3 duration="" runs=100 mc_duration=20 mc=1 own_session=1
 while [ $# -gt 0 ]; do
   case "$1" in
     --repeats) repeats=$2; shift 2 ;;
@@ -18,7 +24,8 @@ while [ $# -gt 0 ]; do
     --runs) runs=$2; shift 2 ;;
     --mc-duration) mc_duration=$2; shift 2 ;;
     --no-mc) mc=0; shift ;;
-    -h|--help) sed -n '2,9p' "$0"; exit 0 ;;
+    --hogs-in-this-session) own_session=0; shift ;;
+    -h|--help) sed -n '2,16p' "$0"; exit 0 ;;
     *) echo "bench_load.sh: unknown argument $1 (see --help)" >&2; exit 2 ;;
   esac
 done
@@ -39,7 +46,11 @@ stop_hogs() {
 trap 'stop_hogs; rm -rf "$work"' EXIT
 start_hogs() {
   for _ in $(seq 1 "$1"); do
-    (while :; do :; done) &
+    if [ "$own_session" = 1 ]; then
+      setsid bash -c 'while :; do :; done' &
+    else
+      (while :; do :; done) &
+    fi
     hogs+=($!)
   done
 }
