@@ -552,7 +552,12 @@ fn what_a_dead_run_left_is_removed_by_the_next_launcher_of_any_id() {
     // Without it every later participant reads it all as it starts: on a host that ran
     // thousands of killed runs a start took seconds instead of milliseconds.
     let dead = unique("left");
+    let shm_before = shm_files();
     killed_plant(&dead);
+    let shm_left: Vec<PathBuf> = shm_files()
+        .into_iter()
+        .filter(|p| !shm_before.contains(p))
+        .collect();
     // What iceoryx2's own dead-node cleanup cannot reclaim: the dead node's records are
     // gone (a cleanup killed halfway), its services still list it.
     let nodes = Path::new(NODES);
@@ -571,13 +576,58 @@ fn what_a_dead_run_left_is_removed_by_the_next_launcher_of_any_id() {
             .set_modified(std::time::SystemTime::now() - Duration::from_secs(120))
             .unwrap();
     }
+    // Its ports' segments and event sockets, and a live listener's socket that must stay.
+    let old = std::time::SystemTime::now() - Duration::from_secs(120);
+    assert!(!shm_left.is_empty(), "the killed plant left segments");
+    for p in &shm_left {
+        std::fs::File::open(p).unwrap().set_modified(old).unwrap();
+    }
+    let socket = |tag: &str| {
+        Path::new("/tmp/iceoryx2").join(format!("iox2_{}{tag}.event", std::process::id()))
+    };
+    let (dead_socket, live_socket) = (socket("0"), socket("1"));
+    drop(std::os::unix::net::UnixDatagram::bind(&dead_socket).unwrap());
+    let live = std::os::unix::net::UnixDatagram::bind(&live_socket).unwrap();
+    for p in [&dead_socket, &live_socket] {
+        // A socket cannot be opened to set its time: touch sets it through the path.
+        let touched = Command::new("touch")
+            .args(["-d", "2 minutes ago"])
+            .arg(p)
+            .status()
+            .unwrap();
+        assert!(touched.success());
+    }
     let out = short_run(&unique("next"));
     assert!(out.status.success(), "{}", stderr(&out));
     let left = services_of_run(&dead);
     assert!(left.is_empty(), "still there: {left:?}");
+    let still: Vec<&PathBuf> = shm_left.iter().filter(|p| p.exists()).collect();
+    assert!(still.is_empty(), "segments still there: {still:?}");
+    assert!(
+        !dead_socket.exists(),
+        "a socket nobody listens on is still there"
+    );
+    assert!(live_socket.exists(), "a live listener's socket was removed");
+    drop(live);
+    let _ = std::fs::remove_file(&live_socket);
 }
 
 const NODES: &str = "/tmp/iceoryx2/nodes";
+
+/// iceoryx2's files in /dev/shm now.
+fn shm_files() -> Vec<PathBuf> {
+    std::fs::read_dir("/dev/shm")
+        .unwrap()
+        .flatten()
+        .map(|e| e.path())
+        .filter(|p| {
+            p.file_name()
+                .unwrap()
+                .to_string_lossy()
+                .starts_with("iox2_")
+        })
+        .collect()
+}
 
 /// The ids of the node records (directories under [`NODES`]) whose files name `run_id`.
 fn node_records_of_run(run_id: &str) -> Vec<String> {

@@ -255,7 +255,68 @@ pub fn reclaim_run(run_id: &str) -> Result<usize, BridgeError> {
     // that takes milliseconds on a clean host takes seconds on one that ran thousands.
     removed += remove_dead_spacehil_nodes(ORPHANED_AFTER);
     removed += reclaim_unused(&node, "spacehil/", ORPHANED_AFTER);
+    removed += remove_orphaned_port_files(ORPHANED_AFTER);
     Ok(removed)
+}
+
+/// Removes what ports of dead processes left, older than `min_age` and this user's:
+/// shared-memory segments (`/dev/shm/{prefix}*`) that no live process maps any more (from
+/// `/proc/*/maps`; the management segment every node shares is kept), and event sockets
+/// (`{prefix}{id}.event` under the root) that nobody listens on (a connect is refused).
+/// iceoryx2 removes them with their node; a node killed (SIGKILL) after its records went
+/// leaves them for good, and every later participant reads them all as it starts (on this
+/// machine 2,100 of them cost each start 20-30 ms). Processes in another PID namespace
+/// that share this `/dev/shm` are not seen: give such a container an iceoryx2 prefix of
+/// its own. Returns how many files were removed.
+fn remove_orphaned_port_files(min_age: Duration) -> usize {
+    use std::os::unix::fs::{FileTypeExt, MetadataExt};
+    // SAFETY: geteuid(2) has no preconditions.
+    let uid = unsafe { libc::geteuid() };
+    let f = files();
+    let ours = |meta: &std::fs::Metadata| meta.uid() == uid && older_than(meta, min_age);
+    let mut removed = 0;
+    let candidates: Vec<PathBuf> = std::fs::read_dir(SHM_DIR)
+        .into_iter()
+        .flatten()
+        .flatten()
+        .filter(|e| {
+            let name = e.file_name().to_string_lossy().to_string();
+            name.starts_with(&f.prefix) && !name.contains("_node.")
+        })
+        .filter(|e| {
+            e.path()
+                .symlink_metadata()
+                .is_ok_and(|m| m.is_file() && ours(&m))
+        })
+        .map(|e| e.path())
+        .collect();
+    if !candidates.is_empty() {
+        let mapped = mapped_shm_files();
+        for p in candidates {
+            if !mapped.contains(&p) && std::fs::remove_file(&p).is_ok() {
+                removed += 1;
+            }
+        }
+    }
+    for e in std::fs::read_dir(&f.root).into_iter().flatten().flatten() {
+        let name = e.file_name().to_string_lossy().to_string();
+        if !(name.starts_with(&f.prefix) && name.ends_with(".event")) {
+            continue;
+        }
+        let Ok(meta) = e.path().symlink_metadata() else {
+            continue;
+        };
+        if !(meta.file_type().is_socket() && ours(&meta)) {
+            continue;
+        }
+        let listened = std::os::unix::net::UnixDatagram::unbound()
+            .and_then(|s| s.connect(e.path()))
+            .is_ok();
+        if !listened && std::fs::remove_file(e.path()).is_ok() {
+            removed += 1;
+        }
+    }
+    removed
 }
 
 /// How old what a dead run left must be before a launcher of another run removes it: far
@@ -342,6 +403,31 @@ fn tokenless_nodes(f: &Files) -> Vec<u128> {
         }
     }
     found
+}
+
+/// Every `/dev/shm` file that a process this one can look at has mapped.
+fn mapped_shm_files() -> std::collections::HashSet<PathBuf> {
+    let mut mapped = std::collections::HashSet::new();
+    for e in std::fs::read_dir("/proc").into_iter().flatten().flatten() {
+        let is_pid = e
+            .file_name()
+            .to_string_lossy()
+            .bytes()
+            .all(|b| b.is_ascii_digit());
+        let Ok(maps) = std::fs::read_to_string(e.path().join("maps"))
+            .map_err(|_| ())
+            .and_then(|m| if is_pid { Ok(m) } else { Err(()) })
+        else {
+            continue;
+        };
+        for line in maps.lines() {
+            if let Some(at) = line.find("/dev/shm/") {
+                let path = line[at..].trim_end_matches(" (deleted)");
+                mapped.insert(PathBuf::from(path));
+            }
+        }
+    }
+    mapped
 }
 
 /// The pid of a live process, other than this one, with an iceoryx2 node named `name`.

@@ -17,6 +17,8 @@ struct Hosts {
     bench_addr: String,
     bench_dir: PathBuf,
     flight_dir: PathBuf,
+    /// The two sides' iceoryx2 prefixes.
+    prefixes: [String; 2],
 }
 
 fn ip(args: &[&str]) -> Result<(), String> {
@@ -61,6 +63,7 @@ impl Hosts {
             bench_addr: format!("10.77.{n}.1"),
             bench_dir: iceoryx2_home(&format!("b{tag}")),
             flight_dir: iceoryx2_home(&format!("f{tag}")),
+            prefixes: [format!("b{tag}_"), format!("f{tag}_")],
         };
         let flight_if = format!("shf{tag}");
         ip(&["netns", "add", &h.bench_ns])?;
@@ -124,6 +127,17 @@ impl Drop for Hosts {
         let _ = ip(&["netns", "del", &self.flight_ns]);
         let _ = std::fs::remove_dir_all(&self.bench_dir);
         let _ = std::fs::remove_dir_all(&self.flight_dir);
+        // Their shared memory, which the sweeps of the default prefix do not touch.
+        for e in std::fs::read_dir("/dev/shm")
+            .into_iter()
+            .flatten()
+            .flatten()
+        {
+            let name = e.file_name().to_string_lossy().to_string();
+            if self.prefixes.iter().any(|p| name.starts_with(p.as_str())) {
+                let _ = std::fs::remove_file(e.path());
+            }
+        }
     }
 }
 
