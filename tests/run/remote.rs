@@ -99,13 +99,18 @@ impl Hosts {
 
     /// `spacehil ARGS` on the bench or the flight host, with the run's secret.
     fn spacehil(&self, bench: bool, secret: &str, args: &[&str]) -> Command {
+        self.program(bench, secret, exe(), args)
+    }
+
+    /// `program ARGS` on the bench or the flight host, with the run's secret.
+    fn program(&self, bench: bool, secret: &str, program: &str, args: &[&str]) -> Command {
         let (ns, dir) = if bench {
             (&self.bench_ns, &self.bench_dir)
         } else {
             (&self.flight_ns, &self.flight_dir)
         };
         let mut c = Command::new("ip");
-        c.args(["netns", "exec", ns, exe()])
+        c.args(["netns", "exec", ns, program])
             .args(args)
             .current_dir(dir)
             .env("SPACEHIL_RUN_SECRET", secret)
@@ -279,6 +284,49 @@ fn a_flight_host_in_another_network_namespace_flies_the_run_and_its_faults_are_n
         text(&remote)
     );
     println!("{}", text(&remote));
+
+    // Any flight software joins through the gateway: the SDK's Python PD-hold example.
+    let repo = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let sdk = Path::new(exe()).with_file_name("libspacehil_fsw.so");
+    assert!(
+        sdk.is_file(),
+        "{} is missing: build the workspace first (scripts/test.sh does)",
+        sdk.display()
+    );
+    let id = unique("rp");
+    let ep = hosts.endpoint(7448);
+    let bench = hosts.start(
+        true,
+        &key,
+        &[
+            "run",
+            sc,
+            "--duration",
+            "2",
+            "--run-id",
+            &id,
+            "--remote-gnc",
+            &ep,
+        ],
+    );
+    let gateway = hosts.start(false, &key, &["gateway", "--connect", &ep, "--run-id", &id]);
+    let example = repo.join("examples/python/pd_hold.py");
+    let python = hosts
+        .program(false, &key, "python3", &[example.to_str().unwrap(), &id])
+        .env("PYTHONPATH", repo.join("fsw/python"))
+        .env("SPACEHIL_FSW_LIB", &sdk)
+        .spawn()
+        .unwrap();
+    let remote = output_within(bench, Duration::from_secs(120));
+    let flown = output_within(python, Duration::from_secs(30));
+    let _ = output_within(gateway, Duration::from_secs(30));
+    assert!(remote.status.success(), "{}", text(&remote));
+    assert!(
+        flown.status.success()
+            && text(&flown).contains("200 commands; the plant ended the run: completed"),
+        "{}",
+        text(&flown)
+    );
 
     // A flight host without this run's secret is not let in, and the bench says why.
     let id = unique("rs");
