@@ -400,24 +400,6 @@ fn run_processes(
     let hint = secret_hint(&secret, exported);
     // What an earlier run under this id left goes before anyone of this run joins.
     spacehil_bridge::ipc::reclaim_run(run_id)?;
-    let mut plant_args: Vec<String> = vec![
-        "plant".into(),
-        "--scenario".into(),
-        scenario_abs.display().to_string(),
-        "--run-id".into(),
-        run_id.to_string(),
-        "--progress".into(),
-        "--latency-ticks".into(),
-        opts.latency_ticks.to_string(),
-        "--peer-timeout-ms".into(),
-        opts.peer_timeout_ms.to_string(),
-        "--spin-us".into(),
-        opts.spin_us.to_string(),
-        "--on-bad-command".into(),
-        bad_command_name(opts.on_bad_command).into(),
-        "--startup-timeout-ms".into(),
-        opts.startup_timeout_ms.to_string(),
-    ];
     let overrides_args: Vec<String> = match &opts.overrides {
         Some(o) => vec![
             "--overrides".into(),
@@ -425,47 +407,25 @@ fn run_processes(
         ],
         None => vec![],
     };
-    plant_args.extend(overrides_args.iter().cloned());
-    if let Some(d) = opts.duration {
-        plant_args.extend(["--duration".into(), d.to_string()]);
-    }
-    if let Some(seed) = opts.seed {
-        plant_args.extend(["--seed".into(), seed.to_string()]);
-    }
-    if opts.realtime {
-        plant_args.push("--realtime".into());
-    }
+    let plant_args = plant_args(
+        &scenario_abs,
+        opts,
+        run_id,
+        &overrides_args,
+        log.log.is_some(),
+    );
     let mut sup = Supervisor::new(run_id, secret, Duration::from_millis(opts.peer_timeout_ms));
     if let Some(path) = &log.log {
-        plant_args.push("--require-recorder".into());
-        plant_args.extend([
-            "--recorder-timeout-ms".into(),
-            opts.recorder_timeout_ms.to_string(),
-        ]);
-        let mut args: Vec<String> = vec![
-            "recorder".into(),
-            "--scenario".into(),
-            scenario_abs.display().to_string(),
-            "--run-id".into(),
-            run_id.to_string(),
-            "--log-run-id".into(),
-            log_run_id.to_string(),
-            "--out".into(),
-            path.display().to_string(),
-            "--flush-every-s".into(),
-            log.flush_every_s.to_string(),
-            "--startup-timeout-ms".into(),
-            opts.startup_timeout_ms.to_string(),
-            "--stall-timeout-ms".into(),
-            (2 * opts.peer_timeout_ms + 1000).to_string(),
-        ];
-        if log.force {
-            args.push("--force".into());
-        }
-        args.extend(overrides_args.iter().cloned());
-        for (k, v) in log_metadata(opts, gnc_cmd) {
-            args.extend(["--meta".into(), format!("{k}={v}")]);
-        }
+        let args = recorder_args(
+            &scenario_abs,
+            opts,
+            run_id,
+            log_run_id,
+            path,
+            log,
+            gnc_cmd,
+            &overrides_args,
+        );
         let mut cmd = Proc::new(&exe);
         cmd.args(&args)
             .stdout(Stdio::piped())
@@ -526,6 +486,91 @@ fn run_processes(
     }
     let why = sup.blame().unwrap_or_else(|| "the run failed".into());
     Err(anyhow!("{why}"))
+}
+
+/// The plant's command line; `recorder` when a recorder takes part.
+fn plant_args(
+    scenario_abs: &Path,
+    opts: &RunOptions,
+    run_id: &str,
+    overrides_args: &[String],
+    recorder: bool,
+) -> Vec<String> {
+    let mut args: Vec<String> = vec![
+        "plant".into(),
+        "--scenario".into(),
+        scenario_abs.display().to_string(),
+        "--run-id".into(),
+        run_id.to_string(),
+        "--progress".into(),
+        "--latency-ticks".into(),
+        opts.latency_ticks.to_string(),
+        "--peer-timeout-ms".into(),
+        opts.peer_timeout_ms.to_string(),
+        "--spin-us".into(),
+        opts.spin_us.to_string(),
+        "--on-bad-command".into(),
+        bad_command_name(opts.on_bad_command).into(),
+        "--startup-timeout-ms".into(),
+        opts.startup_timeout_ms.to_string(),
+    ];
+    args.extend(overrides_args.iter().cloned());
+    if let Some(d) = opts.duration {
+        args.extend(["--duration".into(), d.to_string()]);
+    }
+    if let Some(seed) = opts.seed {
+        args.extend(["--seed".into(), seed.to_string()]);
+    }
+    if opts.realtime {
+        args.push("--realtime".into());
+    }
+    if recorder {
+        args.push("--require-recorder".into());
+        args.extend([
+            "--recorder-timeout-ms".into(),
+            opts.recorder_timeout_ms.to_string(),
+        ]);
+    }
+    args
+}
+
+/// The recorder's command line, writing `path`.
+#[allow(clippy::too_many_arguments)]
+fn recorder_args(
+    scenario_abs: &Path,
+    opts: &RunOptions,
+    run_id: &str,
+    log_run_id: &str,
+    path: &Path,
+    log: &LogArgs,
+    gnc_cmd: &Option<String>,
+    overrides_args: &[String],
+) -> Vec<String> {
+    let mut args: Vec<String> = vec![
+        "recorder".into(),
+        "--scenario".into(),
+        scenario_abs.display().to_string(),
+        "--run-id".into(),
+        run_id.to_string(),
+        "--log-run-id".into(),
+        log_run_id.to_string(),
+        "--out".into(),
+        path.display().to_string(),
+        "--flush-every-s".into(),
+        log.flush_every_s.to_string(),
+        "--startup-timeout-ms".into(),
+        opts.startup_timeout_ms.to_string(),
+        "--stall-timeout-ms".into(),
+        (2 * opts.peer_timeout_ms + 1000).to_string(),
+    ];
+    if log.force {
+        args.push("--force".into());
+    }
+    args.extend(overrides_args.iter().cloned());
+    for (k, v) in log_metadata(opts, gnc_cmd) {
+        args.extend(["--meta".into(), format!("{k}={v}")]);
+    }
+    args
 }
 
 /// The link timeout of the gateway (its default) [ms].
