@@ -520,10 +520,7 @@ where
             return Ok(Some(v));
         }
         let now = Instant::now();
-        if now >= deadline {
-            return Ok(None);
-        }
-        if now - start < budget {
+        if now < deadline && now - start < budget {
             std::hint::spin_loop();
             continue;
         }
@@ -531,7 +528,8 @@ where
             preempted = Some(lost_core(now - start));
         }
         // The peer is looked at after a slice that brought nothing (not before the first:
-        // that would cost a /proc read on every wait that blocks).
+        // that would cost a /proc read on every wait that blocks), and also at the
+        // deadline, so that a caller with short deadlines still learns of a death.
         if let (Some(p), true) = (peer, blocked) {
             if !pid_alive(p.pid) {
                 // One last look: it may have answered just before dying.
@@ -540,6 +538,9 @@ where
                 }
                 return Err(BridgeError::PeerDied(p.clone()));
             }
+        }
+        if now >= deadline {
+            return Ok(None);
         }
         let slice = (deadline - now).clamp(MIN_SLICE, Duration::from_millis(20));
         rx.block(slice)?;
@@ -575,6 +576,28 @@ mod tests {
             done.recv_timeout(Duration::from_secs(60)).is_ok(),
             "a wait with a sub-microsecond deadline did not return"
         );
+    }
+
+    #[test]
+    fn a_short_wait_names_a_dead_peer() {
+        let mut child = std::process::Command::new("true").spawn().unwrap();
+        let pid = child.id();
+        child.wait().unwrap();
+        let id = format!("td{}", std::process::id());
+        let part = Participant::new("test", &id).unwrap();
+        let rx: Rx<spacehil_interface::End> = part.receiver("end", 1, 1).unwrap();
+        let policy = WaitPolicy {
+            spin: Duration::ZERO,
+            stall_timeout: Duration::from_secs(1),
+        };
+        let peer = Peer {
+            role: "gnc",
+            pid,
+            last_tick: 7,
+        };
+        let deadline = Instant::now() + Duration::from_millis(2);
+        let got = wait_until(&rx, &policy, deadline, Some(&peer), || rx.try_recv());
+        assert!(matches!(got, Err(BridgeError::PeerDied(p)) if p.pid == pid));
     }
 
     #[test]

@@ -8,7 +8,7 @@ use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
 use spacehil_bridge::auth::{seal, verify};
-use spacehil_bridge::ipc::{pid_alive, wait_until, Participant, Rx, Tx};
+use spacehil_bridge::ipc::{wait_until, Participant, Rx, Tx};
 use spacehil_bridge::ports::{
     check_hello_auth, end_text, CMD_BUFFER, RECORDER_BUFFER, TICK_BUFFER,
 };
@@ -156,9 +156,6 @@ fn plant_to_link(tx: &LinkTx, shared: &Shared, o: &Options) -> Result<(), String
         if let Some(e) = got {
             return finish(tx, shared, &e);
         }
-        if !pid_alive(plant.pid) {
-            return Err(plant_lost(tx, BridgeError::PeerDied(plant.clone())));
-        }
     }
     loop {
         if let Some(why) = shared.failed.get() {
@@ -185,10 +182,6 @@ fn plant_to_link(tx: &LinkTx, shared: &Shared, o: &Options) -> Result<(), String
                 tx.send(&Frame::Measurement(m))?;
             }
             Some(Frame::End(e)) => return finish(tx, shared, &e),
-            // A wait this short ends before it looks at the peer: look here.
-            _ if !pid_alive(plant.pid) => {
-                return Err(plant_lost(tx, BridgeError::PeerDied(plant.clone())))
-            }
             _ => {}
         }
     }

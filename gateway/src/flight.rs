@@ -11,7 +11,7 @@ use spacehil_bridge::auth::seal;
 use spacehil_bridge::ipc::{pid_alive, silent_peer, wait_until, Participant, Rx, Tx};
 use spacehil_bridge::liveness::Progress;
 use spacehil_bridge::ports::{check_hello_auth, CMD_BUFFER, RECORDER_BUFFER, TICK_BUFFER};
-use spacehil_bridge::{BridgeError, Peer};
+use spacehil_bridge::Peer;
 use spacehil_interface::check::check_header;
 use spacehil_interface::{
     name_bytes, Command, End, EndReason, Header, Hello, Kind, Measurement, Ready, Role, Telemetry,
@@ -295,12 +295,6 @@ fn gnc_to_link(
             }
         };
         let Some((c, from)) = got else {
-            // A wait this short ends before it looks at the peer: look here.
-            if !pid_alive(gnc.pid) {
-                let why = BridgeError::PeerDied(gnc.clone()).to_string();
-                let _ = tx.send(&Frame::Lost(why.clone()));
-                return Err(why);
-            }
             if let Some(why) = stalled(shared, &gnc, o, &mut owed, &mut progress) {
                 let _ = tx.send(&Frame::Lost(why.clone()));
                 return Err(why);
