@@ -292,7 +292,7 @@ fn run_thread(job: &Job) -> RunRecord {
                 metadata.insert("duration_s".to_string(), d.to_string());
             }
             ThreadLog {
-                out: p.to_path_buf(),
+                out: Some(p.to_path_buf()),
                 log_run_id: log_run_id(scenario_abs, campaign_seed, index),
                 metadata,
                 options: LogOptions::default(),

@@ -42,7 +42,8 @@ pub struct TeePort<C: Controller> {
 
 /// Where and how the thread writes.
 pub struct ThreadLog {
-    pub out: PathBuf,
+    /// The MCAP file (None: only the live view of `options.live`).
+    pub out: Option<PathBuf>,
     pub log_run_id: String,
     pub metadata: BTreeMap<String, String>,
     pub options: LogOptions,
@@ -76,7 +77,7 @@ fn write_log(
         return Err("the run ended before its Hello".into());
     };
     let md = run_metadata(&hello, scenario, &log.log_run_id, &log.metadata);
-    let mut w = LogWriter::create(&log.out, scenario, &hello, &md, log.options.clone())?;
+    let mut w = LogWriter::create(log.out.as_deref(), scenario, &hello, &md, log.options.clone())?;
     loop {
         match rx.recv() {
             Ok(Item::Measurement(m)) => w.push_measurement(m),

@@ -3,6 +3,7 @@
 
 pub mod in_process;
 pub mod json;
+pub mod live;
 pub mod node;
 pub mod reader;
 pub mod replay;

@@ -32,7 +32,8 @@ pub struct RecorderOptions {
     pub run_id: String,
     /// The run id written into the log (the IPC run id changes from run to run).
     pub log_run_id: String,
-    pub out: PathBuf,
+    /// The MCAP file (None: only the live view of `log.live`).
+    pub out: Option<PathBuf>,
     pub log: LogOptions,
     /// Extra run metadata (launcher options).
     pub metadata: BTreeMap<String, String>,
@@ -165,7 +166,7 @@ fn await_hello(hello_rx: &Rx<Hello>, opts: &RecorderOptions) -> Result<Hello, St
     Ok(hello)
 }
 
-/// Records one run into `opts.out`.
+/// Records one run into `opts.out` and/or its live view.
 pub fn run_recorder(scenario: &Scenario, opts: &RecorderOptions) -> Result<Recorded, String> {
     let part = Participant::new("recorder", &opts.run_id).map_err(|e| e.to_string())?;
     let hello_rx: Rx<Hello> = part.receiver("hello", 1, 1).map_err(|e| e.to_string())?;
@@ -175,7 +176,10 @@ pub fn run_recorder(scenario: &Scenario, opts: &RecorderOptions) -> Result<Recor
     let inputs = Inputs::open(&part)?;
     let hello = await_hello(&hello_rx, opts)?;
     let metadata = run_metadata(&hello, scenario, &opts.log_run_id, &opts.metadata);
-    let log = LogWriter::create(&opts.out, scenario, &hello, &metadata, opts.log.clone())?;
+    let log = LogWriter::create(opts.out.as_deref(), scenario, &hello, &metadata, opts.log.clone())?;
+    if let (Some(port), Some(addr)) = (log.live_port(), &opts.log.live) {
+        eprintln!("recorder: live view on ws://{}:{port}", addr.host);
+    }
     inputs.connect()?;
     let mut ready = Ready {
         header: Header::new(Kind::Ready, &opts.run_id, hello.header.n as usize, 0, 0),
@@ -200,7 +204,7 @@ fn close(
     Ok(Recorded {
         summary,
         lost,
-        bytes: file_len(&opts.out),
+        bytes: opts.out.as_deref().map_or(0, file_len),
     })
 }
 

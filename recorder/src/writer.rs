@@ -17,6 +17,7 @@ use spacehil_interface::{
 };
 use spacehil_mission::RunStats;
 
+use crate::live::{LiveAddr, LiveView};
 use crate::scene::Scene;
 use crate::schema::{self, encode_cdr};
 
@@ -27,6 +28,10 @@ pub struct LogOptions {
     pub flush_every_ns: i64,
     /// zstd level (1 fast .. 19 small).
     pub zstd_level: u32,
+    /// Also stream every message to a live view listening here (see [`crate::live`]).
+    pub live: Option<LiveAddr>,
+    /// Before the first tick, wait this long at most for a viewer to subscribe.
+    pub live_wait: std::time::Duration,
 }
 
 impl Default for LogOptions {
@@ -34,6 +39,8 @@ impl Default for LogOptions {
         Self {
             flush_every_ns: 1_000_000_000,
             zstd_level: 1,
+            live: None,
+            live_wait: std::time::Duration::ZERO,
         }
     }
 }
@@ -85,9 +92,11 @@ pub struct LogSummary {
     pub contact_s: f64,
 }
 
-/// Writes one run's MCAP file.
+/// Writes one run's MCAP file, and feeds the live view (either or both).
 pub struct LogWriter {
-    mcap: mcap::Writer<BufWriter<File>>,
+    /// None: no file, only the live view.
+    mcap: Option<mcap::Writer<BufWriter<File>>>,
+    live: Option<LiveView>,
     ch: Channels,
     sequence: BTreeMap<u16, u32>,
     scene: Scene,
@@ -166,107 +175,106 @@ pub fn run_metadata(
 }
 
 impl LogWriter {
-    /// Creates the file, its channels, the run metadata and the attachments (scenario
-    /// and robot files), and writes the Hello.
+    /// Creates the file (`out`, None for a live view alone), its channels, the run
+    /// metadata and the attachments (scenario and robot files), starts the live view when
+    /// asked, and writes the Hello.
     pub fn create(
-        path: &Path,
+        out: Option<&Path>,
         scenario: &Scenario,
         hello: &Hello,
         metadata: &BTreeMap<String, String>,
         opts: LogOptions,
     ) -> Result<LogWriter, String> {
         let scene = Scene::new(scenario)?;
-        let file = File::create(path).map_err(|e| format!("{}: {e}", path.display()))?;
-        let mut mcap = mcap::WriteOptions::new()
-            .compression(Some(mcap::Compression::Zstd))
-            .compression_level(opts.zstd_level)
-            .compression_threads(0)
-            .chunk_size(Some(8 << 20))
-            .profile("")
-            .create(BufWriter::with_capacity(1 << 20, file))
-            .map_err(mcap_err)?;
-        let none = BTreeMap::new();
-        let cdr_channel = |mcap: &mut mcap::Writer<_>, type_name: &str| {
+        if out.is_none() && opts.live.is_none() {
+            return Err("nothing to write: neither a log file nor a live view".into());
+        }
+        let mcap = match out {
+            Some(path) => {
+                let file = File::create(path).map_err(|e| format!("{}: {e}", path.display()))?;
+                Some(
+                    mcap::WriteOptions::new()
+                        .compression(Some(mcap::Compression::Zstd))
+                        .compression_level(opts.zstd_level)
+                        .compression_threads(0)
+                        .chunk_size(Some(8 << 20))
+                        .profile("")
+                        .create(BufWriter::with_capacity(1 << 20, file))
+                        .map_err(mcap_err)?,
+                )
+            }
+            None => None,
+        };
+        let run_name = metadata.get("run_id").map_or("run", |s| s.as_str());
+        let live = match &opts.live {
+            Some(addr) => Some(LiveView::start(addr, run_name)?),
+            None => None,
+        };
+        let mut sinks = Sinks {
+            mcap,
+            live,
+            n_channels: 0,
+        };
+        let cdr_channel = |sinks: &mut Sinks, type_name: &str| {
             let s = schema::message_schemas()
                 .into_iter()
                 .find(|s| s.type_name == type_name)
                 .expect("a known message");
-            let id = mcap
-                .add_schema(s.schema_name, "ros2msg", s.ros2msg().as_bytes())
-                .map_err(mcap_err)?;
-            mcap.add_channel(id, s.topic, "cdr", &none)
-                .map_err(mcap_err)
+            sinks.channel(
+                s.topic,
+                s.schema_name,
+                "ros2msg",
+                s.ros2msg().as_bytes(),
+                "cdr",
+            )
         };
-        let hello_ch = cdr_channel(&mut mcap, "Hello")?;
-        let measurement = cdr_channel(&mut mcap, "Measurement")?;
-        let truth = cdr_channel(&mut mcap, "Truth")?;
-        let command = cdr_channel(&mut mcap, "Command")?;
-        let telemetry = cdr_channel(&mut mcap, "Telemetry")?;
-        let event = cdr_channel(&mut mcap, "Event")?;
-        let end = cdr_channel(&mut mcap, "End")?;
-        let json_channel = |mcap: &mut mcap::Writer<_>, name: &str, text: String, topic| {
-            let id = mcap
-                .add_schema(name, "jsonschema", text.as_bytes())
-                .map_err(mcap_err)?;
-            mcap.add_channel(id, topic, "json", &none).map_err(mcap_err)
+        let hello_ch = cdr_channel(&mut sinks, "Hello")?;
+        let measurement = cdr_channel(&mut sinks, "Measurement")?;
+        let truth = cdr_channel(&mut sinks, "Truth")?;
+        let command = cdr_channel(&mut sinks, "Command")?;
+        let telemetry = cdr_channel(&mut sinks, "Telemetry")?;
+        let event = cdr_channel(&mut sinks, "Event")?;
+        let end = cdr_channel(&mut sinks, "End")?;
+        let json_channel = |sinks: &mut Sinks, name: &str, text: String, topic| {
+            sinks.channel(topic, name, "jsonschema", text.as_bytes(), "json")
         };
         let tf = json_channel(
-            &mut mcap,
+            &mut sinks,
             schema::FRAME_TRANSFORMS,
             schema::frame_transforms_jsonschema(),
             "/tf",
         )?;
         let scene_ch = json_channel(
-            &mut mcap,
+            &mut sinks,
             schema::SCENE_UPDATE,
             schema::scene_update_jsonschema(),
             "/scene",
         )?;
-        let log = json_channel(&mut mcap, schema::LOG, schema::log_jsonschema(), "/log")?;
+        let log = json_channel(&mut sinks, schema::LOG, schema::log_jsonschema(), "/log")?;
         let contact_forces = match scenario.spec.contact {
             Some(_) => Some(json_channel(
-                &mut mcap,
+                &mut sinks,
                 schema::SCENE_UPDATE,
                 schema::scene_update_jsonschema(),
                 "/contact_forces",
             )?),
             None => None,
         };
-        mcap.write_metadata(&mcap::records::Metadata {
-            name: RUN_METADATA.into(),
-            metadata: metadata.clone(),
-        })
-        .map_err(mcap_err)?;
-        let attach = |mcap: &mut mcap::Writer<_>, name: &str, media: &str, data: &[u8]| {
-            mcap.attach(&mcap::Attachment {
-                log_time: 0,
-                create_time: 0,
-                name: name.into(),
-                media_type: media.into(),
-                data: std::borrow::Cow::Borrowed(data),
-            })
-            .map_err(mcap_err)
-        };
-        let scenario_name = metadata.get("scenario").cloned().unwrap_or_default();
-        attach(
-            &mut mcap,
-            &scenario_name,
-            "application/toml",
-            scenario.text.as_bytes(),
-        )?;
-        let dir = scenario.path.parent().unwrap_or(Path::new("."));
-        let mut robots = vec![scenario.spec.run.robot.clone()];
-        if let Some(r) = &scenario.spec.gnc.robot {
-            if !robots.contains(r) {
-                robots.push(r.clone());
-            }
+        if let Some(mcap) = sinks.mcap.as_mut() {
+            write_records(mcap, scenario, metadata)?;
         }
-        for r in robots {
-            let data = std::fs::read(dir.join(&r)).map_err(|e| format!("robot {r}: {e}"))?;
-            attach(&mut mcap, &r, "application/xml", &data)?;
+        let Sinks { mcap, live, .. } = sinks;
+        if let Some(l) = live.as_ref().filter(|_| !opts.live_wait.is_zero()) {
+            if !l.wait_for_viewer(opts.live_wait) {
+                eprintln!(
+                    "live view: no viewer subscribed within {:.0} s; the run goes on",
+                    opts.live_wait.as_secs_f64()
+                );
+            }
         }
         let mut w = LogWriter {
             mcap,
+            live,
             ch: Channels {
                 hello: hello_ch,
                 measurement,
@@ -319,8 +327,8 @@ impl LogWriter {
         let t = (self.epoch_ns + t_ns).max(0) as u64;
         self.summary.messages += 1;
         self.summary.payload_bytes += data.len() as u64;
-        self.mcap
-            .write_to_known_channel(
+        if let Some(mcap) = self.mcap.as_mut() {
+            mcap.write_to_known_channel(
                 &mcap::records::MessageHeader {
                     channel_id: channel,
                     sequence: *seq,
@@ -329,7 +337,13 @@ impl LogWriter {
                 },
                 data,
             )
-            .map_err(mcap_err)
+            .map_err(mcap_err)?;
+        }
+        // After the file: a viewer never holds up or changes the log.
+        if let Some(live) = &self.live {
+            live.log(channel, t, data);
+        }
+        Ok(())
     }
 
     fn cdr_message<T: bytemuck::Pod>(
@@ -375,7 +389,9 @@ impl LogWriter {
         while self.next_flush_ns <= t_ns {
             self.next_flush_ns += self.opts.flush_every_ns;
         }
-        self.mcap.flush().map_err(mcap_err)?;
+        if let Some(mcap) = self.mcap.as_mut() {
+            mcap.flush().map_err(mcap_err)?;
+        }
         let scene = self.scene.scene_update(self.epoch_ns + t_ns).to_vec();
         self.raw(self.ch.scene, t_ns, &scene)
     }
@@ -522,17 +538,21 @@ impl LogWriter {
                 m.insert("first_contact_s".into(), t.to_string());
             }
         }
-        self.mcap.flush().map_err(mcap_err)?;
-        self.mcap
-            .write_metadata(&mcap::records::Metadata {
-                name: SUMMARY_METADATA.into(),
-                metadata: m,
-            })
-            .map_err(mcap_err)?;
-        self.mcap.finish().map_err(mcap_err)?;
+        // The viewers' channels close with the run.
+        drop(self.live.take());
+        let Some(mut mcap) = self.mcap.take() else {
+            return Ok(summary);
+        };
+        mcap.flush().map_err(mcap_err)?;
+        mcap.write_metadata(&mcap::records::Metadata {
+            name: SUMMARY_METADATA.into(),
+            metadata: m,
+        })
+        .map_err(mcap_err)?;
+        mcap.finish().map_err(mcap_err)?;
         // Into the OS's hands (it survives the recorder; fsync would guard only against a
         // machine crash, at the cost of the run's wall time).
-        let mut inner = self.mcap.into_inner();
+        let mut inner = mcap.into_inner();
         use std::io::Write;
         inner.flush().map_err(|e| format!("flush: {e}"))?;
         Ok(summary)
@@ -542,6 +562,91 @@ impl LogWriter {
     pub fn last_tick(&self) -> u64 {
         self.summary.ticks
     }
+
+    /// The live view's port, when there is one.
+    pub fn live_port(&self) -> Option<u16> {
+        self.live.as_ref().map(|l| l.port())
+    }
+}
+
+/// Where the channels go while they are made: the file, the live view, or both.
+struct Sinks {
+    mcap: Option<mcap::Writer<BufWriter<File>>>,
+    live: Option<LiveView>,
+    n_channels: u16,
+}
+
+impl Sinks {
+    /// A channel with its schema on every sink; the id is the file's (the same order).
+    fn channel(
+        &mut self,
+        topic: &str,
+        schema_name: &str,
+        schema_encoding: &str,
+        schema: &[u8],
+        message_encoding: &str,
+    ) -> Result<u16, String> {
+        let id = match self.mcap.as_mut() {
+            Some(mcap) => {
+                let none = BTreeMap::new();
+                let schema_id = mcap
+                    .add_schema(schema_name, schema_encoding, schema)
+                    .map_err(mcap_err)?;
+                mcap.add_channel(schema_id, topic, message_encoding, &none)
+                    .map_err(mcap_err)?
+            }
+            None => self.n_channels,
+        };
+        self.n_channels += 1;
+        if let Some(live) = self.live.as_mut() {
+            live.add_channel(
+                id,
+                topic,
+                schema_name,
+                schema_encoding,
+                schema,
+                message_encoding,
+            )?;
+        }
+        Ok(id)
+    }
+}
+
+/// The run metadata and the attachments (the scenario and its robot files).
+fn write_records(
+    mcap: &mut mcap::Writer<BufWriter<File>>,
+    scenario: &Scenario,
+    metadata: &BTreeMap<String, String>,
+) -> Result<(), String> {
+    mcap.write_metadata(&mcap::records::Metadata {
+        name: RUN_METADATA.into(),
+        metadata: metadata.clone(),
+    })
+    .map_err(mcap_err)?;
+    let mut attach = |name: &str, media: &str, data: &[u8]| {
+        mcap.attach(&mcap::Attachment {
+            log_time: 0,
+            create_time: 0,
+            name: name.into(),
+            media_type: media.into(),
+            data: std::borrow::Cow::Borrowed(data),
+        })
+        .map_err(mcap_err)
+    };
+    let scenario_name = metadata.get("scenario").cloned().unwrap_or_default();
+    attach(&scenario_name, "application/toml", scenario.text.as_bytes())?;
+    let dir = scenario.path.parent().unwrap_or(Path::new("."));
+    let mut robots = vec![scenario.spec.run.robot.clone()];
+    if let Some(r) = &scenario.spec.gnc.robot {
+        if !robots.contains(r) {
+            robots.push(r.clone());
+        }
+    }
+    for r in robots {
+        let data = std::fs::read(dir.join(&r)).map_err(|e| format!("robot {r}: {e}"))?;
+        attach(&r, "application/xml", &data)?;
+    }
+    Ok(())
 }
 
 trait PopIf<T> {

@@ -26,9 +26,17 @@ pub struct RecorderArgs {
     /// Run id of the processes to record (services spacehil/<run_id>/...).
     #[arg(long)]
     pub run_id: String,
-    /// MCAP file to write.
-    #[arg(long)]
-    pub out: PathBuf,
+    /// MCAP file to write (with --live it may be left out).
+    #[arg(long, required_unless_present = "live")]
+    pub out: Option<PathBuf>,
+    /// Also serve the run live to Foxglove or Lichtblick (a Foxglove WebSocket server on
+    /// [ADDR:]PORT; port 0 picks a free one, printed as `live ws://ADDR:PORT`).
+    #[arg(long, value_name = "[ADDR:]PORT")]
+    pub live: Option<spacehil_recorder::live::LiveAddr>,
+    /// With --live: before the run starts, wait this long at most for a viewer to
+    /// subscribe [s] (the plant's --startup-timeout-ms must allow for it).
+    #[arg(long, value_name = "S", default_value_t = 0.0, requires = "live")]
+    pub live_wait_s: f64,
     /// Scenario overrides of the run (see `spacehil run --help`).
     #[arg(long, value_name = "FILE.json")]
     pub overrides: Option<PathBuf>,
@@ -59,7 +67,9 @@ pub struct RecorderArgs {
 pub fn recorder(a: &RecorderArgs) -> Result<()> {
     let mut inputs = vec![a.scenario.clone()];
     inputs.extend(a.overrides.iter().cloned());
-    super::output::check_output("--out", &a.out, &inputs, a.force)?;
+    if let Some(out) = &a.out {
+        super::output::check_output("--out", out, &inputs, a.force)?;
+    }
     let mut scenario = Scenario::from_file(&a.scenario)?;
     if let Some(o) = &a.overrides {
         scenario = scenario.with_overrides(&super::node::read_overrides(o)?)?;
@@ -84,6 +94,10 @@ pub fn recorder(a: &RecorderArgs) -> Result<()> {
         log: LogOptions {
             flush_every_ns: (a.flush_every_s * 1e9).round() as i64,
             zstd_level: a.zstd_level,
+            live: a.live.clone(),
+            live_wait: Duration::try_from_secs_f64(a.live_wait_s).map_err(|_| {
+                anyhow!("--live-wait-s {}: expected a number of seconds, 0 or more", a.live_wait_s)
+            })?,
         },
         metadata,
         startup_timeout: Duration::from_millis(a.startup_timeout_ms),
@@ -95,7 +109,7 @@ pub fn recorder(a: &RecorderArgs) -> Result<()> {
     println!(
         "recorded {}",
         json!({
-            "file": a.out.display().to_string(),
+            "file": a.out.as_ref().map(|p| p.display().to_string()),
             "bytes": rec.bytes,
             "messages": s.messages,
             "ticks": s.ticks,
@@ -105,8 +119,11 @@ pub fn recorder(a: &RecorderArgs) -> Result<()> {
     );
     match rec.lost {
         Some(why) => Err(anyhow!(
-            "recorder: {why}; {} closed properly with an End saying so",
-            a.out.display()
+            "recorder: {why}; {}",
+            match &a.out {
+                Some(out) => format!("{} closed properly with an End saying so", out.display()),
+                None => "the live view ended there".into(),
+            }
         )),
         None => Ok(()),
     }

@@ -12,6 +12,7 @@ use spacehil_bridge::auth::{RunSecret, SECRET_ENV};
 use spacehil_config::Scenario;
 use spacehil_mission::{ContactSummary, RunSummary};
 use spacehil_recorder::in_process::ThreadLog;
+use spacehil_recorder::live::LiveAddr;
 use spacehil_recorder::LogOptions;
 use spacehil_runtime::{fresh_run_id, run_in_process};
 
@@ -142,6 +143,42 @@ pub struct LogArgs {
     /// Overwrite an existing --log or --summary-json file (never an input of the run).
     #[arg(long)]
     pub force: bool,
+    /// Stream the run live to Foxglove or Lichtblick: a Foxglove WebSocket server on
+    /// [ADDR:]PORT (ADDR 127.0.0.1 unless given; 0.0.0.0 to be seen from other hosts)
+    /// with the log's topics. A slow or absent viewer never slows the run. With or
+    /// without --log.
+    #[arg(long, value_name = "[ADDR:]PORT")]
+    pub live: Option<LiveAddr>,
+    /// With --live: hold the run's start until a viewer subscribes, at most this long [s]
+    /// (to watch a fast lockstep run from its first tick).
+    #[arg(long, value_name = "S", default_value_t = 0.0, requires = "live")]
+    pub live_wait_s: f64,
+}
+
+impl LogArgs {
+    /// Whether a recorder takes part (a log, a live view or both).
+    fn recorder(&self) -> bool {
+        self.log.is_some() || self.live.is_some()
+    }
+}
+
+/// `--live-wait-s`, checked.
+fn live_wait(log: &LogArgs) -> Result<Duration> {
+    Duration::try_from_secs_f64(log.live_wait_s).map_err(|_| {
+        anyhow!(
+            "--live-wait-s {}: expected a number of seconds, 0 or more",
+            log.live_wait_s
+        )
+    })
+}
+
+/// Where a live run can be watched.
+fn print_live(live: &Option<LiveAddr>) {
+    if let Some(a) = live {
+        eprintln!(
+            "  live view  ws://{a} (in Foxglove or Lichtblick: Open connection, Foxglove WebSocket)"
+        );
+    }
 }
 
 /// The files a run reads: the scenario, its overrides, its robot, its meshes.
@@ -194,15 +231,19 @@ fn run_here(
     log: &LogArgs,
 ) -> Result<()> {
     let mut node_opts = opts.node_options(s, run_id);
-    let thread_log = log.log.as_ref().map(|path| ThreadLog {
-        out: path.clone(),
+    let live_wait = live_wait(log)?;
+    let thread_log = log.recorder().then(|| ThreadLog {
+        out: log.log.clone(),
         log_run_id,
         metadata: log_metadata(opts, gnc_cmd),
         options: LogOptions {
             flush_every_ns: (log.flush_every_s * 1e9).round() as i64,
+            live: log.live.clone(),
+            live_wait,
             ..Default::default()
         },
     });
+    print_live(&log.live);
     let mut bar = Progress::new();
     let out = run_in_process(s, &mut node_opts, thread_log, &mut |k, n| bar.update(k, n))
         .map_err(|e| anyhow!(e))?;
@@ -339,6 +380,11 @@ pub fn run(
     if let Some(path) = &log.summary_json {
         check_output("--summary-json", path, &inputs, log.force)?;
     }
+    if log.live.as_ref().is_some_and(|a| a.port == 0) {
+        return Err(anyhow!(
+            "--live: give the port the viewer will connect to, e.g. --live 8765"
+        ));
+    }
     if in_process && gnc_cmd.is_some() {
         return Err(anyhow!(
             "--gnc-cmd runs a separate flight-software process: drop --in-process"
@@ -396,6 +442,8 @@ fn run_processes(
         opts.startup_timeout_ms = opts.startup_timeout_ms.max(r.wait.as_millis() as u64);
         opts.peer_timeout_ms += LINK_TIMEOUT_MS;
     }
+    // The plant waits for the recorder's Ready while the recorder waits for a viewer.
+    opts.startup_timeout_ms += live_wait(log)?.as_millis() as u64;
     let opts = &opts;
     let hint = secret_hint(&secret, exported);
     // What an earlier run under this id left goes before anyone of this run joins.
@@ -412,16 +460,15 @@ fn run_processes(
         opts,
         run_id,
         &overrides_args,
-        log.log.is_some(),
+        log.recorder(),
     );
     let mut sup = Supervisor::new(run_id, secret, Duration::from_millis(opts.peer_timeout_ms));
-    if let Some(path) = &log.log {
+    if log.recorder() {
         let args = recorder_args(
             &scenario_abs,
             opts,
             run_id,
             log_run_id,
-            path,
             log,
             gnc_cmd,
             &overrides_args,
@@ -455,6 +502,7 @@ fn run_processes(
     };
     sup.spawn("gnc", what, cmd).map_err(|e| anyhow!(e))?;
     eprintln!("  {}", sup.pids());
+    print_live(&log.live);
     if let Some(r) = remote {
         print_flight_host_command(r, run_id, &hint, scenario);
     }
@@ -534,14 +582,12 @@ fn plant_args(
     args
 }
 
-/// The recorder's command line, writing `path`.
-#[allow(clippy::too_many_arguments)]
+/// The recorder's command line: writing `log.log`, feeding `log.live`, or both.
 fn recorder_args(
     scenario_abs: &Path,
     opts: &RunOptions,
     run_id: &str,
     log_run_id: &str,
-    path: &Path,
     log: &LogArgs,
     gnc_cmd: &Option<String>,
     overrides_args: &[String],
@@ -554,8 +600,6 @@ fn recorder_args(
         run_id.to_string(),
         "--log-run-id".into(),
         log_run_id.to_string(),
-        "--out".into(),
-        path.display().to_string(),
         "--flush-every-s".into(),
         log.flush_every_s.to_string(),
         "--startup-timeout-ms".into(),
@@ -563,6 +607,13 @@ fn recorder_args(
         "--stall-timeout-ms".into(),
         (2 * opts.peer_timeout_ms + 1000).to_string(),
     ];
+    if let Some(path) = &log.log {
+        args.extend(["--out".into(), path.display().to_string()]);
+    }
+    if let Some(live) = &log.live {
+        args.extend(["--live".into(), live.to_string()]);
+        args.extend(["--live-wait-s".into(), log.live_wait_s.to_string()]);
+    }
     if log.force {
         args.push("--force".into());
     }

@@ -42,7 +42,7 @@ pub fn recorder(scenario: &Path, as_json: bool, repeats: usize) -> Result<()> {
     for _ in 0..repeats.max(1) {
         let t = Instant::now();
         let mut w = spacehil_recorder::LogWriter::create(
-            &file,
+            Some(&file),
             &s,
             &hello,
             &meta,
