@@ -14,7 +14,7 @@ use spacehil_config::Scenario;
 use spacehil_mission::RunSummary;
 use spacehil_recorder::in_process::ThreadLog;
 use spacehil_recorder::LogOptions;
-use spacehil_runtime::lockstep::{BadCommandPolicy, NodeOptions};
+use spacehil_runtime::lockstep::NodeOptions;
 use spacehil_runtime::{infrastructure_failure, run_in_process};
 
 use crate::campaign::{interrupted, log_run_id, INTERRUPTED};
@@ -274,16 +274,7 @@ fn run_thread(job: &Job) -> RunRecord {
             s.spec.run.duration_s = d;
         }
         let run_id = format!("{campaign_id}-{index}");
-        let mut opts = NodeOptions {
-            run_id: run_id.clone(),
-            ticks: s.control_ticks(),
-            realtime: false,
-            command_latency_ticks: 0,
-            on_bad_command: BadCommandPolicy::Abort,
-            require_recorder: false,
-            startup_timeout: Duration::from_secs(10),
-            stall_timeout: Duration::from_secs(1),
-        };
+        let mut opts = NodeOptions::in_process(&run_id, &s);
         let thread_log = log.map(|p| {
             let mut metadata = std::collections::BTreeMap::new();
             metadata.insert("on_bad_command".to_string(), "abort".to_string());
@@ -298,8 +289,8 @@ fn run_thread(job: &Job) -> RunRecord {
                 options: LogOptions::default(),
             }
         });
-        let out =
-            run_in_process(&s, &mut opts, thread_log, &mut |_, _| {}).map_err(|e| anyhow!(e))?;
+        let out = run_in_process(&s, &mut opts, thread_log, false, &mut |_, _| {})
+            .map_err(|e| anyhow!(e))?;
         let reason = out.error.or(match out.log {
             Some(Err(e)) => Some(format!("recorder: {e}")),
             _ => None,

@@ -6,6 +6,7 @@
 mod epoch;
 mod error;
 mod numbers;
+pub mod output;
 mod overrides;
 pub mod schema;
 mod tables;
@@ -109,6 +110,17 @@ impl Scenario {
     /// Number of plant steps per control period.
     pub fn steps_per_control(&self) -> u64 {
         self.spec.run.control_period_ns / self.spec.run.dt_ns
+    }
+
+    /// Sets the run's duration [s] (`--duration`), checked like the file's.
+    pub fn set_duration_s(&mut self, d: f64) -> Result<(), String> {
+        if !(d.is_finite() && d > 0.0 && d <= MAX_DURATION_S) {
+            return Err(format!(
+                "duration {d}: expected a positive number of seconds, at most {MAX_DURATION_S}"
+            ));
+        }
+        self.spec.run.duration_s = d;
+        Ok(())
     }
 
     /// Number of control periods in the run.

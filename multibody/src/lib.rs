@@ -31,6 +31,7 @@ pub mod jacobian;
 pub mod kinematics;
 pub mod model;
 pub mod momentum;
+pub mod quantities;
 pub mod rnea;
 pub mod spatial;
 pub mod state;
@@ -53,6 +54,7 @@ pub use kinematics::{
 };
 pub use model::{Joint, JointId, JointLimits, JointType, Link, LinkId, Model};
 pub use momentum::{system_momentum, SystemMomentum};
+pub use quantities::{quantities, Quantities};
 pub use rnea::{bias_forces, rnea};
 pub use spatial::{quaternion_of, rpy_deg, skew};
 pub use state::{Configuration, GenAcceleration, GenForce, GenVec, GenVelocity, LinkWrench};

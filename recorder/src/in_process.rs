@@ -1,7 +1,8 @@
 //! Recording an in-process run: [`TeePort`] wraps the in-process port and hands a copy of
 //! every message to a recorder thread through a bounded, preallocated channel (a full
-//! channel blocks the run, as a full iceoryx2 buffer does); the thread does the MCAP work.
-//! The log is the same, byte for byte, as that of the run in separate processes.
+//! channel blocks the run, as a full iceoryx2 buffer does); the thread does the MCAP work
+//! and, when asked, keeps the messages (for the Python API's arrays). The log is the same,
+//! byte for byte, as that of the run in separate processes.
 
 use std::collections::BTreeMap;
 use std::path::PathBuf;
@@ -40,6 +41,49 @@ pub struct TeePort<C: Controller> {
     tx: SyncSender<Item>,
 }
 
+/// Every message of a run, in the order the plant sent them.
+#[derive(Clone, Debug, Default)]
+pub struct Kept {
+    pub hello: Option<Hello>,
+    pub measurements: Vec<Measurement>,
+    pub truths: Vec<Truth>,
+    pub commands: Vec<Command>,
+    pub telemetry: Vec<Telemetry>,
+    pub events: Vec<Event>,
+    pub end: Option<End>,
+}
+
+impl Kept {
+    fn with_capacity(ticks: usize) -> Kept {
+        Kept {
+            measurements: Vec::with_capacity(ticks),
+            truths: Vec::with_capacity(ticks),
+            commands: Vec::with_capacity(ticks),
+            telemetry: Vec::with_capacity(ticks),
+            ..Kept::default()
+        }
+    }
+
+    fn keep(&mut self, item: &Item) {
+        match *item {
+            Item::Hello(h) => self.hello = Some(h),
+            Item::Measurement(m) => self.measurements.push(m),
+            Item::Truth(t) => self.truths.push(t),
+            Item::Command(c) => self.commands.push(c),
+            Item::Telemetry(t) => self.telemetry.push(t),
+            Item::Event(e) => self.events.push(e),
+            Item::End(e) => self.end = Some(e),
+        }
+    }
+}
+
+/// What the recorder thread did: the log's summary (with a log), the messages (kept).
+#[derive(Debug)]
+pub struct Teed {
+    pub log: Option<Result<LogSummary, String>>,
+    pub kept: Option<Kept>,
+}
+
 /// Where and how the thread writes.
 pub struct ThreadLog {
     /// The MCAP file (None: only the live view of `options.live`).
@@ -55,43 +99,73 @@ fn send(tx: &SyncSender<Item>, item: Item) -> Result<(), BridgeError> {
 }
 
 impl<C: Controller> TeePort<C> {
-    /// The port and the recorder thread writing `log` for `scenario`.
+    /// The port and the recorder thread writing `log` for `scenario` and, with `keep`,
+    /// keeping every message.
     pub fn new(
         inner: InProcessPort<C>,
         scenario: &Scenario,
-        log: ThreadLog,
-    ) -> (Self, JoinHandle<Result<LogSummary, String>>) {
+        log: Option<ThreadLog>,
+        keep: bool,
+    ) -> (Self, JoinHandle<Teed>) {
         let (tx, rx) = sync_channel(CHANNEL);
         let scenario = scenario.clone();
-        let handle = std::thread::spawn(move || write_log(rx, &scenario, &log));
+        let handle = std::thread::spawn(move || {
+            let mut kept = keep.then(|| Kept::with_capacity(scenario.control_ticks() as usize + 1));
+            let log = match &log {
+                Some(l) => Some(write_log(&rx, &scenario, l, &mut kept)),
+                None => {
+                    while let Ok(item) = rx.recv() {
+                        if let Some(k) = kept.as_mut() {
+                            k.keep(&item);
+                        }
+                    }
+                    None
+                }
+            };
+            Teed { log, kept }
+        });
         (Self { inner, tx }, handle)
     }
 }
 
 fn write_log(
-    rx: Receiver<Item>,
+    rx: &Receiver<Item>,
     scenario: &Scenario,
     log: &ThreadLog,
+    kept: &mut Option<Kept>,
 ) -> Result<LogSummary, String> {
-    let Ok(Item::Hello(hello)) = rx.recv() else {
+    let mut next = || {
+        let item = rx.recv().ok();
+        if let (Some(k), Some(i)) = (kept.as_mut(), item.as_ref()) {
+            k.keep(i);
+        }
+        item
+    };
+    let Some(Item::Hello(hello)) = next() else {
         return Err("the run ended before its Hello".into());
     };
     let md = run_metadata(&hello, scenario, &log.log_run_id, &log.metadata);
-    let mut w = LogWriter::create(log.out.as_deref(), scenario, &hello, &md, log.options.clone())?;
+    let mut w = LogWriter::create(
+        log.out.as_deref(),
+        scenario,
+        &hello,
+        &md,
+        log.options.clone(),
+    )?;
     loop {
-        match rx.recv() {
-            Ok(Item::Measurement(m)) => w.push_measurement(m),
-            Ok(Item::Truth(t)) => {
+        match next() {
+            Some(Item::Measurement(m)) => w.push_measurement(m),
+            Some(Item::Truth(t)) => {
                 let k = t.header.tick;
                 w.push_truth(t);
                 w.release_below(k)?;
             }
-            Ok(Item::Command(c)) => w.push_command(c),
-            Ok(Item::Telemetry(t)) => w.push_telemetry(t),
-            Ok(Item::Event(e)) => w.push_event(e),
-            Ok(Item::End(e)) => return w.finish(&e),
-            Ok(Item::Hello(_)) => {}
-            Err(_) => return Err("the run stopped without an End".into()),
+            Some(Item::Command(c)) => w.push_command(c),
+            Some(Item::Telemetry(t)) => w.push_telemetry(t),
+            Some(Item::Event(e)) => w.push_event(e),
+            Some(Item::End(e)) => return w.finish(&e),
+            Some(Item::Hello(_)) => {}
+            None => return Err("the run stopped without an End".into()),
         }
     }
 }

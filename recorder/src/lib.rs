@@ -9,6 +9,7 @@ pub mod reader;
 pub mod replay;
 pub mod scene;
 pub mod schema;
+pub mod table;
 pub mod writer;
 
 pub use reader::Log;

@@ -269,7 +269,10 @@ fn choose_subprotocol(req: &Request, mut resp: Response) -> Result<Response, Err
         .flat_map(|h| h.split(','))
         .map(|p| p.trim().to_string())
         .collect();
-    match SUBPROTOCOLS.iter().find(|p| offered.iter().any(|o| o == *p)) {
+    match SUBPROTOCOLS
+        .iter()
+        .find(|p| offered.iter().any(|o| o == *p))
+    {
         Some(p) => {
             resp.headers_mut().insert(
                 "sec-websocket-protocol",

@@ -176,7 +176,13 @@ pub fn run_recorder(scenario: &Scenario, opts: &RecorderOptions) -> Result<Recor
     let inputs = Inputs::open(&part)?;
     let hello = await_hello(&hello_rx, opts)?;
     let metadata = run_metadata(&hello, scenario, &opts.log_run_id, &opts.metadata);
-    let log = LogWriter::create(opts.out.as_deref(), scenario, &hello, &metadata, opts.log.clone())?;
+    let log = LogWriter::create(
+        opts.out.as_deref(),
+        scenario,
+        &hello,
+        &metadata,
+        opts.log.clone(),
+    )?;
     if let (Some(port), Some(addr)) = (log.live_port(), &opts.log.live) {
         eprintln!("recorder: live view on ws://{}:{port}", addr.host);
     }

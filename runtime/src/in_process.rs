@@ -6,7 +6,7 @@ use spacehil_bridge::ports::InProcessPort;
 use spacehil_config::Scenario;
 use spacehil_mission::RunSummary;
 use spacehil_plant::Plant;
-use spacehil_recorder::in_process::{TeePort, ThreadLog};
+use spacehil_recorder::in_process::{Kept, TeePort, ThreadLog};
 use spacehil_recorder::LogSummary;
 
 use crate::lockstep::{run_node, NodeOptions};
@@ -18,38 +18,40 @@ pub struct InProcessOutcome {
     pub error: Option<String>,
     /// The recorder thread's result, when logging.
     pub log: Option<Result<LogSummary, String>>,
+    /// Every message of the run, when asked to keep them.
+    pub kept: Option<Kept>,
 }
 
-/// One run with plant and GNC in this thread and, with `log`, a recorder thread.
+/// One run with plant and GNC in this thread and, with `log` or `keep`, a recorder thread
+/// that writes the log and keeps the messages.
 pub fn run_in_process(
     s: &Scenario,
     node_opts: &mut NodeOptions,
     log: Option<ThreadLog>,
+    keep: bool,
     progress: &mut dyn FnMut(u64, u64),
 ) -> Result<InProcessOutcome, String> {
     let mut plant = Plant::new(s).map_err(|e| e.to_string())?;
     let controller = spacehil_gnc::Gnc::new(s).map_err(|e| format!("gnc: {e}"))?;
     let inner = InProcessPort::new(controller, &node_opts.run_id);
-    let (result, recorded) = match log {
-        None => {
-            let mut port = inner;
-            (
-                run_node(&mut plant, s, &mut port, node_opts, progress),
-                None,
-            )
-        }
-        Some(thread_log) => {
-            // The same Hello as with a recorder process, so the same log.
-            node_opts.require_recorder = true;
-            let (mut port, writer) = TeePort::new(inner, s, thread_log);
-            let r = run_node(&mut plant, s, &mut port, node_opts, progress);
-            drop(port);
-            let w = writer
-                .join()
-                .map_err(|_| "the recorder thread panicked".to_string())?;
-            (r, Some(w))
-        }
+    let (result, teed) = if log.is_none() && !keep {
+        let mut port = inner;
+        (
+            run_node(&mut plant, s, &mut port, node_opts, progress),
+            None,
+        )
+    } else {
+        // The same Hello as with a recorder process, so the same log.
+        node_opts.require_recorder |= log.is_some();
+        let (mut port, writer) = TeePort::new(inner, s, log, keep);
+        let r = run_node(&mut plant, s, &mut port, node_opts, progress);
+        drop(port);
+        let w = writer
+            .join()
+            .map_err(|_| "the recorder thread panicked".to_string())?;
+        (r, Some(w))
     };
+    let (recorded, kept) = teed.map_or((None, None), |t| (t.log, t.kept));
     let (summary, error) = match result {
         Ok(summary) => (summary, None),
         Err(b) => (b.1, Some(b.0.to_string())),
@@ -58,5 +60,6 @@ pub fn run_in_process(
         summary,
         error,
         log: recorded,
+        kept,
     })
 }

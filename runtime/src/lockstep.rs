@@ -48,6 +48,23 @@ pub struct NodeOptions {
     pub stall_timeout: Duration,
 }
 
+impl NodeOptions {
+    /// A lockstep run of `s` in this process: no latency, a bad command aborts, no
+    /// recorder process (the defaults of `spacehil run --in-process`).
+    pub fn in_process(run_id: &str, s: &Scenario) -> NodeOptions {
+        NodeOptions {
+            run_id: run_id.to_string(),
+            ticks: s.control_ticks(),
+            realtime: false,
+            command_latency_ticks: 0,
+            on_bad_command: BadCommandPolicy::Abort,
+            require_recorder: false,
+            startup_timeout: Duration::from_secs(10),
+            stall_timeout: Duration::from_secs(1),
+        }
+    }
+}
+
 const LATENCY_RING: usize = 64;
 
 /// Why a run failed, with the summary up to the failure.

@@ -187,19 +187,8 @@ pub fn run(urdf: &Path, state: &Path, jacobian_links: &[String]) -> Result<()> {
         }
     }
     let mut d = mb::Data::new(&m);
-    let h = mb::crba(&m, &mut d, &s.q).clone();
-    let c = mb::cim(&m, &mut d, &s.q, &s.u).clone();
-    let zero = mb::GenAcceleration::zeros(&m);
-    let cu = mb::bias_forces(&m, &mut d, &s.q, &s.u, &zero)
-        .as_slice()
-        .to_vec();
-    let udot = mb::aba(&m, &mut d, &s.q, &s.u, &s.tau, None)
-        .as_slice()
-        .to_vec();
-    let tau_id = mb::rnea(&m, &mut d, &s.q, &s.u, &s.udot, None)
-        .as_slice()
-        .to_vec();
-    let mom = mb::system_momentum(&m, &mut d, &s.q, &s.u);
+    let all = mb::quantities(&m, &mut d, &s.q, &s.u, &s.tau, &s.udot);
+    let mom = &all.momentum;
     mb::forward_kinematics(&m, &mut d, &s.q);
     mb::velocities(&m, &mut d, &s.u);
     let mut links = Map::new();
@@ -222,11 +211,11 @@ pub fn run(urdf: &Path, state: &Path, jacobian_links: &[String]) -> Result<()> {
     }
     let out = json!({
         "joint_order": m.joint_names().collect::<Vec<_>>(),
-        "H": rows(&h),
-        "C": rows(&c),
-        "C_u": cu,
-        "udot_fd": udot,
-        "tau_id": tau_id,
+        "H": rows(&all.h),
+        "C": rows(&all.c),
+        "C_u": all.c_u,
+        "udot_fd": all.udot_fd,
+        "tau_id": all.tau_id,
         "kinetic_energy": mom.kinetic_energy,
         "momentum": {"P": mom.linear.as_slice(), "L": mom.angular_about_origin.as_slice()},
         "system_com": mom.com.as_slice(),

@@ -96,7 +96,10 @@ pub fn recorder(a: &RecorderArgs) -> Result<()> {
             zstd_level: a.zstd_level,
             live: a.live.clone(),
             live_wait: Duration::try_from_secs_f64(a.live_wait_s).map_err(|_| {
-                anyhow!("--live-wait-s {}: expected a number of seconds, 0 or more", a.live_wait_s)
+                anyhow!(
+                    "--live-wait-s {}: expected a number of seconds, 0 or more",
+                    a.live_wait_s
+                )
             })?,
         },
         metadata,
@@ -361,16 +364,8 @@ pub fn export(path: &Path, topic: &str, out: Option<&Path>) -> Result<()> {
         .then(|| log.decoded::<Truth>("/truth").ok())
         .flatten()
         .and_then(|t| t.first().copied());
-    let (n_flex, n_elastic) = first_truth
-        .map(|t| (t.n_flex_links as usize, t.n_elastic as usize))
-        .unwrap_or((0, 0));
-    let width = |f: &spacehil_recorder::schema::Field| match f.name {
-        "elastic_position" | "elastic_rate" => n_elastic,
-        "flex_tip_deflection_m" | "flex_tip_rotation_rad" => 3 * n_flex,
-        "flex_elastic_energy_j" => n_flex,
-        _ if f.count == MAX_JOINTS && f.prim == Prim::F64 => n_joints,
-        _ => f.count,
-    };
+    let widths = spacehil_recorder::table::Widths::of(hello.as_ref(), first_truth.as_ref());
+    let width = |f: &spacehil_recorder::schema::Field| widths.of_field(f);
     for f in &body {
         if text_fields.contains(&f.name) || f.count == 0 {
             columns.push(f.public_name().to_string());

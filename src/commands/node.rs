@@ -78,13 +78,7 @@ impl RunOptions {
             s = s.with_overrides(&read_overrides(o)?)?;
         }
         if let Some(d) = self.duration {
-            if !(d.is_finite() && d > 0.0 && d <= spacehil_config::MAX_DURATION_S) {
-                return Err(anyhow!(
-                    "--duration {d}: expected a positive number of seconds, at most {}",
-                    spacehil_config::MAX_DURATION_S
-                ));
-            }
-            s.spec.run.duration_s = d;
+            s.set_duration_s(d).map_err(|e| anyhow!("--{e}"))?;
         }
         if let Some(seed) = self.seed {
             s.spec.run.seed = seed;

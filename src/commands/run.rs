@@ -245,8 +245,10 @@ fn run_here(
     });
     print_live(&log.live);
     let mut bar = Progress::new();
-    let out = run_in_process(s, &mut node_opts, thread_log, &mut |k, n| bar.update(k, n))
-        .map_err(|e| anyhow!(e))?;
+    let out = run_in_process(s, &mut node_opts, thread_log, false, &mut |k, n| {
+        bar.update(k, n)
+    })
+    .map_err(|e| anyhow!(e))?;
     let (summary, err, recorded) = (out.summary, out.error, out.log);
     print_summary(run_id, &summary);
     write_summary(&log.summary_json, &summary)?;
@@ -455,13 +457,7 @@ fn run_processes(
         ],
         None => vec![],
     };
-    let plant_args = plant_args(
-        &scenario_abs,
-        opts,
-        run_id,
-        &overrides_args,
-        log.recorder(),
-    );
+    let plant_args = plant_args(&scenario_abs, opts, run_id, &overrides_args, log.recorder());
     let mut sup = Supervisor::new(run_id, secret, Duration::from_millis(opts.peer_timeout_ms));
     if log.recorder() {
         let args = recorder_args(

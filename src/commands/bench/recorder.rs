@@ -5,33 +5,17 @@ use super::*;
 /// `spacehil bench recorder`: the recorder's write path (ordering, CDR, frame transforms,
 /// zstd chunks) on the messages of a real in-process run of the scenario.
 pub fn recorder(scenario: &Path, as_json: bool, repeats: usize) -> Result<()> {
-    use spacehil_interface::Controller;
     let s = spacehil_config::Scenario::from_file(scenario)?;
-    let mut plant = spacehil_plant::Plant::new(&s)?;
-    let gnc = spacehil_gnc::Gnc::new(&s).map_err(|e| anyhow::anyhow!("gnc: {e}"))?;
-    let mut port = Capture {
-        inner: spacehil_bridge::ports::InProcessPort::new(gnc, "bench"),
-        hello: None,
-        measurements: Vec::new(),
-        truths: Vec::new(),
-        commands: Vec::new(),
-        telemetry: Vec::new(),
-    };
-    let opts = spacehil_runtime::lockstep::NodeOptions {
-        run_id: "bench".into(),
-        ticks: s.control_ticks(),
-        realtime: false,
-        command_latency_ticks: 0,
-        on_bad_command: spacehil_runtime::lockstep::BadCommandPolicy::Abort,
-        require_recorder: true,
-        startup_timeout: std::time::Duration::from_secs(1),
-        stall_timeout: std::time::Duration::from_secs(1),
-    };
+    let mut opts = spacehil_runtime::NodeOptions::in_process("bench", &s);
+    opts.require_recorder = true;
     let t = Instant::now();
-    spacehil_runtime::lockstep::run_node(&mut plant, &s, &mut port, &opts, &mut |_, _| {})
-        .map_err(|b| anyhow::anyhow!("{}", b.0))?;
+    let run = spacehil_runtime::run_in_process(&s, &mut opts, None, true, &mut |_, _| {})
+        .map_err(|e| anyhow::anyhow!("{e}"))?;
     let sim_wall = t.elapsed().as_secs_f64();
-    let _ = port.inner.controller.telemetry();
+    if let Some(e) = run.error {
+        return Err(anyhow::anyhow!("{e}"));
+    }
+    let port = run.kept.expect("kept");
     let hello = port.hello.expect("handshake done");
     let dir = std::env::temp_dir().join(format!("spacehil-bench-rec-{}", std::process::id()));
     std::fs::create_dir_all(&dir)?;
@@ -122,61 +106,4 @@ pub fn recorder(scenario: &Path, as_json: bool, repeats: usize) -> Result<()> {
         );
     }
     Ok(())
-}
-
-/// An in-process run that keeps a copy of everything a recorder would receive.
-struct Capture<C: spacehil_interface::Controller> {
-    inner: spacehil_bridge::ports::InProcessPort<C>,
-    hello: Option<spacehil_interface::Hello>,
-    measurements: Vec<spacehil_interface::Measurement>,
-    truths: Vec<spacehil_interface::Truth>,
-    commands: Vec<spacehil_interface::Command>,
-    telemetry: Vec<spacehil_interface::Telemetry>,
-}
-
-impl<C: spacehil_interface::Controller> spacehil_bridge::ports::PlantPort for Capture<C> {
-    fn handshake(
-        &mut self,
-        hello: &spacehil_interface::Hello,
-        require_recorder: bool,
-        timeout: std::time::Duration,
-    ) -> Result<(), spacehil_bridge::BridgeError> {
-        self.hello = Some(*hello);
-        self.inner.handshake(hello, require_recorder, timeout)
-    }
-    fn publish(
-        &mut self,
-        m: &spacehil_interface::Measurement,
-        t: &spacehil_interface::Truth,
-        events: &[spacehil_interface::Event],
-    ) -> Result<(), spacehil_bridge::BridgeError> {
-        self.measurements.push(*m);
-        self.truths.push(*t);
-        self.inner.publish(m, t, events)
-    }
-    fn publish_events(
-        &mut self,
-        events: &[spacehil_interface::Event],
-    ) -> Result<(), spacehil_bridge::BridgeError> {
-        self.inner.publish_events(events)
-    }
-    fn command(
-        &mut self,
-        deadline: Instant,
-    ) -> Result<Option<spacehil_interface::Command>, spacehil_bridge::BridgeError> {
-        let c = self.inner.command(deadline)?;
-        if let Some(c) = &c {
-            self.commands.push(*c);
-            if let Some(t) = self.inner.controller.telemetry() {
-                self.telemetry.push(*t);
-            }
-        }
-        Ok(c)
-    }
-    fn end(&mut self, end: &spacehil_interface::End) -> Result<(), spacehil_bridge::BridgeError> {
-        self.inner.end(end)
-    }
-    fn gnc(&self) -> Option<spacehil_bridge::error::Peer> {
-        self.inner.gnc()
-    }
 }
