@@ -164,6 +164,30 @@ def close(name, got, want, scale=None):
     assert err <= REL * scale, f"{name}: max error {err:.3e} at scale {scale:.3e}"
 
 
+def check_dynamics(out, model, data, mp, u, tau, udot):
+    """H, C, C u, ID, FD, kinetic energy, CoM and momentum of `out` (keys as `spacehil
+    dynamics` prints them, P and L at the top level) against Pinocchio's."""
+    n = mp.n
+    q, v = mp.q, mp.v(u)
+    M = pin.crba(model, data, q)
+    M = np.triu(M) + np.triu(M, 1).T
+    H = mp.T.T @ M @ mp.T
+    close("H", out["H"], H, np.abs(H).max())
+    cu = mp.T.T @ pin.rnea(model, data, q, v, mp.a_pin(u, np.zeros(6 + n)))
+    close("C_u", out["C_u"], cu)
+    close("C u", np.asarray(out["C"]) @ u, cu)
+    close("tau_id", out["tau_id"], mp.T.T @ pin.rnea(model, data, q, v, mp.a_pin(u, udot)))
+    a = pin.aba(model, data, q, v, mp.tau_pin(tau))
+    close("udot_fd", out["udot_fd"], mp.udot(u, a))
+    ke = pin.computeKineticEnergy(model, data, q, v)
+    close("kinetic energy", [out["kinetic_energy"]], [ke], max(1.0, ke))
+    com = pin.centerOfMass(model, data, q, v)
+    close("system CoM", out["system_com"], com)
+    hg = pin.computeCentroidalMomentum(model, data, q, v)
+    close("P", out["P"], hg.linear)
+    close("L", out["L"], hg.angular + np.cross(com, hg.linear))
+
+
 @pytest.mark.parametrize("seed", range(24))
 def test_random_robot_matches_pinocchio(seed):
     rng = np.random.default_rng(1000 + seed)
@@ -191,28 +215,14 @@ def test_random_robot_matches_pinocchio(seed):
         for nm in names:
             cmd += ["--link", nm]
         out = json.loads(subprocess.run(cmd, check=True, capture_output=True, text=True).stdout)
+        out.update(out["momentum"])
         model = pin.buildModelFromUrdf(urdf, pin.JointModelFreeFlyer())
     model.gravity = pin.Motion.Zero()
     data = model.createData()
     mp = Mapping(model, text, order, R0, r0, qm)
     q, v = mp.q, mp.v(u)
 
-    M = pin.crba(model, data, q)
-    M = np.triu(M) + np.triu(M, 1).T
-    H = mp.T.T @ M @ mp.T
-    h_scale = np.abs(H).max()
-    close("H", out["H"], H, h_scale)
-
-    tau_cu = pin.rnea(model, data, q, v, mp.a_pin(u, np.zeros(6 + n)))
-    cu = mp.T.T @ tau_cu
-    close("C_u", out["C_u"], cu)
-    close("C u", np.asarray(out["C"]) @ u, cu)
-
-    tau_id = mp.T.T @ pin.rnea(model, data, q, v, mp.a_pin(u, udot_id))
-    close("tau_id", out["tau_id"], tau_id)
-
-    a = pin.aba(model, data, q, v, mp.tau_pin(tau))
-    close("udot_fd", out["udot_fd"], mp.udot(u, a))
+    check_dynamics(out, model, data, mp, u, tau, udot_id)
 
     pin.forwardKinematics(model, data, q, v)
     pin.updateFramePlacements(model, data)
@@ -227,16 +237,6 @@ def test_random_robot_matches_pinocchio(seed):
         J = pin.computeFrameJacobian(model, data, q, fid, pin.LOCAL_WORLD_ALIGNED)
         J = np.vstack([J[3:6], J[0:3]]) @ mp.T
         close(f"{nm} J", link["J"], J)
-
-    ke = pin.computeKineticEnergy(model, data, q, v)
-    close("kinetic energy", [out["kinetic_energy"]], [ke], max(1.0, ke))
-    com = pin.centerOfMass(model, data, q, v)
-    close("system CoM", out["system_com"], com)
-    hg = pin.computeCentroidalMomentum(model, data, q, v)
-    P = hg.linear
-    L = hg.angular + np.cross(com, P)
-    close("P", out["momentum"]["P"], P)
-    close("L", out["momentum"]["L"], L)
 
 
 def test_reference_servicer_through_the_cli():

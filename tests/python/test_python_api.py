@@ -17,7 +17,7 @@ from mcap.reader import make_reader
 from mcap_ros2.decoder import DecoderFactory
 
 import spacehil
-from test_dynamics_oracle import Mapping, close, random_robot
+from test_dynamics_oracle import Mapping, check_dynamics, random_robot
 
 ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 BIN = os.environ.get("SPACEHIL_BIN", os.path.join(ROOT, "target", "release", "spacehil"))
@@ -221,26 +221,8 @@ def test_dynamics_matches_pinocchio(seed):
         model = pin.buildModelFromUrdf(urdf, pin.JointModelFreeFlyer())
     assert d.joint_order == order
     model.gravity = pin.Motion.Zero()
-    data = model.createData()
     mp = Mapping(model, text, order, R0, r0, qm)
-    pq, v = mp.q, mp.v(u)
-    M = pin.crba(model, data, pq)
-    M = np.triu(M) + np.triu(M, 1).T
-    H = mp.T.T @ M @ mp.T
-    close("H", d.H, H, np.abs(H).max())
-    cu = mp.T.T @ pin.rnea(model, data, pq, v, mp.a_pin(u, np.zeros(6 + n)))
-    close("C_u", d.C_u, cu)
-    close("C u", d.C @ u, cu)
-    close("tau_id", d.tau_id, mp.T.T @ pin.rnea(model, data, pq, v, mp.a_pin(u, udot)))
-    close("udot_fd", d.udot_fd, mp.udot(u, pin.aba(model, data, pq, v, mp.tau_pin(tau))))
-    ke = pin.computeKineticEnergy(model, data, pq, v)
-    close("kinetic energy", [d.kinetic_energy], [ke], max(1.0, ke))
-    com = pin.centerOfMass(model, data, pq, v)
-    close("system CoM", d.system_com, com)
-    hg = pin.computeCentroidalMomentum(model, data, pq, v)
-    close("P", d.P, hg.linear)
-    close("L", d.L, hg.angular + np.cross(com, hg.linear))
-
+    check_dynamics(vars(d), model, model.createData(), mp, u, tau, udot)
 
 def test_dynamics_checks_its_inputs():
     urdf = os.path.join(ROOT, "config", "robots", "servicer.urdf")
