@@ -122,7 +122,7 @@ mod tests {
         let mut b = a;
         b.header.tick = 4;
         let msgs = [a, b];
-        let bytes = msgs.iter().map(|m| bytemuck::bytes_of(m));
+        let bytes = msgs.iter().map(bytemuck::bytes_of);
         let w = Widths {
             joints: 7,
             flex_links: 0,
