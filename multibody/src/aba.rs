@@ -63,7 +63,7 @@ pub fn aba_from_kinematics<'d>(
         let parent = model.bodies[k].parent;
         let b = &mut data.bodies[k];
         let u_col = b.ia.mul_motion(&b.s);
-        let d_inv = 1.0 / b.s.dot(&u_col);
+        let d_inv = 1.0 / (b.s.dot(&u_col) + model.bodies[k].armature);
         let u_scalar = taum[k - 1] - b.s.dot(&b.pa);
         b.u = u_col;
         b.d_inv = d_inv;

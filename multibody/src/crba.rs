@@ -30,7 +30,7 @@ pub fn crba<'d>(model: &Model, data: &'d mut Data, q: &Configuration) -> &'d DMa
     for k in 1..model.n_bodies() {
         let col = 5 + k;
         let f = data.composite[k].mul_motion(&data.bodies[k].s);
-        h[(col, col)] = data.bodies[k].s.dot(&f);
+        h[(col, col)] = data.bodies[k].s.dot(&f) + model.bodies[k].armature;
         let mut j = model.bodies[k].parent;
         while j != 0 {
             let v = data.bodies[j].s.dot(&f);

@@ -93,6 +93,10 @@ pub struct Joint {
     pub parent_link: LinkId,
     pub child_link: LinkId,
     pub limits: JointLimits,
+    /// Reflected rotor inertia (armature) [kg m^2 revolute, kg prismatic]: a motor's rotor
+    /// inertia times its gear ratio squared, added to H's diagonal as Pinocchio's
+    /// `armature` is; from `<dynamics armature="...">` (0 without).
+    pub armature: f64,
 }
 
 /// How a body's joint axis sits in its frame (coordinate axes get cheap rotations).
@@ -120,6 +124,8 @@ pub(crate) struct Body {
     pub mass: f64,
     pub com: Vector3<f64>,
     pub inertia_com: Matrix3<f64>,
+    /// The joint's armature (see [`Joint::armature`]).
+    pub armature: f64,
 }
 
 /// The multibody model. Build it with [`Model::from_urdf_file`] or [`Model::from_urdf_str`].

@@ -40,6 +40,11 @@ pub fn system_momentum(
         h += p;
         first += b.inertia.h;
     }
+    // The rotors' spin energy; their angular momentum is not modelled (as in Pinocchio and
+    // MuJoCo, armature adds inertia to the joint coordinate only: no gyroscopic coupling).
+    for (body, &rate) in model.bodies[1..].iter().zip(u.joints()) {
+        ke += 0.5 * body.armature * rate * rate;
+    }
     SystemMomentum {
         kinetic_energy: ke,
         linear: h.lin,

@@ -61,7 +61,7 @@ pub fn rnea<'d>(
     let tau = &mut data.tau;
     for k in (1..model.n_bodies()).rev() {
         let f = data.bodies[k].pa;
-        tau.joints_mut()[k - 1] = data.bodies[k].s.dot(&f);
+        tau.joints_mut()[k - 1] = data.bodies[k].s.dot(&f) + model.bodies[k].armature * umd[k - 1];
         data.bodies[model.bodies[k].parent].pa += f;
     }
     let f0 = data.bodies[0].pa;

@@ -106,6 +106,12 @@ fn each_bad_urdf_gets_its_error() {
             joint("j0"),
             "lower limit 1 is above upper limit -1",
         ),
+        (
+            "armature_negative",
+            K::NotFinite,
+            joint("j0"),
+            "<dynamics armature=\"-0.5\">: expected the reflected rotor inertia, a number >= 0",
+        ),
     ];
     let files = std::fs::read_dir(dir()).unwrap().count();
     assert_eq!(files, cases.len(), "every corpus file has a case");

@@ -8,19 +8,61 @@ use spacehil_interface::Command;
 use spacehil_plant::Plant;
 
 fn free_default(tag: &str) -> spacehil_config::Scenario {
-    common::default_scenario(tag, &|t| {
-        t.replace("dynamics = true", "dynamics = false")
+    common::default_scenario(tag, &free_default_text)
+}
+
+/// The default scenario's text with orbital dynamics off, joints and target moving.
+fn free_default_text(t: String) -> String {
+    t.replace("dynamics = true", "dynamics = false")
             .replace("base_force_max_n = 50.0", "base_force_max_n = 50.0\n")
             .replace("[servicer.joint_positions]", "[servicer.joint_rates]\njoint1 = 1.0\njoint2 = -1.0\njoint4 = 1.0\njoint7 = 1.0\n\n[servicer.joint_positions]")
             .replace("angular_velocity_body_deg_s = [0.0, 0.0, 0.0]", "angular_velocity_body_deg_s = [0.5, -0.3, 0.2]")
-            .replace("mass_kg = 1000.0", "mass_kg = 1000.0\ninertia_kg_m2 = [1200.0, 900.0, 500.0]")
-    })
+        .replace("mass_kg = 1000.0", "mass_kg = 1000.0\ninertia_kg_m2 = [1200.0, 900.0, 500.0]")
 }
 
 #[test]
 fn momentum_and_energy_are_conserved_for_100_s() {
-    let s = free_default("conserve");
-    let mut plant = Plant::new(&s).unwrap();
+    conserves_for_100_s(&free_default("conserve"));
+}
+
+/// The same with a reflected rotor inertia (armature) on every joint: the energy includes
+/// the rotors' spin energy; the momentum is the links' (armature adds inertia to the joint
+/// coordinates only: the rotors' angular momentum reacts on nothing, as in Pinocchio).
+#[test]
+fn momentum_and_energy_with_armature_are_conserved_for_100_s() {
+    let urdf = std::fs::read_to_string(common::repo().join("config/robots/servicer.urdf")).unwrap();
+    let mut with_rotors = String::new();
+    for (i, part) in urdf.split("</joint>").enumerate() {
+        with_rotors.push_str(part);
+        if part.contains("type=\"revolute\"") {
+            with_rotors.push_str(&format!(
+                "  <dynamics armature=\"{}\"/>\n  ",
+                0.2 * (i + 1) as f64
+            ));
+        }
+        with_rotors.push_str("</joint>");
+    }
+    let with_rotors = with_rotors.trim_end_matches("</joint>").to_string();
+    let dir = common::tempdir("armature");
+    let robot = dir.join("servicer_rotors.urdf");
+    std::fs::write(&robot, &with_rotors).unwrap();
+    let s = common::default_scenario("armature", &|t| {
+        free_default_text(t).replace(
+            "robot = \"../robots/servicer.urdf\"",
+            &format!("robot = \"{}\"", robot.display()),
+        )
+    });
+    let plant = Plant::new(&s).unwrap();
+    let armature: Vec<f64> = plant.model().joints().iter().map(|j| j.armature).collect();
+    assert_eq!(
+        armature,
+        (1..=7).map(|i| 0.2 * i as f64).collect::<Vec<_>>()
+    );
+    conserves_for_100_s(&s);
+}
+
+fn conserves_for_100_s(s: &spacehil_config::Scenario) {
+    let mut plant = Plant::new(s).unwrap();
     let n = plant.model().n_joints();
     let t0 = *plant.truth();
     let cmd = Command::zero(0, n);

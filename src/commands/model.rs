@@ -39,6 +39,7 @@ pub fn run(urdf: &Path, as_json: bool) -> Result<()> {
                     "upper": finite(j.limits.upper),
                     "effort": finite(j.limits.effort),
                     "velocity": finite(j.limits.velocity),
+                    "armature": j.armature,
                 })
             })
             .collect();
@@ -98,6 +99,9 @@ pub fn run(urdf: &Path, as_json: bool) -> Result<()> {
             j.limits.effort,
             j.limits.velocity
         );
+        if j.armature > 0.0 {
+            println!("      armature (reflected rotor inertia) {}", j.armature);
+        }
     }
     Ok(())
 }

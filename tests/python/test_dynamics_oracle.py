@@ -46,8 +46,11 @@ def inertial(rng, mass, com_z=(0.0, 0.3)):
     )
 
 
-def random_robot(seed, n_links):
+def random_robot(seed, n_links, armature=False):
+    """A random tree robot; with `armature`, its moving joints get spacehil's
+    `<dynamics armature="...">` (drawn from a stream of their own: the robot is the same)."""
     rng = np.random.default_rng(seed)
+    rotor = np.random.default_rng(10**6 + seed)
     links = [f'<link name="base">{inertial(rng, 300.0, (-0.2, 0.2))}</link>']
     joints = []
     massless = [False]
@@ -62,12 +65,23 @@ def random_robot(seed, n_links):
         links.append(f'<link name="l{i}">{body}</link>')
         pname = "base" if parent == 0 else f"l{parent}"
         limit = '<limit lower="-2" upper="2" effort="100" velocity="3"/>' if kind in ("revolute", "prismatic") else ""
+        if armature and kind != "fixed":
+            limit += f'<dynamics damping="0" armature="{float(rotor.uniform(0.0, 3.0))!r}"/>'
         joints.append(
             f'<joint name="j{i}" type="{kind}"><parent link="{pname}"/><child link="l{i}"/>'
             f'<origin xyz="{f3(rng.uniform(-0.5, 0.5, 3))}" rpy="{f3(rng.uniform(-1, 1, 3))}"/>'
             f'<axis xyz="{f3(axis)}"/>{limit}</joint>'
         )
     return f'<?xml version="1.0"?>\n<robot name="r{seed}">\n' + "\n".join(links + joints) + "\n</robot>\n"
+
+
+def set_armature(model, urdf_text):
+    """Pinocchio's `armature` from the URDF's `<dynamics armature>` (its parser ignores it)."""
+    for j in ET.fromstring(urdf_text).findall("joint"):
+        d = j.find("dynamics")
+        if d is not None and d.get("armature") is not None:
+            jid = model.getJointId(j.get("name"))
+            model.armature[model.joints[jid].idx_v] = float(d.get("armature"))
 
 
 def skew(a):
@@ -179,7 +193,9 @@ def check_dynamics(out, model, data, mp, u, tau, udot):
     close("tau_id", out["tau_id"], mp.T.T @ pin.rnea(model, data, q, v, mp.a_pin(u, udot)))
     a = pin.aba(model, data, q, v, mp.tau_pin(tau))
     close("udot_fd", out["udot_fd"], mp.udot(u, a))
-    ke = pin.computeKineticEnergy(model, data, q, v)
+    # 0.5 v^T M v: with armature it holds the rotors' spin energy too (Pinocchio 4's
+    # computeKineticEnergy leaves out the armature of its "unaligned" joints).
+    ke = 0.5 * v @ M @ v
     close("kinetic energy", [out["kinetic_energy"]], [ke], max(1.0, ke))
     com = pin.centerOfMass(model, data, q, v)
     close("system CoM", out["system_com"], com)
@@ -268,3 +284,37 @@ def test_reference_servicer_through_the_cli():
             close("P", out["momentum"]["P"], o["momentum"]["P"])
             close("L", out["momentum"]["L"], o["momentum"]["L"])
             close("com", out["system_com"], o["system_com"])
+
+
+@pytest.mark.parametrize("seed", range(12))
+def test_armature_matches_pinocchio(seed):
+    """Reflected rotor inertia: H, C u, FD, ID and the kinetic energy (the rotors' spin
+    energy included) against Pinocchio's with its `model.armature`."""
+    rng = np.random.default_rng(3000 + seed)
+    text = random_robot(seed, 3 + seed % 9, armature=True)
+    assert "armature" in text
+    with tempfile.TemporaryDirectory() as tmp:
+        urdf = os.path.join(tmp, "robot.urdf")
+        with open(urdf, "w") as f:
+            f.write(text)
+        info = json.loads(subprocess.run([BIN, "model", urdf, "--json"], check=True, capture_output=True, text=True).stdout)
+        order = info["joint_order"]
+        n = len(order)
+        R0 = pin.rpy.rpyToMatrix(*rng.uniform(-3, 3, 3))
+        r0, qm = rng.uniform(-2, 2, 3), rng.uniform(-1.5, 1.5, n)
+        u, tau, udot = rng.uniform(-1, 1, 6 + n), rng.uniform(-50, 50, 6 + n), rng.uniform(-2, 2, 6 + n)
+        state = {"R0": R0.tolist(), "r0": r0.tolist(), "qm": qm.tolist(), "u0": u[:6].tolist(),
+                 "um": u[6:].tolist(), "tau": tau.tolist(), "udot_id": udot.tolist()}
+        spath = os.path.join(tmp, "state.json")
+        with open(spath, "w") as f:
+            json.dump(state, f)
+        out = json.loads(subprocess.run([BIN, "dynamics", urdf, "--state", spath], check=True,
+                                        capture_output=True, text=True).stdout)
+        out.update(out["momentum"])
+        model = pin.buildModelFromUrdf(urdf, pin.JointModelFreeFlyer())
+    set_armature(model, text)
+    assert model.armature[6:].max() > 0
+    model.gravity = pin.Motion.Zero()
+    data = model.createData()
+    mp = Mapping(model, text, order, R0, r0, qm)
+    check_dynamics(out, model, data, mp, u, tau, udot)

@@ -151,6 +151,7 @@ fn assemble(
                 mass: 0.0,
                 com: Vector3::zeros(),
                 inertia_com: Matrix3::zeros(),
+                armature: 0.0,
             });
             continue;
         }
@@ -171,6 +172,7 @@ fn assemble(
         let (body, rot_in_body, pos_in_body, joint) = if joint_type.is_moving() {
             let (axis, axis_kind) = joint_axis(scan, uj)?;
             let limits = joint_limits(scan, uj, joint_type)?;
+            let armature = joint_armature(scan, &uj.name)?;
             let jid = JointId(joints.len());
             joints.push(Joint {
                 name: uj.name.clone(),
@@ -179,6 +181,7 @@ fn assemble(
                 parent_link: parent,
                 child_link: LinkId(n),
                 limits,
+                armature,
             });
             bodies.push(Body {
                 parent: pl.body,
@@ -190,6 +193,7 @@ fn assemble(
                 mass: 0.0,
                 com: Vector3::zeros(),
                 inertia_com: Matrix3::zeros(),
+                armature,
             });
             (
                 bodies.len() - 1,
@@ -243,6 +247,24 @@ fn joint_axis(scan: &Scan, uj: &urdf_rs::Joint) -> Result<(Vector3<f64>, AxisKin
         AxisKind::General
     };
     Ok((axis, axis_kind))
+}
+
+/// A moving joint's armature from `<dynamics armature="...">`: a finite number >= 0.
+fn joint_armature(scan: &Scan, joint: &str) -> Result<f64, ModelError> {
+    let Some(text) = scan.joints.get(joint).and_then(|i| i.armature.as_deref()) else {
+        return Ok(0.0);
+    };
+    match text.trim().parse::<f64>() {
+        Ok(a) if a.is_finite() && a >= 0.0 => Ok(a),
+        _ => Err(joint_err(
+            scan,
+            K::NotFinite,
+            joint,
+            format!(
+                "<dynamics armature=\"{text}\">: expected the reflected rotor inertia, a number >= 0 (kg m^2, kg for a prismatic joint)"
+            ),
+        )),
+    }
 }
 
 /// A moving joint's limits: a zero effort or velocity means unlimited; a continuous joint

@@ -23,6 +23,8 @@ pub(crate) struct ElementInfo {
     pub(crate) has_inertial: bool,
     pub(crate) has_limit: bool,
     pub(crate) has_mimic: bool,
+    /// A joint's `<dynamics armature="...">` as written (spacehil's extension of URDF).
+    pub(crate) armature: Option<String>,
 }
 
 #[derive(Default)]
@@ -137,6 +139,13 @@ fn scan(text: &str) -> Result<Scan, ModelError> {
                     "inertial" => info.has_inertial = true,
                     "limit" => info.has_limit = true,
                     "mimic" => info.has_mimic = true,
+                    "dynamics" => {
+                        info.armature = s
+                            .try_get_attribute("armature")
+                            .ok()
+                            .flatten()
+                            .map(|a| String::from_utf8_lossy(&a.value).to_string());
+                    }
                     _ => {}
                 }
             }
