@@ -13,6 +13,7 @@ use serde::{Deserialize, Serialize};
 use spacehil_config::Scenario;
 use spacehil_mission::RunSummary;
 use spacehil_recorder::in_process::ThreadLog;
+use spacehil_recorder::writer::launcher_metadata;
 use spacehil_recorder::LogOptions;
 use spacehil_runtime::lockstep::NodeOptions;
 use spacehil_runtime::{infrastructure_failure, run_in_process};
@@ -275,19 +276,11 @@ fn run_thread(job: &Job) -> RunRecord {
         }
         let run_id = format!("{campaign_id}-{index}");
         let mut opts = NodeOptions::in_process(&run_id, &s);
-        let thread_log = log.map(|p| {
-            let mut metadata = std::collections::BTreeMap::new();
-            metadata.insert("on_bad_command".to_string(), "abort".to_string());
-            metadata.insert("flight_software".to_string(), "spacehil gnc".to_string());
-            if let Some(d) = duration {
-                metadata.insert("duration_s".to_string(), d.to_string());
-            }
-            ThreadLog {
-                out: Some(p.to_path_buf()),
-                log_run_id: log_run_id(scenario_abs, campaign_seed, index),
-                metadata,
-                options: LogOptions::default(),
-            }
+        let thread_log = log.map(|p| ThreadLog {
+            out: Some(p.to_path_buf()),
+            log_run_id: log_run_id(scenario_abs, campaign_seed, index),
+            metadata: launcher_metadata("abort", "spacehil gnc", duration),
+            options: LogOptions::default(),
         });
         let out = run_in_process(&s, &mut opts, thread_log, false, &mut |_, _| {})
             .map_err(|e| anyhow!(e))?;

@@ -182,19 +182,11 @@ fn run<'py>(
         .map(|f| f.to_string_lossy().to_string())
         .unwrap_or_else(|| "run".into());
     let log_run_id = format!("{stem}-seed{}", s.spec.run.seed);
-    let thread_log = log.map(|out| {
-        let mut metadata = BTreeMap::new();
-        metadata.insert("on_bad_command".to_string(), "abort".to_string());
-        metadata.insert("flight_software".to_string(), "spacehil gnc".to_string());
-        if let Some(d) = duration_s {
-            metadata.insert("duration_s".to_string(), d.to_string());
-        }
-        ThreadLog {
-            out: Some(out),
-            log_run_id,
-            metadata,
-            options: LogOptions::default(),
-        }
+    let thread_log = log.map(|out| ThreadLog {
+        out: Some(out),
+        log_run_id,
+        metadata: spacehil_recorder::writer::launcher_metadata("abort", "spacehil gnc", duration_s),
+        options: LogOptions::default(),
     });
     let run_id = spacehil_runtime::fresh_run_id();
     let outcome = py

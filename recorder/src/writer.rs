@@ -121,6 +121,22 @@ fn mcap_err(e: mcap::McapError) -> String {
     format!("MCAP: {e}")
 }
 
+/// What a launcher adds to a run's metadata: the bad-command policy (`abort`,
+/// `hold-last`, `zero`), the flight software, and the `--duration` override if any.
+pub fn launcher_metadata(
+    on_bad_command: &str,
+    flight_software: &str,
+    duration_s: Option<f64>,
+) -> BTreeMap<String, String> {
+    let mut m = BTreeMap::new();
+    m.insert("on_bad_command".to_string(), on_bad_command.to_string());
+    m.insert("flight_software".to_string(), flight_software.to_string());
+    if let Some(d) = duration_s {
+        m.insert("duration_s".to_string(), d.to_string());
+    }
+    m
+}
+
 /// The metadata of a run from its Hello and scenario, plus `extra` (launcher options).
 pub fn run_metadata(
     hello: &Hello,

@@ -198,19 +198,11 @@ fn write_summary(path: &Option<PathBuf>, v: &RunSummary) -> Result<()> {
 
 /// Run metadata the launcher adds to a log (the recorder gets the rest from Hello).
 fn log_metadata(opts: &RunOptions, gnc_cmd: &Option<String>) -> BTreeMap<String, String> {
-    let mut m = BTreeMap::new();
-    m.insert(
-        "on_bad_command".to_string(),
-        bad_command_name(opts.on_bad_command).to_string(),
-    );
-    m.insert(
-        "flight_software".to_string(),
-        gnc_cmd.clone().unwrap_or_else(|| "spacehil gnc".into()),
-    );
-    if let Some(d) = opts.duration {
-        m.insert("duration_s".to_string(), d.to_string());
-    }
-    m
+    spacehil_recorder::writer::launcher_metadata(
+        bad_command_name(opts.on_bad_command),
+        gnc_cmd.as_deref().unwrap_or("spacehil gnc"),
+        opts.duration,
+    )
 }
 
 fn bad_command_name(b: super::node::BadCommand) -> &'static str {
