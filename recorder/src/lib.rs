@@ -4,11 +4,13 @@
 pub mod in_process;
 pub mod json;
 pub mod live;
+mod metadata;
 pub mod node;
 pub mod reader;
 pub mod replay;
 pub mod scene;
 pub mod schema;
+mod sinks;
 pub mod table;
 pub mod writer;
 

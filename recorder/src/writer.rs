@@ -18,8 +18,10 @@ use spacehil_interface::{
 use spacehil_mission::RunStats;
 
 use crate::live::{LiveAddr, LiveView};
+pub use crate::metadata::{launcher_metadata, run_metadata};
 use crate::scene::Scene;
 use crate::schema::{self, encode_cdr};
+use crate::sinks::{write_records, Sinks};
 
 /// How a log is written.
 #[derive(Clone, Debug)]
@@ -117,77 +119,8 @@ pub struct LogWriter {
     pending: Pending,
 }
 
-fn mcap_err(e: mcap::McapError) -> String {
+pub(crate) fn mcap_err(e: mcap::McapError) -> String {
     format!("MCAP: {e}")
-}
-
-/// What a launcher adds to a run's metadata: the bad-command policy (`abort`,
-/// `hold-last`, `zero`), the flight software, and the `--duration` override if any.
-pub fn launcher_metadata(
-    on_bad_command: &str,
-    flight_software: &str,
-    duration_s: Option<f64>,
-) -> BTreeMap<String, String> {
-    let mut m = BTreeMap::new();
-    m.insert("on_bad_command".to_string(), on_bad_command.to_string());
-    m.insert("flight_software".to_string(), flight_software.to_string());
-    if let Some(d) = duration_s {
-        m.insert("duration_s".to_string(), d.to_string());
-    }
-    m
-}
-
-/// The metadata of a run from its Hello and scenario, plus `extra` (launcher options).
-pub fn run_metadata(
-    hello: &Hello,
-    scenario: &Scenario,
-    run_id: &str,
-    extra: &BTreeMap<String, String>,
-) -> BTreeMap<String, String> {
-    let file_name = |p: &Path| {
-        p.file_name()
-            .map(|f| f.to_string_lossy().to_string())
-            .unwrap_or_default()
-    };
-    let mut m = BTreeMap::new();
-    let mut put = |k: &str, v: String| {
-        m.insert(k.to_string(), v);
-    };
-    put("run_id", run_id.to_string());
-    put("seed", hello.seed.to_string());
-    put(
-        "interface_version",
-        spacehil_interface::INTERFACE_VERSION.to_string(),
-    );
-    put("layout_hash", format!("{:016x}", hello.layout_hash));
-    put("spacehil_version", env!("CARGO_PKG_VERSION").to_string());
-    put("scenario", file_name(&scenario.path));
-    put("robot", scenario.spec.run.robot.clone());
-    if let Some(r) = &scenario.spec.gnc.robot {
-        put("gnc_robot", r.clone());
-    }
-    if let Some(epoch) = &scenario.spec.orbit.epoch_utc {
-        // Log times are this instant plus the simulation time.
-        put("epoch_utc", epoch.clone());
-        put("epoch_ns", scenario.epoch_unix_ns().to_string());
-    }
-    put("dt_ns", hello.dt_ns.to_string());
-    put("control_period_ns", hello.control_period_ns.to_string());
-    put("ticks", hello.ticks.to_string());
-    put("realtime", (hello.realtime != 0).to_string());
-    put(
-        "command_latency_ticks",
-        hello.command_latency_ticks.to_string(),
-    );
-    let joints: Vec<String> = hello.joint_names[..hello.header.n as usize]
-        .iter()
-        .map(|j| name_str(j))
-        .collect();
-    put("joints", joints.join(","));
-    for (k, v) in extra {
-        m.insert(k.clone(), v.clone());
-    }
-    m
 }
 
 impl LogWriter {
@@ -583,86 +516,6 @@ impl LogWriter {
     pub fn live_port(&self) -> Option<u16> {
         self.live.as_ref().map(|l| l.port())
     }
-}
-
-/// Where the channels go while they are made: the file, the live view, or both.
-struct Sinks {
-    mcap: Option<mcap::Writer<BufWriter<File>>>,
-    live: Option<LiveView>,
-    n_channels: u16,
-}
-
-impl Sinks {
-    /// A channel with its schema on every sink; the id is the file's (the same order).
-    fn channel(
-        &mut self,
-        topic: &str,
-        schema_name: &str,
-        schema_encoding: &str,
-        schema: &[u8],
-        message_encoding: &str,
-    ) -> Result<u16, String> {
-        let id = match self.mcap.as_mut() {
-            Some(mcap) => {
-                let none = BTreeMap::new();
-                let schema_id = mcap
-                    .add_schema(schema_name, schema_encoding, schema)
-                    .map_err(mcap_err)?;
-                mcap.add_channel(schema_id, topic, message_encoding, &none)
-                    .map_err(mcap_err)?
-            }
-            None => self.n_channels,
-        };
-        self.n_channels += 1;
-        if let Some(live) = self.live.as_mut() {
-            live.add_channel(
-                id,
-                topic,
-                schema_name,
-                schema_encoding,
-                schema,
-                message_encoding,
-            )?;
-        }
-        Ok(id)
-    }
-}
-
-/// The run metadata and the attachments (the scenario and its robot files).
-fn write_records(
-    mcap: &mut mcap::Writer<BufWriter<File>>,
-    scenario: &Scenario,
-    metadata: &BTreeMap<String, String>,
-) -> Result<(), String> {
-    mcap.write_metadata(&mcap::records::Metadata {
-        name: RUN_METADATA.into(),
-        metadata: metadata.clone(),
-    })
-    .map_err(mcap_err)?;
-    let mut attach = |name: &str, media: &str, data: &[u8]| {
-        mcap.attach(&mcap::Attachment {
-            log_time: 0,
-            create_time: 0,
-            name: name.into(),
-            media_type: media.into(),
-            data: std::borrow::Cow::Borrowed(data),
-        })
-        .map_err(mcap_err)
-    };
-    let scenario_name = metadata.get("scenario").cloned().unwrap_or_default();
-    attach(&scenario_name, "application/toml", scenario.text.as_bytes())?;
-    let dir = scenario.path.parent().unwrap_or(Path::new("."));
-    let mut robots = vec![scenario.spec.run.robot.clone()];
-    if let Some(r) = &scenario.spec.gnc.robot {
-        if !robots.contains(r) {
-            robots.push(r.clone());
-        }
-    }
-    for r in robots {
-        let data = std::fs::read(dir.join(&r)).map_err(|e| format!("robot {r}: {e}"))?;
-        attach(&r, "application/xml", &data)?;
-    }
-    Ok(())
 }
 
 trait PopIf<T> {

@@ -12,3 +12,4 @@ pub mod output;
 pub mod progress;
 pub mod replay;
 pub mod run;
+pub mod run_summary;

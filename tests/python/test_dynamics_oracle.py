@@ -171,6 +171,27 @@ class Mapping:
         return out
 
 
+def random_state(rng, n):
+    """A random state of a robot with n joints: R0, r0, qm, u, tau and the u_dot for ID."""
+    R0 = pin.rpy.rpyToMatrix(*rng.uniform(-3, 3, 3))
+    r0 = rng.uniform(-2, 2, 3)
+    qm = rng.uniform(-1.5, 1.5, n)
+    u = rng.uniform(-1, 1, 6 + n)
+    tau = rng.uniform(-50, 50, 6 + n)
+    udot = rng.uniform(-2, 2, 6 + n)
+    return R0, r0, qm, u, tau, udot
+
+
+def write_state(tmp, R0, r0, qm, u, tau, udot):
+    """The state file `spacehil dynamics --state` reads, in `tmp`."""
+    state = {"R0": R0.tolist(), "r0": r0.tolist(), "qm": qm.tolist(), "u0": u[:6].tolist(),
+             "um": u[6:].tolist(), "tau": tau.tolist(), "udot_id": udot.tolist()}
+    path = os.path.join(tmp, "state.json")
+    with open(path, "w") as f:
+        json.dump(state, f)
+    return path
+
+
 def close(name, got, want, scale=None):
     got, want = np.asarray(got, float), np.asarray(want, float)
     scale = max(1.0, np.abs(want).max()) if scale is None else scale
@@ -215,17 +236,8 @@ def test_random_robot_matches_pinocchio(seed):
         info = json.loads(subprocess.run([BIN, "model", urdf, "--json"], check=True, capture_output=True, text=True).stdout)
         order = info["joint_order"]
         n = len(order)
-        R0 = pin.rpy.rpyToMatrix(*rng.uniform(-3, 3, 3))
-        r0 = rng.uniform(-2, 2, 3)
-        qm = rng.uniform(-1.5, 1.5, n)
-        u = rng.uniform(-1, 1, 6 + n)
-        tau = rng.uniform(-50, 50, 6 + n)
-        udot_id = rng.uniform(-2, 2, 6 + n)
-        state = {"R0": R0.tolist(), "r0": r0.tolist(), "qm": qm.tolist(), "u0": u[:6].tolist(),
-                 "um": u[6:].tolist(), "tau": tau.tolist(), "udot_id": udot_id.tolist()}
-        spath = os.path.join(tmp, "state.json")
-        with open(spath, "w") as f:
-            json.dump(state, f)
+        R0, r0, qm, u, tau, udot_id = random_state(rng, n)
+        spath = write_state(tmp, R0, r0, qm, u, tau, udot_id)
         names = [l["name"] for l in info["links"]]
         cmd = [BIN, "dynamics", urdf, "--state", spath]
         for nm in names:
@@ -300,14 +312,8 @@ def test_armature_matches_pinocchio(seed):
         info = json.loads(subprocess.run([BIN, "model", urdf, "--json"], check=True, capture_output=True, text=True).stdout)
         order = info["joint_order"]
         n = len(order)
-        R0 = pin.rpy.rpyToMatrix(*rng.uniform(-3, 3, 3))
-        r0, qm = rng.uniform(-2, 2, 3), rng.uniform(-1.5, 1.5, n)
-        u, tau, udot = rng.uniform(-1, 1, 6 + n), rng.uniform(-50, 50, 6 + n), rng.uniform(-2, 2, 6 + n)
-        state = {"R0": R0.tolist(), "r0": r0.tolist(), "qm": qm.tolist(), "u0": u[:6].tolist(),
-                 "um": u[6:].tolist(), "tau": tau.tolist(), "udot_id": udot.tolist()}
-        spath = os.path.join(tmp, "state.json")
-        with open(spath, "w") as f:
-            json.dump(state, f)
+        R0, r0, qm, u, tau, udot = random_state(rng, n)
+        spath = write_state(tmp, R0, r0, qm, u, tau, udot)
         out = json.loads(subprocess.run([BIN, "dynamics", urdf, "--state", spath], check=True,
                                         capture_output=True, text=True).stdout)
         out.update(out["momentum"])

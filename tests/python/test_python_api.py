@@ -17,7 +17,7 @@ from mcap.reader import make_reader
 from mcap_ros2.decoder import DecoderFactory
 
 import spacehil
-from test_dynamics_oracle import Mapping, check_dynamics, random_robot
+from test_dynamics_oracle import Mapping, check_dynamics, random_robot, random_state
 
 ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 BIN = os.environ.get("SPACEHIL_BIN", os.path.join(ROOT, "target", "release", "spacehil"))
@@ -212,9 +212,7 @@ def test_dynamics_matches_pinocchio(seed):
             f.write(text)
         order = json.loads(cli("model", urdf, "--json").stdout)["joint_order"]
         n = len(order)
-        R0 = pin.rpy.rpyToMatrix(*rng.uniform(-3, 3, 3))
-        r0, qm = rng.uniform(-2, 2, 3), rng.uniform(-1.5, 1.5, n)
-        u, tau, udot = rng.uniform(-1, 1, 6 + n), rng.uniform(-50, 50, 6 + n), rng.uniform(-2, 2, 6 + n)
+        R0, r0, qm, u, tau, udot = random_state(rng, n)
         xyzw = pin.Quaternion(R0).coeffs()
         q = np.concatenate([r0, [xyzw[3], xyzw[0], xyzw[1], xyzw[2]], qm])
         d = spacehil.dynamics(urdf, q, u, tau=tau, udot=udot)

@@ -1,0 +1,77 @@
+//! A log's run metadata (the `spacehil.run` record): what the plant's Hello and the
+//! scenario say, plus what the launcher adds.
+
+use std::collections::BTreeMap;
+use std::path::Path;
+
+use spacehil_config::Scenario;
+use spacehil_interface::{name_str, Hello};
+
+/// What a launcher adds to a run's metadata: the bad-command policy (`abort`,
+/// `hold-last`, `zero`), the flight software, and the `--duration` override if any.
+pub fn launcher_metadata(
+    on_bad_command: &str,
+    flight_software: &str,
+    duration_s: Option<f64>,
+) -> BTreeMap<String, String> {
+    let mut m = BTreeMap::new();
+    m.insert("on_bad_command".to_string(), on_bad_command.to_string());
+    m.insert("flight_software".to_string(), flight_software.to_string());
+    if let Some(d) = duration_s {
+        m.insert("duration_s".to_string(), d.to_string());
+    }
+    m
+}
+
+/// The metadata of a run from its Hello and scenario, plus `extra` (launcher options).
+pub fn run_metadata(
+    hello: &Hello,
+    scenario: &Scenario,
+    run_id: &str,
+    extra: &BTreeMap<String, String>,
+) -> BTreeMap<String, String> {
+    let file_name = |p: &Path| {
+        p.file_name()
+            .map(|f| f.to_string_lossy().to_string())
+            .unwrap_or_default()
+    };
+    let mut m = BTreeMap::new();
+    let mut put = |k: &str, v: String| {
+        m.insert(k.to_string(), v);
+    };
+    put("run_id", run_id.to_string());
+    put("seed", hello.seed.to_string());
+    put(
+        "interface_version",
+        spacehil_interface::INTERFACE_VERSION.to_string(),
+    );
+    put("layout_hash", format!("{:016x}", hello.layout_hash));
+    put("spacehil_version", env!("CARGO_PKG_VERSION").to_string());
+    put("scenario", file_name(&scenario.path));
+    put("robot", scenario.spec.run.robot.clone());
+    if let Some(r) = &scenario.spec.gnc.robot {
+        put("gnc_robot", r.clone());
+    }
+    if let Some(epoch) = &scenario.spec.orbit.epoch_utc {
+        // Log times are this instant plus the simulation time.
+        put("epoch_utc", epoch.clone());
+        put("epoch_ns", scenario.epoch_unix_ns().to_string());
+    }
+    put("dt_ns", hello.dt_ns.to_string());
+    put("control_period_ns", hello.control_period_ns.to_string());
+    put("ticks", hello.ticks.to_string());
+    put("realtime", (hello.realtime != 0).to_string());
+    put(
+        "command_latency_ticks",
+        hello.command_latency_ticks.to_string(),
+    );
+    let joints: Vec<String> = hello.joint_names[..hello.header.n as usize]
+        .iter()
+        .map(|j| name_str(j))
+        .collect();
+    put("joints", joints.join(","));
+    for (k, v) in extra {
+        m.insert(k.clone(), v.clone());
+    }
+    m
+}

@@ -1,0 +1,106 @@
+//! The summary `spacehil run` prints at the end of a run.
+
+use spacehil_mission::{ContactSummary, RunSummary};
+
+/// A run's summary for the terminal: how it ended, its errors and Eq. 7, flexibility and
+/// contact when the scenario has them.
+pub fn print_summary(run_id: &str, v: &RunSummary) {
+    let (sim, wall) = (v.sim_s, v.wall_s);
+    println!("run {run_id}: {}", v.end);
+    println!(
+        "  ticks      {}/{} ({sim:.2} s simulated in {wall:.2} s wall, {:.1}x real time)",
+        v.ticks_done,
+        v.ticks_total,
+        if wall > 0.0 { sim / wall } else { 0.0 }
+    );
+    println!(
+        "  faults     {} rejected commands, {} deadline misses; {} limit events",
+        v.rejected_commands, v.deadline_misses, v.limit_events
+    );
+    if v.ticks_done == 0 {
+        println!("  stream digest {:016x}", v.stream_digest);
+        return;
+    }
+    let fe = &v.final_error;
+    println!(
+        "  final error axial {:+.4} m, normal {:.4} m, attitude {:.3} deg (true)",
+        fe.axial_m, fe.normal_m, fe.attitude_deg
+    );
+    match v.settle_time_s {
+        Some(t) => println!("  settled at {t:.2} s"),
+        None => println!("  not settled (errors out of tolerance at the end)"),
+    }
+    println!(
+        "  Eq. 7 (e_pos < tolerance and e_att < tolerance from the settle time on): {}",
+        if v.success { "PASS" } else { "FAIL" }
+    );
+    println!("  stream digest {:016x}", v.stream_digest);
+    let ee = &v.ee_position_o;
+    println!(
+        "  end-effector at [{:.4}, {:.4}, {:.4}] m in O",
+        ee[0], ee[1], ee[2]
+    );
+    if !v.flex.is_empty() {
+        for l in &v.flex {
+            println!(
+                "  flexible   {}: peak tip deflection {:.3} mm, tip rotation {:.4} deg, elastic energy {:.3e} J",
+                l.link,
+                l.peak_tip_deflection_m * 1e3,
+                l.peak_tip_rotation_rad.to_degrees(),
+                l.peak_elastic_energy_j
+            );
+        }
+        let o = &v.ee_flex_offset;
+        println!(
+            "  flexibility moved the end-effector from the rigid arm's pose by {:.3} mm at most \
+             ({:.3} mm rms), {:.4} deg",
+            o.peak_m * 1e3,
+            o.rms_m * 1e3,
+            o.peak_deg
+        );
+    }
+    if let Some(c) = &v.contact {
+        print_contact(c);
+    }
+}
+
+fn print_contact(c: &ContactSummary) {
+    let Some(t0) = c.first_contact_s else {
+        println!("  contact    none (no pair touched)");
+        return;
+    };
+    println!(
+        "  contact    first at {t0:.2} s, {} begins, {:.2} s touching, peak normal force {:.2} N",
+        c.begins, c.contact_s, c.peak_normal_force_n
+    );
+    for p in &c.pairs {
+        if p.begins > 0 {
+            println!(
+                "             {} / {}: {} begins, {:.2} s, peak {:.2} N, max penetration {:.3} mm",
+                p.a,
+                p.b,
+                p.begins,
+                p.contact_s,
+                p.peak_normal_force_n,
+                p.max_penetration_m * 1e3
+            );
+        }
+        if p.cores_overlapped > 0 {
+            println!(
+                "  warning    {} / {} went deeper than its shapes' rounding (their convex cores overlapped \
+                 {} times): the contact is too soft or has too few sub-steps, or the bodies started \
+                 inside each other (`spacehil check` says)",
+                p.a, p.b, p.cores_overlapped
+            );
+        }
+    }
+    println!(
+        "  disturbance to the servicer: impulse {:.3} N s, angular impulse {:.3} N m s \
+         about the base CoM; base rate changed by {:.4} deg/s at most",
+        c.impulse_n_s, c.angular_impulse_n_m_s, c.base_rate_change_deg_s
+    );
+    println!(
+        "  target pushed to {:.2} mm/s by contact",
+        c.target_speed_m_s * 1e3
+    );
+}
