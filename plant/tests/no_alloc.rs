@@ -67,8 +67,9 @@ fn flexible_plant_step_does_not_allocate() {
 
 #[test]
 fn plant_step_in_contact_does_not_allocate() {
-    // A box pressed onto the target's end face and sliding on it (cuboid against cylinder),
-    // and a sphere beside it touching a box feature: sub-stepped RK4 with GJK queries.
+    // A box pressed onto the target's end face and sliding on it (cuboid against cylinder,
+    // a manifold of its four corners with sliding bristles), and a sphere beside it touching
+    // a box feature: sub-stepped RK4 with GJK queries and face clipping.
     let urdf = r#"<?xml version="1.0"?>
 <robot name="block">
   <link name="block">
@@ -124,6 +125,9 @@ frame = "inertial"
         0,
         "heap allocations in Plant::step in contact"
     );
-    assert!(touching >= 2, "both shapes touch ({touching})");
+    assert!(
+        touching >= 5,
+        "the box's four corners and the sphere touch ({touching})"
+    );
     assert!(plant.contact_near());
 }

@@ -3,15 +3,18 @@
 use serde::Deserialize;
 
 /// Contact dynamics (`[contact]`): the geometry is the URDF links' `<collision>` shapes and
-/// the target's cylinder and features; the law is Hunt-Crossley normal force with
-/// regularised Coulomb friction, per pair of bodies.
+/// the target's cylinder and features; the law is Hunt-Crossley normal force with Coulomb
+/// friction, per pair of bodies.
 #[derive(Clone, Debug, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields)]
 pub struct ContactSpec {
+    /// How a touching pair is resolved (default `"manifold"`).
+    #[serde(default)]
+    pub model: ContactModel,
     /// RK4 sub-steps per plant step while any pair is touching or could touch within the
     /// step (default 20: 50 us at a 1 ms plant step); the rest of the run keeps the plant
-    /// step. The sub-step must resolve both the contact stiffness and the friction slope
-    /// `2 mu_s N / v_c` against the bodies' effective mass.
+    /// step. The sub-step must resolve the contact stiffness and damping (and, with the
+    /// point model, the friction slope `2 mu_s N / v_c`) against the bodies' effective mass.
     #[serde(default = "default_substeps")]
     pub substeps: u32,
     /// Edge rounding of boxes and cylinders, and dilation of mesh hulls [m] (default 2 mm):
@@ -31,6 +34,21 @@ pub struct ContactSpec {
     pub pairs: Vec<ContactPairSpec>,
 }
 
+/// How a touching pair of shapes is resolved.
+#[derive(Clone, Copy, Debug, Default, Deserialize, PartialEq, Eq)]
+#[serde(rename_all = "snake_case")]
+pub enum ContactModel {
+    /// Up to 4 points per pair, from the two shapes' support faces clipped against each
+    /// other (a face on a face is carried at its corners), with stick-slip friction: an
+    /// elastic bristle per point holds any tangential force below `mu_s N` without creep
+    /// and slides at `mu_d N` above it.
+    #[default]
+    Manifold,
+    /// One point per pair (the closest points of the two shapes) with regularised
+    /// friction `mu(v) N`: the model before manifolds. It creeps under any tangential load.
+    Point,
+}
+
 fn default_substeps() -> u32 {
     20
 }
@@ -41,8 +59,10 @@ fn default_rounding() -> f64 {
 
 /// Hunt-Crossley normal force `f_n = k d^p (1 + alpha d_dot)` (d penetration, d_dot its
 /// rate), with `alpha` set at each contact's onset from the approach speed so the impact
-/// leaves with `restitution`; friction `mu(v) N` against the sliding velocity, `mu` rising
-/// from 0 to `friction_static` at `critical_velocity_m_s` and easing to `friction_dynamic`.
+/// leaves with `restitution`. Friction: with the manifold model, stick below
+/// `friction_static` N and sliding at `friction_dynamic` N; with the point model, `mu(v) N`
+/// against the sliding velocity, `mu` rising from 0 to `friction_static` at
+/// `critical_velocity_m_s` and easing to `friction_dynamic`.
 #[derive(Clone, Copy, Debug, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields)]
 pub struct ContactLaw {
@@ -59,7 +79,8 @@ pub struct ContactLaw {
     pub friction_static: f64,
     #[serde(default = "default_friction_dynamic")]
     pub friction_dynamic: f64,
-    /// Sliding speed at which friction reaches `friction_static` [m/s] (default 1 mm/s).
+    /// Point model: sliding speed at which friction reaches `friction_static` [m/s]
+    /// (default 1 mm/s).
     #[serde(default = "default_critical_velocity")]
     pub critical_velocity_m_s: f64,
     /// Approach speeds below this set the damping as if they were this [m/s] (default

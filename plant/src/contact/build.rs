@@ -6,6 +6,7 @@ use parry3d_f64::query::gjk::VoronoiSimplex;
 use spacehil_config::{ContactLaw, ContactSpec, Scenario, Seg, ShapeKind};
 use spacehil_multibody as mb;
 
+use super::manifold::{Feature, Manifold, MAX_POINTS};
 use super::{mesh, Body, BodyShape, Contact, Law, Memory, PairStats, Placed, Shape, ShapePair};
 use crate::PlantError;
 
@@ -35,11 +36,12 @@ impl Contact {
             omega: Vector3::zeros(),
         };
         Ok(Some(Contact {
+            model: spec.model,
             placed: vec![zero; shapes.len()],
             shapes,
             memory: vec![Memory::default(); n],
             near: vec![true; n],
-            points: Vec::with_capacity(n),
+            points: Vec::with_capacity(n * MAX_POINTS),
             touching: vec![false; pair_names.len()],
             stats: vec![PairStats::default(); pair_names.len()],
             pairs,
@@ -47,6 +49,8 @@ impl Contact {
             pair_names,
             substeps: spec.substeps,
             simplex: VoronoiSimplex::new(),
+            features: [Feature::default(); 2],
+            manifold: Manifold::default(),
             peak_since_tick: 0.0,
             begins: 0,
             any_contact_s: 0.0,
@@ -201,6 +205,15 @@ fn shape_pairs(
     let mut pairs = Vec::new();
     let mut laws = Vec::new();
     let mut pair_names = Vec::new();
+    let body_mass = |s: &BodyShape| match s.body {
+        Body::Target => scenario.spec.target.mass_kg,
+        Body::Link(l) => model
+            .links()
+            .iter()
+            .filter(|x| x.body == model.link(l).body)
+            .map(|x| x.mass)
+            .sum(),
+    };
     for (bi, (a, b, law)) in declared.iter().enumerate() {
         let select = |name: &str, key: &'static str| -> Result<Vec<usize>, PlantError> {
             let idx: Vec<usize> = shapes
@@ -242,11 +255,13 @@ fn shape_pairs(
                         .iter()
                         .any(|p: &ShapePair| (p.a, p.b) == (i, j) || (p.a, p.b) == (j, i))
                 {
+                    let (ma, mb) = (body_mass(&shapes[i]), body_mass(&shapes[j]));
                     pairs.push(ShapePair {
                         a: i,
                         b: j,
                         law: laws.len() - 1,
                         body_pair: bi,
+                        reduced_mass: ma * mb / (ma + mb),
                     });
                 }
             }

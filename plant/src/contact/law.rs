@@ -50,7 +50,15 @@ impl Law {
         (self.stiffness * d.powf(self.exponent) * (1.0 + alpha * d_dot)).max(0.0)
     }
 
-    /// Friction coefficient at sliding speed `s` [m/s]: `mu_s x (2 - x)` up to the critical
+    /// The normal stiffness `d f_n / d d = p k d^(p-1)` at penetration `d` [N/m].
+    pub fn normal_stiffness(&self, d: f64) -> f64 {
+        if d <= 0.0 {
+            return 0.0;
+        }
+        self.exponent * self.stiffness * d.powf(self.exponent - 1.0)
+    }
+
+    /// Point model: friction coefficient at sliding speed `s` [m/s]: `mu_s x (2 - x)` up to the critical
     /// velocity (`x = s / v_c`), then `mu_d + (mu_s - mu_d) exp(-(x - 1)^2)`: continuous
     /// with a continuous slope, and `mu_d` (to 1e-7) from 5 `v_c` on.
     pub fn friction(&self, s: f64) -> f64 {

@@ -2,19 +2,24 @@
 //!
 //! Geometry: each body's convex shapes ([`shape`]): the links' URDF `<collision>` elements,
 //! the target's cylinder (along its z axis, centred on its CoM) and its scenario features.
-//! A contact is one shape pair touching, with one point midway between the surfaces, the
-//! normal from a to b, and the penetration depth. Law ([`law`]): Hunt-Crossley with the
-//! damping set at onset for the pair's restitution, and regularised Coulomb friction. The
-//! wrench on b is `f` at the contact point, on a `-f`, so momentum is exchanged exactly.
+//! A touching shape pair gives, with the manifold model, up to four points from its support
+//! faces clipped against each other ([`manifold`]), or, with the point model, one point
+//! midway between the closest points of the surfaces; each with the pair's normal from a
+//! to b and its own penetration depth. Law ([`law`]): Hunt-Crossley normal force per point,
+//! with the damping set at the pair's onset for its restitution; friction: stick-slip
+//! bristles ([`friction`]) with the manifold model, regularised Coulomb with the point
+//! model. The wrench on b is `f` at each point, on a `-f`, so momentum is exchanged exactly.
 //!
-//! Stepping: contact forces are functions of the state, evaluated in every RK4 stage. The
-//! plant takes `substeps` RK4 steps per plant step while [`Contact::observe`] finds a pair
-//! touching or close enough to touch within the step; otherwise the plant step is kept.
-//! Nothing allocates, unless two cores overlap (a penetration deeper than the roundings,
-//! where parry's EPA takes over).
+//! Stepping: contact forces are functions of the state (and, for friction, of bristles
+//! fixed within a step), evaluated in every RK4 stage. The plant takes `substeps` RK4 steps
+//! per plant step while [`Contact::observe`] finds a pair touching or close enough to touch
+//! within the step; otherwise the plant step is kept. Nothing allocates, unless two cores
+//! overlap (a penetration deeper than the roundings, where parry's EPA takes over).
 
 mod build;
+pub mod friction;
 pub mod law;
+pub mod manifold;
 pub mod mesh;
 pub mod shape;
 
@@ -22,9 +27,12 @@ use nalgebra::{Matrix3, Vector3};
 use parry3d_f64::query::contact::contact_support_map_support_map_with_params;
 use parry3d_f64::query::gjk::{GJKResult, VoronoiSimplex};
 
+use spacehil_config::ContactModel;
 use spacehil_multibody as mb;
 
+use friction::{Bristles, Frame, Friction};
 pub use law::Law;
+use manifold::{Feature, Manifold, MAX_POINTS};
 pub use shape::Shape;
 
 use shape::{from_vector, pose};
@@ -52,6 +60,8 @@ struct ShapePair {
     b: usize,
     law: usize,
     body_pair: usize,
+    /// `m_a m_b / (m_a + m_b)` of the two bodies [kg] (the friction's damping).
+    reduced_mass: f64,
 }
 
 /// What a shape pair remembers between steps.
@@ -61,9 +71,10 @@ struct Memory {
     v_in: f64,
     since_ns: i64,
     peak_n: f64,
+    bristles: Bristles,
 }
 
-/// One touching shape pair.
+/// One point of a touching shape pair.
 #[derive(Clone, Copy, Debug, Default)]
 pub struct ContactPoint {
     /// The shape pair (internal order).
@@ -84,6 +95,8 @@ pub struct ContactPoint {
     pub force_on_b_o: Vector3<f64>,
     /// Deeper than the two shapes' roundings: their cores overlap (see [`PairStats`]).
     pub cores_overlap: bool,
+    /// The manifold model's friction at this point (zero with the point model).
+    pub friction: Friction,
 }
 
 /// The contact wrench on the target, in O: force, torque about its CoM, and torque about
@@ -118,6 +131,13 @@ struct Placed {
 }
 
 impl Placed {
+    fn frame(&self) -> Frame<'_> {
+        Frame {
+            rot: &self.rot,
+            pos: &self.pos,
+        }
+    }
+
     fn velocity_at(&self, p: &Vector3<f64>) -> Vector3<f64> {
         self.v_origin + self.omega.cross(&(p - self.origin))
     }
@@ -142,6 +162,7 @@ pub struct PairStats {
 
 /// The contact model and its workspace.
 pub struct Contact {
+    model: ContactModel,
     shapes: Vec<BodyShape>,
     pairs: Vec<ShapePair>,
     laws: Vec<Law>,
@@ -154,6 +175,8 @@ pub struct Contact {
     placed: Vec<Placed>,
     points: Vec<ContactPoint>,
     simplex: VoronoiSimplex,
+    features: [Feature; 2],
+    manifold: Manifold,
     stats: Vec<PairStats>,
     touching: Vec<bool>,
     peak_since_tick: f64,
@@ -282,37 +305,45 @@ impl Contact {
             let n = normal / normal.norm();
             let qa = pa.pos + pa.rot * from_vector(p1) + n * sa.rounding;
             let qb = pa.pos + pa.rot * from_vector(p2) - n * sb.rounding;
-            let point = (qa + qb) * 0.5;
-            let v_rel = pb.velocity_at(&point) - pa.velocity_at(&point);
-            let rate = -v_rel.dot(&n);
-            let law = &self.laws[pr.law];
-            let mem = &self.memory[k];
-            let alpha = law.alpha(if mem.active { mem.v_in } else { rate });
-            let fn_ = law.normal_force(alpha, depth, rate);
-            let v_t = v_rel - n * v_rel.dot(&n);
-            let s = v_t.norm();
-            let f_t = if s > 0.0 {
-                v_t * (-law.friction(s) * fn_ / s)
-            } else {
-                Vector3::zeros()
-            };
-            let link = |i: usize| match self.shapes[i].body {
-                Body::Link(l) => Some(l),
-                Body::Target => None,
-            };
-            self.points.push(ContactPoint {
-                shape_pair: k,
-                body_pair: pr.body_pair,
-                body_a: link(pr.a),
-                body_b: link(pr.b),
-                point_o: point,
-                normal_o: n,
-                penetration: depth,
-                rate,
-                normal_force: fn_,
-                force_on_b_o: n * fn_ + f_t,
-                cores_overlap: core_gap < 0.0,
-            });
+            let m = &mut self.manifold;
+            m.n = 0;
+            if self.model == ContactModel::Manifold {
+                let [fa, fb] = &mut self.features;
+                manifold::support_feature(&sa.core, &pa.rot, &pa.pos, &n, fa);
+                manifold::support_feature(&sb.core, &pb.rot, &pb.pos, &-n, fb);
+                manifold::manifold(fa, fb, &n, sa.rounding, sb.rounding, m);
+            }
+            if m.n == 0 {
+                m.point[0] = (qa + qb) * 0.5;
+                m.depth[0] = depth;
+                m.n = 1;
+            }
+            let mut used = [false; MAX_POINTS];
+            for i in 0..m.n {
+                let c = point_force(
+                    self.model,
+                    &self.laws[pr.law],
+                    pr,
+                    &self.memory[k],
+                    &mut used,
+                    (pa, pb),
+                    &m.point[i],
+                    &n,
+                    m.depth[i],
+                );
+                let link = |i: usize| match self.shapes[i].body {
+                    Body::Link(l) => Some(l),
+                    Body::Target => None,
+                };
+                self.points.push(ContactPoint {
+                    shape_pair: k,
+                    body_pair: pr.body_pair,
+                    body_a: link(pr.a),
+                    body_b: link(pr.b),
+                    cores_overlap: core_gap < 0.0,
+                    ..c
+                });
+            }
         }
         near
     }
@@ -349,8 +380,8 @@ impl Contact {
     }
 
     /// After a step to `t_ns` (needs [`Contact::evaluate`] at the new state): contact begins
-    /// and ends, as `event(begin, pair, value, limit)`, and the statistics. `step_s` is the
-    /// step just taken.
+    /// and ends, as `event(begin, pair, value, limit)`, the statistics, and the friction
+    /// bristles moved to where the pairs now touch. `step_s` is the step just taken.
     pub fn observe(
         &mut self,
         t_ns: i64,
@@ -360,45 +391,58 @@ impl Contact {
         self.touching.fill(false);
         let mut j = 0;
         for k in 0..self.pairs.len() {
-            let bp = self.pairs[k].body_pair;
-            // Points come in pair order, at most one per shape pair.
-            let here = match self.points.get(j) {
-                Some(c) if c.shape_pair == k => {
-                    j += 1;
-                    Some(*c)
-                }
-                _ => None,
-            };
+            let pr = self.pairs[k];
+            // Points come in pair order.
+            let first = j;
+            while self.points.get(j).is_some_and(|c| c.shape_pair == k) {
+                j += 1;
+            }
+            let here = &self.points[first..j];
             let mem = &mut self.memory[k];
-            let st = &mut self.stats[bp];
-            match (here, mem.active) {
-                (Some(c), false) => {
-                    *mem = Memory {
-                        active: true,
-                        v_in: c.rate.max(0.0),
-                        since_ns: t_ns,
-                        peak_n: c.normal_force,
-                    };
-                    st.begins += 1;
-                    self.begins += 1;
-                    st.first_contact_s.get_or_insert(t_ns as f64 * 1e-9);
-                    st.max_approach_speed_m_s = st.max_approach_speed_m_s.max(c.rate);
-                    event(true, bp, c.rate, 0.0);
-                }
-                (Some(c), true) => mem.peak_n = mem.peak_n.max(c.normal_force),
-                (None, true) => {
+            let st = &mut self.stats[pr.body_pair];
+            if here.is_empty() {
+                if mem.active {
                     mem.active = false;
-                    event(false, bp, mem.peak_n, (t_ns - mem.since_ns) as f64 * 1e-9);
+                    mem.bristles.clear();
+                    let held_s = (t_ns - mem.since_ns) as f64 * 1e-9;
+                    event(false, pr.body_pair, mem.peak_n, held_s);
                 }
-                (None, false) => {}
+                continue;
             }
-            if let Some(c) = here {
-                self.touching[bp] = true;
-                st.peak_normal_force_n = st.peak_normal_force_n.max(c.normal_force);
+            let normal_n: f64 = here.iter().map(|c| c.normal_force).sum();
+            let rate = here.iter().map(|c| c.rate).fold(f64::MIN, f64::max);
+            if mem.active {
+                mem.peak_n = mem.peak_n.max(normal_n);
+            } else {
+                *mem = Memory {
+                    active: true,
+                    v_in: rate.max(0.0),
+                    since_ns: t_ns,
+                    peak_n: normal_n,
+                    bristles: Bristles::default(),
+                };
+                st.begins += 1;
+                self.begins += 1;
+                st.first_contact_s.get_or_insert(t_ns as f64 * 1e-9);
+                st.max_approach_speed_m_s = st.max_approach_speed_m_s.max(rate);
+                event(true, pr.body_pair, rate, 0.0);
+            }
+            if self.model == ContactModel::Manifold {
+                let (pa, pb) = (&self.placed[pr.a], &self.placed[pr.b]);
+                mem.bristles.update(
+                    &self.laws[pr.law],
+                    (pa.frame(), pb.frame()),
+                    here.iter()
+                        .map(|c| (&c.point_o, &c.friction, c.normal_force)),
+                );
+            }
+            self.touching[pr.body_pair] = true;
+            st.peak_normal_force_n = st.peak_normal_force_n.max(normal_n);
+            for c in here {
                 st.max_penetration_m = st.max_penetration_m.max(c.penetration);
-                st.cores_overlapped += c.cores_overlap as u64;
-                self.peak_since_tick = self.peak_since_tick.max(c.normal_force);
             }
+            st.cores_overlapped += here[0].cores_overlap as u64;
+            self.peak_since_tick = self.peak_since_tick.max(normal_n);
         }
         for (st, &t) in self.stats.iter_mut().zip(&self.touching) {
             if t {
@@ -408,5 +452,62 @@ impl Contact {
         if self.touching.iter().any(|&t| t) {
             self.any_contact_s += step_s;
         }
+    }
+}
+
+/// The force at one point of a touching pair: normal (Hunt-Crossley, damped for the pair's
+/// restitution) and friction (the model's).
+#[allow(clippy::too_many_arguments)]
+fn point_force(
+    model: ContactModel,
+    law: &Law,
+    pr: &ShapePair,
+    mem: &Memory,
+    used: &mut [bool; MAX_POINTS],
+    (pa, pb): (&Placed, &Placed),
+    point: &Vector3<f64>,
+    n: &Vector3<f64>,
+    depth: f64,
+) -> ContactPoint {
+    let v_rel = pb.velocity_at(point) - pa.velocity_at(point);
+    let rate = -v_rel.dot(n);
+    let alpha = law.alpha(if mem.active { mem.v_in } else { rate });
+    let fn_ = law.normal_force(alpha, depth, rate);
+    let v_t = v_rel - n * v_rel.dot(n);
+    let mut friction = Friction::default();
+    let f_t = match model {
+        ContactModel::Manifold => {
+            friction = friction::friction(
+                law,
+                pr.reduced_mass,
+                &mem.bristles,
+                used,
+                (pa.frame(), pb.frame()),
+                point,
+                n,
+                depth,
+                fn_,
+                &v_t,
+            );
+            friction.force_o
+        }
+        ContactModel::Point => {
+            let s = v_t.norm();
+            if s > 0.0 {
+                v_t * (-law.friction(s) * fn_ / s)
+            } else {
+                Vector3::zeros()
+            }
+        }
+    };
+    ContactPoint {
+        point_o: *point,
+        normal_o: *n,
+        penetration: depth,
+        rate,
+        normal_force: fn_,
+        force_on_b_o: n * fn_ + f_t,
+        friction,
+        ..ContactPoint::default()
     }
 }

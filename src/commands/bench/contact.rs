@@ -4,7 +4,7 @@ use super::*;
 
 /// Plant step cost with contact: the capture scenario closing in early (approach from
 /// 14 s at 5 cm/s, touching from ~17 s), in closed loop, against the same scenario
-/// without `[contact]`.
+/// without `[contact]`, and touching with one point per pair (`model = "point"`).
 pub fn contact(scenario: &Path, as_json: bool) -> Result<()> {
     let base = spacehil_config::Scenario::from_file(scenario)?;
     let substeps = match &base.spec.contact {
@@ -28,8 +28,12 @@ pub fn contact(scenario: &Path, as_json: bool) -> Result<()> {
     // Touching from ~17 s; the free phase is 10 s .. 14 s, the same arm motion for both.
     let (free_with, touching) = closed_loop_steps(&with, 10.0, 22.0)?;
     let (free_without, _) = closed_loop_steps(&without, 10.0, 14.0)?;
+    let point = spacehil_config::Scenario::from_str_at(&with_point_model(&with.text), &with.path)?;
+    let (_, touching_point) = closed_loop_steps(&point, 10.0, 22.0)?;
     let periods = touching.len();
     let (a, b, c) = (median(free_without), median(free_with), median(touching));
+    let periods_point = touching_point.len();
+    let d = median(touching_point);
     if as_json {
         let out = json!({
             "substeps": substeps,
@@ -39,6 +43,8 @@ pub fn contact(scenario: &Path, as_json: bool) -> Result<()> {
             "step_ns_touching": c,
             "rk4_step_ns_touching": c / substeps as f64,
             "touching_periods": periods,
+            "step_ns_touching_point_model": d,
+            "touching_periods_point_model": periods_point,
         });
         println!("{}", serde_json::to_string_pretty(&out)?);
     } else {
@@ -57,6 +63,12 @@ pub fn contact(scenario: &Path, as_json: bool) -> Result<()> {
             c / a,
             c / substeps as f64,
             c / substeps as f64 / a
+        );
+        println!(
+            "  touching, one point per pair ({}) {d:>9.0}   ({:.2} x; manifolds cost {:.2} x this)",
+            periods_point,
+            d / a,
+            c / d
         );
     }
     Ok(())

@@ -90,6 +90,27 @@ fn without_contact(text: &str) -> String {
     out
 }
 
+/// `text` with its `[contact]` table set to the point model (one point per pair).
+fn with_point_model(text: &str) -> String {
+    let mut out = String::new();
+    let mut in_contact = false;
+    for line in text.lines() {
+        let t = line.trim_start();
+        if t.starts_with('[') {
+            in_contact = t.starts_with("[contact]");
+        }
+        if in_contact && t.starts_with("model") {
+            continue;
+        }
+        out.push_str(line);
+        out.push('\n');
+        if t.starts_with("[contact]") {
+            out.push_str("model = \"point\"\n");
+        }
+    }
+    out
+}
+
 /// Per plant step [ns] of a closed-loop run of `s` (in-process, GNC included but not
 /// timed), over `[from_s, to_s)`, split by whether a contact touches during the period:
 /// (without contact, touching).
