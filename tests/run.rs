@@ -13,6 +13,8 @@ use spacehil_interface::{
     INTERFACE_VERSION,
 };
 
+#[path = "run/capture.rs"]
+mod capture;
 #[path = "run/remote.rs"]
 mod remote;
 

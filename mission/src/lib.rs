@@ -2,16 +2,19 @@
 //! recorder and the campaign: the desired end-effector pose ([`CaptureTask`]), its error
 //! split as in Fig. 4 of *Design of a versatile space manipulator functional engineering
 //! simulator for IOS* ([`PoseError`]), Eq. 7 ([`SettleTracker`]) and the run's statistics
-//! ([`RunStats`], observed on the Truth stream) and summary ([`RunSummary`], serde). Knows
+//! ([`RunStats`], observed on the Truth stream, with the capture phase's [`GraspStats`])
+//! and summary ([`RunSummary`], serde). Knows
 //! nothing of IPC or files.
 
 mod capture;
+mod grasp;
 mod pose_error;
 mod settle;
 mod stats;
 mod summary;
 
 pub use capture::CaptureTask;
+pub use grasp::{GraspStats, GraspSummary, GRASP_CONFIRM_S};
 pub use pose_error::PoseError;
 pub use settle::SettleTracker;
 pub use stats::RunStats;

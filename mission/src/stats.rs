@@ -4,6 +4,7 @@
 use spacehil_config::Scenario;
 use spacehil_interface::{Event, EventKind, Truth};
 
+use crate::grasp::GraspStats;
 use crate::summary::{ContactSummary, FinalError, FlexOffset, FlexSummary, SERIES_PERIOD_NS};
 use crate::{PoseError, RunSummary, SettleTracker};
 
@@ -29,9 +30,13 @@ pub struct RunStats {
     touching_since_ns: i64,
     touched_ns: i64,
     first_touch_ns: Option<i64>,
+    /// The capture phase (`[gnc.grasp]`) and its criteria in `[success]`.
+    grasp: Option<GraspStats>,
+    need_grasp: bool,
+    max_stack_rate_deg_s: Option<f64>,
 }
 
-fn norm3(v: &[f64]) -> f64 {
+pub(crate) fn norm3(v: &[f64]) -> f64 {
     (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt()
 }
 
@@ -76,6 +81,9 @@ impl RunStats {
             touching_since_ns: 0,
             touched_ns: 0,
             first_touch_ns: None,
+            grasp: GraspStats::new(scenario),
+            need_grasp: sp.grasp_held,
+            max_stack_rate_deg_s: sp.stack_rate_deg_s,
         }
     }
 
@@ -125,6 +133,9 @@ impl RunStats {
                 self.base_rate_change_rad_s = self.base_rate_change_rad_s.max(d);
             }
         }
+        if let Some(g) = &mut self.grasp {
+            g.observe(t);
+        }
         if sample {
             s.error_series
                 .push([t_s, e.axial, e.normal, e.angle.to_degrees()]);
@@ -142,9 +153,16 @@ impl RunStats {
     }
 
     /// Eq. 7: settled by `success.settle_by_s` and within tolerance since, in a run that
-    /// `completed`.
+    /// `completed`; with `success.grasp_held` and `success.stack_rate_deg_s`, the grasp
+    /// held to the end and the stack's rate below that there too.
     pub fn success(&self, completed: bool) -> bool {
-        completed && self.settle_time_s().is_some_and(|t| t <= self.settle_by_s)
+        let eq7 = completed && self.settle_time_s().is_some_and(|t| t <= self.settle_by_s);
+        let g = self.grasp.as_ref().map(|g| g.summary(&[]));
+        let held = !self.need_grasp || g.as_ref().is_some_and(|g| g.held);
+        let still = self
+            .max_stack_rate_deg_s
+            .is_none_or(|max| g.as_ref().is_some_and(|g| g.stack_rate_deg_s < max));
+        eq7 && held && still
     }
 
     /// A contact event (others are ignored): the Event stream times contact at the
@@ -204,6 +222,7 @@ impl RunStats {
             cs.target_speed_m_s = norm3(&last.target_velocity_o);
             cs.begins = last.contact_begins;
         }
+        s.grasp = self.grasp.as_ref().map(|g| g.summary(&s.peak_joint_effort));
         if completed {
             s.settle_time_s = self.settle_time_s();
             s.success = self.success(true);

@@ -1,6 +1,7 @@
 //! What a run gave, typed: what the plant reports to the launcher, what `--summary-json`
 //! writes and what a campaign's run records hold (the JSON shape is this struct's).
 
+use crate::grasp::GraspSummary;
 use serde::{Deserialize, Deserializer, Serialize, Serializer};
 
 /// A run's outcome and statistics.
@@ -44,6 +45,10 @@ pub struct RunSummary {
     pub ee_flex_offset: FlexOffset,
     /// Contact over the run (None without `[contact]`).
     pub contact: Option<ContactSummary>,
+    /// The capture phase over the run (only with `[gnc.grasp]`; absent from the JSON
+    /// otherwise).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub grasp: Option<GraspSummary>,
 }
 
 /// Sampling period of [`RunSummary::error_series`].
@@ -138,7 +143,7 @@ fn hex_in<'de, D: Deserializer<'de>>(d: D) -> Result<u64, D::Error> {
 
 /// A number that JSON wrote as `null` because it was not finite (a diverged run) reads back
 /// as NaN.
-fn real<'de, D: Deserializer<'de>>(d: D) -> Result<f64, D::Error> {
+pub(crate) fn real<'de, D: Deserializer<'de>>(d: D) -> Result<f64, D::Error> {
     Ok(Option::<f64>::deserialize(d)?.unwrap_or(f64::NAN))
 }
 

@@ -41,6 +41,7 @@ __all__ = [
     "FlexSummary",
     "ContactSummary",
     "ContactPairSummary",
+    "GraspSummary",
     "montecarlo",
     "read_log",
     "LogData",
@@ -203,6 +204,25 @@ class ContactSummary:
 
 
 @dataclass(frozen=True)
+class GraspSummary:
+    """The capture phase over the run (scenarios with ``[gnc.grasp]``)."""
+
+    #: When every finger touched the target (staying so for 0.5 s) [s], or None.
+    grasp_s: Optional[float]
+    held: bool
+    finger_off_ticks: int
+    #: Largest displacement [m] and rotation [deg] of the target in the hand since the grasp.
+    slip_m: float
+    slip_deg: float
+    peak_finger_force_n: float
+    peak_effort_joint: str
+    peak_effort_fraction: float
+    target_rate_deg_s: float
+    base_rate_deg_s: float
+    stack_rate_deg_s: float
+
+
+@dataclass(frozen=True)
 class RunSummary:
     """What a run gave: the same fields as ``spacehil run --summary-json``."""
 
@@ -229,6 +249,8 @@ class RunSummary:
     flex: List[FlexSummary]
     ee_flex_offset: FlexOffset
     contact: Optional[ContactSummary]
+    #: With ``[gnc.grasp]``; ``success`` then also asks the capture criteria of ``[success]``.
+    grasp: Optional[GraspSummary] = None
 
     @classmethod
     def from_dict(cls, d: Mapping[str, Any]) -> "RunSummary":
@@ -247,6 +269,7 @@ class RunSummary:
                 "flex": [FlexSummary(**f) for f in d["flex"]],
                 "ee_flex_offset": FlexOffset(**d["ee_flex_offset"]),
                 "contact": contact,
+                "grasp": GraspSummary(**d["grasp"]) if d.get("grasp") else None,
             }
         )
 

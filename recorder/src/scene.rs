@@ -7,7 +7,7 @@ use std::path::Path;
 
 use nalgebra::{Matrix3, Rotation3, UnitQuaternion, Vector3};
 use spacehil_config::Scenario;
-use spacehil_interface::{Truth, MAX_CONTACTS};
+use spacehil_interface::{Truth, CONTACT_BODY_TARGET, MAX_CONTACTS};
 use spacehil_multibody::{self as mb, Configuration, Data, LinkId, Model};
 
 use crate::json::Json;
@@ -27,6 +27,8 @@ pub struct Scene {
     links: Vec<(LinkId, String)>,
     capture_position_t: [f64; 3],
     capture_q_t: [f64; 4],
+    /// The fingers' links (`[gnc.grasp]`): their contacts drawn apart, and the grasp.
+    fingers: Vec<u32>,
     /// The SceneUpdate without its timestamps: entities, in order.
     entities: Vec<Entity>,
     json: Json,
@@ -292,6 +294,14 @@ impl Scene {
             .enumerate()
             .map(|(i, l)| (LinkId(i), l.name.clone()))
             .collect();
+        let fingers = scenario
+            .spec
+            .gnc
+            .grasp
+            .iter()
+            .flat_map(|g| &g.fingers)
+            .filter_map(|name| Some(model.joint(model.joint_id(name)?).child_link.0 as u32))
+            .collect();
         Ok(Scene {
             data: Data::new(&model),
             q: Configuration::neutral(&model),
@@ -299,6 +309,7 @@ impl Scene {
             links,
             capture_position_t: cap.position_m,
             capture_q_t,
+            fingers,
             entities,
             json: Json::default(),
             warnings,
@@ -360,17 +371,30 @@ impl Scene {
 
     /// `foxglove.SceneUpdate` JSON of the contact forces of a Truth sample (None when
     /// nothing touches): an arrow per contact in O along the force on body b, its head at
-    /// the contact point (it pushes b; the shaft stands out of a), 10 cm per newton (10 cm
-    /// to 1 m long, 2.5 cm thick, so that it shows beyond the touching bodies), living
-    /// `lifetime_ns` so arrows vanish when contact ends.
+    /// the contact point (it pushes b; the shaft stands out of a), red, 10 cm per newton (10
+    /// cm to 1 m long, 2.5 cm thick, so that it shows beyond the touching bodies); a finger's
+    /// green, 1 cm per newton (5 to 50 cm, 1 cm thick). While every finger touches the
+    /// target, the grasp's axes too: at the mean of the fingers' contact points, along the
+    /// end-effector's. All live `lifetime_ns`, so they vanish when contact ends.
     pub fn contact_update(&mut self, truth: &Truth, t_ns: i64, lifetime_ns: i64) -> Option<&[u8]> {
         let n = (truth.n_contacts as usize).min(MAX_CONTACTS);
         if n == 0 {
             return None;
         }
         let mut primitives = Vec::with_capacity(n);
+        let mut touching = vec![false; self.fingers.len()];
+        let (mut grasp_sum, mut grasp_n) = (Vector3::zeros(), 0.0);
         for i in 0..n {
             let f = Vector3::from_column_slice(&truth.contact_force_o[3 * i..3 * i + 3]);
+            let p = Vector3::from_column_slice(&truth.contact_point_o[3 * i..3 * i + 3]);
+            let finger = self.fingers.iter().position(|&l| {
+                truth.contact_body_b[i] == CONTACT_BODY_TARGET && truth.contact_body_a[i] == l
+            });
+            if let Some(k) = finger {
+                touching[k] = true;
+                grasp_sum += p;
+                grasp_n += 1.0;
+            }
             let magnitude = f.norm();
             if magnitude == 0.0 {
                 continue;
@@ -378,25 +402,58 @@ impl Scene {
             let q = UnitQuaternion::rotation_between(&Vector3::x(), &f).unwrap_or_else(|| {
                 UnitQuaternion::from_axis_angle(&Vector3::z_axis(), std::f64::consts::PI)
             });
-            let length = (0.1 * magnitude).clamp(0.1, 1.0);
-            let p = Vector3::from_column_slice(&truth.contact_point_o[3 * i..3 * i + 3]);
+            let (length, diameter, color) = match finger {
+                None => (
+                    (0.1 * magnitude).clamp(0.1, 1.0),
+                    0.025,
+                    [1.0, 0.15, 0.0, 1.0],
+                ),
+                Some(_) => (
+                    (0.01 * magnitude).clamp(0.05, 0.5),
+                    0.01,
+                    [0.1, 0.8, 0.25, 1.0],
+                ),
+            };
             let tail = p - f * (length / magnitude);
             primitives.push(Primitive {
                 position: [tail.x, tail.y, tail.z],
                 q: [q.i, q.j, q.k, q.w],
-                shape: Shape::Arrow {
-                    length,
-                    diameter: 0.025,
-                },
-                color: [1.0, 0.15, 0.0, 1.0],
+                shape: Shape::Arrow { length, diameter },
+                color,
             });
         }
-        let e = Entity {
+        let mut entities = vec![Entity {
             id: "contact_forces".into(),
             frame: ROOT_FRAME.into(),
             primitives,
-        };
-        Some(write_update(&mut self.json, &[e], t_ns, lifetime_ns, false))
+        }];
+        if !touching.is_empty() && touching.iter().all(|&t| t) {
+            let centre = grasp_sum / grasp_n;
+            let q = truth.ee_q_to_o;
+            let ee =
+                UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(q[3], q[0], q[1], q[2]));
+            let mut grasp = axes(0.08);
+            for a in &mut grasp {
+                let qa = UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(
+                    a.q[3], a.q[0], a.q[1], a.q[2],
+                ));
+                let r = ee * qa;
+                a.q = [r.i, r.j, r.k, r.w];
+                a.position = [centre.x, centre.y, centre.z];
+            }
+            entities.push(Entity {
+                id: "grasp".into(),
+                frame: ROOT_FRAME.into(),
+                primitives: grasp,
+            });
+        }
+        Some(write_update(
+            &mut self.json,
+            &entities,
+            t_ns,
+            lifetime_ns,
+            false,
+        ))
     }
 
     /// The frames the transforms name, root first.

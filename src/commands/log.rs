@@ -17,6 +17,9 @@ use spacehil_recorder::{Log, LogOptions};
 
 use super::human::{duration_ns, fixed};
 
+mod plot;
+pub use plot::plot;
+
 /// Options of the recorder process.
 #[derive(Clone, Debug, clap::Args)]
 pub struct RecorderArgs {
@@ -428,143 +431,6 @@ pub fn export(path: &Path, topic: &str, out: Option<&Path>) -> Result<()> {
     if let Some(why) = &log.truncated {
         eprintln!(
             "warning: {}: {why}; exported what was readable",
-            path.display()
-        );
-    }
-    Ok(())
-}
-
-/// `spacehil log plot`: the run's true end-effector errors against time, with the
-/// thresholds, as `errors.png` and `errors.svg` in `out` (default: `<log>_plots/`).
-pub fn plot(path: &Path, out: Option<&Path>) -> Result<()> {
-    use spacehil_plot::{plot_errors, plot_panels, Criterion, RunSeries, TimePanels};
-    let log = Log::read(path).map_err(|e| anyhow!("{e}"))?;
-    let truths: Vec<spacehil_interface::Truth> =
-        log.decoded("/truth").map_err(|e| anyhow!("{e}"))?;
-    if truths.is_empty() {
-        return Err(anyhow!("{}: no Truth samples to plot", path.display()));
-    }
-    let scratch = std::env::temp_dir().join(format!("spacehil-plot-{}", std::process::id()));
-    let scenario = spacehil_recorder::replay::extract_inputs(&log, &scratch)
-        .and_then(|p| Scenario::from_file(&p).map_err(|e| e.to_string()));
-    let _ = std::fs::remove_dir_all(&scratch);
-    let spec = scenario
-        .map_err(|e| anyhow!("the log's scenario: {e}"))?
-        .spec;
-    let sp = spec.success;
-    let points: Vec<[f64; 4]> = truths
-        .iter()
-        .map(|t| {
-            [
-                t.header.t_ns as f64 * 1e-9,
-                t.ee_error_axial_m,
-                t.ee_error_normal_m,
-                t.ee_error_attitude_rad.to_degrees(),
-            ]
-        })
-        .collect();
-    let success = log
-        .summary()
-        .and_then(|s| s.get("success"))
-        .is_some_and(|s| s == "PASS");
-    let settle_time_s = log
-        .summary()
-        .and_then(|s| s.get("settle_time_s"))
-        .and_then(|t| t.parse::<f64>().ok());
-    let dir = match out {
-        Some(d) => d.to_path_buf(),
-        None => {
-            let stem = path
-                .file_stem()
-                .map(|s| s.to_string_lossy().to_string())
-                .unwrap_or_default();
-            path.with_file_name(format!("{stem}_plots"))
-        }
-    };
-    std::fs::create_dir_all(&dir).map_err(|e| anyhow!("{}: {e}", dir.display()))?;
-    let run_id = log
-        .run()
-        .and_then(|r| r.get("run_id").cloned())
-        .unwrap_or_default();
-    let criterion = Criterion {
-        position_m: sp.position_m,
-        attitude_deg: sp.attitude_deg,
-        settle_by_s: sp.settle_by_s,
-    };
-    let series = RunSeries {
-        points,
-        success,
-        settle_time_s,
-    };
-    let files = plot_errors(&dir, &[series], criterion, &run_id)?;
-    let mut files = files;
-    let n_flex = truths[0].n_flex_links as usize;
-    if n_flex > 0 {
-        let tips = spec.flex.iter().take(n_flex).enumerate();
-        let flex = TimePanels {
-            title: format!("Flexible links — {run_id}"),
-            panels: vec![
-                (
-                    "tip deflection [µm]".into(),
-                    tips.map(|(i, f)| (f.link.clone(), 2 + i)).collect(),
-                ),
-                (
-                    "end-effector offset from the rigid arm [µm]".into(),
-                    vec![("end-effector".into(), 1)],
-                ),
-            ],
-            points: truths
-                .iter()
-                .map(|t| {
-                    let mut p = vec![t.header.t_ns as f64 * 1e-9, t.ee_flex_offset_m * 1e6];
-                    for d in t.flex_tip_deflection_m[..3 * n_flex].chunks(3) {
-                        p.push((d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt() * 1e6);
-                    }
-                    p
-                })
-                .collect(),
-        };
-        files.extend(plot_panels(&dir, "flex", &flex)?);
-    }
-    if spec.contact.is_some() {
-        let norm = |v: &[f64]| (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt();
-        let contact = TimePanels {
-            title: format!("Contact — {run_id}"),
-            panels: vec![
-                (
-                    "normal force [N]".into(),
-                    vec![("largest since the previous tick".into(), 1)],
-                ),
-                (
-                    "penetration [mm]".into(),
-                    vec![("deepest contact at the tick".into(), 2)],
-                ),
-                ("speed [mm/s]".into(), vec![("target CoM in O".into(), 3)]),
-            ],
-            points: truths
-                .iter()
-                .map(|t| {
-                    let n = (t.n_contacts as usize).min(t.contact_penetration_m.len());
-                    let depth = t.contact_penetration_m[..n]
-                        .iter()
-                        .fold(0.0f64, |a, &b| a.max(b));
-                    vec![
-                        t.header.t_ns as f64 * 1e-9,
-                        t.contact_peak_normal_force_n,
-                        depth * 1e3,
-                        norm(&t.target_velocity_o) * 1e3,
-                    ]
-                })
-                .collect(),
-        };
-        files.extend(plot_panels(&dir, "contact", &contact)?);
-    }
-    for f in files {
-        println!("{}", dir.join(f).display());
-    }
-    if let Some(why) = &log.truncated {
-        eprintln!(
-            "warning: {}: {why}; plotted what was readable",
             path.display()
         );
     }

@@ -1,9 +1,9 @@
 //! The summary `spacehil run` prints at the end of a run.
 
-use spacehil_mission::{ContactSummary, RunSummary};
+use spacehil_mission::{ContactSummary, GraspSummary, RunSummary};
 
 /// A run's summary for the terminal: how it ended, its errors and Eq. 7, flexibility and
-/// contact when the scenario has them.
+/// contact and the capture phase when the scenario has them.
 pub fn print_summary(run_id: &str, v: &RunSummary) {
     let (sim, wall) = (v.sim_s, v.wall_s);
     println!("run {run_id}: {}", v.end);
@@ -30,10 +30,16 @@ pub fn print_summary(run_id: &str, v: &RunSummary) {
         Some(t) => println!("  settled at {t:.2} s"),
         None => println!("  not settled (errors out of tolerance at the end)"),
     }
-    println!(
-        "  Eq. 7 (e_pos < tolerance and e_att < tolerance from the settle time on): {}",
-        if v.success { "PASS" } else { "FAIL" }
-    );
+    let verdict = if v.success { "PASS" } else { "FAIL" };
+    match &v.grasp {
+        None => println!(
+            "  Eq. 7 (e_pos < tolerance and e_att < tolerance from the settle time on): {verdict}"
+        ),
+        Some(_) => println!(
+            "  success (Eq. 7 and the capture criteria of [success]: grasp held, stack rate): \
+             {verdict}"
+        ),
+    }
     println!("  stream digest {:016x}", v.stream_digest);
     let ee = &v.ee_position_o;
     println!(
@@ -62,6 +68,38 @@ pub fn print_summary(run_id: &str, v: &RunSummary) {
     if let Some(c) = &v.contact {
         print_contact(c);
     }
+    if let Some(g) = &v.grasp {
+        print_grasp(g);
+    }
+}
+
+fn print_grasp(g: &GraspSummary) {
+    match g.grasp_s {
+        None => println!("  capture    no grasp (the fingers never all touched the target)"),
+        Some(t) => {
+            println!(
+            "  capture    grasped at {t:.2} s, {} (slip {:.2} mm, {:.2} deg); peak finger force \
+             {:.1} N",
+            if g.held {
+                "held to the end".to_string()
+            } else {
+                format!("lost: a finger off the target for {} ticks", g.finger_off_ticks)
+            },
+            g.slip_m * 1e3,
+            g.slip_deg,
+            g.peak_finger_force_n
+        )
+        }
+    }
+    println!(
+        "             stack rate at the end {:.3} deg/s (target {:.3}, base {:.3}); peak joint \
+         effort {:.0} % of its limit ({})",
+        g.stack_rate_deg_s,
+        g.target_rate_deg_s,
+        g.base_rate_deg_s,
+        100.0 * g.peak_effort_fraction,
+        g.peak_effort_joint
+    );
 }
 
 fn print_contact(c: &ContactSummary) {

@@ -79,6 +79,121 @@ pub struct GncSpec {
     pub target_attitude_noise_rad: f64,
     #[serde(default = "default_kf_q")]
     pub target_rate_process_noise: f64,
+    /// The capture phase after synchronization (`[gnc.grasp]`): close the fingers, detect
+    /// the grasp, detumble the stack. None: synchronize only.
+    #[serde(default)]
+    pub grasp: Option<GraspSpec>,
+}
+
+/// The capture phase: once the approach has ended and the estimated end-effector error
+/// stays within `close_within_m` and `close_within_deg` for `close_dwell_s`, the fingers
+/// close at `close_speed_m_s` with at most `force_n` each; the grasp is detected when every
+/// finger has stopped (encoder rate below `detect_speed_m_s`) short of `min_position_m`
+/// with its effort (joint torque sensor) at `detect_effort_fraction` of `force_n` or more,
+/// for `detect_dwell_s` (a finger closing below `min_position_m`, before or after, misses
+/// or loses the grasp: the fingers open). Then the arm holds its joints compliantly (joint PD without the
+/// model, which knows nothing of the target now attached) and the base damps the stack's
+/// rotation and translation within `detumble_torque_nm` and `detumble_force_n`, its gain
+/// from the combined inertia the flight software estimates (its own model plus the
+/// target's nominal mass and inertia where it sees the target).
+#[derive(Clone, Debug, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct GraspSpec {
+    /// The finger joints: prismatic, closing as their position decreases.
+    pub fingers: Vec<String>,
+    /// Finger position held open until closing [m].
+    pub open_m: f64,
+    #[serde(default = "default_close_speed")]
+    pub close_speed_m_s: f64,
+    /// Squeeze force limit of each finger [N].
+    pub force_n: f64,
+    /// Finger position loop bandwidth [Hz] (gains from each finger's mass in the model).
+    #[serde(default = "default_finger_bw")]
+    pub finger_bandwidth_hz: f64,
+    #[serde(default = "default_close_within_m")]
+    pub close_within_m: f64,
+    #[serde(default = "default_close_within_deg")]
+    pub close_within_deg: f64,
+    #[serde(default = "one")]
+    pub close_dwell_s: f64,
+    #[serde(default = "default_detect_speed")]
+    pub detect_speed_m_s: f64,
+    #[serde(default = "default_detect_dwell")]
+    pub detect_dwell_s: f64,
+    #[serde(default = "default_detect_fraction")]
+    pub detect_effort_fraction: f64,
+    /// A finger closing below this found nothing: the grasp is missed, the fingers open.
+    #[serde(default = "default_min_position")]
+    pub min_position_m: f64,
+    /// Arm joints after the grasp: stiffness [N m/rad] about the joint positions at the
+    /// grasp and damping [N m s/rad], within `hold_torque_nm`: the relative motion of
+    /// target and servicer at the grasp is braked with at most this torque per joint, below
+    /// what the grasp can carry.
+    #[serde(default)]
+    pub hold_stiffness_nm_rad: f64,
+    #[serde(default = "default_hold_damping")]
+    pub hold_damping_nm_s_rad: f64,
+    #[serde(default = "default_hold_torque")]
+    pub hold_torque_nm: f64,
+    /// Detumble: the stack's rate damped at this bandwidth [Hz], within these limits.
+    #[serde(default = "default_detumble_bw")]
+    pub detumble_bandwidth_hz: f64,
+    #[serde(default = "default_detumble_torque")]
+    pub detumble_torque_nm: f64,
+    #[serde(default = "default_detumble_force")]
+    pub detumble_force_n: f64,
+}
+
+fn default_close_speed() -> f64 {
+    0.01
+}
+
+fn default_finger_bw() -> f64 {
+    5.0
+}
+
+fn default_close_within_m() -> f64 {
+    0.01
+}
+
+fn default_close_within_deg() -> f64 {
+    1.0
+}
+
+fn default_detect_speed() -> f64 {
+    0.002
+}
+
+fn default_detect_dwell() -> f64 {
+    0.3
+}
+
+fn default_detect_fraction() -> f64 {
+    0.8
+}
+
+fn default_min_position() -> f64 {
+    0.002
+}
+
+fn default_hold_torque() -> f64 {
+    2.0
+}
+
+fn default_hold_damping() -> f64 {
+    100.0
+}
+
+fn default_detumble_bw() -> f64 {
+    0.05
+}
+
+fn default_detumble_torque() -> f64 {
+    5.0
+}
+
+fn default_detumble_force() -> f64 {
+    20.0
 }
 
 impl Default for GncSpec {

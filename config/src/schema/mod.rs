@@ -146,6 +146,12 @@ pub struct SuccessSpec {
     pub attitude_deg: f64,
     #[serde(default = "default_settle_by")]
     pub settle_by_s: f64,
+    /// With `[gnc.grasp]`: the grasp must hold from when it is made to the end.
+    #[serde(default)]
+    pub grasp_held: bool,
+    /// The stack's angular rate at the end must be below this [deg/s].
+    #[serde(default)]
+    pub stack_rate_deg_s: Option<f64>,
 }
 
 impl Default for SuccessSpec {
@@ -154,6 +160,8 @@ impl Default for SuccessSpec {
             position_m: default_success_pos(),
             attitude_deg: default_success_att(),
             settle_by_s: default_settle_by(),
+            grasp_held: false,
+            stack_rate_deg_s: None,
         }
     }
 }

@@ -60,6 +60,9 @@ impl Scenario {
             &[K("gnc"), K("inertia_scale")],
             "a scale of the GNC model's inertias",
         )?;
+        if let Some(g) = &s.gnc.grasp {
+            self.validate_grasp(g)?;
+        }
         if let Some(mc) = &s.montecarlo {
             self.validate_montecarlo(mc)?;
         }
@@ -82,6 +85,96 @@ impl Scenario {
         } else {
             Err(self.error_at(path, format!("is {v}; expected {what} > 0")))
         }
+    }
+
+    /// `[gnc.grasp]`: fingers named, every number positive, the fraction at most 1.
+    fn validate_grasp(&self, g: &crate::GraspSpec) -> Result<(), ConfigError> {
+        let at = |k: &'static str| [K("gnc"), K("grasp"), K(k)];
+        if g.fingers.is_empty() || g.fingers.len() > 4 {
+            return Err(self.error_at(
+                &at("fingers"),
+                format!(
+                    "names {} joints; expected 1 to 4 finger joints (prismatic)",
+                    g.fingers.len()
+                ),
+            ));
+        }
+        for (v, k, what) in [
+            (g.open_m, "open_m", "an open finger position [m]"),
+            (
+                g.close_speed_m_s,
+                "close_speed_m_s",
+                "a closing speed [m/s]",
+            ),
+            (g.force_n, "force_n", "a squeeze force [N]"),
+            (
+                g.finger_bandwidth_hz,
+                "finger_bandwidth_hz",
+                "a bandwidth [Hz]",
+            ),
+            (g.close_within_m, "close_within_m", "a position error [m]"),
+            (
+                g.close_within_deg,
+                "close_within_deg",
+                "an attitude error [deg]",
+            ),
+            (g.close_dwell_s, "close_dwell_s", "a time [s]"),
+            (
+                g.detect_speed_m_s,
+                "detect_speed_m_s",
+                "a finger speed [m/s]",
+            ),
+            (g.detect_dwell_s, "detect_dwell_s", "a time [s]"),
+            (
+                g.detect_effort_fraction,
+                "detect_effort_fraction",
+                "a fraction",
+            ),
+            (g.min_position_m, "min_position_m", "a finger position [m]"),
+            (
+                g.hold_damping_nm_s_rad,
+                "hold_damping_nm_s_rad",
+                "a damping [N m s/rad]",
+            ),
+            (g.hold_torque_nm, "hold_torque_nm", "a torque [N m]"),
+            (
+                g.detumble_bandwidth_hz,
+                "detumble_bandwidth_hz",
+                "a bandwidth [Hz]",
+            ),
+            (g.detumble_torque_nm, "detumble_torque_nm", "a torque [N m]"),
+            (g.detumble_force_n, "detumble_force_n", "a force [N]"),
+        ] {
+            self.positive(v, &at(k), what)?;
+        }
+        if !(g.hold_stiffness_nm_rad.is_finite() && g.hold_stiffness_nm_rad >= 0.0) {
+            return Err(self.error_at(
+                &at("hold_stiffness_nm_rad"),
+                format!(
+                    "is {}; expected a stiffness >= 0 [N m/rad]",
+                    g.hold_stiffness_nm_rad
+                ),
+            ));
+        }
+        if g.detect_effort_fraction > 1.0 {
+            return Err(self.error_at(
+                &at("detect_effort_fraction"),
+                format!(
+                    "is {}; expected a fraction of force_n in (0, 1]",
+                    g.detect_effort_fraction
+                ),
+            ));
+        }
+        if g.min_position_m >= g.open_m {
+            return Err(self.error_at(
+                &at("min_position_m"),
+                format!(
+                    "is {} m; expected less than open_m = {} m",
+                    g.min_position_m, g.open_m
+                ),
+            ));
+        }
+        Ok(())
     }
 
     /// Three finite numbers, else an error at `path`.

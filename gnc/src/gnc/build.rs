@@ -72,6 +72,10 @@ impl Gnc {
         }
         let nd = model.n_dof();
         let sp = &s.spec.success;
+        let grasp = match &g.grasp {
+            Some(spec) => Some(Grasp::new(s, spec, &model)?),
+            None => None,
+        };
         Ok(Gnc {
             last_good: bytemuck::Zeroable::zeroed(),
             replaced_values: 0,
@@ -107,6 +111,7 @@ impl Gnc {
             period_s: s.spec.run.control_period_ns as f64 * 1e-9,
             hold: None,
             settle: SettleTracker::new(sp.position_m, sp.attitude_deg.to_radians()),
+            grasp,
             saturations: 0,
             tracking_since: None,
             ramp_s: g.approach_ramp_s,

@@ -22,6 +22,7 @@ use spacehil_interface::{
 };
 use spacehil_multibody as mb;
 
+use crate::grasp::{CycleState, Grasp, Phase};
 use crate::nav::{Nav, TargetFilter};
 
 mod build;
@@ -82,6 +83,8 @@ pub struct Gnc {
     /// Initial base pose and joint positions (held / posture).
     hold: Option<(Vector3<f64>, Matrix3<f64>, [f64; MAX_JOINTS])>,
     settle: SettleTracker,
+    /// The capture phase (`[gnc.grasp]`).
+    grasp: Option<Grasp>,
     saturations: u64,
     tracking_since: Option<f64>,
     ramp_s: f64,
@@ -231,7 +234,52 @@ impl Gnc {
         );
         let u0dot = self.accelerations(g.tracking, u0dot, a_ref - a_bias);
         self.computed_torque(&u0dot, &k.base_rot, cmd);
-        self.fill_telemetry(m, &k, &g);
+        let e = PoseError::new(&k.r_ee, &k.p_ee, &g.r_des, &g.p_des);
+        self.capture_phase(m, &k, &g, &e, cmd);
+        self.fill_telemetry(m, &e, &g);
+    }
+
+    /// The capture phase (with `[gnc.grasp]`): its finger efforts and, once grasped, the
+    /// arm's joint hold and the base's detumble over what the synchronization computed.
+    fn capture_phase(
+        &mut self,
+        m: &Measurement,
+        k: &Kinematics,
+        g: &Guidance,
+        e: &PoseError,
+        cmd: &mut Command,
+    ) {
+        let Some(grasp) = &mut self.grasp else {
+            return;
+        };
+        let target_rot = g.target_q.to_rotation_matrix().into_inner();
+        let c = CycleState {
+            t_s: g.t_s,
+            position_error_m: (e.axial * e.axial + e.normal * e.normal).sqrt(),
+            attitude_error_rad: e.angle,
+            base_rot: &k.base_rot,
+            base_position_o: &self.nav.base_position_o,
+            target_position_o: &self.nav.target_position_o,
+            target_rot: &target_rot,
+        };
+        grasp.update(&c, m, self.period_s, &self.model, &self.data);
+        grasp.command(g.t_s, m, self.model.n_joints(), &self.effort_max, cmd);
+        let wrench = grasp.detumble(
+            &self.nav.base_rate_b,
+            &self.nav.base_velocity_o,
+            &k.base_rot,
+        );
+        if let (Some((force, torque)), BaseMode::Flying) = (wrench, self.base_mode) {
+            for a in 0..3 {
+                cmd.base_force_b[a] = force[a].clamp(-self.base_force_max, self.base_force_max);
+                cmd.base_torque_b[a] = torque[a].clamp(-self.base_torque_max, self.base_torque_max);
+            }
+        }
+    }
+
+    /// Where the capture phase is (None without `[gnc.grasp]`).
+    pub fn grasp_phase(&self) -> Option<Phase> {
+        self.grasp.as_ref().map(Grasp::phase)
     }
 
     /// Navigation, then the model's kinematics at the estimated state.
@@ -421,10 +469,9 @@ impl Gnc {
     }
 
     /// Telemetry: the estimated errors and Eq. 7 on them.
-    fn fill_telemetry(&mut self, m: &Measurement, k: &Kinematics, g: &Guidance) {
-        let e = PoseError::new(&k.r_ee, &k.p_ee, &g.r_des, &g.p_des);
+    fn fill_telemetry(&mut self, m: &Measurement, e: &PoseError, g: &Guidance) {
         if g.tracking {
-            self.settle.update(g.t_s, &e);
+            self.settle.update(g.t_s, e);
         }
         let tel = &mut self.telemetry;
         tel.header = Header::new(
