@@ -183,3 +183,30 @@ fn a_gnc_cycle_does_not_allocate() {
         plant.step(&cmd);
     }
 }
+
+#[test]
+fn a_gnc_cycle_does_not_allocate_in_any_capture_phase() {
+    use spacehil_gnc::grasp::Phase;
+    let path = common::repo().join("config/scenarios/capture_grasp.toml");
+    let s = spacehil_config::Scenario::from_file(&path).unwrap();
+    let mut plant = spacehil_plant::Plant::new(&s).unwrap();
+    let mut gnc = spacehil_gnc::Gnc::new(&s).unwrap();
+    let mut cmd = Command::zero(0, plant.model().n_joints());
+    let mut seen = [false; 3];
+    // The grasp is detected near 51 s; 2 s of holding and detumbling after it.
+    for k in 0..5400u64 {
+        let m = *plant.measurement();
+        let before = common::allocations();
+        gnc.on_measurement(&m, &mut cmd);
+        let after = common::allocations();
+        assert_eq!(after - before, 0, "heap allocations in GNC cycle {k}");
+        match gnc.grasp_phase().expect("[gnc.grasp]") {
+            Phase::Sync => seen[0] = true,
+            Phase::Closing { .. } => seen[1] = true,
+            Phase::Grasped { .. } => seen[2] = true,
+            Phase::Missed { at_s } => panic!("missed the grasp at {at_s} s"),
+        }
+        plant.step(&cmd);
+    }
+    assert_eq!(seen, [true; 3], "synchronized, closed and grasped");
+}
