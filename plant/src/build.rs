@@ -32,13 +32,27 @@ struct Models {
 fn load_models(scenario: &Scenario) -> Result<Models, PlantError> {
     use Seg::Key as K;
     let spec = &scenario.spec;
-    let robot = mb::Model::from_urdf_file(&scenario.robot_path)?;
-    let (model, elastic, flex_links) = if spec.flex.is_empty() {
+    let mut robot = mb::Model::from_urdf_file(&scenario.robot_path)?;
+    let (mut model, elastic, flex_links) = if spec.flex.is_empty() {
         (robot.clone(), Vec::new(), Vec::new())
     } else {
         let fm = crate::flex::build(scenario, &robot)?;
         (fm.model, fm.elastic, fm.links)
     };
+    for (name, &a) in &spec.servicer.armature {
+        let (Some(r), Some(j)) = (robot.joint_id(name), model.joint_id(name)) else {
+            let names: Vec<&str> = robot.joint_names().collect();
+            let why = format!(
+                "no joint of that name; the robot's joints are {}",
+                names.join(", ")
+            );
+            return Err(scenario
+                .error_at(&[K("servicer"), K("armature"), K(name)], why)
+                .into());
+        };
+        robot = robot.with_armature(r, a);
+        model = model.with_armature(j, a);
+    }
     let iface: Vec<usize> = robot
         .joint_names()
         .map(|name| model.joint_id(name).expect("robot joints are kept").0)

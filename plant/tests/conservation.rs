@@ -59,6 +59,38 @@ fn momentum_and_energy_with_armature_are_conserved_for_100_s() {
         (1..=7).map(|i| 0.2 * i as f64).collect::<Vec<_>>()
     );
     conserves_for_100_s(&s);
+    // The same armature from the scenario's [servicer.armature] on the plain URDF: the
+    // same plant, bit for bit.
+    let table: String = (1..=7)
+        .map(|i| format!("joint{i} = {:?}\n", 0.2 * i as f64))
+        .collect();
+    let from_scenario = common::default_scenario("armature-scenario", &|t| {
+        free_default_text(t).replace(
+            "[servicer.joint_positions]",
+            &format!("[servicer.armature]\n{table}[servicer.joint_positions]"),
+        )
+    });
+    let (mut a, mut b) = (Plant::new(&s).unwrap(), Plant::new(&from_scenario).unwrap());
+    let cmd = spacehil_interface::Command::zero(0, 7);
+    for _ in 0..200 {
+        a.step(&cmd);
+        b.step(&cmd);
+    }
+    let state = |p: &Plant| {
+        let t = p.truth();
+        (
+            t.joint_position,
+            t.joint_rate,
+            t.base_q_b_to_o,
+            t.base_rate_b,
+            t.kinetic_energy,
+        )
+    };
+    assert_eq!(
+        state(&a),
+        state(&b),
+        "URDF and scenario armature give the same plant"
+    );
 }
 
 fn conserves_for_100_s(s: &spacehil_config::Scenario) {

@@ -26,6 +26,11 @@ pub struct ServicerSpec {
     /// Joint rates by joint name [deg/s or m/s]; missing = 0.
     #[serde(default)]
     pub joint_rates: BTreeMap<String, f64>,
+    /// Joint armature (reflected rotor inertia) by joint name [kg m^2, kg for a prismatic
+    /// joint], over the URDF's `<dynamics armature>`: the plant's robot and the flight
+    /// software's model both get it.
+    #[serde(default)]
+    pub armature: BTreeMap<String, f64>,
     /// The end-effector link (default: `ee_link` if present, else the last link).
     #[serde(default)]
     pub end_effector: Option<String>,

@@ -325,6 +325,17 @@ impl Scenario {
                 }
             }
         }
+        for (name, v) in &s.servicer.armature {
+            if !(v.is_finite() && *v >= 0.0) {
+                return Err(self.error_at(
+                    &[K("servicer"), K("armature"), K(name)],
+                    format!(
+                        "is {v}; expected the reflected rotor inertia, a number >= 0 (kg m^2, \
+                         kg for a prismatic joint)"
+                    ),
+                ));
+            }
+        }
         Ok(())
     }
 

@@ -19,9 +19,20 @@ impl Gnc {
             None => s.robot_path.clone(),
         };
         let model = mb::Model::from_urdf_file(&path).map_err(|e| e.to_string())?;
-        let model = model.scaled(g.mass_scale, g.inertia_scale);
+        let mut model = model.scaled(g.mass_scale, g.inertia_scale);
         let n = model.n_joints();
         use Seg::Key as K;
+        for (name, &a) in &s.spec.servicer.armature {
+            let id = model.joint_id(name).ok_or_else(|| {
+                let why = format!(
+                    "no joint of that name in the GNC's robot {}",
+                    path.display()
+                );
+                s.error_at(&[K("servicer"), K("armature"), K(name)], why)
+                    .to_string()
+            })?;
+            model = model.with_armature(id, a);
+        }
         if n > MAX_JOINTS {
             let at = [K("gnc"), K("robot")];
             let why = format!(

@@ -370,6 +370,20 @@ pub(crate) fn merge_mass_properties(links: &[Link], bodies: &mut [Body]) -> Opti
 }
 
 impl Model {
+    /// The same robot with joint `joint`'s armature set to `armature` (>= 0) [kg m^2, kg
+    /// for a prismatic joint], over the URDF's.
+    pub fn with_armature(&self, joint: JointId, armature: f64) -> Model {
+        assert!(
+            armature.is_finite() && armature >= 0.0,
+            "armature must be >= 0"
+        );
+        let mut m = self.clone();
+        m.joints[joint.0].armature = armature;
+        let body = m.links[m.joints[joint.0].child_link.0].body;
+        m.bodies[body].armature = armature;
+        m
+    }
+
     /// The same robot with every link mass scaled by `mass_scale` and every link's
     /// inertia about its CoM by `inertia_scale` (to study model mismatch).
     pub fn scaled(&self, mass_scale: f64, inertia_scale: f64) -> Model {
