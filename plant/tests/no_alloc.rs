@@ -131,3 +131,61 @@ frame = "inertial"
     );
     assert!(plant.contact_near());
 }
+
+#[test]
+fn plant_step_with_overlapping_cores_does_not_allocate() {
+    // A soft contact and a load that hold a box 6 mm into the plate, deeper than its and
+    // the plate's 2 mm roundings: the cores overlap and EPA runs in every evaluation.
+    let urdf = r#"<?xml version="1.0"?>
+<robot name="block">
+  <link name="block">
+    <inertial><origin xyz="0 0 0" rpy="0 0 0"/><mass value="10"/>
+      <inertia ixx="0.1" ixy="0" ixz="0" iyy="0.1" iyz="0" izz="0.1"/></inertial>
+    <collision><origin xyz="0 0 0" rpy="0 0 0"/><geometry><box size="0.2 0.2 0.2"/></geometry></collision>
+  </link>
+</robot>
+"#;
+    let s = common::scenario(
+        "alloc-overlap",
+        Some(urdf),
+        r#"[run]
+robot = "ROBOT"
+dt_ns = 1_000_000
+control_period_ns = 10_000_000
+duration_s = 2.0
+[orbit]
+perigee_altitude_m = 500_000.0
+[servicer]
+position_lvlh_m = [0.0, 0.0, 1.594]
+[target]
+radius_m = 1.0
+length_m = 3.0
+mass_kg = 1000.0
+[target.capture]
+position_m = [0.0, 0.0, 1.5]
+[contact]
+law = { stiffness = 1e4 }
+[[disturbances]]
+link = "block"
+force_n = [0.0, 0.0, -18.6]
+frame = "inertial"
+"#,
+    );
+    let mut plant = Plant::new(&s).unwrap();
+    let cmd = Command::zero(0, 0);
+    plant.step(&cmd);
+    let before = allocations();
+    for _ in 0..100 {
+        plant.step(&cmd);
+    }
+    assert_eq!(
+        allocations() - before,
+        0,
+        "heap allocations in Plant::step with EPA"
+    );
+    let overlapped = plant.contact().unwrap().stats()[0].cores_overlapped;
+    assert!(
+        overlapped > 100,
+        "the cores overlapped ({overlapped} observations)"
+    );
+}

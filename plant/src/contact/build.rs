@@ -2,6 +2,7 @@
 //! their laws.
 
 use nalgebra::{Matrix3, Vector3};
+use parry3d_f64::query::epa::EPA;
 use parry3d_f64::query::gjk::VoronoiSimplex;
 use spacehil_config::{ContactLaw, ContactSpec, Scenario, Seg, ShapeKind};
 use spacehil_multibody as mb;
@@ -49,6 +50,7 @@ impl Contact {
             pair_names,
             substeps: spec.substeps,
             simplex: VoronoiSimplex::new(),
+            epa: warmed_up_epa(),
             features: [Feature::default(); 2],
             manifold: Manifold::default(),
             peak_since_tick: 0.0,
@@ -56,6 +58,26 @@ impl Contact {
             any_contact_s: 0.0,
         }))
     }
+}
+
+/// An EPA whose buffers have grown on two overlapping boxes and a box in a cylinder, so
+/// that the step's first deep penetrations do not allocate.
+fn warmed_up_epa() -> EPA {
+    use parry3d_f64::math::Vector;
+    use parry3d_f64::shape::{Cuboid, Cylinder};
+    let mut epa = EPA::new();
+    let mut simplex = VoronoiSimplex::new();
+    let (cube, cylinder) = (
+        Cuboid::new(Vector::new(0.5, 0.3, 0.2)),
+        Cylinder::new(0.4, 0.6),
+    );
+    let rot = nalgebra::Rotation3::from_euler_angles(0.3, -0.2, 0.5).into_inner();
+    let pose = super::shape::pose(&rot, &Vector3::new(0.1, 0.05, -0.02));
+    for _ in 0..2 {
+        super::core_contact(&pose, &cube, &cube, 0.0, &mut simplex, &mut epa);
+        super::core_contact(&pose, &cube, &cylinder, 0.0, &mut simplex, &mut epa);
+    }
+    epa
 }
 
 /// The links' `<collision>` shapes.

@@ -13,8 +13,9 @@
 //! Stepping: contact forces are functions of the state (and, for friction, of bristles
 //! fixed within a step), evaluated in every RK4 stage. The plant takes `substeps` RK4 steps
 //! per plant step while [`Contact::observe`] finds a pair touching or close enough to touch
-//! within the step; otherwise the plant step is kept. Nothing allocates, unless two cores
-//! overlap (a penetration deeper than the roundings, where parry's EPA takes over).
+//! within the step; otherwise the plant step is kept. Nothing allocates: where two cores
+//! overlap (a penetration deeper than the roundings) EPA takes over, with buffers kept
+//! from one query to the next and warmed up when the model is built.
 
 mod build;
 pub mod friction;
@@ -24,8 +25,10 @@ pub mod mesh;
 pub mod shape;
 
 use nalgebra::{Matrix3, Vector3};
-use parry3d_f64::query::contact::contact_support_map_support_map_with_params;
-use parry3d_f64::query::gjk::{GJKResult, VoronoiSimplex};
+use parry3d_f64::math::{Pose, Vector};
+use parry3d_f64::query::epa::EPA;
+use parry3d_f64::query::gjk::{self, CsoPoint, GJKResult, VoronoiSimplex};
+use parry3d_f64::shape::SupportMap;
 
 use spacehil_config::ContactModel;
 use spacehil_multibody as mb;
@@ -154,9 +157,8 @@ pub struct PairStats {
     pub contact_s: f64,
     pub first_contact_s: Option<f64>,
     /// Observations with the convex cores overlapping (penetration deeper than the
-    /// roundings): the contact point and normal are then less smooth and parry's EPA
-    /// allocates. A sign of too soft a contact, too few sub-steps, or bodies that start
-    /// inside each other.
+    /// roundings): the contact point and normal come from EPA and are less smooth. A sign
+    /// of too soft a contact, too few sub-steps, or bodies that start inside each other.
     pub cores_overlapped: u64,
 }
 
@@ -175,6 +177,9 @@ pub struct Contact {
     placed: Vec<Placed>,
     points: Vec<ContactPoint>,
     simplex: VoronoiSimplex,
+    /// EPA for overlapping cores, kept so that its buffers are reused (warmed up when the
+    /// model is built).
+    epa: EPA,
     features: [Feature; 2],
     manifold: Manifold,
     stats: Vec<PairStats>,
@@ -281,13 +286,13 @@ impl Contact {
             let rounding = sa.rounding + sb.rounding;
             let pose_a = pose(&pa.rot, &pa.pos);
             let pose_ab = pose_a.inv_mul(&pose(&pb.rot, &pb.pos));
-            let result = contact_support_map_support_map_with_params(
+            let result = core_contact(
                 &pose_ab,
                 sa.core.support_map(),
                 sb.core.support_map(),
                 reach + rounding,
                 &mut self.simplex,
-                None,
+                &mut self.epa,
             );
             let GJKResult::ClosestPoints(p1, p2, n1) = result else {
                 continue;
@@ -452,6 +457,29 @@ impl Contact {
         if self.touching.iter().any(|&t| t) {
             self.any_contact_s += step_s;
         }
+    }
+}
+
+/// The closest points of two convex cores (`b` at `pose_ab` in `a`'s frame) within
+/// `prediction`, and their normal: GJK, then, where the cores overlap, EPA with the buffers
+/// of `epa` (parry's own contact query makes a new EPA, which allocates, each time).
+pub(crate) fn core_contact(
+    pose_ab: &Pose,
+    a: &dyn SupportMap,
+    b: &dyn SupportMap,
+    prediction: f64,
+    simplex: &mut VoronoiSimplex,
+    epa: &mut EPA,
+) -> GJKResult {
+    let dir = pose_ab.translation.try_normalize().unwrap_or(Vector::X);
+    simplex.reset(CsoPoint::from_shapes(pose_ab, a, b, dir));
+    let closest = gjk::closest_points(pose_ab, a, b, prediction, true, simplex);
+    if closest != GJKResult::Intersection {
+        return closest;
+    }
+    match epa.closest_points(pose_ab, a, b, simplex) {
+        Some((p1, p2, n)) => GJKResult::ClosestPoints(p1, p2, n),
+        None => GJKResult::NoIntersection(Vector::X),
     }
 }
 
