@@ -36,9 +36,22 @@ pub struct Row {
     pub peak_contact_force_n: Option<f64>,
     pub contact_impulse_n_s: Option<f64>,
     pub first_contact_s: Option<f64>,
+    /// The capture phase (None without `[gnc.grasp]`).
+    pub grasp: Option<GraspRow>,
     pub series: Vec<[f64; 4]>,
     /// What the run drew: each dispersion as one number (vectors by their norm).
     pub drawn: Vec<(String, f64)>,
+}
+
+/// A run's capture phase: whether the grasp held, when it was made [s], its slip [m], the
+/// peak finger force [N] and the stack's rate at the end [deg/s].
+#[derive(Clone, Debug)]
+pub struct GraspRow {
+    pub held: bool,
+    pub grasp_s: Option<f64>,
+    pub slip_m: f64,
+    pub peak_finger_force_n: f64,
+    pub stack_rate_deg_s: f64,
 }
 
 fn f(v: &Value) -> f64 {
@@ -70,13 +83,20 @@ impl Row {
             peak_contact_force_n: contact.map(|c| c.peak_normal_force_n),
             contact_impulse_n_s: contact.map(|c| c.impulse_n_s),
             first_contact_s: contact.and_then(|c| c.first_contact_s),
+            grasp: s.and_then(|s| s.grasp.as_ref()).map(|g| GraspRow {
+                held: g.held,
+                grasp_s: g.grasp_s,
+                slip_m: g.slip_m,
+                peak_finger_force_n: g.peak_finger_force_n,
+                stack_rate_deg_s: g.stack_rate_deg_s,
+            }),
             drawn: Vec::new(),
             series: s.map(|s| s.error_series.clone()).unwrap_or_default(),
         }
     }
 
     fn json(&self) -> Value {
-        json!({
+        let mut v = json!({
             "index": self.index, "seed": self.seed, "status": self.status, "reason": self.reason,
             "success": self.success,
             "final_e_axial_m": self.axial_m, "final_e_normal_m": self.normal_m,
@@ -89,7 +109,15 @@ impl Row {
             "peak_contact_force_n": self.peak_contact_force_n,
             "contact_impulse_n_s": self.contact_impulse_n_s,
             "first_contact_s": self.first_contact_s,
-        })
+        });
+        if let Some(g) = &self.grasp {
+            v["grasp_held"] = json!(g.held);
+            v["grasp_s"] = json!(g.grasp_s);
+            v["grasp_slip_m"] = json!(g.slip_m);
+            v["peak_finger_force_n"] = json!(g.peak_finger_force_n);
+            v["stack_rate_deg_s"] = json!(g.stack_rate_deg_s);
+        }
+        v
     }
 }
 
@@ -207,6 +235,15 @@ impl Aggregate {
         show("final e_pos", "m", &st["final_e_pos_m"]);
         show("final e_att", "deg", &st["final_e_att_deg"]);
         show("settle time", "s", &st["settle_time_s"]);
+        show("stack rate at the end", "deg/s", &st["stack_rate_deg_s"]);
+        show("grasp slip", "m", &st["grasp_slip_m"]);
+        if let Some(held) = st["grasp_held"].as_u64() {
+            let _ = writeln!(
+                out,
+                "  grasp held               {held} of {} completed runs",
+                s["completed"]
+            );
+        }
         if let Some(failed) = s["failed_runs"].as_array() {
             for r in failed {
                 let _ = writeln!(
@@ -278,7 +315,7 @@ pub fn write_outputs(
     let col = |g: &dyn Fn(&Row) -> Option<f64>| -> Vec<f64> {
         done.iter().filter_map(|r| g(r)).collect()
     };
-    let statistics = json!({
+    let mut statistics = json!({
         "final_e_pos_m": stats(&col(&|r| Some(r.pos_m))),
         "final_e_axial_m": stats(&col(&|r| Some(r.axial_m))),
         "final_e_normal_m": stats(&col(&|r| Some(r.normal_m))),
@@ -291,6 +328,17 @@ pub fn write_outputs(
         "contact_impulse_n_s": stats(&col(&|r| r.contact_impulse_n_s)),
         "first_contact_s": stats(&col(&|r| r.first_contact_s)),
     });
+    let grasps: Vec<&GraspRow> = done.iter().filter_map(|r| r.grasp.as_ref()).collect();
+    if !grasps.is_empty() {
+        let g = |v: &dyn Fn(&GraspRow) -> Option<f64>| {
+            stats(&grasps.iter().filter_map(|r| v(r)).collect::<Vec<_>>())
+        };
+        statistics["grasp_held"] = json!(grasps.iter().filter(|r| r.held).count());
+        statistics["grasp_s"] = g(&|r| r.grasp_s);
+        statistics["grasp_slip_m"] = g(&|r| Some(r.slip_m));
+        statistics["peak_finger_force_n"] = g(&|r| Some(r.peak_finger_force_n));
+        statistics["stack_rate_deg_s"] = g(&|r| Some(r.stack_rate_deg_s));
+    }
     let mut summary = json!({
         "campaign": ident,
         "runs": runs,
@@ -359,6 +407,10 @@ fn write_csv(path: &Path, rows: &[Row]) -> Result<()> {
     let mut s = String::from(
         "index,seed,status,success,final_e_axial_m,final_e_normal_m,final_e_pos_m,final_e_att_deg,settle_time_s,peak_base_force_n,peak_base_torque_nm,limit_events,peak_contact_force_n,contact_impulse_n_s,first_contact_s",
     );
+    let grasp = rows.iter().any(|r| r.grasp.is_some());
+    if grasp {
+        s.push_str(",grasp_held,grasp_s,grasp_slip_m,peak_finger_force_n,stack_rate_deg_s");
+    }
     for j in 0..n {
         let _ = write!(s, ",peak_joint_effort_{j}");
     }
@@ -383,6 +435,22 @@ fn write_csv(path: &Path, rows: &[Row]) -> Result<()> {
             opt(r.contact_impulse_n_s),
             opt(r.first_contact_s)
         );
+        if grasp {
+            match &r.grasp {
+                Some(g) => {
+                    let _ = write!(
+                        s,
+                        ",{},{},{:?},{:?},{:?}",
+                        g.held,
+                        opt(g.grasp_s),
+                        g.slip_m,
+                        g.peak_finger_force_n,
+                        g.stack_rate_deg_s
+                    );
+                }
+                None => s.push_str(",,,,,"),
+            }
+        }
         for j in 0..n {
             let _ = write!(
                 s,
@@ -461,6 +529,10 @@ fn write_report(
             "contact impulse on the servicer [N s]",
         ),
         ("first_contact_s", "first contact [s]"),
+        ("grasp_s", "grasp made [s]"),
+        ("grasp_slip_m", "grasp slip [m]"),
+        ("peak_finger_force_n", "peak finger force [N]"),
+        ("stack_rate_deg_s", "stack rate at the end [deg/s]"),
     ] {
         let v = &s["statistics"][k];
         if v.is_null() {
