@@ -65,25 +65,34 @@ fn flexible_plant_step_does_not_allocate() {
     assert!(plant.integrator_stats().steps >= 1000);
 }
 
-#[test]
-fn plant_step_in_contact_does_not_allocate() {
-    // A box pressed onto the target's end face and sliding on it (cuboid against cylinder,
-    // a manifold of its four corners with sliding bristles), and a sphere beside it touching
-    // a box feature: sub-stepped RK4 with GJK queries and face clipping.
-    let urdf = r#"<?xml version="1.0"?>
+/// A 10 kg, 20 cm block (`extra_collision` added to its shapes) at `z` m on O's z axis,
+/// moving at `vx` m/s, against the target's end face (z = 1.5 m, the plate), pressed onto
+/// it by `load` N; `extra` appended (features, the law).
+fn block_on_plate(
+    tag: &str,
+    extra_collision: &str,
+    z: f64,
+    vx: f64,
+    load: f64,
+    extra: &str,
+) -> Plant {
+    let urdf = format!(
+        r#"<?xml version="1.0"?>
 <robot name="block">
   <link name="block">
     <inertial><origin xyz="0 0 0" rpy="0 0 0"/><mass value="10"/>
       <inertia ixx="0.1" ixy="0" ixz="0" iyy="0.1" iyz="0" izz="0.1"/></inertial>
     <collision><origin xyz="0 0 0" rpy="0 0 0"/><geometry><box size="0.2 0.2 0.2"/></geometry></collision>
-    <collision><origin xyz="0.3 0 0.05" rpy="0 0 0"/><geometry><sphere radius="0.05"/></geometry></collision>
+    {extra_collision}
   </link>
 </robot>
-"#;
+"#
+    );
     let s = common::scenario(
-        "alloc-contact",
-        Some(urdf),
-        r#"[run]
+        tag,
+        Some(&urdf),
+        &format!(
+            r#"[run]
 robot = "ROBOT"
 dt_ns = 1_000_000
 control_period_ns = 10_000_000
@@ -91,40 +100,51 @@ duration_s = 2.0
 [orbit]
 perigee_altitude_m = 500_000.0
 [servicer]
-position_lvlh_m = [0.0, 0.0, 1.5995]
-velocity_lvlh_m_s = [0.05, 0.0, 0.0]
+position_lvlh_m = [0.0, 0.0, {z:?}]
+velocity_lvlh_m_s = [{vx:?}, 0.0, 0.0]
 [target]
 radius_m = 1.0
 length_m = 3.0
 mass_kg = 1000.0
 [target.capture]
 position_m = [0.0, 0.0, 1.5]
-[[target.features]]
-name = "step"
-shape = "box"
-size_m = [0.1, 0.1, 0.1]
-position_m = [0.3, 0.0, 1.5503]
-[contact]
 [[disturbances]]
 link = "block"
-force_n = [0.0, 0.0, -20.0]
+force_n = [0.0, 0.0, -{load:?}]
 frame = "inertial"
-"#,
+{extra}
+"#
+        ),
     );
-    let mut plant = Plant::new(&s).unwrap();
+    Plant::new(&s).unwrap()
+}
+
+/// Allocations over 100 control periods after a first one.
+fn allocations_in_100_steps(plant: &mut Plant, mut each: impl FnMut(&Plant)) -> usize {
     let cmd = Command::zero(0, 0);
     plant.step(&cmd);
     let before = allocations();
-    let mut touching = 0;
     for _ in 0..100 {
         plant.step(&cmd);
-        touching = touching.max(plant.truth().n_contacts);
+        each(plant);
     }
-    assert_eq!(
-        allocations() - before,
-        0,
-        "heap allocations in Plant::step in contact"
-    );
+    allocations() - before
+}
+
+#[test]
+fn plant_step_in_contact_does_not_allocate() {
+    // A box pressed onto the target's end face and sliding on it (cuboid against cylinder,
+    // a manifold of its four corners with sliding bristles), and a sphere beside it touching
+    // a box feature: sub-stepped RK4 with GJK queries and face clipping.
+    let sphere = r#"<collision><origin xyz="0.3 0 0.05" rpy="0 0 0"/><geometry><sphere radius="0.05"/></geometry></collision>"#;
+    let step = "[[target.features]]\nname = \"step\"\nshape = \"box\"\nsize_m = [0.1, 0.1, 0.1]\n\
+                position_m = [0.3, 0.0, 1.5503]\n[contact]";
+    let mut plant = block_on_plate("alloc-contact", sphere, 1.5995, 0.05, 20.0, step);
+    let mut touching = 0;
+    let n = allocations_in_100_steps(&mut plant, |p| {
+        touching = touching.max(p.truth().n_contacts)
+    });
+    assert_eq!(n, 0, "heap allocations in Plant::step in contact");
     assert!(
         touching >= 5,
         "the box's four corners and the sphere touch ({touching})"
@@ -136,53 +156,10 @@ frame = "inertial"
 fn plant_step_with_overlapping_cores_does_not_allocate() {
     // A soft contact and a load that hold a box 6 mm into the plate, deeper than its and
     // the plate's 2 mm roundings: the cores overlap and EPA runs in every evaluation.
-    let urdf = r#"<?xml version="1.0"?>
-<robot name="block">
-  <link name="block">
-    <inertial><origin xyz="0 0 0" rpy="0 0 0"/><mass value="10"/>
-      <inertia ixx="0.1" ixy="0" ixz="0" iyy="0.1" iyz="0" izz="0.1"/></inertial>
-    <collision><origin xyz="0 0 0" rpy="0 0 0"/><geometry><box size="0.2 0.2 0.2"/></geometry></collision>
-  </link>
-</robot>
-"#;
-    let s = common::scenario(
-        "alloc-overlap",
-        Some(urdf),
-        r#"[run]
-robot = "ROBOT"
-dt_ns = 1_000_000
-control_period_ns = 10_000_000
-duration_s = 2.0
-[orbit]
-perigee_altitude_m = 500_000.0
-[servicer]
-position_lvlh_m = [0.0, 0.0, 1.594]
-[target]
-radius_m = 1.0
-length_m = 3.0
-mass_kg = 1000.0
-[target.capture]
-position_m = [0.0, 0.0, 1.5]
-[contact]
-law = { stiffness = 1e4 }
-[[disturbances]]
-link = "block"
-force_n = [0.0, 0.0, -18.6]
-frame = "inertial"
-"#,
-    );
-    let mut plant = Plant::new(&s).unwrap();
-    let cmd = Command::zero(0, 0);
-    plant.step(&cmd);
-    let before = allocations();
-    for _ in 0..100 {
-        plant.step(&cmd);
-    }
-    assert_eq!(
-        allocations() - before,
-        0,
-        "heap allocations in Plant::step with EPA"
-    );
+    let soft = "[contact]\nlaw = { stiffness = 1e4 }";
+    let mut plant = block_on_plate("alloc-overlap", "", 1.594, 0.0, 18.6, soft);
+    let n = allocations_in_100_steps(&mut plant, |_| {});
+    assert_eq!(n, 0, "heap allocations in Plant::step with EPA");
     let overlapped = plant.contact().unwrap().stats()[0].cores_overlapped;
     assert!(
         overlapped > 100,
