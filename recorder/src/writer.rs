@@ -92,6 +92,8 @@ pub struct LogSummary {
     pub contact_begins: u64,
     pub first_contact_s: Option<f64>,
     pub contact_s: f64,
+    /// The capture phase (None without `[gnc.grasp]`).
+    pub grasp: Option<spacehil_mission::GraspSummary>,
 }
 
 /// Writes one run's MCAP file, and feeds the live view (either or both).
@@ -443,6 +445,7 @@ impl LogWriter {
                 let tips = run.flex.iter().map(|f| f.peak_tip_deflection_m);
                 s.peak_tip_deflection_m = Some(tips.fold(0.0, f64::max));
             }
+            s.grasp = run.grasp.clone();
             if let Some(c) = &run.contact {
                 s.peak_contact_force_n = Some(c.peak_normal_force_n);
                 s.contact_begins = c.begins;
@@ -486,6 +489,20 @@ impl LogWriter {
             if let Some(t) = summary.first_contact_s {
                 m.insert("first_contact_s".into(), t.to_string());
             }
+        }
+        if let Some(g) = &summary.grasp {
+            let grasp_s = g.grasp_s.map_or_else(|| "none".into(), |t| t.to_string());
+            m.insert("grasp_s".into(), grasp_s);
+            m.insert(
+                "grasp_held".into(),
+                if g.held { "yes" } else { "no" }.into(),
+            );
+            m.insert("grasp_slip_m".into(), g.slip_m.to_string());
+            m.insert(
+                "peak_finger_force_n".into(),
+                g.peak_finger_force_n.to_string(),
+            );
+            m.insert("stack_rate_deg_s".into(), g.stack_rate_deg_s.to_string());
         }
         // The viewers' channels close with the run.
         drop(self.live.take());

@@ -250,7 +250,23 @@ pub fn info(path: &Path, as_json: bool) -> Result<()> {
                 "    settle time    {}",
                 with_unit(&g("settle_time_s"), 2, "s")
             );
-            println!("    Eq. 7          {}", g("success"));
+            match s.get("grasp_s") {
+                None => println!("    Eq. 7          {}", g("success")),
+                Some(t) => {
+                    println!(
+                        "    success        {} (Eq. 7 and the capture criteria)",
+                        g("success")
+                    );
+                    println!(
+                        "    capture        grasp at {}, held to the end: {}, slip {} mm; \
+                         stack rate at the end {} deg/s",
+                        with_unit(t, 2, "s"),
+                        g("grasp_held"),
+                        fixed(&milli(&g("grasp_slip_m")), 2),
+                        fixed(&g("stack_rate_deg_s"), 3)
+                    );
+                }
+            }
             if let (Some(o), Some(t)) = (
                 s.get("peak_ee_flex_offset_m"),
                 s.get("peak_tip_deflection_m"),

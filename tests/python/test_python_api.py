@@ -23,6 +23,7 @@ ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__)
 BIN = os.environ.get("SPACEHIL_BIN", os.path.join(ROOT, "target", "release", "spacehil"))
 SCENARIO = os.path.join(ROOT, "config", "scenarios", "motion_sync.toml")
 CONTACT = os.path.join(ROOT, "config", "scenarios", "capture_contact.toml")
+GRASP = os.path.join(ROOT, "config", "scenarios", "capture_grasp.toml")
 
 
 def cli(*args):
@@ -128,6 +129,18 @@ def test_contact_and_flex_summaries_are_typed():
     assert all(isinstance(p, spacehil.ContactPairSummary) for p in c.pairs)
     assert c.peak_normal_force_n == max(p.peak_normal_force_n for p in c.pairs)
     assert r.summary.flex == [] and isinstance(r.summary.ee_flex_offset, spacehil.FlexOffset)
+
+
+def test_the_capture_phase_summary_is_typed_and_equals_the_clis():
+    # 60 s: the fingers touch the post at 46 s, the grasp stands from 46.5 s.
+    r = spacehil.run(GRASP, duration_s=60)
+    ref = cli_summary(GRASP, "--in-process", "--duration", "60")
+    same_summary(r.summary, ref)
+    g = r.summary.grasp
+    assert isinstance(g, spacehil.GraspSummary)
+    assert g.held and 45.0 < g.grasp_s < 50.0
+    assert g.peak_finger_force_n > 50.0
+    assert spacehil.run(SCENARIO, duration_s=1).summary.grasp is None
 
 
 def test_runs_in_two_threads_at_once_release_the_gil_and_agree():

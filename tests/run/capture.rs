@@ -7,13 +7,20 @@ use std::process::Command;
 
 use super::{exe, unique};
 
-fn capture_run(tag: &str, overrides: &str, duration_s: &str) -> (serde_json::Value, String) {
+/// A run of `capture_grasp.toml` as processes: its summary JSON, what it printed, and what
+/// `log info` says of its log.
+fn capture_run(
+    tag: &str,
+    overrides: &str,
+    duration_s: &str,
+) -> (serde_json::Value, String, String) {
     let sc = Path::new(env!("CARGO_MANIFEST_DIR")).join("config/scenarios/capture_grasp.toml");
     let dir = std::env::temp_dir().join(unique(tag));
     std::fs::create_dir_all(&dir).unwrap();
     let ov = dir.join("overrides.json");
     std::fs::write(&ov, overrides).unwrap();
     let json = dir.join("summary.json");
+    let log = dir.join("capture.mcap");
     let out = Command::new(exe())
         .args([
             "run",
@@ -24,6 +31,8 @@ fn capture_run(tag: &str, overrides: &str, duration_s: &str) -> (serde_json::Val
             ov.to_str().unwrap(),
             "--summary-json",
             json.to_str().unwrap(),
+            "--log",
+            log.to_str().unwrap(),
         ])
         .output()
         .unwrap();
@@ -34,12 +43,18 @@ fn capture_run(tag: &str, overrides: &str, duration_s: &str) -> (serde_json::Val
         String::from_utf8_lossy(&out.stderr)
     );
     let v = serde_json::from_slice(&std::fs::read(&json).unwrap()).unwrap();
-    (v, text)
+    let info = Command::new(exe())
+        .args(["log", "info", log.to_str().unwrap()])
+        .output()
+        .unwrap();
+    let info = String::from_utf8_lossy(&info.stdout).to_string();
+    let _ = std::fs::remove_dir_all(&dir);
+    (v, text, info)
 }
 
 #[test]
 fn the_capture_grasp_scenario_grasps_holds_and_detumbles_the_stack() {
-    let (v, text) = capture_run("grasp", "{}", "120");
+    let (v, text, info) = capture_run("grasp", "{}", "120");
     let g = &v["grasp"];
     eprintln!("{text}");
     let grasp_s = g["grasp_s"].as_f64().expect("grasped");
@@ -65,13 +80,16 @@ fn the_capture_grasp_scenario_grasps_holds_and_detumbles_the_stack() {
     assert_eq!(v["limit_events"], 0);
     assert!(text.contains("capture    grasped at"), "{text}");
     assert!(text.contains("held to the end"), "{text}");
+    // The log's own summary, from the recorder's observation of the same stream.
+    assert!(info.contains("success        PASS"), "{info}");
+    assert!(info.contains("held to the end: yes"), "{info}");
 }
 
 #[test]
 fn a_post_too_thin_for_the_fingers_is_missed_and_the_run_fails() {
     // 3 cm across: the fingers (6 cm apart when closed) close on nothing, the flight
     // software sees them pass its minimum and opens them again.
-    let (v, text) = capture_run(
+    let (v, text, info) = capture_run(
         "miss",
         r#"{"target.features[0].size_m": [0.04, 0.03, 0.10]}"#,
         "60",
@@ -81,4 +99,8 @@ fn a_post_too_thin_for_the_fingers_is_missed_and_the_run_fails() {
     assert_eq!(g["held"], false);
     assert_eq!(v["success"], false, "the capture criteria fail: {text}");
     assert!(text.contains("no grasp"), "{text}");
+    assert!(
+        info.contains("grasp at none, held to the end: no"),
+        "{info}"
+    );
 }
