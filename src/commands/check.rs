@@ -120,6 +120,15 @@ pub fn run(path: &Path) -> Result<()> {
             .collect();
         println!("             pairs: {}", names.join(", "));
         let l = &spec.law;
+        let model = match spec.model {
+            spacehil_config::ContactModel::Manifold => {
+                "manifold: up to 4 points per pair, stick-slip friction"
+            }
+            spacehil_config::ContactModel::Point => {
+                "point: one point per pair, regularised friction"
+            }
+        };
+        println!("             model: {model}");
         println!(
             "             law: k {:.3e} N/m^{}, restitution {}, friction {} static / {} dynamic, v_c {} m/s",
             l.stiffness, l.exponent, l.restitution, l.friction_static, l.friction_dynamic,
@@ -136,6 +145,25 @@ pub fn run(path: &Path) -> Result<()> {
                     * 1e3
             );
         }
+    }
+    if let Some(g) = &s.spec.gnc.grasp {
+        println!(
+            "  capture    fingers {}: open at {} m, closing at {} m/s with at most {} N each \
+             once the approach has ended",
+            g.fingers.join(", "),
+            g.open_m,
+            g.close_speed_m_s,
+            g.force_n
+        );
+        let sp = &s.spec.success;
+        let mut wants = vec!["Eq. 7".to_string()];
+        if sp.grasp_held {
+            wants.push("the grasp held".into());
+        }
+        if let Some(r) = sp.stack_rate_deg_s {
+            wants.push(format!("the stack below {r} deg/s at the end"));
+        }
+        println!("             success: {}", wants.join(", "));
     }
     if let Some(mc) = &s.spec.montecarlo {
         let runs = mc
