@@ -249,7 +249,7 @@ def test_a_contact_run_logs_its_contacts_and_draws_their_forces():
     assert out.returncode == 0, out.stdout + out.stderr
     target = 0xFFFFFFFF
     ee_link = 8  # URDF link order: base_link, link1..link7, ee_link
-    touching, begins, arrows = 0, 0, 0
+    touching, ticks_touching, most_points, begins, arrows = 0, 0, 0, 0, 0
     with open(path, "rb") as f:
         reader = make_reader(f, decoder_factories=[DecoderFactory()])
         for schema, channel, _, m in reader.iter_decoded_messages(topics=["/truth", "/event"]):
@@ -259,6 +259,8 @@ def test_a_contact_run_logs_its_contacts_and_draws_their_forces():
                 assert text.startswith("contact began: ee_link / target") or m.kind != 6, text
                 assert text and bytes(m.header.run_id).rstrip(b"\0"), "events say what happened, in which run"
                 continue
+            ticks_touching += m.n_contacts > 0
+            most_points = max(most_points, m.n_contacts)
             for i in range(m.n_contacts):
                 touching += 1
                 assert m.contact_body_a[i] == ee_link and m.contact_body_b[i] == target
@@ -296,7 +298,10 @@ def test_a_contact_run_logs_its_contacts_and_draws_their_forces():
         # is the whole scene.
         assert len(scenes) >= 3 and all(s == scenes[0] for s in scenes), scenes[:3]
     assert touching > 100, touching
-    assert begins >= 1 and arrows == touching
+    # One /contact_forces message per tick touching; the tool's face on the handle's top
+    # face touches at several points (a manifold).
+    assert begins >= 1 and arrows == ticks_touching
+    assert most_points >= 2, most_points
 
 
 def test_the_shipped_viewer_layout_names_what_the_log_holds(log_path):
