@@ -247,6 +247,25 @@ fn target_inertia(scenario: &Scenario) -> Result<(Matrix3<f64>, Matrix3<f64>), P
     Ok((inertia, inverse))
 }
 
+/// The robot's link index of each link of `model`: the robot's link of the same name, or
+/// for a beam segment (not in the robot) that of its nearest ancestor in the robot, the
+/// flexible link itself.
+fn robot_link_of(model: &mb::Model, robot: &mb::Model) -> Vec<u32> {
+    (0..model.links().len())
+        .map(|i| {
+            let mut at = Some(mb::LinkId(i));
+            while let Some(l) = at {
+                let link = model.link(l);
+                if let Some(r) = robot.link_id(&link.name) {
+                    return r.0 as u32;
+                }
+                at = link.parent;
+            }
+            0
+        })
+        .collect()
+}
+
 /// The end-effector link (the scenario's, else the robot's last link).
 fn end_effector(scenario: &Scenario, model: &mb::Model) -> Result<mb::LinkId, PlantError> {
     let named = scenario.spec.servicer.end_effector.as_deref();
@@ -264,13 +283,11 @@ fn dynamics(
     m: Models,
     data: mb::Data,
     state: &PlantState,
-    method: Method,
 ) -> Result<(Dynamics, mb::Model), PlantError> {
     let spec = &scenario.spec;
     let limits = joint_limits(scenario, &m.robot)?;
     let disturbances = disturbances(scenario, &m.model)?;
     let contact = Contact::new(scenario, &m.model)?;
-    checks::contact_integrator(scenario, method, contact.is_some())?;
     let (target_inertia, target_inertia_inv) = target_inertia(scenario)?;
     let Models {
         robot,
@@ -325,12 +342,17 @@ impl Plant {
         let mut data = mb::Data::new(&models.model);
         checks::limit_stiffness(scenario, &models.model, &models.iface, &mut data, &state)?;
         let method = method(scenario, &models, &mut data, &state)?;
-        let (dy, robot) = dynamics(scenario, models, data, &state, method)?;
+        let (dy, robot) = dynamics(scenario, models, data, &state)?;
         let n = robot.n_joints();
         let rho_infinity = spec.run.rho_infinity.unwrap_or(DEFAULT_RHO_INFINITY);
         let act = &spec.actuators;
         let mut plant = Plant {
-            integrator: integrator::for_scenario(method, &state, rho_infinity),
+            integrator: integrator::for_scenario(
+                method,
+                &state,
+                rho_infinity,
+                dy.contact.is_some(),
+            ),
             method,
             state,
             dt_ns: spec.run.dt_ns,
@@ -351,6 +373,7 @@ impl Plant {
             task: CaptureTask::new(&spec.target.capture),
             contact_near: false,
             ee_error: PoseError::default(),
+            robot_link_of: robot_link_of(&dy.model, &robot),
             robot,
             dy,
         };

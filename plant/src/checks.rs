@@ -1,31 +1,12 @@
 //! The checks made once at build: the step against the stiff parts (limit springs,
-//! elastic modes under RK4), the integrator against contact, and the mass matrix.
+//! elastic modes under RK4) and the mass matrix.
 
 use nalgebra::UnitQuaternion;
-use spacehil_config::{Integrator as Method, Scenario, Seg};
+use spacehil_config::{Scenario, Seg};
 use spacehil_multibody as mb;
 
 use crate::state::PlantState;
 use crate::PlantError;
-
-/// Contact needs RK4 (generalized-alpha does not carry it yet).
-pub(crate) fn contact_integrator(
-    scenario: &Scenario,
-    integrator: Method,
-    contact: bool,
-) -> Result<(), PlantError> {
-    use Seg::Key as K;
-    if contact && integrator == Method::GeneralizedAlpha {
-        return Err(scenario
-            .error_at(
-                &[K("run"), K("integrator")],
-                "is generalized_alpha, which does not carry contact yet; expected rk4 \
-                 (the default for a rigid robot) with [contact]",
-            )
-            .into());
-    }
-    Ok(())
-}
 
 /// Refuses RK4 for flexible links it cannot integrate at this `dt`: the stiffest elastic
 /// mode (the robot's joints held) must keep `omega dt` below 2.5 (RK4 is stable to 2.83).

@@ -197,4 +197,9 @@ impl Dynamics {
         k.target_velocity = acc;
         k.orbit = s.orbit.derivative(self.mu);
     }
+
+    /// The reference orbit's part alone.
+    pub(crate) fn orbit_derivative(&self, s: &PlantState, k: &mut Deriv) {
+        k.orbit = s.orbit.derivative(self.mu);
+    }
 }

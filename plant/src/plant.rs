@@ -55,6 +55,9 @@ pub struct Plant {
     pub(crate) contact_near: bool,
     /// The true end-effector pose error of the last published tick.
     pub(crate) ee_error: PoseError,
+    /// The robot's link index of each model link (a beam segment: its flexible link's),
+    /// for the contacts in the truth.
+    pub(crate) robot_link_of: Vec<u32>,
 }
 
 impl Plant {

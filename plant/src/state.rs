@@ -75,12 +75,14 @@ impl Deriv {
     }
 }
 
-/// The part of the state a weighted sum covers: all of it, or the world alone (the target
-/// and the reference orbit, which RK4 integrates beside an implicit servicer step).
+/// The part of the state a weighted sum covers: all of it, the world alone (the target
+/// and the reference orbit, which RK4 integrates beside an implicit servicer step), or the
+/// orbit alone (beside an implicit step of servicer and target, with contact).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub(crate) enum Part {
     Whole,
     World,
+    Orbit,
 }
 
 /// The one weighted sum every integrator takes, element by element over `part` of the
@@ -116,10 +118,12 @@ pub(crate) fn axpy(out: &mut PlantState, base: Option<&PlantState>, k: &Deriv, w
             w,
         );
     }
-    component!(target_quat.coords);
-    component!(target_omega);
-    component!(target_position);
-    component!(target_velocity);
+    if part != Part::Orbit {
+        component!(target_quat.coords);
+        component!(target_omega);
+        component!(target_position);
+        component!(target_velocity);
+    }
     out.orbit = base.map_or(out.orbit, |b| b.orbit).add_scaled(&k.orbit, w);
 }
 

@@ -80,7 +80,7 @@ impl Plant {
     }
 
     /// One plant step of `dt` with the held command: `substeps` steps of the integrator
-    /// while contact is near (see [`crate::contact`]; only RK4 carries contact).
+    /// while contact is near (see [`crate::contact`]).
     pub fn substep(&mut self) {
         let start = self.t_ns();
         if self.contact_near {

@@ -90,7 +90,7 @@ impl Plant {
         tr.target_position_o = v3(&s.target_position);
         tr.target_velocity_o = v3(&s.target_velocity);
         if let Some(c) = &mut dy.contact {
-            publish_contacts(tr, c);
+            publish_contacts(tr, c, &self.robot_link_of);
         }
 
         let m = &mut self.measurement;
@@ -100,9 +100,10 @@ impl Plant {
     }
 }
 
-/// The contacts of the last observation, into the truth.
-pub(crate) fn publish_contacts(tr: &mut Truth, c: &mut Contact) {
-    let link = |l: Option<mb::LinkId>| l.map_or(CONTACT_BODY_TARGET, |l| l.0 as u32);
+/// The contacts of the last observation, into the truth, their links as the robot's
+/// (`robot_link_of` each model link).
+pub(crate) fn publish_contacts(tr: &mut Truth, c: &mut Contact, robot_link_of: &[u32]) {
+    let link = |l: Option<mb::LinkId>| l.map_or(CONTACT_BODY_TARGET, |l| robot_link_of[l.0]);
     let points = c.points();
     let n = points.len().min(MAX_CONTACTS);
     tr.n_contacts = n as u32;

@@ -3,7 +3,7 @@
 //! passes by it. Orbital dynamics are off, so the two free bodies feel only each other.
 mod common;
 
-use nalgebra::{Matrix3, Quaternion, UnitQuaternion, Vector3};
+use nalgebra::{Quaternion, UnitQuaternion, Vector3};
 use spacehil_interface::{Command, EventKind, Truth};
 use spacehil_plant::Plant;
 
@@ -127,22 +127,6 @@ fn a_sphere_leaves_the_plate_with_the_coefficient_of_restitution() {
     }
 }
 
-/// Servicer + target linear momentum and angular momentum about O's origin.
-fn total_momentum(tr: &Truth, target_mass: f64) -> (Vector3<f64>, Vector3<f64>) {
-    let q = tr.target_q_t_to_o;
-    let rot = UnitQuaternion::from_quaternion(Quaternion::new(q[3], q[0], q[1], q[2]));
-    let inertia = Matrix3::from_diagonal(&Vector3::from(TARGET_INERTIA));
-    let w = Vector3::from(tr.target_rate_t);
-    let (r, v) = (
-        Vector3::from(tr.target_position_o),
-        Vector3::from(tr.target_velocity_o),
-    );
-    let p = Vector3::from(tr.linear_momentum_o) + v * target_mass;
-    let l =
-        Vector3::from(tr.angular_momentum_o) + rot * (inertia * w) + r.cross(&(v * target_mass));
-    (p, l)
-}
-
 #[test]
 fn an_oblique_impact_with_friction_conserves_linear_and_angular_momentum() {
     // Off-axis, oblique, both bodies spinning: friction and torques on both.
@@ -158,11 +142,11 @@ fn an_oblique_impact_with_friction_conserves_linear_and_angular_momentum() {
         law,
     );
     let mut plant = Plant::new(&s).unwrap();
-    let (p0, l0) = total_momentum(plant.truth(), m);
+    let (p0, l0) = common::total_momentum(plant.truth(), m, TARGET_INERTIA);
     let (mut dp, mut dl) = (0.0f64, 0.0f64);
     let mut touched = 0;
     run_until(&mut plant, 60, |pl| {
-        let (p, l) = total_momentum(pl.truth(), m);
+        let (p, l) = common::total_momentum(pl.truth(), m, TARGET_INERTIA);
         dp = dp.max((p - p0).norm() / p0.norm());
         dl = dl.max((l - l0).norm() / l0.norm());
         touched += pl.truth().n_contacts;

@@ -322,3 +322,246 @@ fn a_flexible_link_that_is_not_in_the_robot_is_named() {
         "{err}"
     );
 }
+
+/// A 2 m tube on a free 50 kg base, a 0.1 m sphere of 0.5 kg at its tip.
+const STRIKER_URDF: &str = r#"<?xml version="1.0"?>
+<robot name="striker">
+  <link name="base"><inertial><mass value="50"/><inertia ixx="5" iyy="5" izz="5" ixy="0" ixz="0" iyz="0"/></inertial></link>
+  <joint name="clamp" type="fixed"><parent link="base"/><child link="beam"/><origin xyz="0 0 0" rpy="0 0 0"/></joint>
+  <link name="beam"><inertial><mass value="1"/><inertia ixx="1" iyy="1" izz="1" ixy="0" ixz="0" iyz="0"/></inertial></link>
+  <joint name="tip_joint" type="fixed"><parent link="beam"/><child link="tip"/><origin xyz="0 0 2" rpy="0 0 0"/></joint>
+  <link name="tip">
+    <inertial><mass value="0.5"/><inertia ixx="2e-3" iyy="2e-3" izz="2e-3" ixy="0" ixz="0" iyz="0"/></inertial>
+    <collision><geometry><sphere radius="0.1"/></geometry></collision>
+  </link>
+</robot>
+"#;
+const STRUCK_MASS: f64 = 100.0;
+const STRUCK_INERTIA: [f64; 3] = [120.0, 90.0, 50.0];
+
+/// The striker turned over (the tube pointing down, -z in O) above the end face (z = 1.5)
+/// of a free 100 kg target, its sphere 2 cm off it and off the axis, moving down at
+/// 0.1 m/s and turning; undamped beam, elastic frictionless contact (`law`), `integrator`
+/// at `dt_ns` with `substeps` while contact is near.
+fn striker(tag: &str, integrator: &str, dt_ns: u64, substeps: u32, law: &str) -> Plant {
+    let toml = format!(
+        r#"
+[run]
+robot = "ROBOT"
+dt_ns = {dt_ns}
+control_period_ns = 10_000_000
+duration_s = 1.0
+integrator = "{integrator}"
+rho_infinity = 1.0
+
+[orbit]
+perigee_altitude_m = 500_000.0
+dynamics = false
+
+[servicer]
+position_lvlh_m = [0.3, 0.2, 3.62]
+velocity_lvlh_m_s = [0.0, 0.0, -0.1]
+attitude_lvlh_rpy_deg = [180.0, 0.0, 0.0]
+angular_velocity_body_deg_s = [1.0, -0.5, 2.0]
+
+[target]
+radius_m = 1.0
+length_m = 3.0
+mass_kg = {STRUCK_MASS:?}
+inertia_kg_m2 = {STRUCK_INERTIA:?}
+angular_velocity_body_deg_s = [0.2, 0.1, -0.3]
+[target.capture]
+position_m = [0.0, 0.0, 1.5]
+
+[[flex]]
+link = "beam"
+elements = 8
+youngs_modulus_pa = {E:e}
+shear_modulus_pa = {G:e}
+density_kg_m3 = 2700.0
+tube = {{ outer_radius_m = {R_O}, inner_radius_m = {R_I} }}
+damping_ratio = 0.0
+
+[contact]
+substeps = {substeps}
+law = {law}
+"#
+    );
+    Plant::new(&common::scenario(tag, Some(STRIKER_URDF), &toml)).unwrap_or_else(|e| panic!("{e}"))
+}
+
+/// Kinetic energy of the target [J].
+fn struck_energy(plant: &Plant) -> f64 {
+    let tr = plant.truth();
+    let (v, w) = (tr.target_velocity_o, tr.target_rate_t);
+    (0..3)
+        .map(|i| 0.5 * STRUCK_MASS * v[i] * v[i] + 0.5 * STRUCK_INERTIA[i] * w[i] * w[i])
+        .sum()
+}
+
+/// What one strike did, over 0.5 s (contact at about 0.2 s, for a few ms).
+struct Strike {
+    /// Largest relative change of the total linear and angular momentum.
+    momentum: f64,
+    angular_momentum: f64,
+    /// Relative change of the total energy from before the impact to after it.
+    energy: f64,
+    /// The target's velocity at the end [m/s], and the beam's elastic energy [J].
+    target_velocity: [f64; 3],
+    beam_energy: f64,
+    /// The servicer's contact impulse against the target's momentum gained (relative).
+    impulse_mismatch: f64,
+}
+
+fn strike(mut plant: Plant) -> Strike {
+    let cmd = Command::zero(0, 0);
+    let total = |p: &Plant| common::total_momentum(p.truth(), STRUCK_MASS, STRUCK_INERTIA);
+    let (p0, l0) = total(&plant);
+    let p_target0 = nalgebra::Vector3::from(plant.truth().target_velocity_o) * STRUCK_MASS;
+    let e0 = plant.state_energy() + struck_energy(&plant);
+    let (mut dp, mut dl) = (0.0f64, 0.0f64);
+    // The truth names the robot's links (the interface's), not the beam's segments.
+    let tip = plant.robot().link_id("tip").unwrap().0 as u32;
+    assert_ne!(
+        Some(tip as usize),
+        plant.model().link_id("tip").map(|l| l.0)
+    );
+    let mut touched = false;
+    for _ in 0..50 {
+        plant.step(&cmd);
+        let tr = plant.truth();
+        for i in 0..tr.n_contacts as usize {
+            assert_eq!(tr.contact_body_a[i], tip, "the sphere's link in the truth");
+            touched = true;
+        }
+        let (p, l) = total(&plant);
+        dp = dp.max((p - p0).norm() / p0.norm());
+        dl = dl.max((l - l0).norm() / l0.norm());
+    }
+    let st = &plant.contact().unwrap().stats()[0];
+    assert_eq!(st.begins, 1, "one strike");
+    assert!(touched, "the truth shows the contact");
+    let newton = plant.integrator_stats();
+    assert_eq!(
+        newton.unconverged, 0,
+        "every Newton loop converged: {newton:?}"
+    );
+    assert_eq!(plant.truth().n_contacts, 0, "separated");
+    let e1 = plant.state_energy() + struck_energy(&plant);
+    let tr = plant.truth();
+    let gained = nalgebra::Vector3::from(tr.target_velocity_o) * STRUCK_MASS - p_target0;
+    let (impulse, _) = plant.contact_impulse();
+    Strike {
+        momentum: dp,
+        angular_momentum: dl,
+        energy: (e1 / e0 - 1.0).abs(),
+        target_velocity: tr.target_velocity_o,
+        beam_energy: tr.flex_elastic_energy_j[0],
+        impulse_mismatch: (impulse + gained).norm() / gained.norm(),
+    }
+}
+
+const ELASTIC: &str = "{ restitution = 1.0, friction_static = 0.0, friction_dynamic = 0.0 }";
+
+#[test]
+fn a_flexible_arm_striking_the_target_conserves_momentum_and_energy() {
+    // Generalized-alpha without numerical damping (the trapezoidal rule) with the target
+    // and the contact in the implicit system: 1 ms steps (100 us while touching), then
+    // both halved. A second-order method conserves neither momentum nor energy exactly on
+    // a nonlinear system: their errors fall with the square of the step.
+    let coarse = strike(striker(
+        "strike-1ms",
+        "generalized_alpha",
+        1_000_000,
+        10,
+        ELASTIC,
+    ));
+    let fine = strike(striker(
+        "strike-05ms",
+        "generalized_alpha",
+        500_000,
+        10,
+        ELASTIC,
+    ));
+    for (name, s) in [("1 ms (100 us)", &coarse), ("0.5 ms (50 us)", &fine)] {
+        println!(
+            "strike at {name}: |dP|/|P| {:.2e}, |dL|/|L| {:.2e}, |dE|/E {:.2e}; target pushed to {:.4e} m/s; beam rings with {:.3e} J; impulse vs target momentum {:.1e}",
+            s.momentum,
+            s.angular_momentum,
+            s.energy,
+            nalgebra::Vector3::from(s.target_velocity).norm(),
+            s.beam_energy,
+            s.impulse_mismatch
+        );
+    }
+    assert!(
+        fine.target_velocity[2].abs() > 1e-3,
+        "the target was pushed"
+    );
+    assert!(fine.beam_energy > 1e-6, "the strike set the beam ringing");
+    for (what, c, f) in [
+        ("energy", coarse.energy, fine.energy),
+        ("momentum", coarse.momentum, fine.momentum),
+        (
+            "angular momentum",
+            coarse.angular_momentum,
+            fine.angular_momentum,
+        ),
+    ] {
+        assert!(c / f > 3.0, "{what}: not second order: {c:e} -> {f:e}");
+        assert!(f < 1e-8, "{what}: {f:e}");
+    }
+    // The servicer's impulse is the target's momentum change to the Newton tolerance.
+    assert!(fine.impulse_mismatch < 1e-9, "{}", fine.impulse_mismatch);
+}
+
+#[test]
+fn a_flexible_arm_striking_the_target_agrees_with_rk4() {
+    // RK4 at 10 us (1 us while touching) resolves every beam mode and the contact;
+    // generalized-alpha at 1 ms and finer, sub-stepped 10 times while touching. The
+    // target's velocity after a lossy strike converges at second order without friction;
+    // with it at first order: the bristles move between sub-steps (a return map, like
+    // plasticity's), for either integrator.
+    let error = |law: &str, tag: &str, dt_ns: u64, reference: &[f64; 3]| {
+        let s = strike(striker(tag, "generalized_alpha", dt_ns, 10, law));
+        let (a, b) = (
+            nalgebra::Vector3::from(s.target_velocity),
+            nalgebra::Vector3::from(*reference),
+        );
+        (a - b).norm() / b.norm()
+    };
+    // (case, law, the finer step, the least error ratio, the bound on the finer's error)
+    let cases = [
+        (
+            "frictionless",
+            "{ restitution = 0.6, friction_static = 0.0, friction_dynamic = 0.0 }",
+            500_000,
+            3.0,
+            1e-6,
+        ),
+        // First order, irregularly (stick and slip change hands): 4x the steps for 2x.
+        (
+            "with friction",
+            "{ restitution = 0.6, friction_static = 0.4, friction_dynamic = 0.3 }",
+            250_000,
+            2.0,
+            1e-5,
+        ),
+    ];
+    for (name, law, fine_ns, least, bound) in cases {
+        let tag = |t: &str| format!("strike-{}-{t}", name.replace(' ', "-"));
+        let reference = strike(striker(&tag("rk4"), "rk4", 10_000, 10, law)).target_velocity;
+        let e1 = error(law, &tag("coarse"), 1_000_000, &reference);
+        let e2 = error(law, &tag("fine"), fine_ns, &reference);
+        println!(
+            "{name}: target velocity after the strike against RK4: 1 ms steps (100 us touching) {e1:.2e}, {} ms ({} us) {e2:.2e}",
+            fine_ns as f64 * 1e-6,
+            fine_ns / 10_000
+        );
+        assert!(
+            e1 / e2 > least,
+            "{name}: converges too slowly: {e1:e} -> {e2:e}"
+        );
+        assert!(e2 < bound, "{name}: {e2:e}");
+    }
+}

@@ -67,9 +67,11 @@ fn flexible_plant_step_does_not_allocate() {
 
 /// A 10 kg, 20 cm block (`extra_collision` added to its shapes) at `z` m on O's z axis,
 /// moving at `vx` m/s, against the target's end face (z = 1.5 m, the plate), pressed onto
-/// it by `load` N; `extra` appended (features, the law).
+/// it by `load` N, stepped by `integrator`; `extra` appended (features, the law).
+#[allow(clippy::too_many_arguments)]
 fn block_on_plate(
     tag: &str,
+    integrator: &str,
     extra_collision: &str,
     z: f64,
     vx: f64,
@@ -97,6 +99,7 @@ robot = "ROBOT"
 dt_ns = 1_000_000
 control_period_ns = 10_000_000
 duration_s = 2.0
+integrator = "{integrator}"
 [orbit]
 perigee_altitude_m = 500_000.0
 [servicer]
@@ -139,17 +142,25 @@ fn plant_step_in_contact_does_not_allocate() {
     let sphere = r#"<collision><origin xyz="0.3 0 0.05" rpy="0 0 0"/><geometry><sphere radius="0.05"/></geometry></collision>"#;
     let step = "[[target.features]]\nname = \"step\"\nshape = \"box\"\nsize_m = [0.1, 0.1, 0.1]\n\
                 position_m = [0.3, 0.0, 1.5503]\n[contact]";
-    let mut plant = block_on_plate("alloc-contact", sphere, 1.5995, 0.05, 20.0, step);
-    let mut touching = 0;
-    let n = allocations_in_100_steps(&mut plant, |p| {
-        touching = touching.max(p.truth().n_contacts)
-    });
-    assert_eq!(n, 0, "heap allocations in Plant::step in contact");
-    assert!(
-        touching >= 5,
-        "the box's four corners and the sphere touch ({touching})"
-    );
-    assert!(plant.contact_near());
+    // Both integrators: generalized-alpha with the target and the contact's stiffness in
+    // its implicit system.
+    for integrator in ["rk4", "generalized_alpha"] {
+        let tag = format!("alloc-contact-{integrator}");
+        let mut plant = block_on_plate(&tag, integrator, sphere, 1.5995, 0.05, 20.0, step);
+        let mut touching = 0;
+        let n = allocations_in_100_steps(&mut plant, |p| {
+            touching = touching.max(p.truth().n_contacts)
+        });
+        assert_eq!(
+            n, 0,
+            "heap allocations in Plant::step in contact ({integrator})"
+        );
+        assert!(
+            touching >= 5,
+            "the box's four corners and the sphere touch ({touching}, {integrator})"
+        );
+        assert!(plant.contact_near());
+    }
 }
 
 #[test]
@@ -157,7 +168,7 @@ fn plant_step_with_overlapping_cores_does_not_allocate() {
     // A soft contact and a load that hold a box 6 mm into the plate, deeper than its and
     // the plate's 2 mm roundings: the cores overlap and EPA runs in every evaluation.
     let soft = "[contact]\nlaw = { stiffness = 1e4 }";
-    let mut plant = block_on_plate("alloc-overlap", "", 1.594, 0.0, 18.6, soft);
+    let mut plant = block_on_plate("alloc-overlap", "rk4", "", 1.594, 0.0, 18.6, soft);
     let n = allocations_in_100_steps(&mut plant, |_| {});
     assert_eq!(n, 0, "heap allocations in Plant::step with EPA");
     let overlapped = plant.contact().unwrap().stats()[0].cores_overlapped;

@@ -24,13 +24,6 @@ impl Scenario {
                 format!("is {}; expected a radius >= 0 m", c.rounding_m),
             ));
         }
-        if !s.flex.is_empty() {
-            return Err(self.error_at(
-                &[K("contact")],
-                "is given with [[flex]] links; contact on a flexible arm is not supported yet \
-                 (remove one of the two)",
-            ));
-        }
         self.validate_law(&c.law, &[K("contact"), K("law")])?;
         for (i, p) in c.pairs.iter().enumerate() {
             let path = [K("contact"), K("pairs"), Seg::Index(i)];

@@ -61,6 +61,8 @@ pub struct Friction {
     /// The bristle's stretch in O [m] (zero for a new one).
     pub stretch_o: Vector3<f64>,
     pub stiffness: f64,
+    /// `c_t` [N s/m].
+    pub damping: f64,
     pub sliding: bool,
 }
 
@@ -99,7 +101,8 @@ pub fn friction(
         None => (Vector3::zeros(), false),
     };
     let k_t = law.normal_stiffness(depth);
-    let trial = -stretch * k_t - v_t * (2.0 * (k_t * reduced_mass).sqrt());
+    let c_t = 2.0 * (k_t * reduced_mass).sqrt();
+    let trial = -stretch * k_t - v_t * c_t;
     let mu = if was_sliding {
         law.friction_dynamic
     } else {
@@ -112,6 +115,7 @@ pub fn friction(
         force_o: if sliding { trial * (cap / size) } else { trial },
         stretch_o: stretch,
         stiffness: k_t,
+        damping: c_t,
         sliding,
     }
 }

@@ -100,6 +100,19 @@ pub struct ContactPoint {
     pub cores_overlap: bool,
     /// The manifold model's friction at this point (zero with the point model).
     pub friction: Friction,
+    /// The force's derivatives here, for an implicit integrator.
+    pub linearised: Linearised,
+}
+
+/// The derivatives of a point's force on b, all >= 0: along the normal by the penetration
+/// [N/m] and its rate [N s/m], in the tangent plane by the relative displacement [N/m] and
+/// velocity [N s/m] (a sticking bristle; zero while sliding).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Linearised {
+    pub normal_stiffness: f64,
+    pub normal_damping: f64,
+    pub tangent_stiffness: f64,
+    pub tangent_damping: f64,
 }
 
 /// The contact wrench on the target, in O: force, torque about its CoM, and torque about
@@ -503,6 +516,11 @@ fn point_force(
     let fn_ = law.normal_force(alpha, depth, rate);
     let v_t = v_rel - n * v_rel.dot(n);
     let mut friction = Friction::default();
+    let mut linearised = Linearised::default();
+    if fn_ > 0.0 {
+        linearised.normal_stiffness = law.normal_stiffness(depth) * (1.0 + alpha * rate);
+        linearised.normal_damping = law.stiffness * depth.powf(law.exponent) * alpha;
+    }
     let f_t = match model {
         ContactModel::Manifold => {
             friction = friction::friction(
@@ -517,13 +535,21 @@ fn point_force(
                 fn_,
                 &v_t,
             );
+            if !friction.sliding {
+                linearised.tangent_stiffness = friction.stiffness;
+                linearised.tangent_damping = friction.damping;
+            }
             friction.force_o
         }
         ContactModel::Point => {
+            // Damping: the secant `mu(s) N / s` (2 mu_s N / v_c at s = 0).
             let s = v_t.norm();
             if s > 0.0 {
+                linearised.tangent_damping = law.friction(s) * fn_ / s;
                 v_t * (-law.friction(s) * fn_ / s)
             } else {
+                linearised.tangent_damping =
+                    2.0 * law.friction_static * fn_ / law.critical_velocity;
                 Vector3::zeros()
             }
         }
@@ -536,6 +562,7 @@ fn point_force(
         normal_force: fn_,
         force_on_b_o: n * fn_ + f_t,
         friction,
+        linearised,
         ..ContactPoint::default()
     }
 }

@@ -6,10 +6,12 @@
 //!   generalized-alpha (the default with flexible links: the beam modes reach kHz, which
 //!   explicit RK4 could carry only with a step ~20x smaller for the whole run, and a
 //!   trapezoidal rule would keep forever, since it damps nothing above 1/dt, so the
-//!   unresolved modes would ring into the joint sensors).
+//!   unresolved modes would ring into the joint sensors). With contact the target joins
+//!   the implicit system, with the contact's stiffness ([`contact_stiffness`]).
 //!
 //! Each owns its scratch states and stage derivatives, allocated once at build.
 
+mod contact_stiffness;
 pub mod generalized_alpha;
 pub mod rk4;
 
@@ -35,17 +37,19 @@ pub(crate) trait Integrator: Send {
 }
 
 /// The integrator `method` for a plant whose state looks like `state`, with the
-/// generalized-alpha spectral radius `rho_infinity`.
+/// generalized-alpha spectral radius `rho_infinity`, and `contact` or not.
 pub(crate) fn for_scenario(
     method: Method,
     state: &PlantState,
     rho_infinity: f64,
+    contact: bool,
 ) -> Box<dyn Integrator> {
     match method {
         Method::Rk4 => Box::new(rk4::Rk4::new(state)),
         Method::GeneralizedAlpha => Box::new(generalized_alpha::GeneralizedAlpha::new(
             state,
             rho_infinity,
+            contact,
         )),
     }
 }

@@ -75,5 +75,7 @@ pub(crate) fn stages_into(
     if part == Part::Whole {
         out.base_quat = out.base_quat.normalize();
     }
-    out.target_quat = out.target_quat.normalize();
+    if part != Part::Orbit {
+        out.target_quat = out.target_quat.normalize();
+    }
 }

@@ -3,7 +3,9 @@
 
 use std::path::PathBuf;
 
+use nalgebra::{Matrix3, Quaternion, UnitQuaternion, Vector3};
 use spacehil_config::Scenario;
+use spacehil_interface::Truth;
 
 /// A single rigid body (1 m cube, 100 kg), for orbit checks.
 pub const BODY_URDF: &str = r#"<?xml version="1.0"?>
@@ -58,4 +60,25 @@ pub fn default_scenario(tag: &str, edit: &dyn Fn(String) -> String) -> Scenario 
     let path = dir.join("scenario.toml");
     std::fs::write(&path, text).unwrap();
     Scenario::from_file(&path).unwrap_or_else(|e| panic!("{e}"))
+}
+
+/// Servicer + target linear momentum and angular momentum about O's origin, in O, for a
+/// target of `target_mass` and principal inertia `target_inertia`.
+pub fn total_momentum(
+    tr: &Truth,
+    target_mass: f64,
+    target_inertia: [f64; 3],
+) -> (Vector3<f64>, Vector3<f64>) {
+    let q = tr.target_q_t_to_o;
+    let rot = UnitQuaternion::from_quaternion(Quaternion::new(q[3], q[0], q[1], q[2]));
+    let inertia = Matrix3::from_diagonal(&Vector3::from(target_inertia));
+    let w = Vector3::from(tr.target_rate_t);
+    let (r, v) = (
+        Vector3::from(tr.target_position_o),
+        Vector3::from(tr.target_velocity_o),
+    );
+    let p = Vector3::from(tr.linear_momentum_o) + v * target_mass;
+    let l =
+        Vector3::from(tr.angular_momentum_o) + rot * (inertia * w) + r.cross(&(v * target_mass));
+    (p, l)
 }
