@@ -23,7 +23,22 @@ const R_O: f64 = 0.03;
 const R_I: f64 = 0.027;
 const L: f64 = 2.0;
 
+/// The `[[flex]]` table of the link "beam": 8 elements of the aluminium tube.
+fn beam() -> String {
+    format!(
+        r#"[[flex]]
+link = "beam"
+elements = 8
+youngs_modulus_pa = {E:e}
+shear_modulus_pa = {G:e}
+density_kg_m3 = 2700.0
+tube = {{ outer_radius_m = {R_O}, inner_radius_m = {R_I} }}
+"#
+    )
+}
+
 fn cantilever(tag: &str, extra: &str) -> spacehil_config::Scenario {
+    let beam = beam();
     let toml = format!(
         r#"
 [run]
@@ -48,14 +63,7 @@ mass_kg = 1000.0
 [target.capture]
 position_m = [0.0, 0.0, 1.5]
 
-[[flex]]
-link = "beam"
-elements = 8
-youngs_modulus_pa = {E:e}
-shear_modulus_pa = {G:e}
-density_kg_m3 = 2700.0
-tube = {{ outer_radius_m = {R_O}, inner_radius_m = {R_I} }}
-{extra}
+{beam}{extra}
 "#
     );
     common::scenario(tag, Some(CANTILEVER_URDF), &toml)
@@ -344,6 +352,7 @@ const STRUCK_INERTIA: [f64; 3] = [120.0, 90.0, 50.0];
 /// 0.1 m/s and turning; undamped beam, elastic frictionless contact (`law`), `integrator`
 /// at `dt_ns` with `substeps` while contact is near.
 fn striker(tag: &str, integrator: &str, dt_ns: u64, substeps: u32, law: &str) -> Plant {
+    let beam = beam();
     let toml = format!(
         r#"
 [run]
@@ -373,14 +382,7 @@ angular_velocity_body_deg_s = [0.2, 0.1, -0.3]
 [target.capture]
 position_m = [0.0, 0.0, 1.5]
 
-[[flex]]
-link = "beam"
-elements = 8
-youngs_modulus_pa = {E:e}
-shear_modulus_pa = {G:e}
-density_kg_m3 = 2700.0
-tube = {{ outer_radius_m = {R_O}, inner_radius_m = {R_I} }}
-damping_ratio = 0.0
+{beam}damping_ratio = 0.0
 
 [contact]
 substeps = {substeps}

@@ -311,15 +311,7 @@ fn implicit_step(
     ws.steps += 1;
     let mut converged = false;
     for _ in 0..MAX_ITERATIONS {
-        alpha_state(
-            tmp,
-            s,
-            &ws.acc_pseudo,
-            &ws.acc_pseudo_next,
-            h,
-            &c,
-            ws.with_target,
-        );
+        alpha_state(tmp, s, ws, h);
         derivative(dy, tmp, t1, &mut k[1], ws.with_target, &mut ws.a1);
         ws.iterations += 1;
         // r = (1 - am) A1 + am A0 - (1 - af) a1 - af a0;  W dA = -M0 r.
@@ -346,15 +338,7 @@ fn implicit_step(
     if !converged {
         ws.unconverged += 1;
     }
-    alpha_state(
-        tmp,
-        s,
-        &ws.acc_pseudo,
-        &ws.acc_pseudo_next,
-        h,
-        &c,
-        ws.with_target,
-    );
+    alpha_state(tmp, s, ws, h);
     ws.acc_pseudo.copy_from(&ws.acc_pseudo_next);
     if ws.with_target {
         contact_impulse(tmp, s, &k[0], &k[1], ws, h);
@@ -468,18 +452,12 @@ fn contact_impulse(
     ws.force_pseudo = ws.force_pseudo_next;
 }
 
-/// The state at the step's end from the pseudo-accelerations `a0` (start) and `a1` (end):
-/// velocities and positions by the generalized-alpha update, the attitudes by the rotation
-/// vector in the body's frame; the servicer's, and `with_target` the target's.
-fn alpha_state(
-    out: &mut PlantState,
-    s: &PlantState,
-    a0: &DVector<f64>,
-    a1: &DVector<f64>,
-    h: f64,
-    c: &Coefficients,
-    with_target: bool,
-) {
+/// The state at the step's end from the pseudo-accelerations at the start (`A0`) and the
+/// end (`A1`, being solved for): velocities and positions by the generalized-alpha update,
+/// the attitudes by the rotation vector in the body's frame; the servicer's, and with the
+/// target the target's.
+fn alpha_state(out: &mut PlantState, s: &PlantState, ws: &Workspace, h: f64) {
+    let (a0, a1, c) = (&ws.acc_pseudo, &ws.acc_pseudo_next, &ws.c);
     let (wu0, wu1) = (h * (1.0 - c.gamma), h * c.gamma);
     let (wq0, wq1) = (h * h * (0.5 - c.beta), h * h * c.beta);
     let u0 = s.u.as_slice();
@@ -495,7 +473,7 @@ fn alpha_state(
     out.r0 = s.r0 + s.u.base_linear() * h + v3_at(a0, 3) * wq0 + v3_at(a1, 3) * wq1;
     let dtheta_b = s.u.base_angular() * h + v3_at(a0, 0) * wq0 + v3_at(a1, 0) * wq1;
     out.base_quat = perturb(&s.base_quat, &dtheta_b);
-    if with_target {
+    if ws.with_target {
         let (w, v) = (6 + n, 9 + n);
         out.target_omega = s.target_omega + v3_at(a0, w) * wu0 + v3_at(a1, w) * wu1;
         out.target_velocity = s.target_velocity + v3_at(a0, v) * wu0 + v3_at(a1, v) * wu1;
