@@ -108,6 +108,15 @@ pub struct ContactSummary {
     pub target_speed_m_s: f64,
     /// Per declared pair, in scenario order.
     pub pairs: Vec<ContactPairSummary>,
+    /// Ticks with more points touching than the truth carries (`MAX_CONTACTS`): the truth,
+    /// the log and what reads them (the capture metrics, the Foxglove arrows) miss the
+    /// rest; the physics has them all. Absent when none.
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub ticks_cut_in_truth: u64,
+}
+
+fn is_zero(n: &u64) -> bool {
+    *n == 0
 }
 
 /// One declared pair over a run.

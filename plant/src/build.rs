@@ -374,6 +374,7 @@ impl Plant {
             contact_near: false,
             ee_error: PoseError::default(),
             robot_link_of: robot_link_of(&dy.model, &robot),
+            contact_ticks_cut: 0,
             robot,
             dy,
         };

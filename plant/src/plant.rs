@@ -58,6 +58,8 @@ pub struct Plant {
     /// The robot's link index of each model link (a beam segment: its flexible link's),
     /// for the contacts in the truth.
     pub(crate) robot_link_of: Vec<u32>,
+    /// Ticks published with more contacts than the truth carries.
+    pub(crate) contact_ticks_cut: u64,
 }
 
 impl Plant {
@@ -139,6 +141,12 @@ impl Plant {
             .iter()
             .map(|l| mb::elastic_energy(&self.dy.elastic, l, qm))
             .sum()
+    }
+
+    /// Ticks published with more contact points touching than the truth carries
+    /// (`MAX_CONTACTS`; the first ones, in pair order, are kept).
+    pub fn contact_ticks_cut(&self) -> u64 {
+        self.contact_ticks_cut
     }
 
     pub fn state(&self) -> &PlantState {

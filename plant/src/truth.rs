@@ -90,7 +90,9 @@ impl Plant {
         tr.target_position_o = v3(&s.target_position);
         tr.target_velocity_o = v3(&s.target_velocity);
         if let Some(c) = &mut dy.contact {
-            publish_contacts(tr, c, &self.robot_link_of);
+            if publish_contacts(tr, c, &self.robot_link_of) {
+                self.contact_ticks_cut += 1;
+            }
         }
 
         let m = &mut self.measurement;
@@ -101,8 +103,8 @@ impl Plant {
 }
 
 /// The contacts of the last observation, into the truth, their links as the robot's
-/// (`robot_link_of` each model link).
-pub(crate) fn publish_contacts(tr: &mut Truth, c: &mut Contact, robot_link_of: &[u32]) {
+/// (`robot_link_of` each model link); true when more touch than the truth carries.
+pub(crate) fn publish_contacts(tr: &mut Truth, c: &mut Contact, robot_link_of: &[u32]) -> bool {
     let link = |l: Option<mb::LinkId>| l.map_or(CONTACT_BODY_TARGET, |l| robot_link_of[l.0]);
     let points = c.points();
     let n = points.len().min(MAX_CONTACTS);
@@ -123,8 +125,10 @@ pub(crate) fn publish_contacts(tr: &mut Truth, c: &mut Contact, robot_link_of: &
         tr.contact_penetration_m[i] = 0.0;
         tr.contact_force_o[3 * i..3 * i + 3].fill(0.0);
     }
+    let cut = points.len() > MAX_CONTACTS;
     tr.contact_begins = c.begins();
     tr.contact_peak_normal_force_n = c.take_peak();
+    cut
 }
 
 /// The flexible links' part of the truth: tip deflections, elastic energies, elastic

@@ -294,3 +294,48 @@ fn the_point_model_creeps_under_the_same_grip() {
     );
     assert!(moved > 1e-4, "regularised friction creeps: {moved} m");
 }
+
+#[test]
+fn points_beyond_what_the_truth_carries_are_counted() {
+    // Three 0.2 m boxes side by side on one 30 kg link, pressed onto the plate: 12 corners
+    // touch, the truth carries 8 and the plant counts the ticks it cut.
+    let boxes: String = [-0.3, 0.0, 0.3]
+        .iter()
+        .map(|x| {
+            format!(
+                r#"<collision><origin xyz="{x} 0 0" rpy="0 0 0"/><geometry><box size="0.2 0.2 0.1"/></geometry></collision>"#
+            )
+        })
+        .collect();
+    let urdf = BOX_URDF
+        .replace(
+            r#"<collision><origin xyz="0 0 0" rpy="0 0 0"/><geometry><box size="0.2 0.2 0.1"/></geometry></collision>"#,
+            &boxes,
+        )
+        .replace(r#"<mass value="20"/>"#, r#"<mass value="30"/>"#);
+    let load = 120.0;
+    let z = 1.5 + 0.05 - depth_for(load / 12.0);
+    let extra = format!(
+        "{}[[disturbances]]\nlink = \"box\"\nforce_n = [0.0, 0.0, -{load:?}]\nframe = \"inertial\"\n",
+        law("manifold", 0.5, 0.5, 1e-3)
+    );
+    let mut plant = rig("cut", &urdf, z, 1.0, 3.0, &extra);
+    let cmd = Command::zero(0, 0);
+    for _ in 0..20 {
+        plant.step(&cmd);
+    }
+    assert_eq!(
+        plant.contact().unwrap().points().len(),
+        12,
+        "every corner touches"
+    );
+    assert_eq!(
+        plant.truth().n_contacts as usize,
+        spacehil_interface::MAX_CONTACTS
+    );
+    assert_eq!(
+        plant.contact_ticks_cut(),
+        21,
+        "every tick was cut, tick 0 too"
+    );
+}

@@ -201,6 +201,9 @@ class ContactSummary:
     angular_impulse_n_m_s: float
     target_speed_m_s: float
     pairs: List[ContactPairSummary]
+    #: Ticks with more contact points touching than the truth carries (8): the truth and
+    #: the log miss the rest.
+    ticks_cut_in_truth: int = 0
 
 
 @dataclass(frozen=True)

@@ -134,6 +134,7 @@ fn contact_details(plant: &Plant, s: &mut RunSummary) {
         .iter()
         .filter_map(|s| s.first_contact_s)
         .min_by(f64::total_cmp);
+    cs.ticks_cut_in_truth = plant.contact_ticks_cut();
     let (p, l) = plant.contact_impulse();
     cs.impulse_n_s = p.norm();
     cs.angular_impulse_n_m_s = l.norm();

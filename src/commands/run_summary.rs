@@ -132,6 +132,16 @@ fn print_contact(c: &ContactSummary) {
             );
         }
     }
+    if c.ticks_cut_in_truth > 0 {
+        println!(
+            "  warning    {} ticks had more than {} contact points touching: the truth and the log \
+             carry the first {} (in pair order), so the capture metrics and the Foxglove arrows \
+             miss the rest (the physics has them all); declare fewer pairs or use model = \"point\"",
+            c.ticks_cut_in_truth,
+            spacehil_interface::MAX_CONTACTS,
+            spacehil_interface::MAX_CONTACTS
+        );
+    }
     println!(
         "  disturbance to the servicer: impulse {:.3} N s, angular impulse {:.3} N m s \
          about the base CoM; base rate changed by {:.4} deg/s at most",
