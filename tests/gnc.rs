@@ -210,3 +210,86 @@ fn a_gnc_cycle_does_not_allocate_in_any_capture_phase() {
     }
     assert_eq!(seen, [true; 3], "synchronized, closed and grasped");
 }
+
+/// The end-effector's pose at every tick of a closed-loop run of `s`, and the plant.
+fn ee_trajectory(s: &spacehil_config::Scenario) -> (Vec<([f64; 3], [f64; 4])>, spacehil_plant::Plant) {
+    let mut plant = spacehil_plant::Plant::new(s).unwrap();
+    let mut gnc = spacehil_gnc::Gnc::new(s).unwrap();
+    let mut cmd = Command::zero(0, plant.robot().n_joints());
+    let mut out = Vec::new();
+    for _ in 0..s.control_ticks() {
+        let m = *plant.measurement();
+        gnc.on_measurement(&m, &mut cmd);
+        plant.step(&cmd);
+        let t = plant.truth();
+        out.push((t.ee_position_o, t.ee_q_to_o));
+    }
+    (out, plant)
+}
+
+/// The largest distance [m] and angle [rad] between two end-effector trajectories, and
+/// the tick of each.
+fn largest_difference(
+    a: &[([f64; 3], [f64; 4])],
+    b: &[([f64; 3], [f64; 4])],
+) -> ((f64, usize), (f64, usize)) {
+    let mut worst = ((0.0, 0), (0.0, 0));
+    for (k, ((pa, qa), (pb, qb))) in a.iter().zip(b).enumerate() {
+        let dp = (0..3).map(|i| (pa[i] - pb[i]).powi(2)).sum::<f64>().sqrt();
+        let qa = nalgebra::UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(qa[3], qa[0], qa[1], qa[2]));
+        let qb = nalgebra::UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(qb[3], qb[0], qb[1], qb[2]));
+        let da = qa.angle_to(&qb);
+        if dp > worst.0 .0 {
+            worst.0 = (dp, k + 1);
+        }
+        if da > worst.1 .0 {
+            worst.1 = (da, k + 1);
+        }
+    }
+    worst
+}
+
+#[test]
+fn adaptive_steps_follow_a_fine_fixed_step_reference_over_the_default_run() {
+    let reference = common::scenario("ref-rk4", &|t| {
+        t.replace("dt_ns = 1_000_000 ", "integrator = \"rk4\"\ndt_ns = 100_000 ")
+    });
+    let fixed = common::scenario("rk4", &|t| t.replace("[run]\n", "[run]\nintegrator = \"rk4\"\n"));
+    let adaptive = common::scenario("dopri", &|t| t);
+    let tenth = common::scenario("dopri-tenth", &|t| {
+        t.replace(
+            "[run]\n",
+            "[run]\ntolerance = { position = { abs = 1e-10, rel = 1e-10 }, attitude = { abs = 1e-10, rel = 1e-10 }, rate = { abs = 1e-10, rel = 1e-10 } }\n",
+        )
+    });
+    let (r, _) = ee_trajectory(&reference);
+    let (f, _) = ee_trajectory(&fixed);
+    let (a, plant) = ee_trajectory(&adaptive);
+    let (a10, _) = ee_trajectory(&tenth);
+    let bs = common::scenario("bs3", &|t| t.replace("[run]\n", "[run]\nintegrator = \"bogacki_shampine\"\n"));
+    let (b, bplant) = ee_trajectory(&bs);
+    eprintln!("bs3: {:?} {:?}", bplant.adaptive_stats(), bplant.ee_error_estimate());
+    eprintln!("bs3 vs reference: {:?}", largest_difference(&b, &r));
+    eprintln!("bs3 vs reference at the end: {:?}", largest_difference(&b[5999..], &r[5999..]));
+    for tol in ["1e-6", "1e-7", "1e-8"] {
+        for m in ["dormand_prince", "bogacki_shampine"] {
+            let t1 = tol.to_string();
+            let edit = move |t: String, f: f64| {
+                let v = t1.parse::<f64>().unwrap() * f;
+                t.replace("[run]\n", &format!("[run]\nintegrator = \"{m}\"\ntolerance = {{ position = {{ abs = {v:e}, rel = {v:e} }}, attitude = {{ abs = {v:e}, rel = {v:e} }}, rate = {{ abs = {v:e}, rel = {v:e} }} }}\n"))
+            };
+            let (x, p) = ee_trajectory(&common::scenario("x", &|t| edit(t, 1.0)));
+            let (x10, _) = ee_trajectory(&common::scenario("x10", &|t| edit(t, 0.1)));
+            eprintln!("{m} {tol}: {:?} est {:?}; vs ref {:?}; end vs ref {:?}; end vs tenth {:?}", p.adaptive_stats().unwrap().steps, p.ee_error_estimate(), largest_difference(&x, &r), largest_difference(&x[5999..], &r[5999..]), largest_difference(&x[5999..], &x10[5999..]));
+        }
+    }
+    let st = plant.adaptive_stats().expect("the default is adaptive");
+    let estimate = plant.ee_error_estimate().unwrap();
+    eprintln!("adaptive: {st:?}, estimate {estimate:?}");
+    eprintln!("fixed 1 ms vs reference: {:?}", largest_difference(&f, &r));
+    eprintln!("adaptive vs reference: {:?}", largest_difference(&a, &r));
+    eprintln!("adaptive vs a tenth of its tolerance: {:?}", largest_difference(&a, &a10));
+    eprintln!("tenth vs reference: {:?}", largest_difference(&a10, &r));
+    let ((dp, _), (da, _)) = largest_difference(&a, &r);
+    assert!(dp < 1e-6 && da < 1e-6, "adaptive vs 0.1 ms RK4: {dp:.3e} m, {da:.3e} rad");
+}

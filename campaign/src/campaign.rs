@@ -10,7 +10,7 @@ use std::time::Instant;
 use anyhow::{anyhow, Result};
 use serde_json::{json, Value};
 use spacehil_config::Scenario;
-use spacehil_interface::digest;
+use spacehil_interface::digest::fnv1a;
 use spacehil_multibody::Model;
 
 use spacehil_mission::RunSummary;
@@ -163,7 +163,7 @@ fn identity(
     json!({
         "scenario": scenario_abs.display().to_string(),
         "scenario_name": s.path.file_name().map(|f| f.to_string_lossy().to_string()),
-        "scenario_digest": format!("{:016x}", digest(spacehil_interface::DIGEST_START, s.text.as_bytes())),
+        "scenario_digest": format!("{:016x}", fnv1a(spacehil_interface::DIGEST_START, s.text.as_bytes())),
         "seed": seed,
         "runs": runs,
         "duration_s": duration,
@@ -468,7 +468,7 @@ pub fn merge(dirs: &[PathBuf], out: &Path) -> Result<Aggregate> {
     let want = ident["scenario_digest"].as_str().unwrap_or_default();
     let have = format!(
         "{:016x}",
-        digest(spacehil_interface::DIGEST_START, base.text.as_bytes())
+        fnv1a(spacehil_interface::DIGEST_START, base.text.as_bytes())
     );
     if want != have {
         return Err(anyhow!(

@@ -80,6 +80,12 @@ enum spacehil_event_kind {
     /* They separated: value is the contact's peak normal force [N], limit its
      * duration [s]. */
     SPACEHIL_EVENT_CONTACT_END = 7,
+    /* The adaptive integrator's statistics, published once at the end of a run: index
+     * 0 the steps (value) and rejected steps (limit), its text naming the method
+     * before a colon; 1 the smallest step [s] and its start [s]; 2 the end-effector's
+     * estimated error [m] and [rad]; 3 the derivative evaluations and the control
+     * periods stepped at the fixed step with contact near. */
+    SPACEHIL_EVENT_INTEGRATION_STATS = 12,
     /* A command was rejected (wrong tick, NaN/Inf, wrong length, wrong version). */
     SPACEHIL_EVENT_COMMAND_REJECTED = 10,
     /* Realtime: the command was not there by its deadline; the last one was held. */

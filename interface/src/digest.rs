@@ -1,4 +1,4 @@
-//! FNV-1a: the stream digest of a run (and the layout hash).
+//! FNV-1a: the layout hash, and (over 8-byte words) the stream digest of a run.
 
 use bytemuck::Pod;
 
@@ -14,15 +14,26 @@ pub const DIGEST_START: u64 = FNV_START;
 pub fn fnv1a(mut h: u64, bytes: &[u8]) -> u64 {
     for &b in bytes {
         h ^= b as u64;
-        h = h.wrapping_mul(0x0000_0100_0000_01b3);
+        h = h.wrapping_mul(FNV_PRIME);
     }
     h
 }
 
-/// [`fnv1a`] under the name the stream digest uses.
-pub fn digest(h: u64, bytes: &[u8]) -> u64 {
-    fnv1a(h, bytes)
+/// The stream digest, continued from `h`, over `bytes`: FNV-1a's step over each 8-byte
+/// little-endian word (then the bytes left over), eight times fewer multiplications than
+/// over bytes. Each step is a bijection of the hash, so one changed word always changes
+/// the digest.
+pub fn digest(mut h: u64, bytes: &[u8]) -> u64 {
+    let mut words = bytes.chunks_exact(8);
+    for w in &mut words {
+        h ^= u64::from_le_bytes(w.try_into().expect("8 bytes"));
+        h = h.wrapping_mul(FNV_PRIME);
+    }
+    fnv1a(h, words.remainder())
 }
+
+/// FNV-1a's 64-bit prime.
+const FNV_PRIME: u64 = 0x0000_0100_0000_01b3;
 
 /// The bytes of a message (every message is `Pod`: `repr(C)`, padding-free, any bit
 /// pattern valid).

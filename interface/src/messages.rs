@@ -399,6 +399,12 @@ interface_enum! {
         /// They separated: `value` is the contact's peak normal force [N], `limit` its
         /// duration [s].
         ContactEnd = 7,
+        /// The adaptive integrator's statistics, published once at the end of a run: `index`
+        /// 0 the steps (`value`) and rejected steps (`limit`), its text naming the method
+        /// before a colon; 1 the smallest step [s] and its start [s]; 2 the end-effector's
+        /// estimated error [m] and [rad]; 3 the derivative evaluations and the control
+        /// periods stepped at the fixed step with contact near.
+        IntegrationStats = 12,
         /// A command was rejected (wrong tick, NaN/Inf, wrong length, wrong version).
         CommandRejected = 10,
         /// Realtime: the command was not there by its deadline; the last one was held.

@@ -19,6 +19,7 @@ pub use pose_error::PoseError;
 pub use settle::SettleTracker;
 pub use stats::RunStats;
 pub use summary::{
-    ContactPairSummary, ContactSummary, FinalError, FlexOffset, FlexSummary, RunSummary,
+    ContactPairSummary, ContactSummary, FinalError, FlexOffset, FlexSummary, IntegrationSummary,
+    RunSummary,
     SERIES_PERIOD_NS,
 };

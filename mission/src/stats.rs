@@ -34,6 +34,8 @@ pub struct RunStats {
     grasp: Option<GraspStats>,
     need_grasp: bool,
     max_stack_rate_deg_s: Option<f64>,
+    /// The adaptive integrator's statistics, from their events at the end.
+    integration: Option<crate::IntegrationSummary>,
 }
 
 pub(crate) fn norm3(v: &[f64]) -> f64 {
@@ -84,6 +86,7 @@ impl RunStats {
             grasp: GraspStats::new(scenario),
             need_grasp: sp.grasp_held,
             max_stack_rate_deg_s: sp.stack_rate_deg_s,
+            integration: None,
         }
     }
 
@@ -165,11 +168,14 @@ impl RunStats {
         eq7 && held && still
     }
 
-    /// A contact event (others are ignored): the Event stream times contact at the
-    /// plant's step, as the plant's own statistics do.
+    /// A contact event, or the integrator's statistics at the end (others are ignored):
+    /// the Event stream times contact at the plant's step, as the plant's own statistics
+    /// do.
     pub fn observe_event(&mut self, e: &Event) {
         let t = e.header.t_ns;
-        if e.kind == EventKind::ContactBegin as u32 {
+        if e.kind == EventKind::IntegrationStats as u32 {
+            self.integration.get_or_insert_with(Default::default).observe(e);
+        } else if e.kind == EventKind::ContactBegin as u32 {
             self.first_touch_ns.get_or_insert(t);
             if self.touching_pairs == 0 {
                 self.touching_since_ns = t;
@@ -223,6 +229,7 @@ impl RunStats {
             cs.begins = last.contact_begins;
         }
         s.grasp = self.grasp.as_ref().map(|g| g.summary(&s.peak_joint_effort));
+        s.integration.clone_from(&self.integration);
         if completed {
             s.settle_time_s = self.settle_time_s();
             s.success = self.success(true);

@@ -3,6 +3,7 @@
 
 use crate::grasp::GraspSummary;
 use serde::{Deserialize, Deserializer, Serialize, Serializer};
+use spacehil_interface::{name_str, write_text, Event, EventKind, Header, Kind};
 
 /// A run's outcome and statistics.
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
@@ -20,7 +21,7 @@ pub struct RunSummary {
     pub limit_events: u64,
     #[serde(deserialize_with = "reals")]
     pub ee_position_o: [f64; 3],
-    /// FNV-1a over the bytes of every Measurement, Truth and applied Command, in order
+    /// FNV-1a over the 8-byte words of every Measurement, Truth and applied Command, in order
     /// (run id excluded): equal digests mean identical tick streams. Hex in JSON.
     #[serde(serialize_with = "hex_out", deserialize_with = "hex_in")]
     pub stream_digest: u64,
@@ -49,6 +50,86 @@ pub struct RunSummary {
     /// otherwise).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub grasp: Option<GraspSummary>,
+    /// What the adaptive integrator did (only with one; absent from the JSON otherwise).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub integration: Option<IntegrationSummary>,
+}
+
+/// The adaptive integrator over a run.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct IntegrationSummary {
+    /// The embedded pair, for people ("Dormand-Prince 5(4)").
+    pub method: String,
+    /// Accepted and rejected steps, derivative evaluations.
+    pub steps: u64,
+    pub rejected: u64,
+    pub evaluations: u64,
+    /// The smallest accepted step [s] and when it started [s]; the largest [s].
+    pub smallest_step_s: f64,
+    pub smallest_step_at_s: f64,
+    pub largest_step_s: f64,
+    /// Control periods run at the fixed step because contact was near.
+    pub fixed_periods: u64,
+    /// The end-effector's estimated global error at the end: the sum over the steps of
+    /// what each step's error estimate moves it, position [m] and angle [rad].
+    pub ee_error_estimate_m: f64,
+    pub ee_error_estimate_rad: f64,
+}
+
+impl IntegrationSummary {
+    /// As the four `IntegrationStats` events (see `EventKind`), with `header`'s tick and
+    /// time.
+    pub fn to_events(&self, header: &Header) -> [Event; 4] {
+        let values = [
+            (self.steps as f64, self.rejected as f64),
+            (self.smallest_step_s, self.smallest_step_at_s),
+            (self.ee_error_estimate_m, self.ee_error_estimate_rad),
+            (self.evaluations as f64, self.fixed_periods as f64),
+        ];
+        std::array::from_fn(|i| {
+            let (value, limit) = values[i];
+            let mut text = [0u8; 96];
+            let args = match i {
+                0 => format!("{}: {} steps, {} rejected", self.method, self.steps, self.rejected),
+                1 => format!(
+                    "smallest step {:.3} ms at {:.3} s",
+                    value * 1e3,
+                    limit
+                ),
+                2 => format!("end-effector error estimate {value:.2e} m, {limit:.2e} rad"),
+                _ => format!(
+                    "{} derivative evaluations, {} periods at the fixed step",
+                    self.evaluations, self.fixed_periods
+                ),
+            };
+            write_text(&mut text, format_args!("{args}"));
+            Event {
+                header: Header {
+                    kind: Kind::Event as u32,
+                    ..*header
+                },
+                kind: EventKind::IntegrationStats as u32,
+                index: i as u32,
+                value,
+                limit,
+                text,
+            }
+        })
+    }
+
+    /// Takes in one of those events.
+    pub fn observe(&mut self, e: &Event) {
+        match e.index {
+            0 => {
+                let text = name_str(&e.text);
+                self.method = text.split(':').next().unwrap_or_default().to_string();
+                (self.steps, self.rejected) = (e.value as u64, e.limit as u64);
+            }
+            1 => (self.smallest_step_s, self.smallest_step_at_s) = (e.value, e.limit),
+            2 => (self.ee_error_estimate_m, self.ee_error_estimate_rad) = (e.value, e.limit),
+            _ => (self.evaluations, self.fixed_periods) = (e.value as u64, e.limit as u64),
+        }
+    }
 }
 
 /// Sampling period of [`RunSummary::error_series`].

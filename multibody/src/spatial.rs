@@ -7,23 +7,14 @@
 
 use nalgebra::{Matrix3, Rotation3, UnitQuaternion, Vector3};
 
-/// The unit quaternion of rotation matrix `r`: nalgebra's `UnitQuaternion::from_matrix`
-/// (Müller et al.'s iteration towards the nearest rotation, from the identity, to within
-/// f64's epsilon), bounded to [`MAX_ROTATION_ITERATIONS`]. Unbounded, as nalgebra has it,
-/// a matrix with NaN in it never converges and the call never returns; a rotation
-/// converges in a few iterations, to the same bits.
+/// The unit quaternion of rotation matrix `r`: nalgebra's closed form
+/// (`UnitQuaternion::from_rotation_matrix`, the branch on the largest of the trace and the
+/// diagonal, so the sign convention is nalgebra's), renormalised. No iteration: a matrix
+/// with NaN in it gives a NaN quaternion at once.
 pub fn quaternion_of(r: &Matrix3<f64>) -> UnitQuaternion<f64> {
-    Rotation3::from_matrix_eps(
-        r,
-        f64::EPSILON,
-        MAX_ROTATION_ITERATIONS,
-        Rotation3::identity(),
-    )
-    .into()
+    let q = UnitQuaternion::from_rotation_matrix(&Rotation3::from_matrix_unchecked(*r));
+    UnitQuaternion::new_normalize(q.into_inner())
 }
-
-/// Iterations [`quaternion_of`] allows (a rotation matrix needs one or two).
-pub const MAX_ROTATION_ITERATIONS: usize = 1000;
 
 /// Skew-symmetric matrix `[a]x` with `[a]x b = a x b`.
 #[inline(always)]

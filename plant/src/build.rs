@@ -12,6 +12,8 @@ use spacehil_multibody as mb;
 use crate::checks;
 use crate::contact::Contact;
 use crate::dynamics::{Disturbance, Dynamics, JointLimit};
+use crate::error_estimate::ErrorEstimate;
+use crate::integrator::embedded::{EmbeddedRk, Tolerances, BOGACKI_SHAMPINE, DORMAND_PRINCE};
 use crate::integrator::{self, generalized_alpha::DEFAULT_RHO_INFINITY};
 use crate::orbit::OrbitState;
 use crate::sensors::Suite;
@@ -203,7 +205,7 @@ fn disturbances(scenario: &Scenario, model: &mb::Model) -> Result<Vec<Disturbanc
     Ok(disturbances)
 }
 
-/// The integration method (the scenario's, else RK4 for a rigid robot and
+/// The integration method (the scenario's, else Dormand-Prince for a rigid robot and
 /// generalized-alpha with flexible links), checked against the step.
 fn method(
     scenario: &Scenario,
@@ -216,12 +218,24 @@ fn method(
         .run
         .integrator
         .unwrap_or(if m.elastic.is_empty() {
-            Method::Rk4
+            Method::DormandPrince
         } else {
             Method::GeneralizedAlpha
         });
     if integrator == Method::Rk4 {
         checks::rk4_elastic(scenario, &m.model, &m.elastic, data, state)?;
+    }
+    let adaptive = matches!(integrator, Method::DormandPrince | Method::BogackiShampine);
+    if adaptive && !m.elastic.is_empty() {
+        return Err(scenario
+            .error_at(
+                &[Seg::Key("run"), Seg::Key("integrator")],
+                "the adaptive integrators are for rigid robots: the flexible links' modes (kHz) would hold \
+                 its step near their period for the whole run; expected integrator = \
+                 \"generalized_alpha\" (their default) or \"rk4\""
+                    .to_string(),
+            )
+            .into());
     }
     Ok(integrator)
 }
@@ -353,6 +367,23 @@ impl Plant {
                 rho_infinity,
                 dy.contact.is_some(),
             ),
+            adaptive: match method {
+                Method::DormandPrince => Some(&DORMAND_PRINCE),
+                Method::BogackiShampine => Some(&BOGACKI_SHAMPINE),
+                Method::Rk4 | Method::GeneralizedAlpha => None,
+            }
+            .map(|tableau| {
+                EmbeddedRk::new(
+                    tableau,
+                    &state,
+                    Tolerances::from(&spec.run.tolerance),
+                    spec.run.dt_ns,
+                    spec.run.control_period_ns,
+                )
+            }),
+            error_estimate: matches!(method, Method::DormandPrince | Method::BogackiShampine)
+                .then(|| ErrorEstimate::new(&state)),
+            fixed_periods: 0,
             method,
             state,
             dt_ns: spec.run.dt_ns,
@@ -361,7 +392,7 @@ impl Plant {
             base_torque_max: act.base_torque_max_nm.unwrap_or(f64::INFINITY),
             ee_link,
             sensors: Suite::new(scenario, n),
-            step: 0,
+            t_ns: 0,
             tick: 0,
             in_position_limit: vec![false; n],
             in_velocity_limit: vec![false; n],
@@ -380,6 +411,9 @@ impl Plant {
         };
         plant.sample_sensors();
         plant.observe_contact(0, 0.0, true);
+        if plant.adaptive.is_some() {
+            plant.rescan_contact();
+        }
         plant.publish();
         Ok(plant)
     }

@@ -99,6 +99,15 @@ impl Dynamics {
         }
     }
 
+    /// The first disturbance start or end after `t_ns`.
+    pub(crate) fn next_edge_after(&self, t_ns: i64) -> Option<i64> {
+        self.disturbances
+            .iter()
+            .flat_map(|d| [d.start_ns, d.end_ns])
+            .filter(|&e| e > t_ns)
+            .min()
+    }
+
     pub(crate) fn set_configuration(&mut self, s: &PlantState) {
         self.cfg.base_com_inertial = s.r0;
         self.cfg.rot_base_to_inertial = UnitQuaternion::new_unchecked(s.base_quat)

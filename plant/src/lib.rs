@@ -7,6 +7,7 @@ mod build;
 mod checks;
 pub mod contact;
 mod dynamics;
+mod error_estimate;
 pub mod flex;
 pub mod integrator;
 pub mod orbit;

@@ -11,7 +11,7 @@
 //! and, for flexible links, the elastic joints between beam segments. Commands,
 //! measurements and the truth's joint arrays cover the robot's joints only.
 //!
-//! State: see [`crate::state`]. Time is integer nanoseconds, `t_ns = step * dt_ns`.
+//! State: see [`crate::state`]. Time is integer nanoseconds.
 
 use nalgebra::Vector3;
 use spacehil_config::Integrator as Method;
@@ -21,6 +21,8 @@ use spacehil_multibody as mb;
 
 use crate::contact::Contact;
 use crate::dynamics::Dynamics;
+use crate::error_estimate::ErrorEstimate;
+use crate::integrator::embedded::{AdaptiveStats, EmbeddedRk};
 use crate::integrator::{Integrator, Stats};
 use crate::sensors::Suite;
 use crate::state::PlantState;
@@ -33,6 +35,12 @@ pub struct Plant {
     /// The scenario's integration method, and the integrator carrying it out.
     pub(crate) method: Method,
     pub(crate) integrator: Box<dyn Integrator>,
+    /// The embedded pair and its controller (None for a fixed-step method).
+    pub(crate) adaptive: Option<EmbeddedRk>,
+    /// The end-effector's estimated global error (with an adaptive integrator).
+    pub(crate) error_estimate: Option<ErrorEstimate>,
+    /// Control periods the adaptive integrator left to the fixed step (contact near).
+    pub(crate) fixed_periods: u64,
     pub(crate) state: PlantState,
     pub(crate) dt_ns: u64,
     pub(crate) steps_per_control: u64,
@@ -40,7 +48,8 @@ pub struct Plant {
     pub(crate) base_torque_max: f64,
     pub(crate) ee_link: mb::LinkId,
     pub(crate) sensors: Suite,
-    pub(crate) step: u64,
+    /// Simulation time [ns].
+    pub(crate) t_ns: i64,
     pub(crate) tick: u64,
     pub(crate) in_position_limit: Vec<bool>,
     pub(crate) in_velocity_limit: Vec<bool>,
@@ -124,6 +133,43 @@ impl Plant {
         self.integrator.stats()
     }
 
+    /// The adaptive integrator's name, for people (None for a fixed-step method).
+    pub fn adaptive_name(&self) -> Option<&'static str> {
+        self.adaptive.as_ref().map(|a| a.name())
+    }
+
+    /// What the adaptive integrator did so far (None for a fixed-step method).
+    pub fn adaptive_stats(&self) -> Option<AdaptiveStats> {
+        self.adaptive.as_ref().map(|a| a.stats())
+    }
+
+    /// The adaptive integrator's statistics so far, for the run summary (None for a
+    /// fixed-step method).
+    pub fn integration_summary(&self) -> Option<spacehil_mission::IntegrationSummary> {
+        let a = self.adaptive.as_ref()?;
+        let st = a.stats();
+        Some(spacehil_mission::IntegrationSummary {
+            method: a.name().to_string(),
+            steps: st.steps,
+            rejected: st.rejected,
+            evaluations: st.evaluations,
+            smallest_step_s: st.smallest_step_ns as f64 * 1e-9,
+            smallest_step_at_s: st.smallest_step_at_ns as f64 * 1e-9,
+            largest_step_s: st.largest_step_ns as f64 * 1e-9,
+            fixed_periods: self.fixed_periods,
+            ee_error_estimate_m: self.ee_error_estimate().map_or(0.0, |e| e.0),
+            ee_error_estimate_rad: self.ee_error_estimate().map_or(0.0, |e| e.1),
+        })
+    }
+
+    /// The end-effector's estimated global error so far, position [m] and angle [rad]
+    /// (see [`crate::error_estimate`]; None for a fixed-step method).
+    pub fn ee_error_estimate(&self) -> Option<(f64, f64)> {
+        self.error_estimate
+            .as_ref()
+            .map(|e| (e.position_m, e.angle_rad))
+    }
+
     /// Kinetic plus elastic energy of the servicer at the current state [J] (without the
     /// orbit's potential).
     pub fn state_energy(&mut self) -> f64 {
@@ -157,6 +203,9 @@ impl Plant {
     pub fn set_state(&mut self, s: &PlantState) {
         self.state.clone_from(s);
         self.integrator.restart();
+        if let Some(a) = &mut self.adaptive {
+            a.inputs_changed();
+        }
     }
 
     /// Current control tick.
@@ -166,7 +215,7 @@ impl Plant {
 
     /// Simulation time [ns].
     pub fn t_ns(&self) -> i64 {
-        (self.step * self.dt_ns) as i64
+        self.t_ns
     }
 
     pub fn truth(&self) -> &Truth {
@@ -281,7 +330,7 @@ impl Plant {
                     pair.0, pair.1
                 ),
             ),
-            EventKind::CommandRejected | EventKind::DeadlineMiss => {}
+            EventKind::CommandRejected | EventKind::DeadlineMiss | EventKind::IntegrationStats => {}
         }
     }
 }

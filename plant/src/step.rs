@@ -1,9 +1,19 @@
 //! One control period: the command held, the plant steps (sub-stepped while contact is
 //! near), limit and contact events, then the sensors and the truth.
+//!
+//! With an adaptive integrator (an embedded pair) the period is the controller's: its steps end on the tick, on every
+//! sensor sample time and on every disturbance edge within it; the step is at most `dt_ns`
+//! while a joint is beyond a limit (the limit springs are as stiff as `dt_ns` allows, see
+//! [`crate::checks`]). While contact is near (a pair could touch within the period) the
+//! period runs the fixed path instead: RK4 plant steps of `dt_ns`, sub-stepped while
+//! touching. The near test, the friction bristles and the contact events are defined per
+//! plant step, and a touching contact's stiffness would hold the controller to about that
+//! step anyway.
 
 use spacehil_interface::{Command, EventKind};
 use spacehil_multibody as mb;
 
+use crate::integrator::embedded::EmbeddedRk;
 use crate::state::target_motion;
 use crate::Plant;
 
@@ -53,11 +63,72 @@ impl Plant {
     pub fn step(&mut self, cmd: &Command) {
         self.events.clear();
         self.hold(cmd);
-        for _ in 0..self.steps_per_control {
-            self.substep();
+        match self.adaptive.take() {
+            Some(mut a) => {
+                a.inputs_changed();
+                if self.contact_near {
+                    self.fixed_periods += 1;
+                    for _ in 0..self.steps_per_control {
+                        self.substep();
+                    }
+                } else {
+                    self.adaptive_period(&mut a);
+                }
+                self.adaptive = Some(a);
+                self.rescan_contact();
+            }
+            None => {
+                for _ in 0..self.steps_per_control {
+                    self.substep();
+                }
+            }
         }
         self.tick += 1;
         self.publish();
+    }
+
+    /// The period's adaptive steps, each ending on the tick or the next sample or
+    /// edge before it.
+    fn adaptive_period(&mut self, a: &mut EmbeddedRk) {
+        let t_end = self.t_ns + (self.steps_per_control * self.dt_ns) as i64;
+        while self.t_ns < t_end {
+            let t = self.t_ns;
+            let edge = self.sensors.next_due_after(t).min(t_end);
+            let (edge, inputs_change) = match self.dy.next_edge_after(t) {
+                Some(d) if d <= edge => (d, true),
+                _ => (edge, false),
+            };
+            let beyond = self.in_position_limit.iter().chain(&self.in_velocity_limit).any(|&b| b);
+            let max_ns = (edge - t) as u64;
+            let max_ns = if beyond { max_ns.min(self.dt_ns) } else { max_ns };
+            self.t_ns += a.step(&mut self.dy, &mut self.state, t, max_ns) as i64;
+            if inputs_change && self.t_ns == edge {
+                a.inputs_changed();
+            }
+            if let Some(e) = &mut self.error_estimate {
+                let h_s = (self.t_ns - t) as f64 * 1e-9;
+                e.add(&mut self.dy, self.ee_link, &self.state, a.embedded_solution(), h_s);
+            }
+            self.check_limits();
+            self.sample_sensors();
+        }
+    }
+
+    /// With an adaptive integrator and a contact model, at the tick: whether a pair could touch
+    /// within the next period (which then runs the fixed path).
+    pub(crate) fn rescan_contact(&mut self) {
+        let Some(mut c) = self.dy.contact.take() else {
+            return;
+        };
+        let dy = &mut self.dy;
+        dy.set_configuration(&self.state);
+        mb::forward_kinematics(&dy.model, &mut dy.data, &dy.cfg);
+        mb::velocities(&dy.model, &mut dy.data, &self.state.u);
+        c.place(&dy.model, &dy.data, &target_motion(&self.state));
+        let period_s = (self.steps_per_control * self.dt_ns) as f64 * 1e-9;
+        self.contact_near = c.evaluate(Some(period_s));
+        self.dy.contact_near = self.contact_near;
+        self.dy.contact = Some(c);
     }
 
     /// Whether the published truth is finite (the state did not diverge): positions,
@@ -92,11 +163,11 @@ impl Plant {
                     .step(&mut self.dy, &mut self.state, t0, h_ns);
                 self.observe_contact(t0 + h_ns as i64, h_ns as f64 * 1e-9, i + 1 == n);
             }
-            self.step += 1;
+            self.t_ns = start + self.dt_ns as i64;
         } else {
             self.integrator
                 .step(&mut self.dy, &mut self.state, start, self.dt_ns);
-            self.step += 1;
+            self.t_ns = start + self.dt_ns as i64;
             self.observe_contact(self.t_ns(), self.dt_ns as f64 * 1e-9, true);
         }
         self.check_limits();

@@ -27,6 +27,9 @@ impl Plant {
     /// Samples every sensor due now.
     pub(crate) fn sample_sensors(&mut self) {
         let t = self.t_ns();
+        if !self.sensors.any_due(t) {
+            return;
+        }
         let n = self.robot.n_joints();
         let (q, qd, effort) = self.robot_joints();
         let scene = Scene {

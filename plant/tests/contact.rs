@@ -401,10 +401,12 @@ fn mesh_hulls_touch_where_their_vertices_are() {
         "mesh contact: origin at z = {z:.5} m, point {:?}",
         &point[..3]
     );
-    // Within one control period of travel (1 mm) above the exact touch.
+    // Within one control period of travel (1 mm) above the exact touch: the tip's vertex
+    // is f32 0.1 below the origin.
+    let touch = 1.7 + f64::from(0.1f32);
     assert!(
-        z < 1.8 && z > 1.8 - 0.0015,
-        "first touch with the origin at z = {z}"
+        z < touch && z > touch - 0.0015,
+        "first touch with the origin at z = {z}, exact touch at {touch}"
     );
     assert!(
         (point[0].abs() < 1e-6) && (point[1].abs() < 1e-6),

@@ -42,6 +42,7 @@ __all__ = [
     "ContactSummary",
     "ContactPairSummary",
     "GraspSummary",
+    "IntegrationSummary",
     "montecarlo",
     "read_log",
     "LogData",
@@ -226,6 +227,26 @@ class GraspSummary:
 
 
 @dataclass(frozen=True)
+class IntegrationSummary:
+    """The adaptive integrator over the run (``run.integrator`` ``dormand_prince``, the
+    default for a rigid robot, or ``bogacki_shampine``)."""
+
+    method: str
+    steps: int
+    rejected: int
+    evaluations: int
+    #: The smallest accepted step [s], when it started [s], and the largest [s].
+    smallest_step_s: float
+    smallest_step_at_s: float
+    largest_step_s: float
+    #: Control periods run at the fixed step because contact was near.
+    fixed_periods: int
+    #: The end-effector's estimated global error at the end (its order) [m], [rad].
+    ee_error_estimate_m: float
+    ee_error_estimate_rad: float
+
+
+@dataclass(frozen=True)
 class RunSummary:
     """What a run gave: the same fields as ``spacehil run --summary-json``."""
 
@@ -254,6 +275,8 @@ class RunSummary:
     contact: Optional[ContactSummary]
     #: With ``[gnc.grasp]``; ``success`` then also asks the capture criteria of ``[success]``.
     grasp: Optional[GraspSummary] = None
+    #: With an adaptive integrator.
+    integration: Optional[IntegrationSummary] = None
 
     @classmethod
     def from_dict(cls, d: Mapping[str, Any]) -> "RunSummary":
@@ -273,6 +296,9 @@ class RunSummary:
                 "ee_flex_offset": FlexOffset(**d["ee_flex_offset"]),
                 "contact": contact,
                 "grasp": GraspSummary(**d["grasp"]) if d.get("grasp") else None,
+                "integration": IntegrationSummary(**d["integration"])
+                if d.get("integration")
+                else None,
             }
         )
 

@@ -94,6 +94,8 @@ pub struct LogSummary {
     pub contact_s: f64,
     /// The capture phase (None without `[gnc.grasp]`).
     pub grasp: Option<spacehil_mission::GraspSummary>,
+    /// The adaptive integrator's statistics (None with a fixed step).
+    pub integration: Option<spacehil_mission::IntegrationSummary>,
 }
 
 /// Writes one run's MCAP file, and feeds the live view (either or both).
@@ -446,6 +448,7 @@ impl LogWriter {
                 s.peak_tip_deflection_m = Some(tips.fold(0.0, f64::max));
             }
             s.grasp = run.grasp.clone();
+            s.integration = run.integration.clone();
             if let Some(c) = &run.contact {
                 s.peak_contact_force_n = Some(c.peak_normal_force_n);
                 s.contact_begins = c.begins;
@@ -503,6 +506,15 @@ impl LogWriter {
                 g.peak_finger_force_n.to_string(),
             );
             m.insert("stack_rate_deg_s".into(), g.stack_rate_deg_s.to_string());
+        }
+        if let Some(i) = &summary.integration {
+            m.insert("integrator".into(), i.method.clone());
+            m.insert("integration_steps".into(), i.steps.to_string());
+            m.insert("integration_rejected".into(), i.rejected.to_string());
+            m.insert("smallest_step_s".into(), i.smallest_step_s.to_string());
+            m.insert("smallest_step_at_s".into(), i.smallest_step_at_s.to_string());
+            m.insert("ee_error_estimate_m".into(), i.ee_error_estimate_m.to_string());
+            m.insert("ee_error_estimate_rad".into(), i.ee_error_estimate_rad.to_string());
         }
         // The viewers' channels close with the run.
         drop(self.live.take());

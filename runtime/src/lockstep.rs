@@ -173,6 +173,7 @@ impl Run<'_> {
         s.rejected_commands = self.rejected_commands;
         s.deadline_misses = self.deadline_misses;
         contact_details(self.plant, &mut s);
+        s.integration = self.plant.integration_summary();
         s
     }
 
@@ -422,6 +423,9 @@ pub fn run_node(
         run.plant.events(),
     );
     let _ = run.port.publish(m, t, events);
+    if let Some(i) = run.plant.integration_summary() {
+        let _ = run.port.publish_events(&i.to_events(&run.plant.truth().header));
+    }
     run.stats.observe_last(run.plant.truth());
     let summary = run.summary(true, "completed".into());
     let tick = run.plant.tick();

@@ -63,14 +63,28 @@ pub fn run(path: &Path) -> Result<()> {
             hz(&l.cantilever_rad_s)
         );
     }
-    if !plant.flex_links().is_empty() {
-        let method = match plant.integrator() {
-            spacehil_config::Integrator::Rk4 => "RK4".to_string(),
-            spacehil_config::Integrator::GeneralizedAlpha => match r.rho_infinity {
-                Some(rho) => format!("generalized-alpha (rho_infinity {})", significant(rho, 3)),
-                None => "generalized-alpha (default rho_infinity)".to_string(),
-            },
-        };
+    let method = match plant.integrator() {
+        spacehil_config::Integrator::Rk4 => format!("RK4 at a fixed {} ms", significant(r.dt_ns as f64 * 1e-6, 4)),
+        spacehil_config::Integrator::DormandPrince | spacehil_config::Integrator::BogackiShampine => {
+            let t = &r.tolerance;
+            let tol = |t: spacehil_config::Tolerance| format!("{:.0e} + {:.0e} |x|", t.abs, t.rel);
+            format!(
+                "{}, error within position {}, attitude {}, rate {} (RK4 at {} ms while contact is near)",
+                plant.adaptive_name().unwrap_or("?"),
+                tol(t.position),
+                tol(t.attitude),
+                tol(t.rate),
+                significant(r.dt_ns as f64 * 1e-6, 4)
+            )
+        }
+        spacehil_config::Integrator::GeneralizedAlpha => match r.rho_infinity {
+            Some(rho) => format!("generalized-alpha (rho_infinity {})", significant(rho, 3)),
+            None => "generalized-alpha (default rho_infinity)".to_string(),
+        },
+    };
+    if plant.flex_links().is_empty() {
+        println!("  integrator {method}");
+    } else {
         println!(
             "  integrator {method} ({} elastic coordinates)",
             plant.elastic_joints().len()

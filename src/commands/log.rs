@@ -231,63 +231,7 @@ pub fn info(path: &Path, as_json: bool) -> Result<()> {
         }
     }
     match summary {
-        Some(s) => {
-            let g = |k: &str| s.get(k).cloned().unwrap_or_default();
-            let (reason, text) = (g("end_reason"), g("end_text"));
-            println!("  summary:");
-            if text.is_empty() || text == reason {
-                println!("    end            {reason}");
-            } else {
-                println!("    end            {reason}: {text}");
-            }
-            println!(
-                "    final error    axial {} m, normal {} m, attitude {} deg",
-                fixed(&g("final_axial_m"), 4),
-                fixed(&g("final_normal_m"), 4),
-                fixed(&g("final_attitude_deg"), 3)
-            );
-            println!(
-                "    settle time    {}",
-                with_unit(&g("settle_time_s"), 2, "s")
-            );
-            match s.get("grasp_s") {
-                None => println!("    Eq. 7          {}", g("success")),
-                Some(t) => {
-                    println!(
-                        "    success        {} (Eq. 7 and the capture criteria)",
-                        g("success")
-                    );
-                    println!(
-                        "    capture        grasp at {}, held to the end: {}, slip {} mm; \
-                         stack rate at the end {} deg/s",
-                        with_unit(t, 2, "s"),
-                        g("grasp_held"),
-                        fixed(&milli(&g("grasp_slip_m")), 2),
-                        fixed(&g("stack_rate_deg_s"), 3)
-                    );
-                }
-            }
-            if let (Some(o), Some(t)) = (
-                s.get("peak_ee_flex_offset_m"),
-                s.get("peak_tip_deflection_m"),
-            ) {
-                println!(
-                    "    flexible       end-effector offset from the rigid arm {} mm at most, \
-                     peak tip deflection {} mm",
-                    fixed(&milli(o), 3),
-                    fixed(&milli(t), 3)
-                );
-            }
-            if let Some(peak) = s.get("peak_contact_force_n") {
-                println!(
-                    "    contact        first at {}, {} begins, {} touching, peak normal force {} N",
-                    with_unit(&g("first_contact_s"), 2, "s"),
-                    g("contact_begins"),
-                    with_unit(&g("contact_s"), 2, "s"),
-                    fixed(peak, 2)
-                );
-            }
-        }
+        Some(s) => print_summary_metadata(&s),
         None => println!("  summary: none (the log was not closed; see above)"),
     }
     Ok(())
@@ -451,4 +395,75 @@ pub fn export(path: &Path, topic: &str, out: Option<&Path>) -> Result<()> {
         );
     }
     Ok(())
+}
+
+/// The summary metadata (`spacehil.summary`) for people.
+fn print_summary_metadata(s: &std::collections::BTreeMap<String, String>) {
+    let g = |k: &str| s.get(k).cloned().unwrap_or_default();
+    let (reason, text) = (g("end_reason"), g("end_text"));
+    println!("  summary:");
+    if text.is_empty() || text == reason {
+        println!("    end            {reason}");
+    } else {
+        println!("    end            {reason}: {text}");
+    }
+    println!(
+        "    final error    axial {} m, normal {} m, attitude {} deg",
+        fixed(&g("final_axial_m"), 4),
+        fixed(&g("final_normal_m"), 4),
+        fixed(&g("final_attitude_deg"), 3)
+    );
+    println!(
+        "    settle time    {}",
+        with_unit(&g("settle_time_s"), 2, "s")
+    );
+    match s.get("grasp_s") {
+        None => println!("    Eq. 7          {}", g("success")),
+        Some(t) => {
+            println!(
+                "    success        {} (Eq. 7 and the capture criteria)",
+                g("success")
+            );
+            println!(
+                "    capture        grasp at {}, held to the end: {}, slip {} mm; \
+                 stack rate at the end {} deg/s",
+                with_unit(t, 2, "s"),
+                g("grasp_held"),
+                fixed(&milli(&g("grasp_slip_m")), 2),
+                fixed(&g("stack_rate_deg_s"), 3)
+            );
+        }
+    }
+    if let (Some(o), Some(t)) = (
+        s.get("peak_ee_flex_offset_m"),
+        s.get("peak_tip_deflection_m"),
+    ) {
+        println!(
+            "    flexible       end-effector offset from the rigid arm {} mm at most, \
+             peak tip deflection {} mm",
+            fixed(&milli(o), 3),
+            fixed(&milli(t), 3)
+        );
+    }
+    if let Some(peak) = s.get("peak_contact_force_n") {
+        println!(
+            "    contact        first at {}, {} begins, {} touching, peak normal force {} N",
+            with_unit(&g("first_contact_s"), 2, "s"),
+            g("contact_begins"),
+            with_unit(&g("contact_s"), 2, "s"),
+            fixed(peak, 2)
+        );
+    }
+    if let Some(method) = s.get("integrator") {
+        println!(
+            "    integrator     {method}: {} steps ({} rejected), the smallest {} ms at {}; \
+             end-effector error estimate {} m, {} rad",
+            g("integration_steps"),
+            g("integration_rejected"),
+            fixed(&milli(&g("smallest_step_s")), 3),
+            with_unit(&g("smallest_step_at_s"), 3, "s"),
+            g("ee_error_estimate_m").parse::<f64>().map_or("?".into(), |v| format!("{v:.1e}")),
+            g("ee_error_estimate_rad").parse::<f64>().map_or("?".into(), |v| format!("{v:.1e}")),
+        );
+    }
 }

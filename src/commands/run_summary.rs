@@ -1,6 +1,6 @@
 //! The summary `spacehil run` prints at the end of a run.
 
-use spacehil_mission::{ContactSummary, GraspSummary, RunSummary};
+use spacehil_mission::{ContactSummary, GraspSummary, IntegrationSummary, RunSummary};
 
 /// A run's summary for the terminal: how it ended, its errors and Eq. 7, flexibility and
 /// contact and the capture phase when the scenario has them.
@@ -41,6 +41,9 @@ pub fn print_summary(run_id: &str, v: &RunSummary) {
         ),
     }
     println!("  stream digest {:016x}", v.stream_digest);
+    if let Some(i) = &v.integration {
+        print_integration(i);
+    }
     let ee = &v.ee_position_o;
     println!(
         "  end-effector at [{:.4}, {:.4}, {:.4}] m in O",
@@ -150,5 +153,30 @@ fn print_contact(c: &ContactSummary) {
     println!(
         "  target pushed to {:.2} mm/s by contact",
         c.target_speed_m_s * 1e3
+    );
+}
+
+/// The adaptive integrator's statistics: steps, rejections, the extreme steps and the
+/// end-effector's estimated error.
+fn print_integration(i: &IntegrationSummary) {
+    println!(
+        "  integrator {}: {} steps ({} rejected), {} derivative evaluations, steps {:.3} to {:.3} ms (the smallest at {:.3} s)",
+        i.method,
+        i.steps,
+        i.rejected,
+        i.evaluations,
+        i.smallest_step_s * 1e3,
+        i.largest_step_s * 1e3,
+        i.smallest_step_at_s
+    );
+    if i.fixed_periods > 0 {
+        println!(
+            "             {} control periods at the fixed step (contact near)",
+            i.fixed_periods
+        );
+    }
+    println!(
+        "             end-effector error estimate {:.1e} m, {:.1e} rad (the sum of the steps' local estimates)",
+        i.ee_error_estimate_m, i.ee_error_estimate_rad
     );
 }

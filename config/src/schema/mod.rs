@@ -63,10 +63,14 @@ pub struct RunSpec {
     /// Run seed; every random stream derives from it.
     #[serde(default)]
     pub seed: u64,
-    /// How the servicer is integrated (default: RK4 when every link is rigid,
-    /// generalized-alpha when a link is flexible).
+    /// How the servicer is integrated (default: Dormand-Prince 5(4) with step-size control
+    /// when every link is rigid, generalized-alpha when a link is flexible).
     #[serde(default)]
     pub integrator: Option<Integrator>,
+    /// The error tolerances of the adaptive integrators (`dormand_prince`,
+    /// `bogacki_shampine`).
+    #[serde(default)]
+    pub tolerance: ToleranceSpec,
     /// Generalized-alpha's spectral radius at infinite frequency, in [0, 1]: how much of a
     /// mode far above 1/dt is left after one step (1: none damped, the trapezoidal rule;
     /// default 0.8).
@@ -78,9 +82,17 @@ pub struct RunSpec {
 #[derive(Clone, Copy, Debug, Deserialize, PartialEq, Eq)]
 #[serde(rename_all = "snake_case")]
 pub enum Integrator {
-    /// Classic explicit RK4 (4th order; stable only while the stiffest mode has
-    /// `omega dt < 2.8`).
+    /// Classic explicit RK4 at the fixed step `dt_ns` (4th order; stable only while the
+    /// stiffest mode has `omega dt < 2.8`).
     Rk4,
+    /// Dormand-Prince 5(4) (Dormand and Prince 1980), explicit, with its embedded 4th-order
+    /// error estimate controlling the step within `run.tolerance`: steps end on every
+    /// control tick, sensor sample and disturbance edge; fixed RK4 steps of `dt_ns` while
+    /// contact is near. For rigid robots.
+    DormandPrince,
+    /// Bogacki-Shampine 3(2) (Bogacki and Shampine 1989), as `dormand_prince` with three
+    /// derivatives a step instead of six, and smaller steps for the same tolerance.
+    BogackiShampine,
     /// Implicit generalized-alpha (Chung and Hulbert 1993; Arnold and Bruls 2007 on the
     /// rotation group), solved by Newton iterations: 2nd order, unconditionally stable,
     /// damping modes far above 1/dt by `rho_infinity` per step and the slow ones hardly.
@@ -92,9 +104,57 @@ impl Integrator {
     pub fn name(&self) -> &'static str {
         match self {
             Integrator::Rk4 => "rk4",
+            Integrator::DormandPrince => "dormand_prince",
+            Integrator::BogackiShampine => "bogacki_shampine",
             Integrator::GeneralizedAlpha => "generalized_alpha",
         }
     }
+}
+
+/// The adaptive integrator's tolerances per state group: a step is accepted when every
+/// component's error estimate is within `abs + rel |x|` of its group.
+#[derive(Clone, Copy, Debug, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct ToleranceSpec {
+    /// Positions [m], joint angles [rad] and prismatic joint positions [m], the orbit's
+    /// radius [m].
+    #[serde(default = "default_tolerance")]
+    pub position: Tolerance,
+    /// Attitude quaternions' components (about half the angle, in rad), the orbit's
+    /// true anomaly [rad].
+    #[serde(default = "default_tolerance")]
+    pub attitude: Tolerance,
+    /// Rates: angular [rad/s], linear [m/s], joint [rad/s or m/s], and the orbit's.
+    #[serde(default = "default_tolerance")]
+    pub rate: Tolerance,
+}
+
+impl Default for ToleranceSpec {
+    fn default() -> Self {
+        Self {
+            position: default_tolerance(),
+            attitude: default_tolerance(),
+            rate: default_tolerance(),
+        }
+    }
+}
+
+/// One group's tolerance: absolute (in the group's unit) and relative.
+#[derive(Clone, Copy, Debug, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct Tolerance {
+    pub abs: f64,
+    pub rel: f64,
+}
+
+/// The default tolerance of every group.
+pub const DEFAULT_TOLERANCE: Tolerance = Tolerance {
+    abs: 1e-9,
+    rel: 1e-9,
+};
+
+fn default_tolerance() -> Tolerance {
+    DEFAULT_TOLERANCE
 }
 
 #[derive(Clone, Debug, Deserialize, PartialEq)]

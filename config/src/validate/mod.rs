@@ -452,7 +452,7 @@ impl Scenario {
         Ok(())
     }
 
-    /// Checks the disturbances, and the integrator's spectral radius.
+    /// Checks the disturbances, the integrator's tolerances and its spectral radius.
     fn validate_disturbances(&self) -> Result<(), ConfigError> {
         let s = &self.spec;
         for (i, d) in s.disturbances.iter().enumerate() {
@@ -472,6 +472,26 @@ impl Scenario {
                         format!("is {e}; expected a time after start_s = {}", d.start_s),
                     ));
                 }
+            }
+        }
+        let t = &s.run.tolerance;
+        for (group, tol) in [
+            ("position", t.position),
+            ("attitude", t.attitude),
+            ("rate", t.rate),
+        ] {
+            let at = |k: &'static str| [K("run"), K("tolerance"), K(group), K(k)];
+            if !(tol.abs.is_finite() && tol.abs > 0.0) {
+                return Err(self.error_at(
+                    &at("abs"),
+                    format!("is {}; expected an absolute tolerance > 0", tol.abs),
+                ));
+            }
+            if !(tol.rel.is_finite() && (0.0..1.0).contains(&tol.rel)) {
+                return Err(self.error_at(
+                    &at("rel"),
+                    format!("is {}; expected a relative tolerance from 0 to below 1", tol.rel),
+                ));
             }
         }
         if let Some(rho) = s.run.rho_infinity {

@@ -76,6 +76,8 @@ class EventKind(enum.IntEnum):
     """Two bodies began touching: index is the contact pair (summary order), value the normal approach speed [m/s]."""
     CONTACT_END = 7
     """They separated: value is the contact's peak normal force [N], limit its duration [s]."""
+    INTEGRATION_STATS = 12
+    """The adaptive integrator's statistics, published once at the end of a run: index 0 the steps (value) and rejected steps (limit), its text naming the method before a colon; 1 the smallest step [s] and its start [s]; 2 the end-effector's estimated error [m] and [rad]; 3 the derivative evaluations and the control periods stepped at the fixed step with contact near."""
     COMMAND_REJECTED = 10
     """A command was rejected (wrong tick, NaN/Inf, wrong length, wrong version)."""
     DEADLINE_MISS = 11

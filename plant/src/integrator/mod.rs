@@ -1,7 +1,10 @@
 //! The integrators: each advances the whole state one step under the held command, behind
 //! [`Integrator`]; the scenario's `run.integrator` picks one ([`for_scenario`]).
 //!
-//! - [`rk4`]: classic RK4 on the whole state (the default for a rigid robot).
+//! - [`embedded`]: Dormand-Prince 5(4) (the default for a rigid robot) or Bogacki-Shampine
+//!   3(2) with step-size control on the whole state; their periods with contact near take
+//!   RK4's fixed steps.
+//! - [`rk4`]: classic RK4 on the whole state at the fixed step.
 //! - [`generalized_alpha`]: the target and the orbit by RK4, the servicer by implicit
 //!   generalized-alpha (the default with flexible links: the beam modes reach kHz, which
 //!   explicit RK4 could carry only with a step ~20x smaller for the whole run, and a
@@ -12,6 +15,7 @@
 //! Each owns its scratch states and stage derivatives, allocated once at build.
 
 mod contact_stiffness;
+pub mod embedded;
 pub mod generalized_alpha;
 pub mod rk4;
 
@@ -36,8 +40,9 @@ pub(crate) trait Integrator: Send {
     }
 }
 
-/// The integrator `method` for a plant whose state looks like `state`, with the
-/// generalized-alpha spectral radius `rho_infinity`, and `contact` or not.
+/// The fixed-step integrator of `method` for a plant whose state looks like `state`, with
+/// the generalized-alpha spectral radius `rho_infinity`, and `contact` or not (RK4 for
+/// Dormand-Prince's fixed steps).
 pub(crate) fn for_scenario(
     method: Method,
     state: &PlantState,
@@ -45,7 +50,9 @@ pub(crate) fn for_scenario(
     contact: bool,
 ) -> Box<dyn Integrator> {
     match method {
-        Method::Rk4 => Box::new(rk4::Rk4::new(state)),
+        Method::Rk4 | Method::DormandPrince | Method::BogackiShampine => {
+            Box::new(rk4::Rk4::new(state))
+        }
         Method::GeneralizedAlpha => Box::new(generalized_alpha::GeneralizedAlpha::new(
             state,
             rho_infinity,

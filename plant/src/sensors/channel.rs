@@ -68,6 +68,12 @@ impl Channel {
         (t_ns as u64).is_multiple_of(self.period_ns)
     }
 
+    /// The first sample time after `t_ns`.
+    #[inline]
+    pub fn next_due_after(&self, t_ns: i64) -> i64 {
+        ((t_ns as u64 / self.period_ns + 1) * self.period_ns) as i64
+    }
+
     /// Takes a sample of `truth` at `t_ns`, carrying `exact` along unchanged.
     pub fn record(&mut self, t_ns: i64, truth: &[f64], exact: [f64; 4]) {
         debug_assert_eq!(truth.len(), self.dims);

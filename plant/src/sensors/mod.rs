@@ -106,6 +106,20 @@ impl Suite {
         }
     }
 
+    /// Whether any sensor is due at `t_ns`.
+    pub(crate) fn any_due(&self, t_ns: i64) -> bool {
+        self.sensors.iter().any(|(_, c)| c.due(t_ns))
+    }
+
+    /// The first sample time of any sensor after `t_ns`.
+    pub(crate) fn next_due_after(&self, t_ns: i64) -> i64 {
+        self.sensors
+            .iter()
+            .map(|(_, c)| c.next_due_after(t_ns))
+            .min()
+            .unwrap_or(i64::MAX)
+    }
+
     /// Writes into `m` each sensor's newest sample available at `t_ns`.
     pub(crate) fn write(&mut self, t_ns: i64, m: &mut Measurement) {
         for (sensor, channel) in &mut self.sensors {

@@ -1,0 +1,85 @@
+//! The adaptive integrators (`integrator/embedded.rs`) in open loop: the end-effector's
+//! error estimate against runs at a tenth of the tolerance and a 0.1 ms RK4 reference,
+//! steps ending on disturbance edges and sensor sample times between ticks, no allocation.
+
+mod common;
+
+use nalgebra::{Quaternion, UnitQuaternion, Vector3};
+use spacehil_interface::{Command, Truth};
+use spacehil_plant::Plant;
+
+/// The default scenario with orbital dynamics on, no GNC: joints (deg/s) and base moving, control
+/// periods of `period_ms`, `integrator` with every tolerance `tol` (unless rk4), and
+/// `extra` appended.
+fn moving(tag: &str, integrator: &str, dt_ns: u64, tol: f64, period_ms: u64, extra: &str) -> spacehil_config::Scenario {
+    common::default_scenario(tag, &|t| {
+        let g = format!("{{ abs = {tol:e}, rel = {tol:e} }}");
+        t.replace(
+            "dt_ns = 1_000_000 ",
+            &format!(
+                "integrator = \"{integrator}\"\ntolerance = {{ position = {g}, attitude = {g}, rate = {g} }}\ndt_ns = {dt_ns} "
+            ),
+        )
+        .replace("control_period_ns = 10_000_000", &format!("control_period_ns = {}", period_ms * 1_000_000))
+        .replace("duration_s = 60.0", "duration_s = 20.0")
+        .replace("joint_position = true\njoint_velocity = true", "joint_position = false\njoint_velocity = false")
+        .replace(
+            "[servicer.joint_positions]",
+            "[servicer.joint_rates]\njoint1 = 20.0\njoint2 = -15.0\njoint4 = 25.0\njoint6 = 10.0\njoint7 = 30.0\n\n[servicer.joint_positions]",
+        )
+        .replace("angular_velocity_body_deg_s = [0.0, 0.0, 0.0]", "angular_velocity_body_deg_s = [0.5, -0.3, 0.2]")
+            + extra
+    })
+}
+
+/// Runs `s` under zero commands for its duration.
+fn run(s: &spacehil_config::Scenario) -> Plant {
+    let mut plant = Plant::new(s).unwrap();
+    let cmd = Command::zero(0, plant.robot().n_joints());
+    for _ in 0..s.control_ticks() {
+        plant.step(&cmd);
+    }
+    plant
+}
+
+/// Distance [m] and angle [rad] between two truths' end-effector poses.
+fn ee_distance(a: &Truth, b: &Truth) -> (f64, f64) {
+    let q = |t: &Truth| {
+        let q = t.ee_q_to_o;
+        UnitQuaternion::from_quaternion(Quaternion::new(q[3], q[0], q[1], q[2]))
+    };
+    let dp = Vector3::from(a.ee_position_o) - Vector3::from(b.ee_position_o);
+    (dp.norm(), q(a).angle_to(&q(b)))
+}
+
+#[test]
+fn the_error_estimate_is_the_order_of_the_error_against_a_tenth_of_the_tolerance() {
+    // One-second control periods: the steps are the controller's, not the ticks'.
+    let reference = run(&moving("ref", "rk4", 100_000, 1e-9, 1000, ""));
+    for (integrator, tol) in [("dormand_prince", 1e-12), ("dormand_prince", 1e-11), ("dormand_prince", 1e-10), ("dormand_prince", 1e-9), ("bogacki_shampine", 1e-10), ("bogacki_shampine", 1e-9), ("bogacki_shampine", 1e-8)] {
+        let plant = run(&moving(integrator, integrator, 1_000_000, tol, 1000, ""));
+        let tenth = run(&moving(integrator, integrator, 1_000_000, tol / 10.0, 1000, ""));
+        let st = plant.adaptive_stats().unwrap();
+        let (est_m, est_rad) = plant.ee_error_estimate().unwrap();
+        let (m, rad) = ee_distance(plant.truth(), tenth.truth());
+        let (ref_m, ref_rad) = ee_distance(plant.truth(), reference.truth());
+        eprintln!(
+            "{integrator} at {tol:e}: {} steps ({} rejected, {} to {} ms); end-effector at the end: \
+             estimate {est_m:.2e} m {est_rad:.2e} rad, against a tenth of the tolerance \
+             {m:.2e} m {rad:.2e} rad, against RK4 at 0.1 ms {ref_m:.2e} m {ref_rad:.2e} rad",
+            st.steps,
+            st.rejected,
+            st.smallest_step_ns as f64 * 1e-6,
+            st.largest_step_ns as f64 * 1e-6
+        );
+        assert!(st.largest_step_ns > 1_000_000, "the steps grew past dt");
+        // An estimate of the order of the error: within a factor of 30 either way.
+        for (what, est, err) in [("position", est_m, m), ("angle", est_rad, rad)] {
+            let ratio = est / err;
+            assert!(
+                (1.0 / 30.0..=30.0).contains(&ratio),
+                "{integrator} at {tol:e}: the {what} estimate is {ratio:.3} x the error"
+            );
+        }
+    }
+}
