@@ -212,7 +212,9 @@ fn a_gnc_cycle_does_not_allocate_in_any_capture_phase() {
 }
 
 /// The end-effector's pose at every tick of a closed-loop run of `s`, and the plant.
-fn ee_trajectory(s: &spacehil_config::Scenario) -> (Vec<([f64; 3], [f64; 4])>, spacehil_plant::Plant) {
+fn ee_trajectory(
+    s: &spacehil_config::Scenario,
+) -> (Vec<([f64; 3], [f64; 4])>, spacehil_plant::Plant) {
     let mut plant = spacehil_plant::Plant::new(s).unwrap();
     let mut gnc = spacehil_gnc::Gnc::new(s).unwrap();
     let mut cmd = Command::zero(0, plant.robot().n_joints());
@@ -236,8 +238,12 @@ fn largest_difference(
     let mut worst = ((0.0, 0), (0.0, 0));
     for (k, ((pa, qa), (pb, qb))) in a.iter().zip(b).enumerate() {
         let dp = (0..3).map(|i| (pa[i] - pb[i]).powi(2)).sum::<f64>().sqrt();
-        let qa = nalgebra::UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(qa[3], qa[0], qa[1], qa[2]));
-        let qb = nalgebra::UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(qb[3], qb[0], qb[1], qb[2]));
+        let qa = nalgebra::UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(
+            qa[3], qa[0], qa[1], qa[2],
+        ));
+        let qb = nalgebra::UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(
+            qb[3], qb[0], qb[1], qb[2],
+        ));
         let da = qa.angle_to(&qb);
         if dp > worst.0 .0 {
             worst.0 = (dp, k + 1);
@@ -249,47 +255,47 @@ fn largest_difference(
     worst
 }
 
+/// The default scenario in closed loop, the end-effector at every tick: Dormand-Prince at
+/// the default tolerances (the default) and Bogacki-Shampine against RK4 at 0.1 ms, and the
+/// fixed 1 ms RK4 step beside them.
 #[test]
 fn adaptive_steps_follow_a_fine_fixed_step_reference_over_the_default_run() {
+    let with = |line: &str| {
+        let line = format!("[run]\n{line}\n");
+        move |t: String| t.replace("[run]\n", &line)
+    };
     let reference = common::scenario("ref-rk4", &|t| {
-        t.replace("dt_ns = 1_000_000 ", "integrator = \"rk4\"\ndt_ns = 100_000 ")
-    });
-    let fixed = common::scenario("rk4", &|t| t.replace("[run]\n", "[run]\nintegrator = \"rk4\"\n"));
-    let adaptive = common::scenario("dopri", &|t| t);
-    let tenth = common::scenario("dopri-tenth", &|t| {
         t.replace(
-            "[run]\n",
-            "[run]\ntolerance = { position = { abs = 1e-10, rel = 1e-10 }, attitude = { abs = 1e-10, rel = 1e-10 }, rate = { abs = 1e-10, rel = 1e-10 } }\n",
+            "dt_ns = 1_000_000 ",
+            "integrator = \"rk4\"\ndt_ns = 100_000 ",
         )
     });
     let (r, _) = ee_trajectory(&reference);
-    let (f, _) = ee_trajectory(&fixed);
-    let (a, plant) = ee_trajectory(&adaptive);
-    let (a10, _) = ee_trajectory(&tenth);
-    let bs = common::scenario("bs3", &|t| t.replace("[run]\n", "[run]\nintegrator = \"bogacki_shampine\"\n"));
-    let (b, bplant) = ee_trajectory(&bs);
-    eprintln!("bs3: {:?} {:?}", bplant.adaptive_stats(), bplant.ee_error_estimate());
-    eprintln!("bs3 vs reference: {:?}", largest_difference(&b, &r));
-    eprintln!("bs3 vs reference at the end: {:?}", largest_difference(&b[5999..], &r[5999..]));
-    for tol in ["1e-6", "1e-7", "1e-8"] {
-        for m in ["dormand_prince", "bogacki_shampine"] {
-            let t1 = tol.to_string();
-            let edit = move |t: String, f: f64| {
-                let v = t1.parse::<f64>().unwrap() * f;
-                t.replace("[run]\n", &format!("[run]\nintegrator = \"{m}\"\ntolerance = {{ position = {{ abs = {v:e}, rel = {v:e} }}, attitude = {{ abs = {v:e}, rel = {v:e} }}, rate = {{ abs = {v:e}, rel = {v:e} }} }}\n"))
-            };
-            let (x, p) = ee_trajectory(&common::scenario("x", &|t| edit(t, 1.0)));
-            let (x10, _) = ee_trajectory(&common::scenario("x10", &|t| edit(t, 0.1)));
-            eprintln!("{m} {tol}: {:?} est {:?}; vs ref {:?}; end vs ref {:?}; end vs tenth {:?}", p.adaptive_stats().unwrap().steps, p.ee_error_estimate(), largest_difference(&x, &r), largest_difference(&x[5999..], &r[5999..]), largest_difference(&x[5999..], &x10[5999..]));
-        }
+    let (fixed, _) = ee_trajectory(&common::scenario("rk4", &with("integrator = \"rk4\"")));
+    let (f_m, f_rad) = largest_difference(&fixed, &r);
+    eprintln!(
+        "RK4 at 1 ms: {:.2e} m (tick {}), {:.2e} rad (tick {})",
+        f_m.0, f_m.1, f_rad.0, f_rad.1
+    );
+    for (name, s) in [
+        ("Dormand-Prince (default)", common::scenario("dp", &|t| t)),
+        (
+            "Bogacki-Shampine",
+            common::scenario("bs", &with("integrator = \"bogacki_shampine\"")),
+        ),
+    ] {
+        let (a, plant) = ee_trajectory(&s);
+        let st = plant.adaptive_stats().expect("adaptive");
+        let (est_m, est_rad) = plant.ee_error_estimate().unwrap();
+        let ((dp, kp), (da, ka)) = largest_difference(&a, &r);
+        eprintln!(
+            "{name}: {} steps, {} rejected; against RK4 at 0.1 ms at most {dp:.2e} m (tick {kp}), \
+             {da:.2e} rad (tick {ka}); estimate at the end {est_m:.1e} m, {est_rad:.1e} rad",
+            st.steps, st.rejected
+        );
+        assert!(
+            dp < 1e-6 && da < 1e-6,
+            "{name} against 0.1 ms RK4: {dp:.3e} m, {da:.3e} rad"
+        );
     }
-    let st = plant.adaptive_stats().expect("the default is adaptive");
-    let estimate = plant.ee_error_estimate().unwrap();
-    eprintln!("adaptive: {st:?}, estimate {estimate:?}");
-    eprintln!("fixed 1 ms vs reference: {:?}", largest_difference(&f, &r));
-    eprintln!("adaptive vs reference: {:?}", largest_difference(&a, &r));
-    eprintln!("adaptive vs a tenth of its tolerance: {:?}", largest_difference(&a, &a10));
-    eprintln!("tenth vs reference: {:?}", largest_difference(&a10, &r));
-    let ((dp, _), (da, _)) = largest_difference(&a, &r);
-    assert!(dp < 1e-6 && da < 1e-6, "adaptive vs 0.1 ms RK4: {dp:.3e} m, {da:.3e} rad");
 }

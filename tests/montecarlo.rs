@@ -602,3 +602,55 @@ fn target_inertia_and_orbit_eccentricity_are_dispersed() {
     }
     let _ = std::fs::remove_dir_all(&d);
 }
+
+/// The default campaign (its 20 runs, the full 60 s) with the adaptive integrator (the
+/// default) and with the fixed 1 ms RK4 step: every run's verdict is the same and its settle
+/// time within 0.01 s (one tick).
+#[test]
+fn the_adaptive_integrator_keeps_every_verdict_of_the_fixed_step() {
+    let d = scratch("verdicts");
+    std::fs::create_dir_all(&d).unwrap();
+    let shipped = scenario();
+    let robot = Path::new(&shipped).with_file_name("../robots/servicer.urdf");
+    let fixed = d.join("fixed.toml");
+    let with_rk4 = std::fs::read_to_string(&shipped)
+        .unwrap()
+        .replace("[run]\n", "[run]\nintegrator = \"rk4\"\n")
+        .replace(
+            "\"../robots/servicer.urdf\"",
+            &format!("\"{}\"", robot.display()),
+        );
+    std::fs::write(&fixed, with_rk4).unwrap();
+    let per_run = |sc: &str, out: &Path| {
+        let o = run(&[
+            "montecarlo",
+            sc,
+            "--seed",
+            "11",
+            "--jobs",
+            "2",
+            "--in-process",
+            "--no-logs",
+            "--out",
+            out.to_str().unwrap(),
+        ]);
+        assert!(o.status.success(), "{}", text(&o));
+        json(&out.join("summary.json"))["per_run"]
+            .as_array()
+            .unwrap()
+            .clone()
+    };
+    let adaptive = per_run(&shipped, &d.join("adaptive"));
+    let rk4 = per_run(fixed.to_str().unwrap(), &d.join("fixed"));
+    assert_eq!(adaptive.len(), 20);
+    let mut worst: f64 = 0.0;
+    for (a, f) in adaptive.iter().zip(&rk4) {
+        assert_eq!(a["success"], f["success"], "run {}: {a} vs {f}", a["index"]);
+        match (a["settle_time_s"].as_f64(), f["settle_time_s"].as_f64()) {
+            (Some(x), Some(y)) => worst = worst.max((x - y).abs()),
+            (x, y) => assert_eq!(x, y, "run {}: settled in one only", a["index"]),
+        }
+    }
+    eprintln!("20 runs: the same verdicts, settle times at most {worst:.3} s apart");
+    assert!(worst <= 0.01 + 1e-9, "settle times {worst} s apart");
+}

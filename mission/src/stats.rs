@@ -174,7 +174,9 @@ impl RunStats {
     pub fn observe_event(&mut self, e: &Event) {
         let t = e.header.t_ns;
         if e.kind == EventKind::IntegrationStats as u32 {
-            self.integration.get_or_insert_with(Default::default).observe(e);
+            self.integration
+                .get_or_insert_with(Default::default)
+                .observe(e);
         } else if e.kind == EventKind::ContactBegin as u32 {
             self.first_touch_ns.get_or_insert(t);
             if self.touching_pairs == 0 {

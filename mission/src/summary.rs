@@ -90,12 +90,11 @@ impl IntegrationSummary {
             let (value, limit) = values[i];
             let mut text = [0u8; 96];
             let args = match i {
-                0 => format!("{}: {} steps, {} rejected", self.method, self.steps, self.rejected),
-                1 => format!(
-                    "smallest step {:.3} ms at {:.3} s",
-                    value * 1e3,
-                    limit
+                0 => format!(
+                    "{}: {} steps, {} rejected",
+                    self.method, self.steps, self.rejected
                 ),
+                1 => format!("smallest step {:.3} ms at {:.3} s", value * 1e3, limit),
                 2 => format!("end-effector error estimate {value:.2e} m, {limit:.2e} rad"),
                 _ => format!(
                     "{} derivative evaluations, {} periods at the fixed step",

@@ -98,16 +98,30 @@ impl Plant {
                 Some(d) if d <= edge => (d, true),
                 _ => (edge, false),
             };
-            let beyond = self.in_position_limit.iter().chain(&self.in_velocity_limit).any(|&b| b);
+            let beyond = self
+                .in_position_limit
+                .iter()
+                .chain(&self.in_velocity_limit)
+                .any(|&b| b);
             let max_ns = (edge - t) as u64;
-            let max_ns = if beyond { max_ns.min(self.dt_ns) } else { max_ns };
+            let max_ns = if beyond {
+                max_ns.min(self.dt_ns)
+            } else {
+                max_ns
+            };
             self.t_ns += a.step(&mut self.dy, &mut self.state, t, max_ns) as i64;
             if inputs_change && self.t_ns == edge {
                 a.inputs_changed();
             }
             if let Some(e) = &mut self.error_estimate {
                 let h_s = (self.t_ns - t) as f64 * 1e-9;
-                e.add(&mut self.dy, self.ee_link, &self.state, a.embedded_solution(), h_s);
+                e.add(
+                    &mut self.dy,
+                    self.ee_link,
+                    &self.state,
+                    a.embedded_solution(),
+                    h_s,
+                );
             }
             self.check_limits();
             self.sample_sensors();

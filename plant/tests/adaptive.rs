@@ -11,7 +11,14 @@ use spacehil_plant::Plant;
 /// The default scenario with orbital dynamics on, no GNC: joints (deg/s) and base moving, control
 /// periods of `period_ms`, `integrator` with every tolerance `tol` (unless rk4), and
 /// `extra` appended.
-fn moving(tag: &str, integrator: &str, dt_ns: u64, tol: f64, period_ms: u64, extra: &str) -> spacehil_config::Scenario {
+fn moving(
+    tag: &str,
+    integrator: &str,
+    dt_ns: u64,
+    tol: f64,
+    period_ms: u64,
+    extra: &str,
+) -> spacehil_config::Scenario {
     common::default_scenario(tag, &|t| {
         let g = format!("{{ abs = {tol:e}, rel = {tol:e} }}");
         t.replace(
@@ -56,9 +63,24 @@ fn ee_distance(a: &Truth, b: &Truth) -> (f64, f64) {
 fn the_error_estimate_is_the_order_of_the_error_against_a_tenth_of_the_tolerance() {
     // One-second control periods: the steps are the controller's, not the ticks'.
     let reference = run(&moving("ref", "rk4", 100_000, 1e-9, 1000, ""));
-    for (integrator, tol) in [("dormand_prince", 1e-12), ("dormand_prince", 1e-11), ("dormand_prince", 1e-10), ("dormand_prince", 1e-9), ("bogacki_shampine", 1e-10), ("bogacki_shampine", 1e-9), ("bogacki_shampine", 1e-8)] {
+    for (integrator, tol) in [
+        ("dormand_prince", 1e-12),
+        ("dormand_prince", 1e-11),
+        ("dormand_prince", 1e-10),
+        ("dormand_prince", 1e-9),
+        ("bogacki_shampine", 1e-10),
+        ("bogacki_shampine", 1e-9),
+        ("bogacki_shampine", 1e-8),
+    ] {
         let plant = run(&moving(integrator, integrator, 1_000_000, tol, 1000, ""));
-        let tenth = run(&moving(integrator, integrator, 1_000_000, tol / 10.0, 1000, ""));
+        let tenth = run(&moving(
+            integrator,
+            integrator,
+            1_000_000,
+            tol / 10.0,
+            1000,
+            "",
+        ));
         let st = plant.adaptive_stats().unwrap();
         let (est_m, est_rad) = plant.ee_error_estimate().unwrap();
         let (m, rad) = ee_distance(plant.truth(), tenth.truth());
@@ -82,4 +104,75 @@ fn the_error_estimate_is_the_order_of_the_error_against_a_tenth_of_the_tolerance
             );
         }
     }
+}
+
+#[test]
+fn steps_end_on_disturbance_edges_between_ticks() {
+    // Edges at 1.0033 s and 2.5071 s, inside control periods and plant steps: the impulse
+    // is exact only if steps end on them.
+    let disturbance = "\n[[disturbances]]\nlink = \"base_link\"\nframe = \"inertial\"\nforce_n = [3.0, -2.0, 1.0]\nstart_s = 1.0033\nend_s = 2.5071\n";
+    for integrator in ["dormand_prince", "bogacki_shampine"] {
+        let s = moving(integrator, integrator, 1_000_000, 1e-9, 10, disturbance);
+        let s = common::default_scenario(integrator, &|_| {
+            std::fs::read_to_string(&s.path)
+                .unwrap()
+                .replace("dynamics = true", "dynamics = false")
+        });
+        let mut plant = Plant::new(&s).unwrap();
+        let cmd = Command::zero(0, plant.robot().n_joints());
+        let p0 = Vector3::from(plant.truth().linear_momentum_o);
+        for _ in 0..300 {
+            plant.step(&cmd);
+        }
+        let p = Vector3::from(plant.truth().linear_momentum_o);
+        let expect = p0 + Vector3::new(3.0, -2.0, 1.0) * (2.5071 - 1.0033);
+        eprintln!(
+            "{integrator}: impulse off by {:.2e} relative",
+            (p - expect).norm() / expect.norm()
+        );
+        assert!(
+            (p - expect).norm() < 1e-9 * expect.norm(),
+            "{integrator}: P = {p}, expected {expect}"
+        );
+    }
+}
+
+#[test]
+fn sensors_sample_at_their_times_between_ticks() {
+    // Encoders at 250 Hz (every 4 ms) under 10 ms ticks, noise-free: each tick's sample (the
+    // newest, 2 ms before the tick or on it) equals the 0.1 ms RK4 reference's.
+    let encoders = |t: String| {
+        t.replace(
+            "[sensors.joint_encoders]       # rad\nnoise_std = 1e-5\nquantization = 1e-5",
+            "[sensors.joint_encoders]\nnoise_std = 0.0\nrate_hz = 250.0",
+        )
+    };
+    let text = |s: &spacehil_config::Scenario| encoders(std::fs::read_to_string(&s.path).unwrap());
+    let a = moving("enc-dp", "dormand_prince", 1_000_000, 1e-9, 10, "");
+    let r = moving("enc-ref", "rk4", 100_000, 1e-9, 10, "");
+    let a = common::default_scenario("enc-dp", &|_| text(&a));
+    let r = common::default_scenario("enc-ref", &|_| text(&r));
+    let (mut pa, mut pr) = (Plant::new(&a).unwrap(), Plant::new(&r).unwrap());
+    let cmd = Command::zero(0, pa.robot().n_joints());
+    let mut worst: f64 = 0.0;
+    for _ in 0..100 {
+        pa.step(&cmd);
+        pr.step(&cmd);
+        for i in 0..7 {
+            let d = pa.measurement().joint_position[i] - pr.measurement().joint_position[i];
+            worst = worst.max(d.abs());
+        }
+    }
+    let st = pa.adaptive_stats().unwrap();
+    eprintln!(
+        "250 Hz encoders: largest difference {worst:.2e} rad; steps {} (smallest {} ms)",
+        st.steps,
+        st.smallest_step_ns as f64 * 1e-6
+    );
+    assert!(worst < 1e-9, "samples off their times: {worst:e} rad");
+    assert!(
+        st.steps >= 300,
+        "at least the 4 ms sample steps and ticks: {}",
+        st.steps
+    );
 }

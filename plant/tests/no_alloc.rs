@@ -142,9 +142,9 @@ fn plant_step_in_contact_does_not_allocate() {
     let sphere = r#"<collision><origin xyz="0.3 0 0.05" rpy="0 0 0"/><geometry><sphere radius="0.05"/></geometry></collision>"#;
     let step = "[[target.features]]\nname = \"step\"\nshape = \"box\"\nsize_m = [0.1, 0.1, 0.1]\n\
                 position_m = [0.3, 0.0, 1.5503]\n[contact]";
-    // Both integrators: generalized-alpha with the target and the contact's stiffness in
-    // its implicit system.
-    for integrator in ["rk4", "generalized_alpha"] {
+    // Every integrator: generalized-alpha with the target and the contact's stiffness in
+    // its implicit system; Dormand-Prince handing the periods with contact near to RK4.
+    for integrator in ["rk4", "generalized_alpha", "dormand_prince"] {
         let tag = format!("alloc-contact-{integrator}");
         let mut plant = block_on_plate(&tag, integrator, sphere, 1.5995, 0.05, 20.0, step);
         let mut touching = 0;

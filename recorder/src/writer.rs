@@ -512,9 +512,18 @@ impl LogWriter {
             m.insert("integration_steps".into(), i.steps.to_string());
             m.insert("integration_rejected".into(), i.rejected.to_string());
             m.insert("smallest_step_s".into(), i.smallest_step_s.to_string());
-            m.insert("smallest_step_at_s".into(), i.smallest_step_at_s.to_string());
-            m.insert("ee_error_estimate_m".into(), i.ee_error_estimate_m.to_string());
-            m.insert("ee_error_estimate_rad".into(), i.ee_error_estimate_rad.to_string());
+            m.insert(
+                "smallest_step_at_s".into(),
+                i.smallest_step_at_s.to_string(),
+            );
+            m.insert(
+                "ee_error_estimate_m".into(),
+                i.ee_error_estimate_m.to_string(),
+            );
+            m.insert(
+                "ee_error_estimate_rad".into(),
+                i.ee_error_estimate_rad.to_string(),
+            );
         }
         // The viewers' channels close with the run.
         drop(self.live.take());

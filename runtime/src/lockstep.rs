@@ -424,7 +424,9 @@ pub fn run_node(
     );
     let _ = run.port.publish(m, t, events);
     if let Some(i) = run.plant.integration_summary() {
-        let _ = run.port.publish_events(&i.to_events(&run.plant.truth().header));
+        let _ = run
+            .port
+            .publish_events(&i.to_events(&run.plant.truth().header));
     }
     run.stats.observe_last(run.plant.truth());
     let summary = run.summary(true, "completed".into());

@@ -64,8 +64,12 @@ pub fn run(path: &Path) -> Result<()> {
         );
     }
     let method = match plant.integrator() {
-        spacehil_config::Integrator::Rk4 => format!("RK4 at a fixed {} ms", significant(r.dt_ns as f64 * 1e-6, 4)),
-        spacehil_config::Integrator::DormandPrince | spacehil_config::Integrator::BogackiShampine => {
+        spacehil_config::Integrator::Rk4 => format!(
+            "RK4 at a fixed {} ms",
+            significant(r.dt_ns as f64 * 1e-6, 4)
+        ),
+        spacehil_config::Integrator::DormandPrince
+        | spacehil_config::Integrator::BogackiShampine => {
             let t = &r.tolerance;
             let tol = |t: spacehil_config::Tolerance| format!("{:.0e} + {:.0e} |x|", t.abs, t.rel);
             format!(

@@ -462,8 +462,12 @@ fn print_summary_metadata(s: &std::collections::BTreeMap<String, String>) {
             g("integration_rejected"),
             fixed(&milli(&g("smallest_step_s")), 3),
             with_unit(&g("smallest_step_at_s"), 3, "s"),
-            g("ee_error_estimate_m").parse::<f64>().map_or("?".into(), |v| format!("{v:.1e}")),
-            g("ee_error_estimate_rad").parse::<f64>().map_or("?".into(), |v| format!("{v:.1e}")),
+            g("ee_error_estimate_m")
+                .parse::<f64>()
+                .map_or("?".into(), |v| format!("{v:.1e}")),
+            g("ee_error_estimate_rad")
+                .parse::<f64>()
+                .map_or("?".into(), |v| format!("{v:.1e}")),
         );
     }
 }

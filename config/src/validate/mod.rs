@@ -490,7 +490,10 @@ impl Scenario {
             if !(tol.rel.is_finite() && (0.0..1.0).contains(&tol.rel)) {
                 return Err(self.error_at(
                     &at("rel"),
-                    format!("is {}; expected a relative tolerance from 0 to below 1", tol.rel),
+                    format!(
+                        "is {}; expected a relative tolerance from 0 to below 1",
+                        tol.rel
+                    ),
                 ));
             }
         }

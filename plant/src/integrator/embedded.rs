@@ -261,7 +261,13 @@ impl EmbeddedRk {
                 self.record(t0_ns, h_ns);
                 let h = h_ns as f64 * 1e-9;
                 let e = self.tableau.e;
-                axpy(&mut self.tmp, Some(&self.out), &self.k[0], -h * e[0], Part::Whole);
+                axpy(
+                    &mut self.tmp,
+                    Some(&self.out),
+                    &self.k[0],
+                    -h * e[0],
+                    Part::Whole,
+                );
                 for (j, w) in e.iter().enumerate().skip(1).filter(|(_, w)| **w != 0.0) {
                     axpy(&mut self.tmp, None, &self.k[j], -h * w, Part::Whole);
                 }
@@ -299,7 +305,11 @@ impl EmbeddedRk {
         let last = self.tableau.stages() - 1;
         for i in 1..=last {
             let (done, rest) = self.k.split_at_mut(i);
-            let x = if i == last { &mut self.out } else { &mut self.tmp };
+            let x = if i == last {
+                &mut self.out
+            } else {
+                &mut self.tmp
+            };
             for (j, a) in self.tableau.a[i].iter().enumerate() {
                 let base = if j == 0 { Some(s) } else { None };
                 if j == 0 || *a != 0.0 {
@@ -371,13 +381,21 @@ fn error_over_tolerance(
         ([f(&x0.orbit)], [f(&x1.orbit)], ks)
     };
     for (f, t) in [
-        ((|o| o.r) as fn(&crate::orbit::OrbitState) -> f64, tol.position),
+        (
+            (|o| o.r) as fn(&crate::orbit::OrbitState) -> f64,
+            tol.position,
+        ),
         (|o| o.theta, tol.attitude),
         (|o| o.r_dot, tol.rate),
         (|o| o.theta_dot, tol.rate),
     ] {
         let (a, b, ks) = orbit(f);
-        group(&a, &b, std::array::from_fn(|j| std::slice::from_ref(&ks[j])), t);
+        group(
+            &a,
+            &b,
+            std::array::from_fn(|j| std::slice::from_ref(&ks[j])),
+            t,
+        );
     }
     worst
 }
