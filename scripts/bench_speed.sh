@@ -24,7 +24,7 @@ grep -q '^integrator = "rk4"' "$fixed" || { echo "bench_speed.sh: no [run] table
 one_core=()
 command -v taskset >/dev/null && one_core=(taskset -c "$(($(nproc) - 1))")
 factor() { # real-time factor of one in-process run
-  "${one_core[@]}" "$bin" run "$1" --in-process --summary-json "$tmp/s.json" >/dev/null 2>&1
+  "${one_core[@]}" "$bin" run "$1" --in-process --summary-json "$tmp/s.json" --force >/dev/null 2>&1
   python3 -c "import json; s = json.load(open('$tmp/s.json')); print(s['sim_s'] / s['wall_s'])"
 }
 median() { sort -g | awk '{a[NR] = $1} END {print a[int((NR + 1) / 2)]}'; }

@@ -211,10 +211,11 @@ fn a_gnc_cycle_does_not_allocate_in_any_capture_phase() {
     assert_eq!(seen, [true; 3], "synchronized, closed and grasped");
 }
 
+/// End-effector poses: position in O [m] and quaternion `[x, y, z, w]`, one per tick.
+type Trajectory = Vec<([f64; 3], [f64; 4])>;
+
 /// The end-effector's pose at every tick of a closed-loop run of `s`, and the plant.
-fn ee_trajectory(
-    s: &spacehil_config::Scenario,
-) -> (Vec<([f64; 3], [f64; 4])>, spacehil_plant::Plant) {
+fn ee_trajectory(s: &spacehil_config::Scenario) -> (Trajectory, spacehil_plant::Plant) {
     let mut plant = spacehil_plant::Plant::new(s).unwrap();
     let mut gnc = spacehil_gnc::Gnc::new(s).unwrap();
     let mut cmd = Command::zero(0, plant.robot().n_joints());

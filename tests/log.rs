@@ -151,6 +151,26 @@ fn a_logged_run_holds_every_sample_and_two_runs_give_identical_files() {
     assert!(log.attachment("../robots/servicer.urdf").is_some());
     let s = log.summary().unwrap();
     assert_eq!(s["end_reason"], "completed");
+    // The adaptive integrator's statistics: five events at the last tick, and the summary
+    // metadata made of them.
+    assert_eq!(s["integrator"], "Dormand-Prince 5(4)");
+    let events: Vec<spacehil_interface::Event> = log.decoded("/event").unwrap();
+    let stats: Vec<_> = events
+        .iter()
+        .filter(|e| e.kind == spacehil_interface::EventKind::IntegrationStats as u32)
+        .collect();
+    assert_eq!(stats.len(), 5);
+    assert!(stats.iter().all(|e| e.header.tick == 300));
+    let steps = stats[0].value as u64;
+    assert!(steps >= 300, "one step a tick at least: {steps}");
+    assert_eq!(s["integration_steps"], steps.to_string());
+    assert_eq!(
+        s["integration_rejected"],
+        (stats[0].limit as u64).to_string()
+    );
+    assert_eq!(s["smallest_step_s"], stats[1].value.to_string());
+    assert_eq!(s["ee_error_estimate_m"], stats[2].value.to_string());
+    assert!(stats[2].value > 0.0 && stats[2].value < 1e-6);
     // One FrameTransforms per Truth, naming every link.
     let tf_ch = log.channel("/tf").unwrap().id;
     let first_tf = log.messages.iter().find(|x| x.channel == tf_ch).unwrap();

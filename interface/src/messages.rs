@@ -403,7 +403,8 @@ interface_enum! {
         /// 0 the steps (`value`) and rejected steps (`limit`), its text naming the method
         /// before a colon; 1 the smallest step [s] and its start [s]; 2 the end-effector's
         /// estimated error [m] and [rad]; 3 the derivative evaluations and the control
-        /// periods stepped at the fixed step with contact near.
+        /// periods stepped at the fixed step with contact near; 4 the largest step [s] and
+        /// the steps forced beyond the tolerance at the smallest step.
         IntegrationStats = 12,
         /// A command was rejected (wrong tick, NaN/Inf, wrong length, wrong version).
         CommandRejected = 10,

@@ -70,6 +70,8 @@ pub struct IntegrationSummary {
     pub largest_step_s: f64,
     /// Control periods run at the fixed step because contact was near.
     pub fixed_periods: u64,
+    /// Steps at the smallest step (1 us) accepted beyond the tolerance.
+    pub forced: u64,
     /// The end-effector's estimated global error at the end: the sum over the steps of
     /// what each step's error estimate moves it, position [m] and angle [rad].
     pub ee_error_estimate_m: f64,
@@ -77,14 +79,15 @@ pub struct IntegrationSummary {
 }
 
 impl IntegrationSummary {
-    /// As the four `IntegrationStats` events (see `EventKind`), with `header`'s tick and
+    /// As the five `IntegrationStats` events (see `EventKind`), with `header`'s tick and
     /// time.
-    pub fn to_events(&self, header: &Header) -> [Event; 4] {
+    pub fn to_events(&self, header: &Header) -> [Event; 5] {
         let values = [
             (self.steps as f64, self.rejected as f64),
             (self.smallest_step_s, self.smallest_step_at_s),
             (self.ee_error_estimate_m, self.ee_error_estimate_rad),
             (self.evaluations as f64, self.fixed_periods as f64),
+            (self.largest_step_s, self.forced as f64),
         ];
         std::array::from_fn(|i| {
             let (value, limit) = values[i];
@@ -96,9 +99,14 @@ impl IntegrationSummary {
                 ),
                 1 => format!("smallest step {:.3} ms at {:.3} s", value * 1e3, limit),
                 2 => format!("end-effector error estimate {value:.2e} m, {limit:.2e} rad"),
-                _ => format!(
+                3 => format!(
                     "{} derivative evaluations, {} periods at the fixed step",
                     self.evaluations, self.fixed_periods
+                ),
+                _ => format!(
+                    "largest step {:.3} ms, {} steps forced beyond the tolerance",
+                    value * 1e3,
+                    self.forced
                 ),
             };
             write_text(&mut text, format_args!("{args}"));
@@ -126,7 +134,8 @@ impl IntegrationSummary {
             }
             1 => (self.smallest_step_s, self.smallest_step_at_s) = (e.value, e.limit),
             2 => (self.ee_error_estimate_m, self.ee_error_estimate_rad) = (e.value, e.limit),
-            _ => (self.evaluations, self.fixed_periods) = (e.value as u64, e.limit as u64),
+            3 => (self.evaluations, self.fixed_periods) = (e.value as u64, e.limit as u64),
+            _ => (self.largest_step_s, self.forced) = (e.value, e.limit as u64),
         }
     }
 }

@@ -157,6 +157,7 @@ impl Plant {
             smallest_step_at_s: st.smallest_step_at_ns as f64 * 1e-9,
             largest_step_s: st.largest_step_ns as f64 * 1e-9,
             fixed_periods: self.fixed_periods,
+            forced: st.forced,
             ee_error_estimate_m: self.ee_error_estimate().map_or(0.0, |e| e.0),
             ee_error_estimate_rad: self.ee_error_estimate().map_or(0.0, |e| e.1),
         })

@@ -176,3 +176,23 @@ fn sensors_sample_at_their_times_between_ticks() {
         st.steps
     );
 }
+
+#[test]
+fn a_state_gone_nan_ends_the_period_in_a_few_rejections() {
+    // The error estimate is NaN: each retry cuts the step fivefold down to the 1 us floor,
+    // where the rest of the interval is taken at once; the state is not finite and the run
+    // ends at the tick.
+    let s = moving("nan", "dormand_prince", 1_000_000, 1e-9, 10, "");
+    let mut plant = Plant::new(&s).unwrap();
+    let mut state = plant.state().clone();
+    state.u.as_vector_mut()[7] = f64::NAN;
+    plant.set_state(&state);
+    plant.step(&Command::zero(0, plant.robot().n_joints()));
+    let st = plant.adaptive_stats().unwrap();
+    eprintln!("NaN state: {st:?}");
+    assert!(!plant.is_finite());
+    assert!(
+        st.rejected <= 10 && st.forced == 1 && st.evaluations < 100,
+        "{st:?}"
+    );
+}

@@ -241,6 +241,8 @@ class IntegrationSummary:
     largest_step_s: float
     #: Control periods run at the fixed step because contact was near.
     fixed_periods: int
+    #: Steps at the smallest step (1 us) accepted beyond the tolerance.
+    forced: int
     #: The end-effector's estimated global error at the end (its order) [m], [rad].
     ee_error_estimate_m: float
     ee_error_estimate_rad: float

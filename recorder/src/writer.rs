@@ -511,6 +511,7 @@ impl LogWriter {
             m.insert("integrator".into(), i.method.clone());
             m.insert("integration_steps".into(), i.steps.to_string());
             m.insert("integration_rejected".into(), i.rejected.to_string());
+            m.insert("integration_forced".into(), i.forced.to_string());
             m.insert("smallest_step_s".into(), i.smallest_step_s.to_string());
             m.insert(
                 "smallest_step_at_s".into(),

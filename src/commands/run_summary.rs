@@ -169,6 +169,14 @@ fn print_integration(i: &IntegrationSummary) {
         i.largest_step_s * 1e3,
         i.smallest_step_at_s
     );
+    if i.forced > 0 {
+        println!(
+            "             warning: {} steps at the smallest step (1 us) were beyond the tolerance: \
+             the scenario is stiffer than an explicit step can follow there (raise \
+             run.tolerance, or integrator = \"rk4\" with a small dt_ns)",
+            i.forced
+        );
+    }
     if i.fixed_periods > 0 {
         println!(
             "             {} control periods at the fixed step (contact near)",
@@ -176,7 +184,7 @@ fn print_integration(i: &IntegrationSummary) {
         );
     }
     println!(
-        "             end-effector error estimate {:.1e} m, {:.1e} rad (the sum of the steps' local estimates)",
+        "             end-effector error estimate {:.1e} m, {:.1e} rad (its order: README, Integration)",
         i.ee_error_estimate_m, i.ee_error_estimate_rad
     );
 }

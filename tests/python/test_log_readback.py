@@ -140,6 +140,12 @@ def test_attachments_and_metadata(log_path):
     assert run["run_id"] == "motion_sync-seed7" and run["spacehil_version"]
     assert meta["spacehil.summary"]["end_reason"] == "completed"
     assert meta["spacehil.summary"]["success"] in ("PASS", "FAIL")
+    # The adaptive integrator's statistics (the default for the rigid arm).
+    summary = meta["spacehil.summary"]
+    assert summary["integrator"] == "Dormand-Prince 5(4)"
+    assert int(summary["integration_steps"]) >= 250
+    assert int(summary["integration_forced"]) == 0
+    assert 0.0 < float(summary["ee_error_estimate_m"]) < 1e-6
 
 
 def test_a_truncated_log_streams_up_to_its_last_whole_chunk(log_path):

@@ -129,21 +129,6 @@ impl From<&ToleranceSpec> for Tolerances {
     }
 }
 
-impl Tolerances {
-    /// Every tolerance times `f` (a reference run at a tenth of the tolerance: `f = 0.1`).
-    pub fn scaled(&self, f: f64) -> Self {
-        let s = |t: Tolerance| Tolerance {
-            abs: t.abs * f,
-            rel: t.rel * f,
-        };
-        Self {
-            position: s(self.position),
-            attitude: s(self.attitude),
-            rate: s(self.rate),
-        }
-    }
-}
-
 /// What the controller did over a run.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct AdaptiveStats {
@@ -242,6 +227,8 @@ impl EmbeddedRk {
             let error = self.attempt(dy, s, t0_ns, h_ns);
             let factor = if error == 0.0 {
                 FACTOR_MAX
+            } else if error.is_nan() {
+                FACTOR_MIN
             } else {
                 (SAFETY * error.powf(-self.tableau.exponent)).clamp(FACTOR_MIN, FACTOR_MAX)
             };
@@ -274,7 +261,9 @@ impl EmbeddedRk {
                 std::mem::swap(s, &mut self.out);
                 self.k.swap(0, self.tableau.stages() - 1);
                 self.first_stage_valid = true;
-                return h_ns;
+                // A state gone NaN takes the rest of the interval at once: the run ends at
+                // the tick (the plant's state is not finite).
+                return if error.is_nan() { max_ns } else { h_ns };
             }
             self.stats.rejected += 1;
             let shrunk = (h_ns as f64 * factor.min(1.0)) as u64;
@@ -348,7 +337,8 @@ fn error_over_tolerance(
             }
             let scale = t.abs + t.rel * x0[i].abs().max(x1[i].abs());
             let q = (h * e).abs() / scale;
-            if !(q <= worst) {
+            // A NaN estimate stays the worst (rejected).
+            if q > worst || q.is_nan() {
                 worst = q;
             }
         }
