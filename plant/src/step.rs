@@ -13,6 +13,7 @@
 use spacehil_interface::{Command, EventKind};
 use spacehil_multibody as mb;
 
+use crate::contact::Contact;
 use crate::integrator::embedded::EmbeddedRk;
 use crate::state::target_motion;
 use crate::Plant;
@@ -134,15 +135,20 @@ impl Plant {
         let Some(mut c) = self.dy.contact.take() else {
             return;
         };
+        self.place_contact(&mut c);
+        let period_s = (self.steps_per_control * self.dt_ns) as f64 * 1e-9;
+        self.contact_near = c.evaluate(Some(period_s));
+        self.dy.contact_near = self.contact_near;
+        self.dy.contact = Some(c);
+    }
+
+    /// Places the contact shapes at the current state.
+    fn place_contact(&mut self, c: &mut Contact) {
         let dy = &mut self.dy;
         dy.set_configuration(&self.state);
         mb::forward_kinematics(&dy.model, &mut dy.data, &dy.cfg);
         mb::velocities(&dy.model, &mut dy.data, &self.state.u);
         c.place(&dy.model, &dy.data, &target_motion(&self.state));
-        let period_s = (self.steps_per_control * self.dt_ns) as f64 * 1e-9;
-        self.contact_near = c.evaluate(Some(period_s));
-        self.dy.contact_near = self.contact_near;
-        self.dy.contact = Some(c);
     }
 
     /// Whether the published truth is finite (the state did not diverge): positions,
@@ -195,11 +201,7 @@ impl Plant {
         let Some(mut c) = self.dy.contact.take() else {
             return;
         };
-        let dy = &mut self.dy;
-        dy.set_configuration(&self.state);
-        mb::forward_kinematics(&dy.model, &mut dy.data, &dy.cfg);
-        mb::velocities(&dy.model, &mut dy.data, &self.state.u);
-        c.place(&dy.model, &dy.data, &target_motion(&self.state));
+        self.place_contact(&mut c);
         if rescan {
             self.contact_near = c.evaluate(Some(self.dt_ns as f64 * 1e-9));
             self.dy.contact_near = self.contact_near;
