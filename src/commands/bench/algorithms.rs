@@ -130,14 +130,15 @@ pub fn plant(scenario: &Path, as_json: bool, repeats: usize) -> Result<()> {
                 stats.unconverged
             );
         }
-        println!("  one plant step                {step_ns:>9.0} ns (median of {repeats})");
-        println!(
-            "  one control period ({} steps, sensors, truth) {period_ns:>9.0} ns",
-            plant.steps_per_control()
-        );
+        let (fixed, period_steps) = match plant.adaptive_name() {
+            Some(name) => (" of RK4 (its fixed path)", format!("{name}'s steps")),
+            None => ("", format!("{} steps", plant.steps_per_control())),
+        };
+        println!("  one plant step{fixed}   {step_ns:>9.0} ns (median of {repeats})");
+        println!("  one control period ({period_steps}, sensors, truth) {period_ns:>9.0} ns");
         println!("  one GNC cycle (navigation, guidance, control) {gnc_ns:>9.0} ns (median)");
         println!(
-            "  one plant step in closed loop (20 s of the run) {closed_loop_step_ns:>9.0} ns (mean)"
+            "  per dt of simulated time in closed loop (20 s of the run) {closed_loop_step_ns:>9.0} ns (mean)"
         );
         if closed.steps > 0 {
             println!(
