@@ -84,7 +84,10 @@ enum spacehil_event_kind {
      * 0 the steps (value) and rejected steps (limit), its text naming the method
      * before a colon; 1 the smallest step [s] and its start [s]; 2 the end-effector's
      * estimated error [m] and [rad]; 3 the derivative evaluations and the control
-     * periods stepped at the fixed step with contact near. */
+     * periods stepped at the fixed step with contact near; 4 the largest step [s] and
+     * the steps forced beyond the tolerance at the smallest step; with a reference run
+     * (run.error_reference), 5 the end-effector's distance to it at the end [m] and
+     * [rad], 6 the largest over the run. */
     SPACEHIL_EVENT_INTEGRATION_STATS = 12,
     /* A command was rejected (wrong tick, NaN/Inf, wrong length, wrong version). */
     SPACEHIL_EVENT_COMMAND_REJECTED = 10,

@@ -404,7 +404,9 @@ interface_enum! {
         /// before a colon; 1 the smallest step [s] and its start [s]; 2 the end-effector's
         /// estimated error [m] and [rad]; 3 the derivative evaluations and the control
         /// periods stepped at the fixed step with contact near; 4 the largest step [s] and
-        /// the steps forced beyond the tolerance at the smallest step.
+        /// the steps forced beyond the tolerance at the smallest step; with a reference run
+        /// (`run.error_reference`), 5 the end-effector's distance to it at the end [m] and
+        /// [rad], 6 the largest over the run.
         IntegrationStats = 12,
         /// A command was rejected (wrong tick, NaN/Inf, wrong length, wrong version).
         CommandRejected = 10,

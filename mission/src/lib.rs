@@ -20,5 +20,5 @@ pub use settle::SettleTracker;
 pub use stats::RunStats;
 pub use summary::{
     ContactPairSummary, ContactSummary, FinalError, FlexOffset, FlexSummary, IntegrationSummary,
-    RunSummary, SERIES_PERIOD_NS,
+    ReferenceError, RunSummary, SERIES_PERIOD_NS,
 };

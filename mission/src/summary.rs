@@ -76,52 +76,75 @@ pub struct IntegrationSummary {
     /// what each step's error estimate moves it, position [m] and angle [rad].
     pub ee_error_estimate_m: f64,
     pub ee_error_estimate_rad: f64,
+    /// With `run.error_reference`: the end-effector's distance to the reference integrated
+    /// at a tenth of the tolerance under the same commands, at the end and the largest over
+    /// the ticks, position [m] and angle [rad].
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub reference: Option<ReferenceError>,
+}
+
+/// The end-effector's distance to the reference run (see
+/// [`IntegrationSummary::reference`]).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct ReferenceError {
+    pub end_m: f64,
+    pub end_rad: f64,
+    pub largest_m: f64,
+    pub largest_rad: f64,
 }
 
 impl IntegrationSummary {
-    /// As the five `IntegrationStats` events (see `EventKind`), with `header`'s tick and
-    /// time.
-    pub fn to_events(&self, header: &Header) -> [Event; 5] {
+    /// As the `IntegrationStats` events (see `EventKind`; five, seven with a reference),
+    /// with `header`'s tick and time.
+    pub fn to_events(&self, header: &Header) -> Vec<Event> {
+        let r = self.reference.unwrap_or_default();
         let values = [
             (self.steps as f64, self.rejected as f64),
             (self.smallest_step_s, self.smallest_step_at_s),
             (self.ee_error_estimate_m, self.ee_error_estimate_rad),
             (self.evaluations as f64, self.fixed_periods as f64),
             (self.largest_step_s, self.forced as f64),
+            (r.end_m, r.end_rad),
+            (r.largest_m, r.largest_rad),
         ];
-        std::array::from_fn(|i| {
-            let (value, limit) = values[i];
-            let mut text = [0u8; 96];
-            let args = match i {
-                0 => format!(
-                    "{}: {} steps, {} rejected",
-                    self.method, self.steps, self.rejected
-                ),
-                1 => format!("smallest step {:.3} ms at {:.3} s", value * 1e3, limit),
-                2 => format!("end-effector error estimate {value:.2e} m, {limit:.2e} rad"),
-                3 => format!(
-                    "{} derivative evaluations, {} periods at the fixed step",
-                    self.evaluations, self.fixed_periods
-                ),
-                _ => format!(
-                    "largest step {:.3} ms, {} steps forced beyond the tolerance",
-                    value * 1e3,
-                    self.forced
-                ),
-            };
-            write_text(&mut text, format_args!("{args}"));
-            Event {
-                header: Header {
-                    kind: Kind::Event as u32,
-                    ..*header
-                },
-                kind: EventKind::IntegrationStats as u32,
-                index: i as u32,
-                value,
-                limit,
-                text,
-            }
-        })
+        let n = if self.reference.is_some() { 7 } else { 5 };
+        (0..n)
+            .map(|i| {
+                let (value, limit) = values[i];
+                let mut text = [0u8; 96];
+                let args = match i {
+                    0 => format!(
+                        "{}: {} steps, {} rejected",
+                        self.method, self.steps, self.rejected
+                    ),
+                    1 => format!("smallest step {:.3} ms at {:.3} s", value * 1e3, limit),
+                    2 => format!("end-effector error estimate {value:.2e} m, {limit:.2e} rad"),
+                    3 => format!(
+                        "{} derivative evaluations, {} periods at the fixed step",
+                        self.evaluations, self.fixed_periods
+                    ),
+                    4 => format!(
+                        "largest step {:.3} ms, {} steps forced beyond the tolerance",
+                        value * 1e3,
+                        self.forced
+                    ),
+                    5 => format!("against the reference at the end {value:.2e} m, {limit:.2e} rad"),
+                    _ => format!("against the reference at most {value:.2e} m, {limit:.2e} rad"),
+                };
+                write_text(&mut text, format_args!("{args}"));
+                Event {
+                    header: Header {
+                        kind: Kind::Event as u32,
+                        ..*header
+                    },
+                    kind: EventKind::IntegrationStats as u32,
+                    index: i as u32,
+                    value,
+                    limit,
+                    text,
+                }
+            })
+            .collect()
     }
 
     /// Takes in one of those events.
@@ -135,7 +158,15 @@ impl IntegrationSummary {
             1 => (self.smallest_step_s, self.smallest_step_at_s) = (e.value, e.limit),
             2 => (self.ee_error_estimate_m, self.ee_error_estimate_rad) = (e.value, e.limit),
             3 => (self.evaluations, self.fixed_periods) = (e.value as u64, e.limit as u64),
-            _ => (self.largest_step_s, self.forced) = (e.value, e.limit as u64),
+            4 => (self.largest_step_s, self.forced) = (e.value, e.limit as u64),
+            5 => {
+                let r = self.reference.get_or_insert_with(Default::default);
+                (r.end_m, r.end_rad) = (e.value, e.limit);
+            }
+            _ => {
+                let r = self.reference.get_or_insert_with(Default::default);
+                (r.largest_m, r.largest_rad) = (e.value, e.limit);
+            }
         }
     }
 }

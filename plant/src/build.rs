@@ -226,6 +226,19 @@ fn method(
         checks::rk4_elastic(scenario, &m.model, &m.elastic, data, state)?;
     }
     let adaptive = matches!(integrator, Method::DormandPrince | Method::BogackiShampine);
+    if scenario.spec.run.error_reference && !adaptive {
+        return Err(scenario
+            .error_at(
+                &[Seg::Key("run"), Seg::Key("error_reference")],
+                format!(
+                    "needs an adaptive integrator (the reference is a run at a tenth of its \
+                     tolerance); this scenario's is {}: expected integrator = \
+                     \"dormand_prince\" or \"bogacki_shampine\"",
+                    integrator.name()
+                ),
+            )
+            .into());
+    }
     if adaptive && !m.elastic.is_empty() {
         return Err(scenario
             .error_at(
@@ -238,6 +251,18 @@ fn method(
             .into());
     }
     Ok(integrator)
+}
+
+/// The reference of `run.error_reference`: the scenario at a tenth of its tolerance.
+fn reference_plant(scenario: &Scenario) -> Result<Plant, PlantError> {
+    let mut s = scenario.clone();
+    let t = &mut s.spec.run.tolerance;
+    for g in [&mut t.position, &mut t.attitude, &mut t.rate] {
+        g.abs *= 0.1;
+        g.rel *= 0.1;
+    }
+    s.spec.run.error_reference = false;
+    Plant::new(&s)
 }
 
 /// The target's inertia (principal axes) and its inverse, if f64 can hold it.
@@ -384,6 +409,8 @@ impl Plant {
             error_estimate: matches!(method, Method::DormandPrince | Method::BogackiShampine)
                 .then(|| ErrorEstimate::new(&state)),
             fixed_periods: 0,
+            reference: None,
+            reference_error: Default::default(),
             method,
             state,
             dt_ns: spec.run.dt_ns,
@@ -409,6 +436,9 @@ impl Plant {
             robot,
             dy,
         };
+        if spec.run.error_reference {
+            plant.reference = Some(Box::new(reference_plant(scenario)?));
+        }
         plant.sample_sensors();
         plant.observe_contact(0, 0.0, true);
         if plant.adaptive.is_some() {

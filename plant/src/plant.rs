@@ -41,6 +41,10 @@ pub struct Plant {
     pub(crate) error_estimate: Option<ErrorEstimate>,
     /// Control periods the adaptive integrator left to the fixed step (contact near).
     pub(crate) fixed_periods: u64,
+    /// With `run.error_reference`: the same plant at a tenth of the tolerance, stepped
+    /// under the same commands, and the end-effector's distance to it.
+    pub(crate) reference: Option<Box<Plant>>,
+    pub(crate) reference_error: spacehil_mission::ReferenceError,
     pub(crate) state: PlantState,
     pub(crate) dt_ns: u64,
     pub(crate) steps_per_control: u64,
@@ -158,6 +162,7 @@ impl Plant {
             largest_step_s: st.largest_step_ns as f64 * 1e-9,
             fixed_periods: self.fixed_periods,
             forced: st.forced,
+            reference: self.reference.as_ref().map(|_| self.reference_error),
             ee_error_estimate_m: self.ee_error_estimate().map_or(0.0, |e| e.0),
             ee_error_estimate_rad: self.ee_error_estimate().map_or(0.0, |e| e.1),
         })
@@ -206,6 +211,9 @@ impl Plant {
         self.integrator.restart();
         if let Some(a) = &mut self.adaptive {
             a.inputs_changed();
+        }
+        if let Some(r) = &mut self.reference {
+            r.set_state(s);
         }
     }
 

@@ -10,7 +10,7 @@
 //! plant step, and a touching contact's stiffness would hold the controller to about that
 //! step anyway.
 
-use spacehil_interface::{Command, EventKind};
+use spacehil_interface::{Command, EventKind, Truth};
 use spacehil_multibody as mb;
 
 use crate::contact::Contact;
@@ -86,6 +86,14 @@ impl Plant {
         }
         self.tick += 1;
         self.publish();
+        if let Some(r) = &mut self.reference {
+            r.step(cmd);
+            let (m, rad) = ee_distance(&self.truth, &r.truth);
+            let e = &mut self.reference_error;
+            (e.end_m, e.end_rad) = (m, rad);
+            e.largest_m = e.largest_m.max(m);
+            e.largest_rad = e.largest_rad.max(rad);
+        }
     }
 
     /// The period's adaptive steps, each ending on the tick or the next sample or
@@ -254,4 +262,15 @@ impl Plant {
             self.in_velocity_limit[i] = fast;
         }
     }
+}
+
+/// Distance [m] and angle [rad] between two truths' end-effector poses.
+fn ee_distance(a: &Truth, b: &Truth) -> (f64, f64) {
+    let q = |t: &Truth| {
+        let [x, y, z, w] = t.ee_q_to_o;
+        nalgebra::UnitQuaternion::new_unchecked(nalgebra::Quaternion::new(w, x, y, z))
+    };
+    let d = |i: usize| a.ee_position_o[i] - b.ee_position_o[i];
+    let m = (d(0) * d(0) + d(1) * d(1) + d(2) * d(2)).sqrt();
+    (m, q(a).angle_to(&q(b)))
 }

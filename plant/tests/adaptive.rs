@@ -196,3 +196,50 @@ fn a_state_gone_nan_ends_the_period_in_a_few_rejections() {
         "{st:?}"
     );
 }
+
+#[test]
+fn the_error_reference_is_the_run_at_a_tenth_of_the_tolerance() {
+    let tol = 1e-11;
+    let s = moving("with-ref", "dormand_prince", 1_000_000, tol, 1000, "");
+    let with_reference = common::default_scenario("with-ref", &|_| {
+        std::fs::read_to_string(&s.path)
+            .unwrap()
+            .replace("[run]\n", "[run]\nerror_reference = true\n")
+    });
+    let plant = run(&with_reference);
+    let tenth = run(&moving(
+        "tenth",
+        "dormand_prince",
+        1_000_000,
+        tol / 10.0,
+        1000,
+        "",
+    ));
+    let alone = run(&s);
+    let r = plant
+        .integration_summary()
+        .unwrap()
+        .reference
+        .expect("a reference");
+    let (m, rad) = ee_distance(plant.truth(), tenth.truth());
+    eprintln!("reference at the end {:.3e} m {:.3e} rad (largest {:.3e} m {:.3e} rad); a tenth of the tolerance run apart: {m:.3e} m {rad:.3e} rad", r.end_m, r.end_rad, r.largest_m, r.largest_rad);
+    assert!((r.end_m - m).abs() <= 0.01 * m && (r.end_rad - rad).abs() <= 0.01 * rad);
+    assert!(r.largest_m >= r.end_m && r.largest_rad >= r.end_rad);
+    // The reference does not touch the run itself.
+    assert_eq!(plant.truth().ee_position_o, alone.truth().ee_position_o);
+}
+
+#[test]
+fn an_error_reference_needs_an_adaptive_integrator() {
+    let s = moving("ref-rk4", "rk4", 1_000_000, 1e-9, 10, "");
+    let s = common::default_scenario("ref-rk4", &|_| {
+        std::fs::read_to_string(&s.path)
+            .unwrap()
+            .replace("[run]\n", "[run]\nerror_reference = true\n")
+    });
+    let err = Plant::new(&s).err().expect("refused").to_string();
+    assert!(
+        err.contains("key `run.error_reference`") && err.contains("needs an adaptive integrator"),
+        "{err}"
+    );
+}

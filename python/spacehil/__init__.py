@@ -43,6 +43,7 @@ __all__ = [
     "ContactPairSummary",
     "GraspSummary",
     "IntegrationSummary",
+    "ReferenceError",
     "montecarlo",
     "read_log",
     "LogData",
@@ -227,6 +228,17 @@ class GraspSummary:
 
 
 @dataclass(frozen=True)
+class ReferenceError:
+    """The end-effector's distance to the reference run at a tenth of the tolerance
+    (``run.error_reference = true``): at the end and the largest, [m] and [rad]."""
+
+    end_m: float
+    end_rad: float
+    largest_m: float
+    largest_rad: float
+
+
+@dataclass(frozen=True)
 class IntegrationSummary:
     """The adaptive integrator over the run (``run.integrator`` ``dormand_prince``, the
     default for a rigid robot, or ``bogacki_shampine``)."""
@@ -246,6 +258,13 @@ class IntegrationSummary:
     #: The end-effector's estimated global error at the end (its order) [m], [rad].
     ee_error_estimate_m: float
     ee_error_estimate_rad: float
+    #: With ``run.error_reference = true``.
+    reference: Optional[ReferenceError] = None
+
+    @classmethod
+    def from_dict(cls, d: Mapping[str, Any]) -> "IntegrationSummary":
+        r = d.get("reference")
+        return cls(**{**d, "reference": ReferenceError(**r) if r else None})
 
 
 @dataclass(frozen=True)
@@ -298,7 +317,7 @@ class RunSummary:
                 "ee_flex_offset": FlexOffset(**d["ee_flex_offset"]),
                 "contact": contact,
                 "grasp": GraspSummary(**d["grasp"]) if d.get("grasp") else None,
-                "integration": IntegrationSummary(**d["integration"])
+                "integration": IntegrationSummary.from_dict(d["integration"])
                 if d.get("integration")
                 else None,
             }

@@ -525,6 +525,16 @@ impl LogWriter {
                 "ee_error_estimate_rad".into(),
                 i.ee_error_estimate_rad.to_string(),
             );
+            if let Some(r) = &i.reference {
+                for (k, v) in [
+                    ("reference_error_end_m", r.end_m),
+                    ("reference_error_end_rad", r.end_rad),
+                    ("reference_error_largest_m", r.largest_m),
+                    ("reference_error_largest_rad", r.largest_rad),
+                ] {
+                    m.insert(k.into(), v.to_string());
+                }
+            }
         }
         // The viewers' channels close with the run.
         drop(self.live.take());

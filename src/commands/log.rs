@@ -454,6 +454,10 @@ fn print_summary_metadata(s: &std::collections::BTreeMap<String, String>) {
             fixed(peak, 2)
         );
     }
+    let e = |k: &str| {
+        g(k).parse::<f64>()
+            .map_or("?".into(), |v| format!("{v:.1e}"))
+    };
     if let Some(method) = s.get("integrator") {
         println!(
             "    integrator     {method}: {} steps ({} rejected), the smallest {} ms at {}; \
@@ -462,12 +466,18 @@ fn print_summary_metadata(s: &std::collections::BTreeMap<String, String>) {
             g("integration_rejected"),
             fixed(&milli(&g("smallest_step_s")), 3),
             with_unit(&g("smallest_step_at_s"), 3, "s"),
-            g("ee_error_estimate_m")
-                .parse::<f64>()
-                .map_or("?".into(), |v| format!("{v:.1e}")),
-            g("ee_error_estimate_rad")
-                .parse::<f64>()
-                .map_or("?".into(), |v| format!("{v:.1e}")),
+            e("ee_error_estimate_m"),
+            e("ee_error_estimate_rad"),
+        );
+    }
+    if s.contains_key("reference_error_end_m") {
+        println!(
+            "    reference      against a run at a tenth of the tolerance: {} m, {} rad at the \
+             end, {} m, {} rad at most",
+            e("reference_error_end_m"),
+            e("reference_error_end_rad"),
+            e("reference_error_largest_m"),
+            e("reference_error_largest_rad"),
         );
     }
 }

@@ -187,4 +187,10 @@ fn print_integration(i: &IntegrationSummary) {
         "             end-effector error estimate {:.1e} m, {:.1e} rad (its order: README, Integration)",
         i.ee_error_estimate_m, i.ee_error_estimate_rad
     );
+    if let Some(r) = &i.reference {
+        println!(
+            "             against the reference at a tenth of the tolerance: {:.1e} m, {:.1e} rad at the end, {:.1e} m, {:.1e} rad at most",
+            r.end_m, r.end_rad, r.largest_m, r.largest_rad
+        );
+    }
 }

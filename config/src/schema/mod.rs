@@ -71,6 +71,11 @@ pub struct RunSpec {
     /// `bogacki_shampine`).
     #[serde(default)]
     pub tolerance: ToleranceSpec,
+    /// With an adaptive integrator: also integrate a reference plant at a tenth of the
+    /// tolerance under the same commands, and report the end-effector's distance to it
+    /// (the integration error, measured; about 1.6x the integration's cost).
+    #[serde(default)]
+    pub error_reference: bool,
     /// Generalized-alpha's spectral radius at infinite frequency, in [0, 1]: how much of a
     /// mode far above 1/dt is left after one step (1: none damped, the trapezoidal rule;
     /// default 0.8).

@@ -77,7 +77,7 @@ class EventKind(enum.IntEnum):
     CONTACT_END = 7
     """They separated: value is the contact's peak normal force [N], limit its duration [s]."""
     INTEGRATION_STATS = 12
-    """The adaptive integrator's statistics, published once at the end of a run: index 0 the steps (value) and rejected steps (limit), its text naming the method before a colon; 1 the smallest step [s] and its start [s]; 2 the end-effector's estimated error [m] and [rad]; 3 the derivative evaluations and the control periods stepped at the fixed step with contact near."""
+    """The adaptive integrator's statistics, published once at the end of a run: index 0 the steps (value) and rejected steps (limit), its text naming the method before a colon; 1 the smallest step [s] and its start [s]; 2 the end-effector's estimated error [m] and [rad]; 3 the derivative evaluations and the control periods stepped at the fixed step with contact near; 4 the largest step [s] and the steps forced beyond the tolerance at the smallest step; with a reference run (run.error_reference), 5 the end-effector's distance to it at the end [m] and [rad], 6 the largest over the run."""
     COMMAND_REJECTED = 10
     """A command was rejected (wrong tick, NaN/Inf, wrong length, wrong version)."""
     DEADLINE_MISS = 11
