@@ -263,3 +263,23 @@ def test_the_fig4_example_runs_a_campaign_and_draws_the_figure():
         assert "3 of 3 runs met Eq. 7" in out.stdout
         with open(fig, "rb") as f:
             assert f.read(8) == b"\x89PNG\r\n\x1a\n"
+
+
+def test_the_integration_summary_is_typed_and_equals_the_clis():
+    with tempfile.TemporaryDirectory() as d:
+        with open(SCENARIO) as f:
+            text = f.read()
+        robot = os.path.join(ROOT, "config", "robots", "servicer.urdf")
+        text = text.replace('"../robots/servicer.urdf"', '"%s"' % robot)
+        path = os.path.join(d, "with_reference.toml")
+        with open(path, "w") as f:
+            f.write(text.replace("[run]\n", "[run]\nerror_reference = true\n", 1))
+        r = spacehil.run(path, duration_s=5)
+        ref = cli_summary(path, "--in-process", "--duration", "5")
+    same_summary(r.summary, ref)
+    i = r.summary.integration
+    assert isinstance(i, spacehil.IntegrationSummary)
+    assert i.method == "Dormand-Prince 5(4)" and i.steps >= 500 and i.forced == 0
+    assert isinstance(i.reference, spacehil.ReferenceError)
+    assert i.reference.largest_m >= i.reference.end_m >= 0.0
+    assert spacehil.run(SCENARIO, duration_s=1).summary.integration.reference is None
