@@ -75,3 +75,28 @@ pub fn run_metadata(
     }
     m
 }
+
+/// The adaptive integrator's statistics as summary metadata (`integrator`,
+/// `integration_steps`, ..., and `reference_error_*` with a reference run).
+pub fn integration_metadata(
+    m: &mut BTreeMap<String, String>,
+    i: &spacehil_mission::IntegrationSummary,
+) {
+    let mut put = |k: &str, v: String| {
+        m.insert(k.to_string(), v);
+    };
+    put("integrator", i.method.clone());
+    put("integration_steps", i.steps.to_string());
+    put("integration_rejected", i.rejected.to_string());
+    put("integration_forced", i.forced.to_string());
+    put("smallest_step_s", i.smallest_step_s.to_string());
+    put("smallest_step_at_s", i.smallest_step_at_s.to_string());
+    put("ee_error_estimate_m", i.ee_error_estimate_m.to_string());
+    put("ee_error_estimate_rad", i.ee_error_estimate_rad.to_string());
+    if let Some(r) = &i.reference {
+        put("reference_error_end_m", r.end_m.to_string());
+        put("reference_error_end_rad", r.end_rad.to_string());
+        put("reference_error_largest_m", r.largest_m.to_string());
+        put("reference_error_largest_rad", r.largest_rad.to_string());
+    }
+}

@@ -508,33 +508,7 @@ impl LogWriter {
             m.insert("stack_rate_deg_s".into(), g.stack_rate_deg_s.to_string());
         }
         if let Some(i) = &summary.integration {
-            m.insert("integrator".into(), i.method.clone());
-            m.insert("integration_steps".into(), i.steps.to_string());
-            m.insert("integration_rejected".into(), i.rejected.to_string());
-            m.insert("integration_forced".into(), i.forced.to_string());
-            m.insert("smallest_step_s".into(), i.smallest_step_s.to_string());
-            m.insert(
-                "smallest_step_at_s".into(),
-                i.smallest_step_at_s.to_string(),
-            );
-            m.insert(
-                "ee_error_estimate_m".into(),
-                i.ee_error_estimate_m.to_string(),
-            );
-            m.insert(
-                "ee_error_estimate_rad".into(),
-                i.ee_error_estimate_rad.to_string(),
-            );
-            if let Some(r) = &i.reference {
-                for (k, v) in [
-                    ("reference_error_end_m", r.end_m),
-                    ("reference_error_end_rad", r.end_rad),
-                    ("reference_error_largest_m", r.largest_m),
-                    ("reference_error_largest_rad", r.largest_rad),
-                ] {
-                    m.insert(k.into(), v.to_string());
-                }
-            }
+            crate::metadata::integration_metadata(&mut m, i);
         }
         // The viewers' channels close with the run.
         drop(self.live.take());

@@ -32,68 +32,8 @@ pub fn run(path: &Path) -> Result<()> {
         s.control_ticks(),
         r.seed
     );
-    for l in plant.flex_links() {
-        // The kinds of modes the link has (its elastic coordinates; 0 as mounted where
-        // it has none).
-        let has = l.mounted_rad_s.map(|w| w > 0.0);
-        let hz = |w: &[f64; 4]| {
-            let f = |i: usize| significant(w[i] / std::f64::consts::TAU, 4);
-            let mut kinds = Vec::new();
-            if has[0] || has[1] {
-                kinds.push(format!("bending {} / {} Hz", f(0), f(1)));
-            }
-            if has[2] {
-                kinds.push(format!("twist {} Hz", f(2)));
-            }
-            if has[3] {
-                kinds.push(format!("stretch {} Hz", f(3)));
-            }
-            kinds.join(", ")
-        };
-        println!(
-            "  flexible   {}: {:.3} m beam, {} elements, {:.2} kg/m",
-            l.name, l.length_m, l.elements, l.mass_per_length_kg_m
-        );
-        println!(
-            "             first modes as mounted (arm held): {}",
-            hz(&l.mounted_rad_s)
-        );
-        println!(
-            "             first modes of the beam alone, cantilevered: {}",
-            hz(&l.cantilever_rad_s)
-        );
-    }
-    let method = match plant.integrator() {
-        spacehil_config::Integrator::Rk4 => format!(
-            "RK4 at a fixed {} ms",
-            significant(r.dt_ns as f64 * 1e-6, 4)
-        ),
-        spacehil_config::Integrator::DormandPrince
-        | spacehil_config::Integrator::BogackiShampine => {
-            let t = &r.tolerance;
-            let tol = |t: spacehil_config::Tolerance| format!("{:.0e} + {:.0e} |x|", t.abs, t.rel);
-            format!(
-                "{}, error within position {}, attitude {}, rate {} (RK4 at {} ms while contact is near)",
-                plant.adaptive_name().unwrap_or("?"),
-                tol(t.position),
-                tol(t.attitude),
-                tol(t.rate),
-                significant(r.dt_ns as f64 * 1e-6, 4)
-            )
-        }
-        spacehil_config::Integrator::GeneralizedAlpha => match r.rho_infinity {
-            Some(rho) => format!("generalized-alpha (rho_infinity {})", significant(rho, 3)),
-            None => "generalized-alpha (default rho_infinity)".to_string(),
-        },
-    };
-    if plant.flex_links().is_empty() {
-        println!("  integrator {method}");
-    } else {
-        println!(
-            "  integrator {method} ({} elastic coordinates)",
-            plant.elastic_joints().len()
-        );
-    }
+    print_flex(&plant);
+    print_integrator(&plant, r);
     println!("  gnc        {}", gnc.describe());
     let tr = plant.truth();
     println!(
@@ -196,4 +136,74 @@ pub fn run(path: &Path) -> Result<()> {
         }
     }
     Ok(())
+}
+
+/// Each flexible link: its beam and its first modes, as mounted and cantilevered.
+fn print_flex(plant: &Plant) {
+    for l in plant.flex_links() {
+        // The kinds of modes the link has (its elastic coordinates; 0 as mounted where
+        // it has none).
+        let has = l.mounted_rad_s.map(|w| w > 0.0);
+        let hz = |w: &[f64; 4]| {
+            let f = |i: usize| significant(w[i] / std::f64::consts::TAU, 4);
+            let mut kinds = Vec::new();
+            if has[0] || has[1] {
+                kinds.push(format!("bending {} / {} Hz", f(0), f(1)));
+            }
+            if has[2] {
+                kinds.push(format!("twist {} Hz", f(2)));
+            }
+            if has[3] {
+                kinds.push(format!("stretch {} Hz", f(3)));
+            }
+            kinds.join(", ")
+        };
+        println!(
+            "  flexible   {}: {:.3} m beam, {} elements, {:.2} kg/m",
+            l.name, l.length_m, l.elements, l.mass_per_length_kg_m
+        );
+        println!(
+            "             first modes as mounted (arm held): {}",
+            hz(&l.mounted_rad_s)
+        );
+        println!(
+            "             first modes of the beam alone, cantilevered: {}",
+            hz(&l.cantilever_rad_s)
+        );
+    }
+}
+
+/// The integration method, with its tolerances or its damping.
+fn print_integrator(plant: &Plant, r: &spacehil_config::RunSpec) {
+    let method = match plant.integrator() {
+        spacehil_config::Integrator::Rk4 => format!(
+            "RK4 at a fixed {} ms",
+            significant(r.dt_ns as f64 * 1e-6, 4)
+        ),
+        spacehil_config::Integrator::DormandPrince
+        | spacehil_config::Integrator::BogackiShampine => {
+            let t = &r.tolerance;
+            let tol = |t: spacehil_config::Tolerance| format!("{:.0e} + {:.0e} |x|", t.abs, t.rel);
+            format!(
+                "{}, error within position {}, attitude {}, rate {} (RK4 at {} ms while contact is near)",
+                plant.adaptive_name().unwrap_or("?"),
+                tol(t.position),
+                tol(t.attitude),
+                tol(t.rate),
+                significant(r.dt_ns as f64 * 1e-6, 4)
+            )
+        }
+        spacehil_config::Integrator::GeneralizedAlpha => match r.rho_infinity {
+            Some(rho) => format!("generalized-alpha (rho_infinity {})", significant(rho, 3)),
+            None => "generalized-alpha (default rho_infinity)".to_string(),
+        },
+    };
+    if plant.flex_links().is_empty() {
+        println!("  integrator {method}");
+    } else {
+        println!(
+            "  integrator {method} ({} elastic coordinates)",
+            plant.elastic_joints().len()
+        );
+    }
 }
