@@ -33,13 +33,13 @@
 /* "SHIL" little-endian. */
 #define SPACEHIL_MAGIC 0x4C494853u
 /* Bumped on any change of meaning or layout. */
-#define SPACEHIL_INTERFACE_VERSION 5u
+#define SPACEHIL_INTERFACE_VERSION 6u
 /* Hello.flags: a recorder is required. */
 #define SPACEHIL_HELLO_RECORDER 1u
 /* Hello.flags: only holders of the run's secret may join. */
 #define SPACEHIL_HELLO_AUTHENTICATED 2u
 /* Hash of every layout below; sent in Hello and Ready. */
-#define SPACEHIL_LAYOUT_HASH 0x8774643a01fb186dULL
+#define SPACEHIL_LAYOUT_HASH 0xd1cd2749b03e8db1ULL
 
 /* What a message is. */
 enum spacehil_kind {
@@ -93,6 +93,27 @@ enum spacehil_event_kind {
     SPACEHIL_EVENT_COMMAND_REJECTED = 10,
     /* Realtime: the command was not there by its deadline; the last one was held. */
     SPACEHIL_EVENT_DEADLINE_MISS = 11,
+};
+
+/* Phases of the flight software's task, in Telemetry.phase; the recorder tells
+ * each change in the log's story. A controller that does not report them leaves 0. */
+enum spacehil_gnc_phase {
+    SPACEHIL_PHASE_UNKNOWN = 0,
+    /* Navigation converging (the target's attitude filter not yet initialised): the
+     * arm holds its posture. */
+    SPACEHIL_PHASE_INITIALISING = 1,
+    /* Motion synchronization: tracking the capture frame at the standoff. */
+    SPACEHIL_PHASE_SYNCHRONIZING = 2,
+    /* Closing in: the standoff shrinking toward its approach value. */
+    SPACEHIL_PHASE_APPROACHING = 3,
+    /* The fingers closing on the handle. */
+    SPACEHIL_PHASE_CLOSING = 4,
+    /* The grasp detected (fingers stopped, squeezing): holding and detumbling the stack. */
+    SPACEHIL_PHASE_GRASPED = 5,
+    /* A finger closed on nothing: the fingers open again, synchronizing. */
+    SPACEHIL_PHASE_GRASP_MISSED = 6,
+    /* A joint-space task ([gnc] task = "joint"). */
+    SPACEHIL_PHASE_JOINT_CONTROL = 7,
 };
 
 /* The first field of every message.
@@ -297,7 +318,8 @@ typedef struct {
     double settle_time_s;
     /* 1 while the errors have stayed within tolerance since the settle time. */
     uint32_t within_tolerance;
-    uint32_t _pad;
+    /* Where the flight software is in its task: a GncPhase (0 when it does not say). */
+    uint32_t phase;
     /* Estimated target attitude T -> O and rate in T [rad/s]. */
     double target_q_t_to_o[4];
     double target_rate_t[3];

@@ -24,7 +24,7 @@ pub const CONTACT_BODY_TARGET: u32 = u32::MAX;
 /// `"SHIL"` in little-endian.
 pub const MAGIC: u32 = 0x4C49_4853;
 /// Bumped on any change of meaning or layout.
-pub const INTERFACE_VERSION: u32 = 5;
+pub const INTERFACE_VERSION: u32 = 6;
 /// Length of names (run id, joint names, texts are longer), NUL-padded UTF-8.
 pub const NAME_LEN: usize = 32;
 
@@ -375,13 +375,53 @@ message! {
         pub settle_time_s: f64,
         /// 1 while the errors have stayed within tolerance since the settle time.
         pub within_tolerance: u32,
-        pub _pad: u32,
+        /// Where the flight software is in its task: a [`GncPhase`] (0 when it does not say).
+        pub phase: u32,
         /// Estimated target attitude T -> O and rate in T [rad/s].
         pub target_q_t_to_o: [f64; 4],
         pub target_rate_t: [f64; 3],
         /// Desired end-effector pose in O.
         pub ee_desired_position_o: [f64; 3],
         pub ee_desired_q_to_o: [f64; 4],
+    }
+}
+
+interface_enum! {
+    /// Phases of the flight software's task, in [`Telemetry`]`.phase`; the recorder tells
+    /// each change in the log's story. A controller that does not report them leaves 0.
+    pub enum GncPhase (c "spacehil_gnc_phase", "SPACEHIL_PHASE_") {
+        Unknown = 0,
+        /// Navigation converging (the target's attitude filter not yet initialised): the
+        /// arm holds its posture.
+        Initialising = 1,
+        /// Motion synchronization: tracking the capture frame at the standoff.
+        Synchronizing = 2,
+        /// Closing in: the standoff shrinking toward its approach value.
+        Approaching = 3,
+        /// The fingers closing on the handle.
+        Closing = 4,
+        /// The grasp detected (fingers stopped, squeezing): holding and detumbling the stack.
+        Grasped = 5,
+        /// A finger closed on nothing: the fingers open again, synchronizing.
+        GraspMissed = 6,
+        /// A joint-space task (`[gnc] task = "joint"`).
+        JointControl = 7,
+    }
+}
+
+impl GncPhase {
+    /// What the phase means, for people.
+    pub fn describe(&self) -> &'static str {
+        match self {
+            GncPhase::Unknown => "phase not reported",
+            GncPhase::Initialising => "initialising: navigation converging, the arm holds",
+            GncPhase::Synchronizing => "synchronizing: tracking the capture frame at the standoff",
+            GncPhase::Approaching => "approaching: closing the standoff",
+            GncPhase::Closing => "closing the fingers",
+            GncPhase::Grasped => "grasp detected: holding and detumbling",
+            GncPhase::GraspMissed => "grasp missed: fingers open, synchronizing",
+            GncPhase::JointControl => "joint control",
+        }
     }
 }
 

@@ -32,6 +32,11 @@ impl CaptureTask {
         r_t_to_o * (Vector3::from(self.capture.position_m) + self.capture_rot_t * standoff)
     }
 
+    /// Whether the standoff is closing in at `t_s` (see [`CaptureSpec::approaching_at`]).
+    pub fn approaching_at(&self, t_s: f64) -> bool {
+        self.capture.approaching_at(t_s)
+    }
+
     /// The desired end-effector attitude -> O.
     pub fn desired_rot_o(&self, r_t_to_o: &Matrix3<f64>) -> Matrix3<f64> {
         r_t_to_o * self.ee_desired_rot_t

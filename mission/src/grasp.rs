@@ -5,7 +5,7 @@
 use nalgebra::{Quaternion, UnitQuaternion, Vector3};
 use serde::{Deserialize, Serialize};
 use spacehil_config::Scenario;
-use spacehil_interface::{Truth, CONTACT_BODY_TARGET, MAX_CONTACTS};
+use spacehil_interface::{GncPhase, Truth, CONTACT_BODY_TARGET, MAX_CONTACTS};
 use spacehil_multibody as mb;
 
 use crate::stats::norm3;
@@ -21,6 +21,11 @@ pub const GRASP_CONFIRM_S: f64 = 0.5;
 pub struct GraspSummary {
     /// When every finger touched the target, staying so for [`GRASP_CONFIRM_S`] [s].
     pub grasp_s: Option<f64>,
+    /// When the flight software reported the grasp detected (its Telemetry phase turning
+    /// to Grasped) [s]; None where it never did, or where no telemetry was observed (the
+    /// plant's process sees none: a run with a recorder, or in one process, has it).
+    #[serde(default)]
+    pub detected_s: Option<f64>,
     /// Every finger kept touching from the grasp to the end.
     pub held: bool,
     /// Ticks after the grasp with a finger off the target.
@@ -148,6 +153,19 @@ impl GraspStats {
         s.target_rate_deg_s = norm3(&t.target_rate_t).to_degrees();
         s.base_rate_deg_s = norm3(&t.base_rate_b).to_degrees();
         s.stack_rate_deg_s = s.target_rate_deg_s.max(s.base_rate_deg_s);
+    }
+
+    /// When every finger touched the target so far [s] (see [`GraspSummary::grasp_s`]).
+    pub fn grasp_s(&self) -> Option<f64> {
+        self.summary.grasp_s
+    }
+
+    /// The flight software's phase at `t_ns` (from its Telemetry): the first Grasped is
+    /// the grasp it detected.
+    pub fn observe_phase(&mut self, t_ns: i64, phase: GncPhase) {
+        if phase == GncPhase::Grasped && self.summary.detected_s.is_none() {
+            self.summary.detected_s = Some(t_ns as f64 * 1e-9);
+        }
     }
 
     /// The summary, with the joints' peak efforts (`peak_joint_effort`, interface order).

@@ -2,7 +2,7 @@
 //! feed it the same messages, so the verdict they report is one.
 
 use spacehil_config::Scenario;
-use spacehil_interface::{Event, EventKind, Truth};
+use spacehil_interface::{Event, EventKind, GncPhase, Telemetry, Truth};
 
 use crate::grasp::GraspStats;
 use crate::summary::{ContactSummary, FinalError, FlexOffset, FlexSummary, SERIES_PERIOD_NS};
@@ -188,6 +188,19 @@ impl RunStats {
             if self.touching_pairs == 0 {
                 self.touched_ns += t - self.touching_since_ns;
             }
+        }
+    }
+
+    /// When every finger touched the target so far [s] (None: not yet, or no capture phase).
+    pub fn grasp_s(&self) -> Option<f64> {
+        self.grasp.as_ref().and_then(GraspStats::grasp_s)
+    }
+
+    /// The flight software's telemetry: its phase (the grasp it detected).
+    pub fn observe_telemetry(&mut self, t: &Telemetry) {
+        if let Some(g) = &mut self.grasp {
+            let phase = GncPhase::from_u32(t.phase).unwrap_or(GncPhase::Unknown);
+            g.observe_phase(t.header.t_ns, phase);
         }
     }
 

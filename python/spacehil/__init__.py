@@ -214,6 +214,9 @@ class GraspSummary:
 
     #: When every finger touched the target (staying so for 0.5 s) [s], or None.
     grasp_s: Optional[float]
+    #: When the flight software reported the grasp detected [s], or None (never, or no
+    #: telemetry seen: a run in two processes without a log).
+    detected_s: Optional[float]
     held: bool
     finger_off_ticks: int
     #: Largest displacement [m] and rotation [deg] of the target in the hand since the grasp.

@@ -11,6 +11,7 @@ pub mod replay;
 pub mod scene;
 pub mod schema;
 mod sinks;
+pub mod story;
 pub mod table;
 pub mod writer;
 

@@ -4,6 +4,11 @@
 //! (Lichtblick, older Foxglove) and `foxglove.sdk.v1` (Foxglove's SDK and app 2.x).
 //! Foxglove's own Rust SDK offers only the second, which Lichtblick cannot open.
 //!
+//! The server advertises the `time` capability and sends the log time (simulation time on
+//! the log's epoch, the clock of the file) before the first message of each tick, so a
+//! viewer plays the run on simulated time: its 3D panel looks up `/tf` at the run's time
+//! and its plots put each message at its tick, not at the moment it arrived.
+//!
 //! It lives in the recorder, never on the plant's path. Each viewer has its own thread and
 //! a bounded queue that drops its oldest messages when the viewer falls behind; the log is
 //! written before a viewer is offered anything and never waits for one.
@@ -90,6 +95,10 @@ struct Shared {
     viewers: Mutex<Vec<Arc<Viewer>>>,
     /// Subscriptions over all viewers: 0 means a message is not even looked at.
     subscribed: AtomicUsize,
+    /// Viewers connected: 0 means no time message is even made.
+    connected: AtomicUsize,
+    /// The last log time sent [ns since 1970], 0 before the first message.
+    time_ns: AtomicU64,
     stop: AtomicBool,
     server_info: String,
 }
@@ -115,7 +124,7 @@ impl LiveView {
         let server_info = json!({
             "op": "serverInfo",
             "name": format!("spacehil {run_name}"),
-            "capabilities": [],
+            "capabilities": ["time"],
             "supportedEncodings": [],
             "metadata": {},
             "sessionId": session,
@@ -126,6 +135,8 @@ impl LiveView {
             channel_ids: Mutex::new(Vec::new()),
             viewers: Mutex::new(Vec::new()),
             subscribed: AtomicUsize::new(0),
+            connected: AtomicUsize::new(0),
+            time_ns: AtomicU64::new(0),
             stop: AtomicBool::new(false),
             server_info,
         });
@@ -176,12 +187,26 @@ impl LiveView {
         Ok(())
     }
 
-    /// Offers one message to the viewers subscribed to its channel.
+    /// Offers one message to the viewers subscribed to its channel, after a time message
+    /// to every viewer when its log time is later than the last one sent (log times never
+    /// go back: the writer's order is tick by tick).
     pub fn log(&self, id: u16, log_time_ns: u64, data: &[u8]) {
-        if self.shared.subscribed.load(Ordering::Relaxed) == 0 {
+        let new_time = self
+            .shared
+            .time_ns
+            .fetch_max(log_time_ns, Ordering::Relaxed)
+            < log_time_ns;
+        if self.shared.connected.load(Ordering::Relaxed) == 0 {
+            return;
+        }
+        let subscribed = self.shared.subscribed.load(Ordering::Relaxed) > 0;
+        if !new_time && !subscribed {
             return;
         }
         for v in lock(&self.shared.viewers).iter() {
+            if new_time {
+                v.push(time_frame(log_time_ns));
+            }
             let Some(&sub) = lock(&v.subscriptions).get(&id) else {
                 continue;
             };
@@ -190,13 +215,7 @@ impl LiveView {
             frame.extend_from_slice(&sub.to_le_bytes());
             frame.extend_from_slice(&log_time_ns.to_le_bytes());
             frame.extend_from_slice(data);
-            let mut q = lock(&v.queue);
-            if q.len() >= VIEWER_BACKLOG {
-                q.pop_front();
-                v.dropped.fetch_add(1, Ordering::Relaxed);
-            }
-            q.push_back(frame);
-            v.ready.notify_one();
+            v.push(frame);
         }
     }
 
@@ -229,6 +248,27 @@ impl Drop for LiveView {
         if let Some(a) = self.accept.take() {
             let _ = a.join();
         }
+    }
+}
+
+/// The protocol's binary Time message: opcode 2, then the time [ns since 1970].
+fn time_frame(t_ns: u64) -> Vec<u8> {
+    let mut frame = Vec::with_capacity(9);
+    frame.push(0x02);
+    frame.extend_from_slice(&t_ns.to_le_bytes());
+    frame
+}
+
+impl Viewer {
+    /// Queues a frame, dropping the oldest when the viewer is a backlog behind.
+    fn push(&self, frame: Vec<u8>) {
+        let mut q = lock(&self.queue);
+        if q.len() >= VIEWER_BACKLOG {
+            q.pop_front();
+            self.dropped.fetch_add(1, Ordering::Relaxed);
+        }
+        q.push_back(frame);
+        self.ready.notify_one();
     }
 }
 
@@ -324,13 +364,20 @@ fn serve_viewer(stream: TcpStream, shared: &Shared) {
         ready: Condvar::new(),
         dropped: AtomicU64::new(0),
     });
+    // The run's time so far, so that a viewer joining late starts where the run is.
+    let now = shared.time_ns.load(Ordering::Relaxed);
+    if now > 0 {
+        viewer.push(time_frame(now));
+    }
     lock(&shared.viewers).push(viewer.clone());
+    shared.connected.fetch_add(1, Ordering::Relaxed);
     if ws.get_ref().set_nonblocking(true).is_ok() {
         pump(&mut ws, &viewer, shared);
     }
     let n = lock(&viewer.subscriptions).len();
     shared.subscribed.fetch_sub(n, Ordering::Relaxed);
     lock(&shared.viewers).retain(|v| !Arc::ptr_eq(v, &viewer));
+    shared.connected.fetch_sub(1, Ordering::Relaxed);
 }
 
 fn status(level: u8, message: &str) -> Message {

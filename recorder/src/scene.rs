@@ -62,6 +62,8 @@ struct Primitive {
     q: [f64; 4],
     shape: Shape,
     color: [f64; 4],
+    /// A mesh drawn in `color` rather than its own (to make it see-through).
+    override_color: bool,
 }
 
 #[derive(Clone, Debug)]
@@ -99,25 +101,49 @@ fn base64(bytes: &[u8]) -> String {
     out
 }
 
-/// Red, green, blue arrows along x, y, z of a frame.
-fn axes(length: f64) -> Vec<Primitive> {
+/// The colours of a frame's x, y, z arrows: red, green, blue.
+const RGB: [[f64; 4]; 3] = [
+    [1.0, 0.2, 0.2, 1.0],
+    [0.2, 0.9, 0.2, 1.0],
+    [0.2, 0.4, 1.0, 1.0],
+];
+/// The grasp's axes, told apart from every other frame's: magenta, yellow, cyan.
+const GRASP_COLOURS: [[f64; 4]; 3] = [
+    [1.0, 0.2, 0.9, 1.0],
+    [1.0, 0.9, 0.1, 1.0],
+    [0.1, 0.95, 0.95, 1.0],
+];
+/// The opacity of what contact arrows would hide in (the end-effector, the fingers, the
+/// target's features) in a scenario with `[contact]`.
+pub const SEE_THROUGH_ALPHA: f64 = 0.4;
+
+/// Arrows along x, y, z of a frame, coloured `colours`.
+fn axes(length: f64, colours: [[f64; 4]; 3]) -> Vec<Primitive> {
     let h = std::f64::consts::FRAC_PI_2;
-    [
-        ([0.0, 0.0, 0.0], [1.0, 0.2, 0.2, 1.0]),
-        ([0.0, 0.0, h], [0.2, 0.9, 0.2, 1.0]),
-        ([0.0, -h, 0.0], [0.2, 0.4, 1.0, 1.0]),
-    ]
-    .into_iter()
-    .map(|(rpy, color)| Primitive {
-        position: [0.0; 3],
-        q: rpy_quat(rpy),
-        shape: Shape::Arrow {
-            length,
-            diameter: length * 0.06,
-        },
-        color,
-    })
-    .collect()
+    [[0.0, 0.0, 0.0], [0.0, 0.0, h], [0.0, -h, 0.0]]
+        .into_iter()
+        .zip(colours)
+        .map(|(rpy, color)| Primitive {
+            position: [0.0; 3],
+            q: rpy_quat(rpy),
+            shape: Shape::Arrow {
+                length,
+                diameter: length * 0.06,
+            },
+            color,
+            override_color: false,
+        })
+        .collect()
+}
+
+/// Makes the primitives of `entity` see-through (at most [`SEE_THROUGH_ALPHA`] opaque).
+fn see_through(entity: &mut Entity) {
+    for p in &mut entity.primitives {
+        p.color[3] = p.color[3].min(SEE_THROUGH_ALPHA);
+        if let Shape::Model { .. } = p.shape {
+            p.override_color = true;
+        }
+    }
 }
 
 fn mesh_media_type(file: &str) -> Option<&'static str> {
@@ -195,6 +221,7 @@ fn link_entities(urdf: &Path, warnings: &mut Vec<String>) -> Result<Vec<Entity>,
                 q: rpy_quat(v.origin.rpy.0),
                 shape,
                 color,
+                override_color: false,
             });
         }
         if !primitives.is_empty() {
@@ -244,6 +271,7 @@ fn feature_primitives(scenario: &Scenario, warnings: &mut Vec<String>) -> Vec<Pr
             q: rpy_quat(deg),
             shape,
             color: [0.55, 0.4, 0.15, 1.0],
+            override_color: false,
         });
     }
     out
@@ -270,6 +298,7 @@ impl Scene {
                     length: tgt.length_m,
                 },
                 color: [0.85, 0.65, 0.2, 0.8],
+                override_color: false,
             }],
         });
         entities.push(Entity {
@@ -281,12 +310,12 @@ impl Scene {
         entities.push(Entity {
             id: "capture".into(),
             frame: CAPTURE_FRAME.into(),
-            primitives: axes(size),
+            primitives: axes(size, RGB),
         });
         entities.push(Entity {
             id: "ee_desired".into(),
             frame: DESIRED_FRAME.into(),
-            primitives: axes(size * 0.6),
+            primitives: axes(size * 0.6, RGB),
         });
         let links = model
             .links()
@@ -301,7 +330,23 @@ impl Scene {
             .iter()
             .flat_map(|g| &g.fingers)
             .filter_map(|name| Some(model.joint(model.joint_id(name)?).child_link.0 as u32))
-            .collect();
+            .collect::<Vec<u32>>();
+        if scenario.spec.contact.is_some() {
+            // Contact arrows have their heads at the contact point: inside what touches.
+            let ee = scenario
+                .spec
+                .servicer
+                .end_effector
+                .as_deref()
+                .unwrap_or("ee_link");
+            let mut clear = vec!["target_features".to_string(), format!("link/{ee}")];
+            for &f in &fingers {
+                clear.push(format!("link/{}", model.link(LinkId(f as usize)).name));
+            }
+            for e in entities.iter_mut().filter(|e| clear.contains(&e.id)) {
+                see_through(e);
+            }
+        }
         Ok(Scene {
             data: Data::new(&model),
             q: Configuration::neutral(&model),
@@ -420,6 +465,7 @@ impl Scene {
                 q: [q.i, q.j, q.k, q.w],
                 shape: Shape::Arrow { length, diameter },
                 color,
+                override_color: false,
             });
         }
         let mut entities = vec![Entity {
@@ -432,7 +478,7 @@ impl Scene {
             let q = truth.ee_q_to_o;
             let ee =
                 UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(q[3], q[0], q[1], q[2]));
-            let mut grasp = axes(0.08);
+            let mut grasp = axes(0.1, GRASP_COLOURS);
             for a in &mut grasp {
                 let qa = UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(
                     a.q[3], a.q[0], a.q[1], a.q[2],
@@ -536,7 +582,7 @@ fn write_entity(j: &mut Json, e: &Entity, t_ns: i64, lifetime_ns: i64, frame_loc
                     scale,
                 } => {
                     j.vec3("scale", *scale);
-                    j.bool("override_color", false);
+                    j.bool("override_color", p.override_color);
                     j.string("url", "");
                     j.string("media_type", media_type);
                     j.string("data", data_b64);

@@ -22,6 +22,7 @@ pub use crate::metadata::{launcher_metadata, run_metadata};
 use crate::scene::Scene;
 use crate::schema::{self, encode_cdr};
 use crate::sinks::{write_records, Sinks};
+use crate::story::{Level, Story, Verdict};
 
 /// How a log is written.
 #[derive(Clone, Debug)]
@@ -121,6 +122,8 @@ pub struct LogWriter {
     last_truth: Option<Truth>,
     summary: LogSummary,
     pending: Pending,
+    /// The run's story on `/log`.
+    story: Story,
 }
 
 pub(crate) fn mcap_err(e: mcap::McapError) -> String {
@@ -142,7 +145,7 @@ impl LogWriter {
         if out.is_none() && opts.live.is_none() {
             return Err("nothing to write: neither a log file nor a live view".into());
         }
-        let mcap = match out {
+        let mut mcap = match out {
             Some(path) => {
                 let file = File::create(path).map_err(|e| format!("{}: {e}", path.display()))?;
                 Some(
@@ -158,6 +161,12 @@ impl LogWriter {
             }
             None => None,
         };
+        // The metadata and attachments first: each closes the chunk open before it, and a
+        // chunk of schemas and channels alone would have no message times (its index says
+        // 0 to 0, and a viewer takes the log to start in 1970).
+        if let Some(mcap) = mcap.as_mut() {
+            write_records(mcap, scenario, metadata)?;
+        }
         let run_name = metadata.get("run_id").map_or("run", |s| s.as_str());
         let live = match &opts.live {
             Some(addr) => Some(LiveView::start(addr, run_name)?),
@@ -213,9 +222,6 @@ impl LogWriter {
             )?),
             None => None,
         };
-        if let Some(mcap) = sinks.mcap.as_mut() {
-            write_records(mcap, scenario, metadata)?;
-        }
         let Sinks { mcap, live, .. } = sinks;
         if let Some(l) = live.as_ref().filter(|_| !opts.live_wait.is_zero()) {
             if !l.wait_for_viewer(opts.live_wait) {
@@ -258,6 +264,7 @@ impl LogWriter {
                 ..LogSummary::default()
             },
             pending: Pending::default(),
+            story: Story::new(scenario),
         };
         let mut h = *hello;
         // What differs from run to run of the same stream stays out of the log.
@@ -269,8 +276,9 @@ impl LogWriter {
         let scene = w.scene.scene_update(w.epoch_ns).to_vec();
         w.raw(w.ch.scene, 0, &scene)?;
         for warning in std::mem::take(&mut w.scene.warnings) {
-            w.log(0, 3, &format!("recorder: {warning}"))?;
+            w.story.recorder(0, Level::Warn, warning);
         }
+        w.write_story()?;
         Ok(w)
     }
 
@@ -315,18 +323,22 @@ impl LogWriter {
         r
     }
 
-    /// A `foxglove.Log` line (level 2 info, 3 warning, 4 error).
-    pub fn log(&mut self, t_ns: i64, level: i64, text: &str) -> Result<(), String> {
-        let mut j = crate::json::Json::default();
-        j.open();
-        j.time("timestamp", self.epoch_ns + t_ns);
-        j.int("level", level);
-        j.string("message", text);
-        j.string("name", "spacehil");
-        j.string("file", "");
-        j.int("line", 0);
-        j.close();
-        self.raw(self.ch.log, t_ns, j.buf.as_bytes())
+    /// The story's new lines as `foxglove.Log` messages, each at its own time.
+    fn write_story(&mut self) -> Result<(), String> {
+        let lines: Vec<_> = self.story.drain().collect();
+        for line in lines {
+            let mut j = crate::json::Json::default();
+            j.open();
+            j.time("timestamp", self.epoch_ns + line.t_ns);
+            j.int("level", line.level as i64);
+            j.string("message", &line.text);
+            j.string("name", line.name);
+            j.string("file", "");
+            j.int("line", 0);
+            j.close();
+            self.raw(self.ch.log, line.t_ns, j.buf.as_bytes())?;
+        }
+        Ok(())
     }
 
     fn t_of(&self, tick: u64) -> i64 {
@@ -386,6 +398,7 @@ impl LogWriter {
                     }
                 }
                 self.stats.observe(&t);
+                self.story.truth(&t);
                 self.summary.ticks = k;
                 self.last_truth = Some(t);
             }
@@ -394,13 +407,17 @@ impl LogWriter {
             }
             while let Some(t) = self.pending.telemetry.pop_through(k) {
                 self.cdr_message(self.ch.telemetry, t_ns, &t)?;
+                self.stats.observe_telemetry(&t);
+                let grasp_s = self.stats.grasp_s();
+                self.story.telemetry(&t, grasp_s);
             }
             while let Some(e) = self.pending.event.pop_through(k) {
                 self.cdr_message(self.ch.event, t_ns, &e)?;
                 self.stats.observe_event(&e);
-                let text = format!("tick {k}: {}", name_str(&e.text));
-                self.log(t_ns, 3, &text)?;
+                self.story.event(&e, t_ns);
             }
+            self.story.tick_done(t_ns);
+            self.write_story()?;
         }
         Ok(())
     }
@@ -425,13 +442,13 @@ impl LogWriter {
             _ => "unknown",
         };
         let text = name_str(&end.text);
-        let level = if end.reason == EndReason::Completed as u32 {
-            2
-        } else {
-            4
-        };
-        self.log(t_ns, level, &format!("end: {reason}: {text}"))?;
         let completed = end.reason == EndReason::Completed as u32;
+        let said = if text.is_empty() || text == reason {
+            format!("end: {reason}")
+        } else {
+            format!("end: {reason}: {text}")
+        };
+        self.story.end(t_ns, completed, said);
         let s = &mut self.summary;
         s.end_reason = reason.into();
         s.end_text = text;
@@ -458,6 +475,16 @@ impl LogWriter {
         s.settle_time_s = self.stats.settle_time_s();
         s.success = self.stats.success(completed);
         let summary = s.clone();
+        self.story.verdict(
+            t_ns,
+            &Verdict {
+                completed,
+                success: summary.success,
+                settle_time_s: summary.settle_time_s,
+                grasp: summary.grasp.as_ref(),
+            },
+        );
+        self.write_story()?;
         let mut m = BTreeMap::new();
         m.insert("end_reason".into(), summary.end_reason.clone());
         m.insert("end_text".into(), summary.end_text.clone());
@@ -496,6 +523,10 @@ impl LogWriter {
         if let Some(g) = &summary.grasp {
             let grasp_s = g.grasp_s.map_or_else(|| "none".into(), |t| t.to_string());
             m.insert("grasp_s".into(), grasp_s);
+            let detected = g
+                .detected_s
+                .map_or_else(|| "none".into(), |t| t.to_string());
+            m.insert("grasp_detected_s".into(), detected);
             m.insert(
                 "grasp_held".into(),
                 if g.held { "yes" } else { "no" }.into(),

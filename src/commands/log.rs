@@ -121,6 +121,7 @@ pub fn recorder(a: &RecorderArgs) -> Result<()> {
             "ticks": s.ticks,
             "end": s.end_reason,
             "lost": rec.lost,
+            "grasp_detected_s": s.grasp.as_ref().and_then(|g| g.detected_s),
         })
     );
     match rec.lost {
@@ -424,10 +425,13 @@ fn print_summary_metadata(s: &std::collections::BTreeMap<String, String>) {
                 "    success        {} (Eq. 7 and the capture criteria)",
                 g("success")
             );
+            let detected = g("grasp_detected_s");
             println!(
-                "    capture        grasp at {}, held to the end: {}, slip {} mm; \
-                 stack rate at the end {} deg/s",
+                "    capture        every finger on the target at {}, grasp detected by the \
+                 flight software at {}, held to the end: {}, slip {} mm; stack rate at the end \
+                 {} deg/s",
                 with_unit(t, 2, "s"),
+                with_unit(&detected, 2, "s"),
                 g("grasp_held"),
                 fixed(&milli(&g("grasp_slip_m")), 2),
                 fixed(&g("stack_rate_deg_s"), 3)

@@ -141,7 +141,11 @@ fn run_here(
         bar.update(k, n)
     })
     .map_err(|e| anyhow!(e))?;
-    let (summary, err, recorded) = (out.summary, out.error, out.log);
+    let (mut summary, err, recorded) = (out.summary, out.error, out.log);
+    // The plant sees no telemetry: the grasp the flight software detected is the recorder's.
+    if let (Some(g), Some(Ok(l))) = (summary.grasp.as_mut(), &recorded) {
+        g.detected_s = l.grasp.as_ref().and_then(|lg| lg.detected_s);
+    }
     print_summary(run_id, &summary);
     write_summary(&log.summary_json, &summary)?;
     if let (Some(path), Some(w)) = (&log.log, &recorded) {
@@ -197,17 +201,21 @@ fn gnc_command(
 }
 
 /// What became of the log, from the recorder's last words.
-fn report_log(sup: &mut Supervisor, path: &Path, outcome: &Supervised) {
-    if sup.part("recorder").is_none() {
-        return;
-    }
-    let recorded: Option<Value> = outcome
+/// The recorder's `recorded {json}` line, when it printed one.
+fn recorded(outcome: &Supervised) -> Option<Value> {
+    outcome
         .recorder_lines
         .iter()
         .filter_map(|l| l.strip_prefix("recorded "))
         .filter_map(|r| serde_json::from_str(r).ok())
-        .next_back();
-    match &recorded {
+        .next_back()
+}
+
+fn report_log(sup: &mut Supervisor, path: &Path, outcome: &Supervised) {
+    if sup.part("recorder").is_none() {
+        return;
+    }
+    match &recorded(outcome) {
         Some(r) => println!(
             "  log        {} ({} messages, {:.1} MB{}); view it in Foxglove, inspect with `spacehil log info {}`",
             path.display(),
@@ -396,7 +404,11 @@ fn run_processes(
     }
     let mut bar = Progress::new();
     let outcome = sup.watch(&mut |k, n| bar.update(k, n));
-    let summary = outcome.summary.clone();
+    let mut summary = outcome.summary.clone();
+    // The plant sees no telemetry: the grasp the flight software detected is the recorder's.
+    if let Some(g) = summary.as_mut().and_then(|v| v.grasp.as_mut()) {
+        g.detected_s = recorded(&outcome).and_then(|r| r["grasp_detected_s"].as_f64());
+    }
     if let Some(v) = &summary {
         print_summary(run_id, v);
         write_summary(&log.summary_json, v)?;

@@ -80,18 +80,28 @@ fn print_grasp(g: &GraspSummary) {
     match g.grasp_s {
         None => println!("  capture    no grasp (the fingers never all touched the target)"),
         Some(t) => {
+            let detected = g.detected_s.map_or_else(
+                || "not seen (no telemetry: run with --log)".to_string(),
+                |d| format!("{d:.2} s"),
+            );
             println!(
-            "  capture    grasped at {t:.2} s, {} (slip {:.2} mm, {:.2} deg); peak finger force \
-             {:.1} N",
-            if g.held {
-                "held to the end".to_string()
-            } else {
-                format!("lost: a finger off the target for {} ticks", g.finger_off_ticks)
-            },
-            g.slip_m * 1e3,
-            g.slip_deg,
-            g.peak_finger_force_n
-        )
+                "  capture    every finger on the target at {t:.2} s; grasp detected by the flight \
+                 software at {detected}"
+            );
+            println!(
+                "             {} (slip {:.2} mm, {:.2} deg); peak finger force {:.1} N",
+                if g.held {
+                    "held to the end".to_string()
+                } else {
+                    format!(
+                        "lost: a finger off the target for {} ticks",
+                        g.finger_off_ticks
+                    )
+                },
+                g.slip_m * 1e3,
+                g.slip_deg,
+                g.peak_finger_force_n
+            )
         }
     }
     println!(

@@ -82,7 +82,10 @@ class Viewer:
         return {i: t for i, t in enumerate(topics)}
 
     def messages(self):
-        """(subscription id, log time ns, payload) until the server ends the channels."""
+        """(subscription id, log time ns, payload) until the server ends the channels; the
+        server's time messages go to `self.times`, and `self.clock` is the time of the last
+        one before each message (what a viewer plays the message at)."""
+        self.times, self.clock = [], []
         while True:
             msg = self.ws.recv(timeout=RUN_S)
             if isinstance(msg, str):
@@ -90,8 +93,13 @@ class Viewer:
                 if j["op"] == "unadvertise":
                     return
                 continue
+            if msg[0] == 0x02:
+                assert len(msg) == 9, len(msg)
+                self.times.append(struct.unpack_from("<Q", msg, 1)[0])
+                continue
             assert msg[0] == 0x01, f"opcode {msg[0]}"
             sid, t_ns = struct.unpack_from("<IQ", msg, 1)
+            self.clock.append(self.times[-1] if self.times else None)
             yield sid, t_ns, msg[13:]
 
 
@@ -135,6 +143,34 @@ def test_a_realtime_run_is_watched_frame_by_frame():
         lockstep = subprocess.run([BIN, "run", SCENARIO, "--duration", "2.5"],
                                   capture_output=True, text=True, timeout=RUN_S)
         assert digest(out) == digest(lockstep.stdout)
+
+
+def test_the_server_publishes_the_log_time_so_a_viewer_plays_the_run_on_simulated_time():
+    """`serverInfo` offers `time`; time messages come before each tick's messages, never go
+    back, and equal the `/tf` stamps (the log's clock), so a viewer's 3D panel and plots
+    follow the run, not the wall clock."""
+    port = free_port()
+    proc = start(["--duration", "2", "--realtime", "--live", str(port), "--live-wait-s", "60"])
+    v = Viewer(port)
+    assert "time" in v.info["capabilities"], v.info
+    names = v.subscribe(["/tf"])
+    stamps, clock = [], []
+    for sid, t_ns, data in v.messages():
+        assert names[sid] == "/tf"
+        tf = json.loads(data)["transforms"]
+        stamp = tf[0]["timestamp"]
+        stamps.append(stamp["sec"] * 1_000_000_000 + stamp["nsec"])
+        assert all(x["timestamp"] == stamp for x in tf)
+        clock.append(v.clock[-1])
+        assert t_ns == stamps[-1]
+    finish(proc)
+    assert len(stamps) > 100, len(stamps)
+    assert v.times == sorted(v.times) and len(set(v.times)) == len(v.times), "time went back"
+    # Each /tf arrives at the viewer's clock equal to its own stamp.
+    assert clock == stamps
+    # The run's time on the log's epoch (2030-01-01 for the shipped scenarios), not now.
+    assert abs(stamps[-1] * 1e-9 - time.time()) > 86400
+    assert set(stamps) <= set(v.times)
 
 
 def test_watching_a_lockstep_run_changes_nothing_even_for_a_viewer_that_never_reads():

@@ -337,6 +337,22 @@ def test_the_shipped_viewer_layout_names_what_the_log_holds(log_path):
         if pid.startswith("RosOut!"):
             assert cfg["topicToRender"] in topics
     assert plotted >= 3
+    # Where the viewers' own layout schema reads the settings (Lichtblick's and Foxglove's
+    # 3D config: `scene.transforms`; the top-level `transforms` is a frame id -> settings
+    # record): preloading on, no frame labels, and titles under the viewers' title keys.
+    three_d = panels["3D!spacehil"]
+    tf_settings = three_d["scene"]["transforms"]
+    assert tf_settings["enablePreloading"] is True
+    assert tf_settings["showLabel"] is False
+    assert 0 < tf_settings["axisScale"] <= 1
+    frames = three_d.get("transforms", {})
+    assert all(isinstance(v, dict) for v in frames.values()), frames
+    assert not {"showLabel", "enablePreloading", "axisScale"} & set(frames), frames
+    for pid, cfg in panels.items():
+        assert "title" not in cfg, f"{pid}: 'title' is read by no viewer"
+        if pid.startswith(("Plot!", "RosOut!")):
+            assert cfg["lichtblickPanelTitle"] == cfg["foxglovePanelTitle"] != ""
+    assert "Eq. 7" in panels["Plot!position"]["lichtblickPanelTitle"]
     # The panels the layout tree places are the panels it configures.
     def leaves(node):
         return [node] if isinstance(node, str) else leaves(node["first"]) + leaves(node["second"])

@@ -127,6 +127,17 @@ impl CaptureSpec {
         let f = moved / len;
         std::array::from_fn(|i| self.standoff_m[i] + f * d[i])
     }
+
+    /// Whether the standoff is closing in at `t_s`: after the approach's start and before
+    /// it has reached its final standoff.
+    pub fn approaching_at(&self, t_s: f64) -> bool {
+        let Some(a) = &self.approach else {
+            return false;
+        };
+        let d: [f64; 3] = std::array::from_fn(|i| a.standoff_m[i] - self.standoff_m[i]);
+        let len = (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt();
+        t_s >= a.start_s && (t_s - a.start_s) * a.speed_m_s < len
+    }
 }
 
 fn default_standoff() -> [f64; 3] {

@@ -25,13 +25,13 @@ CONTACT_BODY_TARGET = 0xffffffff
 """The contact body index of the target."""
 MAGIC = 0x4c494853
 """"SHIL" little-endian."""
-INTERFACE_VERSION = 5
+INTERFACE_VERSION = 6
 """Bumped on any change of meaning or layout."""
 HELLO_RECORDER = 1
 """Hello.flags: a recorder is required."""
 HELLO_AUTHENTICATED = 2
 """Hello.flags: only holders of the run's secret may join."""
-LAYOUT_HASH = 0x8774643a01fb186d
+LAYOUT_HASH = 0xd1cd2749b03e8db1
 """Hash of every layout below; sent in Hello and Ready."""
 
 
@@ -82,6 +82,26 @@ class EventKind(enum.IntEnum):
     """A command was rejected (wrong tick, NaN/Inf, wrong length, wrong version)."""
     DEADLINE_MISS = 11
     """Realtime: the command was not there by its deadline; the last one was held."""
+
+
+class GncPhase(enum.IntEnum):
+    """Phases of the flight software's task, in Telemetry.phase; the recorder tells each change in the log's story. A controller that does not report them leaves 0."""
+
+    UNKNOWN = 0
+    INITIALISING = 1
+    """Navigation converging (the target's attitude filter not yet initialised): the arm holds its posture."""
+    SYNCHRONIZING = 2
+    """Motion synchronization: tracking the capture frame at the standoff."""
+    APPROACHING = 3
+    """Closing in: the standoff shrinking toward its approach value."""
+    CLOSING = 4
+    """The fingers closing on the handle."""
+    GRASPED = 5
+    """The grasp detected (fingers stopped, squeezing): holding and detumbling the stack."""
+    GRASP_MISSED = 6
+    """A finger closed on nothing: the fingers open again, synchronizing."""
+    JOINT_CONTROL = 7
+    """A joint-space task ([gnc] task = "joint")."""
 
 
 class Header(ctypes.Structure):
@@ -327,7 +347,8 @@ class Telemetry(ctypes.Structure):
         ("settle_time_s", ctypes.c_double),
         # 1 while the errors have stayed within tolerance since the settle time.
         ("within_tolerance", ctypes.c_uint32),
-        ("_pad", ctypes.c_uint32),
+        # Where the flight software is in its task: a GncPhase (0 when it does not say).
+        ("phase", ctypes.c_uint32),
         # Estimated target attitude T -> O and rate in T [rad/s].
         ("target_q_t_to_o", ctypes.c_double * 4),
         ("target_rate_t", ctypes.c_double * 3),

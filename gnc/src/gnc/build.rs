@@ -135,7 +135,7 @@ impl Gnc {
                 ee_error_attitude_rad: 0.0,
                 settle_time_s: -1.0,
                 within_tolerance: 0,
-                _pad: 0,
+                phase: GncPhase::Unknown as u32,
                 target_q_t_to_o: [0.0, 0.0, 0.0, 1.0],
                 target_rate_t: [0.0; 3],
                 ee_desired_position_o: [0.0; 3],

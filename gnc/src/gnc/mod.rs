@@ -17,8 +17,8 @@ use nalgebra::{DMatrix, DVector, Matrix3, Matrix6, UnitQuaternion, Vector3, Vect
 use spacehil_config::{BaseMode, Scenario, Seg, TaskMode};
 use spacehil_interface::Controller;
 use spacehil_interface::{
-    check::replace_non_finite, name_str, Command, Header, Hello, Kind, Measurement, Telemetry,
-    MAX_JOINTS,
+    check::replace_non_finite, name_str, Command, GncPhase, Header, Hello, Kind, Measurement,
+    Telemetry, MAX_JOINTS,
 };
 use spacehil_multibody as mb;
 
@@ -473,6 +473,7 @@ impl Gnc {
         if g.tracking {
             self.settle.update(g.t_s, e);
         }
+        let phase = self.phase(g);
         let tel = &mut self.telemetry;
         tel.header = Header::new(
             Kind::Telemetry,
@@ -486,10 +487,24 @@ impl Gnc {
         tel.ee_error_attitude_rad = e.angle;
         tel.settle_time_s = self.settle.settle_time(self.period_s).unwrap_or(-1.0);
         tel.within_tolerance = self.settle.within as u32;
+        tel.phase = phase as u32;
         tel.target_q_t_to_o = xyzw(&g.target_q);
         tel.target_rate_t = [g.target_w.x, g.target_w.y, g.target_w.z];
         tel.ee_desired_position_o = [g.p_des.x, g.p_des.y, g.p_des.z];
         tel.ee_desired_q_to_o = xyzw(&mb::quaternion_of(&g.r_des));
+    }
+
+    /// Where the task is this cycle (Telemetry's phase).
+    fn phase(&self, g: &Guidance) -> GncPhase {
+        match (self.grasp_phase(), self.task) {
+            (Some(Phase::Closing { .. }), _) => GncPhase::Closing,
+            (Some(Phase::Grasped { .. }), _) => GncPhase::Grasped,
+            (Some(Phase::Missed { .. }), _) => GncPhase::GraspMissed,
+            (_, TaskMode::Joint) => GncPhase::JointControl,
+            _ if !g.tracking => GncPhase::Initialising,
+            _ if self.capture.approaching_at(g.t_s) => GncPhase::Approaching,
+            _ => GncPhase::Synchronizing,
+        }
     }
 
     /// `qdd = J# rhs + N posture`.
