@@ -52,10 +52,26 @@ pub fn run_in_process(
         (r, Some(w))
     };
     let (recorded, kept) = teed.map_or((None, None), |t| (t.log, t.kept));
-    let (summary, error) = match result {
+    let (mut summary, error) = match result {
         Ok(summary) => (summary, None),
         Err(b) => (b.1, Some(b.0.to_string())),
     };
+    // The plant's statistics see no telemetry: the grasp the flight software detected is
+    // the recorder's, or the kept telemetry's.
+    if let Some(g) = summary.grasp.as_mut() {
+        let logged = recorded.as_ref().and_then(|r| r.as_ref().ok());
+        g.detected_s = logged
+            .and_then(|l| l.grasp.as_ref()?.detected_s)
+            .or_else(|| {
+                let grasped = spacehil_interface::GncPhase::Grasped as u32;
+                let t = kept
+                    .as_ref()?
+                    .telemetry
+                    .iter()
+                    .find(|t| t.phase == grasped)?;
+                Some(t.header.t_ns as f64 * 1e-9)
+            });
+    }
     Ok(InProcessOutcome {
         summary,
         error,

@@ -141,11 +141,7 @@ fn run_here(
         bar.update(k, n)
     })
     .map_err(|e| anyhow!(e))?;
-    let (mut summary, err, recorded) = (out.summary, out.error, out.log);
-    // The plant sees no telemetry: the grasp the flight software detected is the recorder's.
-    if let (Some(g), Some(Ok(l))) = (summary.grasp.as_mut(), &recorded) {
-        g.detected_s = l.grasp.as_ref().and_then(|lg| lg.detected_s);
-    }
+    let (summary, err, recorded) = (out.summary, out.error, out.log);
     print_summary(run_id, &summary);
     write_summary(&log.summary_json, &summary)?;
     if let (Some(path), Some(w)) = (&log.log, &recorded) {

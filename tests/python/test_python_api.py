@@ -134,11 +134,16 @@ def test_contact_and_flex_summaries_are_typed():
 def test_the_capture_phase_summary_is_typed_and_equals_the_clis():
     # 60 s: the fingers touch the post at 46 s, the grasp stands from 46.5 s.
     r = spacehil.run(GRASP, duration_s=60)
-    ref = cli_summary(GRASP, "--in-process", "--duration", "60")
+    # The grasp the flight software detected comes from its telemetry, which a run
+    # records (the CLI with --log; the Python API keeps every message).
+    with tempfile.TemporaryDirectory() as d:
+        log = os.path.join(d, "grasp.mcap")
+        ref = cli_summary(GRASP, "--in-process", "--duration", "60", "--log", log)
     same_summary(r.summary, ref)
     g = r.summary.grasp
     assert isinstance(g, spacehil.GraspSummary)
     assert g.held and 45.0 < g.grasp_s < 50.0
+    assert g.grasp_s < g.detected_s < 60.0
     assert g.peak_finger_force_n > 50.0
     assert spacehil.run(SCENARIO, duration_s=1).summary.grasp is None
 

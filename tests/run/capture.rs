@@ -78,7 +78,19 @@ fn the_capture_grasp_scenario_grasps_holds_and_detumbles_the_stack() {
     assert!(g["peak_effort_fraction"].as_f64().unwrap() <= 1.0);
     assert_eq!(v["success"], true, "{text}");
     assert_eq!(v["limit_events"], 0);
-    assert!(text.contains("capture    grasped at"), "{text}");
+    assert!(
+        text.contains("capture    every finger on the target at"),
+        "{text}"
+    );
+    // The flight software detects the grasp from its encoders and torque sensors after
+    // the fingers stopped on the post (its telemetry's phase, which the recorder reads).
+    let detected = g["detected_s"].as_f64().expect("detected");
+    assert!(
+        detected > grasp_s && detected < grasp_s + 10.0,
+        "detected at {detected} s"
+    );
+    let said = format!("grasp detected by the flight software at {detected:.2} s");
+    assert!(text.contains(&said), "{text}");
     assert!(text.contains("held to the end"), "{text}");
     // The log's own summary, from the recorder's observation of the same stream.
     assert!(info.contains("success        PASS"), "{info}");
@@ -99,8 +111,9 @@ fn a_post_too_thin_for_the_fingers_is_missed_and_the_run_fails() {
     assert_eq!(g["held"], false);
     assert_eq!(v["success"], false, "the capture criteria fail: {text}");
     assert!(text.contains("no grasp"), "{text}");
+    assert!(g["detected_s"].is_null(), "never detected: {g}");
     assert!(
-        info.contains("grasp at none, held to the end: no"),
+        info.contains("every finger on the target at none, grasp detected by the flight software at none, held to the end: no"),
         "{info}"
     );
 }
