@@ -24,6 +24,7 @@ after seeking and after playing. A live run is opened with `ds=foxglove-websocke
 import argparse
 import http.server
 import os
+import re
 import shlex
 import socketserver
 import subprocess
@@ -97,8 +98,16 @@ def viewer_text(page):
 def shoot(page, out, name):
     path = os.path.join(out, name + ".png")
     page.screenshot(path=path)
+    text = viewer_text(page)
+    # The Alerts tab of the left sidebar: what the viewer complains of.
+    tab = page.get_by_role("tab", name=re.compile("^Alerts"))
+    if tab.count() > 0:
+        tab.first.click()
+        page.wait_for_timeout(500)
+        text += "\n== alerts\n" + viewer_text(page)
+        page.get_by_role("tab", name="Panel").first.click()
     with open(os.path.join(out, name + ".txt"), "w") as f:
-        f.write(viewer_text(page))
+        f.write(text)
     print("  wrote", path)
 
 
@@ -110,6 +119,8 @@ def main():
     ap.add_argument("--live", help="a `spacehil run ... --live PORT` command line to watch")
     ap.add_argument("--live-port", type=int, default=8765)
     ap.add_argument("--wait-s", type=float, default=20.0, help="load time for the viewer")
+    ap.add_argument("--seek", action="append", default=[],
+                    help="also open each log at this UTC time (2030-01-01T00:00:50Z)")
     ap.add_argument("logs", nargs="*")
     a = ap.parse_args()
     from playwright.sync_api import sync_playwright
@@ -133,6 +144,12 @@ def main():
             page.wait_for_timeout(8000)
             shoot(page, a.out, f"{name}_playing")
             page.close()
+            for at in a.seek:
+                page = browser.new_page(viewport={"width": 1600, "height": 1000})
+                page.goto(f"{url}&time={at}")
+                page.wait_for_timeout(a.wait_s * 1000)
+                shoot(page, a.out, f"{name}_at_{at.replace(':', '')}")
+                page.close()
         if a.live:
             run = subprocess.Popen(shlex.split(a.live), stdout=subprocess.PIPE,
                                    stderr=subprocess.STDOUT, text=True)

@@ -478,7 +478,7 @@ impl Scene {
             let q = truth.ee_q_to_o;
             let ee =
                 UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(q[3], q[0], q[1], q[2]));
-            let mut grasp = axes(0.1, GRASP_COLOURS);
+            let mut grasp = axes(0.2, GRASP_COLOURS);
             for a in &mut grasp {
                 let qa = UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(
                     a.q[3], a.q[0], a.q[1], a.q[2],
