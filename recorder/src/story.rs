@@ -137,10 +137,15 @@ impl Story {
     /// The story of a run of `scenario`.
     pub fn new(scenario: &Scenario) -> Story {
         let sp = &scenario.spec.success;
+        Story::with_criteria(sp.position_m, sp.attitude_deg.to_radians(), sp.settle_by_s)
+    }
+
+    /// The story of a run judged by Eq. 7 with these tolerances [m], [rad] and deadline [s].
+    pub fn with_criteria(position_tol_m: f64, angle_tol_rad: f64, settle_by_s: f64) -> Story {
         Story {
-            position_tol_m: sp.position_m,
-            angle_tol_rad: sp.attitude_deg.to_radians(),
-            settle_by_ns: (sp.settle_by_s * 1e9).round() as i64,
+            position_tol_m,
+            angle_tol_rad,
+            settle_by_ns: (settle_by_s * 1e9).round() as i64,
             within: None,
             deadline_told: false,
             next_progress_ns: PROGRESS_EVERY_NS,
@@ -170,20 +175,26 @@ impl Story {
         let (p, a) = (e.position(), e.angle);
         let within = p < self.position_tol_m && a < self.angle_tol_rad;
         let (pt, at) = (self.position_tol_m, self.angle_tol_rad);
-        let errors = format!(
-            "position error {} ({} {}), attitude error {:.2} deg ({} {:.2} deg)",
-            cm(p),
-            if p < pt { "<" } else { ">=" },
-            cm(pt),
-            a.to_degrees(),
-            if a < at { "<" } else { ">=" },
-            at.to_degrees()
-        );
+        // Made only for a line: most ticks tell nothing.
+        let errors = || {
+            format!(
+                "position error {} ({} {}), attitude error {:.2} deg ({} {:.2} deg)",
+                cm(p),
+                if p < pt { "<" } else { ">=" },
+                cm(pt),
+                a.to_degrees(),
+                if a < at { "<" } else { ">=" },
+                at.to_degrees()
+            )
+        };
         let late = t_ns > self.settle_by_ns;
         match (self.within, within) {
-            (Some(false) | None, true) => {
-                self.say(t_ns, Level::Info, "mission", format!("Eq. 7 met: {errors}"))
-            }
+            (Some(false) | None, true) => self.say(
+                t_ns,
+                Level::Info,
+                "mission",
+                format!("Eq. 7 met: {}", errors()),
+            ),
             (Some(true), false) => {
                 let (level, then) = if late {
                     (Level::Error, "; past its deadline, the run fails it")
@@ -194,7 +205,7 @@ impl Story {
                     t_ns,
                     level,
                     "mission",
-                    format!("Eq. 7 lost: {errors}{then}"),
+                    format!("Eq. 7 lost: {}{then}", errors()),
                 );
             }
             _ => {}
@@ -215,7 +226,7 @@ impl Story {
                     t_ns,
                     Level::Error,
                     "mission",
-                    format!("Eq. 7 not met by its deadline {by:.2} s: {errors}"),
+                    format!("Eq. 7 not met by its deadline {by:.2} s: {}", errors()),
                 );
             }
         }
@@ -224,7 +235,7 @@ impl Story {
                 self.next_progress_ns += PROGRESS_EVERY_NS;
             }
             let s = t_ns as f64 * 1e-9;
-            let text = format!("t = {s:.0} s: {errors}");
+            let text = format!("t = {s:.0} s: {}", errors());
             self.say(t_ns, Level::Info, "mission", text);
         }
     }
@@ -398,6 +409,107 @@ impl Story {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use spacehil_interface::{Header, Kind};
+
+    fn event(kind: EventKind, index: u32, t_ns: i64, text: &str) -> Event {
+        let mut e = Event {
+            header: Header::new(Kind::Event, "", 7, 0, t_ns),
+            kind: kind as u32,
+            index,
+            value: 0.0,
+            limit: 0.0,
+            text: [0; 96],
+        };
+        e.text[..text.len()].copy_from_slice(text.as_bytes());
+        e
+    }
+
+    const MS: i64 = 1_000_000;
+
+    #[test]
+    fn a_pair_s_chatter_is_one_line_then_one_count_and_other_subjects_keep_theirs() {
+        let mut s = Story::with_criteria(0.05, 0.087, 45.0);
+        let pair = "contact began: finger_left / target/post, approaching at 1.00 mm/s";
+        let end =
+            "contact ended: finger_left / target/post after 0.010 s, peak normal force 2.00 N";
+        // Begin, end, begin, ... every 20 ms for 1 s: 50 events, the last an end.
+        for k in 0..50 {
+            let (kind, text) = if k % 2 == 0 {
+                (EventKind::ContactBegin, pair)
+            } else {
+                (EventKind::ContactEnd, end)
+            };
+            let t = 46_000 * MS + k * 20 * MS;
+            s.event(&event(kind, 0, t, text), t);
+            // Another pair and a joint limit in between: subjects of their own.
+            if k == 10 {
+                let other = "contact began: finger_right / target/post, approaching at 2.00 mm/s";
+                s.event(&event(EventKind::ContactBegin, 1, t, other), t);
+                let limit = "joint3: position 1.2000 rad beyond its limit 1.1000";
+                s.event(&event(EventKind::JointPositionLimit, 2, t, limit), t);
+            }
+            s.tick_done(t);
+        }
+        let told: Vec<Line> = s.drain().collect();
+        assert_eq!(told.len(), 3, "{told:?}");
+        assert!(told[0].text.starts_with("contact began: finger_left"));
+        assert_eq!(told[0].level, Level::Warn);
+        assert!(told[1].text.starts_with("contact began: finger_right"));
+        assert!(told[2].text.starts_with("joint3: position"));
+        // Quiet for more than 0.5 s: the fold is told once, with its counts.
+        let last = 46_000 * MS + 49 * 20 * MS;
+        s.tick_done(last + 500 * MS);
+        assert_eq!(s.drain().count(), 0, "not quiet for more than 0.5 s yet");
+        s.tick_done(last + 510 * MS);
+        let told: Vec<Line> = s.drain().collect();
+        assert_eq!(told.len(), 1, "{told:?}");
+        let t = &told[0].text;
+        assert!(
+            t.starts_with("finger_left / target/post: contact chatter: 24 more begins and 25 more ends from 46.02 s to 46.98 s"),
+            "{t}"
+        );
+        assert!(t.ends_with("apart since 46.98 s"), "{t}");
+        // A new onset after the quiet has its own line again.
+        let t2 = last + 2_000 * MS;
+        s.event(&event(EventKind::ContactBegin, 0, t2, pair), t2);
+        assert_eq!(s.drain().count(), 1);
+    }
+
+    #[test]
+    fn eq7_is_told_when_met_and_lost_and_its_deadline_when_passed() {
+        let mut s = Story::with_criteria(0.05, 0.087, 2.0);
+        let mut truth = Truth::empty(7);
+        for (k, e) in [0.2, 0.04, 0.03, 0.06, 0.04, 0.04, 0.07]
+            .into_iter()
+            .enumerate()
+        {
+            truth.header.t_ns = k as i64 * 500 * MS;
+            truth.ee_error_axial_m = e;
+            s.truth(&truth);
+        }
+        let told: Vec<(Level, String)> = s.drain().map(|l| (l.level, l.text)).collect();
+        let heads: Vec<&str> = told
+            .iter()
+            .map(|(_, t)| &t[..t.find(':').unwrap()])
+            .collect();
+        assert_eq!(
+            heads,
+            [
+                "Eq. 7 met",
+                "Eq. 7 lost",
+                "Eq. 7 met",
+                "Eq. 7's deadline (2.00 s) passed within it",
+                "Eq. 7 lost"
+            ],
+            "{told:?}"
+        );
+        assert_eq!(told[1].0, Level::Warn);
+        assert_eq!(
+            told[4].0,
+            Level::Error,
+            "lost past the deadline: the run fails"
+        );
+    }
 
     #[test]
     fn subjects_name_the_pair_or_the_joint() {
