@@ -3,7 +3,7 @@
 //! re-run against its campaign.
 
 use std::path::{Path, PathBuf};
-use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::mpsc;
 use std::time::Instant;
 
@@ -22,6 +22,7 @@ use crate::executor::{
     Threads,
 };
 use crate::results::{write_outputs, Aggregate};
+use crate::stop::StopToken;
 use crate::{read_json, run_stem, write_json};
 
 /// A campaign: what to run, where, and how.
@@ -49,6 +50,9 @@ pub struct Options {
     pub restart: bool,
     /// The `spacehil` binary a process-group run starts (`spacehil run`).
     pub exe: PathBuf,
+    /// Stops the campaign: no more runs start, the running ones are stopped (see
+    /// [`StopToken::on_signals`] for Ctrl-C).
+    pub stop: StopToken,
 }
 
 /// Shard `index` of `count`: the runs k with k mod count = index.
@@ -102,28 +106,8 @@ pub struct Outcome {
     pub interrupted: bool,
 }
 
-/// Set by SIGINT or SIGTERM: start no more runs, stop the running ones.
-static STOP: AtomicBool = AtomicBool::new(false);
-
 /// The reason recorded for a run stopped by an interrupt (it runs again on resumption).
 pub(crate) const INTERRUPTED: &str = "interrupted";
-
-extern "C" fn on_signal(_: libc::c_int) {
-    STOP.store(true, Ordering::Relaxed);
-}
-
-pub(crate) fn interrupted() -> bool {
-    STOP.load(Ordering::Relaxed)
-}
-
-/// Ctrl-C (or a batch system's SIGTERM) stops the campaign cleanly.
-fn catch_interrupts() {
-    // SAFETY: the handler only stores to an atomic, which is async-signal-safe.
-    unsafe {
-        libc::signal(libc::SIGINT, on_signal as *const () as libc::sighandler_t);
-        libc::signal(libc::SIGTERM, on_signal as *const () as libc::sighandler_t);
-    }
-}
 
 /// Whether run `index` is done in this folder (a resumed campaign skips it): completed,
 /// or failed for what it simulates. A run that was interrupted, or failed for the machine,
@@ -306,7 +290,7 @@ fn execute(
             let (next, indices, dir, base, campaign_id, scenario_abs) =
                 (&next, indices, dir, base, &campaign_id, scenario_abs);
             scope.spawn(move || loop {
-                if interrupted() {
+                if a.stop.is_stopped() {
                     break;
                 }
                 let i = next.fetch_add(1, Ordering::Relaxed);
@@ -325,6 +309,7 @@ fn execute(
                         index: k,
                         seed: seed_k,
                         log,
+                        stop: &a.stop,
                     },
                 );
                 if tx.send(r).is_err() {
@@ -350,8 +335,8 @@ fn execute(
 }
 
 /// Runs the campaign `a` into its folder: plans it, draws every run, executes the runs
-/// not yet done `jobs` at a time, and writes the outputs. SIGINT and SIGTERM stop it
-/// cleanly (the same call resumes it).
+/// not yet done `jobs` at a time, and writes the outputs. `a.stop` stops it cleanly (the
+/// same call resumes it).
 pub fn run(a: &Options, obs: &mut dyn Observer) -> Result<Outcome> {
     let p = plan(a, obs)?;
     let (scenario, seed, runs, jobs) = (p.scenario, p.seed, p.runs, p.jobs);
@@ -386,7 +371,6 @@ pub fn run(a: &Options, obs: &mut dyn Observer) -> Result<Outcome> {
             dir.display()
         ));
     }
-    catch_interrupts();
     let cores = std::thread::available_parallelism()
         .map(|n| n.get())
         .unwrap_or(1);
@@ -404,7 +388,7 @@ pub fn run(a: &Options, obs: &mut dyn Observer) -> Result<Outcome> {
     let start = Instant::now();
     execute(a, &p, &dir, &scenario_abs, &indices, executor, obs);
     let wall_s = start.elapsed().as_secs_f64();
-    let interrupted = interrupted();
+    let interrupted = a.stop.is_stopped();
     if !interrupted {
         let timing = json!({
             "runs": indices.len(), "jobs": jobs, "mode": mode, "logs": a.logs, "wall_s": wall_s,

@@ -16,9 +16,11 @@ use spacehil_recorder::in_process::ThreadLog;
 use spacehil_recorder::writer::launcher_metadata;
 use spacehil_recorder::LogOptions;
 use spacehil_runtime::lockstep::NodeOptions;
+use spacehil_runtime::supervisor::kill_group;
 use spacehil_runtime::{infrastructure_failure, run_in_process};
 
-use crate::campaign::{interrupted, log_run_id, INTERRUPTED};
+use crate::campaign::{log_run_id, INTERRUPTED};
+use crate::stop::StopToken;
 use crate::{read_json, run_stem, write_json};
 
 /// One run of a campaign.
@@ -36,6 +38,8 @@ pub struct Job<'a> {
     pub seed: u64,
     /// Its log, unless `--no-logs`.
     pub log: Option<PathBuf>,
+    /// The campaign's: a stopped run is killed and recorded as interrupted.
+    pub stop: &'a StopToken,
 }
 
 /// Executes one run and says how it went (the `runs/NNNNN.result.json` record).
@@ -115,7 +119,7 @@ pub fn execute_with_retries(executor: &dyn RunExecutor, job: &Job) -> RunRecord 
         let mut r = executor.execute(job);
         let machine = r.status == RunStatus::Failed
             && r.reason.as_deref().is_some_and(infrastructure_failure);
-        if !machine || retried_for.len() as u32 + 1 >= MAX_ATTEMPTS || interrupted() {
+        if !machine || retried_for.len() as u32 + 1 >= MAX_ATTEMPTS || job.stop.is_stopped() {
             r.attempts = retried_for.len() as u32 + 1;
             r.retried_for = retried_for;
             return r;
@@ -224,11 +228,9 @@ fn run_process(job: &Job, exe: &Path, spin_us: u64) -> RunRecord {
     let status = loop {
         match child.try_wait() {
             Ok(Some(s)) => break Ok(s),
-            Ok(None) if interrupted() => {
+            Ok(None) if job.stop.is_stopped() => {
                 // The run's whole process group: launcher, plant, GNC, recorder.
-                // SAFETY: kill(2) on a process group we created; no memory is touched.
-                unsafe { libc::kill(-(child.id() as i32), libc::SIGKILL) };
-                let _ = child.wait();
+                kill_group(&mut child);
                 let _ = std::fs::remove_file(&summary_path);
                 return result_record(
                     index,
@@ -350,6 +352,7 @@ mod tests {
             index: 4,
             seed: 9,
             log: None,
+            stop: &StopToken::new(),
         };
         let flaky = Flaky {
             reason,

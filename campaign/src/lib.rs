@@ -18,9 +18,11 @@ pub mod campaign;
 pub mod dispersion;
 pub mod executor;
 pub mod results;
+pub mod stop;
 
 pub use campaign::{Observer, Options, Outcome};
 pub use executor::{Job, ProcessGroups, RunExecutor, RunRecord, RunStatus, Threads};
+pub use stop::StopToken;
 
 use std::path::{Path, PathBuf};
 

@@ -296,7 +296,7 @@ fn montecarlo(
     if jobs == 0 {
         return Err(PyValueError::new_err("jobs: at least 1"));
     }
-    let options = spacehil_campaign::Options {
+    let mut options = spacehil_campaign::Options {
         scenario: path,
         out,
         runs,
@@ -308,10 +308,14 @@ fn montecarlo(
         duration: duration_s,
         restart,
         exe: PathBuf::new(),
+        stop: spacehil_campaign::StopToken::new(),
     };
     let done = py
         .detach(|| {
+            // Ctrl-C stops this campaign (a fresh token: the next one starts afresh), then
+            // Python's own handlers are back.
             let _signals = PythonSignals::save();
+            options.stop = spacehil_campaign::StopToken::on_signals();
             spacehil_campaign::campaign::run(&options, &mut Quiet)
         })
         .map_err(|e| RunError::new_err(format!("{e:#}")))?;

@@ -110,6 +110,8 @@ impl McArgs {
             duration: self.duration,
             restart: self.restart,
             exe: std::env::current_exe()?,
+            // Ctrl-C (or a batch system's SIGTERM) stops the campaign cleanly.
+            stop: spacehil_campaign::StopToken::on_signals(),
         })
     }
 }

@@ -220,6 +220,32 @@ def test_montecarlo_gives_the_cli_campaign_summary():
             spacehil.montecarlo(SCENARIO, runs=1)
 
 
+def test_a_campaign_after_an_interrupted_one_in_the_same_process_runs_whole():
+    """Ctrl-C stops a campaign (KeyboardInterrupt, the runs done kept); the next campaign in
+    the same Python process starts afresh, and Python's own handler is back."""
+    script = r"""
+import os, signal, sys, tempfile, threading, time
+import spacehil
+scenario, d = sys.argv[1], tempfile.mkdtemp()
+threading.Thread(target=lambda: (time.sleep(1.0), os.kill(os.getpid(), signal.SIGINT)),
+                 daemon=True).start()
+try:
+    spacehil.montecarlo(scenario, runs=200, jobs=1, seed=3, out=d + "/a", duration_s=5)
+    print("first: whole")
+except KeyboardInterrupt as e:
+    print("first: interrupted:", e)
+s = spacehil.montecarlo(scenario, runs=3, jobs=1, seed=3, out=d + "/b", duration_s=1)
+print("second:", s["runs"], "runs")
+print("handler:", signal.getsignal(signal.SIGINT) is signal.default_int_handler)
+"""
+    out = subprocess.run([os.sys.executable, "-c", script, SCENARIO], capture_output=True,
+                         text=True, timeout=600)
+    assert out.returncode == 0, out.stdout + out.stderr
+    assert "first: interrupted: campaign interrupted" in out.stdout, out.stdout
+    assert "second: 3 runs" in out.stdout, out.stdout
+    assert "handler: True" in out.stdout, out.stdout
+
+
 @pytest.mark.parametrize("seed", range(8))
 def test_dynamics_matches_pinocchio(seed):
     rng = np.random.default_rng(2000 + seed)
