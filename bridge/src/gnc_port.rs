@@ -7,7 +7,7 @@ use crate::auth::{seal, RunSecret};
 use crate::error::{BridgeError, Peer};
 use crate::ipc::{silent_peer, wait_until, Participant, Rx, Tx, WaitPolicy};
 use crate::liveness::Progress;
-use crate::ports::{check_hello_auth, CMD_BUFFER, RECORDER_BUFFER, TICK_BUFFER};
+use crate::session::{check_hello_auth, CMD_BUFFER, RECORDER_BUFFER, TICK_BUFFER};
 use spacehil_interface::check::{check_header, check_layout};
 use spacehil_interface::{
     layout_hash, Command, Controller, End, Header, Hello, Kind, Measurement, Ready, Role,

@@ -9,8 +9,10 @@ pub mod error;
 mod gnc_port;
 pub mod ipc;
 pub mod liveness;
+mod node;
 pub mod ports;
 pub mod reclaim;
+mod session;
 pub mod spin;
 
 pub use error::{BridgeError, Peer};

@@ -2,6 +2,7 @@
 //! ([`IpcPlantPort`], [`IpcGncPort`] in `gnc_port.rs`) or in memory ([`InProcessPort`]).
 
 pub use crate::gnc_port::{GncOutcome, IpcGncPort, Next};
+pub use crate::session::{check_hello_auth, CMD_BUFFER, RECORDER_BUFFER, TICK_BUFFER};
 
 use std::time::{Duration, Instant};
 
@@ -35,10 +36,6 @@ pub trait PlantPort {
 /// Longest the plant waits after End for its peers to exit.
 const END_LINGER: Duration = Duration::from_millis(300);
 
-/// Buffer sizes: commands and measurements are one per tick; Hello is kept for late joiners.
-pub const CMD_BUFFER: usize = 16;
-pub const TICK_BUFFER: usize = 16;
-
 /// Lossless copies of every tick's messages for the recorder, under `rec/<topic>`. None
 /// wakes the recorder: it polls in batches (no wake-up syscall per tick on the plant's
 /// path); the flight software sends `rec/telemetry` itself, before each command.
@@ -49,9 +46,6 @@ pub struct RecorderPorts {
     pub event: Tx<Event>,
     pub end: Tx<End>,
 }
-
-/// Subscriber buffer of the recorder's topics.
-pub const RECORDER_BUFFER: usize = 64;
 
 impl RecorderPorts {
     fn new(part: &Participant, timeout: Duration) -> Result<Self, BridgeError> {
@@ -406,25 +400,6 @@ impl<C: Controller> PlantPort for InProcessPort<C> {
             pid: std::process::id(),
             last_tick: 0,
         })
-    }
-}
-
-/// Whether a Hello comes from a plant of this run: sealed with the secret this side holds,
-/// or, without a secret, from an unauthenticated run.
-pub fn check_hello_auth(secret: Option<&RunSecret>, hello: &Hello) -> Result<(), BridgeError> {
-    match secret {
-        None if hello.flags & HELLO_AUTHENTICATED != 0 => Err(BridgeError::Mismatch(format!(
-            "the plant (pid {}) runs an authenticated run: this side needs the run's secret in \
-             {} (the launcher sets it for --gnc-cmd; for a plant started by hand, export the \
-             same value to both)",
-            hello.pid,
-            crate::auth::SECRET_ENV
-        ))),
-        Some(_) if !verify(secret, hello) => Err(BridgeError::Intruder(format!(
-            "a Hello claiming to be the plant (pid {}) without this run's secret",
-            hello.pid
-        ))),
-        _ => Ok(()),
     }
 }
 

@@ -11,8 +11,8 @@ use iceoryx2::node::NodeView;
 use iceoryx2::prelude::*;
 
 use crate::error::BridgeError;
-use crate::ipc::{check_run_id, ipc_err, spacehil_node};
 use crate::liveness::pid_alive;
+use crate::node::{check_run_id, ipc_err, spacehil_node};
 
 /// Where POSIX shared memory lives on Linux (iceoryx2's segments).
 const SHM_DIR: &str = "/dev/shm";

@@ -17,10 +17,9 @@ use spacehil_mission::RunSummary;
 use spacehil_runtime::{fresh_run_id, infrastructure_failure};
 
 use crate::dispersion::{draw_run, run_seed};
-use crate::executor::{
-    execute_with_retries, result_record, Job, ProcessGroups, RunExecutor, RunRecord, RunStatus,
-    Threads,
-};
+use crate::executor::{execute_with_retries, Job, ProcessGroups, RunExecutor, Threads};
+pub use crate::record::log_run_id;
+use crate::record::{result_record, RunRecord, RunStatus, INTERRUPTED};
 use crate::results::{write_outputs, Aggregate};
 use crate::stop::StopToken;
 use crate::{read_json, run_stem, write_json};
@@ -106,9 +105,6 @@ pub struct Outcome {
     pub interrupted: bool,
 }
 
-/// The reason recorded for a run stopped by an interrupt (it runs again on resumption).
-pub(crate) const INTERRUPTED: &str = "interrupted";
-
 /// Whether run `index` is done in this folder (a resumed campaign skips it): completed,
 /// or failed for what it simulates. A run that was interrupted, or failed for the machine,
 /// runs again.
@@ -123,17 +119,6 @@ fn already_done(dir: &Path, index: u64) -> bool {
                 .as_deref()
                 .is_some_and(|why| why != INTERRUPTED && !infrastructure_failure(why))
     })
-}
-
-/// The run id in run K's log: the same in every mode and in a `--from-mc` re-run.
-pub fn log_run_id(scenario: &Path, campaign_seed: u64, index: u64) -> String {
-    let stem = scenario
-        .file_stem()
-        .map(|s| s.to_string_lossy().to_string())
-        .unwrap_or_default();
-    let mut id = format!("{stem}-mc{campaign_seed}-{index}");
-    id.truncate(31);
-    id
 }
 
 /// The identity of a campaign: equal for every shard of it.

@@ -9,7 +9,6 @@ use std::sync::mpsc;
 use std::time::{Duration, Instant};
 
 use anyhow::{anyhow, Result};
-use serde::{Deserialize, Serialize};
 use spacehil_config::Scenario;
 use spacehil_mission::RunSummary;
 use spacehil_recorder::in_process::ThreadLog;
@@ -19,9 +18,10 @@ use spacehil_runtime::lockstep::NodeOptions;
 use spacehil_runtime::supervisor::kill_group;
 use spacehil_runtime::{infrastructure_failure, run_in_process};
 
-use crate::campaign::{log_run_id, INTERRUPTED};
+use crate::record::{log_run_id, result_record, INTERRUPTED};
+pub use crate::record::{RunRecord, RunStatus};
 use crate::stop::StopToken;
-use crate::{read_json, run_stem, write_json};
+use crate::{read_json, run_stem};
 
 /// One run of a campaign.
 pub struct Job<'a> {
@@ -70,44 +70,6 @@ impl RunExecutor for Threads {
     }
 }
 
-/// Whether a run completed.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "lowercase")]
-pub enum RunStatus {
-    Completed,
-    Failed,
-}
-
-/// How one run went, as stored in `runs/NNNNN.result.json`.
-#[derive(Clone, Debug, Serialize, Deserialize)]
-pub struct RunRecord {
-    pub index: u64,
-    /// The run's own seed.
-    pub seed: u64,
-    pub status: RunStatus,
-    /// Why it failed (or was stopped).
-    pub reason: Option<String>,
-    /// The run's summary, when it got as far as one.
-    pub summary: Option<RunSummary>,
-    pub wall_s: f64,
-    /// Its log, if one was kept.
-    pub log: Option<String>,
-    /// How many times it ran: more than once after failures of the machine (a peer that
-    /// never joined, a transport error), whose reasons are in `retried_for`.
-    #[serde(default = "one", skip_serializing_if = "is_one")]
-    pub attempts: u32,
-    #[serde(default, skip_serializing_if = "Vec::is_empty")]
-    pub retried_for: Vec<String>,
-}
-
-fn one() -> u32 {
-    1
-}
-
-fn is_one(n: &u32) -> bool {
-    *n == 1
-}
-
 /// Most times one run is tried.
 pub const MAX_ATTEMPTS: u32 = 3;
 
@@ -126,46 +88,6 @@ pub fn execute_with_retries(executor: &dyn RunExecutor, job: &Job) -> RunRecord 
         }
         retried_for.extend(r.reason);
         std::thread::sleep(Duration::from_millis(200) * retried_for.len() as u32);
-    }
-}
-
-impl RunRecord {
-    /// The record of `path`, typed; an error names the file.
-    pub fn read(path: &Path) -> Result<RunRecord> {
-        serde_json::from_value(read_json(path)?)
-            .map_err(|e| anyhow!("{}: not a run record: {e}", path.display()))
-    }
-
-    /// Writes it to `path` (keys sorted).
-    pub fn write(&self, path: &Path) -> Result<()> {
-        write_json(path, &serde_json::to_value(self)?)
-    }
-}
-
-/// How one run went: completed when it ended without a reason and its summary says so.
-pub(crate) fn result_record(
-    index: u64,
-    seed: u64,
-    summary: Option<RunSummary>,
-    reason: Option<String>,
-    wall_s: f64,
-    log: Option<&Path>,
-) -> RunRecord {
-    let completed = reason.is_none() && summary.as_ref().is_some_and(|s| s.completed);
-    RunRecord {
-        index,
-        seed,
-        status: if completed {
-            RunStatus::Completed
-        } else {
-            RunStatus::Failed
-        },
-        reason,
-        summary,
-        wall_s,
-        log: log.map(|p| p.display().to_string()),
-        attempts: 1,
-        retried_for: Vec::new(),
     }
 }
 

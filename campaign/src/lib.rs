@@ -17,6 +17,7 @@
 pub mod campaign;
 pub mod dispersion;
 pub mod executor;
+pub mod record;
 pub mod results;
 pub mod stop;
 

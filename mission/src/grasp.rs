@@ -8,8 +8,6 @@ use spacehil_config::Scenario;
 use spacehil_interface::{GncPhase, Truth, CONTACT_BODY_TARGET, MAX_CONTACTS};
 use spacehil_multibody as mb;
 
-use crate::stats::norm3;
-
 /// At most this many fingers are tracked.
 const MAX_FINGERS: usize = 4;
 
@@ -150,8 +148,8 @@ impl GraspStats {
             s.slip_m = s.slip_m.max((p_ee - p0).norm());
             s.slip_deg = s.slip_deg.max(target_in_ee.angle_to(&q0).to_degrees());
         }
-        s.target_rate_deg_s = norm3(&t.target_rate_t).to_degrees();
-        s.base_rate_deg_s = norm3(&t.base_rate_b).to_degrees();
+        s.target_rate_deg_s = Vector3::from(t.target_rate_t).norm().to_degrees();
+        s.base_rate_deg_s = Vector3::from(t.base_rate_b).norm().to_degrees();
         s.stack_rate_deg_s = s.target_rate_deg_s.max(s.base_rate_deg_s);
     }
 

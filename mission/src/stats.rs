@@ -38,7 +38,7 @@ pub struct RunStats {
     integration: Option<crate::IntegrationSummary>,
 }
 
-pub(crate) fn norm3(v: &[f64]) -> f64 {
+fn norm3(v: &[f64]) -> f64 {
     (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt()
 }
 

@@ -7,6 +7,10 @@ use std::path::Path;
 use spacehil_config::Scenario;
 use spacehil_interface::{name_str, Hello};
 
+/// Names of the metadata records: the run's set-up, and its summary at the end.
+pub const RUN_METADATA: &str = "spacehil.run";
+pub const SUMMARY_METADATA: &str = "spacehil.summary";
+
 /// What a launcher adds to a run's metadata: the bad-command policy (`abort`,
 /// `hold-last`, `zero`), the flight software, and the `--duration` override if any.
 pub fn launcher_metadata(

@@ -7,8 +7,8 @@ use std::path::Path;
 use mcap::read::{ChunkFlattener, Options};
 use mcap::records::Record;
 
+use crate::metadata::{RUN_METADATA, SUMMARY_METADATA};
 use crate::schema::{decode_cdr, message_schemas, MessageSchema};
-use crate::writer::{RUN_METADATA, SUMMARY_METADATA};
 
 /// A channel of a log.
 #[derive(Clone, Debug)]

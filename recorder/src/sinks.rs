@@ -9,7 +9,12 @@ use std::path::Path;
 use spacehil_config::Scenario;
 
 use crate::live::LiveView;
-use crate::writer::{mcap_err, RUN_METADATA};
+use crate::metadata::RUN_METADATA;
+
+/// An MCAP error as the recorder tells it.
+pub(crate) fn mcap_err(e: mcap::McapError) -> String {
+    format!("MCAP: {e}")
+}
 
 /// Where the channels go while they are made: the file, the live view, or both.
 pub(crate) struct Sinks {

@@ -18,9 +18,10 @@ use spacehil_interface::{
 use spacehil_mission::RunStats;
 
 use crate::live::{LiveAddr, LiveView};
-pub use crate::metadata::{launcher_metadata, run_metadata};
+pub use crate::metadata::{launcher_metadata, run_metadata, RUN_METADATA, SUMMARY_METADATA};
 use crate::scene::Scene;
 use crate::schema::{self, encode_cdr};
+use crate::sinks::mcap_err;
 use crate::sinks::{write_records, Sinks};
 use crate::story::{Level, Story, Verdict};
 
@@ -47,10 +48,6 @@ impl Default for LogOptions {
         }
     }
 }
-
-/// Names of the metadata records.
-pub const RUN_METADATA: &str = "spacehil.run";
-pub const SUMMARY_METADATA: &str = "spacehil.summary";
 
 /// Channel ids, in the order they are created.
 struct Channels {
@@ -124,10 +121,6 @@ pub struct LogWriter {
     pending: Pending,
     /// The run's story on `/log`.
     story: Story,
-}
-
-pub(crate) fn mcap_err(e: mcap::McapError) -> String {
-    format!("MCAP: {e}")
 }
 
 impl LogWriter {

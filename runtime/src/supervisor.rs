@@ -5,7 +5,7 @@
 //! names the participant that failed first rather than the one that noticed it.
 
 use std::os::unix::process::CommandExt;
-use std::process::{Child, Command, Stdio};
+use std::process::{Command, Stdio};
 use std::sync::atomic::{AtomicI32, Ordering};
 use std::sync::mpsc;
 use std::time::{Duration, Instant};
@@ -13,6 +13,7 @@ use std::time::{Duration, Instant};
 use spacehil_bridge::auth::{RunSecret, SECRET_ENV};
 use spacehil_mission::RunSummary;
 
+pub use crate::process::{kill_group, signal_name};
 pub use crate::watched::{lines_of, Watched};
 
 /// The signal that stopped the launcher (SIGINT, SIGTERM, SIGHUP), 0 while none did.
@@ -41,25 +42,6 @@ pub fn interrupted() -> Option<i32> {
     }
 }
 
-/// A signal's name, for people.
-pub fn signal_name(sig: i32) -> String {
-    let name = match sig {
-        libc::SIGHUP => "SIGHUP",
-        libc::SIGINT => "SIGINT",
-        libc::SIGQUIT => "SIGQUIT",
-        libc::SIGILL => "SIGILL",
-        libc::SIGABRT => "SIGABRT",
-        libc::SIGBUS => "SIGBUS",
-        libc::SIGFPE => "SIGFPE",
-        libc::SIGKILL => "SIGKILL",
-        libc::SIGSEGV => "SIGSEGV",
-        libc::SIGPIPE => "SIGPIPE",
-        libc::SIGTERM => "SIGTERM",
-        _ => return format!("signal {sig}"),
-    };
-    name.to_string()
-}
-
 /// Sets up `cmd` as a participant of a run: its own process group, killed with its
 /// launcher, the run's secret in [`SECRET_ENV`], stdin closed.
 pub fn participant(cmd: &mut Command, secret: &RunSecret) {
@@ -81,14 +63,6 @@ pub fn participant(cmd: &mut Command, secret: &RunSecret) {
             Ok(())
         });
     }
-}
-
-/// Ends `child`'s whole process group (SIGKILL) and reaps it.
-pub fn kill_group(child: &mut Child) {
-    // SAFETY: kill(2) on the process group this launcher created for the child.
-    unsafe { libc::kill(-(child.id() as i32), libc::SIGKILL) };
-    let _ = child.kill();
-    let _ = child.wait();
 }
 
 /// Why a run failed, naming the participant that failed first. Evidence, strongest first:

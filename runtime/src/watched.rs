@@ -9,7 +9,7 @@ use std::time::{Duration, Instant};
 
 use spacehil_bridge::ipc::{pid_state, PidState};
 
-use crate::supervisor::{kill_group, signal_name};
+use crate::process::{kill_group, signal_name};
 
 /// Lines of one of a child's output streams, read on a thread.
 pub fn lines_of(stream: impl std::io::Read + Send + 'static) -> mpsc::Receiver<String> {

@@ -11,7 +11,7 @@ use spacehil_config::Scenario;
 
 use spacehil_plot::{plot_errors, plot_settle_times, Criterion, RunSeries};
 
-use crate::executor::{RunRecord, RunStatus};
+use crate::record::{RunRecord, RunStatus};
 use crate::{read_json, run_stem, write_json};
 
 mod report;
