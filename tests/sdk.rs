@@ -260,6 +260,7 @@ fn c_and_cpp_examples_build_against_the_installed_sdk_and_fly_a_run() {
 fn a_cmake_project_finds_the_installed_sdk() {
     let _one = serial();
     if Command::new("cmake").arg("--version").output().is_err() {
+        assert!(std::env::var("CI").is_err(), "CI installs cmake (.ci/run)");
         eprintln!("cmake is not installed: skipped (.ci/run installs it)");
         return;
     }

@@ -195,3 +195,100 @@ impl Nav {
         self.started = true;
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn xyzw(q: &UnitQuaternion<f64>) -> [f64; 4] {
+        [q.i, q.j, q.k, q.w]
+    }
+
+    #[test]
+    fn the_base_attitude_is_carried_over_the_star_tracker_s_latency_by_the_gyro() {
+        let w = Vector3::new(0.01, -0.02, 0.03);
+        let q0 = UnitQuaternion::from_euler_angles(0.3, -0.2, 1.0);
+        // A constant body rate: q(t) = q0 exp(w t) exactly.
+        let at = |t: f64| q0 * exp(&(w * t));
+        let mut nav = Nav::new(TargetFilter::new(Matrix3::identity(), 1e-3, 1e-4));
+        let mut m = Measurement::empty(7);
+        m.header.t_ns = 2_000_000_000;
+        m.base_rate_b = [w.x, w.y, w.z];
+        m.base_q_t_ns = 1_950_000_000;
+        m.base_q_b_to_o = xyzw(&at(1.95));
+        nav.update(&m, 0.01);
+        assert!(
+            nav.base_q.angle_to(&at(2.0)) < 1e-14,
+            "{}",
+            nav.base_q.angle_to(&at(2.0))
+        );
+        // Between samples, the gyro alone.
+        m.header.t_ns = 2_010_000_000;
+        nav.update(&m, 0.01);
+        assert!(nav.base_q.angle_to(&at(2.01)) < 1e-14);
+    }
+
+    /// A torque-free rigid body (Euler's equations) by RK4 at `h`, independent of the
+    /// filter's own prediction: the attitude T -> O and the rate in T after `t` [s].
+    fn tumble(
+        inertia: &Matrix3<f64>,
+        q0: UnitQuaternion<f64>,
+        w0: Vector3<f64>,
+        t: f64,
+        h: f64,
+    ) -> (UnitQuaternion<f64>, Vector3<f64>) {
+        let inv = inertia.try_inverse().unwrap();
+        let f = |q: &Quaternion<f64>, w: &Vector3<f64>| {
+            let dq = q * Quaternion::from_parts(0.0, *w) * 0.5;
+            (dq, inv * (-w.cross(&(inertia * w))))
+        };
+        let (mut q, mut w) = (*q0.quaternion(), w0);
+        for _ in 0..(t / h).round() as usize {
+            let (k1q, k1w) = f(&q, &w);
+            let (k2q, k2w) = f(&(q + k1q * (h / 2.0)), &(w + k1w * (h / 2.0)));
+            let (k3q, k3w) = f(&(q + k2q * (h / 2.0)), &(w + k2w * (h / 2.0)));
+            let (k4q, k4w) = f(&(q + k3q * h), &(w + k3w * h));
+            q += (k1q + k2q * 2.0 + k3q * 2.0 + k4q) * (h / 6.0);
+            w += (k1w + k2w * 2.0 + k3w * 2.0 + k4w) * (h / 6.0);
+        }
+        (UnitQuaternion::from_quaternion(q), w)
+    }
+
+    #[test]
+    fn the_target_filter_finds_a_tumbling_target_s_rate_from_attitude_fixes_alone() {
+        let inertia = Matrix3::from_diagonal(&Vector3::new(800.0, 1000.0, 1200.0));
+        let (q0, w0) = (
+            UnitQuaternion::from_euler_angles(0.5, 0.1, -0.4),
+            Vector3::new(0.02, 0.05, -0.03),
+        );
+        let mut nav = Nav::new(TargetFilter::new(inertia, 1e-3, 1e-4));
+        let mut m = Measurement::empty(7);
+        // The base at rest at O's attitude: the camera's T -> B is T -> O.
+        let (mut q, mut w) = (q0, w0);
+        for k in 0..=3000 {
+            let t_ns = k * 10_000_000;
+            if k > 0 {
+                (q, w) = tumble(&inertia, q, w, 0.01, 1e-4);
+            }
+            m.header.t_ns = t_ns;
+            if k % 10 == 0 {
+                // 10 Hz fixes, no latency, no noise.
+                m.target_q_t_ns = t_ns;
+                m.target_q_t_to_b = xyzw(&q);
+            }
+            nav.update(&m, 0.01);
+        }
+        let f = &nav.target;
+        let rate_err = (f.w - w).norm();
+        let att_err = f.q.angle_to(&q);
+        assert!(rate_err < 1e-4 * w0.norm(), "rate off by {rate_err} rad/s");
+        assert!(att_err < 1e-5, "attitude off by {att_err} rad");
+        // What the filter predicts is the torque-free target's acceleration.
+        let alpha = inertia.try_inverse().unwrap() * (-w.cross(&(inertia * w)));
+        assert!(
+            (f.alpha() - alpha).norm() < 1e-3 * alpha.norm(),
+            "{}",
+            f.alpha()
+        );
+    }
+}

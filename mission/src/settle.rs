@@ -47,3 +47,45 @@ impl SettleTracker {
         )
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn error(position_m: f64, angle_rad: f64) -> PoseError {
+        PoseError {
+            axial: position_m,
+            normal: 0.0,
+            angle: angle_rad,
+        }
+    }
+
+    const PERIOD: f64 = 0.01;
+
+    #[test]
+    fn settled_from_the_first_sample_after_the_last_one_out() {
+        let mut s = SettleTracker::new(0.05, 0.1);
+        s.update(0.0, &error(0.2, 0.0));
+        assert_eq!(s.settle_time(PERIOD), None, "out of tolerance");
+        s.update(0.01, &error(0.04, 0.0));
+        s.update(0.02, &error(0.06, 0.0));
+        s.update(0.03, &error(0.01, 0.01));
+        s.update(0.04, &error(0.01, 0.01));
+        assert_eq!(s.settle_time(PERIOD), Some(0.02 + PERIOD));
+    }
+
+    #[test]
+    fn never_out_settles_at_the_first_sample_and_the_bounds_are_strict() {
+        let mut s = SettleTracker::new(0.05, 0.1);
+        s.update(1.5, &error(0.0, 0.0));
+        s.update(1.51, &error(0.049, 0.099));
+        assert_eq!(s.settle_time(PERIOD), Some(1.5));
+        // On the bound counts as out (Eq. 7: e < tolerance), either error.
+        s.update(1.52, &error(0.05, 0.0));
+        assert_eq!(s.settle_time(PERIOD), None);
+        s.update(1.53, &error(0.0, 0.1));
+        assert!(!s.within);
+        s.update(1.54, &error(0.0, 0.0));
+        assert_eq!(s.settle_time(PERIOD), Some(1.53 + PERIOD));
+    }
+}

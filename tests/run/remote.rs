@@ -233,6 +233,11 @@ fn a_flight_host_in_another_network_namespace_flies_the_run_and_its_faults_are_n
     let hosts = match Hosts::new() {
         Ok(h) => h,
         Err(why) => {
+            // CI has both: a skip there would pass a test that never ran.
+            assert!(
+                std::env::var("CI").is_err(),
+                "CI: network namespaces are needed here ({why})"
+            );
             eprintln!(
                 "SKIPPED: network namespaces are not permitted here ({why}); this test needs \
                  root and iproute2"
