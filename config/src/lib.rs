@@ -6,7 +6,6 @@
 mod epoch;
 mod error;
 mod numbers;
-pub mod output;
 mod overrides;
 pub mod schema;
 mod tables;

@@ -1,6 +1,7 @@
 //! spacehil's plant: the simulated world (the truth). A free-floating servicer and a
-//! tumbling target in frame O, stepped deterministically (RK4, or implicit generalized-alpha
-//! for flexible links), seen by the flight software only through sensor models. Knows
+//! tumbling target in frame O, stepped deterministically (an embedded Runge-Kutta pair with
+//! error control by default, fixed-step RK4, or implicit generalized-alpha for flexible
+//! links), seen by the flight software only through sensor models. Knows
 //! nothing of IPC or logs.
 
 mod build;

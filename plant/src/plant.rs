@@ -1,9 +1,11 @@
 //! The plant: servicer multibody (rigid or with flexible links) + tumbling target +
-//! reference orbit, integrated with a fixed step in frame O; actuator saturation, joint
-//! limits, disturbances, sensors.
+//! reference orbit, integrated in frame O (adaptive steps that end on every tick, sensor
+//! sample and disturbance edge, or a fixed step); actuator saturation, joint limits,
+//! disturbances, sensors.
 //!
 //! A plant step is a pipeline of stages, one file each: [`crate::dynamics`] (the state
-//! derivative), [`crate::integrator`] (RK4 or generalized-alpha, chosen by the scenario),
+//! derivative), [`crate::integrator`] (Dormand-Prince or Bogacki-Shampine with step control, RK4,
+//! or generalized-alpha, chosen by the scenario),
 //! [`crate::step`] (command hold, contact sub-steps, limit and contact events),
 //! [`crate::sensors`] and [`crate::truth`]; [`crate::build`] makes the plant of a scenario.
 //!

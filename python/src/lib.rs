@@ -174,7 +174,7 @@ fn run<'py>(
     if let Some(out) = &log {
         let mut inputs = vec![path.clone(), s.robot_path.clone()];
         inputs.extend(s.input_files());
-        spacehil_config::output::check_output("log", out, &inputs, force)
+        spacehil_runtime::output::check_output("log", out, &inputs, force)
             .map_err(pyo3::exceptions::PyFileExistsError::new_err)?;
     }
     let stem = path

@@ -8,6 +8,7 @@
 pub mod failure;
 pub mod in_process;
 pub mod lockstep;
+pub mod output;
 mod process;
 pub mod run_id;
 pub mod supervisor;

@@ -1,4 +1,4 @@
-//! Where a command may write (see `spacehil_config::output`).
+//! Where a command may write (see `spacehil_runtime::output`).
 
 use std::path::{Path, PathBuf};
 
@@ -7,5 +7,5 @@ use anyhow::{anyhow, Result};
 /// Refuses to write `out` (named by `flag`) over one of the run's `inputs`, ever, or over
 /// an existing file without `force`; its folder must exist.
 pub fn check_output(flag: &str, out: &Path, inputs: &[PathBuf], force: bool) -> Result<()> {
-    spacehil_config::output::check_output(flag, out, inputs, force).map_err(|e| anyhow!(e))
+    spacehil_runtime::output::check_output(flag, out, inputs, force).map_err(|e| anyhow!(e))
 }
