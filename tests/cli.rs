@@ -4,18 +4,14 @@
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
-fn bin() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_spacehil"))
-}
+use spacehil_testkit::cli::scratch;
+
+spacehil_testkit::cli_harness!();
 
 fn data(name: &str) -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR"))
         .join("multibody/tests/data")
         .join(name)
-}
-
-fn run(args: &[&str]) -> Output {
-    bin().args(args).output().expect("spacehil runs")
 }
 
 fn stdout(o: &Output) -> String {
@@ -97,7 +93,7 @@ fn every_command_has_help() {
 #[test]
 fn a_count_of_zero_jobs_is_an_error_not_one() {
     let sc = repo("config/scenarios/motion_sync.toml");
-    let out = tempdir().join("mc");
+    let out = scratch("cli-a_count_of_zero_jobs_is_an_error_not_one").join("mc");
     let o = run(&[
         "montecarlo",
         sc.to_str().unwrap(),
@@ -155,7 +151,7 @@ fn check_and_log_info_print_numbers_for_people() {
         );
         assert_readable(sc, &text);
     }
-    let dir = tempdir();
+    let dir = scratch("cli-check_and_log_info_print_numbers_for_peo");
     let log = dir.join("run.mcap");
     let sc = repo("config/scenarios/capture_contact.toml");
     let o = run(&[
@@ -257,7 +253,7 @@ fn model_prints_tree_and_json() {
 
 #[test]
 fn dynamics_prints_every_quantity() {
-    let dir = tempdir();
+    let dir = scratch("cli-dynamics_prints_every_quantity");
     let state = write_state(&dir, "s.json", &reference_inputs().to_string());
     let urdf = data("servicer_7dof.urdf");
     let o = run(&[
@@ -290,19 +286,9 @@ fn dynamics_prints_every_quantity() {
     assert_eq!(v["links"].as_object().unwrap().len(), 9);
 }
 
-fn tempdir() -> PathBuf {
-    let d = std::env::temp_dir().join(format!(
-        "spacehil-cli-{}-{:?}",
-        std::process::id(),
-        std::thread::current().id()
-    ));
-    std::fs::create_dir_all(&d).unwrap();
-    d
-}
-
 #[test]
 fn bad_state_files_get_clear_errors() {
-    let dir = tempdir();
+    let dir = scratch("cli-bad_state_files_get_clear_errors");
     let urdf = data("servicer_7dof.urdf");
     let base = reference_inputs();
     let mut short = base.clone();
@@ -435,7 +421,7 @@ fn check_names_a_bad_gnc_table_by_file_line_and_key() {
         &text[..at],
         &text[at..]
     );
-    let dir = tempdir();
+    let dir = scratch("cli-check_names_a_bad_gnc_table_by_file_line");
     let p = dir.join("bad_gnc.toml");
     let robots = repo("config/robots");
     std::fs::write(
@@ -565,7 +551,7 @@ fn output_into_a_closed_pipe_ends_quietly() {
     assert!(o.status.success(), "{}", stderr(&o));
     // `spacehil log export F --topic /truth --csv | head -c 1`: megabytes of CSV, and the
     // reader goes away after one byte.
-    let mut child = bin()
+    let mut child = Command::new(exe())
         .args([
             "log",
             "export",
@@ -606,7 +592,7 @@ fn check_refuses_rk4_for_stiff_flexible_links() {
         .position(|l| l.starts_with("integrator"))
         .unwrap()
         + 1;
-    let dir = tempdir();
+    let dir = scratch("cli-check_refuses_rk4_for_stiff_flexible_lin");
     let p = dir.join("flex_rk4.toml");
     std::fs::write(&p, rk4).unwrap();
     let o = run(&["check", p.to_str().unwrap()]);

@@ -17,13 +17,12 @@ use std::time::{Duration, Instant};
 
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
+use spacehil_testkit::cli::{shipped, unique};
 
-fn exe() -> &'static str {
-    env!("CARGO_BIN_EXE_spacehil")
-}
+spacehil_testkit::cli_harness!();
 
 fn scenario() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("config/scenarios/motion_sync.toml")
+    shipped("motion_sync")
 }
 
 fn signal(pid: u32, sig: &str) {
@@ -378,15 +377,6 @@ fn realtime_run(id: &str, duration: &str) -> Spawned {
 
 fn stderr(o: &std::process::Output) -> String {
     String::from_utf8_lossy(&o.stderr).to_string()
-}
-
-fn unique(tag: &str) -> String {
-    let t = std::time::SystemTime::now()
-        .duration_since(std::time::UNIX_EPOCH)
-        .unwrap()
-        .as_micros()
-        % 1_000_000_000;
-    format!("f{tag}{}-{t}", std::process::id())
 }
 
 fn short_run(run_id: &str) -> std::process::Output {

@@ -14,35 +14,16 @@ use spacehil_interface::{
     DIGEST_START,
 };
 use spacehil_recorder::Log;
+use spacehil_testkit::cli::{shipped, text};
 
-fn exe() -> &'static str {
-    env!("CARGO_BIN_EXE_spacehil")
-}
+spacehil_testkit::cli_harness!();
 
 fn scenario() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("config/scenarios/motion_sync.toml")
+    shipped("motion_sync")
 }
 
 fn scratch(tag: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("spacehil-log-{tag}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
-}
-
-fn run(args: &[&str]) -> std::process::Output {
-    Command::new(exe())
-        .args(args)
-        .output()
-        .expect("spacehil runs")
-}
-
-fn text(o: &std::process::Output) -> String {
-    format!(
-        "{}{}",
-        String::from_utf8_lossy(&o.stdout),
-        String::from_utf8_lossy(&o.stderr)
-    )
+    spacehil_testkit::cli::scratch(&format!("log-{tag}"))
 }
 
 fn logged_run(path: &Path, seed: &str, duration: &str) -> std::process::Output {

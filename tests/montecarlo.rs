@@ -5,36 +5,18 @@
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
-fn exe() -> &'static str {
-    env!("CARGO_BIN_EXE_spacehil")
-}
+use spacehil_testkit::cli::{shipped, text};
+
+spacehil_testkit::cli_harness!();
 
 fn scenario() -> String {
-    Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("config/scenarios/motion_sync.toml")
-        .display()
-        .to_string()
+    shipped("motion_sync").display().to_string()
 }
 
 fn scratch(tag: &str) -> PathBuf {
     let d = std::env::temp_dir().join(format!("spacehil-mc-{tag}-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&d);
     d
-}
-
-fn run(args: &[&str]) -> std::process::Output {
-    Command::new(exe())
-        .args(args)
-        .output()
-        .expect("spacehil runs")
-}
-
-fn text(o: &std::process::Output) -> String {
-    format!(
-        "{}{}",
-        String::from_utf8_lossy(&o.stdout),
-        String::from_utf8_lossy(&o.stderr)
-    )
 }
 
 fn json(p: &Path) -> serde_json::Value {

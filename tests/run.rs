@@ -12,34 +12,17 @@ use spacehil_interface::{
     layout_hash, Command as Cmd, End, Header, Hello, Kind, Measurement, Ready, Role,
     INTERFACE_VERSION,
 };
+use spacehil_testkit::cli::{shipped, unique};
 
 #[path = "run/capture.rs"]
 mod capture;
 #[path = "run/remote.rs"]
 mod remote;
 
-fn exe() -> &'static str {
-    env!("CARGO_BIN_EXE_spacehil")
-}
+spacehil_testkit::cli_harness!();
 
 fn scenario() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("config/scenarios/motion_sync.toml")
-}
-
-fn unique(tag: &str) -> String {
-    let t = std::time::SystemTime::now()
-        .duration_since(std::time::UNIX_EPOCH)
-        .unwrap()
-        .as_micros()
-        % 1_000_000_000;
-    format!("t{tag}{}-{t}", std::process::id())
-}
-
-fn run(args: &[&str]) -> std::process::Output {
-    Command::new(exe())
-        .args(args)
-        .output()
-        .expect("spacehil runs")
+    shipped("motion_sync")
 }
 
 fn digest(out: &std::process::Output) -> String {

@@ -9,6 +9,7 @@ use std::process::{Command, Output};
 
 use spacehil_fsw as fsw;
 use spacehil_interface::{Command as Cmd, End, Hello, Measurement};
+use spacehil_testkit::cli::{repo, scratch};
 
 #[global_allocator]
 static GLOBAL: spacehil_testkit::Counting = spacehil_testkit::Counting;
@@ -21,20 +22,7 @@ fn serial() -> std::sync::MutexGuard<'static, ()> {
     SERIAL.lock().unwrap_or_else(|e| e.into_inner())
 }
 
-fn exe() -> &'static str {
-    env!("CARGO_BIN_EXE_spacehil")
-}
-
-fn repo() -> &'static Path {
-    Path::new(env!("CARGO_MANIFEST_DIR"))
-}
-
-fn tempdir(tag: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("spacehil-sdk-{tag}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
-}
+spacehil_testkit::cli_harness!();
 
 fn ok(what: &str, out: Output) -> Output {
     assert!(
@@ -50,7 +38,7 @@ fn ok(what: &str, out: Output) -> Output {
 /// Installs the SDK (built with these tests, in their profile: scripts/test.sh builds
 /// every target) under a fresh prefix.
 fn install(tag: &str) -> PathBuf {
-    let prefix = tempdir(tag).join("prefix");
+    let prefix = scratch(&format!("sdk-{tag}")).join("prefix");
     let debug = spacehil_testkit::profile_dir().ends_with("debug");
     ok(
         "scripts/install_sdk.sh",

@@ -1,4 +1,5 @@
-//! Test support shared by spacehil's crates (a dev-dependency only).
+//! Test support shared by spacehil's crates (a dev-dependency only): the command-line
+//! tests' harness ([`cli`]) and an allocation counter.
 //!
 //! [`Counting`] is a global allocator that counts heap allocations, per thread and in
 //! total, for the "no allocation in a step or a cycle" tests:
@@ -8,6 +9,8 @@
 //! static GLOBAL: spacehil_testkit::Counting = spacehil_testkit::Counting;
 //! let before = spacehil_testkit::allocations();
 //! ```
+
+pub mod cli;
 
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::sync::atomic::{AtomicUsize, Ordering};
