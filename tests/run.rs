@@ -675,7 +675,7 @@ fn a_python_controller_with_ctypes_drives_the_plant() {
         eprintln!("skipped: no .venv with iceoryx2 (run scripts/test.sh once)");
         return;
     }
-    let script = root.join("gnc/examples/python_damping_controller.py");
+    let script = root.join("examples/python/raw_protocol_damping.py");
     foreign_run(&format!("{} {}", python.display(), script.display()));
 }
 

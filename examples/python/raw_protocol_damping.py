@@ -4,7 +4,7 @@ ctypes structs of spacehil_fsw.messages, generated from the declaration spacehil
 from. It answers the plant's Hello, then commands joint damping (tau = -c q_dot) for every
 measurement until the plant ends the run. For the easy way, see examples/python/pd_hold.py.
 
-Run it through the launcher:  spacehil run SCENARIO --gnc-cmd "python3 python_damping_controller.py"
+Run it through the launcher:  spacehil run SCENARIO --gnc-cmd "python3 examples/python/raw_protocol_damping.py"
 (the run id comes in SPACEHIL_RUN_ID, the run's secret in SPACEHIL_RUN_SECRET)."""
 
 import ctypes
