@@ -3,7 +3,7 @@
 
 pub mod in_process;
 pub mod json;
-pub mod live;
+pub use spacehil_live as live;
 mod metadata;
 pub mod node;
 pub mod reader;

@@ -9,7 +9,9 @@
 //! viewer plays the run on simulated time: its 3D panel looks up `/tf` at the run's time
 //! and its plots put each message at its tick, not at the moment it arrived.
 //!
-//! It lives in the recorder, never on the plant's path. Each viewer has its own thread and
+//! A crate of its own: it knows nothing of MCAP, the interface or physics, only channels
+//! and their messages' bytes. The recorder's writer feeds it (after the file), in the
+//! recorder's process, never on the plant's path. Each viewer has its own thread and
 //! a bounded queue that drops its oldest messages when the viewer falls behind; the log is
 //! written before a viewer is offered anything and never waits for one.
 
