@@ -353,7 +353,7 @@ fn run_or_rerun(args: RunArgs) -> anyhow::Result<()> {
             if log.log_run_id.is_none() {
                 let c = spacehil_campaign::read_json(&dir.join("campaign.json"))?;
                 let seed = c["seed"].as_u64().unwrap_or(0);
-                log.log_run_id = Some(spacehil_campaign::campaign::log_run_id(&s, seed, k));
+                log.log_run_id = Some(spacehil_campaign::log_run_id(&s, seed, k));
             }
             s
         }
@@ -366,7 +366,7 @@ fn run_or_rerun(args: RunArgs) -> anyhow::Result<()> {
     let ran = commands::run::run(&scenario, &opts, run_id, in_process, gnc_cmd, remote, &log);
     let checked = match (&from_mc, index, &log.summary_json) {
         (Some(dir), Some(k), Some(p)) if ran.is_ok() => {
-            spacehil_campaign::campaign::check_rerun(dir, k, p).map(|line| println!("{line}"))
+            spacehil_campaign::check_rerun(dir, k, p).map(|line| println!("{line}"))
         }
         _ => Ok(()),
     };

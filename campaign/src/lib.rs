@@ -6,23 +6,25 @@
 //! - [`executor`]: the [`RunExecutor`] trait and its two executors, [`ProcessGroups`]
 //!   (each run as `spacehil run`) and [`Threads`] (each run in a thread of this process),
 //!   each taking one [`Job`] and returning a typed [`RunRecord`].
-//! - [`campaign`]: plan, draw every run, execute them `jobs` at a time, write outputs
-//!   ([`campaign::run`]); [`campaign::merge`] combines shards.
+//! - [`driver`]: plan, draw every run, execute them `jobs` at a time, write outputs
+//!   ([`run`]); [`merge`] combines shards; [`check_rerun`] compares a re-run with its record.
+//! - [`record`]: a run's typed [`RunRecord`]; [`stop`]: the [`StopToken`] that stops it.
 //! - [`results`]: the campaign's summary, CSV, report and plots from its run records.
 //!
 //! A campaign folder holds `campaign.json` (what was run), `runs/NNNNN.json` (each run's
 //! seed and overrides: `spacehil run --from-mc DIR --index K` re-runs it),
 //! `runs/NNNNN.result.json` (how it went), `logs/NNNNN.mcap` and the outputs.
 
-pub mod campaign;
 pub mod dispersion;
+pub mod driver;
 pub mod executor;
 pub mod record;
 pub mod results;
 pub mod stop;
 
-pub use campaign::{Observer, Options, Outcome};
+pub use driver::{check_rerun, merge, run, Observer, Options, Outcome, Shard};
 pub use executor::{Job, ProcessGroups, RunExecutor, RunRecord, RunStatus, Threads};
+pub use record::log_run_id;
 pub use stop::StopToken;
 
 use std::path::{Path, PathBuf};

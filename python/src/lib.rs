@@ -316,7 +316,7 @@ fn montecarlo(
             // Python's own handlers are back.
             let _signals = PythonSignals::save();
             options.stop = spacehil_campaign::StopToken::on_signals();
-            spacehil_campaign::campaign::run(&options, &mut Quiet)
+            spacehil_campaign::run(&options, &mut Quiet)
         })
         .map_err(|e| RunError::new_err(format!("{e:#}")))?;
     Ok((

@@ -4,7 +4,7 @@
 use std::path::PathBuf;
 
 use anyhow::{anyhow, Result};
-use spacehil_campaign::campaign::{self, Shard};
+use spacehil_campaign::{self as campaign, Shard};
 use spacehil_campaign::{Observer, Options};
 
 use crate::commands::progress::Progress;

@@ -18,7 +18,6 @@ use spacehil_runtime::{fresh_run_id, infrastructure_failure};
 
 use crate::dispersion::{draw_run, run_seed};
 use crate::executor::{execute_with_retries, Job, ProcessGroups, RunExecutor, Threads};
-pub use crate::record::log_run_id;
 use crate::record::{result_record, RunRecord, RunStatus, INTERRUPTED};
 use crate::results::{write_outputs, Aggregate};
 use crate::stop::StopToken;
