@@ -2,7 +2,7 @@
 //! `spacehil-interface`: it answers the plant's Hello and commands joint damping `tau = -c q_dot` until the plant ends the run.
 //!
 //! ```sh
-//! cargo build --release --example damping_controller
+//! cargo build --release -p spacehil --example damping_controller
 //! spacehil run config/scenarios/motion_sync.toml --gnc-cmd "target/release/examples/damping_controller"
 //! ```
 //! Damping alone does not track the capture point: the run completes and FAILs Eq. 7.
