@@ -1,5 +1,6 @@
-//! A log's run metadata (the `spacehil.run` record): what the plant's Hello and the
-//! scenario say, plus what the launcher adds.
+//! A log's metadata records: the run's (`spacehil.run`: what the plant's Hello and the
+//! scenario say, plus what the launcher adds) and its summary at the end
+//! (`spacehil.summary`, from the [`LogSummary`] the writer keeps).
 
 use std::collections::BTreeMap;
 use std::path::Path;
@@ -103,4 +104,91 @@ pub fn integration_metadata(
         put("reference_error_largest_m", r.largest_m.to_string());
         put("reference_error_largest_rad", r.largest_rad.to_string());
     }
+}
+
+/// What a finished log holds.
+#[derive(Clone, Debug, Default)]
+pub struct LogSummary {
+    pub messages: u64,
+    /// Bytes of message data written (before compression).
+    pub payload_bytes: u64,
+    pub ticks: u64,
+    pub end_reason: String,
+    pub end_text: String,
+    pub final_error: [f64; 3],
+    pub settle_time_s: Option<f64>,
+    pub success: bool,
+    /// Flexible links: the largest end-effector offset from the rigid arm [m] and tip
+    /// deflection of any flexible link [m] (None when every link is rigid).
+    pub peak_ee_flex_offset_m: Option<f64>,
+    pub peak_tip_deflection_m: Option<f64>,
+    /// Contact (None without `[contact]`): the largest normal force [N], the contact
+    /// begins, the first touch [s] and the time any pair touched [s] (from the events, at
+    /// the plant's step, as the run's summary has them).
+    pub peak_contact_force_n: Option<f64>,
+    pub contact_begins: u64,
+    pub first_contact_s: Option<f64>,
+    pub contact_s: f64,
+    /// The capture phase (None without `[gnc.grasp]`).
+    pub grasp: Option<spacehil_mission::GraspSummary>,
+    /// The adaptive integrator's statistics (None with a fixed step).
+    pub integration: Option<spacehil_mission::IntegrationSummary>,
+}
+
+/// The summary metadata (the `spacehil.summary` record) of a finished log, as text.
+pub(crate) fn summary_metadata(s: &LogSummary) -> BTreeMap<String, String> {
+    let mut m = BTreeMap::new();
+    m.insert("end_reason".into(), s.end_reason.clone());
+    m.insert("end_text".into(), s.end_text.clone());
+    m.insert("ticks".into(), s.ticks.to_string());
+    m.insert("final_axial_m".into(), s.final_error[0].to_string());
+    m.insert("final_normal_m".into(), s.final_error[1].to_string());
+    m.insert(
+        "final_attitude_deg".into(),
+        s.final_error[2].to_degrees().to_string(),
+    );
+    m.insert(
+        "settle_time_s".into(),
+        s.settle_time_s
+            .map(|t| t.to_string())
+            .unwrap_or_else(|| "none".into()),
+    );
+    m.insert(
+        "success".into(),
+        if s.success { "PASS" } else { "FAIL" }.into(),
+    );
+    if let (Some(offset), Some(tip)) = (s.peak_ee_flex_offset_m, s.peak_tip_deflection_m) {
+        m.insert("peak_ee_flex_offset_m".into(), offset.to_string());
+        m.insert("peak_tip_deflection_m".into(), tip.to_string());
+    }
+    if let Some(peak) = s.peak_contact_force_n {
+        m.insert("peak_contact_force_n".into(), peak.to_string());
+        m.insert("contact_begins".into(), s.contact_begins.to_string());
+        m.insert("contact_s".into(), s.contact_s.to_string());
+        if let Some(t) = s.first_contact_s {
+            m.insert("first_contact_s".into(), t.to_string());
+        }
+    }
+    if let Some(g) = &s.grasp {
+        let grasp_s = g.grasp_s.map_or_else(|| "none".into(), |t| t.to_string());
+        m.insert("grasp_s".into(), grasp_s);
+        let detected = g
+            .detected_s
+            .map_or_else(|| "none".into(), |t| t.to_string());
+        m.insert("grasp_detected_s".into(), detected);
+        m.insert(
+            "grasp_held".into(),
+            if g.held { "yes" } else { "no" }.into(),
+        );
+        m.insert("grasp_slip_m".into(), g.slip_m.to_string());
+        m.insert(
+            "peak_finger_force_n".into(),
+            g.peak_finger_force_n.to_string(),
+        );
+        m.insert("stack_rate_deg_s".into(), g.stack_rate_deg_s.to_string());
+    }
+    if let Some(i) = &s.integration {
+        integration_metadata(&mut m, i);
+    }
+    m
 }

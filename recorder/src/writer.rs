@@ -18,11 +18,13 @@ use spacehil_interface::{
 use spacehil_mission::RunStats;
 
 use crate::live::{LiveAddr, LiveView};
-pub use crate::metadata::{launcher_metadata, run_metadata, RUN_METADATA, SUMMARY_METADATA};
+use crate::metadata::summary_metadata;
+pub use crate::metadata::{
+    launcher_metadata, run_metadata, LogSummary, RUN_METADATA, SUMMARY_METADATA,
+};
 use crate::scene::Scene;
 use crate::schema::{self, encode_cdr};
-use crate::sinks::mcap_err;
-use crate::sinks::{write_records, Sinks};
+use crate::sinks::{mcap_err, write_records, Sinks};
 use crate::story::{Level, Story, Verdict};
 
 /// How a log is written.
@@ -65,35 +67,6 @@ struct Channels {
     /// topic, so that the last `/scene` message is always the whole scene (a viewer that
     /// seeks shows the last message of each topic).
     contact_forces: Option<u16>,
-}
-
-/// What a finished log holds.
-#[derive(Clone, Debug, Default)]
-pub struct LogSummary {
-    pub messages: u64,
-    /// Bytes of message data written (before compression).
-    pub payload_bytes: u64,
-    pub ticks: u64,
-    pub end_reason: String,
-    pub end_text: String,
-    pub final_error: [f64; 3],
-    pub settle_time_s: Option<f64>,
-    pub success: bool,
-    /// Flexible links: the largest end-effector offset from the rigid arm [m] and tip
-    /// deflection of any flexible link [m] (None when every link is rigid).
-    pub peak_ee_flex_offset_m: Option<f64>,
-    pub peak_tip_deflection_m: Option<f64>,
-    /// Contact (None without `[contact]`): the largest normal force [N], the contact
-    /// begins, the first touch [s] and the time any pair touched [s] (from the events, at
-    /// the plant's step, as the run's summary has them).
-    pub peak_contact_force_n: Option<f64>,
-    pub contact_begins: u64,
-    pub first_contact_s: Option<f64>,
-    pub contact_s: f64,
-    /// The capture phase (None without `[gnc.grasp]`).
-    pub grasp: Option<spacehil_mission::GraspSummary>,
-    /// The adaptive integrator's statistics (None with a fixed step).
-    pub integration: Option<spacehil_mission::IntegrationSummary>,
 }
 
 /// Writes one run's MCAP file, and feeds the live view (either or both).
@@ -478,62 +451,7 @@ impl LogWriter {
             },
         );
         self.write_story()?;
-        let mut m = BTreeMap::new();
-        m.insert("end_reason".into(), summary.end_reason.clone());
-        m.insert("end_text".into(), summary.end_text.clone());
-        m.insert("ticks".into(), summary.ticks.to_string());
-        m.insert("final_axial_m".into(), summary.final_error[0].to_string());
-        m.insert("final_normal_m".into(), summary.final_error[1].to_string());
-        m.insert(
-            "final_attitude_deg".into(),
-            summary.final_error[2].to_degrees().to_string(),
-        );
-        m.insert(
-            "settle_time_s".into(),
-            summary
-                .settle_time_s
-                .map(|t| t.to_string())
-                .unwrap_or_else(|| "none".into()),
-        );
-        m.insert(
-            "success".into(),
-            if summary.success { "PASS" } else { "FAIL" }.into(),
-        );
-        if let (Some(offset), Some(tip)) =
-            (summary.peak_ee_flex_offset_m, summary.peak_tip_deflection_m)
-        {
-            m.insert("peak_ee_flex_offset_m".into(), offset.to_string());
-            m.insert("peak_tip_deflection_m".into(), tip.to_string());
-        }
-        if let Some(peak) = summary.peak_contact_force_n {
-            m.insert("peak_contact_force_n".into(), peak.to_string());
-            m.insert("contact_begins".into(), summary.contact_begins.to_string());
-            m.insert("contact_s".into(), summary.contact_s.to_string());
-            if let Some(t) = summary.first_contact_s {
-                m.insert("first_contact_s".into(), t.to_string());
-            }
-        }
-        if let Some(g) = &summary.grasp {
-            let grasp_s = g.grasp_s.map_or_else(|| "none".into(), |t| t.to_string());
-            m.insert("grasp_s".into(), grasp_s);
-            let detected = g
-                .detected_s
-                .map_or_else(|| "none".into(), |t| t.to_string());
-            m.insert("grasp_detected_s".into(), detected);
-            m.insert(
-                "grasp_held".into(),
-                if g.held { "yes" } else { "no" }.into(),
-            );
-            m.insert("grasp_slip_m".into(), g.slip_m.to_string());
-            m.insert(
-                "peak_finger_force_n".into(),
-                g.peak_finger_force_n.to_string(),
-            );
-            m.insert("stack_rate_deg_s".into(), g.stack_rate_deg_s.to_string());
-        }
-        if let Some(i) = &summary.integration {
-            crate::metadata::integration_metadata(&mut m, i);
-        }
+        let m = summary_metadata(&summary);
         // The viewers' channels close with the run.
         drop(self.live.take());
         let Some(mut mcap) = self.mcap.take() else {
