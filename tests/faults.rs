@@ -60,6 +60,7 @@ struct Launched {
 }
 
 fn launch(run_id: &str, log: &Path, duration: &str) -> Launched {
+    let error_json = log.with_extension("error.json");
     let mut child = Command::new(exe())
         .args([
             "run",
@@ -70,6 +71,8 @@ fn launch(run_id: &str, log: &Path, duration: &str) -> Launched {
             run_id,
             "--log",
             log.to_str().unwrap(),
+            "--error-json",
+            error_json.to_str().unwrap(),
             "--force",
         ])
         .stdin(Stdio::null())
@@ -201,6 +204,8 @@ fn random_faults_never_hang_and_blame_the_right_participant() {
         let fault_at = Instant::now();
         let what = format!("run {k}: {fault:?} at {at:?}");
         let mut expect: Option<String> = None;
+        // The typed failure --error-json holds: its kind and the participant.
+        let mut expect_typed: Option<(&str, &str)> = None;
         let mut latency_from = fault_at;
         let mut early = None;
         match fault {
@@ -208,6 +213,7 @@ fn random_faults_never_hang_and_blame_the_right_participant() {
                 let pid = pid_of(&l, r);
                 signal(pid, "KILL");
                 expect = Some(format!("{r} (pid {pid}"));
+                expect_typed = Some(("killed", r));
             }
             Fault::LongStop(r) => {
                 let pid = pid_of(&l, r);
@@ -215,6 +221,7 @@ fn random_faults_never_hang_and_blame_the_right_participant() {
                 early = wait(&mut l, Duration::from_secs(3));
                 signal(pid, "CONT");
                 expect = Some(format!("{r} (pid {pid}"));
+                expect_typed = Some(("stopped", r));
                 latency_from = fault_at + Duration::from_secs_f64(stall_s);
             }
             Fault::BriefStop(r) => {
@@ -230,7 +237,10 @@ fn random_faults_never_hang_and_blame_the_right_participant() {
                 signal(l.child.id(), "INT");
             }
             Fault::KillLauncher => signal(l.child.id(), "KILL"),
-            Fault::InterruptLauncher => signal(l.child.id(), "INT"),
+            Fault::InterruptLauncher => {
+                signal(l.child.id(), "INT");
+                expect_typed = Some(("interrupted", ""));
+            }
         }
         let Some((status, err, exited)) = early.or_else(|| wait(&mut l, Duration::from_secs(15)))
         else {
@@ -284,6 +294,25 @@ fn random_faults_never_hang_and_blame_the_right_participant() {
                 problems.push(format!("{what}: no word of the interrupt: {err}"));
             }
             _ => {}
+        }
+        if let Some((kind, role)) = expect_typed {
+            let typed = std::fs::read_to_string(log.with_extension("error.json"))
+                .ok()
+                .and_then(|t| serde_json::from_str::<serde_json::Value>(&t).ok());
+            let got = typed.as_ref().map(|v| {
+                (
+                    v["kind"].as_str().unwrap_or("?").to_string(),
+                    v["role"].as_str().unwrap_or("").to_string(),
+                )
+            });
+            // A launcher interrupted before its run started has no run to stop.
+            let startup_interrupt = kind == "interrupted" && status.success();
+            if !startup_interrupt && got != Some((kind.to_string(), role.to_string())) {
+                wrong_blame += 1;
+                problems.push(format!(
+                    "{what}: expected the typed failure {kind} of {role:?}, got {typed:?}"
+                ));
+            }
         }
         // Whatever the recorder wrote reads back (up to its last chunk).
         if log.exists() {

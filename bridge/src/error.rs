@@ -45,10 +45,6 @@ pub enum BridgeError {
     Mismatch(String),
     /// A lossless receiver (the recorder) did not drain its buffer in time.
     NotDraining { topic: String, waited_ms: u64 },
-    /// A command was rejected and the policy is to abort.
-    BadCommand(String),
-    /// The plant's state stopped being finite (the run cannot go on).
-    Diverged(String),
 }
 
 impl fmt::Display for BridgeError {
@@ -78,8 +74,6 @@ impl fmt::Display for BridgeError {
                 f,
                 "recorder stopped draining \"{topic}\": its buffer stayed full for {waited_ms} ms"
             ),
-            BridgeError::BadCommand(m) => write!(f, "command rejected: {m}"),
-            BridgeError::Diverged(m) => write!(f, "{m}"),
         }
     }
 }

@@ -14,11 +14,12 @@ use spacehil_interface::digest::fnv1a;
 use spacehil_multibody::Model;
 
 use spacehil_mission::RunSummary;
-use spacehil_runtime::{fresh_run_id, infrastructure_failure};
+use spacehil_mission::{FailureKind, RunError};
+use spacehil_runtime::fresh_run_id;
 
 use crate::dispersion::{draw_run, run_seed};
 use crate::executor::{execute_with_retries, Job, ProcessGroups, RunExecutor, Threads};
-use crate::record::{result_record, RunRecord, RunStatus, INTERRUPTED};
+use crate::record::{result_record, RunRecord, RunStatus};
 use crate::results::{write_outputs, Aggregate};
 use crate::stop::StopToken;
 use crate::{read_json, run_stem, write_json};
@@ -112,12 +113,7 @@ fn already_done(dir: &Path, index: u64) -> bool {
         &dir.join("runs")
             .join(format!("{}.result.json", run_stem(index))),
     )
-    .is_ok_and(|r| {
-        r.status == RunStatus::Completed
-            || r.reason
-                .as_deref()
-                .is_some_and(|why| why != INTERRUPTED && !infrastructure_failure(why))
-    })
+    .is_ok_and(|r| r.settled())
 }
 
 /// The identity of a campaign: equal for every shard of it.
@@ -242,7 +238,8 @@ fn draw_all(
             Err(e) => {
                 let why = format!("its dispersed values break the scenario: {e}");
                 obs.note(&format!("  run {k}: {why}"));
-                let r = result_record(k, d.seed, None, Some(why), 0.0, None);
+                let e = RunError::new(FailureKind::Input, None, why);
+                let r = result_record(k, d.seed, None, Some(e), 0.0, None);
                 r.write(
                     &dir.join("runs")
                         .join(format!("{}.result.json", run_stem(k))),

@@ -2,23 +2,23 @@
 //! or as threads of this process; both record a run the same way.
 
 use std::io::{BufRead, BufReader};
-use std::os::unix::process::CommandExt;
+use std::os::unix::process::{CommandExt, ExitStatusExt};
 use std::path::{Path, PathBuf};
 use std::process::{Command as Proc, Stdio};
 use std::sync::mpsc;
 use std::time::{Duration, Instant};
 
-use anyhow::{anyhow, Result};
+use anyhow::Result;
 use spacehil_config::Scenario;
-use spacehil_mission::RunSummary;
+use spacehil_mission::{FailureKind, RunError, RunSummary};
 use spacehil_recorder::in_process::ThreadLog;
 use spacehil_recorder::writer::launcher_metadata;
 use spacehil_recorder::LogOptions;
 use spacehil_runtime::lockstep::NodeOptions;
+use spacehil_runtime::run_in_process;
 use spacehil_runtime::supervisor::kill_group;
-use spacehil_runtime::{infrastructure_failure, run_in_process};
 
-use crate::record::{log_run_id, result_record, INTERRUPTED};
+use crate::record::{interrupted, log_run_id, result_record};
 pub use crate::record::{RunRecord, RunStatus};
 use crate::stop::StopToken;
 use crate::{read_json, run_stem};
@@ -79,9 +79,10 @@ pub fn execute_with_retries(executor: &dyn RunExecutor, job: &Job) -> RunRecord 
     let mut retried_for = Vec::new();
     loop {
         let mut r = executor.execute(job);
-        let machine = r.status == RunStatus::Failed
-            && r.reason.as_deref().is_some_and(infrastructure_failure);
-        if !machine || retried_for.len() as u32 + 1 >= MAX_ATTEMPTS || job.stop.is_stopped() {
+        if !r.failed_for_the_machine()
+            || retried_for.len() as u32 + 1 >= MAX_ATTEMPTS
+            || job.stop.is_stopped()
+        {
             r.attempts = retried_for.len() as u32 + 1;
             r.retried_for = retried_for;
             return r;
@@ -99,7 +100,9 @@ fn run_process(job: &Job, exe: &Path, spin_us: u64) -> RunRecord {
     let t = Instant::now();
     let stem = run_stem(index);
     let summary_path = dir.join("runs").join(format!("{stem}.summary.json"));
+    let error_path = dir.join("runs").join(format!("{stem}.error.json"));
     let _ = std::fs::remove_file(&summary_path);
+    let _ = std::fs::remove_file(&error_path);
     let mut cmd = Proc::new(exe);
     cmd.arg("run")
         .arg(scenario_abs)
@@ -108,6 +111,8 @@ fn run_process(job: &Job, exe: &Path, spin_us: u64) -> RunRecord {
         .args(["--run-id", &format!("{campaign_id}-{index}")])
         .arg("--summary-json")
         .arg(&summary_path)
+        .arg("--error-json")
+        .arg(&error_path)
         .args(["--spin-us", &spin_us.to_string()])
         .stdin(Stdio::null())
         .stdout(Stdio::null())
@@ -131,7 +136,11 @@ fn run_process(job: &Job, exe: &Path, spin_us: u64) -> RunRecord {
                 index,
                 seed,
                 None,
-                Some(format!("cannot start: {e}")),
+                Some(RunError::new(
+                    FailureKind::Infrastructure,
+                    None,
+                    format!("cannot start: {e}"),
+                )),
                 0.0,
                 None,
             )
@@ -154,11 +163,12 @@ fn run_process(job: &Job, exe: &Path, spin_us: u64) -> RunRecord {
                 // The run's whole process group: launcher, plant, GNC, recorder.
                 kill_group(&mut child);
                 let _ = std::fs::remove_file(&summary_path);
+                let _ = std::fs::remove_file(&error_path);
                 return result_record(
                     index,
                     seed,
                     None,
-                    Some(INTERRUPTED.into()),
+                    Some(interrupted()),
                     t.elapsed().as_secs_f64(),
                     None,
                 );
@@ -172,17 +182,34 @@ fn run_process(job: &Job, exe: &Path, spin_us: u64) -> RunRecord {
     let summary = read_json(&summary_path)
         .ok()
         .and_then(|v| serde_json::from_value::<RunSummary>(v).ok());
+    let said = read_json(&error_path)
+        .ok()
+        .and_then(|v| serde_json::from_value::<RunError>(v).ok());
     let _ = std::fs::remove_file(&summary_path);
-    let reason = match status {
+    let _ = std::fs::remove_file(&error_path);
+    let error = match status {
         Ok(s) if s.success() => None,
-        Ok(s) => Some(if last.is_empty() {
-            format!("spacehil run ended with {s}")
-        } else {
-            last.trim_start_matches("error: ").to_string()
-        }),
-        Err(e) => Some(e.to_string()),
+        // The launcher says why (--error-json); a launcher that could not is the machine's.
+        Ok(s) => Some(said.unwrap_or_else(|| {
+            let kind = if s.signal().is_some() {
+                FailureKind::Killed
+            } else {
+                FailureKind::Died
+            };
+            let message = if last.is_empty() {
+                format!("spacehil run ended with {s}")
+            } else {
+                last.trim_start_matches("error: ").to_string()
+            };
+            RunError::new(kind, None, message)
+        })),
+        Err(e) => Some(RunError::new(
+            FailureKind::Infrastructure,
+            None,
+            e.to_string(),
+        )),
     };
-    result_record(index, seed, summary, reason, t.elapsed().as_secs_f64(), log)
+    result_record(index, seed, summary, error, t.elapsed().as_secs_f64(), log)
 }
 
 /// A run in this process (a thread of the pool).
@@ -191,7 +218,7 @@ fn run_thread(job: &Job) -> RunRecord {
     let (campaign_seed, index, seed) = (job.campaign_seed, job.index, job.seed);
     let (campaign_id, duration, log) = (job.campaign_id, job.duration, job.log.as_deref());
     let t = Instant::now();
-    let go = || -> Result<(RunSummary, Option<String>)> {
+    let go = || -> Result<(RunSummary, Option<RunError>)> {
         let draw = read_json(&dir.join("runs").join(format!("{}.json", run_stem(index))))?;
         let overrides = serde_json::from_value(draw["overrides"].clone())?;
         let mut s = base.with_overrides(&overrides)?;
@@ -206,31 +233,25 @@ fn run_thread(job: &Job) -> RunRecord {
             metadata: launcher_metadata("abort", "spacehil gnc", duration),
             options: LogOptions::default(),
         });
-        let out = run_in_process(&s, &mut opts, thread_log, false, &mut |_, _| {})
-            .map_err(|e| anyhow!(e))?;
-        let reason = out.error.or(match out.log {
-            Some(Err(e)) => Some(format!("recorder: {e}")),
-            _ => None,
-        });
-        Ok((out.summary, reason))
+        let out = run_in_process(&s, &mut opts, thread_log, false, &mut |_, _| {})?;
+        Ok((out.summary, out.error))
     };
     match go() {
-        Ok((summary, reason)) => result_record(
+        Ok((summary, error)) => result_record(
             index,
             seed,
             Some(summary),
-            reason,
+            error,
             t.elapsed().as_secs_f64(),
             log,
         ),
-        Err(e) => result_record(
-            index,
-            seed,
-            None,
-            Some(e.to_string()),
-            t.elapsed().as_secs_f64(),
-            None,
-        ),
+        Err(e) => {
+            let error = e
+                .downcast::<RunError>()
+                .unwrap_or_else(|e| RunError::new(FailureKind::Input, None, e.to_string()));
+            let wall_s = t.elapsed().as_secs_f64();
+            result_record(index, seed, None, Some(error), wall_s, None)
+        }
     }
 }
 
@@ -239,9 +260,9 @@ mod tests {
     use super::*;
     use std::sync::atomic::{AtomicU32, Ordering};
 
-    /// Fails its first `failures` runs with `reason`, then completes.
+    /// Fails its first `failures` runs with `error`, then completes.
     struct Flaky {
-        reason: &'static str,
+        error: RunError,
         failures: u32,
         calls: AtomicU32,
     }
@@ -253,12 +274,12 @@ mod tests {
                 completed: true,
                 ..RunSummary::default()
             };
-            let reason = (call < self.failures).then(|| self.reason.to_string());
-            result_record(job.index, job.seed, Some(summary), reason, 0.0, None)
+            let error = (call < self.failures).then(|| self.error.clone());
+            result_record(job.index, job.seed, Some(summary), error, 0.0, None)
         }
     }
 
-    fn attempts(reason: &'static str, failures: u32) -> RunRecord {
+    fn attempts(error: &RunError, failures: u32) -> RunRecord {
         let scenario = Scenario::from_file(Path::new(concat!(
             env!("CARGO_MANIFEST_DIR"),
             "/../config/scenarios/motion_sync.toml"
@@ -277,7 +298,7 @@ mod tests {
             stop: &StopToken::new(),
         };
         let flaky = Flaky {
-            reason,
+            error: error.clone(),
             failures,
             calls: AtomicU32::new(0),
         };
@@ -286,22 +307,31 @@ mod tests {
 
     #[test]
     fn a_run_that_failed_for_the_machine_is_retried_and_says_so() {
-        let joined =
-            "plant: no gnc joined the run within 10000 ms (is it running with the same --run-id?)";
-        let r = attempts(joined, 1);
+        let joined = RunError::new(
+            FailureKind::NeverJoined,
+            Some("gnc"),
+            "plant: no gnc joined the run within 10000 ms (is it running with the same --run-id?)",
+        );
+        let r = attempts(&joined, 1);
         assert_eq!(r.status, RunStatus::Completed);
         assert_eq!((r.attempts, r.retried_for.len()), (2, 1));
-        let r = attempts(joined, 10);
+        let r = attempts(&joined, 10);
         assert_eq!(r.status, RunStatus::Failed, "bounded");
         assert_eq!(r.attempts, MAX_ATTEMPTS);
-        let physics = "plant: command rejected: joint_effort[0] is NaN at tick 5 (policy: abort)";
-        let r = attempts(physics, 1);
+        let physics = RunError::new(
+            FailureKind::BadCommand,
+            Some("gnc"),
+            "plant: command rejected: joint_effort[0] is NaN at tick 5 (policy: abort)",
+        );
+        let r = attempts(&physics, 1);
         assert_eq!(
             (r.status, r.attempts),
             (RunStatus::Failed, 1),
             "never for physics"
         );
-        let json = serde_json::to_value(attempts(joined, 0)).unwrap();
+        assert_eq!(r.kind, Some(FailureKind::BadCommand));
+        let json = serde_json::to_value(attempts(&joined, 0)).unwrap();
         assert!(json.get("attempts").is_none() && json.get("retried_for").is_none());
+        assert!(json.get("kind").is_none() && json.get("failed_role").is_none());
     }
 }

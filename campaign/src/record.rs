@@ -6,12 +6,14 @@ use std::path::Path;
 
 use anyhow::{anyhow, Result};
 use serde::{Deserialize, Serialize};
-use spacehil_mission::RunSummary;
+use spacehil_mission::{FailureKind, RunError, RunSummary};
 
 use crate::{read_json, write_json};
 
-/// The reason recorded for a run stopped by an interrupt (it runs again on resumption).
-pub(crate) const INTERRUPTED: &str = "interrupted";
+/// The failure recorded for a run stopped by an interrupt (it runs again on resumption).
+pub(crate) fn interrupted() -> RunError {
+    RunError::new(FailureKind::Interrupted, None, "interrupted")
+}
 
 /// The run id in run K's log: the same in every mode and in a `--from-mc` re-run.
 pub fn log_run_id(scenario: &Path, campaign_seed: u64, index: u64) -> String {
@@ -39,8 +41,15 @@ pub struct RunRecord {
     /// The run's own seed.
     pub seed: u64,
     pub status: RunStatus,
-    /// Why it failed (or was stopped).
+    /// Why it failed (or was stopped), for people.
     pub reason: Option<String>,
+    /// How it failed (absent from the JSON of a completed run); whether it is retried
+    /// follows from this alone.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub kind: Option<FailureKind>,
+    /// The participant that failed, when one did.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub failed_role: Option<String>,
     /// The run's summary, when it got as far as one.
     pub summary: Option<RunSummary>,
     pub wall_s: f64,
@@ -75,16 +84,37 @@ impl RunRecord {
     }
 }
 
-/// How one run went: completed when it ended without a reason and its summary says so.
+impl RunRecord {
+    /// Whether it failed for the machine it ran on (a campaign runs it again).
+    pub fn failed_for_the_machine(&self) -> bool {
+        self.status == RunStatus::Failed && self.kind.is_some_and(FailureKind::retryable)
+    }
+
+    /// Whether a resumed campaign keeps it: completed, or failed for what it simulates. An
+    /// interrupted run, one that failed for the machine, and a record that does not say
+    /// how it failed run again.
+    pub fn settled(&self) -> bool {
+        self.status == RunStatus::Completed
+            || self
+                .kind
+                .is_some_and(|k| !k.retryable() && k != FailureKind::Interrupted)
+    }
+}
+
+/// How one run went: completed when it ended without an error and its summary says so.
 pub(crate) fn result_record(
     index: u64,
     seed: u64,
     summary: Option<RunSummary>,
-    reason: Option<String>,
+    error: Option<RunError>,
     wall_s: f64,
     log: Option<&Path>,
 ) -> RunRecord {
-    let completed = reason.is_none() && summary.as_ref().is_some_and(|s| s.completed);
+    let completed = error.is_none() && summary.as_ref().is_some_and(|s| s.completed);
+    let (reason, kind, failed_role) = match error {
+        Some(e) => (Some(e.message), Some(e.kind), e.role),
+        None => (None, None, None),
+    };
     RunRecord {
         index,
         seed,
@@ -94,6 +124,8 @@ pub(crate) fn result_record(
             RunStatus::Failed
         },
         reason,
+        kind,
+        failed_role,
         summary,
         wall_s,
         log: log.map(|p| p.display().to_string()),

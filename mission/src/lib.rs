@@ -3,11 +3,12 @@
 //! split as in Fig. 4 of *Design of a versatile space manipulator functional engineering
 //! simulator for IOS* ([`PoseError`]), Eq. 7 ([`SettleTracker`]) and the run's statistics
 //! ([`RunStats`], observed on the Truth stream, with the capture phase's [`GraspStats`])
-//! and summary ([`RunSummary`], serde). Knows
+//! and summary ([`RunSummary`], serde), and why a run failed ([`RunError`]). Knows
 //! nothing of IPC or files.
 
 mod capture;
 mod grasp;
+mod outcome;
 mod pose_error;
 mod settle;
 mod stats;
@@ -15,6 +16,7 @@ mod summary;
 
 pub use capture::CaptureTask;
 pub use grasp::{GraspStats, GraspSummary, GRASP_CONFIRM_S};
+pub use outcome::{FailureKind, RunError};
 pub use pose_error::PoseError;
 pub use settle::SettleTracker;
 pub use stats::RunStats;

@@ -2,6 +2,7 @@
 //! writes and what a campaign's run records hold (the JSON shape is this struct's).
 
 use crate::grasp::GraspSummary;
+use crate::outcome::RunError;
 use serde::{Deserialize, Deserializer, Serialize, Serializer};
 use spacehil_interface::{name_str, write_text, Event, EventKind, Header, Kind};
 
@@ -53,6 +54,9 @@ pub struct RunSummary {
     /// What the adaptive integrator did (only with one; absent from the JSON otherwise).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub integration: Option<IntegrationSummary>,
+    /// Why the run failed, typed (only in a failed run; absent from the JSON otherwise).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub error: Option<RunError>,
 }
 
 /// The adaptive integrator over a run.

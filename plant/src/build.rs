@@ -13,7 +13,6 @@ use crate::checks;
 use crate::contact::Contact;
 use crate::dynamics::{Disturbance, Dynamics, JointLimit};
 use crate::error_estimate::ErrorEstimate;
-use crate::integrator::embedded::{EmbeddedRk, Tolerances, BOGACKI_SHAMPINE, DORMAND_PRINCE};
 use crate::integrator::{self, generalized_alpha::DEFAULT_RHO_INFINITY};
 use crate::orbit::OrbitState;
 use crate::sensors::Suite;
@@ -388,24 +387,11 @@ impl Plant {
         let mut plant = Plant {
             integrator: integrator::for_scenario(
                 method,
+                scenario,
                 &state,
                 rho_infinity,
                 dy.contact.is_some(),
             ),
-            adaptive: match method {
-                Method::DormandPrince => Some(&DORMAND_PRINCE),
-                Method::BogackiShampine => Some(&BOGACKI_SHAMPINE),
-                Method::Rk4 | Method::GeneralizedAlpha => None,
-            }
-            .map(|tableau| {
-                EmbeddedRk::new(
-                    tableau,
-                    &state,
-                    Tolerances::from(&spec.run.tolerance),
-                    spec.run.dt_ns,
-                    spec.run.control_period_ns,
-                )
-            }),
             error_estimate: matches!(method, Method::DormandPrince | Method::BogackiShampine)
                 .then(|| ErrorEstimate::new(&state)),
             fixed_periods: 0,
@@ -441,7 +427,7 @@ impl Plant {
         }
         plant.sample_sensors();
         plant.observe_contact(0, 0.0, true);
-        if plant.adaptive.is_some() {
+        if plant.integrator.is_adaptive() {
             plant.rescan_contact();
         }
         plant.publish();

@@ -24,8 +24,7 @@ use spacehil_multibody as mb;
 use crate::contact::Contact;
 use crate::dynamics::Dynamics;
 use crate::error_estimate::ErrorEstimate;
-use crate::integrator::embedded::{AdaptiveStats, EmbeddedRk};
-use crate::integrator::{Integrator, Stats};
+use crate::integrator::{AdaptiveStats, Integrator, Stats};
 use crate::sensors::Suite;
 use crate::state::PlantState;
 
@@ -37,8 +36,6 @@ pub struct Plant {
     /// The scenario's integration method, and the integrator carrying it out.
     pub(crate) method: Method,
     pub(crate) integrator: Box<dyn Integrator>,
-    /// The embedded pair and its controller (None for a fixed-step method).
-    pub(crate) adaptive: Option<EmbeddedRk>,
     /// The end-effector's estimated global error (with an adaptive integrator).
     pub(crate) error_estimate: Option<ErrorEstimate>,
     /// Control periods the adaptive integrator left to the fixed step (contact near).
@@ -141,21 +138,20 @@ impl Plant {
 
     /// The adaptive integrator's name, for people (None for a fixed-step method).
     pub fn adaptive_name(&self) -> Option<&'static str> {
-        self.adaptive.as_ref().map(|a| a.name())
+        self.integrator.adaptive_stats().map(|(name, _)| name)
     }
 
     /// What the adaptive integrator did so far (None for a fixed-step method).
     pub fn adaptive_stats(&self) -> Option<AdaptiveStats> {
-        self.adaptive.as_ref().map(|a| a.stats())
+        self.integrator.adaptive_stats().map(|(_, st)| st)
     }
 
     /// The adaptive integrator's statistics so far, for the run summary (None for a
     /// fixed-step method).
     pub fn integration_summary(&self) -> Option<spacehil_mission::IntegrationSummary> {
-        let a = self.adaptive.as_ref()?;
-        let st = a.stats();
+        let (name, st) = self.integrator.adaptive_stats()?;
         Some(spacehil_mission::IntegrationSummary {
-            method: a.name().to_string(),
+            method: name.to_string(),
             steps: st.steps,
             rejected: st.rejected,
             evaluations: st.evaluations,
@@ -211,9 +207,6 @@ impl Plant {
     pub fn set_state(&mut self, s: &PlantState) {
         self.state.clone_from(s);
         self.integrator.restart();
-        if let Some(a) = &mut self.adaptive {
-            a.inputs_changed();
-        }
         if let Some(r) = &mut self.reference {
             r.set_state(s);
         }

@@ -1,7 +1,8 @@
 //! One control period: the command held, the plant steps (sub-stepped while contact is
 //! near), limit and contact events, then the sensors and the truth.
 //!
-//! With an adaptive integrator (an embedded pair) the period is the controller's: its steps end on the tick, on every
+//! With an adaptive integrator (an embedded pair) the period is the controller's: its steps
+//! ([`crate::integrator::Integrator::adaptive_step`]) end on the tick, on every
 //! sensor sample time and on every disturbance edge within it; the step is at most `dt_ns`
 //! while a joint is beyond a limit (the limit springs are as stiff as `dt_ns` allows, see
 //! [`crate::checks`]). While contact is near (a pair could touch within the period) the
@@ -14,7 +15,6 @@ use spacehil_interface::{Command, EventKind, Truth};
 use spacehil_multibody as mb;
 
 use crate::contact::Contact;
-use crate::integrator::embedded::EmbeddedRk;
 use crate::state::target_motion;
 use crate::Plant;
 
@@ -64,25 +64,18 @@ impl Plant {
     pub fn step(&mut self, cmd: &Command) {
         self.events.clear();
         self.hold(cmd);
-        match self.adaptive.take() {
-            Some(mut a) => {
-                a.inputs_changed();
-                if self.contact_near {
-                    self.fixed_periods += 1;
-                    for _ in 0..self.steps_per_control {
-                        self.substep();
-                    }
-                } else {
-                    self.adaptive_period(&mut a);
-                }
-                self.adaptive = Some(a);
-                self.rescan_contact();
+        self.integrator.inputs_changed();
+        let adaptive = self.integrator.is_adaptive();
+        if adaptive && !self.contact_near {
+            self.adaptive_period();
+        } else {
+            self.fixed_periods += adaptive as u64;
+            for _ in 0..self.steps_per_control {
+                self.substep();
             }
-            None => {
-                for _ in 0..self.steps_per_control {
-                    self.substep();
-                }
-            }
+        }
+        if adaptive {
+            self.rescan_contact();
         }
         self.tick += 1;
         self.publish();
@@ -98,7 +91,7 @@ impl Plant {
 
     /// The period's adaptive steps, each ending on the tick or the next sample or
     /// edge before it.
-    fn adaptive_period(&mut self, a: &mut EmbeddedRk) {
+    fn adaptive_period(&mut self) {
         let t_end = self.t_ns + (self.steps_per_control * self.dt_ns) as i64;
         while self.t_ns < t_end {
             let t = self.t_ns;
@@ -118,19 +111,20 @@ impl Plant {
             } else {
                 max_ns
             };
-            self.t_ns += a.step(&mut self.dy, &mut self.state, t, max_ns) as i64;
+            let taken = self
+                .integrator
+                .adaptive_step(&mut self.dy, &mut self.state, t, max_ns)
+                .expect("an adaptive integrator");
+            self.t_ns += taken as i64;
             if inputs_change && self.t_ns == edge {
-                a.inputs_changed();
+                self.integrator.inputs_changed();
             }
-            if let Some(e) = &mut self.error_estimate {
+            if let (Some(e), Some(low)) = (
+                &mut self.error_estimate,
+                self.integrator.embedded_solution(),
+            ) {
                 let h_s = (self.t_ns - t) as f64 * 1e-9;
-                e.add(
-                    &mut self.dy,
-                    self.ee_link,
-                    &self.state,
-                    a.embedded_solution(),
-                    h_s,
-                );
+                e.add(&mut self.dy, self.ee_link, &self.state, low, h_s);
             }
             self.check_limits();
             self.sample_sensors();

@@ -1,40 +1,33 @@
-//! Whether a failed run failed for its physics or flight software (it would fail the same
-//! way again: a diverged state, a rejected command, a bad scenario) or for the machine it
-//! ran on (a peer that never joined or went silent, a process killed from outside, a
-//! transport error), which a campaign retries. Reads the texts spacehil itself writes
-//! (`BridgeError`'s and the launcher's); the tests tie the two together.
+//! The transport's errors as run failures: which kind ([`FailureKind`]) and which
+//! participant each [`BridgeError`] names. The text stays the transport's; what a run's
+//! failure means (retry it or not) comes from the kind alone.
 
-/// What a run that would fail the same way again says.
-const DETERMINISTIC: &[&str] = &["command rejected", "diverged", "interface mismatch"];
+use spacehil_bridge::BridgeError;
+use spacehil_mission::{FailureKind, RunError};
 
-/// What a run that failed for the machine says.
-const INFRASTRUCTURE: &[&str] = &[
-    "iceoryx2: ",
-    " died",
-    " stalled: no answer",
-    " is stopped (SIGSTOP",
-    " was stopped (SIGSTOP",
-    "is in use: its ",
-    " joined the run within ",
-    "recorder stopped draining",
-    " was killed by ",
-    "cannot start the ",
-];
-
-/// Whether a run that failed with `reason` failed for the machine (retry it), not for what
-/// it simulates.
-pub fn infrastructure_failure(reason: &str) -> bool {
-    !DETERMINISTIC.iter().any(|m| reason.contains(m))
-        && INFRASTRUCTURE.iter().any(|m| reason.contains(m))
+/// `e` as a run failure.
+pub fn run_error(e: &BridgeError) -> RunError {
+    let (kind, role) = match e {
+        BridgeError::Ipc(_) => (FailureKind::Infrastructure, None),
+        BridgeError::PeerDied(p) => (FailureKind::Died, Some(p.role)),
+        BridgeError::Stalled { peer, .. } => (FailureKind::Stalled, Some(peer.role)),
+        BridgeError::Frozen { peer, .. } => (FailureKind::Stopped, Some(peer.role)),
+        BridgeError::Intruder(_) => (FailureKind::Intruder, None),
+        BridgeError::RunIdInUse { .. } => (FailureKind::Infrastructure, None),
+        BridgeError::NoPeer { role, .. } => (FailureKind::NeverJoined, Some(*role)),
+        BridgeError::Mismatch(_) => (FailureKind::Mismatch, None),
+        BridgeError::NotDraining { .. } => (FailureKind::Stalled, Some("recorder")),
+    };
+    RunError::new(kind, role, e.to_string())
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
-    use spacehil_bridge::{BridgeError, Peer};
+    use spacehil_bridge::Peer;
 
     #[test]
-    fn machine_failures_are_told_from_physics_ones() {
+    fn machine_failures_are_told_from_the_others() {
         let peer = Peer {
             role: "gnc",
             pid: 42,
@@ -66,22 +59,16 @@ mod tests {
             },
         ];
         for e in machine {
-            assert!(infrastructure_failure(&format!("plant: {e}")), "{e}");
+            let r = run_error(&e);
+            assert!(r.kind.retryable(), "{e}");
+            assert_eq!(r.message, e.to_string());
+            assert_eq!(r.role.as_deref(), e.blamed_role(), "{e}");
         }
-        let physics = [
-            BridgeError::BadCommand("joint_effort[0] is NaN at tick 5 (policy: abort)".into()),
-            BridgeError::Diverged("the simulation diverged at t = 1.000 s".into()),
+        for e in [
             BridgeError::Mismatch("peer speaks interface version 4".into()),
-        ];
-        for e in physics {
-            assert!(!infrastructure_failure(&format!("plant: {e}")), "{e}");
+            BridgeError::Intruder("pid 9 published on rec/command".into()),
+        ] {
+            assert!(!run_error(&e).kind.retryable(), "{e}");
         }
-        assert!(infrastructure_failure(
-            "gnc (pid 9) was killed by SIGKILL (not by spacehil)"
-        ));
-        assert!(!infrastructure_failure("interrupted"));
-        assert!(!infrastructure_failure(
-            "scenario: servicer.mass_kg must be positive"
-        ));
     }
 }

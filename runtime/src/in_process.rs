@@ -4,7 +4,7 @@
 
 use spacehil_bridge::ports::InProcessPort;
 use spacehil_config::Scenario;
-use spacehil_mission::RunSummary;
+use spacehil_mission::{FailureKind, RunError, RunSummary};
 use spacehil_plant::Plant;
 use spacehil_recorder::in_process::{Kept, TeePort, ThreadLog};
 use spacehil_recorder::LogSummary;
@@ -14,8 +14,8 @@ use crate::lockstep::{run_node, NodeOptions};
 /// What an in-process run gave.
 pub struct InProcessOutcome {
     pub summary: RunSummary,
-    /// Why it stopped early, if it did.
-    pub error: Option<String>,
+    /// Why it stopped early, if it did (also in `summary.error`).
+    pub error: Option<RunError>,
     /// The recorder thread's result, when logging.
     pub log: Option<Result<LogSummary, String>>,
     /// Every message of the run, when asked to keep them.
@@ -30,9 +30,10 @@ pub fn run_in_process(
     log: Option<ThreadLog>,
     keep: bool,
     progress: &mut dyn FnMut(u64, u64),
-) -> Result<InProcessOutcome, String> {
-    let mut plant = Plant::new(s).map_err(|e| e.to_string())?;
-    let controller = spacehil_gnc::Gnc::new(s).map_err(|e| format!("gnc: {e}"))?;
+) -> Result<InProcessOutcome, RunError> {
+    let input = |e: String| RunError::new(FailureKind::Input, None, e);
+    let mut plant = Plant::new(s).map_err(|e| input(e.to_string()))?;
+    let controller = spacehil_gnc::Gnc::new(s).map_err(|e| input(format!("gnc: {e}")))?;
     let inner = InProcessPort::new(controller, &node_opts.run_id);
     let (result, teed) = if log.is_none() && !keep {
         let mut port = inner;
@@ -46,16 +47,30 @@ pub fn run_in_process(
         let (mut port, writer) = TeePort::new(inner, s, log, keep);
         let r = run_node(&mut plant, s, &mut port, node_opts, progress);
         drop(port);
-        let w = writer
-            .join()
-            .map_err(|_| "the recorder thread panicked".to_string())?;
+        let w = writer.join().map_err(|_| {
+            RunError::new(
+                FailureKind::Failed,
+                Some("recorder"),
+                "the recorder thread panicked",
+            )
+        })?;
         (r, Some(w))
     };
     let (recorded, kept) = teed.map_or((None, None), |t| (t.log, t.kept));
-    let (mut summary, error) = match result {
+    let (mut summary, mut error) = match result {
         Ok(summary) => (summary, None),
-        Err(b) => (b.1, Some(b.0.to_string())),
+        Err(f) => (f.summary, Some(f.error)),
     };
+    // A log that could not be written fails the run (after the plant's own failure).
+    if let (None, Some(Err(e))) = (&error, &recorded) {
+        let e = RunError::new(
+            FailureKind::Failed,
+            Some("recorder"),
+            format!("recorder: {e}"),
+        );
+        summary.error = Some(e.clone());
+        error = Some(e);
+    }
     // The plant's statistics see no telemetry: the grasp the flight software detected is
     // the recorder's, or the kept telemetry's.
     if let Some(g) = summary.grasp.as_mut() {

@@ -2,8 +2,8 @@
 //! ([`lockstep::run_node`]: handshake, publish, take the tick's command, step, End).
 //! [`in_process::run_in_process`] runs plant, flight software and recorder in one process.
 //! The [`supervisor::Supervisor`] launches a run's processes, watches them and names the one
-//! that failed; [`failure`] tells a run that failed for the machine from one that failed
-//! for its physics. Statistics come from `spacehil-mission`, transports from `spacehil-bridge`.
+//! that failed, as a typed `RunError`; [`failure`] gives the transport's errors their kind.
+//! Statistics come from `spacehil-mission`, transports from `spacehil-bridge`.
 
 pub mod failure;
 pub mod in_process;
@@ -14,7 +14,7 @@ pub mod run_id;
 pub mod supervisor;
 mod watched;
 
-pub use failure::infrastructure_failure;
+pub use failure::run_error;
 pub use in_process::{run_in_process, InProcessOutcome};
 pub use lockstep::{run_node, BadCommandPolicy, Failure, NodeOptions};
 pub use run_id::fresh_run_id;

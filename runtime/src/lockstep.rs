@@ -17,7 +17,9 @@ use spacehil_interface::{
     Hello, Kind, DIGEST_START, HELLO_RECORDER, MAX_JOINTS,
 };
 
-use spacehil_mission::{ContactPairSummary, RunStats, RunSummary};
+use spacehil_mission::{ContactPairSummary, FailureKind, RunError, RunStats, RunSummary};
+
+use crate::failure::run_error;
 use spacehil_plant::Plant;
 
 /// What to do with a rejected command.
@@ -67,8 +69,20 @@ impl NodeOptions {
 
 const LATENCY_RING: usize = 64;
 
-/// Why a run failed, with the summary up to the failure.
-pub type Failure = Box<(BridgeError, RunSummary)>;
+/// Why a run failed, with the summary up to the failure (whose `error` is the same).
+#[derive(Clone, Debug)]
+pub struct Failure {
+    pub error: RunError,
+    pub summary: RunSummary,
+}
+
+impl Failure {
+    /// The failure `error` of a run that got as far as `summary`.
+    pub fn new(error: RunError, mut summary: RunSummary) -> Box<Failure> {
+        summary.error = Some(error.clone());
+        Box::new(Failure { error, summary })
+    }
+}
 
 fn end_msg(run_id: &str, n: usize, tick: u64, t_ns: i64, reason: EndReason, text: &str) -> End {
     End {
@@ -177,9 +191,8 @@ impl Run<'_> {
         s
     }
 
-    fn fail(&self, e: BridgeError, end: String) -> Failure {
-        let s = self.summary(false, end);
-        Box::new((e, s))
+    fn fail(&self, e: RunError, end: String) -> Box<Failure> {
+        Failure::new(e, self.summary(false, end))
     }
 
     /// Publishes End for `reason` (to whoever still listens).
@@ -196,10 +209,10 @@ impl Run<'_> {
     }
 
     /// A lost or silent peer: End (peer lost), then the error.
-    fn lost(&mut self, e: BridgeError, k: u64) -> Failure {
+    fn lost(&mut self, e: BridgeError, k: u64) -> Box<Failure> {
         let _ = self.end(k, EndReason::PeerLost, &format!("plant: {e}"));
         let end = e.to_string();
-        self.fail(e, end)
+        self.fail(run_error(&e), end)
     }
 
     fn fault_event(&mut self, k: u64, kind: EventKind, text: &str) {
@@ -212,7 +225,7 @@ impl Run<'_> {
 
     /// The next command from the port: `Some` if a good one for tick `k` came, `None` on a
     /// deadline (realtime), and the reason if one was rejected.
-    fn receive(&mut self, k: u64) -> Result<(Option<Command>, Option<String>), Failure> {
+    fn receive(&mut self, k: u64) -> Result<(Option<Command>, Option<String>), Box<Failure>> {
         let waiting_since = Instant::now();
         let stall = self.opts.stall_timeout;
         let mut deadline = if self.opts.realtime {
@@ -253,7 +266,7 @@ impl Run<'_> {
 
     /// The command to hold over tick `k`: the one received, or what the policy says for a
     /// rejected or missing one.
-    fn command_for(&mut self, k: u64) -> Result<Command, Failure> {
+    fn command_for(&mut self, k: u64) -> Result<Command, Box<Failure>> {
         let (cmd, rejected) = self.receive(k)?;
         let mut fault = false;
         let chosen = match (cmd, rejected) {
@@ -271,7 +284,11 @@ impl Run<'_> {
                         let _ = self.port.publish(&m, &t, &self.fault_event);
                         let text = format!("command rejected at tick {k}: {why}");
                         let _ = self.end(k, EndReason::Fault, &text);
-                        let e = BridgeError::BadCommand(format!("{why} (policy: abort)"));
+                        let e = RunError::new(
+                            FailureKind::BadCommand,
+                            Some("gnc"),
+                            format!("command rejected: {why} (policy: abort)"),
+                        );
                         return Err(self.fail(e, text));
                     }
                     BadCommandPolicy::HoldLast => self.last_good,
@@ -311,7 +328,7 @@ impl Run<'_> {
     }
 
     /// Tick `k`: publish, take the command, step.
-    fn tick(&mut self, k: u64) -> Result<(), Failure> {
+    fn tick(&mut self, k: u64) -> Result<(), Box<Failure>> {
         self.stats.observe(self.plant.truth());
         self.stream_digest = digest_message(self.stream_digest, self.plant.measurement());
         self.stream_digest = digest_message(self.stream_digest, self.plant.truth());
@@ -322,7 +339,7 @@ impl Run<'_> {
         );
         if let Err(e) = published {
             let end = e.to_string();
-            return Err(self.fail(e, end));
+            return Err(self.fail(run_error(&e), end));
         }
         let applied = self.command_for(k)?;
         self.stream_digest = digest_message(self.stream_digest, &applied);
@@ -336,7 +353,8 @@ impl Run<'_> {
                 self.plant.tick()
             );
             let _ = self.end(self.plant.tick(), EndReason::Fault, &text);
-            return Err(self.fail(BridgeError::Diverged(text.clone()), text));
+            let e = RunError::new(FailureKind::Diverged, Some("plant"), text.clone());
+            return Err(self.fail(e, text));
         }
         Ok(())
     }
@@ -350,7 +368,7 @@ pub fn run_node(
     port: &mut dyn PlantPort,
     opts: &NodeOptions,
     progress: &mut dyn FnMut(u64, u64),
-) -> Result<RunSummary, Failure> {
+) -> Result<RunSummary, Box<Failure>> {
     let n = plant.robot().n_joints();
     let stats = RunStats::new(scenario, opts.ticks, n);
     let unstarted = |end: String| RunSummary {
@@ -359,10 +377,12 @@ pub fn run_node(
         ..stats.unstarted()
     };
     if opts.command_latency_ticks as usize >= LATENCY_RING {
-        let e = BridgeError::BadCommand(format!(
-            "command latency must be below {LATENCY_RING} ticks"
-        ));
-        return Err(Box::new((e, RunSummary::default())));
+        let e = RunError::new(
+            FailureKind::Input,
+            None,
+            format!("command latency must be below {LATENCY_RING} ticks"),
+        );
+        return Err(Failure::new(e, RunSummary::default()));
     }
     plant.set_run_id(&opts.run_id);
     let hello = hello(plant, scenario, opts);
@@ -376,7 +396,7 @@ pub fn run_node(
         let text = format!("plant: handshake failed: {e}");
         let _ = port.end(&end_msg(&opts.run_id, n, 0, 0, reason, &text));
         let s = unstarted(e.to_string());
-        return Err(Box::new((e, s)));
+        return Err(Failure::new(run_error(&e), s));
     }
     let zero = Command::zero(0, n);
     let start = Instant::now();
@@ -432,6 +452,6 @@ pub fn run_node(
     let summary = run.summary(true, "completed".into());
     let tick = run.plant.tick();
     run.end(tick, EndReason::Completed, "completed")
-        .map_err(|e| Box::new((e, summary.clone())))?;
+        .map_err(|e| Failure::new(run_error(&e), summary.clone()))?;
     Ok(summary)
 }

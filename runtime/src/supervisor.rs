@@ -11,7 +11,7 @@ use std::sync::mpsc;
 use std::time::{Duration, Instant};
 
 use spacehil_bridge::auth::{RunSecret, SECRET_ENV};
-use spacehil_mission::RunSummary;
+use spacehil_mission::{FailureKind, RunError, RunSummary};
 
 pub use crate::process::{kill_group, signal_name};
 pub use crate::watched::{lines_of, Watched};
@@ -21,6 +21,18 @@ static INTERRUPT: AtomicI32 = AtomicI32::new(0);
 
 extern "C" fn on_interrupt(sig: libc::c_int) {
     INTERRUPT.store(sig, Ordering::Relaxed);
+}
+
+/// The environment variable that asks a participant for its `failure {json}` line.
+pub const FAILURE_ENV: &str = "SPACEHIL_REPORT_FAILURE";
+
+/// Tells the launcher why this participant failed, typed: a `failure {json}` line on
+/// stderr, when a launcher asked for one ([`FAILURE_ENV`]); the launcher keeps it from
+/// the lines it shows.
+pub fn report_failure(e: &RunError) {
+    if std::env::var_os(FAILURE_ENV).is_some() {
+        eprintln!("failure {}", e.to_json());
+    }
 }
 
 /// Ctrl-C, SIGTERM and SIGHUP stop the run in order (the children, in their own process
@@ -48,6 +60,7 @@ pub fn participant(cmd: &mut Command, secret: &RunSecret) {
     // SAFETY: getpid(2) has no preconditions.
     let launcher = unsafe { libc::getpid() };
     cmd.env(SECRET_ENV, secret.to_hex())
+        .env(FAILURE_ENV, "1")
         .stdin(Stdio::null())
         .process_group(0);
     // SAFETY: only async-signal-safe calls between fork and exec (prctl, getppid).
@@ -70,29 +83,30 @@ pub fn participant(cmd: &mut Command, secret: &RunSecret) {
 /// enough for its peers to give up; then what the plant (which every sample passes
 /// through) said; then the first to fail.
 /// A stop counts when it lasted at least `min_stop` (a shorter one is no fault).
-pub fn blame(parts: &mut [Watched], min_stop: Duration) -> Option<String> {
+pub fn blame(parts: &mut [Watched], min_stop: Duration) -> Option<RunError> {
     let mut killed: Vec<&Watched> = parts.iter().filter(|w| w.killed_by().is_some()).collect();
     killed.sort_by_key(|w| w.exited_at);
     if let Some(w) = killed.first() {
         let sig = w.killed_by().unwrap_or(0);
-        let (role, first) = (
-            w.role,
-            format!(
-                "{} was killed by {} (not by spacehil)",
-                w.who(),
-                signal_name(sig)
-            ),
+        let role = w.role;
+        let first = format!(
+            "{} was killed by {} (not by spacehil)",
+            w.who(),
+            signal_name(sig)
         );
         // What the plant saw of it (the tick it got to), when the plant lived to say.
         let seen = parts
             .iter_mut()
             .find(|p| p.role == "plant" && p.role != role && !p.ok())
-            .and_then(|p| p.last_words())
-            .filter(|l| l.contains(&format!("peer {role} ")));
-        return Some(match seen {
+            .and_then(|p| {
+                let words = p.last_words()?;
+                plant_names(p, role).then_some(words)
+            });
+        let message = match seen {
             Some(l) => format!("{first}; {l}"),
             None => first,
-        });
+        };
+        return Some(RunError::new(FailureKind::Killed, Some(role), message));
     }
     let stopped_long = |w: &Watched| w.stopped_since.is_some() || w.stopped_for >= min_stop;
     let mut stopped: Vec<&Watched> = parts.iter().filter(|w| stopped_long(w)).collect();
@@ -100,13 +114,14 @@ pub fn blame(parts: &mut [Watched], min_stop: Duration) -> Option<String> {
     let any_failed = parts.iter().any(|w| !w.ok());
     if let (Some(w), true) = (stopped.first(), any_failed) {
         let (who, for_s) = (w.who(), w.stopped_for.as_secs_f64());
-        return Some(if w.running() || w.stopped_since.is_some() {
+        let message = if w.running() || w.stopped_since.is_some() {
             format!("{who} was stopped (SIGSTOP, Ctrl-Z or a debugger) and never resumed")
         } else {
             format!(
                 "{who} was stopped (SIGSTOP, Ctrl-Z or a debugger) for {for_s:.1} s, longer than its peers wait"
             )
-        });
+        };
+        return Some(RunError::new(FailureKind::Stopped, Some(w.role), message));
     }
     let plant_failed = parts
         .iter()
@@ -116,28 +131,52 @@ pub fn blame(parts: &mut [Watched], min_stop: Duration) -> Option<String> {
         let words = plant
             .last_words()
             .unwrap_or_else(|| format!("{} ended with {}", plant.who(), plant.describe_status()));
+        let said = plant.failure.clone();
+        let plant_view = match said {
+            Some(e) => RunError {
+                message: words.clone(),
+                ..e
+            },
+            None => RunError::new(FailureKind::Died, Some("plant"), words.clone()),
+        };
         // A peer that gave up with a reason of its own says more than "it died".
         let named = parts.iter_mut().find(|w| {
             w.role != "plant"
-                && words.contains(&format!("peer {} ", w.role))
+                && plant_view.role.as_deref() == Some(w.role)
                 && w.status.is_some_and(|s| s.code().is_some_and(|c| c != 0))
         });
         if let Some(w) = named {
             if let Some(own) = w.last_words() {
-                return Some(format!("{own} ({} reported: {words})", "the plant"));
+                let kind = w.failure.as_ref().map_or(FailureKind::Failed, |e| e.kind);
+                let message = format!("{own} (the plant reported: {words})");
+                return Some(RunError::new(kind, Some(w.role), message));
             }
         }
-        return Some(words);
+        return Some(plant_view);
     }
     let mut failed: Vec<&mut Watched> = parts.iter_mut().filter(|w| !w.ok()).collect();
     failed.sort_by_key(|w| (w.killed_by_launcher, w.exited_at));
     let w = failed.into_iter().next()?;
     let status = w.describe_status();
     let who = w.who();
-    Some(match w.last_words() {
-        Some(l) => l,
-        None => format!("{who} ended with {status} and printed nothing"),
+    let words = w.last_words();
+    Some(match (words, w.failure.clone()) {
+        (Some(l), Some(e)) => RunError { message: l, ..e },
+        (Some(l), None) => RunError::new(FailureKind::Failed, Some(w.role), l),
+        (None, _) => RunError::new(
+            FailureKind::Died,
+            Some(w.role),
+            format!("{who} ended with {status} and printed nothing"),
+        ),
     })
+}
+
+/// Whether the plant's failure names the participant `role`.
+fn plant_names(plant: &Watched, role: &str) -> bool {
+    plant
+        .failure
+        .as_ref()
+        .is_some_and(|e| e.role.as_deref() == Some(role))
 }
 
 /// How often the launcher looks up which processes joined the run.
@@ -354,7 +393,7 @@ impl Supervisor {
         role: &'static str,
         what: &str,
         mut cmd: Command,
-    ) -> Result<(), String> {
+    ) -> Result<(), RunError> {
         participant(&mut cmd, &self.secret);
         match cmd.spawn() {
             Ok(mut child) => {
@@ -368,7 +407,11 @@ impl Supervisor {
                 for w in self.parts.iter_mut() {
                     w.kill("stopped by the launcher");
                 }
-                Err(format!("cannot start the {what}: {e}"))
+                Err(RunError::new(
+                    FailureKind::Infrastructure,
+                    Some(role),
+                    format!("cannot start the {what}: {e}"),
+                ))
             }
         }
     }
@@ -412,7 +455,7 @@ impl Supervisor {
     }
 
     /// Who failed first, and why, after [`Supervisor::watch`].
-    pub fn blame(&mut self) -> Option<String> {
+    pub fn blame(&mut self) -> Option<RunError> {
         blame(&mut self.parts, self.peer_timeout / 2)
     }
 }

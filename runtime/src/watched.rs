@@ -8,6 +8,7 @@ use std::sync::mpsc;
 use std::time::{Duration, Instant};
 
 use spacehil_bridge::ipc::{pid_state, PidState};
+use spacehil_mission::RunError;
 
 use crate::process::{kill_group, signal_name};
 
@@ -42,7 +43,13 @@ pub struct Watched {
     pub killed_by_launcher: bool,
     stderr: Option<mpsc::Receiver<String>>,
     pub stderr_lines: Vec<String>,
+    /// Why it failed, as it said in its `failure {json}` line (spacehil's own participants
+    /// print one, see [`crate::supervisor::report_failure`]).
+    pub failure: Option<RunError>,
 }
+
+/// What a participant's `failure {json}` line starts with.
+pub(crate) const FAILURE_LINE: &str = "failure {";
 
 impl Watched {
     pub fn new(role: &'static str, mut child: Child) -> Self {
@@ -59,6 +66,7 @@ impl Watched {
             killed_by_launcher: false,
             stderr,
             stderr_lines: Vec::new(),
+            failure: None,
         }
     }
 
@@ -76,7 +84,10 @@ impl Watched {
             }
         }
         if let Some(rx) = &self.stderr {
-            self.stderr_lines.extend(rx.try_iter());
+            let lines: Vec<String> = rx.try_iter().collect();
+            for l in lines {
+                self.take_line(l);
+            }
         }
         let stopped = self.status.is_none()
             && (pid_state(self.child.id()) == PidState::Stopped
@@ -130,6 +141,7 @@ impl Watched {
 
     /// Its last non-empty line of stderr, without an `error: ` prefix.
     pub fn last_words(&mut self) -> Option<String> {
+        let mut pending = Vec::new();
         if let Some(rx) = &self.stderr {
             // The reader thread may still hold the last lines of a process just gone: an
             // exited process's stream ends (EOF) once the reader has them all, which on a
@@ -142,17 +154,31 @@ impl Watched {
             let deadline = Instant::now() + wait;
             while Instant::now() < deadline {
                 match rx.recv_timeout(Duration::from_millis(10)) {
-                    Ok(l) => self.stderr_lines.push(l),
+                    Ok(l) => pending.push(l),
                     Err(mpsc::RecvTimeoutError::Timeout) => {}
                     Err(mpsc::RecvTimeoutError::Disconnected) => break,
                 }
             }
+        }
+        for l in pending {
+            self.take_line(l);
         }
         self.stderr_lines
             .iter()
             .rev()
             .find(|l| !l.trim().is_empty())
             .map(|l| l.trim_start_matches("error: ").to_string())
+    }
+
+    /// One line of its stderr: its typed failure, or a line for people.
+    fn take_line(&mut self, line: String) {
+        if line.starts_with(FAILURE_LINE) {
+            if let Ok(e) = serde_json::from_str(&line["failure ".len()..]) {
+                self.failure = Some(e);
+                return;
+            }
+        }
+        self.stderr_lines.push(line);
     }
 
     /// How it ended, for people.

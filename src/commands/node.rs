@@ -9,8 +9,11 @@ use spacehil_bridge::auth::{RunSecret, SECRET_ENV};
 use spacehil_bridge::ipc::WaitPolicy;
 use spacehil_bridge::ports::{end_text, IpcGncPort, IpcPlantPort};
 use spacehil_config::{Override, Scenario};
+use spacehil_mission::{FailureKind, RunError};
 use spacehil_plant::Plant;
 use spacehil_runtime::lockstep::{run_node, BadCommandPolicy, NodeOptions};
+use spacehil_runtime::run_error;
+use spacehil_runtime::supervisor::report_failure;
 
 /// Options shared by the plant process and the in-process runner.
 #[derive(Clone, Debug, clap::Args)]
@@ -135,14 +138,17 @@ pub fn foreign_gnc(line: &str, run_id: &str, scenario: &Path) -> std::process::C
 }
 
 /// The plant process. With `progress`, prints `progress K N` lines and a final
-/// `summary {json}` line on stdout for the launcher.
+/// `summary {json}` line on stdout for the launcher; a failure is also reported typed
+/// (see [`report_failure`]).
 pub fn plant(scenario: &Path, run_id: &str, opts: &RunOptions, progress: bool) -> Result<()> {
-    let s = opts.scenario(scenario)?;
-    let mut plant = Plant::new(&s)?;
+    let input = |e: anyhow::Error| RunError::new(FailureKind::Input, None, e.to_string());
+    let s = opts.scenario(scenario).map_err(input)?;
+    let mut plant = Plant::new(&s).map_err(|e| input(e.into()))?;
     let recorder = opts
         .require_recorder
         .then(|| Duration::from_millis(opts.recorder_timeout_ms));
-    let secret = RunSecret::from_env().map_err(|e| anyhow!("plant: {e}"))?;
+    let secret = RunSecret::from_env()
+        .map_err(|e| RunError::new(FailureKind::Input, None, format!("plant: {e}")))?;
     if secret.is_none() {
         eprintln!(
             "plant: warning: no {SECRET_ENV}: any local process may join run {run_id} \
@@ -150,7 +156,7 @@ pub fn plant(scenario: &Path, run_id: &str, opts: &RunOptions, progress: bool) -
         );
     }
     let mut port = IpcPlantPort::new(run_id, opts.policy(), recorder, secret)
-        .map_err(|e| anyhow!("plant: {e}"))?;
+        .map_err(|e| reported(run_error(&e).prefixed("plant: ")))?;
     let node_opts = opts.node_options(&s, run_id);
     let step = (node_opts.ticks / 100).max(1);
     let mut report = |k: u64, n: u64| {
@@ -161,18 +167,21 @@ pub fn plant(scenario: &Path, run_id: &str, opts: &RunOptions, progress: bool) -
     let result = run_node(&mut plant, &s, &mut port, &node_opts, &mut report);
     let (summary, err) = match result {
         Ok(s) => (s, None),
-        Err(b) => {
-            let (e, s) = *b;
-            (s, Some(e))
-        }
+        Err(f) => (f.summary, Some(f.error)),
     };
     if progress {
         println!("summary {}", summary.to_json());
     }
     match err {
         None => Ok(()),
-        Some(e) => Err(anyhow!("plant: {e}")),
+        Some(e) => Err(reported(e.prefixed("plant: "))),
     }
+}
+
+/// `e`, reported to the launcher, as this process's error.
+fn reported(e: RunError) -> anyhow::Error {
+    report_failure(&e);
+    e.into()
 }
 
 /// The flight-software process: the joint-space PD hold until the GNC issue lands.
@@ -226,8 +235,8 @@ pub fn gnc(
 fn serve_gnc(scenario: &Path, run_id: &str, opts: &RunOptions, echo: bool) -> Result<()> {
     let s = opts.scenario(scenario)?;
     let secret = RunSecret::from_env().map_err(|e| anyhow!("gnc: {e}"))?;
-    let mut port =
-        IpcGncPort::new(run_id, opts.policy(), secret).map_err(|e| anyhow!("gnc: {e}"))?;
+    let mut port = IpcGncPort::new(run_id, opts.policy(), secret)
+        .map_err(|e| reported(run_error(&e).prefixed("gnc: ")))?;
     let mut gnc_controller;
     let mut echo_controller = Echo;
     let controller: &mut dyn spacehil_interface::Controller = if echo {
@@ -238,7 +247,7 @@ fn serve_gnc(scenario: &Path, run_id: &str, opts: &RunOptions, echo: bool) -> Re
     };
     let outcome = port
         .serve(controller, Duration::from_millis(opts.startup_timeout_ms))
-        .map_err(|e| anyhow!("gnc: {e}"))?;
+        .map_err(|e| reported(run_error(&e).prefixed("gnc: ")))?;
     if outcome.end.reason != spacehil_interface::EndReason::Completed as u32 {
         return Err(anyhow!(
             "gnc: the plant ended the run: {}",

@@ -194,7 +194,7 @@ pub fn plant(file: &Path, tolerance: f64, as_json: bool) -> Result<()> {
         .and_then(|m| m.get("end_reason").cloned())
         .unwrap_or_else(|| "none".into());
     if let Err(b) = result {
-        let (e, _) = *b;
+        let e = b.error;
         if logged_end == "completed" {
             return Err(anyhow!("replay plant: the plant stopped: {e}"));
         }

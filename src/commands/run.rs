@@ -10,7 +10,7 @@ use anyhow::{anyhow, Result};
 use serde_json::Value;
 use spacehil_bridge::auth::{RunSecret, SECRET_ENV};
 use spacehil_config::Scenario;
-use spacehil_mission::RunSummary;
+use spacehil_mission::{FailureKind, RunError, RunSummary};
 use spacehil_recorder::in_process::ThreadLog;
 use spacehil_recorder::live::LiveAddr;
 use spacehil_recorder::LogOptions;
@@ -36,6 +36,12 @@ pub struct LogArgs {
     /// error time series) to this JSON file.
     #[arg(long, value_name = "FILE.json")]
     pub summary_json: Option<PathBuf>,
+    /// When the run fails, write why, typed, to this JSON file: `kind` (died, killed,
+    /// stopped, stalled, never_joined, infrastructure, failed, diverged, bad_command,
+    /// mismatch, intruder, input, interrupted), `role` (the participant that failed, or
+    /// null) and `message`. Nothing is written when the run completes.
+    #[arg(long, value_name = "FILE.json")]
+    pub error_json: Option<PathBuf>,
     /// With --log: the run id written into the log (default: --run-id, else
     /// `<scenario>-seed<seed>`).
     #[arg(long, value_name = "ID")]
@@ -155,13 +161,10 @@ fn run_here(
             Err(e) => println!("  log        {}: {e}", path.display()),
         }
     }
-    if let Some(e) = err {
-        return Err(anyhow!("{e}"));
+    match err {
+        Some(e) => Err(e.into()),
+        None => Ok(()),
     }
-    if let Some(Err(e)) = recorded {
-        return Err(anyhow!("recorder: {e}"));
-    }
-    Ok(())
 }
 
 /// The flight software's command: ours, or `--gnc-cmd` through `sh -c`.
@@ -247,6 +250,38 @@ pub struct Remote {
 }
 
 pub fn run(
+    scenario: &Path,
+    opts: &RunOptions,
+    run_id: Option<String>,
+    in_process: bool,
+    gnc_cmd: Option<String>,
+    remote: Option<Remote>,
+    log: &LogArgs,
+) -> Result<()> {
+    let Some(path) = &log.error_json else {
+        return run_checked(scenario, opts, run_id, in_process, gnc_cmd, remote, log);
+    };
+    let inputs = match opts.scenario(scenario) {
+        Ok(s) => run_inputs(scenario, &s, opts),
+        Err(_) => vec![scenario.to_path_buf()],
+    };
+    check_output("--error-json", path, &inputs, log.force)?;
+    let _ = std::fs::remove_file(path);
+    let result = run_checked(scenario, opts, run_id, in_process, gnc_cmd, remote, log);
+    if let Err(e) = &result {
+        // What went wrong before a run could start is in its input (or the options).
+        let typed = e
+            .downcast_ref::<RunError>()
+            .cloned()
+            .unwrap_or_else(|| RunError::new(FailureKind::Input, None, e.to_string()));
+        std::fs::write(path, typed.to_json() + "\n")
+            .map_err(|w| anyhow!("{}: {w} (the run failed: {e})", path.display()))?;
+    }
+    result
+}
+
+/// [`run`], after its --error-json file is known to be writable.
+fn run_checked(
     scenario: &Path,
     opts: &RunOptions,
     run_id: Option<String>,
@@ -345,7 +380,7 @@ fn run_processes(
     let opts = &opts;
     let hint = secret_hint(&secret, exported);
     // What an earlier run under this id left goes before anyone of this run joins.
-    spacehil_bridge::ipc::reclaim_run(run_id)?;
+    spacehil_bridge::ipc::reclaim_run(run_id).map_err(|e| spacehil_runtime::run_error(&e))?;
     let overrides_args: Vec<String> = match &opts.overrides {
         Some(o) => vec![
             "--overrides".into(),
@@ -369,14 +404,13 @@ fn run_processes(
         cmd.args(&args)
             .stdout(Stdio::piped())
             .stderr(Stdio::piped());
-        sup.spawn("recorder", "recorder", cmd)
-            .map_err(|e| anyhow!(e))?;
+        sup.spawn("recorder", "recorder", cmd)?;
     }
     let mut cmd = Proc::new(&exe);
     cmd.args(&plant_args)
         .stdout(Stdio::piped())
         .stderr(Stdio::piped());
-    sup.spawn("plant", "plant", cmd).map_err(|e| anyhow!(e))?;
+    sup.spawn("plant", "plant", cmd)?;
     let mut cmd = match remote {
         Some(r) => super::gateway::bench_command(
             &r.endpoint,
@@ -392,7 +426,7 @@ fn run_processes(
     } else {
         "flight software"
     };
-    sup.spawn("gnc", what, cmd).map_err(|e| anyhow!(e))?;
+    sup.spawn("gnc", what, cmd)?;
     eprintln!("  {}", sup.pids());
     print_live(&log.live);
     if let Some(r) = remote {
@@ -400,10 +434,16 @@ fn run_processes(
     }
     let mut bar = Progress::new();
     let outcome = sup.watch(&mut |k, n| bar.update(k, n));
+    let failure = failure(&mut sup, &outcome);
     let mut summary = outcome.summary.clone();
-    // The plant sees no telemetry: the grasp the flight software detected is the recorder's.
-    if let Some(g) = summary.as_mut().and_then(|v| v.grasp.as_mut()) {
-        g.detected_s = recorded(&outcome).and_then(|r| r["grasp_detected_s"].as_f64());
+    if let Some(v) = summary.as_mut() {
+        // Who failed first, as the launcher saw it (the plant names only what it saw).
+        v.error = failure.clone();
+        // The plant sees no telemetry: the grasp the flight software detected is the
+        // recorder's.
+        if let Some(g) = v.grasp.as_mut() {
+            g.detected_s = recorded(&outcome).and_then(|r| r["grasp_detected_s"].as_f64());
+        }
     }
     if let Some(v) = &summary {
         print_summary(run_id, v);
@@ -415,21 +455,33 @@ fn run_processes(
     if remote.is_some() {
         report_link(&mut sup);
     }
+    match failure {
+        Some(e) => Err(e.into()),
+        None => Ok(()),
+    }
+}
+
+/// Why a supervised run failed, if it did: interrupted, or who failed first.
+fn failure(sup: &mut Supervisor, outcome: &Supervised) -> Option<RunError> {
     if let Some(sig) = outcome.interrupted {
-        return Err(anyhow!(
+        let message = format!(
             "interrupted by {}: the run was stopped{}",
             signal_name(sig),
-            summary
+            outcome
+                .summary
                 .as_ref()
                 .map(|v| format!(" after tick {}", v.ticks_done))
                 .unwrap_or_default()
-        ));
+        );
+        return Some(RunError::new(FailureKind::Interrupted, None, message));
     }
     if sup.all_ok() {
-        return Ok(());
+        return None;
     }
-    let why = sup.blame().unwrap_or_else(|| "the run failed".into());
-    Err(anyhow!("{why}"))
+    Some(
+        sup.blame()
+            .unwrap_or_else(|| RunError::new(FailureKind::Died, None, "the run failed")),
+    )
 }
 
 /// The plant's command line; `recorder` when a recorder takes part.

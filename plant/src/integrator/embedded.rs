@@ -20,6 +20,9 @@
 
 use spacehil_config::{Tolerance, ToleranceSpec};
 
+use super::rk4::Rk4;
+use super::Integrator;
+
 use crate::dynamics::Dynamics;
 use crate::state::{axpy, Deriv, Part, PlantState};
 
@@ -145,8 +148,10 @@ pub struct AdaptiveStats {
     pub largest_step_ns: u64,
 }
 
-/// An embedded pair and its controller; scratch states and stages allocated once.
+/// An embedded pair and its controller, with RK4 for the fixed steps (the periods with
+/// contact near); scratch states and stages allocated once.
 pub(crate) struct EmbeddedRk {
+    fixed: Rk4,
     tableau: &'static Tableau,
     tol: Tolerances,
     tmp: PlantState,
@@ -172,6 +177,7 @@ impl EmbeddedRk {
     ) -> Self {
         let n = state.qm.len();
         Self {
+            fixed: Rk4::new(state),
             tableau,
             tol,
             tmp: state.clone(),
@@ -184,31 +190,10 @@ impl EmbeddedRk {
         }
     }
 
-    pub(crate) fn stats(&self) -> AdaptiveStats {
-        self.stats
-    }
-
-    /// The derivative changes here (a new command, a disturbance edge, a replaced state):
-    /// the last stage is no longer the next step's first.
-    pub(crate) fn inputs_changed(&mut self) {
-        self.first_stage_valid = false;
-    }
-
-    /// The pair's name, for people.
-    pub(crate) fn name(&self) -> &'static str {
-        self.tableau.name
-    }
-
-    /// The embedded lower-order solution of the step last accepted, `x1 - h sum e_i k_i`
-    /// (what the error estimate measured; valid until the next step).
-    pub(crate) fn embedded_solution(&self) -> &PlantState {
-        &self.tmp
-    }
-
     /// One accepted step from `t0_ns` of at most `max_ns` (to the next edge), retrying
     /// smaller steps until the error is within tolerance; returns its length [ns]. A proposal that would leave a
     /// sliver before the edge becomes two equal steps.
-    pub(crate) fn step(
+    fn step_within(
         &mut self,
         dy: &mut Dynamics,
         s: &mut PlantState,
@@ -313,6 +298,48 @@ impl EmbeddedRk {
             self.stats.evaluations += 1;
         }
         error_over_tolerance(&self.tol, self.tableau.e, s, &self.out, &self.k, h)
+    }
+}
+
+impl Integrator for EmbeddedRk {
+    /// A fixed step (contact near) by RK4; the pair's first stage is stale after it.
+    fn step(&mut self, dy: &mut Dynamics, s: &mut PlantState, t0_ns: i64, h_ns: u64) {
+        self.fixed.step(dy, s, t0_ns, h_ns);
+        self.first_stage_valid = false;
+    }
+
+    fn adaptive_step(
+        &mut self,
+        dy: &mut Dynamics,
+        s: &mut PlantState,
+        t0_ns: i64,
+        max_ns: u64,
+    ) -> Option<u64> {
+        Some(self.step_within(dy, s, t0_ns, max_ns))
+    }
+
+    fn is_adaptive(&self) -> bool {
+        true
+    }
+
+    /// The derivative changes here (a new command, a disturbance edge, a replaced state):
+    /// the last stage is no longer the next step's first.
+    fn inputs_changed(&mut self) {
+        self.first_stage_valid = false;
+    }
+
+    /// The embedded lower-order solution of the step last accepted, `x1 - h sum e_i k_i`
+    /// (valid until the next step).
+    fn embedded_solution(&self) -> Option<&PlantState> {
+        Some(&self.tmp)
+    }
+
+    fn restart(&mut self) {
+        self.first_stage_valid = false;
+    }
+
+    fn adaptive_stats(&self) -> Option<(&'static str, AdaptiveStats)> {
+        Some((self.tableau.name, self.stats))
     }
 }
 

@@ -202,7 +202,7 @@ impl Battery<'_> {
 
     fn end_completed(&self, f: &Flight) -> (bool, String) {
         if let Err(b) = &f.result {
-            return (false, format!("the run did not complete: {}", b.0));
+            return (false, format!("the run did not complete: {}", b.error));
         }
         match &f.exit {
             Exit::Exited(s, after) if s.success() => (
@@ -339,7 +339,7 @@ fn plant_silent(f: &Flight) -> (bool, String) {
 fn final_measurement(f: &Flight) -> (bool, String) {
     let ticks = f.summary().ticks_total;
     match (&f.result, f.probe.answered_final) {
-        (Err(b), _) => (false, format!("the run did not complete: {}", b.0)),
+        (Err(b), _) => (false, format!("the run did not complete: {}", b.error)),
         (Ok(_), false) => (
             true,
             format!("sent no command for the final Measurement (tick {ticks} = Hello.ticks)"),
@@ -406,7 +406,7 @@ fn realtime_deadlines(f: &Flight) -> (bool, String) {
                 s.deadline_misses, s.ticks_done
             ),
         ),
-        Err(b) => (false, format!("the realtime run failed: {}", b.0)),
+        Err(b) => (false, format!("the realtime run failed: {}", b.error)),
     }
 }
 
@@ -429,7 +429,7 @@ fn nan_measurement(f: &Flight) -> (bool, String) {
             false,
             format!(
                 "after a NaN joint_position[0] at tick {FAULT_TICK}: {}",
-                b.0
+                b.error
             ),
         ),
     }
@@ -459,7 +459,7 @@ fn late_measurement(f: &Flight) -> (bool, String) {
 fn error_of(f: &Flight) -> String {
     let plant = match &f.result {
         Ok(_) => "the run completed".to_string(),
-        Err(b) => b.0.to_string(),
+        Err(b) => b.error.to_string(),
     };
     match f.said() {
         Some(said) => format!("{plant}; the binary said \"{}\"", clip(said)),

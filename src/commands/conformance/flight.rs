@@ -51,7 +51,7 @@ pub enum Exit {
 }
 
 pub struct Flight {
-    pub result: Result<RunSummary, Failure>,
+    pub result: Result<RunSummary, Box<Failure>>,
     pub probe: Probe,
     pub exit: Exit,
     /// The binary's stderr (its last 2 KiB).
@@ -63,7 +63,7 @@ impl Flight {
     pub fn summary(&self) -> &RunSummary {
         match &self.result {
             Ok(s) => s,
-            Err(b) => &b.1,
+            Err(b) => &b.summary,
         }
     }
 
