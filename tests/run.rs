@@ -12,7 +12,7 @@ use spacehil_interface::{
     layout_hash, Command as Cmd, End, Header, Hello, Kind, Measurement, Ready, Role,
     INTERFACE_VERSION,
 };
-use spacehil_testkit::cli::{shipped, unique};
+use spacehil_testkit::cli::{scratch, shipped, unique};
 
 #[path = "run/capture.rs"]
 mod capture;
@@ -529,7 +529,25 @@ fn plant_alone(run_id: &str, extra: &[&str]) -> std::process::Output {
         "--progress",
     ];
     args.extend_from_slice(extra);
-    Command::new(exe()).args(&args).output().unwrap()
+    Command::new(exe())
+        .args(&args)
+        .env("SPACEHIL_REPORT_FAILURE", "1")
+        .output()
+        .unwrap()
+}
+
+/// The `(kind, role)` of the typed failure a participant reported on stderr.
+fn typed_failure(out: &std::process::Output) -> (String, Option<String>) {
+    let err = String::from_utf8_lossy(&out.stderr);
+    let line = err
+        .lines()
+        .find_map(|l| l.strip_prefix("failure "))
+        .unwrap_or_else(|| panic!("no failure line: {err}"));
+    let v: serde_json::Value = serde_json::from_str(line).unwrap();
+    (
+        v["kind"].as_str().unwrap().to_string(),
+        v["role"].as_str().map(str::to_string),
+    )
 }
 
 /// The plant alone (with `extra` arguments) against a fake flight software that commits
@@ -563,6 +581,7 @@ fn a_peer_with_another_interface_version_is_refused() {
         )),
         "{err}"
     );
+    assert_eq!(typed_failure(&out), ("mismatch".into(), None));
     drop(fake);
 }
 
@@ -576,6 +595,21 @@ fn a_nan_command_triggers_the_fault_policy() {
     assert!(
         err.contains("command rejected: joint_effort[0] is NaN at tick 5 (policy: abort)"),
         "{err}"
+    );
+    assert_eq!(
+        typed_failure(&out),
+        ("bad_command".into(), Some("gnc".into()))
+    );
+    let summary: serde_json::Value = serde_json::from_str(
+        String::from_utf8_lossy(&out.stdout)
+            .lines()
+            .find_map(|l| l.strip_prefix("summary "))
+            .unwrap(),
+    )
+    .unwrap();
+    assert_eq!(
+        summary["error"]["kind"], "bad_command",
+        "the summary says it too"
     );
     let _ = fake.join();
 
@@ -618,6 +652,63 @@ fn a_plant_without_peer_says_who_is_missing() {
     assert!(!out.status.success());
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(err.contains("no gnc joined the run"), "{err}");
+    assert!(
+        !err.contains("failure {"),
+        "the typed line is for a launcher only: {err}"
+    );
+}
+
+#[test]
+fn the_launcher_writes_why_a_run_failed_typed() {
+    let dir = scratch("error_json");
+    let error_json = dir.join("error.json");
+    let run = |gnc_cmd: &str| {
+        Command::new(exe())
+            .args(["run", scenario().to_str().unwrap(), "--duration", "1"])
+            .args(["--gnc-cmd", gnc_cmd, "--startup-timeout-ms", "1500"])
+            .arg("--error-json")
+            .arg(&error_json)
+            .arg("--force")
+            .output()
+            .unwrap()
+    };
+    let typed = || -> serde_json::Value {
+        serde_json::from_str(&std::fs::read_to_string(&error_json).unwrap()).unwrap()
+    };
+    // A flight software that says why it gives up: its own failure, its words.
+    let out = run("echo 'flight: no star tracker' >&2; exit 3");
+    assert!(!out.status.success());
+    let v = typed();
+    assert_eq!(
+        (v["kind"].as_str(), v["role"].as_str()),
+        (Some("failed"), Some("gnc")),
+        "{v}"
+    );
+    assert!(
+        v["message"]
+            .as_str()
+            .unwrap()
+            .contains("flight: no star tracker"),
+        "{v}"
+    );
+    // One killed by a signal nobody in the run sent: the machine's (a campaign retries it).
+    let out = run("kill -9 $$");
+    assert!(!out.status.success());
+    let v = typed();
+    assert_eq!(
+        (v["kind"].as_str(), v["role"].as_str()),
+        (Some("killed"), Some("gnc")),
+        "{v}"
+    );
+    // A run that completes leaves no file.
+    let example = spacehil_testkit::profile_dir().join("examples/damping_controller");
+    let out = run(example.to_str().unwrap());
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(!error_json.exists());
 }
 
 fn foreign_run(gnc_cmd: &str) -> std::process::Output {

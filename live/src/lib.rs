@@ -112,15 +112,29 @@ pub struct LiveView {
     port: u16,
 }
 
+/// Why the live view could not start or take a channel, for people.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct LiveError(pub String);
+
+impl std::fmt::Display for LiveError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(&self.0)
+    }
+}
+
+impl std::error::Error for LiveError {}
+
 impl LiveView {
     /// Starts listening on `addr`; fails, saying what to do, when the port is taken.
-    pub fn start(addr: &LiveAddr, run_name: &str) -> Result<LiveView, String> {
+    pub fn start(addr: &LiveAddr, run_name: &str) -> Result<LiveView, LiveError> {
         let listener = TcpListener::bind((addr.host.as_str(), addr.port)).map_err(|e| {
-            format!("--live {addr}: cannot listen ({e}); pick another port or free this one")
+            LiveError(format!(
+                "--live {addr}: cannot listen ({e}); pick another port or free this one"
+            ))
         })?;
         listener
             .set_nonblocking(true)
-            .map_err(|e| format!("--live {addr}: {e}"))?;
+            .map_err(|e| LiveError(format!("--live {addr}: {e}")))?;
         let port = listener.local_addr().map(|a| a.port()).unwrap_or(addr.port);
         let session = format!("{run_name}-{}", std::process::id());
         let server_info = json!({
@@ -146,7 +160,7 @@ impl LiveView {
         let accept = std::thread::Builder::new()
             .name("live-accept".into())
             .spawn(move || accept_loop(listener, s))
-            .map_err(|e| format!("live view: {e}"))?;
+            .map_err(|e| LiveError(format!("live view: {e}")))?;
         Ok(LiveView {
             shared,
             accept: Some(accept),
@@ -169,9 +183,9 @@ impl LiveView {
         schema_encoding: &str,
         schema: &[u8],
         message_encoding: &str,
-    ) -> Result<(), String> {
+    ) -> Result<(), LiveError> {
         let schema = std::str::from_utf8(schema)
-            .map_err(|_| format!("live view: {topic}: the schema is not text"))?;
+            .map_err(|_| LiveError(format!("live view: {topic}: the schema is not text")))?;
         let channel = json!({
             "id": id,
             "topic": topic,

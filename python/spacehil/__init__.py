@@ -74,11 +74,26 @@ class ScenarioError(ValueError):
 
 
 class RunError(RuntimeError):
-    """A run that stopped before its end; ``result`` holds what it did until then."""
+    """A run that stopped before its end; ``result`` holds what it did until then.
 
-    def __init__(self, text: str, result: Optional["RunResult"] = None):
+    ``kind`` says how it failed (``"diverged"``, ``"bad_command"``, ``"stalled"``, ...: the
+    kinds of ``spacehil run --error-json``), ``role`` which participant failed (``"plant"``,
+    ``"gnc"``, ``"recorder"`` or None), ``retryable`` whether it failed for the machine
+    rather than for what it simulates."""
+
+    def __init__(
+        self,
+        text: str,
+        result: Optional["RunResult"] = None,
+        kind: Optional[str] = None,
+        role: Optional[str] = None,
+        retryable: bool = False,
+    ):
         super().__init__(text)
         self.result = result
+        self.kind = kind
+        self.role = role
+        self.retryable = retryable
 
 
 class LogError(ValueError):
@@ -376,7 +391,10 @@ def run(
         log_messages=messages,
     )
     if error is not None:
-        raise RunError(error, result)
+        e = json.loads(error)
+        raise RunError(
+            e["message"], result, kind=e["kind"], role=e["role"], retryable=e["retryable"]
+        )
     return result
 
 

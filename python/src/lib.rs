@@ -150,8 +150,9 @@ fn streams<'py>(py: Python<'py>, kept: &Kept) -> PyResult<(Bound<'py, PyDict>, V
     Ok((out, joints))
 }
 
-/// One run in this process with the GIL released: `(summary JSON, error, streams, joint
-/// names, log messages)`; the error is None when the run completed.
+/// One run in this process with the GIL released: `(summary JSON, error JSON, streams,
+/// joint names, log messages)`; the error (kind, role, message) is None when the run
+/// completed.
 #[pyfunction]
 #[pyo3(signature = (path, overrides=None, duration_s=None, seed=None, log=None, force=false))]
 #[allow(clippy::type_complexity)]
@@ -194,14 +195,20 @@ fn run<'py>(
             let mut opts = spacehil_runtime::NodeOptions::in_process(&run_id, &s);
             spacehil_runtime::run_in_process(&s, &mut opts, thread_log, true, &mut |_, _| {})
         })
-        .map_err(RunError::new_err)?;
+        .map_err(|e| RunError::new_err(e.to_string()))?;
     let kept = outcome.kept.unwrap_or_default();
     let (streams, joints) = streams(py, &kept)?;
-    let (error, messages) = match outcome.log {
-        Some(Ok(l)) => (outcome.error, Some(l.messages)),
-        Some(Err(e)) => (outcome.error.or(Some(format!("recorder: {e}"))), None),
-        None => (outcome.error, None),
+    let messages = match &outcome.log {
+        Some(Ok(l)) => Some(l.messages),
+        _ => None,
     };
+    let error = outcome.error.map(|e| {
+        serde_json::json!({
+            "kind": e.kind, "role": e.role, "message": e.message,
+            "retryable": e.kind.retryable(),
+        })
+        .to_string()
+    });
     Ok((outcome.summary.to_json(), error, streams, joints, messages))
 }
 

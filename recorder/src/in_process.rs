@@ -17,6 +17,7 @@ use spacehil_config::Scenario;
 use spacehil_interface::Controller;
 use spacehil_interface::{Command, End, Event, Hello, Measurement, Telemetry, Truth};
 
+use crate::error::RecordError;
 use crate::writer::{run_metadata, LogOptions, LogSummary, LogWriter};
 
 /// One message on its way to the recorder thread.
@@ -80,7 +81,7 @@ impl Kept {
 /// What the recorder thread did: the log's summary (with a log), the messages (kept).
 #[derive(Debug)]
 pub struct Teed {
-    pub log: Option<Result<LogSummary, String>>,
+    pub log: Option<Result<LogSummary, RecordError>>,
     pub kept: Option<Kept>,
 }
 
@@ -133,7 +134,7 @@ fn write_log(
     scenario: &Scenario,
     log: &ThreadLog,
     kept: &mut Option<Kept>,
-) -> Result<LogSummary, String> {
+) -> Result<LogSummary, RecordError> {
     let mut next = || {
         let item = rx.recv().ok();
         if let (Some(k), Some(i)) = (kept.as_mut(), item.as_ref()) {
@@ -142,7 +143,9 @@ fn write_log(
         item
     };
     let Some(Item::Hello(hello)) = next() else {
-        return Err("the run ended before its Hello".into());
+        return Err(RecordError::Incomplete(
+            "the run ended before its Hello".into(),
+        ));
     };
     let md = run_metadata(&hello, scenario, &log.log_run_id, &log.metadata);
     let mut w = LogWriter::create(
@@ -165,7 +168,10 @@ fn write_log(
             Some(Item::Event(e)) => w.push_event(e),
             Some(Item::End(e)) => return w.finish(&e),
             Some(Item::Hello(_)) => {}
-            None => return Err("the run stopped without an End".into()),
+            None => {
+                let why = "the run stopped without an End";
+                return Err(RecordError::Incomplete(why.into()));
+            }
         }
     }
 }

@@ -4,10 +4,11 @@
 pub mod in_process;
 pub mod json;
 pub use spacehil_live as live;
+mod error;
 mod metadata;
 pub mod node;
 pub mod reader;
-pub mod replay;
+pub mod recorded;
 pub mod scene;
 pub mod schema;
 mod sinks;
@@ -15,5 +16,6 @@ pub mod story;
 pub mod table;
 pub mod writer;
 
+pub use error::{LogError, RecordError};
 pub use reader::Log;
 pub use writer::{LogOptions, LogSummary, LogWriter};

@@ -21,6 +21,7 @@ use spacehil_interface::{
     Ready, Role, Telemetry, Truth, HELLO_RECORDER,
 };
 
+use crate::error::RecordError;
 use crate::writer::{run_metadata, LogOptions, LogSummary, LogWriter};
 
 /// How long the recorder sleeps between polls of its inputs.
@@ -65,38 +66,25 @@ struct Inputs {
 
 impl Inputs {
     /// The recorder's lossless subscriptions to the `rec/*` topics.
-    fn open(part: &Participant) -> Result<Inputs, String> {
+    fn open(part: &Participant) -> Result<Inputs, RecordError> {
         let rec = |t: &str| format!("rec/{t}");
-        let e = |e: spacehil_bridge::BridgeError| e.to_string();
         Ok(Inputs {
-            measurement: part
-                .lossless_receiver(&rec("measurement"), RECORDER_BUFFER)
-                .map_err(e)?,
-            truth: part
-                .lossless_receiver(&rec("truth"), RECORDER_BUFFER)
-                .map_err(e)?,
-            command: part
-                .lossless_receiver(&rec("command"), RECORDER_BUFFER)
-                .map_err(e)?,
-            telemetry: part
-                .lossless_receiver(&rec("telemetry"), RECORDER_BUFFER)
-                .map_err(e)?,
-            event: part
-                .lossless_receiver(&rec("event"), RECORDER_BUFFER)
-                .map_err(e)?,
-            end: part
-                .lossless_receiver(&rec("end"), RECORDER_BUFFER)
-                .map_err(e)?,
+            measurement: part.lossless_receiver(&rec("measurement"), RECORDER_BUFFER)?,
+            truth: part.lossless_receiver(&rec("truth"), RECORDER_BUFFER)?,
+            command: part.lossless_receiver(&rec("command"), RECORDER_BUFFER)?,
+            telemetry: part.lossless_receiver(&rec("telemetry"), RECORDER_BUFFER)?,
+            event: part.lossless_receiver(&rec("event"), RECORDER_BUFFER)?,
+            end: part.lossless_receiver(&rec("end"), RECORDER_BUFFER)?,
         })
     }
 
-    fn connect(&self) -> Result<(), String> {
-        self.measurement.connect().map_err(|e| e.to_string())?;
-        self.truth.connect().map_err(|e| e.to_string())?;
-        self.command.connect().map_err(|e| e.to_string())?;
-        self.telemetry.connect().map_err(|e| e.to_string())?;
-        self.event.connect().map_err(|e| e.to_string())?;
-        self.end.connect().map_err(|e| e.to_string())
+    fn connect(&self) -> Result<(), RecordError> {
+        self.measurement.connect()?;
+        self.truth.connect()?;
+        self.command.connect()?;
+        self.telemetry.connect()?;
+        self.event.connect()?;
+        Ok(self.end.connect()?)
     }
 
     /// Everything queued into `log`: how many messages came, and the End if it did.
@@ -104,33 +92,33 @@ impl Inputs {
         &self,
         log: &mut LogWriter,
         top_truth: &mut Option<u64>,
-    ) -> Result<(usize, Option<End>), String> {
+    ) -> Result<(usize, Option<End>), RecordError> {
         let mut got = 0usize;
         // Truth first: whatever the plant sent before the newest Truth is queued by now.
-        while let Some(t) = self.truth.try_recv().map_err(|e| e.to_string())? {
+        while let Some(t) = self.truth.try_recv()? {
             *top_truth = Some(t.header.tick);
             log.push_truth(t);
             got += 1;
         }
-        let end = self.end.try_recv().map_err(|e| e.to_string())?;
+        let end = self.end.try_recv()?;
         if end.is_some() {
-            while let Some(t) = self.truth.try_recv().map_err(|e| e.to_string())? {
+            while let Some(t) = self.truth.try_recv()? {
                 log.push_truth(t);
             }
         }
-        while let Some(m) = self.measurement.try_recv().map_err(|e| e.to_string())? {
+        while let Some(m) = self.measurement.try_recv()? {
             log.push_measurement(m);
             got += 1;
         }
-        while let Some(c) = self.command.try_recv().map_err(|e| e.to_string())? {
+        while let Some(c) = self.command.try_recv()? {
             log.push_command(c);
             got += 1;
         }
-        while let Some(t) = self.telemetry.try_recv().map_err(|e| e.to_string())? {
+        while let Some(t) = self.telemetry.try_recv()? {
             log.push_telemetry(t);
             got += 1;
         }
-        while let Some(e) = self.event.try_recv().map_err(|e| e.to_string())? {
+        while let Some(e) = self.event.try_recv()? {
             log.push_event(e);
             got += 1;
         }
@@ -140,39 +128,34 @@ impl Inputs {
 
 /// The plant's Hello, checked (same interface, same run, the run's secret, a recorder
 /// expected).
-fn await_hello(hello_rx: &Rx<Hello>, opts: &RecorderOptions) -> Result<Hello, String> {
+fn await_hello(hello_rx: &Rx<Hello>, opts: &RecorderOptions) -> Result<Hello, RecordError> {
     let policy = WaitPolicy {
         spin: Duration::ZERO,
         stall_timeout: opts.stall_timeout,
     };
     let deadline = Instant::now() + opts.startup_timeout;
-    let hello = wait_until(hello_rx, &policy, deadline, None, || hello_rx.try_recv())
-        .map_err(|e| e.to_string())?
-        .ok_or_else(|| {
-            format!(
-                "no plant published Hello on run {} within {} ms (is the plant running with --require-recorder?)",
-                opts.run_id,
-                opts.startup_timeout.as_millis()
-            )
-        })?;
-    check_header(&hello.header, Kind::Hello, &opts.run_id)?;
-    check_layout(hello.layout_hash)?;
-    check_hello_auth(opts.secret.as_ref(), &hello).map_err(|e| e.to_string())?;
+    let hello = wait_until(hello_rx, &policy, deadline, None, || hello_rx.try_recv())?.ok_or_else(
+        || RecordError::NoPlant {
+            run_id: opts.run_id.clone(),
+            waited_ms: opts.startup_timeout.as_millis() as u64,
+        },
+    )?;
+    check_header(&hello.header, Kind::Hello, &opts.run_id).map_err(RecordError::Hello)?;
+    check_layout(hello.layout_hash).map_err(RecordError::Hello)?;
+    check_hello_auth(opts.secret.as_ref(), &hello)?;
     if hello.flags & HELLO_RECORDER == 0 {
-        return Err(
+        return Err(RecordError::Hello(
             "the plant does not expect a recorder (start it with --require-recorder)".into(),
-        );
+        ));
     }
     Ok(hello)
 }
 
 /// Records one run into `opts.out` and/or its live view.
-pub fn run_recorder(scenario: &Scenario, opts: &RecorderOptions) -> Result<Recorded, String> {
-    let part = Participant::new("recorder", &opts.run_id).map_err(|e| e.to_string())?;
-    let hello_rx: Rx<Hello> = part.receiver("hello", 1, 1).map_err(|e| e.to_string())?;
-    let ready_tx = part
-        .sender::<Ready>("ready", 16, 0)
-        .map_err(|e| e.to_string())?;
+pub fn run_recorder(scenario: &Scenario, opts: &RecorderOptions) -> Result<Recorded, RecordError> {
+    let part = Participant::new("recorder", &opts.run_id)?;
+    let hello_rx: Rx<Hello> = part.receiver("hello", 1, 1)?;
+    let ready_tx = part.sender::<Ready>("ready", 16, 0)?;
     let inputs = Inputs::open(&part)?;
     let hello = await_hello(&hello_rx, opts)?;
     let metadata = run_metadata(&hello, scenario, &opts.log_run_id, &opts.metadata);
@@ -195,7 +178,7 @@ pub fn run_recorder(scenario: &Scenario, opts: &RecorderOptions) -> Result<Recor
         auth: 0,
     };
     seal(opts.secret.as_ref(), &mut ready);
-    ready_tx.send(&ready).map_err(|e| e.to_string())?;
+    ready_tx.send(&ready)?;
     record(&inputs, log, &hello, opts)
 }
 
@@ -205,7 +188,7 @@ fn close(
     end: &End,
     lost: Option<String>,
     opts: &RecorderOptions,
-) -> Result<Recorded, String> {
+) -> Result<Recorded, RecordError> {
     let summary = log.finish(end)?;
     Ok(Recorded {
         summary,
@@ -220,7 +203,7 @@ fn record(
     mut log: LogWriter,
     hello: &Hello,
     opts: &RecorderOptions,
-) -> Result<Recorded, String> {
+) -> Result<Recorded, RecordError> {
     let mut last_heard = Instant::now();
     let mut top_truth: Option<u64> = None;
     loop {
@@ -256,7 +239,7 @@ fn record(
         };
         if let Some(why) = lost {
             // One last look: it may have sent its End just before going.
-            if let Some(end) = inputs.end.try_recv().map_err(|e| e.to_string())? {
+            if let Some(end) = inputs.end.try_recv()? {
                 return close(log, &end, None, opts);
             }
             let tick = top_truth.unwrap_or(0);
@@ -271,7 +254,7 @@ fn record(
         // Keep up with late publishers (the flight software's telemetry), then poll again
         // in a while: the senders do not wake the recorder (that would cost the plant a
         // syscall per tick); the buffers hold far more than one poll period of ticks.
-        inputs.telemetry.connect().map_err(|e| e.to_string())?;
+        inputs.telemetry.connect()?;
         std::thread::sleep(POLL);
     }
 }

@@ -7,6 +7,7 @@ use std::path::Path;
 use mcap::read::{ChunkFlattener, Options};
 use mcap::records::Record;
 
+use crate::error::LogError;
 use crate::metadata::{RUN_METADATA, SUMMARY_METADATA};
 use crate::schema::{decode_cdr, message_schemas, MessageSchema};
 
@@ -51,14 +52,16 @@ pub struct Log {
 
 impl Log {
     /// Reads `path`; fails only when nothing at all can be read.
-    pub fn read(path: &Path) -> Result<Log, String> {
-        let buf = std::fs::read(path).map_err(|e| format!("{}: {e}", path.display()))?;
-        Self::from_bytes(&buf).map_err(|e| format!("{}: {e}", path.display()))
+    pub fn read(path: &Path) -> Result<Log, LogError> {
+        let buf = std::fs::read(path).map_err(|e| LogError::io(path, e))?;
+        Self::from_bytes(&buf).map_err(|e| e.in_file(path))
     }
 
-    pub fn from_bytes(buf: &[u8]) -> Result<Log, String> {
+    pub fn from_bytes(buf: &[u8]) -> Result<Log, LogError> {
         if buf.len() < 8 || &buf[..8] != mcap::MAGIC {
-            return Err("not an MCAP file (no MCAP magic at the start)".into());
+            return Err(LogError::Malformed(
+                "not an MCAP file (no MCAP magic at the start)".into(),
+            ));
         }
         let mut log = Log {
             file_bytes: buf.len() as u64,
@@ -72,7 +75,7 @@ impl Log {
         let buf = &buf[..valid];
         log.truncated = damage;
         let reader = ChunkFlattener::new_with_options(buf, Options::IgnoreEndMagic.into())
-            .map_err(|e| e.to_string())?;
+            .map_err(|e| LogError::Malformed(e.to_string()))?;
         for record in reader {
             let record = match record {
                 Ok(r) => r,
@@ -129,7 +132,7 @@ impl Log {
             log.truncated = Some("the file ends without its summary and footer".into());
         }
         if log.truncated.is_some() && log.messages.is_empty() && log.channels.is_empty() {
-            return Err(log.truncated.unwrap_or_default());
+            return Err(LogError::Malformed(log.truncated.unwrap_or_default()));
         }
         Ok(log)
     }
@@ -170,25 +173,26 @@ impl Log {
     }
 
     /// The interface messages on `topic`, decoded (checked against this build's schema).
-    pub fn decoded<T: bytemuck::Pod>(&self, topic: &str) -> Result<Vec<T>, String> {
+    pub fn decoded<T: bytemuck::Pod>(&self, topic: &str) -> Result<Vec<T>, LogError> {
         let Some(ch) = self.channel(topic) else {
             return Ok(Vec::new());
         };
-        let ours = interface_schema(topic)
-            .ok_or_else(|| format!("{topic} is not an interface message channel"))?;
+        let ours = interface_schema(topic).ok_or_else(|| {
+            LogError::Malformed(format!("{topic} is not an interface message channel"))
+        })?;
         if ch.schema_text != ours.ros2msg() {
-            return Err(format!(
+            return Err(LogError::Malformed(format!(
                 "{topic}: the log's schema differs from this build's (written by another interface version?)"
-            ));
+            )));
         }
         self.on(topic)
             .map(|m| {
                 decode_cdr::<T>(&m.data).ok_or_else(|| {
-                    format!(
+                    LogError::Malformed(format!(
                         "{topic}: a message of {} bytes at t = {} ns does not decode",
                         m.data.len(),
                         m.log_time_ns
-                    )
+                    ))
                 })
             })
             .collect()

@@ -10,6 +10,7 @@ use spacehil_config::Scenario;
 use spacehil_interface::{Truth, CONTACT_BODY_TARGET, MAX_CONTACTS};
 use spacehil_multibody::{self as mb, Configuration, Data, LinkId, Model};
 
+use crate::error::RecordError;
 use crate::json::Json;
 
 /// The root frame: the simulation frame O (in free fall where the target's CoM starts,
@@ -279,10 +280,12 @@ fn feature_primitives(scenario: &Scenario, warnings: &mut Vec<String>) -> Vec<Pr
 
 impl Scene {
     /// The scene of `scenario`'s robot and target.
-    pub fn new(scenario: &Scenario) -> Result<Scene, String> {
-        let model = Model::from_urdf_file(&scenario.robot_path).map_err(|e| e.to_string())?;
+    pub fn new(scenario: &Scenario) -> Result<Scene, RecordError> {
+        let model = Model::from_urdf_file(&scenario.robot_path)
+            .map_err(|e| RecordError::Scene(e.to_string()))?;
         let mut warnings = Vec::new();
-        let mut entities = link_entities(&scenario.robot_path, &mut warnings)?;
+        let mut entities =
+            link_entities(&scenario.robot_path, &mut warnings).map_err(RecordError::Scene)?;
         let tgt = &scenario.spec.target;
         let cap = &tgt.capture;
         let deg = |v: [f64; 3]| [v[0].to_radians(), v[1].to_radians(), v[2].to_radians()];

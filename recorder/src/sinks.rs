@@ -8,13 +8,9 @@ use std::path::Path;
 
 use spacehil_config::Scenario;
 
+use crate::error::RecordError;
 use crate::live::LiveView;
 use crate::metadata::RUN_METADATA;
-
-/// An MCAP error as the recorder tells it.
-pub(crate) fn mcap_err(e: mcap::McapError) -> String {
-    format!("MCAP: {e}")
-}
 
 /// Where the channels go while they are made: the file, the live view, or both.
 pub(crate) struct Sinks {
@@ -32,15 +28,15 @@ impl Sinks {
         schema_encoding: &str,
         schema: &[u8],
         message_encoding: &str,
-    ) -> Result<u16, String> {
+    ) -> Result<u16, RecordError> {
         let id = match self.mcap.as_mut() {
             Some(mcap) => {
                 let none = BTreeMap::new();
                 let schema_id = mcap
                     .add_schema(schema_name, schema_encoding, schema)
-                    .map_err(mcap_err)?;
+                    .map_err(RecordError::from)?;
                 mcap.add_channel(schema_id, topic, message_encoding, &none)
-                    .map_err(mcap_err)?
+                    .map_err(RecordError::from)?
             }
             None => self.n_channels,
         };
@@ -64,12 +60,12 @@ pub(crate) fn write_records(
     mcap: &mut mcap::Writer<BufWriter<File>>,
     scenario: &Scenario,
     metadata: &BTreeMap<String, String>,
-) -> Result<(), String> {
+) -> Result<(), RecordError> {
     mcap.write_metadata(&mcap::records::Metadata {
         name: RUN_METADATA.into(),
         metadata: metadata.clone(),
     })
-    .map_err(mcap_err)?;
+    .map_err(RecordError::from)?;
     let mut attach = |name: &str, media: &str, data: &[u8]| {
         mcap.attach(&mcap::Attachment {
             log_time: 0,
@@ -78,7 +74,7 @@ pub(crate) fn write_records(
             media_type: media.into(),
             data: std::borrow::Cow::Borrowed(data),
         })
-        .map_err(mcap_err)
+        .map_err(RecordError::from)
     };
     let scenario_name = metadata.get("scenario").cloned().unwrap_or_default();
     attach(&scenario_name, "application/toml", scenario.text.as_bytes())?;
@@ -90,7 +86,8 @@ pub(crate) fn write_records(
         }
     }
     for r in robots {
-        let data = std::fs::read(dir.join(&r)).map_err(|e| format!("robot {r}: {e}"))?;
+        let data = std::fs::read(dir.join(&r))
+            .map_err(|e| RecordError::Write(format!("robot {r}: {e}")))?;
         attach(&r, "application/xml", &data)?;
     }
     Ok(())

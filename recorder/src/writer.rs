@@ -17,6 +17,7 @@ use spacehil_interface::{
 };
 use spacehil_mission::RunStats;
 
+use crate::error::RecordError;
 use crate::live::{LiveAddr, LiveView};
 use crate::metadata::summary_metadata;
 pub use crate::metadata::{
@@ -24,7 +25,7 @@ pub use crate::metadata::{
 };
 use crate::scene::Scene;
 use crate::schema::{self, encode_cdr};
-use crate::sinks::{mcap_err, write_records, Sinks};
+use crate::sinks::{write_records, Sinks};
 use crate::story::{Level, Story, Verdict};
 
 /// How a log is written.
@@ -106,14 +107,17 @@ impl LogWriter {
         hello: &Hello,
         metadata: &BTreeMap<String, String>,
         opts: LogOptions,
-    ) -> Result<LogWriter, String> {
+    ) -> Result<LogWriter, RecordError> {
         let scene = Scene::new(scenario)?;
         if out.is_none() && opts.live.is_none() {
-            return Err("nothing to write: neither a log file nor a live view".into());
+            return Err(RecordError::Write(
+                "nothing to write: neither a log file nor a live view".into(),
+            ));
         }
         let mut mcap = match out {
             Some(path) => {
-                let file = File::create(path).map_err(|e| format!("{}: {e}", path.display()))?;
+                let file = File::create(path)
+                    .map_err(|e| RecordError::Write(format!("{}: {e}", path.display())))?;
                 Some(
                     mcap::WriteOptions::new()
                         .compression(Some(mcap::Compression::Zstd))
@@ -122,7 +126,7 @@ impl LogWriter {
                         .chunk_size(Some(8 << 20))
                         .profile("")
                         .create(BufWriter::with_capacity(1 << 20, file))
-                        .map_err(mcap_err)?,
+                        .map_err(RecordError::from)?,
                 )
             }
             None => None,
@@ -248,7 +252,7 @@ impl LogWriter {
         Ok(w)
     }
 
-    fn raw(&mut self, channel: u16, t_ns: i64, data: &[u8]) -> Result<(), String> {
+    fn raw(&mut self, channel: u16, t_ns: i64, data: &[u8]) -> Result<(), RecordError> {
         let seq = self.sequence.entry(channel).or_insert(0);
         *seq += 1;
         let t = (self.epoch_ns + t_ns).max(0) as u64;
@@ -264,7 +268,7 @@ impl LogWriter {
                 },
                 data,
             )
-            .map_err(mcap_err)?;
+            .map_err(RecordError::from)?;
         }
         // After the file: a viewer never holds up or changes the log.
         if let Some(live) = &self.live {
@@ -278,7 +282,7 @@ impl LogWriter {
         channel: u16,
         t_ns: i64,
         m: &T,
-    ) -> Result<(), String> {
+    ) -> Result<(), RecordError> {
         let mut buf = std::mem::take(&mut self.cdr);
         encode_cdr(m, &mut buf);
         // The IPC run id changes from run to run: the log's own goes in its place.
@@ -290,7 +294,7 @@ impl LogWriter {
     }
 
     /// The story's new lines as `foxglove.Log` messages, each at its own time.
-    fn write_story(&mut self) -> Result<(), String> {
+    fn write_story(&mut self) -> Result<(), RecordError> {
         let lines: Vec<_> = self.story.drain().collect();
         for line in lines {
             let mut j = crate::json::Json::default();
@@ -313,7 +317,7 @@ impl LogWriter {
 
     /// Before writing at `t_ns`: close the chunk at each flush boundary passed, and
     /// repeat the scene so that every chunk can be viewed on its own.
-    fn flush_due(&mut self, t_ns: i64) -> Result<(), String> {
+    fn flush_due(&mut self, t_ns: i64) -> Result<(), RecordError> {
         if t_ns < self.next_flush_ns {
             return Ok(());
         }
@@ -321,7 +325,7 @@ impl LogWriter {
             self.next_flush_ns += self.opts.flush_every_ns;
         }
         if let Some(mcap) = self.mcap.as_mut() {
-            mcap.flush().map_err(mcap_err)?;
+            mcap.flush().map_err(RecordError::from)?;
         }
         let scene = self.scene.scene_update(self.epoch_ns + t_ns).to_vec();
         self.raw(self.ch.scene, t_ns, &scene)
@@ -344,7 +348,7 @@ impl LogWriter {
     }
 
     /// Writes every pending message of ticks below `tick`, tick by tick, in canonical order.
-    pub fn release_below(&mut self, tick: u64) -> Result<(), String> {
+    pub fn release_below(&mut self, tick: u64) -> Result<(), RecordError> {
         while let Some(k) = self.pending.min_tick().filter(|&k| k < tick) {
             let t_ns = self.t_of(k);
             self.flush_due(t_ns)?;
@@ -389,7 +393,7 @@ impl LogWriter {
     }
 
     /// Writes what is pending, the End, the summary metadata, and closes the file.
-    pub fn finish(mut self, end: &End) -> Result<LogSummary, String> {
+    pub fn finish(mut self, end: &End) -> Result<LogSummary, RecordError> {
         // Telemetry belongs with its command: the flight software's answer to the last
         // measurement of a completed run may or may not have arrived, so it is not kept.
         let commands: Vec<u64> = self.pending.command.iter().map(|c| c.tick()).collect();
@@ -457,18 +461,20 @@ impl LogWriter {
         let Some(mut mcap) = self.mcap.take() else {
             return Ok(summary);
         };
-        mcap.flush().map_err(mcap_err)?;
+        mcap.flush().map_err(RecordError::from)?;
         mcap.write_metadata(&mcap::records::Metadata {
             name: SUMMARY_METADATA.into(),
             metadata: m,
         })
-        .map_err(mcap_err)?;
-        mcap.finish().map_err(mcap_err)?;
+        .map_err(RecordError::from)?;
+        mcap.finish().map_err(RecordError::from)?;
         // Into the OS's hands (it survives the recorder; fsync would guard only against a
         // machine crash, at the cost of the run's wall time).
         let mut inner = mcap.into_inner();
         use std::io::Write;
-        inner.flush().map_err(|e| format!("flush: {e}"))?;
+        inner
+            .flush()
+            .map_err(|e| RecordError::Write(format!("flush: {e}")))?;
         Ok(summary)
     }
 

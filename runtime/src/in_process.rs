@@ -7,7 +7,7 @@ use spacehil_config::Scenario;
 use spacehil_mission::{FailureKind, RunError, RunSummary};
 use spacehil_plant::Plant;
 use spacehil_recorder::in_process::{Kept, TeePort, ThreadLog};
-use spacehil_recorder::LogSummary;
+use spacehil_recorder::{LogSummary, RecordError};
 
 use crate::lockstep::{run_node, NodeOptions};
 
@@ -17,7 +17,7 @@ pub struct InProcessOutcome {
     /// Why it stopped early, if it did (also in `summary.error`).
     pub error: Option<RunError>,
     /// The recorder thread's result, when logging.
-    pub log: Option<Result<LogSummary, String>>,
+    pub log: Option<Result<LogSummary, RecordError>>,
     /// Every message of the run, when asked to keep them.
     pub kept: Option<Kept>,
 }

@@ -5,6 +5,7 @@
 //! names the participant that failed first rather than the one that noticed it.
 
 use std::os::unix::process::CommandExt;
+use std::path::Path;
 use std::process::{Command, Stdio};
 use std::sync::atomic::{AtomicI32, Ordering};
 use std::sync::mpsc;
@@ -76,6 +77,21 @@ pub fn participant(cmd: &mut Command, secret: &RunSecret) {
             Ok(())
         });
     }
+}
+
+/// A flight software given as a command line (`spacehil run --gnc-cmd`): run through
+/// `sh -c` with `{run_id}` and `{scenario}` replaced, and both in its environment
+/// (SPACEHIL_RUN_ID, SPACEHIL_SCENARIO) too.
+pub fn flight_software(line: &str, run_id: &str, scenario: &Path) -> Command {
+    let line = line
+        .replace("{run_id}", run_id)
+        .replace("{scenario}", &scenario.display().to_string());
+    let mut c = Command::new("sh");
+    c.arg("-c")
+        .arg(line)
+        .env("SPACEHIL_RUN_ID", run_id)
+        .env("SPACEHIL_SCENARIO", scenario);
+    c
 }
 
 /// Why a run failed, naming the participant that failed first. Evidence, strongest first:

@@ -122,21 +122,6 @@ pub fn read_overrides(path: &Path) -> Result<BTreeMap<String, Override>> {
     })
 }
 
-/// A flight software given as a command line (`--gnc-cmd`): run through `sh -c` with
-/// `{run_id}` and `{scenario}` replaced, and both in its environment (SPACEHIL_RUN_ID,
-/// SPACEHIL_SCENARIO) too.
-pub fn foreign_gnc(line: &str, run_id: &str, scenario: &Path) -> std::process::Command {
-    let line = line
-        .replace("{run_id}", run_id)
-        .replace("{scenario}", &scenario.display().to_string());
-    let mut c = std::process::Command::new("sh");
-    c.arg("-c")
-        .arg(line)
-        .env("SPACEHIL_RUN_ID", run_id)
-        .env("SPACEHIL_SCENARIO", scenario);
-    c
-}
-
 /// The plant process. With `progress`, prints `progress K N` lines and a final
 /// `summary {json}` line on stdout for the launcher; a failure is also reported typed
 /// (see [`report_failure`]).

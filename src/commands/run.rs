@@ -177,7 +177,7 @@ fn gnc_command(
     overrides_args: &[String],
 ) -> Proc {
     match gnc_cmd {
-        Some(line) => super::node::foreign_gnc(line, run_id, scenario_abs),
+        Some(line) => spacehil_runtime::supervisor::flight_software(line, run_id, scenario_abs),
         None => {
             let mut c = Proc::new(exe);
             c.args([

@@ -46,7 +46,7 @@ pub fn run(s: &Scenario) -> (RunSummary, Gnc) {
         stall_timeout: std::time::Duration::from_secs(1),
     };
     let summary = run_node(&mut plant, s, &mut port, &opts, &mut |_, _| {})
-        .unwrap_or_else(|e| panic!("{}", e.0));
+        .unwrap_or_else(|e| panic!("{}", e.error));
     (summary, port.controller)
 }
 

@@ -13,14 +13,14 @@ use spacehil_recorder::Log;
 /// `spacehil log plot`: the run's true end-effector errors against time, with the
 /// thresholds, as `errors.png` and `errors.svg` in `out` (default: `<log>_plots/`).
 pub fn plot(path: &Path, out: Option<&Path>) -> Result<()> {
-    let log = Log::read(path).map_err(|e| anyhow!("{e}"))?;
-    let truths: Vec<spacehil_interface::Truth> =
-        log.decoded("/truth").map_err(|e| anyhow!("{e}"))?;
+    let log = Log::read(path)?;
+    let truths: Vec<spacehil_interface::Truth> = log.decoded("/truth")?;
     if truths.is_empty() {
         return Err(anyhow!("{}: no Truth samples to plot", path.display()));
     }
     let scratch = std::env::temp_dir().join(format!("spacehil-plot-{}", std::process::id()));
-    let scenario = spacehil_recorder::replay::extract_inputs(&log, &scratch)
+    let scenario = spacehil_recorder::recorded::extract_inputs(&log, &scratch)
+        .map_err(|e| e.to_string())
         .and_then(|p| Scenario::from_file(&p).map_err(|e| e.to_string()));
     // The fingers' links, while the log's robot is extracted.
     let fingers = scenario.as_ref().ok().and_then(finger_links);

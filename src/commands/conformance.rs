@@ -1,20 +1,13 @@
-//! `spacehil conformance`: the battery a flight team runs on its binary before it trusts a
-//! HIL result. The plant runs in this process behind a probing port (real iceoryx2 shared
-//! memory, the run's secret), the binary as its flight software; each check flies it once
-//! or more, some with a fault injected, and says PASS or FAIL with the reason.
+//! `spacehil conformance`: the battery of `spacehil-conformance` on a binary, its verdicts
+//! printed (text or JSON) and written as JUnit XML.
 
-mod checks;
-mod flight;
-mod probe;
-
-use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 use std::time::Duration;
 
 use anyhow::{anyhow, Result};
 use serde_json::json;
-
-use checks::{Battery, Check, Report};
+use spacehil_conformance::junit::junit;
+use spacehil_conformance::{Battery, Check, Report};
 
 /// The arguments of `spacehil conformance`.
 #[derive(Debug, clap::Args)]
@@ -42,64 +35,6 @@ pub struct ConformanceArgs {
     /// Print the verdicts as JSON instead of text.
     #[arg(long)]
     pub json: bool,
-}
-
-/// Characters XML text and attributes cannot hold as they are.
-fn xml_escape(s: &str) -> String {
-    let mut out = String::with_capacity(s.len());
-    for c in s.chars() {
-        match c {
-            '&' => out.push_str("&amp;"),
-            '<' => out.push_str("&lt;"),
-            '>' => out.push_str("&gt;"),
-            '"' => out.push_str("&quot;"),
-            '\'' => out.push_str("&apos;"),
-            c if (c as u32) < 0x20 && !matches!(c, '\t' | '\n' | '\r') => out.push(' '),
-            c => out.push(c),
-        }
-    }
-    out
-}
-
-/// The verdicts as a JUnit XML document: one test suite, a test case per check.
-fn junit(checks: &[Check], gnc_cmd: &str) -> String {
-    let failures = checks.iter().filter(|c| !c.passed).count();
-    let total: f64 = checks.iter().map(|c| c.seconds).sum();
-    let mut out = String::from("<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n");
-    let _ = writeln!(
-        out,
-        "<testsuites tests=\"{}\" failures=\"{failures}\" time=\"{total:.3}\">",
-        checks.len()
-    );
-    let _ = writeln!(
-        out,
-        "  <testsuite name=\"spacehil conformance: {}\" tests=\"{}\" failures=\"{failures}\" \
-         errors=\"0\" time=\"{total:.3}\">",
-        xml_escape(gnc_cmd),
-        checks.len()
-    );
-    for c in checks {
-        let _ = write!(
-            out,
-            "    <testcase classname=\"spacehil.conformance\" name=\"{}\" time=\"{:.3}\"",
-            c.name, c.seconds
-        );
-        if c.passed {
-            let _ = writeln!(
-                out,
-                ">\n      <system-out>{}</system-out>\n    </testcase>",
-                xml_escape(&c.reason)
-            );
-        } else {
-            let _ = writeln!(
-                out,
-                ">\n      <failure message=\"{}\"/>\n    </testcase>",
-                xml_escape(&c.reason)
-            );
-        }
-    }
-    out.push_str("  </testsuite>\n</testsuites>\n");
-    out
 }
 
 fn print_check(c: &Check) {
@@ -146,8 +81,10 @@ pub fn run(args: &ConformanceArgs) -> Result<()> {
             print_check(c)
         }
     };
+    let spacehil_exe = std::env::current_exe()?;
     let battery = Battery {
         gnc_cmd: &args.gnc_cmd,
+        spacehil_exe: &spacehil_exe,
         scenario_path: &scenario_path,
         scenario: &scenario,
         exit_bound,
@@ -195,38 +132,4 @@ fn default_run_options() -> super::node::RunOptions {
         opts: super::node::RunOptions,
     }
     Defaults::parse_from(["defaults"]).opts
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn junit_escapes_what_xml_cannot_hold() {
-        let checks = [
-            Check {
-                name: "handshake",
-                passed: true,
-                reason: "joined <fast> & \"well\"".into(),
-                seconds: 0.5,
-            },
-            Check {
-                name: "determinism",
-                passed: false,
-                reason: "digests a\u{1}b differ".into(),
-                seconds: 1.0,
-            },
-        ];
-        let x = junit(&checks, "./gnc --x '1'");
-        assert!(x.contains("tests=\"2\" failures=\"1\""), "{x}");
-        assert!(
-            x.contains("joined &lt;fast&gt; &amp; &quot;well&quot;"),
-            "{x}"
-        );
-        assert!(
-            x.contains("<failure message=\"digests a b differ\"/>"),
-            "{x}"
-        );
-        assert!(x.contains("./gnc --x &apos;1&apos;"), "{x}");
-    }
 }

@@ -4,13 +4,12 @@ use std::path::Path;
 use std::process::Command as Proc;
 use std::time::{Duration, Instant};
 
-use anyhow::Result;
 use spacehil_config::Scenario;
 use spacehil_interface::{EndReason, INTERFACE_VERSION};
 
-use super::super::replay::Scratch;
-use super::flight::{fly, status_text, Exit, Flight, Setup};
-use super::probe::{Fault, Probe};
+use crate::flight::{fly, status_text, Exit, Flight, Setup};
+use crate::probe::{Fault, Probe};
+use crate::{Error, Scratch};
 
 /// The tick at which faults are injected (after the binary has settled into the loop).
 const FAULT_TICK: u64 = 10;
@@ -58,20 +57,26 @@ impl ResponseTimes {
 
 /// What the battery runs on.
 pub struct Battery<'a> {
+    /// The flight software under test, a command line run through `sh -c` (see
+    /// [`spacehil_runtime::supervisor::flight_software`]).
     pub gnc_cmd: &'a str,
+    /// The `spacehil` binary, for the replay check (`spacehil run --log`, then
+    /// `spacehil replay gnc` of that log).
+    pub spacehil_exe: &'a Path,
     pub scenario_path: &'a Path,
     pub scenario: &'a Scenario,
     /// How long the binary may take to exit after End.
     pub exit_bound: Duration,
 }
 
+/// The verdicts, in order, and the nominal flight's response times.
 pub struct Report {
     pub checks: Vec<Check>,
     pub response: ResponseTimes,
 }
 
 impl Battery<'_> {
-    fn fly(&self, setup: Setup) -> Result<Flight> {
+    fn fly(&self, setup: Setup) -> Result<Flight, Error> {
         fly(self.gnc_cmd, self.scenario_path, self.scenario, setup)
     }
 
@@ -83,7 +88,7 @@ impl Battery<'_> {
     }
 
     /// Runs every check, in order, showing each verdict with `on_check` as it comes.
-    pub fn run(&self, on_check: &mut dyn FnMut(&Check)) -> Result<Report> {
+    pub fn run(&self, on_check: &mut dyn FnMut(&Check)) -> Result<Report, Error> {
         let mut checks = Vec::new();
         let mut record = |started: Instant, name, verdict: (bool, String)| {
             let c = Check {
@@ -148,7 +153,7 @@ impl Battery<'_> {
     }
 
     /// A Hello of another interface version, then one of another layout: refused both.
-    fn version_refusal(&self) -> Result<(bool, String)> {
+    fn version_refusal(&self) -> Result<(bool, String), Error> {
         let other = INTERFACE_VERSION + 1000;
         for (fault, what) in [
             (
@@ -260,10 +265,10 @@ impl Battery<'_> {
     }
 
     /// `spacehil run --log` with the binary, then `spacehil replay gnc` of that log.
-    fn replay(&self) -> Result<(bool, String)> {
+    fn replay(&self) -> Result<(bool, String), Error> {
         let dir = Scratch::new("conformance")?;
         let log = dir.0.join("run.mcap");
-        let exe = std::env::current_exe()?;
+        let exe = self.spacehil_exe;
         let duration = self.scenario.spec.run.duration_s.to_string();
         let run = Proc::new(&exe)
             .arg("run")

@@ -7,7 +7,6 @@ use std::path::Path;
 use std::process::{Child, ExitStatus, Stdio};
 use std::time::{Duration, Instant};
 
-use anyhow::{anyhow, Result};
 use spacehil_bridge::auth::RunSecret;
 use spacehil_bridge::ipc::WaitPolicy;
 use spacehil_bridge::ports::IpcPlantPort;
@@ -15,9 +14,10 @@ use spacehil_config::Scenario;
 use spacehil_mission::RunSummary;
 use spacehil_plant::Plant;
 use spacehil_runtime::lockstep::{run_node, BadCommandPolicy, Failure, NodeOptions};
-use spacehil_runtime::supervisor::{kill_group, participant};
+use spacehil_runtime::supervisor::{flight_software, kill_group, participant};
 
-use super::probe::{Fault, Probe};
+use crate::probe::{Fault, Probe};
+use crate::Error;
 
 /// How the plant runs a flight.
 #[derive(Clone, Copy, Debug)]
@@ -122,24 +122,24 @@ pub fn fly(
     scenario_path: &Path,
     scenario: &Scenario,
     setup: Setup,
-) -> Result<Flight> {
+) -> Result<Flight, Error> {
     let run_id = spacehil_runtime::fresh_run_id();
-    let secret = RunSecret::generate().map_err(|e| anyhow!("{e}"))?;
+    let secret = RunSecret::generate().map_err(Error::Setup)?;
     let ticks = scenario.control_ticks();
     let policy = WaitPolicy {
         spin: Duration::from_micros(300),
         stall_timeout: Duration::from_secs(1),
     };
     let port = IpcPlantPort::new(&run_id, policy, None, Some(secret.clone()))
-        .map_err(|e| anyhow!("conformance: the plant's ports: {e}"))?;
+        .map_err(|e| Error::Setup(format!("conformance: the plant's ports: {e}")))?;
     let mut probe = Probe::new(port, &run_id, setup.fault, ticks);
-    let mut plant = Plant::new(scenario)?;
-    let mut cmd = super::super::node::foreign_gnc(gnc_cmd, &run_id, scenario_path);
+    let mut plant = Plant::new(scenario).map_err(|e| Error::Scenario(e.to_string()))?;
+    let mut cmd = flight_software(gnc_cmd, &run_id, scenario_path);
     cmd.stdout(Stdio::null()).stderr(Stdio::piped());
     participant(&mut cmd, &secret);
     let mut child = cmd
         .spawn()
-        .map_err(|e| anyhow!("cannot start the flight software `{gnc_cmd}`: {e}"))?;
+        .map_err(|e| Error::Setup(format!("cannot start the flight software `{gnc_cmd}`: {e}")))?;
     let stderr = drain_stderr(&mut child);
     let opts = NodeOptions {
         run_id: run_id.clone(),
