@@ -373,7 +373,7 @@ fn run_or_rerun(args: RunArgs) -> anyhow::Result<()> {
     if let Some(p) = scratch_summary {
         let _ = std::fs::remove_file(p);
     }
-    ran.and(checked)
+    ran.and(checked.map_err(anyhow::Error::from))
 }
 
 fn main() -> ExitCode {

@@ -17,6 +17,37 @@ use spacehil_interface::{bytes_of, Hello, Ready};
 /// The environment variable that carries a run's secret: 32 hexadecimal digits.
 pub const SECRET_ENV: &str = "SPACEHIL_RUN_SECRET";
 
+/// Why there is no usable run secret.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub enum SecretError {
+    /// The operating system has no random source to make one.
+    NoRandomSource(String),
+    /// [`SECRET_ENV`] holds something other than 32 hexadecimal digits.
+    Malformed { chars: usize },
+    /// [`SECRET_ENV`] is not text.
+    NotText,
+}
+
+impl std::fmt::Display for SecretError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            SecretError::NoRandomSource(e) => {
+                write!(f, "no random source for the run secret: {e}")
+            }
+            SecretError::Malformed { chars } => write!(
+                f,
+                "{SECRET_ENV} must be 32 hexadecimal digits (it has {chars} characters)"
+            ),
+            SecretError::NotText => write!(
+                f,
+                "{SECRET_ENV}: environment variable was not valid unicode"
+            ),
+        }
+    }
+}
+
+impl std::error::Error for SecretError {}
+
 /// A run's 128-bit secret.
 #[derive(Clone, PartialEq, Eq)]
 pub struct RunSecret([u8; 16]);
@@ -29,24 +60,22 @@ impl std::fmt::Debug for RunSecret {
 
 impl RunSecret {
     /// A fresh secret from the operating system's random source.
-    pub fn generate() -> Result<Self, String> {
+    pub fn generate() -> Result<Self, SecretError> {
         let mut b = [0u8; 16];
-        getrandom::fill(&mut b).map_err(|e| format!("no random source for the run secret: {e}"))?;
+        getrandom::fill(&mut b).map_err(|e| SecretError::NoRandomSource(e.to_string()))?;
         Ok(Self(b))
     }
 
     /// Parses 32 hexadecimal digits.
-    pub fn from_hex(s: &str) -> Result<Self, String> {
+    pub fn from_hex(s: &str) -> Result<Self, SecretError> {
         let s = s.trim();
+        let malformed = SecretError::Malformed { chars: s.len() };
         if s.len() != 32 || !s.bytes().all(|c| c.is_ascii_hexdigit()) {
-            return Err(format!(
-                "{SECRET_ENV} must be 32 hexadecimal digits (it has {} characters)",
-                s.len()
-            ));
+            return Err(malformed);
         }
         let mut b = [0u8; 16];
         for (i, byte) in b.iter_mut().enumerate() {
-            *byte = u8::from_str_radix(&s[2 * i..2 * i + 2], 16).map_err(|e| e.to_string())?;
+            *byte = u8::from_str_radix(&s[2 * i..2 * i + 2], 16).map_err(|_| malformed.clone())?;
         }
         Ok(Self(b))
     }
@@ -56,12 +85,12 @@ impl RunSecret {
     }
 
     /// The secret in [`SECRET_ENV`], if set.
-    pub fn from_env() -> Result<Option<Self>, String> {
+    pub fn from_env() -> Result<Option<Self>, SecretError> {
         match std::env::var(SECRET_ENV) {
             Ok(v) if v.is_empty() => Ok(None),
             Ok(v) => Self::from_hex(&v).map(Some),
             Err(std::env::VarError::NotPresent) => Ok(None),
-            Err(e) => Err(format!("{SECRET_ENV}: {e}")),
+            Err(std::env::VarError::NotUnicode(_)) => Err(SecretError::NotText),
         }
     }
 

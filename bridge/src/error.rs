@@ -43,6 +43,8 @@ pub enum BridgeError {
     NoPeer { role: &'static str, waited_ms: u64 },
     /// Interface version or layout mismatch at the handshake.
     Mismatch(String),
+    /// A message that failed the interface's checks (magic, version, kind, run, layout).
+    Rejected(spacehil_interface::check::Rejected),
     /// A lossless receiver (the recorder) did not drain its buffer in time.
     NotDraining { topic: String, waited_ms: u64 },
 }
@@ -70,6 +72,7 @@ impl fmt::Display for BridgeError {
                 "no {role} joined the run within {waited_ms} ms (is it running with the same --run-id?)"
             ),
             BridgeError::Mismatch(m) => write!(f, "interface mismatch: {m}"),
+            BridgeError::Rejected(r) => write!(f, "interface mismatch: {r}"),
             BridgeError::NotDraining { topic, waited_ms } => write!(
                 f,
                 "recorder stopped draining \"{topic}\": its buffer stayed full for {waited_ms} ms"

@@ -9,6 +9,7 @@ use crate::ipc::{silent_peer, wait_until, Participant, Rx, Tx, WaitPolicy};
 use crate::liveness::Progress;
 use crate::session::{check_hello_auth, CMD_BUFFER, RECORDER_BUFFER, TICK_BUFFER};
 use spacehil_interface::check::{check_header, check_layout};
+use spacehil_interface::Refusal;
 use spacehil_interface::{
     layout_hash, Command, Controller, End, Header, Hello, Kind, Measurement, Ready, Role,
     Telemetry, HELLO_RECORDER,
@@ -96,7 +97,7 @@ impl IpcGncPort {
     pub fn handshake(
         &mut self,
         startup: Duration,
-        accept: &mut dyn FnMut(&Hello) -> Result<(), String>,
+        accept: &mut dyn FnMut(&Hello) -> Result<(), Refusal>,
     ) -> Result<Hello, BridgeError> {
         let run_id = self.part.run_id().to_string();
         let deadline = Instant::now() + startup;
@@ -120,10 +121,10 @@ impl IpcGncPort {
         if let Err(m) = mismatch {
             // Answer anyway so that the plant names the mismatch too.
             self.ready.send(&ready)?;
-            return Err(BridgeError::Mismatch(m));
+            return Err(BridgeError::Rejected(m));
         }
         check_hello_auth(self.secret.as_ref(), &hello)?;
-        accept(&hello).map_err(BridgeError::Mismatch)?;
+        accept(&hello).map_err(|r| BridgeError::Mismatch(r.0))?;
         // With a recorder, telemetry also goes to it losslessly, before each command (so
         // that it is queued before the plant forwards that command).
         let rec_telemetry = if hello.flags & HELLO_RECORDER != 0 {
@@ -191,7 +192,7 @@ impl IpcGncPort {
             },
         )?;
         if let Some(Next::Measurement(m)) = &got {
-            check_header(&m.header, Kind::Measurement, run_id).map_err(BridgeError::Mismatch)?;
+            check_header(&m.header, Kind::Measurement, run_id).map_err(BridgeError::Rejected)?;
             session.plant.last_tick = m.header.tick;
             session.last = m.header;
             session.ticks += 1;

@@ -162,8 +162,8 @@ impl IpcPlantPort {
 impl IpcPlantPort {
     /// Checks a Ready: this run, this interface and layout, this run's secret.
     fn check_ready(&self, r: &Ready, run_id: &str) -> Result<(), BridgeError> {
-        check_header(&r.header, Kind::Ready, run_id).map_err(BridgeError::Mismatch)?;
-        check_layout(r.layout_hash).map_err(BridgeError::Mismatch)?;
+        check_header(&r.header, Kind::Ready, run_id).map_err(BridgeError::Rejected)?;
+        check_layout(r.layout_hash).map_err(BridgeError::Rejected)?;
         if !verify(self.secret.as_ref(), r) {
             let role = Role::from_u32(r.role).map(|r| r.as_str()).unwrap_or("?");
             return Err(BridgeError::Intruder(format!(
@@ -358,7 +358,7 @@ impl<C: Controller> PlantPort for InProcessPort<C> {
     ) -> Result<(), BridgeError> {
         self.controller
             .on_hello(hello)
-            .map_err(BridgeError::Mismatch)
+            .map_err(|r| BridgeError::Mismatch(r.0))
     }
 
     fn publish(

@@ -7,7 +7,7 @@ use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::mpsc;
 use std::time::Instant;
 
-use anyhow::{anyhow, Result};
+use crate::error::{CampaignError, Result};
 use serde_json::{json, Value};
 use spacehil_config::Scenario;
 use spacehil_interface::digest::fnv1a;
@@ -64,7 +64,11 @@ pub struct Shard {
 impl Shard {
     /// `i/N`, with 0 <= i < N.
     pub fn parse(s: &str) -> Result<Shard> {
-        let bad = || anyhow!("--shard {s}: expected I/N with 0 <= I < N, e.g. 0/4");
+        let bad = || {
+            CampaignError::Options(format!(
+                "--shard {s}: expected I/N with 0 <= I < N, e.g. 0/4"
+            ))
+        };
         let (i, n) = s.split_once('/').ok_or_else(bad)?;
         let (index, count): (u64, u64) = (
             i.trim().parse().map_err(|_| bad())?,
@@ -135,7 +139,8 @@ fn identity(
 }
 
 fn joint_names(s: &Scenario) -> Result<Vec<String>> {
-    let m = Model::from_urdf_file(&s.robot_path)?;
+    let m =
+        Model::from_urdf_file(&s.robot_path).map_err(|e| CampaignError::Robot(e.to_string()))?;
     Ok(m.joint_names().map(String::from).collect())
 }
 
@@ -146,21 +151,27 @@ fn prepare(dir: &Path, ident: &Value) -> Result<()> {
         let old = read_json(&c)?;
         for k in ["scenario_digest", "seed", "runs", "duration_s"] {
             if old[k] != ident[k] {
-                return Err(anyhow!(
+                return Err(CampaignError::Folder(format!(
                     "{} holds another campaign ({k} differs: {} vs {}); use an empty folder",
                     dir.display(),
                     old[k],
                     ident[k]
-                ));
+                )));
             }
         }
-    } else if dir.exists() && std::fs::read_dir(dir)?.next().is_some() {
-        return Err(anyhow!(
+    } else if dir.exists()
+        && std::fs::read_dir(dir)
+            .map_err(|e| CampaignError::file(&dir, e))?
+            .next()
+            .is_some()
+    {
+        return Err(CampaignError::Folder(format!(
             "{} is not empty and holds no campaign; use an empty or new folder",
             dir.display()
-        ));
+        )));
     }
-    std::fs::create_dir_all(dir.join("runs"))?;
+    std::fs::create_dir_all(dir.join("runs"))
+        .map_err(|e| CampaignError::file(&dir.join("runs"), e))?;
     Ok(())
 }
 
@@ -187,16 +198,20 @@ fn plan<'a>(a: &'a Options, obs: &mut dyn Observer) -> Result<Plan<'a>> {
     }
     if let Some(d) = a.duration {
         if !(d.is_finite() && d > 0.0) {
-            return Err(anyhow!(
+            return Err(CampaignError::Options(format!(
                 "--duration {d}: expected a positive number of seconds"
-            ));
+            )));
         }
     }
     let runs = a.runs.or(mc.runs).ok_or_else(|| {
-        anyhow!("how many runs? give --runs N or set runs in the scenario's [montecarlo] table")
+        CampaignError::Options(format!(
+            "how many runs? give --runs N or set runs in the scenario's [montecarlo] table"
+        ))
     })?;
     if runs == 0 {
-        return Err(anyhow!("--runs 0: expected at least one run"));
+        return Err(CampaignError::Options(format!(
+            "--runs 0: expected at least one run"
+        )));
     }
     let seed = a.seed.or(mc.seed).unwrap_or(base.spec.run.seed);
     let jobs = a.jobs.max(1);
@@ -323,16 +338,18 @@ pub fn run(a: &Options, obs: &mut dyn Observer) -> Result<Outcome> {
     let (scenario, seed, runs, jobs) = (p.scenario, p.seed, p.runs, p.jobs);
     let shard = a.shard.map(|s| (s.index, s.count));
     let dir = &a.out;
-    let scenario_abs = std::fs::canonicalize(scenario)?;
+    let scenario_abs =
+        std::fs::canonicalize(scenario).map_err(|e| CampaignError::file(&scenario, e))?;
     let ident = identity(&p.base, &scenario_abs, seed, runs, a.duration);
     prepare(dir, &ident)?;
-    let dir = std::fs::canonicalize(dir)?;
+    let dir = std::fs::canonicalize(dir).map_err(|e| CampaignError::file(&dir, e))?;
     let mut c = ident.clone();
     c["shard"] = json!(a.shard.map(|s| s.to_string()));
     write_json(&dir.join("campaign.json"), &c)?;
     let (indices, resumed) = draw_all(a, &p, &dir, obs)?;
     if a.logs {
-        std::fs::create_dir_all(dir.join("logs"))?;
+        std::fs::create_dir_all(dir.join("logs"))
+            .map_err(|e| CampaignError::file(&dir.join("logs"), e))?;
     }
     let mode = if a.in_process {
         "in-process"
@@ -393,8 +410,9 @@ pub fn merge(dirs: &[PathBuf], out: &Path) -> Result<Aggregate> {
     let mut ident: Option<Value> = None;
     let mut sources: Vec<(u64, PathBuf)> = Vec::new();
     for d in dirs {
-        let c = read_json(&d.join("campaign.json"))
-            .map_err(|e| anyhow!("{e} (is {} a campaign folder?)", d.display()))?;
+        let c = read_json(&d.join("campaign.json")).map_err(|e| {
+            CampaignError::Folder(format!("{e} (is {} a campaign folder?)", d.display()))
+        })?;
         let mut id = c.clone();
         if let Some(o) = id.as_object_mut() {
             o.remove("shard");
@@ -402,43 +420,46 @@ pub fn merge(dirs: &[PathBuf], out: &Path) -> Result<Aggregate> {
         match &ident {
             None => ident = Some(id),
             Some(first) if *first != id => {
-                return Err(anyhow!(
+                return Err(CampaignError::Folder(format!(
                     "{} is a shard of another campaign (scenario, seed, runs or duration differ)",
                     d.display()
-                ))
+                )))
             }
             _ => {}
         }
-        for e in std::fs::read_dir(d.join("runs"))? {
-            let p = e?.path();
+        for e in std::fs::read_dir(d.join("runs"))
+            .map_err(|e| CampaignError::file(&d.join("runs"), e))?
+        {
+            let p = e.map_err(|e| CampaignError::file(d, e))?.path();
             let name = p
                 .file_name()
                 .map(|f| f.to_string_lossy().to_string())
                 .unwrap_or_default();
             if let Some(stem) = name.strip_suffix(".result.json") {
-                let k: u64 = stem
-                    .parse()
-                    .map_err(|_| anyhow!("{}: unexpected file", p.display()))?;
+                let k: u64 = stem.parse().map_err(|_| {
+                    CampaignError::Folder(format!("{}: unexpected file", p.display()))
+                })?;
                 if sources.iter().any(|(j, _)| *j == k) {
-                    return Err(anyhow!("run {k} is in two of the folders"));
+                    return Err(CampaignError::Folder(format!(
+                        "run {k} is in two of the folders"
+                    )));
                 }
                 sources.push((k, d.clone()));
             }
         }
     }
-    let ident = ident.ok_or_else(|| anyhow!("no folders to merge"))?;
+    let ident = ident.ok_or_else(|| CampaignError::Options(format!("no folders to merge")))?;
     let scenario = ident["scenario"].as_str().unwrap_or_default();
-    let base =
-        Scenario::from_file(scenario).map_err(|e| anyhow!("the campaign's scenario: {e}"))?;
+    let base = Scenario::from_file(scenario).map_err(|e| CampaignError::Scenario(e))?;
     let want = ident["scenario_digest"].as_str().unwrap_or_default();
     let have = format!(
         "{:016x}",
         fnv1a(spacehil_interface::DIGEST_START, base.text.as_bytes())
     );
     if want != have {
-        return Err(anyhow!(
+        return Err(CampaignError::Folder(format!(
             "{scenario} changed since the campaign ran (its digest differs)"
-        ));
+        )));
     }
     prepare(out, &ident)?;
     write_json(&out.join("campaign.json"), &ident)?;
@@ -446,7 +467,8 @@ pub fn merge(dirs: &[PathBuf], out: &Path) -> Result<Aggregate> {
     for (k, d) in &sources {
         let stem = run_stem(*k);
         for f in [format!("{stem}.json"), format!("{stem}.result.json")] {
-            std::fs::copy(d.join("runs").join(&f), out.join("runs").join(&f))?;
+            std::fs::copy(d.join("runs").join(&f), out.join("runs").join(&f))
+                .map_err(|e| CampaignError::file(&out.join("runs").join(&f), e))?;
         }
     }
     write_outputs(out, &ident, &base, None)
@@ -456,7 +478,7 @@ pub fn merge(dirs: &[PathBuf], out: &Path) -> Result<Aggregate> {
 /// as a line for the user; an error when they differ.
 pub fn check_rerun(dir: &Path, index: u64, summary: &Path) -> Result<String> {
     let now: RunSummary = serde_json::from_value(read_json(summary)?)
-        .map_err(|e| anyhow!("{}: not a run summary: {e}", summary.display()))?;
+        .map_err(|e| CampaignError::file(summary, format!("not a run summary: {e}")))?;
     let rec = dir
         .join("runs")
         .join(format!("{}.result.json", run_stem(index)));
@@ -474,8 +496,8 @@ pub fn check_rerun(dir: &Path, index: u64, summary: &Path) -> Result<String> {
         Some(b) if a == b => Ok(format!(
             "  identical to run {index} of the campaign (stream digest {a:016x})"
         )),
-        Some(b) => Err(anyhow!(
+        Some(b) => Err(CampaignError::Rerun(format!(
             "this re-run DIFFERS from run {index} of the campaign (stream digest {a:016x} vs {b:016x}): another binary or a changed scenario?"
-        )),
+        ))),
     }
 }

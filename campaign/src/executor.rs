@@ -8,7 +8,6 @@ use std::process::{Command as Proc, Stdio};
 use std::sync::mpsc;
 use std::time::{Duration, Instant};
 
-use anyhow::Result;
 use spacehil_config::Scenario;
 use spacehil_mission::{FailureKind, RunError, RunSummary};
 use spacehil_recorder::in_process::ThreadLog;
@@ -218,10 +217,12 @@ fn run_thread(job: &Job) -> RunRecord {
     let (campaign_seed, index, seed) = (job.campaign_seed, job.index, job.seed);
     let (campaign_id, duration, log) = (job.campaign_id, job.duration, job.log.as_deref());
     let t = Instant::now();
-    let go = || -> Result<(RunSummary, Option<RunError>)> {
-        let draw = read_json(&dir.join("runs").join(format!("{}.json", run_stem(index))))?;
-        let overrides = serde_json::from_value(draw["overrides"].clone())?;
-        let mut s = base.with_overrides(&overrides)?;
+    let input = |e: &dyn std::fmt::Display| RunError::new(FailureKind::Input, None, e.to_string());
+    let go = || -> Result<(RunSummary, Option<RunError>), RunError> {
+        let draw = read_json(&dir.join("runs").join(format!("{}.json", run_stem(index))))
+            .map_err(|e| input(&e))?;
+        let overrides = serde_json::from_value(draw["overrides"].clone()).map_err(|e| input(&e))?;
+        let mut s = base.with_overrides(&overrides).map_err(|e| input(&e))?;
         if let Some(d) = duration {
             s.spec.run.duration_s = d;
         }
@@ -245,10 +246,7 @@ fn run_thread(job: &Job) -> RunRecord {
             t.elapsed().as_secs_f64(),
             log,
         ),
-        Err(e) => {
-            let error = e
-                .downcast::<RunError>()
-                .unwrap_or_else(|e| RunError::new(FailureKind::Input, None, e.to_string()));
+        Err(error) => {
             let wall_s = t.elapsed().as_secs_f64();
             result_record(index, seed, None, Some(error), wall_s, None)
         }

@@ -4,7 +4,7 @@
 
 use std::path::Path;
 
-use anyhow::{anyhow, Result};
+use crate::error::{CampaignError, Result};
 use serde::{Deserialize, Serialize};
 use spacehil_mission::{FailureKind, RunError, RunSummary};
 
@@ -75,12 +75,13 @@ impl RunRecord {
     /// The record of `path`, typed; an error names the file.
     pub fn read(path: &Path) -> Result<RunRecord> {
         serde_json::from_value(read_json(path)?)
-            .map_err(|e| anyhow!("{}: not a run record: {e}", path.display()))
+            .map_err(|e| CampaignError::file(path, format!("not a run record: {e}")))
     }
 
     /// Writes it to `path` (keys sorted).
     pub fn write(&self, path: &Path) -> Result<()> {
-        write_json(path, &serde_json::to_value(self)?)
+        let v = serde_json::to_value(self).map_err(|e| CampaignError::file(path, e))?;
+        write_json(path, &v)
     }
 }
 

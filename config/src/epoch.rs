@@ -2,7 +2,7 @@
 //! (RFC 3339, UTC, optional fractional seconds). Logs stamp their times from it.
 
 /// Nanoseconds since 1970-01-01T00:00:00Z of `text`, or why it is not an instant.
-pub fn parse_utc(text: &str) -> Result<i64, String> {
+pub(crate) fn parse_utc(text: &str) -> Result<i64, String> {
     let expected = "expected a UTC time like \"2030-01-01T00:00:00Z\"";
     let t = text
         .strip_suffix('Z')

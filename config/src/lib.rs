@@ -13,7 +13,7 @@ mod validate;
 
 use std::path::{Path, PathBuf};
 
-pub use epoch::parse_utc;
+use epoch::parse_utc;
 use error::{expected_hint, key_at, line_of, locate, path_string};
 pub use error::{ConfigError, Seg};
 use numbers::check_numbers;
@@ -112,11 +112,9 @@ impl Scenario {
     }
 
     /// Sets the run's duration [s] (`--duration`), checked like the file's.
-    pub fn set_duration_s(&mut self, d: f64) -> Result<(), String> {
+    pub fn set_duration_s(&mut self, d: f64) -> Result<(), DurationError> {
         if !(d.is_finite() && d > 0.0 && d <= MAX_DURATION_S) {
-            return Err(format!(
-                "duration {d}: expected a positive number of seconds, at most {MAX_DURATION_S}"
-            ));
+            return Err(DurationError(d));
         }
         self.spec.run.duration_s = d;
         Ok(())
@@ -147,3 +145,19 @@ impl Scenario {
             .join(relative)
     }
 }
+
+/// A run duration out of range (`--duration`, `duration_s=`) [s].
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct DurationError(pub f64);
+
+impl std::fmt::Display for DurationError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(
+            f,
+            "duration {}: expected a positive number of seconds, at most {MAX_DURATION_S}",
+            self.0
+        )
+    }
+}
+
+impl std::error::Error for DurationError {}

@@ -124,7 +124,7 @@ pub fn fly(
     setup: Setup,
 ) -> Result<Flight, Error> {
     let run_id = spacehil_runtime::fresh_run_id();
-    let secret = RunSecret::generate().map_err(Error::Setup)?;
+    let secret = RunSecret::generate().map_err(|e| Error::Setup(e.to_string()))?;
     let ticks = scenario.control_ticks();
     let policy = WaitPolicy {
         spin: Duration::from_micros(300),

@@ -14,15 +14,15 @@ use std::time::Duration;
 use spacehil_bridge::auth::RunSecret;
 use spacehil_bridge::ipc::WaitPolicy;
 use spacehil_bridge::ports::IpcGncPort;
-use spacehil_interface::Controller;
 use spacehil_interface::{Command, Hello, Measurement};
+use spacehil_interface::{Controller, Refusal};
 
 struct Damping {
     c: f64,
 }
 
 impl Controller for Damping {
-    fn on_hello(&mut self, hello: &Hello) -> Result<(), String> {
+    fn on_hello(&mut self, hello: &Hello) -> Result<(), Refusal> {
         eprintln!(
             "damping controller: {} joints, control period {} ns",
             hello.header.n, hello.control_period_ns

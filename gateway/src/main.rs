@@ -145,7 +145,7 @@ fn main() {
 
 fn options(cli: &Cli) -> Result<Options, String> {
     check_run_id(&cli.run_id).map_err(|e| e.to_string())?;
-    let secret = RunSecret::from_env()?;
+    let secret = RunSecret::from_env().map_err(|e| e.to_string())?;
     if secret.is_none() {
         eprintln!(
             "spacehil-gateway: warning: no {} here: the link and the run are not \

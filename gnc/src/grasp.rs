@@ -18,6 +18,8 @@ use spacehil_config::{GraspSpec, Scenario, Seg};
 use spacehil_interface::{Command, Measurement, MAX_JOINTS};
 use spacehil_multibody as mb;
 
+use crate::GncError;
+
 /// At most this many fingers.
 pub const MAX_FINGERS: usize = 4;
 
@@ -87,7 +89,7 @@ pub struct CycleState<'a> {
 impl Grasp {
     /// The capture phase of scenario `s` for the flight software's `model`; errors name the
     /// scenario's file, line and key.
-    pub fn new(s: &Scenario, spec: &GraspSpec, model: &mb::Model) -> Result<Grasp, String> {
+    pub fn new(s: &Scenario, spec: &GraspSpec, model: &mb::Model) -> Result<Grasp, GncError> {
         use Seg::Key as K;
         let mut fingers = [0; MAX_FINGERS];
         let mut finger_gains = [(0.0, 0.0); MAX_FINGERS];
@@ -100,12 +102,12 @@ impl Grasp {
                     "no joint \"{name}\"; the GNC's robot has {}",
                     names.join(", ")
                 );
-                s.error_at(&at, why).to_string()
+                s.error_at(&at, why)
             })?;
             let j = model.joint(id);
             if j.joint_type != mb::JointType::Prismatic {
                 let why = format!("\"{name}\" is not prismatic; expected a finger joint");
-                return Err(s.error_at(&at, why).to_string());
+                return Err(s.error_at(&at, why).into());
             }
             fingers[i] = id.0;
             let m = model.link(j.child_link).mass.max(1e-3);

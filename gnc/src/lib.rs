@@ -4,9 +4,11 @@
 //! optionally mis-scaled). [`pd_hold::PdHold`] is a minimal joint-space controller kept for
 //! interface checks.
 
+mod error;
 pub mod flight;
 pub mod grasp;
 pub mod nav;
 pub mod pd_hold;
 
+pub use error::GncError;
 pub use flight::Gnc;

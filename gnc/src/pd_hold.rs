@@ -4,8 +4,8 @@
 //! bandwidth `w`. The hold point is the first measured joint position. A placeholder flight
 //! software for exercising the interface, clearly not the GNC.
 
-use spacehil_interface::Controller;
 use spacehil_interface::{Command, Hello, Measurement, MAX_JOINTS};
+use spacehil_interface::{Controller, Refusal};
 use spacehil_multibody as mb;
 
 pub struct PdHold {
@@ -41,12 +41,9 @@ impl PdHold {
 }
 
 impl Controller for PdHold {
-    fn on_hello(&mut self, hello: &Hello) -> Result<(), String> {
+    fn on_hello(&mut self, hello: &Hello) -> Result<(), Refusal> {
         if hello.header.n as usize > MAX_JOINTS {
-            return Err(format!(
-                "{} joints is more than {MAX_JOINTS}",
-                hello.header.n
-            ));
+            return Err(format!("{} joints is more than {MAX_JOINTS}", hello.header.n).into());
         }
         Ok(())
     }

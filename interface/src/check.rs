@@ -1,29 +1,102 @@
 //! Checks a receiver makes before trusting a message.
 
+use std::fmt;
+
 use crate::layout::layout_hash;
-use crate::messages::{name_str, Command, Header, Kind, INTERFACE_VERSION, MAGIC};
+use crate::messages::{
+    name_bytes, name_str, Command, Header, Kind, INTERFACE_VERSION, MAGIC, NAME_LEN,
+};
 use crate::{Message, Prim};
 
+/// Why a message is refused. Copy and allocation-free (the checks run on every message);
+/// its text (Display) names what was expected.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Rejected {
+    /// Not a spacehil message.
+    Magic(u32),
+    /// The peer speaks another interface version.
+    Version(u32),
+    /// A message of another kind than the one expected here.
+    Kind { got: u32, expected: Kind },
+    /// A message of another run.
+    Run {
+        theirs: [u8; NAME_LEN],
+        ours: [u8; NAME_LEN],
+    },
+    /// The peer's message layouts differ from ours.
+    Layout { theirs: u64, ours: u64 },
+    /// A command for another tick.
+    Tick { got: u64, expected: u64 },
+    /// A command for another number of joints.
+    Joints { got: u32, robot: usize },
+    /// A command value that is NaN or infinite: `field[index]` at `tick`.
+    NotFinite {
+        field: &'static str,
+        index: usize,
+        value: f64,
+        tick: u64,
+    },
+}
+
+impl fmt::Display for Rejected {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            Rejected::Magic(m) => write!(
+                f,
+                "bad magic 0x{m:08x} (expected 0x{MAGIC:08x}): not a spacehil message"
+            ),
+            Rejected::Version(v) => write!(
+                f,
+                "peer speaks interface version {v}, this side speaks version {INTERFACE_VERSION}"
+            ),
+            Rejected::Kind { got, expected } => write!(
+                f,
+                "message kind {got} where {expected:?} ({}) was expected",
+                *expected as u32
+            ),
+            Rejected::Run { theirs, ours } => write!(
+                f,
+                "message of run \"{}\" on run \"{}\"",
+                name_str(theirs),
+                name_str(ours)
+            ),
+            Rejected::Layout { theirs, ours } => write!(
+                f,
+                "peer's message layouts hash to 0x{theirs:016x}, this side's to 0x{ours:016x} \
+                 (rebuild the peer against the same spacehil.h / spacehil-interface)"
+            ),
+            Rejected::Tick { got, expected } => {
+                write!(f, "command for tick {got} at tick {expected}")
+            }
+            Rejected::Joints { got, robot } => {
+                write!(f, "command for {got} joints; the robot has {robot}")
+            }
+            Rejected::NotFinite {
+                field,
+                index,
+                value,
+                tick,
+            } => write!(f, "{field}[{index}] is {value} at tick {tick}"),
+        }
+    }
+}
+
+impl std::error::Error for Rejected {}
+
 /// Whether a header comes from a peer that speaks this interface, naming both versions
-/// if not. Allocates nothing unless it fails (it runs on every message).
-pub fn check_header(h: &Header, kind: Kind, run_id: &str) -> Result<(), String> {
+/// if not.
+pub fn check_header(h: &Header, kind: Kind, run_id: &str) -> Result<(), Rejected> {
     if h.magic != MAGIC {
-        return Err(format!(
-            "bad magic 0x{:08x} (expected 0x{MAGIC:08x}): not a spacehil message",
-            h.magic
-        ));
+        return Err(Rejected::Magic(h.magic));
     }
     if h.interface_version != INTERFACE_VERSION {
-        return Err(format!(
-            "peer speaks interface version {}, this side speaks version {INTERFACE_VERSION}",
-            h.interface_version
-        ));
+        return Err(Rejected::Version(h.interface_version));
     }
     if h.kind != kind as u32 {
-        return Err(format!(
-            "message kind {} where {:?} ({}) was expected",
-            h.kind, kind, kind as u32
-        ));
+        return Err(Rejected::Kind {
+            got: h.kind,
+            expected: kind,
+        });
     }
     let end = h
         .run_id
@@ -31,49 +104,56 @@ pub fn check_header(h: &Header, kind: Kind, run_id: &str) -> Result<(), String> 
         .position(|&c| c == 0)
         .unwrap_or(h.run_id.len());
     if &h.run_id[..end] != run_id.as_bytes() {
-        let theirs = name_str(&h.run_id);
-        return Err(format!("message of run \"{theirs}\" on run \"{run_id}\""));
+        return Err(Rejected::Run {
+            theirs: h.run_id,
+            ours: name_bytes(run_id),
+        });
     }
     Ok(())
 }
 
 /// Whether a peer's layout hash equals ours.
-pub fn check_layout(theirs: u64) -> Result<(), String> {
+pub fn check_layout(theirs: u64) -> Result<(), Rejected> {
     let ours = layout_hash();
     if theirs != ours {
-        return Err(format!(
-            "peer's message layouts hash to 0x{theirs:016x}, this side's to 0x{ours:016x} \
-             (rebuild the peer against the same spacehil.h / spacehil-interface)"
-        ));
+        return Err(Rejected::Layout { theirs, ours });
     }
     Ok(())
 }
 
 /// Why a command is refused for tick `tick` of a robot with `n` joints.
-pub fn check_command(c: &Command, tick: u64, n: usize, run_id: &str) -> Result<(), String> {
+pub fn check_command(c: &Command, tick: u64, n: usize, run_id: &str) -> Result<(), Rejected> {
     check_header(&c.header, Kind::Command, run_id)?;
     if c.header.tick != tick {
-        return Err(format!("command for tick {} at tick {tick}", c.header.tick));
+        return Err(Rejected::Tick {
+            got: c.header.tick,
+            expected: tick,
+        });
     }
     if c.header.n as usize != n {
-        return Err(format!(
-            "command for {} joints; the robot has {n}",
-            c.header.n
-        ));
+        return Err(Rejected::Joints {
+            got: c.header.n,
+            robot: n,
+        });
     }
     let values = c.joint_effort[..n]
         .iter()
         .chain(&c.base_force_b)
         .chain(&c.base_torque_b);
-    if let Some((i, v)) = values.enumerate().find(|(_, v)| !v.is_finite()) {
-        let what = if i < n {
-            format!("joint_effort[{i}]")
+    if let Some((i, &value)) = values.enumerate().find(|(_, v)| !v.is_finite()) {
+        let (field, index) = if i < n {
+            ("joint_effort", i)
         } else if i < n + 3 {
-            format!("base_force_b[{}]", i - n)
+            ("base_force_b", i - n)
         } else {
-            format!("base_torque_b[{}]", i - n - 3)
+            ("base_torque_b", i - n - 3)
         };
-        return Err(format!("{what} is {v} at tick {tick}"));
+        return Err(Rejected::NotFinite {
+            field,
+            index,
+            value,
+            tick,
+        });
     }
     Ok(())
 }

@@ -13,7 +13,7 @@ pub mod layout;
 pub mod messages;
 pub mod py_module;
 
-pub use controller::Controller;
+pub use controller::{Controller, Refusal};
 pub use declare::{CEnum, Elem, Field, LogChannel, Message, MessageInfo, Prim};
 pub use digest::{bytes_of, digest, digest_message, fnv1a, DIGEST_START};
 pub use layout::{layout_hash, layouts, Layout, LOGGED, MESSAGES};

@@ -88,7 +88,8 @@ pub fn collision_shapes(model: &Model, urdf: &Path) -> Result<Vec<CollisionShape
                             .into(),
                     )),
                     urdf_rs::Geometry::Mesh { filename, scale } => {
-                        let path = crate::urdf::asset_path(dir, filename).map_err(&bad)?;
+                        let path = crate::urdf::asset_path(dir, filename)
+                            .map_err(|e| bad(e.to_string()))?;
                         let scale = scale.as_ref().map(|s| s.0).unwrap_or([1.0; 3]);
                         for v in scale {
                             positive("mesh scale", v)?;

@@ -58,4 +58,4 @@ pub use quantities::{quantities, Quantities};
 pub use rnea::{bias_forces, rnea};
 pub use spatial::{quaternion_of, rpy_deg, skew};
 pub use state::{Configuration, GenAcceleration, GenForce, GenVec, GenVelocity, LinkWrench};
-pub use urdf::asset_path;
+pub use urdf::{asset_path, AssetPathError};

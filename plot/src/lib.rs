@@ -3,10 +3,9 @@
 //! engineering simulator for IOS*), a histogram of settle times (both for a campaign), and
 //! panels of time series (`spacehil log plot`).
 
-use std::path::Path;
+use std::path::{Path, PathBuf};
 use std::sync::OnceLock;
 
-use anyhow::{anyhow, Result};
 use plotters::coord::types::RangedCoordf64;
 use plotters::coord::Shift;
 use plotters::prelude::*;
@@ -58,9 +57,31 @@ const FONT_PATHS: &[&str] = &[
     "/usr/share/fonts/truetype/liberation/LiberationSans-Regular.ttf",
 ];
 
+/// Why a figure could not be drawn.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub enum PlotError {
+    /// No TrueType font for the labels (what to install is in the text).
+    NoFont(String),
+    /// Drawing or writing `file` failed.
+    Draw { file: PathBuf, error: String },
+}
+
+impl std::fmt::Display for PlotError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            PlotError::NoFont(m) => f.write_str(m),
+            PlotError::Draw { file, error } => write!(f, "{}: {error}", file.display()),
+        }
+    }
+}
+
+impl std::error::Error for PlotError {}
+
+type Result<T> = std::result::Result<T, PlotError>;
+
 /// Registers a TrueType font for the plots' text: `SPACEHIL_FONT`, else a system one.
 fn font() -> Result<()> {
-    static FONT: OnceLock<Result<(), String>> = OnceLock::new();
+    static FONT: OnceLock<std::result::Result<(), String>> = OnceLock::new();
     FONT.get_or_init(|| {
         let candidates: Vec<String> = std::env::var("SPACEHIL_FONT")
             .into_iter()
@@ -80,7 +101,7 @@ fn font() -> Result<()> {
         ))
     })
     .clone()
-    .map_err(|e| anyhow!(e))
+    .map_err(PlotError::NoFont)
 }
 
 type DrawResult = std::result::Result<(), Box<dyn std::error::Error>>;
@@ -347,10 +368,12 @@ fn both(
         dir.join(format!("{stem}.png")),
         dir.join(format!("{stem}.svg")),
     );
-    png(BitMapBackend::new(&p, size).into_drawing_area())
-        .map_err(|e| anyhow!("{}: {e}", p.display()))?;
-    svg(SVGBackend::new(&s, size).into_drawing_area())
-        .map_err(|e| anyhow!("{}: {e}", s.display()))?;
+    let failed = |file: &Path, e: Box<dyn std::error::Error>| PlotError::Draw {
+        file: file.to_path_buf(),
+        error: e.to_string(),
+    };
+    png(BitMapBackend::new(&p, size).into_drawing_area()).map_err(|e| failed(&p, e))?;
+    svg(SVGBackend::new(&s, size).into_drawing_area()).map_err(|e| failed(&s, e))?;
     Ok(vec![format!("{stem}.png"), format!("{stem}.svg")])
 }
 

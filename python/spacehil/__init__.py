@@ -36,6 +36,7 @@ __all__ = [
     "run",
     "RunResult",
     "RunSummary",
+    "Failure",
     "FinalError",
     "FlexOffset",
     "FlexSummary",
@@ -286,6 +287,17 @@ class IntegrationSummary:
 
 
 @dataclass(frozen=True)
+class Failure:
+    """Why a run failed, typed: ``kind`` (``"diverged"``, ``"bad_command"``, ``"stalled"``,
+    ...: the kinds of ``spacehil run --error-json``), ``role`` (the participant that failed,
+    or None) and ``message``."""
+
+    kind: str
+    role: Optional[str]
+    message: str
+
+
+@dataclass(frozen=True)
 class RunSummary:
     """What a run gave: the same fields as ``spacehil run --summary-json``."""
 
@@ -316,6 +328,8 @@ class RunSummary:
     grasp: Optional[GraspSummary] = None
     #: With an adaptive integrator.
     integration: Optional[IntegrationSummary] = None
+    #: Why the run failed (None when it did not).
+    error: Optional[Failure] = None
 
     @classmethod
     def from_dict(cls, d: Mapping[str, Any]) -> "RunSummary":
@@ -338,6 +352,7 @@ class RunSummary:
                 "integration": IntegrationSummary.from_dict(d["integration"])
                 if d.get("integration")
                 else None,
+                "error": Failure(**d["error"]) if d.get("error") else None,
             }
         )
 

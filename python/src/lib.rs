@@ -51,7 +51,8 @@ fn load(
         s = s.with_overrides(&map).map_err(scenario_err)?;
     }
     if let Some(d) = duration_s {
-        s.set_duration_s(d).map_err(|e| scenario_text(path, e))?;
+        s.set_duration_s(d)
+            .map_err(|e| scenario_text(path, e.to_string()))?;
     }
     if let Some(seed) = seed {
         s.spec.run.seed = seed;
@@ -176,7 +177,7 @@ fn run<'py>(
         let mut inputs = vec![path.clone(), s.robot_path.clone()];
         inputs.extend(s.input_files());
         spacehil_runtime::output::check_output("log", out, &inputs, force)
-            .map_err(pyo3::exceptions::PyFileExistsError::new_err)?;
+            .map_err(|e| pyo3::exceptions::PyFileExistsError::new_err(e.to_string()))?;
     }
     let stem = path
         .file_stem()
@@ -226,8 +227,12 @@ fn read_log<'py>(
     BTreeMap<String, String>,
     Option<String>,
 )> {
-    let log = py.detach(|| Log::read(&path)).map_err(LogError::new_err)?;
-    let err = |e: String| LogError::new_err(format!("{}: {e}", path.display()));
+    let log = py
+        .detach(|| Log::read(&path))
+        .map_err(|e| LogError::new_err(e.to_string()))?;
+    let err = |e: spacehil_recorder::LogError| {
+        LogError::new_err(format!("{}: {e}", path.display()))
+    };
     let kept = Kept {
         hello: log.decoded("/hello").map_err(err)?.first().copied(),
         measurements: log.decoded("/measurement").map_err(err)?,
@@ -237,7 +242,9 @@ fn read_log<'py>(
         ..Kept::default()
     };
     if kept.hello.is_none() {
-        return Err(err("no /hello: not a spacehil log".into()));
+        return Err(err(spacehil_recorder::LogError::Malformed(
+            "no /hello: not a spacehil log".into(),
+        )));
     }
     let (streams, joints) = streams(py, &kept)?;
     let meta = |name: &str| log.metadata.get(name).cloned().unwrap_or_default();

@@ -140,8 +140,9 @@ fn await_hello(hello_rx: &Rx<Hello>, opts: &RecorderOptions) -> Result<Hello, Re
             waited_ms: opts.startup_timeout.as_millis() as u64,
         },
     )?;
-    check_header(&hello.header, Kind::Hello, &opts.run_id).map_err(RecordError::Hello)?;
-    check_layout(hello.layout_hash).map_err(RecordError::Hello)?;
+    check_header(&hello.header, Kind::Hello, &opts.run_id)
+        .map_err(|r| RecordError::Hello(r.to_string()))?;
+    check_layout(hello.layout_hash).map_err(|r| RecordError::Hello(r.to_string()))?;
     check_hello_auth(opts.secret.as_ref(), &hello)?;
     if hello.flags & HELLO_RECORDER == 0 {
         return Err(RecordError::Hello(

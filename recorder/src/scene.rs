@@ -194,9 +194,11 @@ fn link_entities(urdf: &Path, warnings: &mut Vec<String>) -> Result<Vec<Entity>,
                 urdf_rs::Geometry::Sphere { radius } => Shape::Sphere(2.0 * radius),
                 urdf_rs::Geometry::Mesh { filename, scale } => {
                     let media = mesh_media_type(filename);
-                    let read = spacehil_multibody::asset_path(dir, filename).and_then(|p| {
-                        std::fs::read(&p).map_err(|e| format!("{}: {e}", p.display()))
-                    });
+                    let read = spacehil_multibody::asset_path(dir, filename)
+                        .map_err(|e| e.to_string())
+                        .and_then(|p| {
+                            std::fs::read(&p).map_err(|e| format!("{}: {e}", p.display()))
+                        });
                     match (read, media) {
                         (Ok(bytes), Some(media_type)) => Shape::Model {
                             media_type: media_type.to_string(),
@@ -252,6 +254,7 @@ fn feature_primitives(scenario: &Scenario, warnings: &mut Vec<String>) -> Vec<Pr
                 let file = f.mesh.clone().unwrap_or_default();
                 let dir = scenario.path.parent().unwrap_or(Path::new("."));
                 let read = spacehil_multibody::asset_path(dir, &file)
+                    .map_err(|e| e.to_string())
                     .and_then(|p| std::fs::read(&p).map_err(|e| format!("{}: {e}", p.display())));
                 match (read, mesh_media_type(&file)) {
                     (Ok(bytes), Some(media_type)) => Shape::Model {

@@ -4,6 +4,7 @@
 
 use spacehil_bridge::BridgeError;
 use spacehil_mission::{FailureKind, RunError};
+use spacehil_recorder::RecordError;
 
 /// `e` as a run failure.
 pub fn run_error(e: &BridgeError) -> RunError {
@@ -15,8 +16,22 @@ pub fn run_error(e: &BridgeError) -> RunError {
         BridgeError::Intruder(_) => (FailureKind::Intruder, None),
         BridgeError::RunIdInUse { .. } => (FailureKind::Infrastructure, None),
         BridgeError::NoPeer { role, .. } => (FailureKind::NeverJoined, Some(*role)),
-        BridgeError::Mismatch(_) => (FailureKind::Mismatch, None),
+        BridgeError::Mismatch(_) | BridgeError::Rejected(_) => (FailureKind::Mismatch, None),
         BridgeError::NotDraining { .. } => (FailureKind::Stalled, Some("recorder")),
+    };
+    RunError::new(kind, role, e.to_string())
+}
+
+/// The recorder's `e` as a run failure.
+pub fn record_error(e: &RecordError) -> RunError {
+    let (kind, role) = match e {
+        RecordError::Transport(b) => return run_error(b),
+        RecordError::NoPlant { .. } => (FailureKind::NeverJoined, Some("plant")),
+        RecordError::Hello(_) => (FailureKind::Mismatch, Some("plant")),
+        RecordError::Scene(_) | RecordError::Live(_) => (FailureKind::Input, Some("recorder")),
+        RecordError::Write(_) | RecordError::Incomplete(_) => {
+            (FailureKind::Failed, Some("recorder"))
+        }
     };
     RunError::new(kind, role, e.to_string())
 }

@@ -9,6 +9,7 @@ use spacehil_plant::Plant;
 use spacehil_recorder::in_process::{Kept, TeePort, ThreadLog};
 use spacehil_recorder::{LogSummary, RecordError};
 
+use crate::failure::record_error;
 use crate::lockstep::{run_node, NodeOptions};
 
 /// What an in-process run gave.
@@ -61,13 +62,14 @@ pub fn run_in_process(
         Ok(summary) => (summary, None),
         Err(f) => (f.summary, Some(f.error)),
     };
-    // A log that could not be written fails the run (after the plant's own failure).
-    if let (None, Some(Err(e))) = (&error, &recorded) {
-        let e = RunError::new(
-            FailureKind::Failed,
-            Some("recorder"),
-            format!("recorder: {e}"),
-        );
+    // A log that could not be written fails the run, and is why it failed: the plant then
+    // only saw the recorder thread gone. A log cut short by the plant's own failure is not.
+    let written = match &recorded {
+        Some(Err(e)) if !matches!(e, RecordError::Incomplete(_)) => Some(e),
+        _ => None,
+    };
+    if let Some(e) = written {
+        let e = record_error(e).prefixed("recorder: ");
         summary.error = Some(e.clone());
         error = Some(e);
     }

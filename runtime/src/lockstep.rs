@@ -11,7 +11,7 @@ use spacehil_bridge::liveness::Progress;
 use spacehil_bridge::ports::PlantPort;
 use spacehil_bridge::BridgeError;
 use spacehil_config::Scenario;
-use spacehil_interface::check::check_command;
+use spacehil_interface::check::{check_command, Rejected};
 use spacehil_interface::{
     digest_message, layout_hash, name_bytes, Command, End, EndReason, Event, EventKind, Header,
     Hello, Kind, DIGEST_START, HELLO_RECORDER, MAX_JOINTS,
@@ -225,7 +225,7 @@ impl Run<'_> {
 
     /// The next command from the port: `Some` if a good one for tick `k` came, `None` on a
     /// deadline (realtime), and the reason if one was rejected.
-    fn receive(&mut self, k: u64) -> Result<(Option<Command>, Option<String>), Box<Failure>> {
+    fn receive(&mut self, k: u64) -> Result<(Option<Command>, Option<Rejected>), Box<Failure>> {
         let waiting_since = Instant::now();
         let stall = self.opts.stall_timeout;
         let mut deadline = if self.opts.realtime {
@@ -274,7 +274,8 @@ impl Run<'_> {
                 self.last_good = c;
                 c
             }
-            (None, Some(why)) => {
+            (None, Some(rejected)) => {
+                let why = rejected.to_string();
                 self.rejected_commands += 1;
                 self.fault_event(k, EventKind::CommandRejected, &why);
                 fault = true;

@@ -14,6 +14,7 @@ use spacehil_recorder::node::{run_recorder, RecorderOptions};
 use spacehil_recorder::reader::interface_schema;
 use spacehil_recorder::schema::{read_number, Prim, Value};
 use spacehil_recorder::{Log, LogOptions};
+use spacehil_runtime::failure::record_error;
 
 use super::human::{duration_ns, fixed};
 
@@ -110,7 +111,8 @@ pub fn recorder(a: &RecorderArgs) -> Result<()> {
         stall_timeout: Duration::from_millis(a.stall_timeout_ms),
         secret: RunSecret::from_env().map_err(|e| anyhow!("recorder: {e}"))?,
     };
-    let rec = run_recorder(&scenario, &opts).map_err(|e| anyhow!("recorder: {e}"))?;
+    let rec = run_recorder(&scenario, &opts)
+        .map_err(|e| super::node::reported(record_error(&e).prefixed("recorder: ")))?;
     let s = &rec.summary;
     println!(
         "recorded {}",

@@ -164,7 +164,7 @@ pub fn plant(scenario: &Path, run_id: &str, opts: &RunOptions, progress: bool) -
 }
 
 /// `e`, reported to the launcher, as this process's error.
-fn reported(e: RunError) -> anyhow::Error {
+pub(crate) fn reported(e: RunError) -> anyhow::Error {
     report_failure(&e);
     e.into()
 }
@@ -174,7 +174,10 @@ fn reported(e: RunError) -> anyhow::Error {
 struct Echo;
 
 impl spacehil_interface::Controller for Echo {
-    fn on_hello(&mut self, _hello: &spacehil_interface::Hello) -> Result<(), String> {
+    fn on_hello(
+        &mut self,
+        _hello: &spacehil_interface::Hello,
+    ) -> Result<(), spacehil_interface::Refusal> {
         Ok(())
     }
 

@@ -364,9 +364,9 @@ fn run_processes(
     let scenario_abs = std::fs::canonicalize(scenario)?;
     // A remote run's secret must be known on both hosts: the one exported here, else a
     // fresh one shown in the flight host's command.
-    let (secret, exported) = match (remote, RunSecret::from_env().map_err(|e| anyhow!("{e}"))?) {
+    let (secret, exported) = match (remote, RunSecret::from_env()?) {
         (Some(_), Some(s)) => (s, true),
-        _ => (RunSecret::generate().map_err(|e| anyhow!("{e}"))?, false),
+        _ => (RunSecret::generate()?, false),
     };
     let mut opts = opts.clone();
     if let Some(r) = remote {

@@ -314,3 +314,15 @@ def test_the_integration_summary_is_typed_and_equals_the_clis():
     assert isinstance(i.reference, spacehil.ReferenceError)
     assert i.reference.largest_m >= i.reference.end_m >= 0.0
     assert spacehil.run(SCENARIO, duration_s=1).summary.integration.reference is None
+
+
+def test_a_failed_run_raises_its_typed_failure():
+    # /dev/full takes the file but refuses every write: the recorder fails, not the plant.
+    with pytest.raises(spacehil.RunError) as e:
+        spacehil.run(SCENARIO, duration_s=1, log="/dev/full", force=True)
+    err = e.value
+    assert (err.kind, err.role, err.retryable) == ("failed", "recorder", False)
+    assert str(err).startswith("recorder: ")
+    assert err.result.summary.error == spacehil.Failure("failed", "recorder", str(err))
+    assert not err.result.summary.completed
+    assert spacehil.run(SCENARIO, duration_s=0.5).summary.error is None

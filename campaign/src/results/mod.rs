@@ -5,7 +5,7 @@
 use std::fmt::Write as _;
 use std::path::Path;
 
-use anyhow::{anyhow, Result};
+use crate::error::{CampaignError, Result};
 use serde_json::{json, Value};
 use spacehil_config::Scenario;
 
@@ -291,7 +291,7 @@ pub fn write_outputs(
 ) -> Result<Aggregate> {
     let runs = ident["runs"]
         .as_u64()
-        .ok_or_else(|| anyhow!("campaign without runs"))?;
+        .ok_or_else(|| CampaignError::Folder(format!("campaign without runs")))?;
     let mut rows = Vec::new();
     let mut missing = Vec::new();
     for k in 0..runs {

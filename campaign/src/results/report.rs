@@ -3,7 +3,7 @@
 use std::fmt::Write as _;
 use std::path::Path;
 
-use anyhow::{anyhow, Result};
+use crate::error::{CampaignError, Result};
 use serde_json::Value;
 
 use super::{f, Row};
@@ -77,7 +77,7 @@ pub(super) fn write_csv(path: &Path, rows: &[Row]) -> Result<()> {
             r.reason.clone().unwrap_or_default().replace('"', "\"\"")
         );
     }
-    std::fs::write(path, s).map_err(|e| anyhow!("{}: {e}", path.display()))
+    std::fs::write(path, s).map_err(|e| CampaignError::file(path, e))
 }
 
 pub(super) fn write_report(
@@ -220,5 +220,6 @@ pub(super) fn write_report(
         "\nRe-run any of them exactly: `spacehil run --from-mc {} --index K` (add `--log run.mcap` to view it in Foxglove).",
         dir.display()
     );
-    std::fs::write(dir.join("report.md"), r).map_err(|e| anyhow!("report.md: {e}"))
+    std::fs::write(dir.join("report.md"), r)
+        .map_err(|e| CampaignError::file(&dir.join("report.md"), e))
 }

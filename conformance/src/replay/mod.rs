@@ -86,7 +86,7 @@ pub fn gnc(
     let scenario = extract_inputs(&loaded.log, &scratch.0)?;
     let run_id = fresh_run_id();
     let mut cmd = flight_command(&flight, rec, &scenario, &run_id, peer_timeout);
-    let secret = RunSecret::generate().map_err(Error::Setup)?;
+    let secret = RunSecret::generate().map_err(|e| Error::Setup(e.to_string()))?;
     cmd.stdout(Stdio::null()).stderr(Stdio::inherit());
     participant(&mut cmd, &secret);
     let mut child = cmd

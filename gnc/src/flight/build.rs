@@ -3,6 +3,7 @@
 //! scenario's file, line and key.
 
 use super::*;
+use crate::GncError;
 
 fn gains(bandwidth_hz: f64, zeta: f64) -> (f64, f64) {
     let w = 2.0 * std::f64::consts::PI * bandwidth_hz;
@@ -12,13 +13,13 @@ fn gains(bandwidth_hz: f64, zeta: f64) -> (f64, f64) {
 impl Gnc {
     /// The GNC for a scenario: its own model (`[gnc] robot`, scaled by `mass_scale` and
     /// `inertia_scale`), gains, limits and the capture task.
-    pub fn new(s: &Scenario) -> Result<Gnc, String> {
+    pub fn new(s: &Scenario) -> Result<Gnc, GncError> {
         let g = &s.spec.gnc;
         let path = match &g.robot {
             Some(r) => s.path.parent().unwrap_or(std::path::Path::new(".")).join(r),
             None => s.robot_path.clone(),
         };
-        let model = mb::Model::from_urdf_file(&path).map_err(|e| e.to_string())?;
+        let model = mb::Model::from_urdf_file(&path)?;
         let mut model = model.scaled(g.mass_scale, g.inertia_scale);
         let n = model.n_joints();
         use Seg::Key as K;
@@ -29,7 +30,6 @@ impl Gnc {
                     path.display()
                 );
                 s.error_at(&[K("servicer"), K("armature"), K(name)], why)
-                    .to_string()
             })?;
             model = model.with_armature(id, a);
         }
@@ -38,7 +38,7 @@ impl Gnc {
             let why = format!(
                 "the GNC's robot has {n} joints; the interface carries at most {MAX_JOINTS}"
             );
-            return Err(s.error_at(&at, why).to_string());
+            return Err(s.error_at(&at, why).into());
         }
         let named = s.spec.servicer.end_effector.as_deref();
         let ee = model.end_effector(named).ok_or_else(|| {
@@ -48,7 +48,6 @@ impl Gnc {
                 path.display()
             );
             s.error_at(&[K("servicer"), K("end_effector")], why)
-                .to_string()
         })?;
         let mut joint_target = [None; MAX_JOINTS];
         for (name, v) in &g.joint_target {
@@ -59,7 +58,7 @@ impl Gnc {
                     names.join(", ")
                 );
                 let at = [K("gnc"), K("joint_target"), K(name)];
-                s.error_at(&at, why).to_string()
+                s.error_at(&at, why)
             })?;
             let si = if model.joint(id).joint_type == mb::JointType::Prismatic {
                 *v

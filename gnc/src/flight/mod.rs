@@ -15,11 +15,11 @@
 
 use nalgebra::{DMatrix, DVector, Matrix3, Matrix6, UnitQuaternion, Vector3, Vector6};
 use spacehil_config::{BaseMode, Scenario, Seg, TaskMode};
-use spacehil_interface::Controller;
 use spacehil_interface::{
     check::replace_non_finite, name_str, Command, GncPhase, Header, Hello, Kind, Measurement,
     Telemetry, MAX_JOINTS,
 };
+use spacehil_interface::{Controller, Refusal};
 use spacehil_multibody as mb;
 
 use crate::grasp::{CycleState, Grasp, Phase};
@@ -540,13 +540,14 @@ impl Gnc {
 }
 
 impl Controller for Gnc {
-    fn on_hello(&mut self, hello: &Hello) -> Result<(), String> {
+    fn on_hello(&mut self, hello: &Hello) -> Result<(), Refusal> {
         let n = hello.header.n as usize;
         if n != self.model.n_joints() {
             return Err(format!(
                 "the plant's robot has {n} joints, the GNC's model {}",
                 self.model.n_joints()
-            ));
+            )
+            .into());
         }
         for (i, j) in self.model.joints().iter().enumerate() {
             let theirs = name_str(&hello.joint_names[i]);
@@ -554,7 +555,8 @@ impl Controller for Gnc {
                 return Err(format!(
                     "joint {i} is \"{theirs}\" on the plant and \"{}\" in the GNC's model",
                     j.name
-                ));
+                )
+                .into());
             }
         }
         self.run_id = name_str(&hello.header.run_id);

@@ -238,12 +238,50 @@ pub(super) fn joint_err(scan: &Scan, kind: K, name: &str, msg: impl Into<String>
         .at_line(scan.joints.get(name).map(|i| i.line))
 }
 
+/// A file name that would lead out of the folder it must stay in (see [`asset_path`]).
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub enum AssetPathError {
+    /// Absolute, or with `..`: not a path inside `dir`.
+    NotInside {
+        name: String,
+        dir: std::path::PathBuf,
+    },
+    /// Inside `dir` by name, but a symbolic link on the way leads to `target`, outside.
+    LinksOut {
+        name: String,
+        dir: std::path::PathBuf,
+        target: std::path::PathBuf,
+    },
+}
+
+impl std::fmt::Display for AssetPathError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            AssetPathError::NotInside { name, dir } => write!(
+                f,
+                "{name:?} is not a path inside {}: expected a relative path without '..' (files \
+                 are read only from the folder of the file that names them, and below)",
+                dir.display()
+            ),
+            AssetPathError::LinksOut { name, dir, target } => write!(
+                f,
+                "{name:?} leads out of {} (a symbolic link to {}): files are read only from \
+                 the folder of the file that names them, and below",
+                dir.display(),
+                target.display()
+            ),
+        }
+    }
+}
+
+impl std::error::Error for AssetPathError {}
+
 /// The file a robot (or a scenario) names as `name`, resolved in `dir`, the folder of the
 /// file that names it: a relative path (`file://` and ROS `package://NAME/` prefixes are
 /// taken off) that stays inside `dir`'s tree, also through symbolic links. An absolute
 /// path, `..` above `dir` or a link out of it is refused, so a file can make the recorder
 /// embed, or the plant read, only what lies beside it.
-pub fn asset_path(dir: &Path, name: &str) -> Result<std::path::PathBuf, String> {
+pub fn asset_path(dir: &Path, name: &str) -> Result<std::path::PathBuf, AssetPathError> {
     use std::path::Component;
     let rel = name.trim_start_matches("file://");
     let rel = match rel.strip_prefix("package://") {
@@ -256,11 +294,10 @@ pub fn asset_path(dir: &Path, name: &str) -> Result<std::path::PathBuf, String> 
             .components()
             .all(|c| matches!(c, Component::Normal(_) | Component::CurDir))
     {
-        return Err(format!(
-            "{name:?} is not a path inside {}: expected a relative path without '..' (files \
-             are read only from the folder of the file that names them, and below)",
-            dir.display()
-        ));
+        return Err(AssetPathError::NotInside {
+            name: name.to_string(),
+            dir: dir.to_path_buf(),
+        });
     }
     let dir = if dir.as_os_str().is_empty() {
         Path::new(".")
@@ -270,12 +307,11 @@ pub fn asset_path(dir: &Path, name: &str) -> Result<std::path::PathBuf, String> 
     let full = dir.join(p);
     if let (Ok(real), Ok(root)) = (full.canonicalize(), dir.canonicalize()) {
         if !real.starts_with(&root) {
-            return Err(format!(
-                "{name:?} leads out of {} (a symbolic link to {}): files are read only from \
-                 the folder of the file that names them, and below",
-                dir.display(),
-                real.display()
-            ));
+            return Err(AssetPathError::LinksOut {
+                name: name.to_string(),
+                dir: dir.to_path_buf(),
+                target: real,
+            });
         }
     }
     Ok(full)

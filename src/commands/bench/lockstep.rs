@@ -15,7 +15,7 @@ pub fn bridge(scenario: &Path, ticks: u64, as_json: bool, spin_us: u64) -> Resul
         spin: Duration::from_micros(spin_us),
         stall_timeout: Duration::from_secs(2),
     };
-    let secret = spacehil_bridge::auth::RunSecret::generate().map_err(anyhow::Error::msg)?;
+    let secret = spacehil_bridge::auth::RunSecret::generate()?;
     let mut port = IpcPlantPort::new(&run_id, policy, None, Some(secret.clone()))?;
     let mut peer_cmd = std::process::Command::new(std::env::current_exe()?);
     spacehil_runtime::supervisor::participant(&mut peer_cmd, &secret);
