@@ -5,6 +5,7 @@ use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
 use spacehil_testkit::cli::scratch;
+use spacehil_testkit::Edit;
 
 spacehil_testkit::cli_harness!();
 
@@ -426,7 +427,7 @@ fn check_names_a_bad_gnc_table_by_file_line_and_key() {
     let robots = repo("config/robots");
     std::fs::write(
         &p,
-        bad.replace("../robots/", &format!("{}/", robots.display())),
+        bad.edit("../robots/", &format!("{}/", robots.display())),
     )
     .unwrap();
     let o = run(&["check", p.to_str().unwrap()]);
@@ -586,7 +587,7 @@ fn check_refuses_rk4_for_stiff_flexible_links() {
     let robots = repo("config/robots");
     let rk4 = text
         .replacen("[run]\n", "[run]\nintegrator = \"rk4\"\n", 1)
-        .replace("../robots/", &format!("{}/", robots.display()));
+        .edit("../robots/", &format!("{}/", robots.display()));
     let line = rk4
         .lines()
         .position(|l| l.starts_with("integrator"))

@@ -7,6 +7,7 @@ mod common;
 
 use spacehil_interface::Command;
 use spacehil_interface::Controller;
+use spacehil_testkit::Edit;
 
 fn check_success(tag: &str, edit: &dyn Fn(String) -> String) {
     let s = common::scenario(tag, edit);
@@ -42,7 +43,7 @@ fn converges_from_other_initial_conditions_and_tumble_rates() {
         (
             "spin3",
             Box::new(|t: String| {
-                t.replace(
+                t.edit(
                     "angular_velocity_body_deg_s = [0.3, -0.2, 2.0]",
                     "angular_velocity_body_deg_s = [0.5, -0.5, 3.0]",
                 )
@@ -51,7 +52,7 @@ fn converges_from_other_initial_conditions_and_tumble_rates() {
         (
             "tumble3",
             Box::new(|t: String| {
-                t.replace(
+                t.edit(
                     "angular_velocity_body_deg_s = [0.3, -0.2, 2.0]",
                     "angular_velocity_body_deg_s = [-0.4, 0.45, 2.9]",
                 )
@@ -60,7 +61,7 @@ fn converges_from_other_initial_conditions_and_tumble_rates() {
         (
             "nutating",
             Box::new(|t: String| {
-                t.replace(
+                t.edit(
                     "angular_velocity_body_deg_s = [0.3, -0.2, 2.0]",
                     "angular_velocity_body_deg_s = [0.8, -0.6, 2.5]",
                 )
@@ -69,19 +70,19 @@ fn converges_from_other_initial_conditions_and_tumble_rates() {
         (
             "joints",
             Box::new(|t: String| {
-                t.replace("joint2 = 30.0", "joint2 = 20.0")
-                    .replace("joint4 = -60.0", "joint4 = -75.0")
-                    .replace("joint7 = 0.0", "joint7 = -40.0")
+                t.edit("joint2 = 30.0", "joint2 = 20.0")
+                    .edit("joint4 = -60.0", "joint4 = -75.0")
+                    .edit("joint7 = 0.0", "joint7 = -40.0")
             }),
         ),
         (
             "base",
             Box::new(|t: String| {
-                t.replace(
+                t.edit(
                     "position_lvlh_m = [-4.6, 0.0, 0.0]",
                     "position_lvlh_m = [-4.8, 0.3, -0.2]",
                 )
-                .replace(
+                .edit(
                     "attitude_lvlh_rpy_deg = [0.0, 0.0, 0.0]",
                     "attitude_lvlh_rpy_deg = [3.0, -2.0, 5.0]",
                 )
@@ -96,15 +97,15 @@ fn converges_from_other_initial_conditions_and_tumble_rates() {
 #[test]
 fn meets_eq7_with_noise_and_ten_percent_model_mismatch() {
     check_success("mismatch", &|t| {
-        t.replace("mass_scale = 1.0", "mass_scale = 1.1")
-            .replace("inertia_scale = 1.0", "inertia_scale = 0.9")
+        t.edit("mass_scale = 1.0", "mass_scale = 1.1")
+            .edit("inertia_scale = 1.0", "inertia_scale = 0.9")
     });
 }
 
 #[test]
 fn free_floating_base_meets_eq7() {
     check_success("free", &|t| {
-        t.replace("base = \"flying\"", "base = \"free_floating\"")
+        t.edit("base = \"flying\"", "base = \"free_floating\"")
     });
 }
 
@@ -115,15 +116,15 @@ fn joint_error_follows_the_analytic_second_order_response() {
     // zeta = 1, e(t) = e0 (1 + w t) exp(-w t).
     let s = common::scenario("analytic", &|t| {
         let t = t[..t.find("[sensors.joint_encoders]").unwrap()].to_string();
-        t.replace("dynamics = true", "dynamics = false")
-            .replace("base_force_max_n = 50.0\n", "")
-            .replace("base_torque_max_nm = 20.0\n", "")
-            .replace(
+        t.edit("dynamics = true", "dynamics = false")
+            .edit("base_force_max_n = 50.0\n", "")
+            .edit("base_torque_max_nm = 20.0\n", "")
+            .edit(
                 "control_period_ns = 10_000_000",
                 "control_period_ns = 1_000_000",
             )
-            .replace("duration_s = 60.0", "duration_s = 4.0")
-            .replace(
+            .edit("duration_s = 60.0", "duration_s = 4.0")
+            .edit(
                 "base = \"flying\"",
                 "base = \"flying\"\ntask = \"joint\"\njoint_bandwidth_hz = 0.5\n\
                  joint_target = { joint2 = 35.0, joint4 = -55.0, joint6 = 25.0 }",
@@ -263,10 +264,10 @@ fn largest_difference(
 fn adaptive_steps_follow_a_fine_fixed_step_reference_over_the_default_run() {
     let with = |line: &str| {
         let line = format!("[run]\n{line}\n");
-        move |t: String| t.replace("[run]\n", &line)
+        move |t: String| t.edit("[run]\n", &line)
     };
     let reference = common::scenario("ref-rk4", &|t| {
-        t.replace(
+        t.edit(
             "dt_ns = 1_000_000 ",
             "integrator = \"rk4\"\ndt_ns = 100_000 ",
         )

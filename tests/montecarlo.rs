@@ -6,6 +6,7 @@ use std::path::{Path, PathBuf};
 use std::process::Command;
 
 use spacehil_testkit::cli::{shipped, text};
+use spacehil_testkit::Edit;
 
 spacehil_testkit::cli_harness!();
 
@@ -487,11 +488,11 @@ fn with_dispersions(dir: &Path, extra: &str) -> PathBuf {
     let robot = Path::new(env!("CARGO_MANIFEST_DIR")).join("config/robots/servicer.urdf");
     let text = std::fs::read_to_string(scenario())
         .unwrap()
-        .replace(
+        .edit(
             "\"../robots/servicer.urdf\"",
             &format!("\"{}\"", robot.display()),
         )
-        .replace(
+        .edit(
             "[montecarlo.dispersions]\n",
             &format!("[montecarlo.dispersions]\n{extra}\n"),
         );
@@ -597,8 +598,8 @@ fn the_adaptive_integrator_keeps_every_verdict_of_the_fixed_step() {
     let fixed = d.join("fixed.toml");
     let with_rk4 = std::fs::read_to_string(&shipped)
         .unwrap()
-        .replace("[run]\n", "[run]\nintegrator = \"rk4\"\n")
-        .replace(
+        .edit("[run]\n", "[run]\nintegrator = \"rk4\"\n")
+        .edit(
             "\"../robots/servicer.urdf\"",
             &format!("\"{}\"", robot.display()),
         );

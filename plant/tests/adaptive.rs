@@ -7,6 +7,7 @@ mod common;
 use nalgebra::{Quaternion, UnitQuaternion, Vector3};
 use spacehil_interface::{Command, Truth};
 use spacehil_plant::Plant;
+use spacehil_testkit::Edit;
 
 /// The default scenario with orbital dynamics on, no GNC: joints (deg/s) and base moving, control
 /// periods of `period_ms`, `integrator` with every tolerance `tol` (unless rk4), and
@@ -21,20 +22,20 @@ fn moving(
 ) -> spacehil_config::Scenario {
     common::default_scenario(tag, &|t| {
         let g = format!("{{ abs = {tol:e}, rel = {tol:e} }}");
-        t.replace(
+        t.edit(
             "dt_ns = 1_000_000 ",
             &format!(
                 "integrator = \"{integrator}\"\ntolerance = {{ position = {g}, attitude = {g}, rate = {g} }}\ndt_ns = {dt_ns} "
             ),
         )
-        .replace("control_period_ns = 10_000_000", &format!("control_period_ns = {}", period_ms * 1_000_000))
-        .replace("duration_s = 60.0", "duration_s = 20.0")
-        .replace("joint_position = true\njoint_velocity = true", "joint_position = false\njoint_velocity = false")
-        .replace(
+        .edit("control_period_ns = 10_000_000", &format!("control_period_ns = {}", period_ms * 1_000_000))
+        .edit("duration_s = 60.0", "duration_s = 20.0")
+        .edit("joint_position = true\njoint_velocity = true", "joint_position = false\njoint_velocity = false")
+        .edit(
             "[servicer.joint_positions]",
             "[servicer.joint_rates]\njoint1 = 20.0\njoint2 = -15.0\njoint4 = 25.0\njoint6 = 10.0\njoint7 = 30.0\n\n[servicer.joint_positions]",
         )
-        .replace("angular_velocity_body_deg_s = [0.0, 0.0, 0.0]", "angular_velocity_body_deg_s = [0.5, -0.3, 0.2]")
+        .edit("angular_velocity_body_deg_s = [0.0, 0.0, 0.0]", "angular_velocity_body_deg_s = [0.5, -0.3, 0.2]")
             + extra
     })
 }
@@ -116,7 +117,7 @@ fn steps_end_on_disturbance_edges_between_ticks() {
         let s = common::default_scenario(integrator, &|_| {
             std::fs::read_to_string(&s.path)
                 .unwrap()
-                .replace("dynamics = true", "dynamics = false")
+                .edit("dynamics = true", "dynamics = false")
         });
         let mut plant = Plant::new(&s).unwrap();
         let cmd = Command::zero(0, plant.robot().n_joints());
@@ -142,7 +143,7 @@ fn sensors_sample_at_their_times_between_ticks() {
     // Encoders at 250 Hz (every 4 ms) under 10 ms ticks, noise-free: each tick's sample (the
     // newest, 2 ms before the tick or on it) equals the 0.1 ms RK4 reference's.
     let encoders = |t: String| {
-        t.replace(
+        t.edit(
             "[sensors.joint_encoders]       # rad\nnoise_std = 1e-5\nquantization = 1e-5",
             "[sensors.joint_encoders]\nnoise_std = 0.0\nrate_hz = 250.0",
         )
@@ -204,7 +205,7 @@ fn the_error_reference_is_the_run_at_a_tenth_of_the_tolerance() {
     let with_reference = common::default_scenario("with-ref", &|_| {
         std::fs::read_to_string(&s.path)
             .unwrap()
-            .replace("[run]\n", "[run]\nerror_reference = true\n")
+            .edit("[run]\n", "[run]\nerror_reference = true\n")
     });
     let plant = run(&with_reference);
     let tenth = run(&moving(
@@ -235,7 +236,7 @@ fn an_error_reference_needs_an_adaptive_integrator() {
     let s = common::default_scenario("ref-rk4", &|_| {
         std::fs::read_to_string(&s.path)
             .unwrap()
-            .replace("[run]\n", "[run]\nerror_reference = true\n")
+            .edit("[run]\n", "[run]\nerror_reference = true\n")
     });
     let err = Plant::new(&s).err().expect("refused").to_string();
     assert!(

@@ -6,6 +6,7 @@ mod common;
 use nalgebra::{Matrix3, Quaternion, UnitQuaternion, Vector3};
 use spacehil_interface::Command;
 use spacehil_plant::Plant;
+use spacehil_testkit::Edit;
 
 fn free_default(tag: &str) -> spacehil_config::Scenario {
     common::default_scenario(tag, &free_default_text)
@@ -13,11 +14,11 @@ fn free_default(tag: &str) -> spacehil_config::Scenario {
 
 /// The default scenario's text with orbital dynamics off, joints and target moving.
 fn free_default_text(t: String) -> String {
-    t.replace("dynamics = true", "dynamics = false")
-            .replace("base_force_max_n = 50.0", "base_force_max_n = 50.0\n")
-            .replace("[servicer.joint_positions]", "[servicer.joint_rates]\njoint1 = 1.0\njoint2 = -1.0\njoint4 = 1.0\njoint7 = 1.0\n\n[servicer.joint_positions]")
-            .replace("angular_velocity_body_deg_s = [0.0, 0.0, 0.0]", "angular_velocity_body_deg_s = [0.5, -0.3, 0.2]")
-        .replace("mass_kg = 1000.0", "mass_kg = 1000.0\ninertia_kg_m2 = [1200.0, 900.0, 500.0]")
+    t.edit("dynamics = true", "dynamics = false")
+            .edit("base_force_max_n = 50.0", "base_force_max_n = 50.0\n")
+            .edit("[servicer.joint_positions]", "[servicer.joint_rates]\njoint1 = 1.0\njoint2 = -1.0\njoint4 = 1.0\njoint7 = 1.0\n\n[servicer.joint_positions]")
+            .edit("angular_velocity_body_deg_s = [0.0, 0.0, 0.0]", "angular_velocity_body_deg_s = [0.5, -0.3, 0.2]")
+        .edit("mass_kg = 1000.0", "mass_kg = 1000.0\ninertia_kg_m2 = [1200.0, 900.0, 500.0]")
 }
 
 #[test]
@@ -47,7 +48,7 @@ fn momentum_and_energy_with_armature_are_conserved_for_100_s() {
     let robot = dir.join("servicer_rotors.urdf");
     std::fs::write(&robot, &with_rotors).unwrap();
     let s = common::default_scenario("armature", &|t| {
-        free_default_text(t).replace(
+        free_default_text(t).edit(
             "robot = \"../robots/servicer.urdf\"",
             &format!("robot = \"{}\"", robot.display()),
         )
@@ -65,7 +66,7 @@ fn momentum_and_energy_with_armature_are_conserved_for_100_s() {
         .map(|i| format!("joint{i} = {:?}\n", 0.2 * i as f64))
         .collect();
     let from_scenario = common::default_scenario("armature-scenario", &|t| {
-        free_default_text(t).replace(
+        free_default_text(t).edit(
             "[servicer.joint_positions]",
             &format!("[servicer.armature]\n{table}[servicer.joint_positions]"),
         )
@@ -144,7 +145,7 @@ fn conserves_for_100_s(s: &spacehil_config::Scenario) {
 #[test]
 fn scheduled_inertial_force_changes_momentum_by_impulse() {
     let s = common::default_scenario("impulse", &|t| {
-        t.replace("dynamics = true", "dynamics = false")
+        t.edit("dynamics = true", "dynamics = false")
             + "\n[[disturbances]]\nlink = \"base_link\"\nframe = \"inertial\"\nforce_n = [3.0, -2.0, 1.0]\nstart_s = 1.0\nend_s = 3.0\n\n[[disturbances]]\nlink = \"link4\"\nframe = \"body\"\nforce_n = [0.0, 0.5, 0.0]\nstart_s = 10.0\n"
     });
     let mut plant = Plant::new(&s).unwrap();

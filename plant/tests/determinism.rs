@@ -4,6 +4,7 @@ mod common;
 
 use spacehil_interface::Command;
 use spacehil_plant::Plant;
+use spacehil_testkit::Edit;
 
 fn run(
     seed: u64,
@@ -13,7 +14,7 @@ fn run(
     Vec<spacehil_interface::Measurement>,
 ) {
     let s = common::default_scenario(&format!("det{seed}"), &|t| {
-        t.replace("seed = 1", &format!("seed = {seed}"))
+        t.edit("seed = 1", &format!("seed = {seed}"))
     });
     let mut plant = Plant::new(&s).unwrap();
     let n = plant.model().n_joints();

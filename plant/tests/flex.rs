@@ -6,6 +6,7 @@ mod common;
 
 use spacehil_interface::Command;
 use spacehil_plant::Plant;
+use spacehil_testkit::Edit;
 
 /// A 2 m aluminium tube cantilevered on a base that does not move (1e12 kg).
 const CANTILEVER_URDF: &str = r#"<?xml version="1.0"?>
@@ -131,7 +132,7 @@ fn a_tip_load_settles_to_the_static_deflection_and_a_tip_torque_to_the_twist() {
 /// The cantilever without damping, to be plucked.
 fn undamped(tag: &str, integrator: &str, dt_ns: u64) -> spacehil_config::Scenario {
     let s = cantilever(tag, "damping_ratio = 0.0\n");
-    let text = std::fs::read_to_string(&s.path).unwrap().replace(
+    let text = std::fs::read_to_string(&s.path).unwrap().edit(
         "dt_ns = 1_000_000",
         &format!("dt_ns = {dt_ns}\nintegrator = \"{integrator}\"\nrho_infinity = 1.0"),
     );
@@ -185,18 +186,18 @@ fn energy_is_conserved_with_damping_off() {
             common::repo().join("config/scenarios/motion_sync_flexible.toml"),
         )
         .unwrap()
-        .replace("dynamics = true", "dynamics = false")
-        .replace("damping_ratio = 0.05 ", "damping_ratio = 0.0 ")
-        .replace(
+        .edit("dynamics = true", "dynamics = false")
+        .edit("damping_ratio = 0.05 ", "damping_ratio = 0.0 ")
+        .edit(
             "dt_ns = 1_000_000",
             &format!("dt_ns = {dt_ns}\nintegrator = \"{integrator}\"\nrho_infinity = 1.0"),
         )
-        .replace(
+        .edit(
             "[servicer.joint_positions]",
             "[servicer.joint_rates]\njoint1 = 5.0\njoint2 = -5.0\njoint4 = 5.0\njoint5 = 10.0\n\
              joint7 = 5.0\n\n[servicer.joint_positions]",
         )
-        .replace(
+        .edit(
             "robot = \"../robots/servicer.urdf\"",
             &format!(
                 "robot = \"{}\"",
@@ -301,7 +302,7 @@ fn flexible_runs_are_deterministic() {
 #[test]
 fn rk4_is_refused_where_it_cannot_carry_the_beam() {
     let s = cantilever("rk4-refused", "");
-    let text = std::fs::read_to_string(&s.path).unwrap().replace(
+    let text = std::fs::read_to_string(&s.path).unwrap().edit(
         "dt_ns = 1_000_000",
         "dt_ns = 1_000_000\nintegrator = \"rk4\"",
     );
@@ -320,7 +321,7 @@ fn a_flexible_link_that_is_not_in_the_robot_is_named() {
     let s = cantilever("nolink", "");
     let text = std::fs::read_to_string(&s.path)
         .unwrap()
-        .replace("link = \"beam\"", "link = \"forearm\"");
+        .edit("link = \"beam\"", "link = \"forearm\"");
     std::fs::write(&s.path, text).unwrap();
     let s = spacehil_config::Scenario::from_file(&s.path).unwrap();
     let err = Plant::new(&s).err().expect("refused").to_string();

@@ -4,10 +4,11 @@ mod common;
 
 use spacehil_interface::{Command, EventKind};
 use spacehil_plant::Plant;
+use spacehil_testkit::Edit;
 
 #[test]
 fn commands_beyond_the_actuators_are_saturated_and_reported() {
-    let s = common::default_scenario("sat", &|t| t.replace("dynamics = true", "dynamics = false"));
+    let s = common::default_scenario("sat", &|t| t.edit("dynamics = true", "dynamics = false"));
     let mut plant = Plant::new(&s).unwrap();
     let n = plant.model().n_joints();
     let mut cmd = Command::zero(0, n);
@@ -33,9 +34,7 @@ fn commands_beyond_the_actuators_are_saturated_and_reported() {
 
 #[test]
 fn joints_stop_at_their_position_limits() {
-    let s = common::default_scenario("poslim", &|t| {
-        t.replace("dynamics = true", "dynamics = false")
-    });
+    let s = common::default_scenario("poslim", &|t| t.edit("dynamics = true", "dynamics = false"));
     let mut plant = Plant::new(&s).unwrap();
     let n = plant.model().n_joints();
     let mut cmd = Command::zero(0, n);
@@ -66,7 +65,7 @@ fn joints_stop_at_their_position_limits() {
 fn too_stiff_limits_for_the_step_are_refused() {
     let text =
         std::fs::read_to_string(common::repo().join("config/scenarios/motion_sync.toml")).unwrap();
-    let text = text.replace(
+    let text = text.edit(
         "joint_velocity = true",
         "joint_velocity = true\nvelocity_damping = 500.0",
     );
@@ -105,7 +104,7 @@ fn names_the_scenario_does_not_match_are_refused_with_their_line() {
         let text =
             std::fs::read_to_string(common::repo().join("config/scenarios/motion_sync.toml"))
                 .unwrap();
-        let text = text.replace(edit, key.0);
+        let text = text.edit(edit, key.0);
         let line = text.lines().position(|l| l.starts_with(key.0)).unwrap() + 1;
         let s = common::default_scenario("names", &|_| text.clone());
         let err = Plant::new(&s).err().expect("refused").to_string();

@@ -8,6 +8,7 @@ mod common;
 use nalgebra::{Quaternion, UnitQuaternion, Vector3};
 use spacehil_interface::{Command, Truth};
 use spacehil_plant::Plant;
+use spacehil_testkit::Edit;
 
 const K: f64 = 1e6;
 const P: f64 = 1.5;
@@ -28,8 +29,15 @@ fn law(model: &str, mu_s: f64, mu_d: f64, v_min: f64) -> String {
 }
 
 /// A scenario of `robot` against an immovable target of `radius` and `length` (axis z),
-/// at rest; the servicer's base at `base_z` on O's z axis.
-fn rig(tag: &str, robot: &str, base_z: f64, radius: f64, length: f64, extra: &str) -> Plant {
+/// at rest; the servicer's base at `base_z` on O's z axis, turned by `base_rpy_deg`.
+fn rig(
+    tag: &str,
+    robot: &str,
+    (base_z, base_rpy_deg): (f64, [f64; 3]),
+    radius: f64,
+    length: f64,
+    extra: &str,
+) -> Plant {
     let s = common::scenario(
         tag,
         Some(robot),
@@ -44,6 +52,7 @@ perigee_altitude_m = 500_000.0
 dynamics = false
 [servicer]
 position_lvlh_m = [0.0, 0.0, {base_z:?}]
+attitude_lvlh_rpy_deg = {base_rpy_deg:?}
 [target]
 radius_m = {radius:?}
 length_m = {length:?}
@@ -90,12 +99,10 @@ fn resting_box(model: &str, seconds: f64) -> (Truth, f64) {
         "{}[[disturbances]]\nlink = \"box\"\nforce_n = [0.0, 0.0, -{load:?}]\n\
          torque_nm = [{torque:?}, 0.0, 0.0]\nframe = \"inertial\"\n",
         law(model, 0.5, 0.5, 1e-3)
-    )
-    .replace(
-        "[target]",
-        "attitude_lvlh_rpy_deg = [0.03, 0.0, 0.0]\n[target]",
     );
-    let mut plant = rig(&format!("box-{model}"), BOX_URDF, z, 1.0, 3.0, &extra);
+    // 0.03 deg: 0.5 mrad about x.
+    let base = (z, [0.03, 0.0, 0.0]);
+    let mut plant = rig(&format!("box-{model}"), BOX_URDF, base, 1.0, 3.0, &extra);
     let cmd = Command::zero(0, 0);
     let ticks = (seconds * 100.0) as usize;
     let mut rate_max: f64 = 0.0;
@@ -208,7 +215,7 @@ fn squeeze(model: &str, mu_s: f64, mu_d: f64, ratio: f64) -> (Vec<(f64, f64)>, u
     }
     // Each pad's face starts at its equilibrium penetration, shared by its 4 corners.
     let q0 = 0.05 - 0.005 - 0.02 + depth_for(squeeze_n / 4.0);
-    extra = extra.replace(
+    extra = extra.edit(
         "[contact]",
         &format!(
             "[servicer.joint_positions]\nupper_joint = {q0:?}\nlower_joint = {q0:?}\n[contact]"
@@ -217,7 +224,7 @@ fn squeeze(model: &str, mu_s: f64, mu_d: f64, ratio: f64) -> (Vec<(f64, f64)>, u
     let mut plant = rig(
         &format!("squeeze-{model}-{ratio}"),
         GRIPPER_URDF,
-        0.0,
+        (0.0, [0.0; 3]),
         0.03,
         0.04,
         &extra,
@@ -308,18 +315,18 @@ fn points_beyond_what_the_truth_carries_are_counted() {
         })
         .collect();
     let urdf = BOX_URDF
-        .replace(
+        .edit(
             r#"<collision><origin xyz="0 0 0" rpy="0 0 0"/><geometry><box size="0.2 0.2 0.1"/></geometry></collision>"#,
             &boxes,
         )
-        .replace(r#"<mass value="20"/>"#, r#"<mass value="30"/>"#);
+        .edit(r#"<mass value="20"/>"#, r#"<mass value="30"/>"#);
     let load = 120.0;
     let z = 1.5 + 0.05 - depth_for(load / 12.0);
     let extra = format!(
         "{}[[disturbances]]\nlink = \"box\"\nforce_n = [0.0, 0.0, -{load:?}]\nframe = \"inertial\"\n",
         law("manifold", 0.5, 0.5, 1e-3)
     );
-    let mut plant = rig("cut", &urdf, z, 1.0, 3.0, &extra);
+    let mut plant = rig("cut", &urdf, (z, [0.0; 3]), 1.0, 3.0, &extra);
     let cmd = Command::zero(0, 0);
     for _ in 0..20 {
         plant.step(&cmd);

@@ -7,6 +7,7 @@ mod common;
 use nalgebra::Vector3;
 use spacehil_interface::Command;
 use spacehil_plant::Plant;
+use spacehil_testkit::Edit;
 
 const MU: f64 = 3.986004418e14;
 const RE: f64 = 6_378_137.0;
@@ -245,7 +246,7 @@ fn default_scenario_end_effector_drift_without_orbital_dynamics() {
             if on {
                 t
             } else {
-                t.replace("dynamics = true", "dynamics = false")
+                t.edit("dynamics = true", "dynamics = false")
             }
         });
         let mut plant = Plant::new(&s).unwrap();

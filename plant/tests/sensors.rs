@@ -8,6 +8,7 @@ use spacehil_interface::Command;
 use spacehil_plant::rng::stream;
 use spacehil_plant::sensors::Channel;
 use spacehil_plant::Plant;
+use spacehil_testkit::Edit;
 
 fn stats(xs: &[f64]) -> (f64, f64) {
     let n = xs.len() as f64;
@@ -162,7 +163,7 @@ fn plant_measurements_scatter_around_truth() {
 fn joint_torque_sensors_measure_the_applied_effort() {
     // Noise-free: the sample is the applied effort itself, sampled at the tick.
     let exact = common::default_scenario("torque_exact", &|t| {
-        t.replace(
+        t.edit(
             "[sensors.joint_torques]        # N m, at each joint's output\nnoise_std = 0.05",
             "[sensors.joint_torques]\nnoise_std = 0.0",
         )

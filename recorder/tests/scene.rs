@@ -6,6 +6,7 @@ use std::path::Path;
 
 use spacehil_config::Scenario;
 use spacehil_recorder::scene::Scene;
+use spacehil_testkit::Edit;
 
 fn root() -> &'static Path {
     Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/.."))
@@ -33,7 +34,7 @@ fn visuals_become_primitives_and_meshes_are_embedded() {
     std::fs::write(dir.join("robot.urdf"), urdf).unwrap();
     let text = std::fs::read_to_string(root().join("config/scenarios/motion_sync.toml"))
         .unwrap()
-        .replace(
+        .edit(
             "robot = \"../robots/servicer.urdf\"",
             "robot = \"robot.urdf\"",
         );

@@ -1,5 +1,6 @@
 //! Test support shared by spacehil's crates (a dev-dependency only): the command-line
-//! tests' harness ([`cli`]) and an allocation counter.
+//! tests' harness ([`cli`]), checked edits of scenario text ([`Edit`]) and an allocation
+//! counter.
 //!
 //! [`Counting`] is a global allocator that counts heap allocations, per thread and in
 //! total, for the "no allocation in a step or a cycle" tests:
@@ -11,6 +12,9 @@
 //! ```
 
 pub mod cli;
+mod edit;
+
+pub use edit::Edit;
 
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::sync::atomic::{AtomicUsize, Ordering};

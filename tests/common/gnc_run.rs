@@ -9,6 +9,7 @@ use spacehil_gnc::Gnc;
 use spacehil_mission::RunSummary;
 use spacehil_plant::Plant;
 use spacehil_runtime::lockstep::{run_node, BadCommandPolicy, NodeOptions};
+use spacehil_testkit::Edit;
 
 pub fn repo() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR"))
@@ -16,7 +17,7 @@ pub fn repo() -> PathBuf {
 
 pub fn scenario(tag: &str, edit: &dyn Fn(String) -> String) -> Scenario {
     let text = std::fs::read_to_string(repo().join("config/scenarios/motion_sync.toml")).unwrap();
-    let text = edit(text).replace(
+    let text = edit(text).edit(
         "robot = \"../robots/servicer.urdf\"",
         &format!(
             "robot = \"{}\"",
