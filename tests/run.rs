@@ -172,8 +172,30 @@ fn the_capture_contact_scenario_touches_the_handle_and_reports_it() {
         "touches after closing in: {first}"
     );
     assert!(c["begins"].as_u64().unwrap() >= 1);
+    // The peak against the law (k = 1e6 N/m^1.5, exponent 1.5, e = 0.5): at the deepest
+    // point the penetration rate is 0, so the force there is the elastic k d^1.5 alone and
+    // the peak is at least that; the Hunt-Crossley damping, at most 1.5 (1 - e) times the
+    // elastic force per unit of the rate over the impact speed, cannot make it an order of
+    // magnitude more at a 5 cm/s approach. And no less than the mean force over the touch.
     let peak = c["peak_normal_force_n"].as_f64().unwrap();
-    assert!(peak > 0.1 && peak < 100.0, "a gentle touch: {peak} N");
+    let tool = c["pairs"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|p| p["a"] == "ee_link")
+        .unwrap();
+    let elastic = 1e6 * tool["max_penetration_m"].as_f64().unwrap().powf(1.5);
+    assert_eq!(
+        tool["peak_normal_force_n"].as_f64(),
+        Some(peak),
+        "only the tool"
+    );
+    let mean = c["impulse_n_s"].as_f64().unwrap() / c["contact_s"].as_f64().unwrap();
+    assert!(
+        elastic <= peak && peak < 10.0 * elastic && mean <= peak,
+        "peak {peak} N against the law's elastic force {elastic} N at the deepest point and the \
+         mean {mean} N"
+    );
     // What the servicer got, the target got: impulse = m_target * its speed (1000 kg).
     let impulse = c["impulse_n_s"].as_f64().unwrap();
     let speed = c["target_speed_m_s"].as_f64().unwrap();

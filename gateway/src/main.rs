@@ -2,10 +2,10 @@
 //! (plant, recorder) and a flight host (the flight software) over Zenoh, in lockstep or
 //! realtime, as `spacehil run --remote-gnc` and `spacehil gateway` use it.
 
-mod bench;
-mod flight;
+mod flight_host;
 mod frame;
 mod link;
+mod plant_host;
 
 use std::time::Duration;
 
@@ -132,9 +132,9 @@ fn main() {
     let cli = Cli::parse();
     let out = options(&cli).and_then(|o| {
         if cli.listen.is_some() {
-            bench::run(&o)
+            plant_host::run(&o)
         } else {
-            flight::run(&o)
+            flight_host::run(&o)
         }
     });
     if let Err(e) = out {

@@ -255,7 +255,7 @@ impl Grasp {
     }
 
     /// The finger efforts (and, once grasped, the arm's and the base's) into `cmd`.
-    pub fn command(
+    pub fn efforts(
         &self,
         t_s: f64,
         m: &Measurement,

@@ -4,12 +4,12 @@
 //! links), seen by the flight software only through sensor models. Knows
 //! nothing of IPC or logs.
 
-mod build;
 mod checks;
 pub mod contact;
 mod dynamics;
 mod error_estimate;
 pub mod flex;
+mod from_scenario;
 pub mod integrator;
 pub mod orbit;
 mod plant;

@@ -7,7 +7,7 @@
 //! derivative), [`crate::integrator`] (Dormand-Prince or Bogacki-Shampine with step control, RK4,
 //! or generalized-alpha, chosen by the scenario),
 //! [`crate::step`] (command hold, contact sub-steps, limit and contact events),
-//! [`crate::sensors`] and [`crate::truth`]; [`crate::build`] makes the plant of a scenario.
+//! [`crate::sensors`] and [`crate::truth`]; [`crate::from_scenario`] makes the plant of a scenario.
 //!
 //! Joints: the model integrated has the robot's joints (the interface's, in URDF order)
 //! and, for flexible links, the elastic joints between beam segments. Commands,

@@ -8,7 +8,7 @@ use spacehil_multibody as mb;
 
 use crate::contact::Contact;
 use crate::dynamics::Dynamics;
-use crate::sensors::Scene;
+use crate::sensors::SensedState;
 use crate::state::{quat_xyzw, v3, PlantState};
 use crate::Plant;
 
@@ -32,7 +32,7 @@ impl Plant {
         }
         let n = self.robot.n_joints();
         let (q, qd, effort) = self.robot_joints();
-        let scene = Scene {
+        let scene = SensedState {
             state: &self.state,
             joint_position: &q[..n],
             joint_rate: &qd[..n],

@@ -25,7 +25,7 @@ use spacehil_multibody as mb;
 use crate::grasp::{CycleState, Grasp, Phase};
 use crate::nav::{Nav, TargetFilter};
 
-mod build;
+mod from_scenario;
 use spacehil_mission::{CaptureTask, PoseError, SettleTracker};
 
 fn clip(v: Vector3<f64>, max: f64) -> Vector3<f64> {
@@ -263,7 +263,7 @@ impl Gnc {
             target_rot: &target_rot,
         };
         grasp.update(&c, m, self.period_s, &self.model, &self.data);
-        grasp.command(g.t_s, m, self.model.n_joints(), &self.effort_max, cmd);
+        grasp.efforts(g.t_s, m, self.model.n_joints(), &self.effort_max, cmd);
         let wrench = grasp.detumble(
             &self.nav.base_rate_b,
             &self.nav.base_velocity_o,

@@ -10,11 +10,11 @@ use quick_xml::events::Event;
 use crate::error::{ModelError, ModelErrorKind as K, Subject};
 use crate::model::Model;
 
-mod build;
 mod check;
+mod to_model;
 mod tree;
 
-pub(crate) use build::build;
+pub(crate) use to_model::build;
 
 /// Where each `<link>` / `<joint>` element starts, and which children it has.
 #[derive(Default)]

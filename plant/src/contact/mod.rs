@@ -17,8 +17,8 @@
 //! overlap (a penetration deeper than the roundings) EPA takes over, with buffers kept
 //! from one query to the next and warmed up when the model is built.
 
-mod build;
 pub mod friction;
+mod from_scenario;
 pub mod law;
 pub mod manifold;
 pub mod mesh;

@@ -2,7 +2,7 @@
 
 use spacehil_interface::Measurement;
 
-use super::{xyz, Sample, Scene, Sensor, NONE};
+use super::{xyz, Sample, SensedState, Sensor, NONE};
 
 pub(super) struct BasePosition;
 
@@ -15,7 +15,7 @@ impl Sensor for BasePosition {
         3
     }
 
-    fn sense(&self, scene: &Scene, out: &mut [f64]) -> [f64; 4] {
+    fn sense(&self, scene: &SensedState, out: &mut [f64]) -> [f64; 4] {
         out.copy_from_slice(scene.state.r0.as_slice());
         NONE
     }

@@ -3,7 +3,7 @@
 
 use spacehil_interface::Measurement;
 
-use super::{Sample, Scene, Sensor, NONE};
+use super::{Sample, SensedState, Sensor, NONE};
 
 pub(super) struct JointTorques;
 
@@ -16,7 +16,7 @@ impl Sensor for JointTorques {
         n_joints
     }
 
-    fn sense(&self, scene: &Scene, out: &mut [f64]) -> [f64; 4] {
+    fn sense(&self, scene: &SensedState, out: &mut [f64]) -> [f64; 4] {
         out.copy_from_slice(scene.joint_effort);
         NONE
     }

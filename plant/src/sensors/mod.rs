@@ -30,7 +30,7 @@ use crate::state::{perturb, PlantState};
 pub(crate) use crate::state::quat_xyzw;
 
 /// What a sensor can see at a sampling instant: the true state and the robot's joints.
-pub(crate) struct Scene<'a> {
+pub(crate) struct SensedState<'a> {
     pub state: &'a PlantState,
     /// Robot joint positions [rad or m], rates [rad/s or m/s] and applied efforts [N m
     /// or N].
@@ -50,7 +50,7 @@ pub(crate) trait Sensor: Sync {
 
     /// The true values into `out` (its `dims`), and exact values carried with the sample
     /// unchanged (an attitude the sampled error angles apply to).
-    fn sense(&self, scene: &Scene, out: &mut [f64]) -> [f64; 4];
+    fn sense(&self, scene: &SensedState, out: &mut [f64]) -> [f64; 4];
 
     /// Writes a sample (taken for a robot of `n_joints`) into the measurement.
     fn write(&self, sample: &Sample, n_joints: usize, m: &mut Measurement);
@@ -95,7 +95,7 @@ impl Suite {
     }
 
     /// Samples every sensor due at `t_ns`.
-    pub(crate) fn sample(&mut self, t_ns: i64, scene: &Scene) {
+    pub(crate) fn sample(&mut self, t_ns: i64, scene: &SensedState) {
         let mut truth = [0.0; MAX_JOINTS];
         for (sensor, channel) in &mut self.sensors {
             if channel.due(t_ns) {

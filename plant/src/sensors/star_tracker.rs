@@ -3,7 +3,7 @@
 
 use spacehil_interface::Measurement;
 
-use super::{quat_xyzw, with_error, Sample, Scene, Sensor};
+use super::{quat_xyzw, with_error, Sample, SensedState, Sensor};
 
 pub(super) struct StarTracker;
 
@@ -16,7 +16,7 @@ impl Sensor for StarTracker {
         3
     }
 
-    fn sense(&self, scene: &Scene, out: &mut [f64]) -> [f64; 4] {
+    fn sense(&self, scene: &SensedState, out: &mut [f64]) -> [f64; 4] {
         out.fill(0.0);
         quat_xyzw(&scene.state.base_quat)
     }

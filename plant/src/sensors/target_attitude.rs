@@ -4,7 +4,7 @@
 use nalgebra::UnitQuaternion;
 use spacehil_interface::Measurement;
 
-use super::{quat_xyzw, with_error, Sample, Scene, Sensor};
+use super::{quat_xyzw, with_error, Sample, SensedState, Sensor};
 
 pub(super) struct TargetAttitude;
 
@@ -17,7 +17,7 @@ impl Sensor for TargetAttitude {
         3
     }
 
-    fn sense(&self, scene: &Scene, out: &mut [f64]) -> [f64; 4] {
+    fn sense(&self, scene: &SensedState, out: &mut [f64]) -> [f64; 4] {
         let s = scene.state;
         let q_b = UnitQuaternion::new_unchecked(s.base_quat);
         let q = q_b.inverse() * UnitQuaternion::new_unchecked(s.target_quat);

@@ -3,7 +3,7 @@
 use nalgebra::UnitQuaternion;
 use spacehil_interface::Measurement;
 
-use super::{xyz, Sample, Scene, Sensor, NONE};
+use super::{xyz, Sample, SensedState, Sensor, NONE};
 
 pub(super) struct TargetPosition;
 
@@ -16,7 +16,7 @@ impl Sensor for TargetPosition {
         3
     }
 
-    fn sense(&self, scene: &Scene, out: &mut [f64]) -> [f64; 4] {
+    fn sense(&self, scene: &SensedState, out: &mut [f64]) -> [f64; 4] {
         let s = scene.state;
         let p = UnitQuaternion::new_unchecked(s.base_quat).inverse() * (s.target_position - s.r0);
         out.copy_from_slice(p.as_slice());
