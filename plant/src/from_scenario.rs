@@ -14,6 +14,7 @@ use crate::contact::Contact;
 use crate::dynamics::{Disturbance, Dynamics, JointLimit};
 use crate::error_estimate::ErrorEstimate;
 use crate::integrator::{self, generalized_alpha::DEFAULT_RHO_INFINITY};
+use crate::model::PlantModel;
 use crate::orbit::OrbitState;
 use crate::sensors::Suite;
 use crate::state::PlantState;
@@ -384,6 +385,17 @@ impl Plant {
         let n = robot.n_joints();
         let rho_infinity = spec.run.rho_infinity.unwrap_or(DEFAULT_RHO_INFINITY);
         let act = &spec.actuators;
+        let plant_model = PlantModel {
+            method,
+            dt_ns: spec.run.dt_ns,
+            steps_per_control: scenario.steps_per_control(),
+            base_force_max: act.base_force_max_n.unwrap_or(f64::INFINITY),
+            base_torque_max: act.base_torque_max_nm.unwrap_or(f64::INFINITY),
+            ee_link,
+            task: CaptureTask::new(&spec.target.capture),
+            robot_link_of: robot_link_of(&dy.model, &robot),
+            robot,
+        };
         let mut plant = Plant {
             integrator: integrator::for_scenario(
                 method,
@@ -397,13 +409,8 @@ impl Plant {
             fixed_periods: 0,
             reference: None,
             reference_error: Default::default(),
-            method,
+            plant_model,
             state,
-            dt_ns: spec.run.dt_ns,
-            steps_per_control: scenario.steps_per_control(),
-            base_force_max: act.base_force_max_n.unwrap_or(f64::INFINITY),
-            base_torque_max: act.base_torque_max_nm.unwrap_or(f64::INFINITY),
-            ee_link,
             sensors: Suite::new(scenario, n),
             t_ns: 0,
             tick: 0,
@@ -414,12 +421,9 @@ impl Plant {
             truth: Truth::empty(n),
             measurement: Measurement::empty(n),
             run_id: [0; 32],
-            task: CaptureTask::new(&spec.target.capture),
             contact_near: false,
             ee_error: PoseError::default(),
-            robot_link_of: robot_link_of(&dy.model, &robot),
             contact_ticks_cut: 0,
-            robot,
             dy,
         };
         if spec.run.error_reference {

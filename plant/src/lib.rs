@@ -11,6 +11,7 @@ mod error_estimate;
 pub mod flex;
 mod from_scenario;
 pub mod integrator;
+mod model;
 pub mod orbit;
 mod plant;
 pub mod rng;
@@ -19,6 +20,7 @@ mod state;
 mod step;
 mod truth;
 
+pub use model::PlantModel;
 pub use plant::Plant;
 pub use state::PlantState;
 

@@ -18,23 +18,24 @@
 use nalgebra::Vector3;
 use spacehil_config::Integrator as Method;
 use spacehil_interface::{write_text, Event, EventKind, Header, Kind, Measurement, Truth};
-use spacehil_mission::{CaptureTask, PoseError};
+use spacehil_mission::PoseError;
 use spacehil_multibody as mb;
 
 use crate::contact::Contact;
 use crate::dynamics::Dynamics;
 use crate::error_estimate::ErrorEstimate;
 use crate::integrator::{AdaptiveStats, Integrator, Stats};
+use crate::model::PlantModel;
 use crate::sensors::Suite;
 use crate::state::PlantState;
 
-/// The simulated world.
+/// The simulated world: its fixed description ([`PlantModel`]) and what changes as it
+/// runs.
 pub struct Plant {
     pub(crate) dy: Dynamics,
-    /// The robot as the interface and the flight software see it (rigid).
-    pub(crate) robot: mb::Model,
-    /// The scenario's integration method, and the integrator carrying it out.
-    pub(crate) method: Method,
+    /// What the plant is, fixed once built.
+    pub(crate) plant_model: PlantModel,
+    /// The integrator carrying out the model's method.
     pub(crate) integrator: Box<dyn Integrator>,
     /// The end-effector's estimated global error (with an adaptive integrator).
     pub(crate) error_estimate: Option<ErrorEstimate>,
@@ -45,11 +46,6 @@ pub struct Plant {
     pub(crate) reference: Option<Box<Plant>>,
     pub(crate) reference_error: spacehil_mission::ReferenceError,
     pub(crate) state: PlantState,
-    pub(crate) dt_ns: u64,
-    pub(crate) steps_per_control: u64,
-    pub(crate) base_force_max: f64,
-    pub(crate) base_torque_max: f64,
-    pub(crate) ee_link: mb::LinkId,
     pub(crate) sensors: Suite,
     /// Simulation time [ns].
     pub(crate) t_ns: i64,
@@ -61,15 +57,10 @@ pub struct Plant {
     pub(crate) truth: Truth,
     pub(crate) measurement: Measurement,
     pub(crate) run_id: [u8; 32],
-    /// The desired end-effector pose relative to the target.
-    pub(crate) task: CaptureTask,
     /// A contact pair touches or could touch within the next plant step: sub-step it.
     pub(crate) contact_near: bool,
     /// The true end-effector pose error of the last published tick.
     pub(crate) ee_error: PoseError,
-    /// The robot's link index of each model link (a beam segment: its flexible link's),
-    /// for the contacts in the truth.
-    pub(crate) robot_link_of: Vec<u32>,
     /// Ticks published with more contacts than the truth carries.
     pub(crate) contact_ticks_cut: u64,
 }
@@ -88,9 +79,14 @@ impl Plant {
         &self.dy.model
     }
 
+    /// What the plant is, fixed once built.
+    pub fn plant_model(&self) -> &PlantModel {
+        &self.plant_model
+    }
+
     /// The robot as the interface sees it: its joints are the commanded and measured ones.
     pub fn robot(&self) -> &mb::Model {
-        &self.robot
+        &self.plant_model.robot
     }
 
     /// Model joint index of each robot joint.
@@ -128,7 +124,7 @@ impl Plant {
 
     /// The scenario's integration method (its default resolved).
     pub fn integrator(&self) -> Method {
-        self.method
+        self.plant_model.method
     }
 
     /// Iteration counts of the integrator (the generalized-alpha steps' Newton loops).
@@ -246,7 +242,7 @@ impl Plant {
     }
 
     pub fn steps_per_control(&self) -> u64 {
-        self.steps_per_control
+        self.plant_model.steps_per_control
     }
 
     /// Records an event at `t_ns` with a sentence for people (allocation-free). Limit
@@ -266,7 +262,13 @@ impl Plant {
             let mut event = Event {
                 header: Header {
                     run_id: self.run_id,
-                    ..Header::new(Kind::Event, "", self.robot.n_joints(), self.tick, t_ns)
+                    ..Header::new(
+                        Kind::Event,
+                        "",
+                        self.plant_model.robot.n_joints(),
+                        self.tick,
+                        t_ns,
+                    )
                 },
                 kind: kind as u32,
                 index: index as u32,
@@ -282,7 +284,7 @@ impl Plant {
     /// An event as a sentence, with names and units.
     fn describe(&self, out: &mut [u8], kind: EventKind, index: usize, value: f64, limit: f64) {
         const AXES: [&str; 3] = ["x", "y", "z"];
-        let joint = self.robot.joints().get(index);
+        let joint = self.plant_model.robot.joints().get(index);
         let name = joint.map_or("?", |j| j.name.as_str());
         let prismatic = joint.is_some_and(|j| j.joint_type == mb::JointType::Prismatic);
         let (effort, position) = if prismatic {

@@ -21,7 +21,7 @@ use crate::Plant;
 impl Plant {
     /// Saturates and holds a command for the next control period.
     pub(crate) fn hold(&mut self, cmd: &Command) {
-        let n = self.robot.n_joints();
+        let n = self.plant_model.robot.n_joints();
         for i in 0..n {
             let lim = self.dy.limits[i].effort;
             let c = cmd.joint_effort[i];
@@ -33,25 +33,31 @@ impl Plant {
         }
         for a in 0..3 {
             let f = cmd.base_force_b[a];
-            let fs = f.clamp(-self.base_force_max, self.base_force_max);
+            let fs = f.clamp(
+                -self.plant_model.base_force_max,
+                self.plant_model.base_force_max,
+            );
             if fs != f {
                 self.push_event(
                     EventKind::BaseForceSaturated,
                     a,
                     f,
-                    self.base_force_max,
+                    self.plant_model.base_force_max,
                     self.t_ns(),
                 );
             }
             self.dy.held_force_b[a] = fs;
             let t = cmd.base_torque_b[a];
-            let ts = t.clamp(-self.base_torque_max, self.base_torque_max);
+            let ts = t.clamp(
+                -self.plant_model.base_torque_max,
+                self.plant_model.base_torque_max,
+            );
             if ts != t {
                 self.push_event(
                     EventKind::BaseTorqueSaturated,
                     a,
                     t,
-                    self.base_torque_max,
+                    self.plant_model.base_torque_max,
                     self.t_ns(),
                 );
             }
@@ -70,7 +76,7 @@ impl Plant {
             self.adaptive_period();
         } else {
             self.fixed_periods += adaptive as u64;
-            for _ in 0..self.steps_per_control {
+            for _ in 0..self.plant_model.steps_per_control {
                 self.substep();
             }
         }
@@ -92,7 +98,8 @@ impl Plant {
     /// The period's adaptive steps, each ending on the tick or the next sample or
     /// edge before it.
     fn adaptive_period(&mut self) {
-        let t_end = self.t_ns + (self.steps_per_control * self.dt_ns) as i64;
+        let t_end =
+            self.t_ns + (self.plant_model.steps_per_control * self.plant_model.dt_ns) as i64;
         while self.t_ns < t_end {
             let t = self.t_ns;
             let edge = self.sensors.next_due_after(t).min(t_end);
@@ -107,7 +114,7 @@ impl Plant {
                 .any(|&b| b);
             let max_ns = (edge - t) as u64;
             let max_ns = if beyond {
-                max_ns.min(self.dt_ns)
+                max_ns.min(self.plant_model.dt_ns)
             } else {
                 max_ns
             };
@@ -124,7 +131,13 @@ impl Plant {
                 self.integrator.embedded_solution(),
             ) {
                 let h_s = (self.t_ns - t) as f64 * 1e-9;
-                e.add(&mut self.dy, self.ee_link, &self.state, low, h_s);
+                e.add(
+                    &mut self.dy,
+                    self.plant_model.ee_link,
+                    &self.state,
+                    low,
+                    h_s,
+                );
             }
             self.check_limits();
             self.sample_sensors();
@@ -138,7 +151,7 @@ impl Plant {
             return;
         };
         self.place_contact(&mut c);
-        let period_s = (self.steps_per_control * self.dt_ns) as f64 * 1e-9;
+        let period_s = (self.plant_model.steps_per_control * self.plant_model.dt_ns) as f64 * 1e-9;
         self.contact_near = c.evaluate(Some(period_s));
         self.dy.contact_near = self.contact_near;
         self.dy.contact = Some(c);
@@ -178,19 +191,19 @@ impl Plant {
         let start = self.t_ns();
         if self.contact_near {
             let n = self.dy.contact.as_ref().map_or(1, |c| c.substeps()) as u64;
-            let h_ns = self.dt_ns / n;
+            let h_ns = self.plant_model.dt_ns / n;
             for i in 0..n {
                 let t0 = start + (i * h_ns) as i64;
                 self.integrator
                     .step(&mut self.dy, &mut self.state, t0, h_ns);
                 self.observe_contact(t0 + h_ns as i64, h_ns as f64 * 1e-9, i + 1 == n);
             }
-            self.t_ns = start + self.dt_ns as i64;
+            self.t_ns = start + self.plant_model.dt_ns as i64;
         } else {
             self.integrator
-                .step(&mut self.dy, &mut self.state, start, self.dt_ns);
-            self.t_ns = start + self.dt_ns as i64;
-            self.observe_contact(self.t_ns(), self.dt_ns as f64 * 1e-9, true);
+                .step(&mut self.dy, &mut self.state, start, self.plant_model.dt_ns);
+            self.t_ns = start + self.plant_model.dt_ns as i64;
+            self.observe_contact(self.t_ns(), self.plant_model.dt_ns as f64 * 1e-9, true);
         }
         self.check_limits();
         self.sample_sensors();
@@ -205,7 +218,7 @@ impl Plant {
         };
         self.place_contact(&mut c);
         if rescan {
-            self.contact_near = c.evaluate(Some(self.dt_ns as f64 * 1e-9));
+            self.contact_near = c.evaluate(Some(self.plant_model.dt_ns as f64 * 1e-9));
             self.dy.contact_near = self.contact_near;
         } else {
             c.evaluate(None);
@@ -232,7 +245,7 @@ impl Plant {
 
     /// Counts entries into position and velocity limits.
     pub(crate) fn check_limits(&mut self) {
-        for i in 0..self.robot.n_joints() {
+        for i in 0..self.plant_model.robot.n_joints() {
             let l = self.dy.limits[i];
             let j = self.dy.iface[i];
             let q = self.state.qm[j];

@@ -30,7 +30,7 @@ impl Plant {
         if !self.sensors.any_due(t) {
             return;
         }
-        let n = self.robot.n_joints();
+        let n = self.plant_model.robot.n_joints();
         let (q, qd, effort) = self.robot_joints();
         let scene = SensedState {
             state: &self.state,
@@ -44,7 +44,7 @@ impl Plant {
     /// Fills truth and measurement for the current tick.
     pub(crate) fn publish(&mut self) {
         let t = self.t_ns();
-        let n = self.robot.n_joints();
+        let n = self.plant_model.robot.n_joints();
         let (q, qd, effort) = self.robot_joints();
         let s = &self.state;
         let tr = &mut self.truth;
@@ -71,16 +71,17 @@ impl Plant {
         tr.kinetic_energy = mom.kinetic_energy;
         tr.linear_momentum_o = v3(&mom.linear);
         tr.angular_momentum_o = v3(&mom.angular_about_origin);
-        let (r_ee, p_ee) = mb::link_pose(&dy.model, &dy.data, self.ee_link);
+        let (r_ee, p_ee) = mb::link_pose(&dy.model, &dy.data, self.plant_model.ee_link);
         tr.ee_position_o = v3(&p_ee);
         tr.ee_q_to_o = quat_xyzw(mb::quaternion_of(&r_ee).quaternion());
         tr.limit_events = self.limit_count;
         let r_t = UnitQuaternion::new_unchecked(s.target_quat)
             .to_rotation_matrix()
             .into_inner();
-        let (r_des, p_des) = self
-            .task
-            .desired_pose_o(&r_t, &s.target_position, t as f64 * 1e-9);
+        let (r_des, p_des) =
+            self.plant_model
+                .task
+                .desired_pose_o(&r_t, &s.target_position, t as f64 * 1e-9);
         self.ee_error = PoseError::new(&r_ee, &p_ee, &r_des, &p_des);
         tr.ee_error_axial_m = self.ee_error.axial;
         tr.ee_error_normal_m = self.ee_error.normal;
@@ -88,12 +89,12 @@ impl Plant {
         tr.ee_desired_position_o = v3(&p_des);
         tr.ee_desired_q_to_o = quat_xyzw(mb::quaternion_of(&r_des).quaternion());
         if !dy.flex_links.is_empty() {
-            publish_flex(tr, dy, s, self.ee_link, &r_ee, &p_ee);
+            publish_flex(tr, dy, s, self.plant_model.ee_link, &r_ee, &p_ee);
         }
         tr.target_position_o = v3(&s.target_position);
         tr.target_velocity_o = v3(&s.target_velocity);
         if let Some(c) = &mut dy.contact {
-            if publish_contacts(tr, c, &self.robot_link_of) {
+            if publish_contacts(tr, c, &self.plant_model.robot_link_of) {
                 self.contact_ticks_cut += 1;
             }
         }
