@@ -28,7 +28,8 @@ def run(
     log: Optional[Path] = None,
     force: bool = False,
 ) -> Tuple[str, Optional[str], Streams, List[str], Optional[int]]:
-    """(summary JSON, error or None, streams, joint names, log messages or None)."""
+    """(summary JSON, error JSON (kind, role, message, retryable) or None, streams, joint
+    names, log messages or None)."""
 
 def read_log(
     path: Path,

@@ -46,7 +46,8 @@ pub struct LogArgs {
     /// `<scenario>-seed<seed>`).
     #[arg(long, value_name = "ID")]
     pub log_run_id: Option<String>,
-    /// Overwrite an existing --log or --summary-json file (never an input of the run).
+    /// Overwrite an existing --log, --summary-json or --error-json file (never an input of
+    /// the run).
     #[arg(long)]
     pub force: bool,
     /// Stream the run live to Foxglove or Lichtblick: a Foxglove WebSocket server on
@@ -258,8 +259,20 @@ pub fn run(
     remote: Option<Remote>,
     log: &LogArgs,
 ) -> Result<()> {
+    with_error_json(scenario, opts, log, || {
+        run_checked(scenario, opts, run_id, in_process, gnc_cmd, remote, log)
+    })
+}
+
+/// `go`, and with --error-json why it failed, typed, in that file (checked writable first).
+fn with_error_json(
+    scenario: &Path,
+    opts: &RunOptions,
+    log: &LogArgs,
+    go: impl FnOnce() -> Result<()>,
+) -> Result<()> {
     let Some(path) = &log.error_json else {
-        return run_checked(scenario, opts, run_id, in_process, gnc_cmd, remote, log);
+        return go();
     };
     let inputs = match opts.scenario(scenario) {
         Ok(s) => run_inputs(scenario, &s, opts),
@@ -267,7 +280,7 @@ pub fn run(
     };
     check_output("--error-json", path, &inputs, log.force)?;
     let _ = std::fs::remove_file(path);
-    let result = run_checked(scenario, opts, run_id, in_process, gnc_cmd, remote, log);
+    let result = go();
     if let Err(e) = &result {
         // What went wrong before a run could start is in its input (or the options).
         let typed = e
