@@ -161,7 +161,7 @@ fn prepare(dir: &Path, ident: &Value) -> Result<()> {
         }
     } else if dir.exists()
         && std::fs::read_dir(dir)
-            .map_err(|e| CampaignError::file(&dir, e))?
+            .map_err(|e| CampaignError::file(dir, e))?
             .next()
             .is_some()
     {
@@ -204,14 +204,15 @@ fn plan<'a>(a: &'a Options, obs: &mut dyn Observer) -> Result<Plan<'a>> {
         }
     }
     let runs = a.runs.or(mc.runs).ok_or_else(|| {
-        CampaignError::Options(format!(
+        CampaignError::Options(
             "how many runs? give --runs N or set runs in the scenario's [montecarlo] table"
-        ))
+                .to_string(),
+        )
     })?;
     if runs == 0 {
-        return Err(CampaignError::Options(format!(
-            "--runs 0: expected at least one run"
-        )));
+        return Err(CampaignError::Options(
+            "--runs 0: expected at least one run".to_string(),
+        ));
     }
     let seed = a.seed.or(mc.seed).unwrap_or(base.spec.run.seed);
     let jobs = a.jobs.max(1);
@@ -339,10 +340,10 @@ pub fn run(a: &Options, obs: &mut dyn Observer) -> Result<Outcome> {
     let shard = a.shard.map(|s| (s.index, s.count));
     let dir = &a.out;
     let scenario_abs =
-        std::fs::canonicalize(scenario).map_err(|e| CampaignError::file(&scenario, e))?;
+        std::fs::canonicalize(scenario).map_err(|e| CampaignError::file(scenario, e))?;
     let ident = identity(&p.base, &scenario_abs, seed, runs, a.duration);
     prepare(dir, &ident)?;
-    let dir = std::fs::canonicalize(dir).map_err(|e| CampaignError::file(&dir, e))?;
+    let dir = std::fs::canonicalize(dir).map_err(|e| CampaignError::file(dir, e))?;
     let mut c = ident.clone();
     c["shard"] = json!(a.shard.map(|s| s.to_string()));
     write_json(&dir.join("campaign.json"), &c)?;
@@ -448,9 +449,9 @@ pub fn merge(dirs: &[PathBuf], out: &Path) -> Result<Aggregate> {
             }
         }
     }
-    let ident = ident.ok_or_else(|| CampaignError::Options(format!("no folders to merge")))?;
+    let ident = ident.ok_or_else(|| CampaignError::Options("no folders to merge".to_string()))?;
     let scenario = ident["scenario"].as_str().unwrap_or_default();
-    let base = Scenario::from_file(scenario).map_err(|e| CampaignError::Scenario(e))?;
+    let base = Scenario::from_file(scenario).map_err(CampaignError::Scenario)?;
     let want = ident["scenario_digest"].as_str().unwrap_or_default();
     let have = format!(
         "{:016x}",

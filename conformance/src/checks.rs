@@ -270,7 +270,7 @@ impl Battery<'_> {
         let log = dir.0.join("run.mcap");
         let exe = self.spacehil_exe;
         let duration = self.scenario.spec.run.duration_s.to_string();
-        let run = Proc::new(&exe)
+        let run = Proc::new(exe)
             .arg("run")
             .arg(self.scenario_path)
             .args(["--duration", &duration, "--gnc-cmd", self.gnc_cmd, "--log"])
@@ -282,7 +282,7 @@ impl Battery<'_> {
                 format!("`spacehil run --log` failed: {}", last_line(&run.stderr)),
             ));
         }
-        let replay = Proc::new(&exe)
+        let replay = Proc::new(exe)
             .args(["replay", "gnc"])
             .arg(&log)
             .args(["--gnc-cmd", self.gnc_cmd])

@@ -291,7 +291,7 @@ pub fn write_outputs(
 ) -> Result<Aggregate> {
     let runs = ident["runs"]
         .as_u64()
-        .ok_or_else(|| CampaignError::Folder(format!("campaign without runs")))?;
+        .ok_or_else(|| CampaignError::Folder("campaign without runs".to_string()))?;
     let mut rows = Vec::new();
     let mut missing = Vec::new();
     for k in 0..runs {
