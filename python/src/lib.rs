@@ -230,9 +230,8 @@ fn read_log<'py>(
     let log = py
         .detach(|| Log::read(&path))
         .map_err(|e| LogError::new_err(e.to_string()))?;
-    let err = |e: spacehil_recorder::LogError| {
-        LogError::new_err(format!("{}: {e}", path.display()))
-    };
+    let err =
+        |e: spacehil_recorder::LogError| LogError::new_err(format!("{}: {e}", path.display()));
     let kept = Kept {
         hello: log.decoded("/hello").map_err(err)?.first().copied(),
         measurements: log.decoded("/measurement").map_err(err)?,
