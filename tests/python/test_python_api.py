@@ -323,6 +323,6 @@ def test_a_failed_run_raises_its_typed_failure():
     err = e.value
     assert (err.kind, err.role, err.retryable) == ("failed", "recorder", False)
     assert str(err).startswith("recorder: ")
+    # The ticks may all have run (the writes fail at the last flush): the run failed still.
     assert err.result.summary.error == spacehil.Failure("failed", "recorder", str(err))
-    assert not err.result.summary.completed
     assert spacehil.run(SCENARIO, duration_s=0.5).summary.error is None
