@@ -12,7 +12,7 @@ use spacehil_interface::{
     layout_hash, Command as Cmd, End, Header, Hello, Kind, Measurement, Ready, Role,
     INTERFACE_VERSION,
 };
-use spacehil_testkit::cli::{scratch, shipped, unique};
+use spacehil_testkit::cli::{scratch, shipped, text, unique};
 
 #[path = "run/capture.rs"]
 mod capture;
@@ -678,6 +678,41 @@ fn a_plant_without_peer_says_who_is_missing() {
         !err.contains("failure {"),
         "the typed line is for a launcher only: {err}"
     );
+}
+
+#[test]
+fn a_participant_that_starts_seconds_after_the_others_joins() {
+    // Every participant reclaims, as it starts, what dead runs left; that once removed the
+    // files of a live node 2 s after it began (its monitor token is read-write for life),
+    // so a flight software 3 s late found the plant dead and never joined.
+    let sc = scenario();
+    let sc = sc.to_str().unwrap();
+    let log = scratch("late").join("late.mcap");
+    let gnc = format!(
+        "sleep 3; exec {} gnc --scenario {{scenario}} --run-id {{run_id}}",
+        exe()
+    );
+    let out = Command::new(exe())
+        .args(["run", sc, "--duration", "1", "--gnc-cmd", &gnc, "--log"])
+        .arg(&log)
+        .output()
+        .unwrap();
+    succeeded(&out);
+    assert!(text(&out).contains(": completed"), "{}", text(&out));
+    // The other order: the flight software first, the plant 3 s later.
+    let id = unique("lateplant");
+    let gnc = Command::new(exe())
+        .args(["gnc", "--scenario", sc, "--run-id", &id])
+        .args(["--startup-timeout-ms", "20000"])
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    std::thread::sleep(Duration::from_secs(3));
+    let plant = plant_alone(&id, &[]);
+    let gnc = gnc.wait_with_output().unwrap();
+    succeeded(&plant);
+    succeeded(&gnc);
 }
 
 #[test]

@@ -96,31 +96,36 @@ fn reclaim(unfinished_after: Duration, wait_young: bool) -> usize {
         }
         std::thread::sleep(EMPTY_SEGMENT_AFTER);
     }
-    // Service files are created read-write and made read-only once complete. With
-    // `wait_young`, one younger than `unfinished_after` is waited for, once: a live
-    // creator finishes in microseconds, so what is still unfinished then is abandoned.
+    // A service's static config file is created read-write and made read-only once
+    // complete. With `wait_young`, one younger than `unfinished_after` is waited for,
+    // once: a live creator finishes in microseconds, so what is still unfinished then is
+    // abandoned. Only those files: a node's monitor token, owner lock and tags stay
+    // read-write for the node's whole life, and removing a live node's would make it
+    // look dead to everyone (whose reclaim would then remove its services).
+    let f = files();
     for attempt in 0..2 {
         let mut young = false;
-        let mut stack = vec![files().root];
-        while let Some(d) = stack.pop() {
-            for e in std::fs::read_dir(&d).into_iter().flatten().flatten() {
-                let Ok(meta) = e.path().symlink_metadata() else {
-                    continue;
-                };
-                if meta.is_dir() && stack.len() < 64 {
-                    stack.push(e.path());
-                    continue;
-                }
-                // iceoryx2 0.10: 0600 while being made, 0400 once complete.
-                let unfinished = meta.permissions().mode() & 0o777 == 0o600;
-                if !(meta.is_file() && meta.uid() == uid && unfinished) {
-                    continue;
-                }
-                if !older_than(&meta, unfinished_after) {
-                    young = true;
-                } else if std::fs::remove_file(e.path()).is_ok() {
-                    removed += 1;
-                }
+        for e in std::fs::read_dir(&f.services)
+            .into_iter()
+            .flatten()
+            .flatten()
+        {
+            let name = e.file_name().to_string_lossy().to_string();
+            if !(name.starts_with(&f.prefix) && name.ends_with(&f.service_suffix)) {
+                continue;
+            }
+            let Ok(meta) = e.path().symlink_metadata() else {
+                continue;
+            };
+            // iceoryx2 0.10: 0600 while being made, 0400 once complete.
+            let unfinished = meta.permissions().mode() & 0o777 == 0o600;
+            if !(meta.is_file() && meta.uid() == uid && unfinished) {
+                continue;
+            }
+            if !older_than(&meta, unfinished_after) {
+                young = true;
+            } else if std::fs::remove_file(e.path()).is_ok() {
+                removed += 1;
             }
         }
         if !(young && wait_young) || attempt == 1 {
@@ -204,11 +209,19 @@ fn reclaim_unused(node: &Node<ipc::Service>, prefix: &str, min_age: Duration) ->
         let d = &s.static_details;
         if d.name().as_str().starts_with(prefix) {
             // Used while a registered node is alive (or another user's, which this one
-            // cannot tell): a dead node, or one whose records are gone, uses nothing.
+            // cannot tell): a dead node, or one whose records are gone, uses nothing. A
+            // live node also reads as dead while another process's dead-node cleanup
+            // holds its owner lock (every participant runs one as it starts): dead is a
+            // node whose process is gone.
             let used = s.dynamic_details.as_ref().is_some_and(|dd| {
-                dd.nodes
-                    .iter()
-                    .any(|n| matches!(n, NodeState::Alive(_) | NodeState::Inaccessible(_)))
+                dd.nodes.iter().any(|n| match n {
+                    NodeState::Alive(_) | NodeState::Inaccessible(_) => true,
+                    NodeState::Dead(v) => v
+                        .details()
+                        .as_ref()
+                        .is_some_and(|d| pid_alive(d.process_id().value() as u32)),
+                    NodeState::Undefined(_) => false,
+                })
             });
             let file = f.services.join(format!(
                 "{}{}{}",

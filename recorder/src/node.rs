@@ -228,11 +228,11 @@ fn record(
                 hello.pid,
                 log.last_tick()
             ))
-        } else if last_heard.elapsed() > opts.stall_timeout {
+        } else if last_heard.elapsed() > silence_bound(top_truth, opts) {
             Some(format!(
                 "the plant (pid {}) sent nothing for {} ms after tick {}",
                 hello.pid,
-                opts.stall_timeout.as_millis(),
+                silence_bound(top_truth, opts).as_millis(),
                 log.last_tick()
             ))
         } else {
@@ -257,6 +257,16 @@ fn record(
         // syscall per tick); the buffers hold far more than one poll period of ticks.
         inputs.telemetry.connect()?;
         std::thread::sleep(POLL);
+    }
+}
+
+/// How long a live plant may send nothing: until its first tick, as long as it waits for
+/// the other participants to join (a flight software may start seconds after it); then
+/// the stall bound.
+fn silence_bound(top_truth: Option<u64>, opts: &RecorderOptions) -> Duration {
+    match top_truth {
+        None => opts.startup_timeout.max(opts.stall_timeout),
+        Some(_) => opts.stall_timeout,
     }
 }
 
