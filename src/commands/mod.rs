@@ -12,4 +12,5 @@ pub mod output;
 pub mod progress;
 pub mod replay;
 pub mod run;
+mod run_args;
 pub mod run_summary;

@@ -18,6 +18,7 @@ use spacehil_runtime::{fresh_run_id, run_in_process};
 
 use super::output::check_output;
 use super::progress::Progress;
+use super::run_args::{gnc_command, plant_args, recorder_args};
 use super::run_summary::print_summary;
 
 use super::node::RunOptions;
@@ -104,7 +105,10 @@ fn write_summary(path: &Option<PathBuf>, v: &RunSummary) -> Result<()> {
 }
 
 /// Run metadata the launcher adds to a log (the recorder gets the rest from Hello).
-fn log_metadata(opts: &RunOptions, gnc_cmd: &Option<String>) -> BTreeMap<String, String> {
+pub(super) fn log_metadata(
+    opts: &RunOptions,
+    gnc_cmd: &Option<String>,
+) -> BTreeMap<String, String> {
     spacehil_recorder::writer::launcher_metadata(
         bad_command_name(opts.on_bad_command),
         gnc_cmd.as_deref().unwrap_or("spacehil gnc"),
@@ -112,7 +116,7 @@ fn log_metadata(opts: &RunOptions, gnc_cmd: &Option<String>) -> BTreeMap<String,
     )
 }
 
-fn bad_command_name(b: super::node::BadCommand) -> &'static str {
+pub(super) fn bad_command_name(b: super::node::BadCommand) -> &'static str {
     match b {
         super::node::BadCommand::Abort => "abort",
         super::node::BadCommand::HoldLast => "hold-last",
@@ -165,38 +169,6 @@ fn run_here(
     match err {
         Some(e) => Err(e.into()),
         None => Ok(()),
-    }
-}
-
-/// The flight software's command: ours, or `--gnc-cmd` through `sh -c`.
-fn gnc_command(
-    exe: &Path,
-    scenario_abs: &Path,
-    run_id: &str,
-    opts: &RunOptions,
-    gnc_cmd: &Option<String>,
-    overrides_args: &[String],
-) -> Proc {
-    match gnc_cmd {
-        Some(line) => spacehil_runtime::supervisor::flight_software(line, run_id, scenario_abs),
-        None => {
-            let mut c = Proc::new(exe);
-            c.args([
-                "gnc",
-                "--scenario",
-                &scenario_abs.display().to_string(),
-                "--run-id",
-                run_id,
-                "--peer-timeout-ms",
-                &opts.peer_timeout_ms.to_string(),
-                "--spin-us",
-                &opts.spin_us.to_string(),
-                "--startup-timeout-ms",
-                &opts.startup_timeout_ms.to_string(),
-            ])
-            .args(overrides_args);
-            c
-        }
     }
 }
 
@@ -495,94 +467,6 @@ fn failure(sup: &mut Supervisor, outcome: &Supervised) -> Option<RunError> {
         sup.blame()
             .unwrap_or_else(|| RunError::new(FailureKind::Died, None, "the run failed")),
     )
-}
-
-/// The plant's command line; `recorder` when a recorder takes part.
-fn plant_args(
-    scenario_abs: &Path,
-    opts: &RunOptions,
-    run_id: &str,
-    overrides_args: &[String],
-    recorder: bool,
-) -> Vec<String> {
-    let mut args: Vec<String> = vec![
-        "plant".into(),
-        "--scenario".into(),
-        scenario_abs.display().to_string(),
-        "--run-id".into(),
-        run_id.to_string(),
-        "--progress".into(),
-        "--latency-ticks".into(),
-        opts.latency_ticks.to_string(),
-        "--peer-timeout-ms".into(),
-        opts.peer_timeout_ms.to_string(),
-        "--spin-us".into(),
-        opts.spin_us.to_string(),
-        "--on-bad-command".into(),
-        bad_command_name(opts.on_bad_command).into(),
-        "--startup-timeout-ms".into(),
-        opts.startup_timeout_ms.to_string(),
-    ];
-    args.extend(overrides_args.iter().cloned());
-    if let Some(d) = opts.duration {
-        args.extend(["--duration".into(), d.to_string()]);
-    }
-    if let Some(seed) = opts.seed {
-        args.extend(["--seed".into(), seed.to_string()]);
-    }
-    if opts.realtime {
-        args.push("--realtime".into());
-    }
-    if recorder {
-        args.push("--require-recorder".into());
-        args.extend([
-            "--recorder-timeout-ms".into(),
-            opts.recorder_timeout_ms.to_string(),
-        ]);
-    }
-    args
-}
-
-/// The recorder's command line: writing `log.log`, feeding `log.live`, or both.
-fn recorder_args(
-    scenario_abs: &Path,
-    opts: &RunOptions,
-    run_id: &str,
-    log_run_id: &str,
-    log: &LogArgs,
-    gnc_cmd: &Option<String>,
-    overrides_args: &[String],
-) -> Vec<String> {
-    let mut args: Vec<String> = vec![
-        "recorder".into(),
-        "--scenario".into(),
-        scenario_abs.display().to_string(),
-        "--run-id".into(),
-        run_id.to_string(),
-        "--log-run-id".into(),
-        log_run_id.to_string(),
-        "--flush-every-s".into(),
-        log.flush_every_s.to_string(),
-        "--startup-timeout-ms".into(),
-        opts.startup_timeout_ms.to_string(),
-        "--stall-timeout-ms".into(),
-        (2 * opts.peer_timeout_ms + 1000).to_string(),
-    ];
-    if let Some(path) = &log.log {
-        args.extend(["--out".into(), path.display().to_string()]);
-    }
-    if let Some(live) = &log.live {
-        args.extend(["--live".into(), live.to_string()]);
-        args.extend(["--live-wait-s".into(), log.live_wait_s.to_string()]);
-    }
-    if log.force {
-        args.push("--force".into());
-    }
-    args.extend(overrides_args.iter().cloned());
-    for (k, v) in log_metadata(opts, gnc_cmd) {
-        args.extend(["--meta".into(), format!("{k}={v}")]);
-    }
-    args
 }
 
 /// The link timeout of the gateway (its default) [ms].
