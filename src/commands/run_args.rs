@@ -1,11 +1,15 @@
 //! The command lines `spacehil run` starts its participants with: the plant, the
-//! flight software (ours, or `--gnc-cmd`) and the recorder.
+//! flight software (ours, or `--gnc-cmd`) and the recorder, and the recording options
+//! ([`LogArgs`]) they carry.
 
 use std::path::Path;
 use std::process::Command as Proc;
 
 use super::node::RunOptions;
-use super::run::{bad_command_name, log_metadata, LogArgs};
+use std::collections::BTreeMap;
+use std::path::PathBuf;
+
+use spacehil_recorder::live::LiveAddr;
 
 /// The flight software's command: ours, or `--gnc-cmd` through `sh -c`.
 pub(super) fn gnc_command(
@@ -125,4 +129,70 @@ pub(super) fn recorder_args(
         args.extend(["--meta".into(), format!("{k}={v}")]);
     }
     args
+}
+
+/// Where and how `run --log` records.
+#[derive(Clone, Debug, clap::Args)]
+pub struct LogArgs {
+    /// Record the run into this MCAP file (a recorder process joins the run).
+    #[arg(long, value_name = "FILE.mcap")]
+    pub log: Option<PathBuf>,
+    /// With --log: close and flush a chunk every this many simulated seconds.
+    #[arg(long, default_value_t = 1.0)]
+    pub flush_every_s: f64,
+    /// Also write the run's summary (final errors, settle time, Eq. 7, peak efforts, the
+    /// error time series) to this JSON file.
+    #[arg(long, value_name = "FILE.json")]
+    pub summary_json: Option<PathBuf>,
+    /// When the run fails, write why, typed, to this JSON file: `kind` (died, killed,
+    /// stopped, stalled, never_joined, infrastructure, failed, diverged, bad_command,
+    /// mismatch, intruder, input, interrupted), `role` (the participant that failed, or
+    /// null) and `message`. Nothing is written when the run completes.
+    #[arg(long, value_name = "FILE.json")]
+    pub error_json: Option<PathBuf>,
+    /// With --log: the run id written into the log (default: --run-id, else
+    /// `<scenario>-seed<seed>`).
+    #[arg(long, value_name = "ID")]
+    pub log_run_id: Option<String>,
+    /// Overwrite an existing --log, --summary-json or --error-json file (never an input of
+    /// the run).
+    #[arg(long)]
+    pub force: bool,
+    /// Stream the run live to Foxglove or Lichtblick: a Foxglove WebSocket server on
+    /// [ADDR:]PORT (ADDR 127.0.0.1 unless given; 0.0.0.0 to be seen from other hosts)
+    /// with the log's topics. A slow or absent viewer never slows the run. With or
+    /// without --log.
+    #[arg(long, value_name = "[ADDR:]PORT")]
+    pub live: Option<LiveAddr>,
+    /// With --live: hold the run's start until a viewer subscribes, at most this long [s]
+    /// (to watch a fast lockstep run from its first tick).
+    #[arg(long, value_name = "S", default_value_t = 0.0, requires = "live")]
+    pub live_wait_s: f64,
+}
+
+impl LogArgs {
+    /// Whether a recorder takes part (a log, a live view or both).
+    pub(super) fn recorder(&self) -> bool {
+        self.log.is_some() || self.live.is_some()
+    }
+}
+
+/// Run metadata the launcher adds to a log (the recorder gets the rest from Hello).
+pub(super) fn log_metadata(
+    opts: &RunOptions,
+    gnc_cmd: &Option<String>,
+) -> BTreeMap<String, String> {
+    spacehil_recorder::writer::launcher_metadata(
+        bad_command_name(opts.on_bad_command),
+        gnc_cmd.as_deref().unwrap_or("spacehil gnc"),
+        opts.duration,
+    )
+}
+
+fn bad_command_name(b: super::node::BadCommand) -> &'static str {
+    match b {
+        super::node::BadCommand::Abort => "abort",
+        super::node::BadCommand::HoldLast => "hold-last",
+        super::node::BadCommand::Zero => "zero",
+    }
 }
