@@ -108,7 +108,7 @@ enum Command {
         echo: bool,
         /// Fly against a bench on another host: start `spacehil gateway --connect` to it
         /// first (tcp/BENCH:PORT, the bench's `spacehil run --remote-gnc`), and wait up to
-        /// 120 s (or --startup-timeout-ms, if longer) for its plant.
+        /// 120 s (or --startup-timeout-s, if longer) for its plant.
         #[arg(long, value_name = "tcp/BENCH:PORT")]
         connect: Option<String>,
     },

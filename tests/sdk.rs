@@ -24,6 +24,9 @@ fn serial() -> std::sync::MutexGuard<'static, ()> {
 
 spacehil_testkit::cli_harness!();
 
+#[path = "sdk/boot_order.rs"]
+mod boot_order;
+
 fn ok(what: &str, out: Output) -> Output {
     assert!(
         out.status.success(),

@@ -7,7 +7,10 @@ use crate::auth::{seal, RunSecret};
 use crate::error::{BridgeError, Peer};
 use crate::ipc::{silent_peer, wait_until, Participant, Rx, Tx, WaitPolicy};
 use crate::liveness::Progress;
-use crate::session::{check_hello_auth, CMD_BUFFER, RECORDER_BUFFER, TICK_BUFFER};
+use crate::session::{
+    check_hello_auth, waiting_line, CMD_BUFFER, RECORDER_BUFFER, TICK_BUFFER, WAITING_SAID_AFTER,
+    WAITING_SAID_EVERY,
+};
 use spacehil_interface::check::{check_header, check_layout};
 use spacehil_interface::Refusal;
 use spacehil_interface::{
@@ -29,6 +32,8 @@ pub struct IpcGncPort {
     telemetry: Tx<Telemetry>,
     secret: Option<RunSecret>,
     session: Option<Session>,
+    /// Say on stderr, every few seconds, that the handshake still waits for the plant.
+    announce_waiting: bool,
 }
 
 /// A run after the handshake.
@@ -79,7 +84,14 @@ impl IpcGncPort {
             policy,
             secret,
             session: None,
+            announce_waiting: false,
         })
+    }
+
+    /// Makes the handshake say on stderr, every few seconds, that it waits for the plant.
+    pub fn announce_waiting(mut self) -> Self {
+        self.announce_waiting = true;
+        self
     }
 
     pub fn run_id(&self) -> &str {
@@ -100,14 +112,33 @@ impl IpcGncPort {
         accept: &mut dyn FnMut(&Hello) -> Result<(), Refusal>,
     ) -> Result<Hello, BridgeError> {
         let run_id = self.part.run_id().to_string();
-        let deadline = Instant::now() + startup;
-        let hello = wait_until(&self.hello, &self.policy, deadline, None, || {
-            self.hello.try_recv()
-        })?
-        .ok_or(BridgeError::NoPeer {
-            role: "plant",
-            waited_ms: startup.as_millis() as u64,
-        })?;
+        let start = Instant::now();
+        let deadline = start + startup;
+        let mut said = start + WAITING_SAID_AFTER;
+        let hello = loop {
+            let until = if self.announce_waiting {
+                said.min(deadline)
+            } else {
+                deadline
+            };
+            let got = wait_until(&self.hello, &self.policy, until, None, || {
+                self.hello.try_recv()
+            })?;
+            if let Some(h) = got {
+                break h;
+            }
+            if Instant::now() >= deadline {
+                return Err(BridgeError::NoPeer {
+                    role: "plant",
+                    waited_ms: startup.as_millis() as u64,
+                });
+            }
+            if self.announce_waiting && Instant::now() >= said {
+                said += WAITING_SAID_EVERY;
+                let left = deadline.saturating_duration_since(Instant::now());
+                eprintln!("{}", waiting_line("gnc", "the plant", &run_id, left));
+            }
+        };
         let mut ready = Ready {
             header: Header::new(Kind::Ready, &run_id, hello.header.n as usize, 0, 0),
             layout_hash: layout_hash(),

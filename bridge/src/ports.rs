@@ -2,7 +2,10 @@
 //! ([`IpcPlantPort`], [`IpcGncPort`] in `gnc_port.rs`) or in memory ([`InProcessPort`]).
 
 pub use crate::gnc_port::{GncOutcome, IpcGncPort, Next};
-pub use crate::session::{check_hello_auth, CMD_BUFFER, RECORDER_BUFFER, TICK_BUFFER};
+pub use crate::session::{
+    check_hello_auth, waiting_line, CMD_BUFFER, RECORDER_BUFFER, TICK_BUFFER, WAITING_SAID_AFTER,
+    WAITING_SAID_EVERY,
+};
 
 use std::time::{Duration, Instant};
 
@@ -95,6 +98,8 @@ pub struct IpcPlantPort {
     secret: Option<RunSecret>,
     /// The publisher the joined flight software sends its commands from.
     command_origin: Option<u128>,
+    /// Say on stderr, every few seconds, who the handshake still waits for.
+    announce_waiting: bool,
 }
 
 impl IpcPlantPort {
@@ -129,7 +134,14 @@ impl IpcPlantPort {
             gnc: None,
             secret,
             command_origin: None,
+            announce_waiting: false,
         })
+    }
+
+    /// Makes the handshake say on stderr, every few seconds, who it still waits for.
+    pub fn announce_waiting(mut self) -> Self {
+        self.announce_waiting = true;
+        self
     }
 
     /// Checks that `origin`, the publisher of a command, belongs to the flight software
@@ -195,7 +207,18 @@ impl PlantPort for IpcPlantPort {
         let mut gnc: Option<Peer> = None;
         let mut recorder = !require_recorder;
         let mut last_hello = Instant::now() - Duration::from_secs(1);
+        let mut next_said = start + WAITING_SAID_AFTER;
         while gnc.is_none() || !recorder {
+            if self.announce_waiting && Instant::now() >= next_said {
+                next_said += WAITING_SAID_EVERY;
+                let whom = if gnc.is_none() {
+                    "the flight software (gnc)"
+                } else {
+                    "the recorder"
+                };
+                let left = (start + timeout).saturating_duration_since(Instant::now());
+                eprintln!("{}", waiting_line("plant", whom, &run_id, left));
+            }
             if last_hello.elapsed() > Duration::from_millis(100) {
                 self.hello.send(hello)?;
                 last_hello = Instant::now();

@@ -2,6 +2,7 @@
 //! and the check of the plant's Hello that the flight software and the recorder make.
 
 use spacehil_interface::{Hello, HELLO_AUTHENTICATED};
+use std::time::Duration;
 
 use crate::auth::{verify, RunSecret};
 use crate::error::BridgeError;
@@ -30,4 +31,16 @@ pub fn check_hello_auth(secret: Option<&RunSecret>, hello: &Hello) -> Result<(),
         ))),
         _ => Ok(()),
     }
+}
+
+/// How long a handshake waits before it first says who it waits for, and then how often.
+pub const WAITING_SAID_AFTER: Duration = Duration::from_secs(2);
+pub const WAITING_SAID_EVERY: Duration = Duration::from_secs(5);
+
+/// The line a waiting participant prints: who waits, for whom, in which run, how long left.
+pub fn waiting_line(who: &str, for_whom: &str, run_id: &str, left: Duration) -> String {
+    format!(
+        "{who}: waiting for {for_whom} to join run {run_id} ({:.0} s left)",
+        left.as_secs_f64().ceil()
+    )
 }

@@ -104,6 +104,12 @@ impl Battery<'_> {
         let nominal = self.fly(Setup::nominal(self.exit_bound))?;
         record(t, "handshake", handshake(&nominal));
         let t = Instant::now();
+        let late = self.fly(Setup {
+            start_after: LATE_START,
+            ..Setup::nominal(self.exit_bound)
+        })?;
+        record(t, "late_start", late_start(&late, &nominal));
+        let t = Instant::now();
         let refusal = self.version_refusal()?;
         record(t, "version_refusal", refusal);
         record(t, "end_completed", self.end_completed(&nominal));
@@ -313,6 +319,46 @@ fn handshake(f: &Flight) -> (bool, String) {
         ),
         None => (false, format!("never joined: {}", error_of(f))),
     }
+}
+
+/// How long after the plant the binary starts in the `late_start` check.
+const LATE_START: Duration = Duration::from_secs(3);
+
+/// Started 3 s after the plant (a flight computer booting after the bench): it joins, and
+/// flies the run as when it started first.
+fn late_start(f: &Flight, nominal: &Flight) -> (bool, String) {
+    let Some(joined) = f.probe.joined_after else {
+        return (
+            false,
+            format!(
+                "started {} s after the plant, it never joined: {} (the plant's Hello is \
+                 kept for late joiners: read it, do not wait for a new one)",
+                LATE_START.as_secs(),
+                error_of(f)
+            ),
+        );
+    };
+    let (s, n) = (f.summary(), nominal.summary());
+    if !s.completed || s.stream_digest != n.stream_digest {
+        return (
+            false,
+            format!(
+                "joined {} ms after the Hello but the run {} (stream digest {:016x} against {:016x})",
+                joined.as_millis(),
+                if s.completed { "differs" } else { "did not complete" },
+                s.stream_digest,
+                n.stream_digest
+            ),
+        );
+    }
+    (
+        true,
+        format!(
+            "started {} s after the plant, joined {} ms after its Hello and flew the same run",
+            LATE_START.as_secs(),
+            joined.as_millis()
+        ),
+    )
 }
 
 fn plant_silent(f: &Flight) -> (bool, String) {

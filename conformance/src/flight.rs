@@ -28,6 +28,9 @@ pub struct Setup {
     pub startup: Duration,
     /// How long the binary may take to exit once the run is over for it.
     pub exit_bound: Duration,
+    /// How long after the plant's Hello the binary is started (a flight computer that
+    /// boots after the bench).
+    pub start_after: Duration,
 }
 
 impl Setup {
@@ -37,6 +40,7 @@ impl Setup {
             realtime: false,
             startup: Duration::from_secs(10),
             exit_bound,
+            start_after: Duration::ZERO,
         }
     }
 }
@@ -134,7 +138,13 @@ pub fn fly(
         .map_err(|e| Error::Setup(format!("conformance: the plant's ports: {e}")))?;
     let mut probe = Probe::new(port, &run_id, setup.fault, ticks);
     let mut plant = Plant::new(scenario).map_err(|e| Error::Scenario(e.to_string()))?;
-    let mut cmd = flight_software(gnc_cmd, &run_id, scenario_path);
+    let line = if setup.start_after.is_zero() {
+        gnc_cmd.to_string()
+    } else {
+        // The plant's handshake starts as the shell does: it sleeps first.
+        format!("sleep {:.3}; {gnc_cmd}", setup.start_after.as_secs_f64())
+    };
+    let mut cmd = flight_software(&line, &run_id, scenario_path);
     cmd.stdout(Stdio::null()).stderr(Stdio::piped());
     participant(&mut cmd, &secret);
     let mut child = cmd

@@ -93,13 +93,13 @@ def main():
     end_rx = run.receiver("end", End, 1, 1)
     cmd_tx = run.sender("command", Command, 16, 0)
 
-    deadline = time.monotonic() + 10.0
+    deadline = time.monotonic() + 60.0
     hello = None
     while hello is None:
         hello = receive(hello_rx)
         if hello is None:
             if time.monotonic() > deadline:
-                sys.exit("error: python gnc: no plant joined the run within 10 s")
+                sys.exit("error: python gnc: no plant joined the run within 60 s")
             time.sleep(0.001)
     if hello.header.interface_version != INTERFACE_VERSION or hello.layout_hash != layout_hash:
         sys.exit(f"error: python gnc: plant speaks interface {hello.header.interface_version}, "

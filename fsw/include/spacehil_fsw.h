@@ -38,7 +38,7 @@ extern "C" {
 #define SPACEHIL_FSW_ERR_STATE (-5)     /* a call out of order */
 #define SPACEHIL_FSW_ERR_INTERNAL (-6)  /* a bug in the SDK */
 
-/* timeout_ms for the protocol's own bound: 10 s for the handshake and the first
+/* timeout_ms for the protocol's own bound: 60 s for the handshake and the first
  * measurement, then the plant's stall bound plus a control period (an error past it; in
  * lockstep, longer while the plant is at work on a busy machine, up to 60 bounds). */
 #define SPACEHIL_FSW_DEFAULT_TIMEOUT UINT32_MAX

@@ -41,13 +41,13 @@ pub const ERR_STATE: i32 = -5;
 /// A bug in the SDK (a panic caught at the boundary).
 pub const ERR_INTERNAL: i32 = -6;
 
-/// `timeout_ms` meaning "the protocol's own bound": 10 s for the handshake and the first
+/// `timeout_ms` meaning "the protocol's own bound": 60 s for the handshake and the first
 /// measurement, then the plant's stall bound plus a control period (in lockstep, longer
 /// while the plant is at work on a busy machine: see `IpcGncPort::next_within_bound`).
 pub const DEFAULT_TIMEOUT: u32 = u32::MAX;
 
 /// The startup bound of [`DEFAULT_TIMEOUT`].
-const STARTUP: Duration = Duration::from_secs(10);
+const STARTUP: Duration = Duration::from_secs(60);
 
 /// An open connection to a run (opaque in C).
 pub struct SpacehilFsw {

@@ -172,6 +172,10 @@ impl Watched {
 
     /// One line of its stderr: its typed failure, or a line for people.
     fn take_line(&mut self, line: String) {
+        // Who the plant still waits for at start is news to the person at the launcher.
+        if self.role == "plant" && line.starts_with("plant: waiting for ") {
+            eprintln!("  {line}");
+        }
         if line.starts_with(FAILURE_LINE) {
             if let Ok(e) = serde_json::from_str(&line["failure ".len()..]) {
                 self.failure = Some(e);

@@ -38,7 +38,7 @@ pub struct RecorderArgs {
     #[arg(long, value_name = "[ADDR:]PORT")]
     pub live: Option<spacehil_recorder::live::LiveAddr>,
     /// With --live: before the run starts, wait this long at most for a viewer to
-    /// subscribe [s] (the plant's --startup-timeout-ms must allow for it).
+    /// subscribe [s] (the plant's --startup-timeout-s must allow for it).
     #[arg(long, value_name = "S", default_value_t = 0.0, requires = "live")]
     pub live_wait_s: f64,
     /// Scenario overrides of the run (see `spacehil run --help`).
@@ -57,7 +57,7 @@ pub struct RecorderArgs {
     #[arg(long = "meta", value_name = "KEY=VALUE")]
     pub meta: Vec<String>,
     /// How long to wait for the plant's Hello [ms].
-    #[arg(long, default_value_t = 10_000)]
+    #[arg(long, default_value_t = 60_000)]
     pub startup_timeout_ms: u64,
     /// Longest silence of a live plant before the log is closed [ms].
     #[arg(long, default_value_t = 5_000)]

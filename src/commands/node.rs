@@ -49,9 +49,15 @@ pub struct RunOptions {
     /// Longest a full recorder buffer may block the plant before the run fails [ms].
     #[arg(long, default_value_t = 1000)]
     pub recorder_timeout_ms: u64,
-    /// How long to wait for the other participants to join at start [ms].
-    #[arg(long, default_value_t = 10_000)]
-    pub startup_timeout_ms: u64,
+    /// How long to wait for the other participants to join at start [s]: the plant for
+    /// its flight software (and recorder), a flight software for its plant. Either may
+    /// start first; a waiting plant says so every few seconds.
+    #[arg(long, value_name = "S", default_value_t = 60.0, value_parser = seconds)]
+    pub startup_timeout_s: f64,
+    /// The same in milliseconds (what a launcher passes on to its participants); wins
+    /// over --startup-timeout-s.
+    #[arg(long, hide = true)]
+    pub startup_timeout_ms: Option<u64>,
     /// Busy-wait at most this long before blocking when waiting for a peer [us]. Each
     /// receiver spins only while it pays: not while answers take longer than this, nor
     /// for a while after it was preempted (busy cores). 0 never spins.
@@ -66,7 +72,37 @@ pub enum BadCommand {
     Zero,
 }
 
+/// A number of seconds, 0 or more.
+fn seconds(text: &str) -> Result<f64, String> {
+    match text.parse::<f64>() {
+        Ok(s) if s.is_finite() && s >= 0.0 && s < 1e9 => Ok(s),
+        _ => Err(format!(
+            "expected a number of seconds, 0 or more (e.g. 60), not {text:?}"
+        )),
+    }
+}
+
 impl RunOptions {
+    /// How long the participants wait for each other at start.
+    pub fn startup_timeout(&self) -> Duration {
+        match self.startup_timeout_ms {
+            Some(ms) => Duration::from_millis(ms),
+            None => Duration::from_secs_f64(self.startup_timeout_s),
+        }
+    }
+
+    pub fn set_startup_timeout(&mut self, d: Duration) {
+        self.startup_timeout_ms = Some(d.as_millis() as u64);
+    }
+
+    /// `--startup-timeout-ms N` for a participant this launcher starts.
+    pub fn startup_args(&self) -> [String; 2] {
+        [
+            "--startup-timeout-ms".into(),
+            self.startup_timeout().as_millis().to_string(),
+        ]
+    }
+
     pub fn policy(&self) -> WaitPolicy {
         WaitPolicy {
             spin: Duration::from_micros(self.spin_us),
@@ -101,7 +137,7 @@ impl RunOptions {
                 BadCommand::Zero => BadCommandPolicy::ZeroTorque,
             },
             require_recorder: self.require_recorder,
-            startup_timeout: Duration::from_millis(self.startup_timeout_ms),
+            startup_timeout: self.startup_timeout(),
             stall_timeout: Duration::from_millis(self.peer_timeout_ms),
         }
     }
@@ -141,7 +177,8 @@ pub fn plant(scenario: &Path, run_id: &str, opts: &RunOptions, progress: bool) -
         );
     }
     let mut port = IpcPlantPort::new(run_id, opts.policy(), recorder, secret)
-        .map_err(|e| reported(run_error(&e).prefixed("plant: ")))?;
+        .map_err(|e| reported(run_error(&e).prefixed("plant: ")))?
+        .announce_waiting();
     let node_opts = opts.node_options(&s, run_id);
     let step = (node_opts.ticks / 100).max(1);
     let mut report = |k: u64, n: u64| {
@@ -200,14 +237,13 @@ pub fn gnc(
         return serve_gnc(scenario, run_id, opts, echo);
     };
     // The bench may start later: wait for it as long as it waits for this host.
-    let wait = Duration::from_millis(
-        opts.startup_timeout_ms
-            .max(super::gateway::REMOTE_WAIT_S * 1000),
-    );
+    let wait = opts
+        .startup_timeout()
+        .max(Duration::from_secs(super::gateway::REMOTE_WAIT_S));
     let mut gateway =
         super::gateway::start_flight_side(endpoint, run_id, wait, opts.peer_timeout_ms)?;
     let mut opts = opts.clone();
-    opts.startup_timeout_ms = wait.as_millis() as u64;
+    opts.set_startup_timeout(wait);
     let (scenario, run_id) = (scenario.to_path_buf(), run_id.to_string());
     let flight = std::thread::spawn(move || serve_gnc(&scenario, &run_id, &opts, echo));
     // A gateway that gives up (no bench, a lost link) ends the flight software with it.
@@ -224,7 +260,8 @@ fn serve_gnc(scenario: &Path, run_id: &str, opts: &RunOptions, echo: bool) -> Re
     let s = opts.scenario(scenario)?;
     let secret = RunSecret::from_env().map_err(|e| anyhow!("gnc: {e}"))?;
     let mut port = IpcGncPort::new(run_id, opts.policy(), secret)
-        .map_err(|e| reported(run_error(&e).prefixed("gnc: ")))?;
+        .map_err(|e| reported(run_error(&e).prefixed("gnc: ")))?
+        .announce_waiting();
     let mut gnc_controller;
     let mut echo_controller = Echo;
     let controller: &mut dyn spacehil_interface::Controller = if echo {
@@ -234,7 +271,7 @@ fn serve_gnc(scenario: &Path, run_id: &str, opts: &RunOptions, echo: bool) -> Re
         &mut gnc_controller
     };
     let outcome = port
-        .serve(controller, Duration::from_millis(opts.startup_timeout_ms))
+        .serve(controller, opts.startup_timeout())
         .map_err(|e| reported(run_error(&e).prefixed("gnc: ")))?;
     if outcome.end.reason != spacehil_interface::EndReason::Completed as u32 {
         return Err(anyhow!(

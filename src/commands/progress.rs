@@ -5,7 +5,9 @@ use std::time::{Duration, Instant};
 
 /// Draws `[####----] 42%  tick k/n  ETA` on stderr.
 pub struct Progress {
-    start: Instant,
+    /// Since when it counts: its making, or for ticks the first one (a run may wait for
+    /// its flight software first).
+    start: Option<Instant>,
     last_draw: Instant,
     tty: bool,
     last_pct: u64,
@@ -16,13 +18,16 @@ pub struct Progress {
 
 impl Progress {
     pub fn new() -> Self {
-        Self::counting("tick")
+        Self {
+            start: None,
+            ..Self::counting("tick")
+        }
     }
 
     /// A bar counting `unit`s.
     pub fn counting(unit: &'static str) -> Self {
         Self {
-            start: Instant::now(),
+            start: Some(Instant::now()),
             last_draw: Instant::now() - Duration::from_secs(1),
             tty: std::io::stderr().is_terminal(),
             last_pct: u64::MAX,
@@ -32,6 +37,7 @@ impl Progress {
     }
 
     pub fn update(&mut self, k: u64, n: u64) {
+        self.start.get_or_insert_with(Instant::now);
         let pct = (k * 100).checked_div(n).unwrap_or(100);
         let due = if self.tty {
             self.last_draw.elapsed() > Duration::from_millis(100) || k == n
@@ -45,7 +51,11 @@ impl Progress {
         self.last_draw = Instant::now();
         let width = 30;
         let filled = (pct as usize * width) / 100;
-        let elapsed = self.start.elapsed().as_secs_f64();
+        let elapsed = self
+            .start
+            .get_or_insert_with(Instant::now)
+            .elapsed()
+            .as_secs_f64();
         let eta = if k > 0 {
             elapsed * (n - k) as f64 / k as f64
         } else {

@@ -291,11 +291,11 @@ fn run_processes(
     if let Some(r) = remote {
         // The flight host joins when someone starts it; its flight software's silence is
         // judged there first (the link timeout later), so that the right one is named.
-        opts.startup_timeout_ms = opts.startup_timeout_ms.max(r.wait.as_millis() as u64);
+        opts.set_startup_timeout(opts.startup_timeout().max(r.wait));
         opts.peer_timeout_ms += LINK_TIMEOUT_MS;
     }
     // The plant waits for the recorder's Ready while the recorder waits for a viewer.
-    opts.startup_timeout_ms += live_wait(log)?.as_millis() as u64;
+    opts.set_startup_timeout(opts.startup_timeout() + live_wait(log)?);
     let opts = &opts;
     let hint = secret_hint(&secret, exported);
     // What an earlier run under this id left goes before anyone of this run joins.

@@ -34,9 +34,8 @@ pub(super) fn gnc_command(
                 &opts.peer_timeout_ms.to_string(),
                 "--spin-us",
                 &opts.spin_us.to_string(),
-                "--startup-timeout-ms",
-                &opts.startup_timeout_ms.to_string(),
             ])
+            .args(opts.startup_args())
             .args(overrides_args);
             c
         }
@@ -66,9 +65,8 @@ pub(super) fn plant_args(
         opts.spin_us.to_string(),
         "--on-bad-command".into(),
         bad_command_name(opts.on_bad_command).into(),
-        "--startup-timeout-ms".into(),
-        opts.startup_timeout_ms.to_string(),
     ];
+    args.extend(opts.startup_args());
     args.extend(overrides_args.iter().cloned());
     if let Some(d) = opts.duration {
         args.extend(["--duration".into(), d.to_string()]);
@@ -109,11 +107,10 @@ pub(super) fn recorder_args(
         log_run_id.to_string(),
         "--flush-every-s".into(),
         log.flush_every_s.to_string(),
-        "--startup-timeout-ms".into(),
-        opts.startup_timeout_ms.to_string(),
         "--stall-timeout-ms".into(),
         (2 * opts.peer_timeout_ms + 1000).to_string(),
     ];
+    args.extend(opts.startup_args());
     if let Some(path) = &log.log {
         args.extend(["--out".into(), path.display().to_string()]);
     }

@@ -43,7 +43,7 @@ TIMEOUT = 0
 MEASUREMENT = 1
 END = 2
 DEFAULT_TIMEOUT = 0xFFFFFFFF
-"""timeout_ms meaning the protocol's own bound (the handshake's 10 s, then the plant's)."""
+"""timeout_ms meaning the protocol's own bound (the handshake's 60 s, then the plant's)."""
 
 ERRORS = {
     -1: "argument",
