@@ -51,12 +51,28 @@ enum Fault {
     BriefStop(&'static str),
     KillLauncher,
     InterruptLauncher,
+    /// A local process answers Hello without the run's secret: ignored, the run goes on
+    /// (then it is interrupted).
+    Rogue,
+    /// A local process holds the run's command topic before the run starts: refused,
+    /// naming it.
+    Squat,
 }
 
 struct Launched {
     child: Child,
     lines: mpsc::Receiver<String>,
+    /// The lines read so far.
+    seen: Vec<String>,
     pids: Vec<(String, u32)>,
+}
+
+impl Launched {
+    /// Reads the launcher's new lines; whether it has said the run is ticking.
+    fn ticking(&mut self) -> bool {
+        self.seen.extend(self.lines.try_iter());
+        self.seen.iter().any(|l| l.contains("ticking; joined"))
+    }
 }
 
 fn launch(run_id: &str, log: &Path, duration: &str) -> Launched {
@@ -108,7 +124,12 @@ fn launch(run_id: &str, log: &Path, duration: &str) -> Launched {
                 .collect();
         }
     };
-    Launched { child, lines, pids }
+    Launched {
+        child,
+        lines,
+        seen: Vec::new(),
+        pids,
+    }
 }
 
 fn pid_of(l: &Launched, role: &str) -> u32 {
@@ -122,8 +143,8 @@ fn wait(l: &mut Launched, bound: Duration) -> Option<(std::process::ExitStatus, 
         if let Some(s) = l.child.try_wait().unwrap() {
             let at = Instant::now();
             std::thread::sleep(Duration::from_millis(30));
-            let text: Vec<String> = l.lines.try_iter().collect();
-            return Some((s, text.join("\n"), at));
+            l.seen.extend(l.lines.try_iter());
+            return Some((s, l.seen.join("\n"), at));
         }
         if start.elapsed() > bound {
             return None;
@@ -170,37 +191,40 @@ fn random_faults_never_hang_and_blame_the_right_participant() {
     let stall_s = 1.0; // the default --peer-timeout-ms
     for k in 0..runs {
         let role = roles[rng.random_range(0..3)];
-        let fault = match rng.random_range(0..7) {
+        let fault = match rng.random_range(0..9) {
             0 | 1 => Fault::Kill(role),
             2 => Fault::LongStop(role),
             3 => Fault::BriefStop(role),
             4 => Fault::KillLauncher,
             5 => Fault::InterruptLauncher,
+            6 => Fault::Rogue,
+            7 => Fault::Squat,
             _ => Fault::Kill(role),
         };
         // From the start (before Hello) to well into the ticks.
         let at = Duration::from_millis(rng.random_range(0..1500));
         let run_id = format!("soak{}-{k}", std::process::id());
         let log = dir.join(format!("{k}.mcap"));
+        // The rogue and the squatter are there before the run.
+        let mut rogue = matches!(fault, Fault::Rogue).then(|| rogue_ready(&run_id));
+        let squatter = matches!(fault, Fault::Squat).then(|| {
+            let p = spacehil_bridge::ipc::Participant::new("squatter", &run_id).unwrap();
+            let held = p
+                .sender::<spacehil_interface::Command>("command", 16, 0)
+                .unwrap();
+            (p, held)
+        });
         let mut l = launch(&run_id, &log, "600");
-        let mut ticking = false;
-        let mut seen = |l: &Launched| {
-            ticking |= l
-                .lines
-                .try_iter()
-                .any(|line| line.contains("ticking; joined"));
-            ticking
-        };
         if matches!(fault, Fault::LongStop(_)) {
             // A stop shorter than the startup bound (the others wait for late joiners) is
             // no fault: stop it once it ticks.
             let bound = Instant::now() + Duration::from_secs(20);
-            while !seen(&l) && Instant::now() < bound {
+            while !l.ticking() && Instant::now() < bound {
                 std::thread::sleep(Duration::from_millis(2));
             }
         }
         std::thread::sleep(at);
-        let ticking = seen(&l);
+        let ticking = l.ticking();
         let fault_at = Instant::now();
         let what = format!("run {k}: {fault:?} at {at:?}");
         let mut expect: Option<String> = None;
@@ -235,6 +259,24 @@ fn random_faults_never_hang_and_blame_the_right_participant() {
                 }
                 latency_from = Instant::now();
                 signal(l.child.id(), "INT");
+            }
+            Fault::Rogue => {
+                let answered = rogue.take().map(|r| r.join().unwrap());
+                if let Ok(Some(s)) = l.child.try_wait() {
+                    problems.push(format!("{what}: a rogue's Ready ended the run ({s})"));
+                }
+                if answered.is_none() {
+                    problems.push(format!("{what}: the rogue never saw a Hello"));
+                }
+                latency_from = Instant::now();
+                signal(l.child.id(), "INT");
+                expect_typed = Some(("interrupted", ""));
+            }
+            Fault::Squat => {
+                expect = Some(format!(
+                    "process {} already publishes on spacehil/{run_id}/command",
+                    std::process::id()
+                ));
             }
             Fault::KillLauncher => signal(l.child.id(), "KILL"),
             Fault::InterruptLauncher => {
@@ -288,7 +330,7 @@ fn random_faults_never_hang_and_blame_the_right_participant() {
                     problems.push(format!("{what}: expected blame on {who}: {error}"));
                 }
             }
-            (None, Fault::InterruptLauncher | Fault::BriefStop(_))
+            (None, Fault::InterruptLauncher | Fault::BriefStop(_) | Fault::Rogue)
                 if !err.contains("interrupted by SIGINT") =>
             {
                 problems.push(format!("{what}: no word of the interrupt: {err}"));
@@ -327,6 +369,7 @@ fn random_faults_never_hang_and_blame_the_right_participant() {
                 ));
             }
         }
+        drop(squatter);
         // The run id is free again.
         let mut again = launch(&run_id, &dir.join(format!("{k}-again.mcap")), "0.3");
         match wait(&mut again, Duration::from_secs(30)) {
@@ -1024,58 +1067,86 @@ fn wait_child(mut c: Child, bound: Duration) -> (std::process::ExitStatus, Strin
     }
 }
 
-#[test]
-fn a_ready_without_the_run_secret_is_refused_and_the_intruder_named() {
+/// A local process that answers the plant's Hello with a Ready of run `id` not sealed
+/// with the run's secret, as soon as the Hello is there; its pid.
+fn rogue_ready(id: &str) -> std::thread::JoinHandle<u32> {
     use spacehil_bridge::ipc::{wait_until, Participant, WaitPolicy};
-    use spacehil_interface::{layout_hash, End, EndReason, Header, Hello, Kind, Ready, Role};
+    use spacehil_interface::{layout_hash, Header, Hello, Kind, Ready, Role};
+    let id = id.to_string();
+    std::thread::spawn(move || {
+        let rogue = Participant::new("rogue", &id).unwrap();
+        let hello_rx = rogue.receiver::<Hello>("hello", 1, 1).unwrap();
+        let ready_tx = rogue.sender::<Ready>("ready", 16, 0).unwrap();
+        let hello = wait_until(
+            &hello_rx,
+            &WaitPolicy::default(),
+            Instant::now() + Duration::from_secs(20),
+            None,
+            || hello_rx.try_recv(),
+        )
+        .unwrap()
+        .expect("the plant's Hello");
+        assert_ne!(hello.auth, 0, "an authenticated plant seals its Hello");
+        ready_tx
+            .send(&Ready {
+                header: Header::new(Kind::Ready, &id, hello.header.n as usize, 0, 0),
+                layout_hash: layout_hash(),
+                role: Role::Gnc as u32,
+                pid: std::process::id(),
+                auth: 0,
+            })
+            .unwrap();
+        // Stays a while, as a rogue would: the run must not wait for it or end with it.
+        std::thread::sleep(Duration::from_secs(3));
+        std::process::id()
+    })
+}
+
+#[test]
+fn a_ready_without_the_run_secret_is_ignored_and_the_intruder_named() {
+    use spacehil_interface::EventKind;
     let _one = serial();
     let id = unique("rogue");
-    let plant = authenticated_plant(&id);
-    let rogue = Participant::new("rogue", &id).unwrap();
-    let hello_rx = rogue.receiver::<Hello>("hello", 1, 1).unwrap();
-    let ready_tx = rogue.sender::<Ready>("ready", 16, 0).unwrap();
-    let end_rx = rogue.receiver::<End>("end", 1, 1).unwrap();
-    let hello = wait_until(
-        &hello_rx,
-        &WaitPolicy::default(),
-        Instant::now() + Duration::from_secs(10),
-        None,
-        || hello_rx.try_recv(),
-    )
-    .unwrap()
-    .expect("the plant's Hello");
-    assert_ne!(hello.auth, 0, "an authenticated plant seals its Hello");
-    ready_tx
-        .send(&Ready {
-            header: Header::new(Kind::Ready, &id, hello.header.n as usize, 0, 0),
-            layout_hash: layout_hash(),
-            role: Role::Gnc as u32,
-            pid: std::process::id(),
-            auth: 0,
-        })
-        .unwrap();
-    // The refused side hears why: an End (fault) while the plant lingers for it.
-    let end = wait_until(
-        &end_rx,
-        &WaitPolicy::default(),
-        Instant::now() + Duration::from_secs(10),
-        None,
-        || end_rx.try_recv(),
-    )
-    .unwrap()
-    .expect("the plant's End after refusing the handshake");
-    assert_eq!(end.reason, EndReason::Fault as u32);
-    let text = spacehil_bridge::ports::end_text(&end);
-    assert!(text.contains("handshake failed: intruder"), "{text}");
-    let (status, err) = wait_child(plant, Duration::from_secs(20));
-    assert!(!status.success());
-    assert!(
-        err.contains(&format!(
-            "intruder: process {} answered as gnc without this run's secret",
-            std::process::id()
-        )),
-        "{err}"
+    let log = std::env::temp_dir().join(format!("{id}.mcap"));
+    let rogue = rogue_ready(&id);
+    // The real flight software boots 2 s after the plant: the rogue answers first.
+    let gnc = format!(
+        "sleep 2; exec {} gnc --scenario {{scenario}} --run-id {{run_id}}",
+        exe()
     );
+    let out = bounded(
+        &[
+            "run",
+            scenario().to_str().unwrap(),
+            "--duration",
+            "0.5",
+            "--run-id",
+            &id,
+            "--gnc-cmd",
+            &gnc,
+            "--log",
+            log.to_str().unwrap(),
+        ],
+        &[],
+        Duration::from_secs(60),
+    );
+    let pid = rogue.join().unwrap();
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(out.status.success(), "{text}\n{}", stderr(&out));
+    assert!(text.contains(": completed"), "{text}");
+    let named =
+        format!("intruder   process {pid} answered as gnc without this run's secret: ignored");
+    assert!(text.contains(&named), "{text}");
+    // And in the log: an Intruder event, its pid in `index`.
+    let l = spacehil_recorder::reader::Log::read(&log).unwrap();
+    let events: Vec<spacehil_interface::Event> = l.decoded("/event").unwrap();
+    let intruders: Vec<_> = events
+        .iter()
+        .filter(|e| e.kind == EventKind::Intruder as u32)
+        .collect();
+    assert_eq!(intruders.len(), 1, "{intruders:?}");
+    assert_eq!(intruders[0].index, pid);
+    let _ = std::fs::remove_file(&log);
 }
 
 #[test]

@@ -21,6 +21,40 @@ impl fmt::Display for Peer {
     }
 }
 
+/// A process that tried to take part in a run without the right to: ignored, and named.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Intruder {
+    /// Its process (the publisher's, as iceoryx2 knows it; 0 if it was already gone).
+    pub pid: u32,
+    pub what: Intrusion,
+}
+
+/// What an [`Intruder`] tried.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Intrusion {
+    /// It answered Hello with a Ready not sealed with the run's secret, as this role.
+    UnsealedReady(&'static str),
+    /// It sent a command, not from the flight software that joined.
+    ForeignCommand,
+}
+
+impl fmt::Display for Intruder {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self.what {
+            Intrusion::UnsealedReady(role) => write!(
+                f,
+                "process {} answered as {role} without this run's secret: ignored",
+                self.pid
+            ),
+            Intrusion::ForeignCommand => write!(
+                f,
+                "process {} sent a command, not the flight software that joined: dropped",
+                self.pid
+            ),
+        }
+    }
+}
+
 #[derive(Clone, Debug, PartialEq)]
 pub enum BridgeError {
     /// iceoryx2 refused something.

@@ -181,7 +181,7 @@ impl Participant {
                 .enable_safe_overflow(safe_overflow)
                 .open_or_create()
         };
-        let ps = open_recovering(&name, open)?;
+        let ps = open_recovering(&name, open).map_err(|e| self.squatted::<M>(&sn, &name, e))?;
         if ps.static_config().max_publishers() != publishers {
             return Err(BridgeError::Intruder(format!(
                 "the service {name} was made by another program with other settings ({} \
@@ -202,6 +202,32 @@ impl Participant {
                 .open_or_create()
         })?;
         Ok((ps, ev))
+    }
+
+    /// Why the service `name` could not be opened, naming the processes that hold it when
+    /// another program made it with settings spacehil cannot use (a squatter on the run id).
+    fn squatted<M: ZeroCopySend + Copy + std::fmt::Debug + 'static>(
+        &self,
+        sn: &ServiceName,
+        name: &str,
+        e: BridgeError,
+    ) -> BridgeError {
+        let Ok(ps) = self
+            .node
+            .service_builder(sn)
+            .publish_subscribe::<M>()
+            .open()
+        else {
+            return e;
+        };
+        let held = nodes_of(&ps);
+        if held.is_empty() {
+            return e;
+        }
+        BridgeError::Intruder(format!(
+            "the service {name} was made by another program, with settings spacehil cannot \
+             use{held}: stop it, or choose another --run-id ({e})"
+        ))
     }
 
     /// The topic's publisher, made by `make`. A slot held by a process that is gone (its
@@ -419,6 +445,24 @@ impl<M: ZeroCopySend + Copy + std::fmt::Debug + 'static> Rx<M> {
         }
     }
 
+    /// The pid of the publisher `origin` (a sample's), if it is still there. Looks through
+    /// the service's publishers without allocating.
+    pub fn publisher_pid(&self, origin: u128) -> Option<u32> {
+        let mut found = None;
+        self.service.dynamic_config().list_publishers(|d| {
+            if d.publisher_id.value() == origin {
+                found = d
+                    .node_id
+                    .pid::<ipc::Service>()
+                    .map(|p| p.value() as u32)
+                    .ok();
+                return CallbackProgression::Stop;
+            }
+            CallbackProgression::Continue
+        });
+        found
+    }
+
     /// `(publisher id, pid)` of every publisher on the topic now.
     pub fn publishers(&self) -> Vec<(u128, u32)> {
         let mut out = Vec::new();
@@ -512,6 +556,28 @@ where
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_service_squatted_with_other_settings_is_refused_naming_the_squatter() {
+        let id = format!("tsq{}", std::process::id());
+        let node = NodeBuilder::new().create::<ipc::Service>().unwrap();
+        let sn = ServiceName::new(&service_name(&id, "hello")).unwrap();
+        let _squat = node
+            .service_builder(&sn)
+            .publish_subscribe::<spacehil_interface::Hello>()
+            .max_subscribers(1)
+            .create()
+            .unwrap();
+        let part = Participant::new("test", &id).unwrap();
+        match part.receiver::<spacehil_interface::Hello>("hello", 1, 1) {
+            Err(BridgeError::Intruder(m)) => assert!(
+                m.contains(&format!("it is open in pid {}", std::process::id())),
+                "{m}"
+            ),
+            Err(e) => panic!("refused without naming the squatter: {e}"),
+            Ok(_) => panic!("a squatted service was used"),
+        }
+    }
 
     #[test]
     fn waits_with_deadlines_under_a_microsecond_end() {

@@ -15,4 +15,4 @@ pub mod reclaim;
 mod session;
 pub mod spin;
 
-pub use error::{BridgeError, Peer};
+pub use error::{BridgeError, Intruder, Intrusion, Peer};

@@ -10,7 +10,7 @@ pub use crate::session::{
 use std::time::{Duration, Instant};
 
 use crate::auth::{seal, verify, RunSecret};
-use crate::error::{BridgeError, Peer};
+use crate::error::{BridgeError, Intruder, Intrusion, Peer};
 use crate::ipc::{wait_until, Participant, Rx, Tx, WaitPolicy};
 use spacehil_interface::check::{check_header, check_layout};
 use spacehil_interface::{
@@ -34,7 +34,14 @@ pub trait PlantPort {
     fn end(&mut self, end: &End) -> Result<(), BridgeError>;
     /// The flight software peer, once known.
     fn gnc(&self) -> Option<Peer>;
+    /// The processes that tried to take part without the right to (ignored), in order.
+    fn intruders(&self) -> &[Intruder] {
+        &[]
+    }
 }
+
+/// The most intruders a run names (the rest are ignored as well, unnamed).
+pub const MAX_INTRUDERS: usize = 16;
 
 /// Longest the plant waits after End for its peers to exit.
 const END_LINGER: Duration = Duration::from_millis(300);
@@ -100,6 +107,8 @@ pub struct IpcPlantPort {
     command_origin: Option<u128>,
     /// Say on stderr, every few seconds, who the handshake still waits for.
     announce_waiting: bool,
+    /// Allocated once (up to [`MAX_INTRUDERS`]): naming one costs no allocation mid-run.
+    intruders: Vec<Intruder>,
 }
 
 impl IpcPlantPort {
@@ -135,6 +144,7 @@ impl IpcPlantPort {
             secret,
             command_origin: None,
             announce_waiting: false,
+            intruders: Vec::with_capacity(MAX_INTRUDERS),
         })
     }
 
@@ -144,48 +154,39 @@ impl IpcPlantPort {
         self
     }
 
-    /// Checks that `origin`, the publisher of a command, belongs to the flight software
-    /// that joined (learnt from the first command: the topic admits one publisher).
-    fn check_command_origin(&mut self, origin: u128) -> Result<(), BridgeError> {
+    /// Whether `origin`, the publisher of a command, belongs to the flight software that
+    /// joined (learnt from the first command: the topic admits one publisher); a command
+    /// from anyone else is named as an intruder's.
+    fn command_from_gnc(&mut self, origin: u128) -> bool {
         if self.command_origin == Some(origin) {
-            return Ok(());
+            return true;
         }
         let gnc_pid = self.gnc.as_ref().map(|p| p.pid).unwrap_or(0);
-        let sender = self
-            .command
-            .publishers()
-            .into_iter()
-            .find(|(id, _)| *id == origin)
-            .map(|(_, pid)| pid);
-        match (self.command_origin, sender) {
-            (None, Some(pid)) if pid == gnc_pid => {
-                self.command_origin = Some(origin);
-                Ok(())
-            }
-            (_, pid) => Err(BridgeError::Intruder(format!(
-                "a command from {}, not from the flight software that joined (pid {gnc_pid})",
-                pid.map(|p| format!("process {p}"))
-                    .unwrap_or_else(|| "a publisher that is gone".into())
-            ))),
+        let sender = self.command.publisher_pid(origin);
+        if self.command_origin.is_none() && sender == Some(gnc_pid) {
+            self.command_origin = Some(origin);
+            return true;
+        }
+        self.note_intruder(Intruder {
+            pid: sender.unwrap_or(0),
+            what: Intrusion::ForeignCommand,
+        });
+        false
+    }
+
+    /// Names an intruder once (without allocating: the list has its room).
+    fn note_intruder(&mut self, i: Intruder) {
+        if !self.intruders.contains(&i) && self.intruders.len() < MAX_INTRUDERS {
+            self.intruders.push(i);
         }
     }
 }
 
 impl IpcPlantPort {
-    /// Checks a Ready: this run, this interface and layout, this run's secret.
+    /// Checks a Ready sealed with this run's secret: this run, this interface and layout.
     fn check_ready(&self, r: &Ready, run_id: &str) -> Result<(), BridgeError> {
         check_header(&r.header, Kind::Ready, run_id).map_err(BridgeError::Rejected)?;
-        check_layout(r.layout_hash).map_err(BridgeError::Rejected)?;
-        if !verify(self.secret.as_ref(), r) {
-            let role = Role::from_u32(r.role).map(|r| r.as_str()).unwrap_or("?");
-            return Err(BridgeError::Intruder(format!(
-                "process {} answered as {role} without this run's secret \
-                 ({}; the launcher hands it to the processes it starts)",
-                r.pid,
-                crate::auth::SECRET_ENV
-            )));
-        }
-        Ok(())
+        check_layout(r.layout_hash).map_err(BridgeError::Rejected)
     }
 }
 
@@ -225,8 +226,29 @@ impl PlantPort for IpcPlantPort {
             }
             let deadline = (Instant::now() + Duration::from_millis(100)).min(start + timeout);
             let got = wait_until(&self.ready, &self.policy, deadline, None, || {
-                self.ready.try_recv()
+                self.ready.try_recv_from()
             })?;
+            // A Ready without this run's secret is a local process's that was not invited:
+            // named, and the handshake goes on for the flight software that holds it.
+            let got = match got {
+                Some((r, origin)) if !verify(self.secret.as_ref(), &r) => {
+                    let role = Role::from_u32(r.role).map(|r| r.as_str()).unwrap_or("?");
+                    let pid = self.ready.publisher_pid(origin).unwrap_or(r.pid);
+                    self.note_intruder(Intruder {
+                        pid,
+                        what: Intrusion::UnsealedReady(role),
+                    });
+                    if self.announce_waiting {
+                        eprintln!(
+                            "plant: intruder: process {pid} answered as {role} without this \
+                             run's secret ({}): ignored",
+                            crate::auth::SECRET_ENV
+                        );
+                    }
+                    None
+                }
+                got => got.map(|(r, _)| r),
+            };
             if let Some(r) = got {
                 if let Err(e) = self.check_ready(&r, &run_id) {
                     // Refused: the End that follows lingers until this process has read it.
@@ -308,15 +330,15 @@ impl PlantPort for IpcPlantPort {
 
     fn command(&mut self, deadline: Instant) -> Result<Option<Command>, BridgeError> {
         let peer = self.gnc.clone();
-        let got = wait_until(&self.command, &self.policy, deadline, peer.as_ref(), || {
-            self.command.try_recv_from()
-        })?;
-        let got = match got {
-            Some((c, origin)) => {
-                self.check_command_origin(origin)?;
-                Some(c)
+        let got = loop {
+            let got = wait_until(&self.command, &self.policy, deadline, peer.as_ref(), || {
+                self.command.try_recv_from()
+            })?;
+            match got {
+                Some((c, origin)) if self.command_from_gnc(origin) => break Some(c),
+                Some(_) => {}
+                None => break None,
             }
-            None => None,
         };
         if let (Some(c), Some(p)) = (&got, self.gnc.as_mut()) {
             p.last_tick = c.header.tick;
@@ -350,6 +372,10 @@ impl PlantPort for IpcPlantPort {
 
     fn gnc(&self) -> Option<Peer> {
         self.gnc.clone()
+    }
+
+    fn intruders(&self) -> &[Intruder] {
+        &self.intruders
     }
 }
 

@@ -4,7 +4,7 @@
 use std::time::{Duration, Instant};
 
 use spacehil_bridge::ports::{IpcPlantPort, PlantPort};
-use spacehil_bridge::{BridgeError, Peer};
+use spacehil_bridge::{BridgeError, Intruder, Peer};
 use spacehil_interface::{
     name_bytes, Command, End, EndReason, Event, Header, Hello, Kind, Measurement, Truth,
 };
@@ -160,5 +160,9 @@ impl PlantPort for Probe {
 
     fn gnc(&self) -> Option<Peer> {
         self.port.gnc()
+    }
+
+    fn intruders(&self) -> &[Intruder] {
+        self.port.intruders()
     }
 }

@@ -93,6 +93,9 @@ enum spacehil_event_kind {
     SPACEHIL_EVENT_COMMAND_REJECTED = 10,
     /* Realtime: the command was not there by its deadline; the last one was held. */
     SPACEHIL_EVENT_DEADLINE_MISS = 11,
+    /* A process without the right to took part (a Ready without the run's secret, a
+     * command from another publisher): ignored. index is its pid; the text says what. */
+    SPACEHIL_EVENT_INTRUDER = 13,
 };
 
 /* Phases of the flight software's task, in Telemetry.phase; the recorder tells

@@ -452,6 +452,9 @@ interface_enum! {
         CommandRejected = 10,
         /// Realtime: the command was not there by its deadline; the last one was held.
         DeadlineMiss = 11,
+        /// A process without the right to took part (a Ready without the run's secret, a
+        /// command from another publisher): ignored. `index` is its pid; the text says what.
+        Intruder = 13,
     }
 }
 

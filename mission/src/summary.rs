@@ -54,6 +54,10 @@ pub struct RunSummary {
     /// What the adaptive integrator did (only with one; absent from the JSON otherwise).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub integration: Option<IntegrationSummary>,
+    /// The processes that tried to take part without the right to, ignored (absent from
+    /// the JSON when there were none).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub intruders: Vec<String>,
     /// Why the run failed, typed (only in a failed run; absent from the JSON otherwise).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub error: Option<RunError>,

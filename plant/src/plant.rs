@@ -336,7 +336,10 @@ impl Plant {
                     pair.0, pair.1
                 ),
             ),
-            EventKind::CommandRejected | EventKind::DeadlineMiss | EventKind::IntegrationStats => {}
+            EventKind::CommandRejected
+            | EventKind::DeadlineMiss
+            | EventKind::IntegrationStats
+            | EventKind::Intruder => {}
         }
     }
 }

@@ -95,7 +95,7 @@ fn group(kind: u32) -> u32 {
 
 fn level_of(kind: u32) -> Level {
     match EventKind::from_u32(kind) {
-        Some(EventKind::CommandRejected) => Level::Error,
+        Some(EventKind::CommandRejected | EventKind::Intruder) => Level::Error,
         Some(EventKind::ContactEnd | EventKind::IntegrationStats) => Level::Info,
         _ => Level::Warn,
     }
@@ -125,6 +125,7 @@ fn plural(kind: u32) -> &'static str {
         Some(EventKind::JointVelocityLimit) => "rate limit hits",
         Some(EventKind::CommandRejected) => "rejected commands",
         Some(EventKind::DeadlineMiss) => "deadline misses",
+        Some(EventKind::Intruder) => "intruders",
         _ => "events",
     }
 }

@@ -13,8 +13,8 @@ use spacehil_bridge::BridgeError;
 use spacehil_config::Scenario;
 use spacehil_interface::check::{check_command, Rejected};
 use spacehil_interface::{
-    digest_message, layout_hash, name_bytes, Command, End, EndReason, Event, EventKind, Header,
-    Hello, Kind, DIGEST_START, HELLO_RECORDER, MAX_JOINTS,
+    digest_message, layout_hash, name_bytes, write_text, Command, End, EndReason, Event, EventKind,
+    Header, Hello, Kind, DIGEST_START, HELLO_RECORDER, MAX_JOINTS,
 };
 
 use spacehil_mission::{ContactPairSummary, FailureKind, RunError, RunStats, RunSummary};
@@ -175,6 +175,8 @@ struct Run<'a> {
     queue: [Command; LATENCY_RING],
     /// A fault event (rejected command, deadline miss) of the current tick.
     fault_event: [Event; 1],
+    /// How many of the port's intruders have been told in an event.
+    intruders_told: usize,
 }
 
 impl Run<'_> {
@@ -188,7 +190,26 @@ impl Run<'_> {
         s.deadline_misses = self.deadline_misses;
         contact_details(self.plant, &mut s);
         s.integration = self.plant.integration_summary();
+        s.intruders = self
+            .port
+            .intruders()
+            .iter()
+            .map(|i| i.to_string())
+            .collect();
         s
+    }
+
+    /// An event for each intruder the port named since the last look (none is the rule:
+    /// one comparison per tick).
+    fn tell_intruders(&mut self, k: u64) {
+        while let Some(&i) = self.port.intruders().get(self.intruders_told) {
+            self.intruders_told += 1;
+            self.fault_event(k, EventKind::Intruder, "");
+            let ev = &mut self.fault_event[0];
+            ev.index = i.pid;
+            write_text(&mut ev.text, format_args!("intruder: {i}"));
+            let _ = self.port.publish_events(&self.fault_event);
+        }
     }
 
     fn fail(&self, e: RunError, end: String) -> Box<Failure> {
@@ -220,6 +241,7 @@ impl Run<'_> {
         ev.header.tick = k;
         ev.header.t_ns = self.plant.t_ns();
         ev.kind = kind as u32;
+        ev.index = 0;
         ev.text = name_bytes(text);
     }
 
@@ -343,6 +365,7 @@ impl Run<'_> {
             return Err(self.fail(run_error(&e), end));
         }
         let applied = self.command_for(k)?;
+        self.tell_intruders(k);
         self.stream_digest = digest_message(self.stream_digest, &applied);
         self.plant.step(&applied);
         if !self.plant.is_finite() {
@@ -426,7 +449,9 @@ pub fn run_node(
             limit: 0.0,
             text: [0; 96],
         }],
+        intruders_told: 0,
     };
+    run.tell_intruders(0);
     for k in 0..opts.ticks {
         run.tick(k)?;
         progress(k + 1, opts.ticks);

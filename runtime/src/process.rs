@@ -22,6 +22,12 @@ pub fn signal_name(sig: i32) -> String {
     name.to_string()
 }
 
+/// Asks `child`'s whole process group to end (SIGTERM).
+pub fn terminate_group(child: &Child) {
+    // SAFETY: kill(2) on the process group this launcher created for the child.
+    unsafe { libc::kill(-(child.id() as i32), libc::SIGTERM) };
+}
+
 /// Ends `child`'s whole process group (SIGKILL) and reaps it.
 pub fn kill_group(child: &mut Child) {
     // SAFETY: kill(2) on the process group this launcher created for the child.

@@ -297,6 +297,23 @@ fn supervise(
             first_exit.get_or_insert(Instant::now());
         }
         let failed_now = parts.iter().any(|w| !w.running() && !w.ok());
+        // A participant that another one named as dead, stalled or stopped cannot finish
+        // anything: ended at once.
+        let named: Vec<&'static str> = parts
+            .iter()
+            .filter(|w| !w.running() && !w.ok())
+            .filter_map(|w| {
+                let role = w.failure.as_ref()?.role.as_deref()?;
+                ["plant", "gnc", "recorder"]
+                    .into_iter()
+                    .find(|r| *r == role && *r != w.role)
+            })
+            .collect();
+        for role in named {
+            if let Some(w) = parts.iter_mut().find(|w| w.role == role && w.running()) {
+                w.kill("stopped by the launcher (a peer named it as failed)");
+            }
+        }
         // A participant still stopped (SIGSTOP) once a peer gave up or the plant is gone
         // cannot finish anything: end it now rather than wait out the bound.
         let plant_gone = parts.iter().any(|w| w.role == "plant" && !w.running());
@@ -310,12 +327,18 @@ fn supervise(
         if let Some(t) = first_exit {
             let bound = if failed_now && !ticking {
                 startup_grace
+            } else if failed_now {
+                FAILED_BOUND
             } else {
                 follow_bound
             };
             // The recorder gets a little longer: once it has Hello it closes the log with
             // why the run ended, as soon as it sees the plant gone.
-            let recorder_bound = bound.max(startup_grace * 5).min(follow_bound);
+            let recorder_bound = if failed_now && ticking {
+                bound
+            } else {
+                bound.max(startup_grace * 5).min(follow_bound)
+            };
             let elapsed = t.elapsed();
             for w in parts.iter_mut() {
                 let b = if w.role == "recorder" {
@@ -323,8 +346,11 @@ fn supervise(
                 } else {
                     bound
                 };
-                if elapsed > b {
-                    w.kill("stopped by the launcher (it did not end after its peers)");
+                if elapsed > b && w.terminated_at.is_none() {
+                    w.terminate("stopped by the launcher (it did not end after its peers)");
+                }
+                if w.terminated_at.is_some_and(|t| t.elapsed() > TERM_GRACE) {
+                    w.kill("killed by the launcher (it did not end on SIGTERM)");
                 }
             }
             if parts.iter().all(|w| !w.running()) {
@@ -347,6 +373,12 @@ fn supervise(
     }
     out
 }
+
+/// How long the others may take to end once a participant failed mid-run (the recorder
+/// closes its log on the plant's End in a few ms), before SIGTERM; and how long after
+/// SIGTERM before SIGKILL. Together within the 1.5 s stop bound of a named failure.
+const FAILED_BOUND: Duration = Duration::from_millis(900);
+const TERM_GRACE: Duration = Duration::from_millis(300);
 
 /// How long the launcher waits for the last lines of participants that have exited.
 const DRAIN_BOUND: Duration = Duration::from_secs(5);

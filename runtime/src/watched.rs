@@ -10,7 +10,7 @@ use std::time::{Duration, Instant};
 use spacehil_bridge::ipc::{pid_state, PidState};
 use spacehil_mission::RunError;
 
-use crate::process::{kill_group, signal_name};
+use crate::process::{kill_group, signal_name, terminate_group};
 
 /// Lines of one of a child's output streams, read on a thread.
 pub fn lines_of(stream: impl std::io::Read + Send + 'static) -> mpsc::Receiver<String> {
@@ -41,6 +41,8 @@ pub struct Watched {
     pub(crate) stopped_since: Option<Instant>,
     /// Killed by the launcher (it did not follow its peers).
     pub killed_by_launcher: bool,
+    /// When the launcher sent it SIGTERM.
+    pub terminated_at: Option<Instant>,
     stderr: Option<mpsc::Receiver<String>>,
     pub stderr_lines: Vec<String>,
     /// Why it failed, as it said in its `failure {json}` line (spacehil's own participants
@@ -64,6 +66,7 @@ impl Watched {
             stopped_for: Duration::ZERO,
             stopped_since: None,
             killed_by_launcher: false,
+            terminated_at: None,
             stderr,
             stderr_lines: Vec::new(),
             failure: None,
@@ -124,6 +127,17 @@ impl Watched {
         self.status
             .and_then(|s| s.signal())
             .filter(|_| !self.killed_by_launcher)
+    }
+
+    /// Asks it to end (SIGTERM to its process group), once; [`Watched::kill`] follows if it
+    /// does not.
+    pub fn terminate(&mut self, why: &str) {
+        if self.running() && self.terminated_at.is_none() {
+            terminate_group(&self.child);
+            self.terminated_at = Some(Instant::now());
+            self.killed_by_launcher = true;
+            self.stderr_lines.push(format!("{}: {why}", self.role));
+        }
     }
 
     pub fn kill(&mut self, why: &str) {

@@ -82,6 +82,8 @@ class EventKind(enum.IntEnum):
     """A command was rejected (wrong tick, NaN/Inf, wrong length, wrong version)."""
     DEADLINE_MISS = 11
     """Realtime: the command was not there by its deadline; the last one was held."""
+    INTRUDER = 13
+    """A process without the right to took part (a Ready without the run's secret, a command from another publisher): ignored. index is its pid; the text says what."""
 
 
 class GncPhase(enum.IntEnum):
