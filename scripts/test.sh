@@ -8,7 +8,7 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 scripts/prereqs.sh
-if ! .venv/bin/python -c "import pinocchio, pytest, numpy, iceoryx2, mcap, mcap_ros2, zstandard, foxglove_schemas_protobuf, setuptools, websockets, maturin, pandas, matplotlib" 2>/dev/null; then
+if ! .venv/bin/python -c "import pinocchio, pytest, numpy, iceoryx2, mcap, mcap_ros2, zstandard, foxglove_schemas_protobuf, setuptools, websockets, maturin, pandas, matplotlib, junitparser" 2>/dev/null; then
   echo "== creating .venv with the test oracles (scripts/requirements.txt: about 530 MB from PyPI, once)"
   python3 -m venv .venv
   if ! .venv/bin/pip install --disable-pip-version-check -q -r scripts/requirements.txt; then

@@ -8,11 +8,13 @@
 
 mod capture;
 mod grasp;
+pub mod junit;
 mod outcome;
 mod pose_error;
 mod settle;
 mod stats;
 mod summary;
+pub mod verdict;
 
 pub use capture::CaptureTask;
 pub use grasp::{GraspStats, GraspSummary, GRASP_CONFIRM_S};

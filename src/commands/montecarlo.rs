@@ -44,6 +44,12 @@ pub struct McArgs {
     /// finished in this folder.
     #[arg(long)]
     pub restart: bool,
+    /// Write the campaign as JUnit XML for a CI system: a test case per run, with its
+    /// seed and the scenario's [success] criteria as properties and a failure element when
+    /// it failed or missed one (a run not done yet fails too). Written even when
+    /// interrupted.
+    #[arg(long, value_name = "FILE.xml")]
+    pub junit: Option<PathBuf>,
 }
 
 /// A count that must be at least 1 (`--jobs 0` is a mistake, not "one").
@@ -122,12 +128,21 @@ pub fn run(args: &McArgs, sub: &Option<McCommand>) -> Result<()> {
         return Ok(());
     }
     let options = args.options()?;
+    if let Some(path) = &args.junit {
+        super::output::check_output("--junit", path, &[options.scenario.clone()], true)?;
+    }
     let mut terminal = Terminal {
         bar: Progress::counting("run"),
     };
     let done = campaign::run(&options, &mut terminal)?;
     let dir = std::fs::canonicalize(&options.out)?;
     print!("{}", done.aggregate.text(&dir));
+    if let Some(path) = &args.junit {
+        let base = spacehil_config::Scenario::from_file(&options.scenario)?;
+        let xml = campaign::results::campaign_junit(&dir, &base)?;
+        std::fs::write(path, xml).map_err(|e| anyhow!("{}: {e}", path.display()))?;
+        println!("  junit      {}", path.display());
+    }
     let (wall, jobs, mode) = (done.wall_s, done.jobs, done.mode);
     if done.interrupted {
         return Err(anyhow!(

@@ -51,11 +51,25 @@ fn run_inputs(scenario: &Path, s: &Scenario, opts: &RunOptions) -> Vec<PathBuf> 
     inputs
 }
 
-fn write_summary(path: &Option<PathBuf>, v: &RunSummary) -> Result<()> {
-    if let Some(p) = path {
+/// The summary's reports: --summary-json, and --junit.
+fn write_summary(log: &LogArgs, s: &Scenario, name: &str, v: &RunSummary) -> Result<()> {
+    if let Some(p) = &log.summary_json {
         std::fs::write(p, v.to_json()).map_err(|e| anyhow!("{}: {e}", p.display()))?;
     }
+    if let Some(p) = &log.junit {
+        let case = spacehil_mission::verdict::test_case("spacehil.run", name, &s.spec.success, v);
+        write_junit(p, name, case)?;
+    }
     Ok(())
+}
+
+fn write_junit(path: &Path, name: &str, case: spacehil_mission::junit::TestCase) -> Result<()> {
+    use spacehil_mission::junit::{junit, TestSuite};
+    let xml = junit(&[TestSuite {
+        name: format!("spacehil run: {name}"),
+        cases: vec![case],
+    }]);
+    std::fs::write(path, xml).map_err(|e| anyhow!("{}: {e}", path.display()))
 }
 
 /// The run in this process: plant and GNC in this thread, a recorder thread with --log.
@@ -69,6 +83,7 @@ fn run_here(
 ) -> Result<()> {
     let mut node_opts = opts.node_options(s, run_id);
     let live_wait = live_wait(log)?;
+    let name = log_run_id.clone();
     let thread_log = log.recorder().then(|| ThreadLog {
         out: log.log.clone(),
         log_run_id,
@@ -86,9 +101,10 @@ fn run_here(
         bar.update(k, n)
     })
     .map_err(|e| anyhow!(e))?;
-    let (summary, err, recorded) = (out.summary, out.error, out.log);
+    let (mut summary, err, recorded) = (out.summary, out.error, out.log);
+    summary.error = summary.error.take().or_else(|| err.clone());
     print_summary(run_id, &summary);
-    write_summary(&log.summary_json, &summary)?;
+    write_summary(log, s, &name, &summary)?;
     if let (Some(path), Some(w)) = (&log.log, &recorded) {
         match w {
             Ok(l) => println!(
@@ -165,27 +181,32 @@ pub fn run(
     remote: Option<Remote>,
     log: &LogArgs,
 ) -> Result<()> {
-    with_error_json(scenario, opts, log, || {
+    with_failure_reports(scenario, opts, log, || {
         run_checked(scenario, opts, run_id, in_process, gnc_cmd, remote, log)
     })
 }
 
-/// `go`, and with --error-json why it failed, typed, in that file (checked writable first).
-fn with_error_json(
+/// `go`, and when it fails: with --error-json why, typed, in that file; with --junit a
+/// failed test case when the run got no summary to judge (both checked writable first).
+fn with_failure_reports(
     scenario: &Path,
     opts: &RunOptions,
     log: &LogArgs,
     go: impl FnOnce() -> Result<()>,
 ) -> Result<()> {
-    let Some(path) = &log.error_json else {
+    if log.error_json.is_none() && log.junit.is_none() {
         return go();
-    };
+    }
     let inputs = match opts.scenario(scenario) {
         Ok(s) => run_inputs(scenario, &s, opts),
         Err(_) => vec![scenario.to_path_buf()],
     };
-    check_output("--error-json", path, &inputs, log.force)?;
-    let _ = std::fs::remove_file(path);
+    for (flag, path) in [("--error-json", &log.error_json), ("--junit", &log.junit)] {
+        if let Some(path) = path {
+            check_output(flag, path, &inputs, log.force)?;
+            let _ = std::fs::remove_file(path);
+        }
+    }
     let result = go();
     if let Err(e) = &result {
         // What went wrong before a run could start is in its input (or the options).
@@ -193,8 +214,23 @@ fn with_error_json(
             .downcast_ref::<RunError>()
             .cloned()
             .unwrap_or_else(|| RunError::new(FailureKind::Input, None, e.to_string()));
-        std::fs::write(path, typed.to_json() + "\n")
-            .map_err(|w| anyhow!("{}: {w} (the run failed: {e})", path.display()))?;
+        if let Some(path) = &log.error_json {
+            std::fs::write(path, typed.to_json() + "\n")
+                .map_err(|w| anyhow!("{}: {w} (the run failed: {e})", path.display()))?;
+        }
+        if let Some(path) = log.junit.as_ref().filter(|p| !p.exists()) {
+            let name = scenario
+                .file_stem()
+                .map(|f| f.to_string_lossy().to_string())
+                .unwrap_or_else(|| "run".into());
+            let case = spacehil_mission::junit::TestCase {
+                classname: "spacehil.run".into(),
+                name: name.clone(),
+                failure: Some((format!("the run failed: {}", typed.message), String::new())),
+                ..Default::default()
+            };
+            write_junit(path, &name, case)?;
+        }
     }
     result
 }
@@ -260,6 +296,7 @@ fn run_checked(
     }
     run_processes(
         scenario,
+        &s,
         opts,
         &run_id,
         &log_run_id,
@@ -270,8 +307,10 @@ fn run_checked(
 }
 
 /// The run as processes: plant, flight software and (with --log) recorder, supervised.
+#[allow(clippy::too_many_arguments)]
 fn run_processes(
     scenario: &Path,
+    s: &Scenario,
     opts: &RunOptions,
     run_id: &str,
     log_run_id: &str,
@@ -366,7 +405,7 @@ fn run_processes(
     }
     if let Some(v) = &summary {
         print_summary(run_id, v);
-        write_summary(&log.summary_json, v)?;
+        write_summary(log, s, log_run_id, v)?;
     }
     if let Some(path) = &log.log {
         report_log(&mut sup, path, &outcome);

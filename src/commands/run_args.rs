@@ -147,12 +147,18 @@ pub struct LogArgs {
     /// null) and `message`. Nothing is written when the run completes.
     #[arg(long, value_name = "FILE.json")]
     pub error_json: Option<PathBuf>,
+    /// Write the verdict as JUnit XML for a CI system: one test case, the scenario's
+    /// [success] criteria each a property (PASS or FAIL with what was measured), a failure
+    /// element naming what was not met or why the run failed. Written whether the run
+    /// passes or not.
+    #[arg(long, value_name = "FILE.xml")]
+    pub junit: Option<PathBuf>,
     /// With --log: the run id written into the log (default: --run-id, else
     /// `<scenario>-seed<seed>`).
     #[arg(long, value_name = "ID")]
     pub log_run_id: Option<String>,
-    /// Overwrite an existing --log, --summary-json or --error-json file (never an input of
-    /// the run).
+    /// Overwrite an existing --log, --summary-json, --error-json or --junit file (never an
+    /// input of the run).
     #[arg(long)]
     pub force: bool,
     /// Stream the run live to Foxglove or Lichtblick: a Foxglove WebSocket server on

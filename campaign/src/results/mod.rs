@@ -14,7 +14,10 @@ use spacehil_plot::{plot_errors, plot_settle_times, Criterion, RunSeries};
 use crate::record::{RunRecord, RunStatus};
 use crate::{read_json, run_stem, write_json};
 
+mod junit;
 mod report;
+
+pub use junit::campaign_junit;
 
 use report::{write_csv, write_report};
 
