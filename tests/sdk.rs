@@ -248,6 +248,84 @@ fn c_and_cpp_examples_build_against_the_installed_sdk_and_fly_a_run() {
 }
 
 #[test]
+fn a_c_controllers_console_is_kept_beside_the_log_and_on_gnc_console() {
+    let _one = serial();
+    let prefix = install("console");
+    let dir = prefix.parent().unwrap().to_path_buf();
+    let c = dir.join("pd_hold");
+    build(&prefix, "cc", "-std=c11", "examples/c/pd_hold.c", &c);
+    let log = dir.join("console.mcap");
+    let out = ok(
+        "spacehil run",
+        Command::new(exe())
+            .arg("run")
+            .arg(repo().join("config/scenarios/motion_sync.toml"))
+            .args(["--duration", "25", "--force", "--gnc-cmd"])
+            .arg(&c)
+            .arg("--log")
+            .arg(&log)
+            .output()
+            .unwrap(),
+    );
+    let console = dir.join("console.gnc.txt");
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        stdout.contains(&format!("console    {}", console.display())),
+        "{stdout}"
+    );
+    let text = std::fs::read_to_string(&console).unwrap();
+    for want in [
+        "err| pd_hold: SDK ",
+        "out| pd_hold: holding 7 joints at their first measurement",
+        "out| pd_hold: tick 0, t = 0.0 s",
+        "out| pd_hold: tick 2000, t = 20.0 s",
+        "err| pd_hold: 2500 commands; the plant ended the run: completed",
+    ] {
+        assert!(text.contains(want), "{want:?} not in:\n{text}");
+    }
+    // The log, read by the Python `mcap` package: the printf lines on /gnc/console, as
+    // foxglove.Log, in order, stdout at INFO and stderr at WARNING.
+    let python = repo().join(".venv/bin/python");
+    if !python.is_file() {
+        assert!(std::env::var("CI").is_err(), "CI has .venv");
+        return;
+    }
+    let script = r#"
+import json, sys
+from mcap.reader import make_reader
+with open(sys.argv[1], "rb") as f:
+    r = make_reader(f)
+    rows = []
+    for schema, channel, message in r.iter_messages(topics=["/gnc/console"]):
+        assert schema.name == "foxglove.Log", schema.name
+        j = json.loads(message.data)
+        rows.append((message.log_time, j["level"], j["name"], j["message"]))
+times = [t for t, *_ in rows]
+assert times == sorted(times), "log times in order"
+by_text = {m: (level, name) for _, level, name, m in rows}
+assert by_text["pd_hold: tick 1000, t = 10.0 s"] == (2, "gnc.stdout"), by_text
+assert any(m.startswith("pd_hold: SDK ") and v == (3, "gnc.stderr") for m, v in by_text.items())
+print(len(rows))
+"#;
+    let read = ok(
+        "python mcap",
+        Command::new(&python)
+            .arg("-c")
+            .arg(script)
+            .arg(&log)
+            .output()
+            .unwrap(),
+    );
+    let rows: usize = String::from_utf8_lossy(&read.stdout)
+        .trim()
+        .parse()
+        .unwrap();
+    // The first lines are read before the first tick is logged, the last one (after End)
+    // may come after the log closed: all of the run's own lines are there.
+    assert!(rows >= 5, "{rows} console lines in the log");
+}
+
+#[test]
 fn a_cmake_project_finds_the_installed_sdk() {
     let _one = serial();
     if Command::new("cmake").arg("--version").output().is_err() {

@@ -23,6 +23,9 @@ static int fail(spacehil_fsw *h, const char *what) {
 
 int main(int argc, char **argv) {
     const double kp = 10.0, kd = 1.0;
+    /* Line by line: under spacehil run each line reaches the console file and the log's
+     * /gnc/console as it is printed, not when a pipe's buffer fills. */
+    setvbuf(stdout, NULL, _IOLBF, 0);
     spacehil_fsw *h = NULL;
     /* The run id: the first argument, else SPACEHIL_RUN_ID (set by spacehil run). */
     if (spacehil_fsw_open(&h, argc > 1 ? argv[1] : NULL) != SPACEHIL_FSW_OK)
@@ -47,8 +50,13 @@ int main(int argc, char **argv) {
         if (got != SPACEHIL_FSW_MEASUREMENT)
             return fail(h, "waiting for a measurement");
         unsigned n = m.header.n;
-        if (commands == 0)
+        if (commands == 0) {
             memcpy(q0, m.joint_position, n * sizeof(double));
+            printf("pd_hold: holding %u joints at their first measurement\n", n);
+        }
+        if (m.header.tick % 1000 == 0)
+            printf("pd_hold: tick %llu, t = %.1f s\n", (unsigned long long)m.header.tick,
+                   m.header.t_ns * 1e-9);
         if (m.header.tick == hello.ticks)
             continue; /* the last measurement needs no command */
         for (unsigned i = 0; i < n; i++) {

@@ -133,6 +133,10 @@ pub struct LogSummary {
     pub grasp: Option<spacehil_mission::GraspSummary>,
     /// The adaptive integrator's statistics (None with a fixed step).
     pub integration: Option<spacehil_mission::IntegrationSummary>,
+    /// The flight software's console lines logged on `/gnc/console`, and those left out
+    /// past the log's cap (they are in the console's text file).
+    pub console_lines: u64,
+    pub console_dropped: u64,
 }
 
 /// The summary metadata (the `spacehil.summary` record) of a finished log, as text.
@@ -189,6 +193,11 @@ pub(crate) fn summary_metadata(s: &LogSummary) -> BTreeMap<String, String> {
     }
     if let Some(i) = &s.integration {
         integration_metadata(&mut m, i);
+    }
+    // Only when the flight software printed: a silent one leaves the log as it was.
+    if s.console_lines > 0 {
+        m.insert("console_lines".into(), s.console_lines.to_string());
+        m.insert("console_dropped".into(), s.console_dropped.to_string());
     }
     m
 }

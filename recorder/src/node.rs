@@ -22,7 +22,7 @@ use spacehil_interface::{
 };
 
 use crate::error::RecordError;
-use crate::writer::{run_metadata, LogOptions, LogSummary, LogWriter};
+use crate::writer::{run_metadata, ConsoleStream, LogOptions, LogSummary, LogWriter};
 
 /// How long the recorder sleeps between polls of its inputs.
 const POLL: Duration = Duration::from_micros(500);
@@ -44,6 +44,44 @@ pub struct RecorderOptions {
     pub stall_timeout: Duration,
     /// The run's secret (see `spacehil_bridge::auth`), if it is authenticated.
     pub secret: Option<RunSecret>,
+    /// Read the flight software's console from stdin (the launcher's copy: a line each,
+    /// `O<TAB>text` for stdout, `E<TAB>text` for stderr) onto `/gnc/console`.
+    pub console_stdin: bool,
+}
+
+/// The console lines waiting for the recorder's loop (more are dropped, and counted).
+const CONSOLE_QUEUE: usize = 4096;
+
+/// Reads the launcher's copy of the flight software's console from stdin, on a thread.
+fn console_from_stdin() -> std::sync::mpsc::Receiver<(ConsoleStream, String)> {
+    use std::io::BufRead;
+    let (tx, rx) = std::sync::mpsc::sync_channel(CONSOLE_QUEUE);
+    std::thread::spawn(move || {
+        let mut stdin = std::io::stdin().lock();
+        let mut line = Vec::new();
+        loop {
+            line.clear();
+            match stdin.read_until(b'\n', &mut line) {
+                Ok(0) | Err(_) => break,
+                Ok(_) => {}
+            }
+            let text = String::from_utf8_lossy(&line);
+            let text = text.trim_end_matches(['\n', '\r']);
+            let (stream, text) = match text.split_once('\t') {
+                Some(("E", t)) => (ConsoleStream::Stderr, t),
+                Some((_, t)) => (ConsoleStream::Stdout, t),
+                None => (ConsoleStream::Stdout, text),
+            };
+            // A full queue (a recorder behind a chatty binary) drops the line here; the
+            // console's text file has it.
+            if let Err(std::sync::mpsc::TrySendError::Disconnected(_)) =
+                tx.try_send((stream, text.to_string()))
+            {
+                break;
+            }
+        }
+    });
+    rx
 }
 
 /// What the recorder did.
@@ -207,6 +245,7 @@ fn record(
 ) -> Result<Recorded, RecordError> {
     let mut last_heard = Instant::now();
     let mut top_truth: Option<u64> = None;
+    let console = opts.console_stdin.then(console_from_stdin);
     loop {
         let (got, end) = inputs.drain(&mut log, &mut top_truth)?;
         if let Some(end) = end {
@@ -214,6 +253,10 @@ fn record(
         }
         if let Some(k) = top_truth {
             log.release_below(k)?;
+        }
+        // After the ticks written: a line is logged at the last tick before it was read.
+        for (stream, text) in console.iter().flat_map(|rx| rx.try_iter()) {
+            log.push_console(stream, &text)?;
         }
         if got > 0 {
             last_heard = Instant::now();

@@ -95,6 +95,23 @@ pub struct LogWriter {
     pending: Pending,
     /// The run's story on `/log`.
     story: Story,
+    /// Channels made so far (the next one's id without a file).
+    n_channels: u16,
+    /// `/gnc/console`, made with the flight software's first line.
+    console: Option<u16>,
+}
+
+/// The most console lines of the flight software a log holds (the console's text file
+/// has them all, up to its own cap).
+pub const MAX_CONSOLE_LINES: u64 = 20_000;
+/// The longest console line a log holds [bytes]; longer ones are cut.
+pub const MAX_CONSOLE_LINE: usize = 2_000;
+
+/// A line of the flight software's console.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum ConsoleStream {
+    Stdout,
+    Stderr,
 }
 
 impl LogWriter {
@@ -192,7 +209,11 @@ impl LogWriter {
             )?),
             None => None,
         };
-        let Sinks { mcap, live, .. } = sinks;
+        let Sinks {
+            mcap,
+            live,
+            n_channels,
+        } = sinks;
         if let Some(l) = live.as_ref().filter(|_| !opts.live_wait.is_zero()) {
             if !l.wait_for_viewer(opts.live_wait) {
                 eprintln!(
@@ -235,6 +256,8 @@ impl LogWriter {
             },
             pending: Pending::default(),
             story: Story::new(scenario),
+            n_channels,
+            console: None,
         };
         let mut h = *hello;
         // What differs from run to run of the same stream stays out of the log.
@@ -309,6 +332,67 @@ impl LogWriter {
             self.raw(self.ch.log, line.t_ns, j.buf.as_bytes())?;
         }
         Ok(())
+    }
+
+    /// A line the flight software printed, on `/gnc/console` (`foxglove.Log`, INFO for
+    /// stdout, WARNING for stderr) at the time of the last tick written: when it was read.
+    /// The channel is made with the first line (the log of a silent flight software is
+    /// as it was); past [`MAX_CONSOLE_LINES`] lines are counted, not logged.
+    pub fn push_console(&mut self, stream: ConsoleStream, text: &str) -> Result<(), RecordError> {
+        if self.summary.console_lines >= MAX_CONSOLE_LINES {
+            self.summary.console_dropped += 1;
+            return Ok(());
+        }
+        let ch = match self.console {
+            Some(ch) => ch,
+            None => {
+                let mut sinks = Sinks {
+                    mcap: self.mcap.take(),
+                    live: self.live.take(),
+                    n_channels: self.n_channels,
+                };
+                let made = sinks.channel(
+                    "/gnc/console",
+                    schema::LOG,
+                    "jsonschema",
+                    schema::log_jsonschema().as_bytes(),
+                    "json",
+                );
+                (self.mcap, self.live, self.n_channels) =
+                    (sinks.mcap, sinks.live, sinks.n_channels);
+                *self.console.insert(made?)
+            }
+        };
+        self.summary.console_lines += 1;
+        let t_ns = self.t_of(self.summary.ticks);
+        let mut end = text.len().min(MAX_CONSOLE_LINE);
+        while !text.is_char_boundary(end) {
+            end -= 1;
+        }
+        let capped = self.summary.console_lines == MAX_CONSOLE_LINES;
+        let message = if capped {
+            format!(
+                "{} [spacehil: the log keeps the first {MAX_CONSOLE_LINES} console lines; \
+                 the console's text file has the rest]",
+                &text[..end]
+            )
+        } else {
+            text[..end].to_string()
+        };
+        let (level, name) = match stream {
+            ConsoleStream::Stdout => (Level::Info, "gnc.stdout"),
+            ConsoleStream::Stderr => (Level::Warn, "gnc.stderr"),
+        };
+        let mut j = crate::json::Json::default();
+        j.open();
+        j.time("timestamp", self.epoch_ns + t_ns);
+        j.int("level", level as i64);
+        j.string("message", &message);
+        j.string("name", name);
+        j.string("file", "");
+        j.int("line", 0);
+        j.close();
+        self.raw(ch, t_ns, j.buf.as_bytes())
     }
 
     fn t_of(&self, tick: u64) -> i64 {

@@ -5,6 +5,7 @@
 //! that failed, as a typed `RunError`; [`failure`] gives the transport's errors their kind.
 //! Statistics come from `spacehil-mission`, transports from `spacehil-bridge`.
 
+mod console;
 pub mod failure;
 pub mod in_process;
 pub mod lockstep;

@@ -14,6 +14,8 @@ use std::time::{Duration, Instant};
 use spacehil_bridge::auth::{RunSecret, SECRET_ENV};
 use spacehil_mission::{FailureKind, RunError, RunSummary};
 
+use crate::console::Console;
+pub use crate::console::{ConsoleOptions, ConsoleReport};
 pub use crate::process::{kill_group, signal_name};
 pub use crate::watched::{lines_of, Watched};
 
@@ -417,6 +419,10 @@ pub struct Supervisor {
     parts: Vec<Watched>,
     /// The plant's stdout: `progress K N` lines and its `summary {json}`.
     plant_out: Option<mpsc::Receiver<String>>,
+    /// The recorder's stdin, when it logs the flight software's console.
+    recorder_stdin: Option<std::process::ChildStdin>,
+    console_to_recorder: bool,
+    console: Option<Console>,
 }
 
 impl Supervisor {
@@ -430,25 +436,60 @@ impl Supervisor {
             peer_timeout,
             parts: Vec::new(),
             plant_out: None,
+            recorder_stdin: None,
+            console_to_recorder: false,
+            console: None,
         }
+    }
+
+    /// The recorder started from now on gets the flight software's console on its stdin
+    /// (`spacehil recorder --console-stdin`).
+    pub fn console_to_recorder(&mut self) {
+        self.console_to_recorder = true;
     }
 
     /// Starts `cmd` as the participant `role` ("plant", "gnc" or "recorder"; stdout and
     /// stderr as `cmd` sets them, the plant's piped). If it cannot start, the participants
     /// already started are stopped and the error names `what` failed to start.
-    pub fn spawn(
+    pub fn spawn(&mut self, role: &'static str, what: &str, cmd: Command) -> Result<(), RunError> {
+        self.spawn_keeping(role, what, cmd, None)
+    }
+
+    /// Starts the participant `role` as [`Supervisor::spawn`] does, its console (stdout and
+    /// stderr, both piped) kept as `console` says, and copied to the recorder when it
+    /// takes it.
+    pub fn spawn_keeping(
         &mut self,
         role: &'static str,
         what: &str,
         mut cmd: Command,
+        console: Option<ConsoleOptions>,
     ) -> Result<(), RunError> {
         participant(&mut cmd, &self.secret);
+        if role == "recorder" && self.console_to_recorder {
+            cmd.stdin(Stdio::piped());
+        }
+        if console.is_some() {
+            cmd.stdout(Stdio::piped()).stderr(Stdio::piped());
+        }
         match cmd.spawn() {
             Ok(mut child) => {
                 if role == "plant" {
                     self.plant_out = child.stdout.take().map(lines_of);
                 }
-                self.parts.push(Watched::new(role, child));
+                if role == "recorder" {
+                    self.recorder_stdin = child.stdin.take();
+                }
+                let watched = match console {
+                    Some(opts) => {
+                        let to_recorder = self.recorder_stdin.take();
+                        let (c, stderr) = Console::start(&mut child, opts, to_recorder);
+                        self.console = Some(c);
+                        Watched::with_stderr(role, child, Some(stderr))
+                    }
+                    None => Watched::new(role, child),
+                };
+                self.parts.push(watched);
                 Ok(())
             }
             Err(e) => {
@@ -500,6 +541,12 @@ impl Supervisor {
     /// Whether every participant exited 0.
     pub fn all_ok(&mut self) -> bool {
         self.parts.iter_mut().all(|w| w.ok())
+    }
+
+    /// What became of the kept console, once its streams ended (at most `bound` after the
+    /// participants did).
+    pub fn console_report(&mut self, bound: Duration) -> Option<ConsoleReport> {
+        self.console.take()?.finish(bound)
     }
 
     /// Who failed first, and why, after [`Supervisor::watch`].

@@ -50,12 +50,24 @@ pub struct Watched {
     pub failure: Option<RunError>,
 }
 
+/// How many of a participant's last stderr lines the launcher keeps (at least).
+const KEPT_LINES: usize = 1000;
+
 /// What a participant's `failure {json}` line starts with.
 pub(crate) const FAILURE_LINE: &str = "failure {";
 
 impl Watched {
     pub fn new(role: &'static str, mut child: Child) -> Self {
         let stderr = child.stderr.take().map(lines_of);
+        Self::with_stderr(role, child, stderr)
+    }
+
+    /// One whose stderr lines come from `stderr` (a reader that keeps its console).
+    pub fn with_stderr(
+        role: &'static str,
+        child: Child,
+        stderr: Option<mpsc::Receiver<String>>,
+    ) -> Self {
         Self {
             role,
             child,
@@ -195,6 +207,10 @@ impl Watched {
                 self.failure = Some(e);
                 return;
             }
+        }
+        // The last lines say what went wrong: a chatty stderr keeps its last thousand.
+        if self.stderr_lines.len() >= 2 * KEPT_LINES {
+            self.stderr_lines.drain(..KEPT_LINES);
         }
         self.stderr_lines.push(line);
     }

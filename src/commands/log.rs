@@ -59,6 +59,10 @@ pub struct RecorderArgs {
     /// How long to wait for the plant's Hello [ms].
     #[arg(long, default_value_t = 60_000)]
     pub startup_timeout_ms: u64,
+    /// Log the flight software's console from stdin on `/gnc/console` (what `spacehil run`
+    /// passes on: one line each, `O<TAB>text` for stdout, `E<TAB>text` for stderr).
+    #[arg(long)]
+    pub console_stdin: bool,
     /// Longest silence of a live plant before the log is closed [ms].
     #[arg(long, default_value_t = 5_000)]
     pub stall_timeout_ms: u64,
@@ -110,6 +114,7 @@ pub fn recorder(a: &RecorderArgs) -> Result<()> {
         startup_timeout: Duration::from_millis(a.startup_timeout_ms),
         stall_timeout: Duration::from_millis(a.stall_timeout_ms),
         secret: RunSecret::from_env().map_err(|e| anyhow!("recorder: {e}"))?,
+        console_stdin: a.console_stdin,
     };
     let rec = run_recorder(&scenario, &opts)
         .map_err(|e| super::node::reported(record_error(&e).prefixed("recorder: ")))?;

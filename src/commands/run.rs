@@ -22,7 +22,9 @@ use super::run_args::{gnc_command, log_metadata, plant_args, recorder_args};
 use super::run_summary::print_summary;
 
 use super::node::RunOptions;
-use spacehil_runtime::supervisor::{signal_name, Supervised, Supervisor};
+use spacehil_runtime::supervisor::{
+    signal_name, ConsoleOptions, ConsoleReport, Supervised, Supervisor,
+};
 
 /// `--live-wait-s`, checked.
 fn live_wait(log: &LogArgs) -> Result<Duration> {
@@ -348,8 +350,13 @@ fn run_processes(
     };
     let plant_args = plant_args(&scenario_abs, opts, run_id, &overrides_args, log.recorder());
     let mut sup = Supervisor::new(run_id, secret, Duration::from_millis(opts.peer_timeout_ms));
+    // A local flight software's console is kept (a remote one's is on its host).
+    let console = match remote {
+        Some(_) => None,
+        None => Some(console_options(scenario, s, opts, run_id, log)?),
+    };
     if log.recorder() {
-        let args = recorder_args(
+        let mut args = recorder_args(
             &scenario_abs,
             opts,
             run_id,
@@ -358,6 +365,10 @@ fn run_processes(
             gnc_cmd,
             &overrides_args,
         );
+        if console.is_some() {
+            args.push("--console-stdin".into());
+            sup.console_to_recorder();
+        }
         let mut cmd = Proc::new(&exe);
         cmd.args(&args)
             .stdout(Stdio::piped())
@@ -384,7 +395,7 @@ fn run_processes(
     } else {
         "flight software"
     };
-    sup.spawn("gnc", what, cmd)?;
+    sup.spawn_keeping("gnc", what, cmd, console)?;
     eprintln!("  {}", sup.pids());
     print_live(&log.live);
     if let Some(r) = remote {
@@ -392,6 +403,7 @@ fn run_processes(
     }
     let mut bar = Progress::new();
     let outcome = sup.watch(&mut |k, n| bar.update(k, n));
+    let console = sup.console_report(Duration::from_secs(2));
     let failure = failure(&mut sup, &outcome);
     let mut summary = outcome.summary.clone();
     if let Some(v) = summary.as_mut() {
@@ -410,12 +422,56 @@ fn run_processes(
     if let Some(path) = &log.log {
         report_log(&mut sup, path, &outcome);
     }
+    if let Some(c) = &console {
+        report_console(c);
+    }
     if remote.is_some() {
         report_link(&mut sup);
     }
     match failure {
         Some(e) => Err(e.into()),
         None => Ok(()),
+    }
+}
+
+/// Where the flight software's console goes, checked like the other outputs.
+fn console_options(
+    scenario: &Path,
+    s: &Scenario,
+    opts: &RunOptions,
+    run_id: &str,
+    log: &LogArgs,
+) -> Result<ConsoleOptions> {
+    let path = log.gnc_output(run_id);
+    let inputs = run_inputs(scenario, s, opts);
+    // The temporary folder's file is this run's own (its id is fresh).
+    let force = log.force || (log.gnc_output.is_none() && log.log.is_none());
+    check_output("--gnc-output", &path, &inputs, force)?;
+    let max_mb = log.gnc_output_max_mb;
+    if !(max_mb.is_finite() && max_mb >= 0.0) {
+        return Err(anyhow!(
+            "--gnc-output-max-mb {max_mb}: expected a number of megabytes, 0 or more"
+        ));
+    }
+    Ok(ConsoleOptions {
+        path,
+        max_bytes: (max_mb * 1e6) as u64,
+    })
+}
+
+/// Where the flight software's console went.
+fn report_console(c: &ConsoleReport) {
+    let what = match (c.lines, c.dropped) {
+        (0, 0) => "the flight software printed nothing".to_string(),
+        (n, 0) => format!("{n} lines of the flight software's stdout and stderr"),
+        (n, d) => format!(
+            "{n} lines of the flight software's stdout and stderr; {d} more left out past \
+             --gnc-output-max-mb"
+        ),
+    };
+    match &c.error {
+        Some(e) => println!("  console    not kept: {e}"),
+        None => println!("  console    {} ({what})", c.path.display()),
     }
 }
 

@@ -153,12 +153,23 @@ pub struct LogArgs {
     /// passes or not.
     #[arg(long, value_name = "FILE.xml")]
     pub junit: Option<PathBuf>,
+    /// Where the flight software's stdout and stderr go, each line with the wall time
+    /// since it started and the stream (default: `<log>.gnc.txt` beside --log, else
+    /// `spacehil-<run id>.gnc.txt` in the temporary folder; the summary says where). With
+    /// --log they are also logged on /gnc/console (foxglove.Log, at the tick they were
+    /// read; the first 20000 lines).
+    #[arg(long, value_name = "FILE.txt")]
+    pub gnc_output: Option<PathBuf>,
+    /// The cap of the --gnc-output file [MB]: a chattier flight software's further lines
+    /// are counted and left out (the file says so at its end).
+    #[arg(long, value_name = "MB", default_value_t = 64.0)]
+    pub gnc_output_max_mb: f64,
     /// With --log: the run id written into the log (default: --run-id, else
     /// `<scenario>-seed<seed>`).
     #[arg(long, value_name = "ID")]
     pub log_run_id: Option<String>,
-    /// Overwrite an existing --log, --summary-json, --error-json or --junit file (never an
-    /// input of the run).
+    /// Overwrite an existing --log, --summary-json, --error-json, --junit or --gnc-output
+    /// file (never an input of the run).
     #[arg(long)]
     pub force: bool,
     /// Stream the run live to Foxglove or Lichtblick: a Foxglove WebSocket server on
@@ -174,6 +185,19 @@ pub struct LogArgs {
 }
 
 impl LogArgs {
+    /// Where the flight software's console goes in run `run_id`.
+    pub(super) fn gnc_output(&self, run_id: &str) -> PathBuf {
+        match (&self.gnc_output, &self.log) {
+            (Some(p), _) => p.clone(),
+            (None, Some(log)) => {
+                let mut name = log.file_stem().unwrap_or_default().to_os_string();
+                name.push(".gnc.txt");
+                log.with_file_name(name)
+            }
+            (None, None) => std::env::temp_dir().join(format!("spacehil-{run_id}.gnc.txt")),
+        }
+    }
+
     /// Whether a recorder takes part (a log, a live view or both).
     pub(super) fn recorder(&self) -> bool {
         self.log.is_some() || self.live.is_some()
