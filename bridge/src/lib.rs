@@ -14,5 +14,6 @@ pub mod ports;
 pub mod reclaim;
 mod session;
 pub mod spin;
+pub mod timing;
 
 pub use error::{BridgeError, Intruder, Intrusion, Peer};

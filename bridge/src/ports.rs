@@ -12,6 +12,7 @@ use std::time::{Duration, Instant};
 use crate::auth::{seal, verify, RunSecret};
 use crate::error::{BridgeError, Intruder, Intrusion, Peer};
 use crate::ipc::{wait_until, Participant, Rx, Tx, WaitPolicy};
+use crate::timing::TickTiming;
 use spacehil_interface::check::{check_header, check_layout};
 use spacehil_interface::{
     name_str, Command, Controller, End, Event, Header, Hello, Kind, Measurement, Ready, Role,
@@ -29,6 +30,10 @@ pub trait PlantPort {
     ) -> Result<(), BridgeError>;
     fn publish(&mut self, m: &Measurement, t: &Truth, events: &[Event]) -> Result<(), BridgeError>;
     fn publish_events(&mut self, events: &[Event]) -> Result<(), BridgeError>;
+    /// Tick `t.tick`'s timing, for a recorder that logs it (see [`IpcPlantPort::log_timing`]).
+    fn publish_timing(&mut self, _t: &TickTiming) -> Result<(), BridgeError> {
+        Ok(())
+    }
     /// The next command received, waiting until `deadline`; `Ok(None)` if none came.
     fn command(&mut self, deadline: Instant) -> Result<Option<Command>, BridgeError>;
     fn end(&mut self, end: &End) -> Result<(), BridgeError>;
@@ -55,6 +60,8 @@ pub struct RecorderPorts {
     pub command: Tx<Command>,
     pub event: Tx<Event>,
     pub end: Tx<End>,
+    /// Only when the log keeps the run's timing.
+    pub timing: Option<Tx<TickTiming>>,
 }
 
 impl RecorderPorts {
@@ -75,6 +82,7 @@ impl RecorderPorts {
             end: part
                 .lossless_sender("rec/end", RECORDER_BUFFER, timeout)?
                 .quiet(),
+            timing: None,
         })
     }
 
@@ -83,6 +91,9 @@ impl RecorderPorts {
         self.truth.connect()?;
         self.command.connect()?;
         self.event.connect()?;
+        if let Some(t) = &self.timing {
+            t.connect()?;
+        }
         self.end.connect()
     }
 }
@@ -152,6 +163,19 @@ impl IpcPlantPort {
     pub fn announce_waiting(mut self) -> Self {
         self.announce_waiting = true;
         self
+    }
+
+    /// Sends the recorder each tick's timing (`rec/timing`, see [`PlantPort::publish_timing`]),
+    /// which it then logs; without a recorder, nothing.
+    pub fn log_timing(mut self, timeout: Duration) -> Result<Self, BridgeError> {
+        if let Some(rec) = self.recorder.as_mut() {
+            rec.timing = Some(
+                self.part
+                    .lossless_sender("rec/timing", RECORDER_BUFFER, timeout)?
+                    .quiet(),
+            );
+        }
+        Ok(self)
     }
 
     /// Whether `origin`, the publisher of a command, belongs to the flight software that
@@ -326,6 +350,13 @@ impl PlantPort for IpcPlantPort {
             }
         }
         Ok(())
+    }
+
+    fn publish_timing(&mut self, t: &TickTiming) -> Result<(), BridgeError> {
+        match self.recorder.as_ref().and_then(|r| r.timing.as_ref()) {
+            Some(tx) => tx.send(t),
+            None => Ok(()),
+        }
     }
 
     fn command(&mut self, deadline: Instant) -> Result<Option<Command>, BridgeError> {

@@ -24,5 +24,5 @@ pub use settle::SettleTracker;
 pub use stats::RunStats;
 pub use summary::{
     ContactPairSummary, ContactSummary, FinalError, FlexOffset, FlexSummary, IntegrationSummary,
-    ReferenceError, RunSummary, SERIES_PERIOD_NS,
+    Latencies, ReferenceError, RunSummary, TimingSummary, SERIES_PERIOD_NS,
 };

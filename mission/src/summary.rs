@@ -54,6 +54,10 @@ pub struct RunSummary {
     /// What the adaptive integrator did (only with one; absent from the JSON otherwise).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub integration: Option<IntegrationSummary>,
+    /// How fast the flight software answered, and in realtime how late the bench clock
+    /// woke (wall-clock figures: they differ from run to run; absent from old summaries).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub timing: Option<TimingSummary>,
     /// The processes that tried to take part without the right to, ignored (absent from
     /// the JSON when there were none).
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
@@ -61,6 +65,53 @@ pub struct RunSummary {
     /// Why the run failed, typed (only in a failed run; absent from the JSON otherwise).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub error: Option<RunError>,
+}
+
+/// Quantiles of a duration measured each tick [us].
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct Latencies {
+    pub count: u64,
+    pub p50_us: f64,
+    pub p99_us: f64,
+    pub p999_us: f64,
+    pub max_us: f64,
+}
+
+impl std::fmt::Display for Latencies {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(
+            f,
+            "p50 {} us, p99 {} us, p99.9 {} us, max {} us",
+            us(self.p50_us),
+            us(self.p99_us),
+            us(self.p999_us),
+            us(self.max_us),
+        )
+    }
+}
+
+/// Microseconds with the precision they deserve (three significant digits, at least
+/// whole numbers above 100).
+fn us(v: f64) -> String {
+    if v >= 100.0 {
+        format!("{v:.0}")
+    } else if v >= 10.0 {
+        format!("{v:.1}")
+    } else {
+        format!("{v:.2}")
+    }
+}
+
+/// A run's timing on the wall clock.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct TimingSummary {
+    /// The flight software's response: from the Measurement's publish to its Command's
+    /// arrival at the plant.
+    pub response: Latencies,
+    pub deadline_misses: u64,
+    /// Realtime only: how late the bench clock woke for each tick.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub wake_late: Option<Latencies>,
 }
 
 /// The adaptive integrator over a run.

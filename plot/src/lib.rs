@@ -10,6 +10,9 @@ use plotters::coord::types::RangedCoordf64;
 use plotters::coord::Shift;
 use plotters::prelude::*;
 
+mod timing;
+pub use timing::{plot_timing, TimingSeries};
+
 /// One run's error series `[t_s, axial_m, normal_m, attitude_deg]`, its verdict and its
 /// settle time [s] (None when it did not settle).
 pub struct RunSeries {

@@ -137,6 +137,8 @@ pub struct LogSummary {
     /// past the log's cap (they are in the console's text file).
     pub console_lines: u64,
     pub console_dropped: u64,
+    /// The run's timing, when the log keeps it (realtime, or `--log-timing`).
+    pub timing: Option<spacehil_mission::TimingSummary>,
 }
 
 /// The summary metadata (the `spacehil.summary` record) of a finished log, as text.
@@ -193,6 +195,20 @@ pub(crate) fn summary_metadata(s: &LogSummary) -> BTreeMap<String, String> {
     }
     if let Some(i) = &s.integration {
         integration_metadata(&mut m, i);
+    }
+    if let Some(t) = &s.timing {
+        let mut put = |prefix: &str, l: &spacehil_mission::Latencies| {
+            m.insert(format!("{prefix}_ticks"), l.count.to_string());
+            m.insert(format!("{prefix}_p50_us"), l.p50_us.to_string());
+            m.insert(format!("{prefix}_p99_us"), l.p99_us.to_string());
+            m.insert(format!("{prefix}_p999_us"), l.p999_us.to_string());
+            m.insert(format!("{prefix}_max_us"), l.max_us.to_string());
+        };
+        put("response", &t.response);
+        if let Some(w) = &t.wake_late {
+            put("wake_late", w);
+        }
+        m.insert("deadline_misses".into(), t.deadline_misses.to_string());
     }
     // Only when the flight software printed: a silent one leaves the log as it was.
     if s.console_lines > 0 {

@@ -14,6 +14,7 @@ use spacehil_bridge::auth::{seal, RunSecret};
 use spacehil_bridge::ipc::{pid_alive, wait_until, Participant, Rx, WaitPolicy};
 use spacehil_bridge::ports::check_hello_auth;
 use spacehil_bridge::ports::RECORDER_BUFFER;
+use spacehil_bridge::timing::TickTiming;
 use spacehil_config::Scenario;
 use spacehil_interface::check::{check_header, check_layout};
 use spacehil_interface::{
@@ -100,6 +101,8 @@ struct Inputs {
     telemetry: Rx<Telemetry>,
     event: Rx<Event>,
     end: Rx<End>,
+    /// Each tick's timing, when the plant sends it (realtime, or `--log-timing`).
+    timing: Rx<TickTiming>,
 }
 
 impl Inputs {
@@ -113,6 +116,7 @@ impl Inputs {
             telemetry: part.lossless_receiver(&rec("telemetry"), RECORDER_BUFFER)?,
             event: part.lossless_receiver(&rec("event"), RECORDER_BUFFER)?,
             end: part.lossless_receiver(&rec("end"), RECORDER_BUFFER)?,
+            timing: part.lossless_receiver(&rec("timing"), RECORDER_BUFFER)?,
         })
     }
 
@@ -122,6 +126,7 @@ impl Inputs {
         self.command.connect()?;
         self.telemetry.connect()?;
         self.event.connect()?;
+        self.timing.connect()?;
         Ok(self.end.connect()?)
     }
 
@@ -158,6 +163,10 @@ impl Inputs {
         }
         while let Some(e) = self.event.try_recv()? {
             log.push_event(e);
+            got += 1;
+        }
+        while let Some(t) = self.timing.try_recv()? {
+            log.push_timing(t);
             got += 1;
         }
         Ok((got, end))

@@ -176,6 +176,14 @@ pub fn scene_update_jsonschema() -> String {
     )
 }
 
+/// The schema name of the `/timing` channel.
+pub const TICK_TIMING: &str = "spacehil.TickTiming";
+
+/// The JSON schema of `/timing`: each tick's timing on the plant's wall clock.
+pub fn tick_timing_jsonschema() -> String {
+    r#"{"title":"spacehil.TickTiming","description":"A tick's timing on the plant's wall clock","type":"object","properties":{"tick":{"type":"integer"},"response_us":{"type":"number","description":"Measurement out to Command in [us]; absent on a deadline miss"},"missed":{"type":"boolean"},"wake_late_us":{"type":"number","description":"realtime: how late the bench clock woke for the tick [us]"}}}"#.to_string()
+}
+
 /// The JSON schema of `foxglove.Log`.
 pub fn log_jsonschema() -> String {
     format!(

@@ -11,11 +11,12 @@ use std::fs::File;
 use std::io::BufWriter;
 use std::path::Path;
 
+use spacehil_bridge::timing::{TickTiming, NO_RESPONSE};
 use spacehil_config::Scenario;
 use spacehil_interface::{
     name_str, Command, End, EndReason, Event, Hello, Measurement, Telemetry, Truth, NAME_LEN,
 };
-use spacehil_mission::RunStats;
+use spacehil_mission::{Latencies, RunStats, TimingSummary};
 
 use crate::error::RecordError;
 use crate::live::{LiveAddr, LiveView};
@@ -99,6 +100,28 @@ pub struct LogWriter {
     n_channels: u16,
     /// `/gnc/console`, made with the flight software's first line.
     console: Option<u16>,
+    /// `/timing`, made with the first tick's timing (realtime, or `--log-timing`), and
+    /// the timings written [ns] (for the summary's quantiles).
+    timing: Option<u16>,
+    responses_ns: Vec<u64>,
+    wakes_ns: Vec<u64>,
+    missed: u64,
+}
+
+/// Nearest-rank quantiles of `ns` [us] (sorts it).
+fn latencies(ns: &mut [u64]) -> Latencies {
+    ns.sort_unstable();
+    let at = |q: f64| match ns.len() {
+        0 => 0.0,
+        n => ns[((q * n as f64).ceil() as usize).clamp(1, n) - 1] as f64 * 1e-3,
+    };
+    Latencies {
+        count: ns.len() as u64,
+        p50_us: at(0.5),
+        p99_us: at(0.99),
+        p999_us: at(0.999),
+        max_us: at(1.0),
+    }
 }
 
 /// The most console lines of the flight software a log holds (the console's text file
@@ -258,6 +281,10 @@ impl LogWriter {
             story: Story::new(scenario),
             n_channels,
             console: None,
+            timing: None,
+            responses_ns: Vec::new(),
+            wakes_ns: Vec::new(),
+            missed: 0,
         };
         let mut h = *hello;
         // What differs from run to run of the same stream stays out of the log.
@@ -346,20 +373,7 @@ impl LogWriter {
         let ch = match self.console {
             Some(ch) => ch,
             None => {
-                let mut sinks = Sinks {
-                    mcap: self.mcap.take(),
-                    live: self.live.take(),
-                    n_channels: self.n_channels,
-                };
-                let made = sinks.channel(
-                    "/gnc/console",
-                    schema::LOG,
-                    "jsonschema",
-                    schema::log_jsonschema().as_bytes(),
-                    "json",
-                );
-                (self.mcap, self.live, self.n_channels) =
-                    (sinks.mcap, sinks.live, sinks.n_channels);
+                let made = self.add_channel("/gnc/console", schema::LOG, &schema::log_jsonschema());
                 *self.console.insert(made?)
             }
         };
@@ -393,6 +407,50 @@ impl LogWriter {
         j.int("line", 0);
         j.close();
         self.raw(ch, t_ns, j.buf.as_bytes())
+    }
+
+    /// A tick's timing on `/timing` (the channel made with the first).
+    fn write_timing(&mut self, t: &TickTiming, t_ns: i64) -> Result<(), RecordError> {
+        let ch = match self.timing {
+            Some(ch) => ch,
+            None => {
+                let made = self.add_channel(
+                    "/timing",
+                    schema::TICK_TIMING,
+                    &schema::tick_timing_jsonschema(),
+                );
+                *self.timing.insert(made?)
+            }
+        };
+        let mut j = crate::json::Json::default();
+        j.open();
+        j.int("tick", t.tick as i64);
+        if t.response_ns == NO_RESPONSE {
+            self.missed += 1;
+            j.bool("missed", true);
+        } else {
+            self.responses_ns.push(t.response_ns);
+            j.num("response_us", t.response_ns as f64 * 1e-3);
+            j.bool("missed", false);
+        }
+        if t.tick > 0 {
+            self.wakes_ns.push(t.wake_late_ns);
+        }
+        j.num("wake_late_us", t.wake_late_ns as f64 * 1e-3);
+        j.close();
+        self.raw(ch, t_ns, j.buf.as_bytes())
+    }
+
+    /// A JSON channel made mid-run, on every sink.
+    fn add_channel(&mut self, topic: &str, name: &str, schema: &str) -> Result<u16, RecordError> {
+        let mut sinks = Sinks {
+            mcap: self.mcap.take(),
+            live: self.live.take(),
+            n_channels: self.n_channels,
+        };
+        let made = sinks.channel(topic, name, "jsonschema", schema.as_bytes(), "json");
+        (self.mcap, self.live, self.n_channels) = (sinks.mcap, sinks.live, sinks.n_channels);
+        made
     }
 
     fn t_of(&self, tick: u64) -> i64 {
@@ -429,6 +487,9 @@ impl LogWriter {
     }
     pub fn push_event(&mut self, e: Event) {
         self.pending.event.push_back(e);
+    }
+    pub fn push_timing(&mut self, t: TickTiming) {
+        self.pending.timing.push_back(t);
     }
 
     /// Writes every pending message of ticks below `tick`, tick by tick, in canonical order.
@@ -469,6 +530,10 @@ impl LogWriter {
                 self.cdr_message(self.ch.event, t_ns, &e)?;
                 self.stats.observe_event(&e);
                 self.story.event(&e, t_ns);
+            }
+            while self.pending.timing.front().is_some_and(|t| t.tick <= k) {
+                let t = self.pending.timing.pop_front().expect("looked at");
+                self.write_timing(&t, t_ns)?;
             }
             self.story.tick_done(t_ns);
             self.write_story()?;
@@ -528,6 +593,17 @@ impl LogWriter {
         }
         s.settle_time_s = self.stats.settle_time_s();
         s.success = self.stats.success(completed);
+        if self.timing.is_some() {
+            s.timing = Some(TimingSummary {
+                response: latencies(&mut self.responses_ns),
+                deadline_misses: self.missed,
+                wake_late: self
+                    .wakes_ns
+                    .iter()
+                    .any(|w| *w > 0)
+                    .then(|| latencies(&mut self.wakes_ns)),
+            });
+        }
         let summary = s.clone();
         self.story.verdict(
             t_ns,
@@ -604,6 +680,7 @@ struct Pending {
     command: VecDeque<Command>,
     telemetry: VecDeque<Telemetry>,
     event: VecDeque<Event>,
+    timing: VecDeque<TickTiming>,
 }
 
 impl Pending {
@@ -614,6 +691,7 @@ impl Pending {
             self.command.front().map(|m| m.tick()),
             self.telemetry.front().map(|m| m.tick()),
             self.event.front().map(|m| m.tick()),
+            self.timing.front().map(|t| t.tick),
         ]
         .into_iter()
         .flatten()

@@ -13,6 +13,7 @@ pub mod output;
 mod process;
 pub mod run_id;
 pub mod supervisor;
+pub mod timing;
 mod watched;
 
 pub use failure::run_error;

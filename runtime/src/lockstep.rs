@@ -9,6 +9,7 @@ use std::time::{Duration, Instant};
 use spacehil_bridge::ipc::silent_peer;
 use spacehil_bridge::liveness::Progress;
 use spacehil_bridge::ports::PlantPort;
+use spacehil_bridge::timing::{TickTiming, NO_RESPONSE};
 use spacehil_bridge::BridgeError;
 use spacehil_config::Scenario;
 use spacehil_interface::check::{check_command, Rejected};
@@ -18,6 +19,8 @@ use spacehil_interface::{
 };
 
 use spacehil_mission::{ContactPairSummary, FailureKind, RunError, RunStats, RunSummary};
+
+use crate::timing::TimingStats;
 
 use crate::failure::run_error;
 use spacehil_plant::Plant;
@@ -177,6 +180,12 @@ struct Run<'a> {
     fault_event: [Event; 1],
     /// How many of the port's intruders have been told in an event.
     intruders_told: usize,
+    timing: TimingStats,
+    /// When this tick's Measurement went out, and how long its Command took to come.
+    published_at: Instant,
+    response: Option<Duration>,
+    /// Realtime: how late the clock woke for this tick.
+    wake_late: Duration,
 }
 
 impl Run<'_> {
@@ -196,6 +205,7 @@ impl Run<'_> {
             .iter()
             .map(|i| i.to_string())
             .collect();
+        s.timing = Some(self.timing.summary(self.deadline_misses));
         s
     }
 
@@ -277,6 +287,7 @@ impl Run<'_> {
                 Ok(Some(c)) if self.opts.realtime && c.header.tick < k => continue,
                 Ok(Some(c)) => {
                     self.last_answer = Instant::now();
+                    self.response = Some(self.last_answer - self.published_at);
                     return Ok(match check_command(&c, k, self.n, &self.opts.run_id) {
                         Ok(()) => (Some(c), None),
                         Err(why) => (None, Some(why)),
@@ -364,8 +375,22 @@ impl Run<'_> {
             let end = e.to_string();
             return Err(self.fail(run_error(&e), end));
         }
+        self.published_at = Instant::now();
         let applied = self.command_for(k)?;
         self.tell_intruders(k);
+        let response = self.response.take();
+        if let Some(r) = response {
+            self.timing.response.record(r);
+        }
+        let timing = TickTiming {
+            tick: k,
+            response_ns: response.map_or(NO_RESPONSE, |r| r.as_nanos() as u64),
+            wake_late_ns: self.wake_late.as_nanos() as u64,
+        };
+        if let Err(e) = self.port.publish_timing(&timing) {
+            let end = e.to_string();
+            return Err(self.fail(run_error(&e), end));
+        }
         self.stream_digest = digest_message(self.stream_digest, &applied);
         self.plant.step(&applied);
         if !self.plant.is_finite() {
@@ -450,6 +475,10 @@ pub fn run_node(
             text: [0; 96],
         }],
         intruders_told: 0,
+        timing: TimingStats::new(opts.realtime),
+        published_at: start,
+        response: None,
+        wake_late: Duration::ZERO,
     };
     run.tell_intruders(0);
     for k in 0..opts.ticks {
@@ -460,6 +489,10 @@ pub fn run_node(
             let now = Instant::now();
             if next > now {
                 std::thread::sleep(next - now);
+            }
+            run.wake_late = Instant::now().saturating_duration_since(next);
+            if let Some(w) = run.timing.wake.as_mut() {
+                w.record(run.wake_late);
             }
         }
     }

@@ -481,6 +481,30 @@ fn print_summary_metadata(s: &std::collections::BTreeMap<String, String>) {
             e("ee_error_estimate_rad"),
         );
     }
+    let us = |k: &str| {
+        g(k).parse::<f64>()
+            .map_or("?".into(), |v| format!("{v:.1}"))
+    };
+    for (key, what) in [("response", "response  "), ("wake_late", "wake-up   ")] {
+        if s.contains_key(&format!("{key}_p50_us")) {
+            println!(
+                "    {what}     p50 {} us, p99 {} us, p99.9 {} us, max {} us over {} ticks{}",
+                us(&format!("{key}_p50_us")),
+                us(&format!("{key}_p99_us")),
+                us(&format!("{key}_p999_us")),
+                us(&format!("{key}_max_us")),
+                g(&format!("{key}_ticks")),
+                if key == "response" {
+                    format!(
+                        " (Measurement out to Command in; {} deadline misses)",
+                        g("deadline_misses")
+                    )
+                } else {
+                    " late (the bench clock)".into()
+                }
+            );
+        }
+    }
     if s.contains_key("reference_error_end_m") {
         println!(
             "    reference      against a run at a tenth of the tolerance: {} m, {} rad at the \

@@ -30,8 +30,14 @@ pub struct RunOptions {
     #[arg(long, value_name = "FILE.json")]
     pub overrides: Option<PathBuf>,
     /// Pace ticks to the wall clock (late commands are deadline misses; the last is held).
+    /// The log then also keeps each tick's timing (/timing).
     #[arg(long)]
     pub realtime: bool,
+    /// Keep each tick's timing in the log in lockstep too (/timing: the flight software's
+    /// response time; the timing summary in the log's metadata). Wall-clock figures: the
+    /// log then differs from run to run in these.
+    #[arg(long)]
+    pub log_timing: bool,
     /// Apply each command this many control ticks after the tick it was computed for.
     #[arg(long, default_value_t = 0)]
     pub latency_ticks: u32,
@@ -179,6 +185,11 @@ pub fn plant(scenario: &Path, run_id: &str, opts: &RunOptions, progress: bool) -
     let mut port = IpcPlantPort::new(run_id, opts.policy(), recorder, secret)
         .map_err(|e| reported(run_error(&e).prefixed("plant: ")))?
         .announce_waiting();
+    if opts.realtime || opts.log_timing {
+        port = port
+            .log_timing(Duration::from_millis(opts.recorder_timeout_ms))
+            .map_err(|e| reported(run_error(&e).prefixed("plant: ")))?;
+    }
     let node_opts = opts.node_options(&s, run_id);
     let step = (node_opts.ticks / 100).max(1);
     let mut report = |k: u64, n: u64| {

@@ -77,6 +77,9 @@ pub(super) fn plant_args(
     if opts.realtime {
         args.push("--realtime".into());
     }
+    if opts.log_timing {
+        args.push("--log-timing".into());
+    }
     if recorder {
         args.push("--require-recorder".into());
         args.extend([

@@ -20,6 +20,18 @@ pub fn print_summary(run_id: &str, v: &RunSummary) {
     for i in &v.intruders {
         println!("  intruder   {i}");
     }
+    if let Some(t) = &v.timing {
+        println!(
+            "  response   {} (Measurement out to Command in, {} ticks)",
+            t.response, t.response.count
+        );
+        if let Some(w) = &t.wake_late {
+            println!(
+                "  wake-up    late by {w} (the bench clock, {} ticks)",
+                w.count
+            );
+        }
+    }
     if v.ticks_done == 0 {
         println!("  stream digest {:016x}", v.stream_digest);
         return;

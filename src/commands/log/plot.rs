@@ -7,7 +7,9 @@ use anyhow::{anyhow, Result};
 use spacehil_config::Scenario;
 use spacehil_interface::{Truth, CONTACT_BODY_TARGET};
 use spacehil_multibody as mb;
-use spacehil_plot::{plot_errors, plot_panels, Criterion, RunSeries, TimePanels};
+use spacehil_plot::{
+    plot_errors, plot_panels, plot_timing, Criterion, RunSeries, TimePanels, TimingSeries,
+};
 use spacehil_recorder::Log;
 
 /// `spacehil log plot`: the run's true end-effector errors against time, with the
@@ -136,6 +138,9 @@ pub fn plot(path: &Path, out: Option<&Path>) -> Result<()> {
         };
         files.extend(plot_panels(&dir, "contact", &contact)?);
     }
+    if let Some(timing) = timing_series(&log, &run_id)? {
+        files.extend(plot_timing(&dir, &timing)?);
+    }
     if let Some(fingers) = &fingers {
         files.extend(plot_panels(
             &dir,
@@ -153,6 +158,37 @@ pub fn plot(path: &Path, out: Option<&Path>) -> Result<()> {
         );
     }
     Ok(())
+}
+
+/// The run's timing from `/timing`, when the log keeps it (realtime, or `--log-timing`).
+fn timing_series(log: &Log, run_id: &str) -> Result<Option<TimingSeries>> {
+    if log.channel("/timing").is_none() {
+        return Ok(None);
+    }
+    let period_ns = log
+        .run()
+        .and_then(|r| r.get("control_period_ns"))
+        .and_then(|p| p.parse::<f64>().ok())
+        .unwrap_or(0.0);
+    let mut points = Vec::new();
+    let mut realtime = false;
+    for m in log.on("/timing") {
+        let v: serde_json::Value = serde_json::from_slice(&m.data)
+            .map_err(|e| anyhow!("a /timing message is not JSON: {e}"))?;
+        let tick = v["tick"].as_f64().unwrap_or(0.0);
+        let wake = v["wake_late_us"].as_f64().unwrap_or(0.0);
+        realtime |= wake > 0.0;
+        points.push([
+            tick * period_ns * 1e-9,
+            v["response_us"].as_f64().unwrap_or(f64::NAN),
+            wake,
+        ]);
+    }
+    Ok(Some(TimingSeries {
+        title: format!("Timing on the wall clock — {run_id}"),
+        points,
+        realtime,
+    }))
 }
 
 /// With `[gnc.grasp]`: each finger's name and link index in the log's robot.
