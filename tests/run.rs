@@ -716,6 +716,95 @@ fn a_participant_that_starts_seconds_after_the_others_joins() {
 }
 
 #[test]
+fn a_realtime_run_reports_its_timing_in_the_summary_the_log_and_a_plot() {
+    let dir = scratch("timing");
+    let sc = scenario();
+    let sc = sc.to_str().unwrap();
+    let (log, json) = (dir.join("rt.mcap"), dir.join("rt.json"));
+    let out = run(&[
+        "run",
+        sc,
+        "--duration",
+        "2",
+        "--realtime",
+        "--force",
+        "--log",
+        log.to_str().unwrap(),
+        "--summary-json",
+        json.to_str().unwrap(),
+    ]);
+    succeeded(&out);
+    let said = text(&out);
+    assert!(said.contains("  response   p50 "), "{said}");
+    assert!(said.contains("  wake-up    late by p50 "), "{said}");
+    let v: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
+    let t = &v["timing"];
+    assert_eq!(t["response"]["count"], 200, "{t}");
+    assert_eq!(t["wake_late"]["count"], 200, "{t}");
+    let (p50, p99, max) = (
+        t["response"]["p50_us"].as_f64().unwrap(),
+        t["response"]["p99_us"].as_f64().unwrap(),
+        t["response"]["max_us"].as_f64().unwrap(),
+    );
+    assert!(0.0 < p50 && p50 <= p99 && p99 <= max, "{t}");
+    // The log: every tick's timing on /timing, the quantiles in the summary metadata.
+    let l = spacehil_recorder::Log::read(&log).unwrap();
+    assert_eq!(l.on("/timing").count(), 200);
+    let s = l.summary().unwrap();
+    assert_eq!(s["response_ticks"], "200");
+    assert!(s.contains_key("wake_late_p999_us"), "{s:?}");
+    let info = run(&["log", "info", log.to_str().unwrap()]);
+    assert!(
+        text(&info).contains("response       p50 "),
+        "{}",
+        text(&info)
+    );
+    let plots = dir.join("plots");
+    let plot = run(&[
+        "log",
+        "plot",
+        log.to_str().unwrap(),
+        "--out",
+        plots.to_str().unwrap(),
+    ]);
+    succeeded(&plot);
+    assert!(plots.join("timing.png").is_file());
+    // A lockstep log keeps no timing (it is the same from run to run) unless asked.
+    let lock = dir.join("lock.mcap");
+    succeeded(&run(&[
+        "run",
+        sc,
+        "--duration",
+        "1",
+        "--force",
+        "--log",
+        lock.to_str().unwrap(),
+    ]));
+    assert!(spacehil_recorder::Log::read(&lock)
+        .unwrap()
+        .channel("/timing")
+        .is_none());
+    succeeded(&run(&[
+        "run",
+        sc,
+        "--duration",
+        "1",
+        "--force",
+        "--log-timing",
+        "--log",
+        lock.to_str().unwrap(),
+    ]));
+    assert_eq!(
+        spacehil_recorder::Log::read(&lock)
+            .unwrap()
+            .on("/timing")
+            .count(),
+        100
+    );
+}
+
+#[test]
 fn the_launcher_writes_why_a_run_failed_typed() {
     let dir = scratch("error_json");
     let error_json = dir.join("error.json");

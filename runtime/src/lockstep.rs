@@ -455,7 +455,8 @@ pub fn run_node(
         port,
         opts,
         n,
-        stats: stats.clone(),
+        // Moved, not cloned: a clone would drop the error series' preallocated room.
+        stats,
         stream_digest: DIGEST_START,
         rejected_commands: 0,
         deadline_misses: 0,
