@@ -23,8 +23,15 @@ for a in "$@"; do
     *) echo "install_sdk.sh: unknown option $a (expected --debug or --no-build)" >&2; exit 2 ;;
   esac
 done
+# Built together with the spacehil package: the same features of the shared crates as
+# the README's `cargo build --release`, so an already built checkout compiles the SDK alone
+# (built on its own, cargo would compile about 60 crates again with other features).
 if [ $build = yes ]; then
-  if [ $profile = release ]; then cargo build --release -p spacehil-fsw; else cargo build -p spacehil-fsw; fi
+  if [ $profile = release ]; then
+    cargo build --release -p spacehil -p spacehil-fsw
+  else
+    cargo build -p spacehil -p spacehil-fsw
+  fi
 fi
 for f in "target/$profile/libspacehil_fsw.so" "target/$profile/libspacehil_fsw.a"; do
   if [ ! -f "$f" ]; then
@@ -40,8 +47,9 @@ install -m 755 "target/$profile/libspacehil_fsw.so" "$prefix/lib/"
 install -m 644 "target/$profile/libspacehil_fsw.a" "$prefix/lib/"
 # What the static library needs from the system (rustc --print native-static-libs).
 static_libs="-lgcc_s -lutil -lrt -lpthread -lm -ldl -lc"
+# The prefix relative to the .pc file itself: the SDK may be moved or copied as a folder.
 cat > "$prefix/lib/pkgconfig/spacehil_fsw.pc" <<PC
-prefix=$prefix
+prefix=\${pcfiledir}/../..
 libdir=\${prefix}/lib
 includedir=\${prefix}/include
 

@@ -48,8 +48,12 @@ enum Command {
     /// Prints progress and a summary; exits 0 when the run completed, non-zero with the
     /// reason when it did not. `--gnc-cmd` runs another controller in place of ours: it is
     /// run with `sh -c`, `{run_id}` and `{scenario}` in it are replaced, and the
-    /// environment carries SPACEHIL_RUN_ID and SPACEHIL_SCENARIO.
-    Run(RunArgs),
+    /// environment carries SPACEHIL_RUN_ID, SPACEHIL_SCENARIO and SPACEHIL_RUN_SECRET (the
+    /// run's secret, 32 hex digits: only a participant holding it may join; the SDK reads
+    /// it from there). It may start when it likes (see --startup-timeout-s); its stdout and
+    /// stderr are kept (see --gnc-output), its response times reported, and --junit writes
+    /// the verdict for CI.
+    Run(Box<RunArgs>),
     /// A Monte Carlo campaign of a scenario: dispersed runs in parallel, success rate,
     /// per-run CSV, plots (Fig. 4 of the paper, Design of a versatile space manipulator functional engineering simulator for IOS, and settle times) and a report.
     ///
@@ -186,7 +190,8 @@ enum ReplayCommand {
     ///
     /// Without --gnc-cmd it runs `spacehil gnc` on the log's own scenario and robot files.
     /// In CMD, `{run_id}` and `{scenario}` (the log's scenario, extracted) are replaced; the
-    /// environment carries SPACEHIL_RUN_ID and SPACEHIL_SCENARIO.
+    /// environment carries SPACEHIL_RUN_ID, SPACEHIL_SCENARIO and SPACEHIL_RUN_SECRET (the
+    /// replay's secret, which the flight software must answer with, as in a run).
     Gnc {
         /// MCAP file of the run.
         file: PathBuf,
@@ -395,7 +400,7 @@ fn main() -> ExitCode {
         } => commands::bench::dynamics(&urdf, json, repeats),
         Command::Check { scenario } => commands::check::run(&scenario),
         Command::Conformance(args) => commands::conformance::run(&args),
-        Command::Run(args) => run_or_rerun(args),
+        Command::Run(args) => run_or_rerun(*args),
         Command::Montecarlo { sub, args } => commands::montecarlo::run(&args, &sub),
         Command::Replay {
             what:

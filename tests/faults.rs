@@ -92,11 +92,19 @@ fn launch(run_id: &str, log: &Path, duration: &str) -> Launched {
             "--force",
         ])
         .stdin(Stdio::null())
-        .stdout(Stdio::null())
+        .stdout(Stdio::piped())
         .stderr(Stdio::piped())
         .spawn()
         .unwrap();
+    // Both streams, as they come (the summary on stdout says how long the plant waited).
     let (tx, lines) = mpsc::channel();
+    let stdout = child.stdout.take().unwrap();
+    let to = tx.clone();
+    std::thread::spawn(move || {
+        for l in BufReader::new(stdout).lines().map_while(Result::ok) {
+            let _ = to.send(l);
+        }
+    });
     let stderr = child.stderr.take().unwrap();
     std::thread::spawn(move || {
         for l in BufReader::new(stderr).lines().map_while(Result::ok) {
@@ -307,6 +315,18 @@ fn random_faults_never_hang_and_blame_the_right_participant() {
         } else {
             exited
         };
+        // A stop counts from its naming: the plant says how long it waited ("no answer for
+        // N ms").
+        if matches!(fault, Fault::LongStop(_)) {
+            let waited_ms = err
+                .split("no answer for ")
+                .nth(1)
+                .and_then(|r| r.split(' ').next())
+                .and_then(|n| n.parse::<u64>().ok());
+            if let Some(ms) = waited_ms {
+                latency_from = fault_at + Duration::from_millis(ms);
+            }
+        }
         let latency = stopped
             .saturating_duration_since(latency_from)
             .as_secs_f64();
@@ -387,7 +407,7 @@ fn random_faults_never_hang_and_blame_the_right_participant() {
     eprintln!(
         "soak: {runs} faults injected, {hangs} hangs, {wrong_blame} wrong blames; stop latency \
          p99 {p99_t:.3} s while ticking ({} runs), {p99_s:.3} s in startup ({} runs) \
-         (stops counted from the end of the {stall_s} s stall bound)",
+         (stops counted from the naming of a stopped peer)",
         latency_ticking.len(),
         latency_startup.len()
     );

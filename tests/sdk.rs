@@ -177,8 +177,32 @@ fn c_and_cpp_examples_build_against_the_installed_sdk_and_fly_a_run() {
     ] {
         assert!(prefix.join(f).is_file(), "{f} is installed");
     }
-    let cflags = pkg_config(&prefix, &["--cflags"]);
-    assert_eq!(cflags, [format!("-I{}", prefix.join("include").display())]);
+    // The .pc file finds its prefix from where it is (`${pcfiledir}`): it survives a move.
+    let include_of = |prefix: &Path| {
+        let cflags = pkg_config(prefix, &["--cflags"]);
+        assert_eq!(cflags.len(), 1, "{cflags:?}");
+        let dir = cflags[0].strip_prefix("-I").expect("-I");
+        std::fs::canonicalize(dir).unwrap()
+    };
+    assert_eq!(
+        include_of(&prefix),
+        prefix.join("include").canonicalize().unwrap()
+    );
+    let moved = prefix.with_file_name("moved-prefix");
+    let _ = std::fs::remove_dir_all(&moved);
+    ok(
+        "cp -r",
+        Command::new("cp")
+            .arg("-r")
+            .arg(&prefix)
+            .arg(&moved)
+            .output()
+            .unwrap(),
+    );
+    assert_eq!(
+        include_of(&moved),
+        moved.join("include").canonicalize().unwrap()
+    );
     let dir = prefix.parent().unwrap().to_path_buf();
     let c = dir.join("pd_hold");
     let cpp = dir.join("pd_hold_cpp");

@@ -12,7 +12,7 @@ static GLOBAL: spacehil_testkit::Counting = spacehil_testkit::Counting;
 
 #[test]
 fn a_tick_of_the_lockstep_loop_allocates_nothing() {
-    let mut s = Scenario::from_file(&spacehil_testkit::cli::shipped("motion_sync")).unwrap();
+    let mut s = Scenario::from_file(spacehil_testkit::cli::shipped("motion_sync")).unwrap();
     s.set_duration_s(3.0).unwrap();
     let mut opts = NodeOptions::in_process("noalloc", &s);
     let (mut first, mut last) = (None, None);

@@ -129,7 +129,12 @@ pub fn run(args: &McArgs, sub: &Option<McCommand>) -> Result<()> {
     }
     let options = args.options()?;
     if let Some(path) = &args.junit {
-        super::output::check_output("--junit", path, &[options.scenario.clone()], true)?;
+        super::output::check_output(
+            "--junit",
+            path,
+            std::slice::from_ref(&options.scenario),
+            true,
+        )?;
     }
     let mut terminal = Terminal {
         bar: Progress::counting("run"),

@@ -81,7 +81,7 @@ pub enum BadCommand {
 /// A number of seconds, 0 or more.
 fn seconds(text: &str) -> Result<f64, String> {
     match text.parse::<f64>() {
-        Ok(s) if s.is_finite() && s >= 0.0 && s < 1e9 => Ok(s),
+        Ok(s) if (0.0..1e9).contains(&s) => Ok(s),
         _ => Err(format!(
             "expected a number of seconds, 0 or more (e.g. 60), not {text:?}"
         )),
