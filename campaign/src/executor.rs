@@ -112,6 +112,11 @@ fn run_process(job: &Job, exe: &Path, spin_us: u64) -> RunRecord {
         .arg(&summary_path)
         .arg("--error-json")
         .arg(&error_path)
+        // The flight software's console beside the run's other files (a resumed campaign
+        // writes over an interrupted run's).
+        .arg("--gnc-output")
+        .arg(dir.join("runs").join(format!("{stem}.gnc.txt")))
+        .arg("--force")
         .args(["--spin-us", &spin_us.to_string()])
         .stdin(Stdio::null())
         .stdout(Stdio::null())
@@ -122,7 +127,7 @@ fn run_process(job: &Job, exe: &Path, spin_us: u64) -> RunRecord {
     }
     if let Some(l) = log {
         // A resumed campaign runs an interrupted run again over its partial log.
-        cmd.arg("--log").arg(l).arg("--force");
+        cmd.arg("--log").arg(l);
         cmd.args([
             "--log-run-id",
             &log_run_id(scenario_abs, campaign_seed, index),
