@@ -777,9 +777,13 @@ fn a_run_and_its_sweep_follow_an_iceoryx2_config_that_moves_its_root() {
             .find(|d| {
                 std::fs::read_to_string(d.path().join("iox2_node.details"))
                     .is_ok_and(|t| t.contains(&dead))
-            });
-        if let Some(d) = made {
-            break d.file_name().to_string_lossy().to_string();
+            })
+            .map(|d| d.file_name().to_string_lossy().to_string());
+        // Its monitor token is made after its details: killed between the two, there is
+        // no token to take away (a busy machine once did that).
+        let token = |id: &str| nodes.join(format!("iox2_{id}.node_monitor"));
+        if let Some(id) = made.filter(|id| token(id).exists()) {
+            break id;
         }
         assert!(
             Instant::now() < by,
