@@ -287,6 +287,36 @@ class IntegrationSummary:
 
 
 @dataclass(frozen=True)
+class Latencies:
+    """Quantiles of a duration measured each tick [us], over ``count`` ticks."""
+
+    count: int
+    p50_us: float
+    p99_us: float
+    p999_us: float
+    max_us: float
+
+
+@dataclass(frozen=True)
+class TimingSummary:
+    """A run's timing on the wall clock: the flight software's response (Measurement out
+    to Command in), the deadline misses, and in realtime how late the bench clock woke."""
+
+    response: Latencies
+    deadline_misses: int
+    wake_late: Optional[Latencies] = None
+
+    @classmethod
+    def from_dict(cls, d: Mapping[str, Any]) -> "TimingSummary":
+        w = d.get("wake_late")
+        return cls(
+            response=Latencies(**d["response"]),
+            deadline_misses=d["deadline_misses"],
+            wake_late=Latencies(**w) if w else None,
+        )
+
+
+@dataclass(frozen=True)
 class Failure:
     """Why a run failed, typed: ``kind`` (``"diverged"``, ``"bad_command"``, ``"stalled"``,
     ...: the kinds of ``spacehil run --error-json``), ``role`` (the participant that failed,
@@ -328,6 +358,10 @@ class RunSummary:
     grasp: Optional[GraspSummary] = None
     #: With an adaptive integrator.
     integration: Optional[IntegrationSummary] = None
+    #: Wall-clock figures: they differ from run to run.
+    timing: Optional[TimingSummary] = None
+    #: Processes that tried to take part without the run's secret, ignored.
+    intruders: List[str] = field(default_factory=list)
     #: Why the run failed (None when it did not).
     error: Optional[Failure] = None
 
@@ -352,6 +386,8 @@ class RunSummary:
                 "integration": IntegrationSummary.from_dict(d["integration"])
                 if d.get("integration")
                 else None,
+                "timing": TimingSummary.from_dict(d["timing"]) if d.get("timing") else None,
+                "intruders": list(d.get("intruders", [])),
                 "error": Failure(**d["error"]) if d.get("error") else None,
             }
         )

@@ -41,8 +41,8 @@ def cli_summary(*args):
 
 
 def same_summary(py, cli_json):
-    """Every field but the wall time."""
-    a = {k: v for k, v in cli_json.items() if k != "wall_s"}
+    """Every field but the wall-clock ones (the wall time, the timing)."""
+    a = {k: v for k, v in cli_json.items() if k not in ("wall_s", "timing")}
     b = spacehil.RunSummary.from_dict(cli_json)
     for k in a:
         got, want = getattr(py, k), getattr(b, k)
