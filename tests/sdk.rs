@@ -350,6 +350,127 @@ print(len(rows))
 }
 
 #[test]
+fn a_flight_software_that_crashes_is_named_with_its_signal_everywhere() {
+    let _one = serial();
+    let prefix = install("crash");
+    let dir = prefix.parent().unwrap().to_path_buf();
+    let bad = dir.join("misbehaving");
+    build(
+        &prefix,
+        "cc",
+        "-std=c11",
+        "tests/fixtures/misbehaving.c",
+        &bad,
+    );
+    let mut failures = Vec::new();
+    for (sig, name) in [("segv", "SIGSEGV"), ("abrt", "SIGABRT"), ("bus", "SIGBUS")] {
+        for phase in ["handshake", "tick"] {
+            for exec in [true, false] {
+                for logged in [true, false] {
+                    let mode = format!("{sig}_{phase}");
+                    // Without exec the shell waits for it and exits 128 + the signal.
+                    let line = if exec {
+                        format!("exec {} {mode}", bad.display())
+                    } else {
+                        format!("{} {mode}; s=$?; exit $s", bad.display())
+                    };
+                    let cell = format!("{mode}, exec {exec}, log {logged}");
+                    let log = dir.join(format!("{mode}-{exec}.mcap"));
+                    let error = dir.join("error.json");
+                    let mut cmd = Command::new(exe());
+                    cmd.arg("run")
+                        .arg(repo().join("config/scenarios/motion_sync.toml"))
+                        .args(["--duration", "1", "--force", "--gnc-cmd", &line])
+                        .arg("--error-json")
+                        .arg(&error);
+                    if logged {
+                        cmd.arg("--log").arg(&log);
+                    }
+                    let out = cmd.output().unwrap();
+                    let said = String::from_utf8_lossy(&out.stderr).to_string();
+                    let line = said
+                        .lines()
+                        .find(|l| l.starts_with("error: "))
+                        .unwrap_or("")
+                        .to_string();
+                    let typed: serde_json::Value =
+                        serde_json::from_str(&std::fs::read_to_string(&error).unwrap_or_default())
+                            .unwrap_or_default();
+                    let named = line.contains("error: gnc (")
+                        && line.contains(&format!("was killed by {name}"));
+                    if out.status.success() || !named {
+                        failures.push(format!("{cell}: the launcher said {line:?}"));
+                    }
+                    if (typed["kind"].as_str(), typed["role"].as_str())
+                        != (Some("killed"), Some("gnc"))
+                    {
+                        failures.push(format!("{cell}: --error-json {typed}"));
+                    }
+                    if !logged || !log.exists() {
+                        continue;
+                    }
+                    // The log names the flight software and its signal, never the plant
+                    // the launcher stopped.
+                    let l = spacehil_recorder::Log::read(&log).unwrap();
+                    let s = l.summary().cloned().unwrap_or_default();
+                    let end = s.get("end_text").cloned().unwrap_or_default();
+                    let verdict = s.get("launcher_verdict").cloned().unwrap_or_default();
+                    if end.contains("the plant (pid") || !verdict.contains(name) {
+                        failures.push(format!(
+                            "{cell}: the log's end {end:?}, verdict {verdict:?}"
+                        ));
+                    }
+                    let story = l
+                        .on("/log")
+                        .map(|m| String::from_utf8_lossy(&m.data).to_string())
+                        .any(|j| j.contains(name) && j.contains("gnc ("));
+                    if !story {
+                        failures.push(format!("{cell}: /log does not name it"));
+                    }
+                }
+            }
+        }
+    }
+    assert!(failures.is_empty(), "{}", failures.join("\n"));
+}
+
+#[test]
+fn the_sdk_loop_runs_on_a_flight_tasks_small_stack() {
+    let _one = serial();
+    let prefix = install("stack");
+    let dir = prefix.parent().unwrap().to_path_buf();
+    let small = dir.join("small_stack");
+    let mut flags = pkg_config(&prefix, &["--cflags", "--libs"]);
+    flags.push("-lpthread".into());
+    ok(
+        "cc small_stack.c",
+        Command::new("cc")
+            .args(["-std=c11", "-Wall", "-Wextra", "-Werror"])
+            .arg(repo().join("tests/fixtures/small_stack.c"))
+            .args(&flags)
+            .arg("-o")
+            .arg(&small)
+            .output()
+            .unwrap(),
+    );
+    // F' gives its tasks 64 KiB; the header promises 32.
+    for kib in [64, 32] {
+        let out = Command::new(exe())
+            .arg("run")
+            .arg(repo().join("config/scenarios/motion_sync.toml"))
+            .args(["--duration", "2", "--gnc-cmd"])
+            .arg(format!("{} {kib}", small.display()))
+            .output()
+            .unwrap();
+        assert!(
+            out.status.success() && String::from_utf8_lossy(&out.stdout).contains(": completed"),
+            "{kib} KiB: {}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+    }
+}
+
+#[test]
 fn a_cmake_project_finds_the_installed_sdk() {
     let _one = serial();
     if Command::new("cmake").arg("--version").output().is_err() {
@@ -444,9 +565,10 @@ fn a_bad_run_id_is_refused_with_the_reason() {
         text.contains("error: pd_hold: open:") && text.contains("run id"),
         "{text}"
     );
-    // Nobody there: the handshake gives up after its bound, naming the plant.
+    // Nobody there: the handshake gives up after its bound (here 2 s), naming the plant.
     let out = Command::new(&c)
         .env("SPACEHIL_RUN_ID", format!("nobody{}", std::process::id()))
+        .env("SPACEHIL_STARTUP_TIMEOUT_S", "2")
         .output()
         .unwrap();
     assert_eq!(out.status.code(), Some(2));

@@ -187,6 +187,16 @@ impl IpcGncPort {
         Ok(hello)
     }
 
+    /// Connects now to the plant's publishers and subscribers (iceoryx2 would on the first
+    /// receive or send): opening their shared memory is what takes a deep stack, so the SDK
+    /// does it with the handshake, on its own thread.
+    pub fn connect_now(&self) -> Result<(), BridgeError> {
+        self.measurement.connect()?;
+        self.end.connect()?;
+        self.command.connect()?;
+        self.telemetry.connect()
+    }
+
     /// The longest wait for the next message before the plant counts as silent: the
     /// startup bound before the first measurement (the plant may still wait for the
     /// recorder), then the stall bound plus a control period (realtime runs pace ticks).

@@ -11,9 +11,17 @@
  * hello.ticks) needs no command. SPACEHIL_FSW_END ends the run: the End says why (reason
  * SPACEHIL_END_COMPLETED, _FAULT or _PEER_LOST, and a text); exit then, 0 if it completed.
  *
- * One handle per process, used by one thread at a time; no global state. The SDK allocates
- * nothing per tick (the iceoryx2 publisher inside allocates 48 bytes per command sent).
- * Every wait is bounded.
+ * Threads: one handle per process, used by one thread at a time (any thread, e.g. a
+ * flight framework's task; not two at once); no global state. Every wait is bounded.
+ *
+ * Stack: every call runs on a 32 KiB stack (tested with the whole loop on 32 and 64 KiB
+ * pthread stacks; F' tasks have 64 KiB). The calls that make or remove the shared-memory
+ * ports (open, handshake, close) do that on a helper thread of the SDK with its own 2 MiB
+ * stack, the caller waiting: they need about 160 KiB.
+ *
+ * Allocation: open, handshake and close allocate (the ports, the helper thread); next and
+ * send_command allocate nothing of the SDK's (the iceoryx2 publisher inside allocates 48
+ * bytes per command sent). Call open and handshake before the flight loop's deadlines.
  */
 #ifndef SPACEHIL_FSW_H
 #define SPACEHIL_FSW_H
@@ -38,7 +46,8 @@ extern "C" {
 #define SPACEHIL_FSW_ERR_STATE (-5)     /* a call out of order */
 #define SPACEHIL_FSW_ERR_INTERNAL (-6)  /* a bug in the SDK */
 
-/* timeout_ms for the protocol's own bound: 60 s for the handshake and the first
+/* timeout_ms for the protocol's own bound: 60 s (or SPACEHIL_STARTUP_TIMEOUT_S seconds,
+ * which spacehil run sets to its --startup-timeout-s) for the handshake and the first
  * measurement, then the plant's stall bound plus a control period (an error past it; in
  * lockstep, longer while the plant is at work on a busy machine, up to 60 bounds). */
 #define SPACEHIL_FSW_DEFAULT_TIMEOUT UINT32_MAX

@@ -49,9 +49,23 @@ pub const DEFAULT_TIMEOUT: u32 = u32::MAX;
 /// The startup bound of [`DEFAULT_TIMEOUT`].
 const STARTUP: Duration = Duration::from_secs(60);
 
+/// The environment variable that sets the startup bound of [`DEFAULT_TIMEOUT`] [s]
+/// (`spacehil run` sets it to its `--startup-timeout-s`).
+const STARTUP_ENV: &str = "SPACEHIL_STARTUP_TIMEOUT_S";
+
+/// The startup bound: [`STARTUP_ENV`] when it holds a number of seconds, else 60 s.
+fn startup() -> Duration {
+    std::env::var(STARTUP_ENV)
+        .ok()
+        .and_then(|v| v.trim().parse::<f64>().ok())
+        .and_then(|s| Duration::try_from_secs_f64(s).ok())
+        .unwrap_or(STARTUP)
+}
+
 /// An open connection to a run (opaque in C).
 pub struct SpacehilFsw {
-    port: Option<IpcGncPort>,
+    /// On the heap: it is 11.5 KB, and every move of it would be a copy on a small stack.
+    port: Option<Box<IpcGncPort>>,
     error: CString,
 }
 
@@ -78,6 +92,50 @@ impl SpacehilFsw {
             Some(p) => Ok(p),
             None => Err(ERR_STATE),
         }
+    }
+}
+
+/// The stack of the SDK's own helper thread. Making the iceoryx2 node and its services
+/// (in `open`, and the recorder's port in `handshake`) takes about 160 KiB of stack, more
+/// than a flight framework's task may have (F´'s are 64 KiB): those calls run on a thread
+/// of the SDK's, the caller's waiting, and hand the port back.
+const HELPER_STACK: usize = 2 << 20;
+
+/// A value handed between the caller's thread and the helper. The port holds iceoryx2's
+/// single-threaded reference counts (`Rc`): moved whole from one thread to the other,
+/// with the caller blocked while the helper runs, it is never used by two threads at once.
+struct Handed<T>(T);
+
+// SAFETY: see `Handed`: the value goes to the helper and comes back whole, every use of
+// it ordered by the thread's spawn and join.
+unsafe impl<T> Send for Handed<T> {}
+
+/// `f` on the SDK's helper thread with [`HELPER_STACK`], the caller waiting; `None` if
+/// the thread could not be made.
+fn on_helper<T, F: FnOnce() -> T>(f: F) -> Option<T> {
+    let job = Handed(f);
+    std::thread::scope(|s| {
+        std::thread::Builder::new()
+            .name("spacehil-fsw".into())
+            .stack_size(HELPER_STACK)
+            .spawn_scoped(s, move || {
+                let job = job;
+                Handed((job.0)())
+            })
+            .ok()?
+            .join()
+            .ok()
+            .map(|h| h.0)
+    })
+}
+
+/// Drops `port` on the SDK's helper thread; gives it back if there is none.
+fn on_helper_owned(port: Handed<Box<IpcGncPort>>) -> Result<(), Box<IpcGncPort>> {
+    let mut slot = Some(port);
+    let dropped = on_helper(|| drop(slot.take()));
+    match (dropped, slot) {
+        (Some(()), _) | (None, None) => Ok(()),
+        (None, Some(p)) => Err(p.0),
     }
 }
 
@@ -180,12 +238,15 @@ pub unsafe extern "C" fn spacehil_fsw_open(
             Ok(s) => s,
             Err(e) => return h.fail(ERR_ARGUMENT, e),
         };
-        match IpcGncPort::new(&run_id, WaitPolicy::default(), secret) {
-            Ok(p) => {
+        let made =
+            on_helper(|| IpcGncPort::new(&run_id, WaitPolicy::default(), secret).map(Box::new));
+        match made {
+            Some(Ok(p)) => {
                 h.port = Some(p);
                 OK
             }
-            Err(e) => h.bridge_error(e),
+            Some(Err(e)) => h.bridge_error(e),
+            None => h.fail(ERR_INTERNAL, "the SDK could not start its helper thread"),
         }
     })
 }
@@ -209,7 +270,16 @@ pub unsafe extern "C" fn spacehil_fsw_handshake(
         if port.hello().is_some() {
             return h.fail(ERR_STATE, "the handshake is done already");
         }
-        match port.handshake(timeout_of(timeout_ms).unwrap_or(STARTUP), &mut |_| Ok(())) {
+        let bound = timeout_of(timeout_ms).unwrap_or_else(startup);
+        let done = on_helper(|| {
+            let hello = port.handshake(bound, &mut |_| Ok(()))?;
+            port.connect_now()?;
+            Ok(hello)
+        });
+        let Some(done) = done else {
+            return h.fail(ERR_INTERNAL, "the SDK could not start its helper thread");
+        };
+        match done {
             Ok(got) => {
                 // SAFETY: NULL or valid (the caller's contract).
                 if let Some(out) = unsafe { hello.as_mut() } {
@@ -247,7 +317,7 @@ pub unsafe extern "C" fn spacehil_fsw_next(
         let explicit = timeout_of(timeout_ms);
         let got = match explicit {
             Some(wait) => port.next(Instant::now() + wait),
-            None => port.next_within_bound(STARTUP).map(Some),
+            None => port.next_within_bound(startup()).map(Some),
         };
         match got {
             Ok(Some(Next::Measurement(got))) => {
@@ -321,7 +391,17 @@ pub unsafe extern "C" fn spacehil_fsw_last_error(h: *const SpacehilFsw) -> *cons
 pub unsafe extern "C" fn spacehil_fsw_close(h: *mut SpacehilFsw) {
     if !h.is_null() {
         // SAFETY: from Box::into_raw in spacehil_fsw_open, closed once.
-        drop(unsafe { Box::from_raw(h) });
+        let mut fsw = unsafe { Box::from_raw(h) };
+        // Removing the node and its services takes a deep stack too: on the helper, when
+        // it can be had (else here).
+        let port = fsw.port.take();
+        if let Some(p) = port {
+            let handed = Handed(p);
+            if let Err(back) = on_helper_owned(handed) {
+                drop(back);
+            }
+        }
+        drop(fsw);
     }
 }
 

@@ -139,6 +139,8 @@ pub struct LogSummary {
     pub console_dropped: u64,
     /// The run's timing, when the log keeps it (realtime, or `--log-timing`).
     pub timing: Option<spacehil_mission::TimingSummary>,
+    /// Who failed, as the launcher saw it (a failed run under `spacehil run`).
+    pub launcher_verdict: Option<String>,
 }
 
 /// The summary metadata (the `spacehil.summary` record) of a finished log, as text.
@@ -209,6 +211,9 @@ pub(crate) fn summary_metadata(s: &LogSummary) -> BTreeMap<String, String> {
             put("wake_late", w);
         }
         m.insert("deadline_misses".into(), t.deadline_misses.to_string());
+    }
+    if let Some(v) = &s.launcher_verdict {
+        m.insert("launcher_verdict".into(), v.clone());
     }
     // Only when the flight software printed: a silent one leaves the log as it was.
     if s.console_lines > 0 {

@@ -53,37 +53,84 @@ pub struct RecorderOptions {
 /// The console lines waiting for the recorder's loop (more are dropped, and counted).
 const CONSOLE_QUEUE: usize = 4096;
 
-/// Reads the launcher's copy of the flight software's console from stdin, on a thread.
-fn console_from_stdin() -> std::sync::mpsc::Receiver<(ConsoleStream, String)> {
-    use std::io::BufRead;
-    let (tx, rx) = std::sync::mpsc::sync_channel(CONSOLE_QUEUE);
-    std::thread::spawn(move || {
-        let mut stdin = std::io::stdin().lock();
-        let mut line = Vec::new();
-        loop {
-            line.clear();
-            match stdin.read_until(b'\n', &mut line) {
-                Ok(0) | Err(_) => break,
-                Ok(_) => {}
+/// What the launcher passes on the recorder's stdin, a line each: the flight software's
+/// console (`O<TAB>text` stdout, `E<TAB>text` stderr) and, when a participant failed, who
+/// it was as the launcher saw it (`L<TAB>text`).
+enum FromLauncher {
+    Console(ConsoleStream, String),
+    Verdict(String),
+}
+
+/// The launcher's lines, read on a thread, and its verdict once it came.
+struct Launcher {
+    rx: std::sync::mpsc::Receiver<FromLauncher>,
+    verdict: Option<String>,
+}
+
+impl Launcher {
+    fn start() -> Launcher {
+        use std::io::BufRead;
+        let (tx, rx) = std::sync::mpsc::sync_channel(CONSOLE_QUEUE);
+        std::thread::spawn(move || {
+            let mut stdin = std::io::stdin().lock();
+            let mut line = Vec::new();
+            loop {
+                line.clear();
+                match stdin.read_until(b'\n', &mut line) {
+                    Ok(0) | Err(_) => break,
+                    Ok(_) => {}
+                }
+                let text = String::from_utf8_lossy(&line);
+                let text = text.trim_end_matches(['\n', '\r']);
+                let got = match text.split_once('\t') {
+                    Some(("L", t)) => FromLauncher::Verdict(t.to_string()),
+                    Some(("E", t)) => FromLauncher::Console(ConsoleStream::Stderr, t.to_string()),
+                    Some((_, t)) => FromLauncher::Console(ConsoleStream::Stdout, t.to_string()),
+                    None => FromLauncher::Console(ConsoleStream::Stdout, text.to_string()),
+                };
+                // A full queue (a recorder behind a chatty binary) drops a console line
+                // here (the console's text file has it); the verdict always goes.
+                let sent = match got {
+                    v @ FromLauncher::Verdict(_) => tx.send(v).is_ok(),
+                    c => !matches!(
+                        tx.try_send(c),
+                        Err(std::sync::mpsc::TrySendError::Disconnected(_))
+                    ),
+                };
+                if !sent {
+                    break;
+                }
             }
-            let text = String::from_utf8_lossy(&line);
-            let text = text.trim_end_matches(['\n', '\r']);
-            let (stream, text) = match text.split_once('\t') {
-                Some(("E", t)) => (ConsoleStream::Stderr, t),
-                Some((_, t)) => (ConsoleStream::Stdout, t),
-                None => (ConsoleStream::Stdout, text),
-            };
-            // A full queue (a recorder behind a chatty binary) drops the line here; the
-            // console's text file has it.
-            if let Err(std::sync::mpsc::TrySendError::Disconnected(_)) =
-                tx.try_send((stream, text.to_string()))
-            {
-                break;
+        });
+        Launcher { rx, verdict: None }
+    }
+
+    /// Logs the console lines that came; keeps the verdict.
+    fn pump(&mut self, log: &mut LogWriter) -> Result<(), RecordError> {
+        while let Ok(l) = self.rx.try_recv() {
+            match l {
+                FromLauncher::Console(stream, text) => log.push_console(stream, &text)?,
+                FromLauncher::Verdict(v) => self.verdict = Some(v),
             }
         }
-    });
-    rx
+        Ok(())
+    }
+
+    /// The launcher's verdict, waiting for it at most `bound` (it follows a failure within
+    /// a poll of the launcher's, 10 ms).
+    fn verdict_within(&mut self, log: &mut LogWriter, bound: Duration) -> Option<String> {
+        let until = Instant::now() + bound;
+        loop {
+            if self.pump(log).is_err() || self.verdict.is_some() || Instant::now() > until {
+                return self.verdict.clone();
+            }
+            std::thread::sleep(Duration::from_millis(5));
+        }
+    }
 }
+
+/// How long the recorder waits for the launcher's word on a failed run.
+const VERDICT_WAIT: Duration = Duration::from_millis(500);
 
 /// What the recorder did.
 #[derive(Clone, Debug)]
@@ -254,18 +301,27 @@ fn record(
 ) -> Result<Recorded, RecordError> {
     let mut last_heard = Instant::now();
     let mut top_truth: Option<u64> = None;
-    let console = opts.console_stdin.then(console_from_stdin);
+    let mut launcher = opts.console_stdin.then(Launcher::start);
     loop {
         let (got, end) = inputs.drain(&mut log, &mut top_truth)?;
         if let Some(end) = end {
+            // The plant names whom it lost; the launcher knows how it went (a signal).
+            if end.reason != EndReason::Completed as u32 {
+                if let Some(v) = launcher
+                    .as_mut()
+                    .and_then(|l| l.verdict_within(&mut log, VERDICT_WAIT))
+                {
+                    log.launcher_verdict(v);
+                }
+            }
             return close(log, &end, None, opts);
         }
         if let Some(k) = top_truth {
             log.release_below(k)?;
         }
         // After the ticks written: a line is logged at the last tick before it was read.
-        for (stream, text) in console.iter().flat_map(|rx| rx.try_iter()) {
-            log.push_console(stream, &text)?;
+        if let Some(l) = launcher.as_mut() {
+            l.pump(&mut log)?;
         }
         if got > 0 {
             last_heard = Instant::now();
@@ -295,6 +351,18 @@ fn record(
             if let Some(end) = inputs.end.try_recv()? {
                 return close(log, &end, None, opts);
             }
+            // A plant the launcher stopped because another participant failed: that one
+            // is to blame, as the launcher says.
+            let verdict = launcher
+                .as_mut()
+                .and_then(|l| l.verdict_within(&mut log, VERDICT_WAIT));
+            let why = match verdict {
+                Some(v) => {
+                    log.launcher_verdict(v.clone());
+                    format!("the launcher ended the run: {v}")
+                }
+                None => why,
+            };
             let tick = top_truth.unwrap_or(0);
             let end = End {
                 header: Header::new(Kind::End, "", hello.header.n as usize, tick, 0),

@@ -401,6 +401,11 @@ impl Story {
         self.say(t_ns, level, "recorder", text);
     }
 
+    /// A line told by `name` (the launcher, say).
+    pub fn say_as(&mut self, t_ns: i64, level: Level, name: &'static str, text: String) {
+        self.say(t_ns, level, name, text);
+    }
+
     /// The lines told since the last call, in order.
     pub fn drain(&mut self) -> std::vec::Drain<'_, Line> {
         self.lines.drain(..)

@@ -361,6 +361,14 @@ impl LogWriter {
         Ok(())
     }
 
+    /// Who failed, as the launcher saw it: on `/log` and in the summary metadata
+    /// (`launcher_verdict`).
+    pub fn launcher_verdict(&mut self, text: String) {
+        let t_ns = self.t_of(self.summary.ticks);
+        self.summary.launcher_verdict = Some(text.clone());
+        self.story.say_as(t_ns, Level::Error, "launcher", text);
+    }
+
     /// A line the flight software printed, on `/gnc/console` (`foxglove.Log`, INFO for
     /// stdout, WARNING for stderr) at the time of the last tick written: when it was read.
     /// The channel is made with the first line (the log of a silent flight software is

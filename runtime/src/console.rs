@@ -51,6 +51,8 @@ enum Stream {
 /// The console being kept.
 pub struct Console {
     writer: JoinHandle<ConsoleReport>,
+    /// The copy to the recorder, which also carries the launcher's verdict.
+    to_recorder: Option<mpsc::SyncSender<String>>,
 }
 
 /// Reads `stream` line by line (cut at [`MAX_LINE`], invalid UTF-8 replaced), handing each
@@ -128,8 +130,23 @@ impl Console {
         }
         drop(tx);
         let to_recorder = recorder.map(forward_to_recorder);
-        let writer = std::thread::spawn(move || write_file(&opts, &rx, to_recorder));
-        (Console { writer }, stderr_rx)
+        let copy = to_recorder.clone();
+        let writer = std::thread::spawn(move || write_file(&opts, &rx, copy));
+        (
+            Console {
+                writer,
+                to_recorder,
+            },
+            stderr_rx,
+        )
+    }
+
+    /// Tells the recorder who failed, as the launcher saw it (`L<TAB>text`): it closes a
+    /// log whose plant it then sees go with that, not with "the plant died".
+    pub fn tell_recorder(&self, verdict: &str) {
+        if let Some(tx) = &self.to_recorder {
+            let _ = tx.try_send(format!("L\t{}\n", verdict.replace('\n', " ")));
+        }
     }
 
     /// Waits for both streams to end and the file to be closed, at most `bound` (a process

@@ -105,13 +105,8 @@ pub fn blame(parts: &mut [Watched], min_stop: Duration) -> Option<RunError> {
     let mut killed: Vec<&Watched> = parts.iter().filter(|w| w.killed_by().is_some()).collect();
     killed.sort_by_key(|w| w.exited_at);
     if let Some(w) = killed.first() {
-        let sig = w.killed_by().unwrap_or(0);
         let role = w.role;
-        let first = format!(
-            "{} was killed by {} (not by spacehil)",
-            w.who(),
-            signal_name(sig)
-        );
+        let first = w.killed_text().unwrap_or_default();
         // What the plant saw of it (the tick it got to), when the plant lived to say.
         let seen = parts
             .iter_mut()
@@ -233,6 +228,7 @@ fn supervise(
     peer_timeout: Duration,
     run_id: &str,
     progress: &mut dyn FnMut(u64, u64),
+    tell_recorder: &dyn Fn(&str),
 ) -> Supervised {
     let mut out = Supervised {
         summary: None,
@@ -248,6 +244,7 @@ fn supervise(
     let mut last_lookup = Instant::now() - LOOKUP_EVERY;
     let mut ticking = false;
     let mut first_exit: Option<Instant> = None;
+    let mut told = false;
     let follow_bound = peer_timeout + Duration::from_secs(2);
     let startup_grace = Duration::from_millis(300);
     loop {
@@ -299,6 +296,14 @@ fn supervise(
             first_exit.get_or_insert(Instant::now());
         }
         let failed_now = parts.iter().any(|w| !w.running() && !w.ok());
+        // The recorder hears first who failed, as the launcher saw it: it may next see
+        // only the plant go (stopped by the launcher) and must not blame it.
+        if failed_now && !told {
+            told = true;
+            if let Some(verdict) = first_failure(parts) {
+                tell_recorder(&verdict);
+            }
+        }
         // A participant that another one named as dead, stalled or stopped cannot finish
         // anything: ended at once.
         let named: Vec<&'static str> = parts
@@ -374,6 +379,26 @@ fn supervise(
         out.recorder_lines = drain(&rx, deadline);
     }
     out
+}
+
+/// The first participant that failed, as the launcher sees it now: killed by a signal
+/// (with its pid and the signal), or how it ended and what it said.
+fn first_failure(parts: &mut [Watched]) -> Option<String> {
+    let mut failed: Vec<&mut Watched> = parts
+        .iter_mut()
+        .filter(|w| !w.running() && !w.ok() && !w.killed_by_launcher)
+        .collect();
+    failed.sort_by_key(|w| w.exited_at);
+    let w = failed.into_iter().next()?;
+    if let Some(t) = w.killed_text() {
+        return Some(t);
+    }
+    let status = w.describe_status();
+    let who = w.who();
+    Some(match w.failure.as_ref() {
+        Some(e) => e.message.clone(),
+        None => format!("{who} ended with {status}"),
+    })
 }
 
 /// How long the others may take to end once a participant failed mid-run (the recorder
@@ -465,6 +490,7 @@ impl Supervisor {
         mut cmd: Command,
         console: Option<ConsoleOptions>,
     ) -> Result<(), RunError> {
+        let shell = cmd.get_program() == "sh";
         participant(&mut cmd, &self.secret);
         if role == "recorder" && self.console_to_recorder {
             cmd.stdin(Stdio::piped());
@@ -480,7 +506,7 @@ impl Supervisor {
                 if role == "recorder" {
                     self.recorder_stdin = child.stdin.take();
                 }
-                let watched = match console {
+                let mut watched = match console {
                     Some(opts) => {
                         let to_recorder = self.recorder_stdin.take();
                         let (c, stderr) = Console::start(&mut child, opts, to_recorder);
@@ -489,6 +515,7 @@ impl Supervisor {
                     }
                     None => Watched::new(role, child),
                 };
+                watched.shell = shell;
                 self.parts.push(watched);
                 Ok(())
             }
@@ -524,12 +551,18 @@ impl Supervisor {
     /// Watches until every participant has ended, reporting the plant's progress.
     pub fn watch(&mut self, progress: &mut dyn FnMut(u64, u64)) -> Supervised {
         let plant_out = self.plant_out.take().unwrap_or_else(|| mpsc::channel().1);
+        let console = self.console.as_ref();
         supervise(
             &mut self.parts,
             &plant_out,
             self.peer_timeout,
             &self.run_id,
             progress,
+            &|verdict| {
+                if let Some(c) = console {
+                    c.tell_recorder(verdict);
+                }
+            },
         )
     }
 

@@ -43,6 +43,9 @@ pub struct Watched {
     pub killed_by_launcher: bool,
     /// When the launcher sent it SIGTERM.
     pub terminated_at: Option<Instant>,
+    /// Started through `sh -c` (a `--gnc-cmd`): an exit status of 128 + N then says that
+    /// the program it ran died of signal N.
+    pub shell: bool,
     stderr: Option<mpsc::Receiver<String>>,
     pub stderr_lines: Vec<String>,
     /// Why it failed, as it said in its `failure {json}` line (spacehil's own participants
@@ -79,6 +82,7 @@ impl Watched {
             stopped_since: None,
             killed_by_launcher: false,
             terminated_at: None,
+            shell: false,
             stderr,
             stderr_lines: Vec::new(),
             failure: None,
@@ -134,11 +138,42 @@ impl Watched {
         self.status.is_some_and(|s| s.success())
     }
 
-    /// Killed by a signal that the launcher did not send.
+    /// Killed by a signal that the launcher did not send (for a shell, the signal its
+    /// program died of, from the shell's exit status 128 + N).
     pub fn killed_by(&self) -> Option<i32> {
-        self.status
-            .and_then(|s| s.signal())
-            .filter(|_| !self.killed_by_launcher)
+        if self.killed_by_launcher {
+            return None;
+        }
+        let s = self.status?;
+        s.signal().or_else(|| self.shell_said_signal())
+    }
+
+    /// The signal a shell's program died of, from the shell's exit status.
+    fn shell_said_signal(&self) -> Option<i32> {
+        let code = self.status?.code()?;
+        (self.shell && (129..=128 + 64).contains(&code)).then_some(code - 128)
+    }
+
+    /// `gnc (pid 42) was killed by SIGSEGV (not by spacehil)`, when it was.
+    pub fn killed_text(&self) -> Option<String> {
+        let sig = self.killed_by()?;
+        let name = signal_name(sig);
+        if self.status.and_then(|s| s.signal()).is_some() {
+            return Some(format!(
+                "{} was killed by {name} (not by spacehil)",
+                self.who()
+            ));
+        }
+        // Its shell told: the program it ran died of `sig`.
+        let shell = self.child.id();
+        let who = match self.joined_pid {
+            Some(p) if p != shell => self.who(),
+            _ => format!("{} (the program its shell, pid {shell}, ran)", self.role),
+        };
+        Some(format!(
+            "{who} was killed by {name} (not by spacehil; the shell exited with status {})",
+            128 + sig
+        ))
     }
 
     /// Asks it to end (SIGTERM to its process group), once; [`Watched::kill`] follows if it

@@ -415,6 +415,9 @@ fn print_summary_metadata(s: &std::collections::BTreeMap<String, String>) {
     } else {
         println!("    end            {reason}: {text}");
     }
+    if let Some(v) = s.get("launcher_verdict") {
+        println!("    launcher       {v}");
+    }
     println!(
         "    final error    axial {} m, normal {} m, attitude {} deg",
         fixed(&g("final_axial_m"), 4),

@@ -21,7 +21,15 @@ pub(super) fn gnc_command(
     overrides_args: &[String],
 ) -> Proc {
     match gnc_cmd {
-        Some(line) => spacehil_runtime::supervisor::flight_software(line, run_id, scenario_abs),
+        Some(line) => {
+            let mut c = spacehil_runtime::supervisor::flight_software(line, run_id, scenario_abs);
+            // The SDK's handshake waits as long as the plant does.
+            c.env(
+                "SPACEHIL_STARTUP_TIMEOUT_S",
+                opts.startup_timeout().as_secs_f64().to_string(),
+            );
+            c
+        }
         None => {
             let mut c = Proc::new(exe);
             c.args([
