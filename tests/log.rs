@@ -395,8 +395,9 @@ fn killing_the_plant_or_the_gnc_leaves_a_closed_log_that_says_why() {
     assert!(log.truncated.is_none(), "the recorder closed the log");
     let end = end_of(&log);
     assert_eq!(end.reason, EndReason::PeerLost as u32);
+    // The launcher saw how it went and told the recorder.
     assert!(
-        name_str(&end.text).contains(&format!("plant (pid {plant}) died")),
+        name_str(&end.text).contains(&format!("plant (pid {plant}) was killed by SIGKILL")),
         "{}",
         name_str(&end.text)
     );
