@@ -357,3 +357,35 @@ def test_the_shipped_viewer_layout_names_what_the_log_holds(log_path):
     def leaves(node):
         return [node] if isinstance(node, str) else leaves(node["first"]) + leaves(node["second"])
     assert sorted(leaves(layout["layout"])) == sorted(panels)
+
+
+def test_channels_made_mid_run_are_in_the_summary_and_read_back():
+    """/gnc/console (the flight software's first line) and /timing (realtime) are made
+    while the log is written: the summary's channels and statistics must hold them as the
+    messages do, for a viewer that reads the summary first."""
+    d = tempfile.mkdtemp(prefix="spacehil-py-midrun-")
+    path = os.path.join(d, "rt.mcap")
+    gnc = "echo booting; echo 'no star tracker yet' >&2; exec %s gnc --scenario {scenario} --run-id {run_id}" % BIN
+    out = subprocess.run(
+        [BIN, "run", SCENARIO, "--duration", "1", "--realtime", "--gnc-cmd", gnc, "--log", path],
+        capture_output=True,
+        text=True,
+    )
+    assert out.returncode == 0, out.stdout + out.stderr
+    with open(path, "rb") as f:
+        reader = make_reader(f)
+        summary = reader.get_summary()
+        topics = {c.topic: c for c in summary.channels.values()}
+        counts = summary.statistics.channel_message_counts
+        read = {}
+        console = []
+        for schema, channel, message in reader.iter_messages(topics=["/timing", "/gnc/console"]):
+            read[channel.topic] = read.get(channel.topic, 0) + 1
+            if channel.topic == "/gnc/console":
+                console.append(json.loads(message.data))
+    assert topics["/timing"].message_encoding == "json"
+    assert summary.schemas[topics["/gnc/console"].schema_id].name == "foxglove.Log"
+    assert read["/timing"] == counts[topics["/timing"].id] == 100
+    assert read["/gnc/console"] == counts[topics["/gnc/console"].id] == 2
+    by_text = {c["message"]: (c["level"], c["name"]) for c in console}
+    assert by_text == {"booting": (2, "gnc.stdout"), "no star tracker yet": (3, "gnc.stderr")}
