@@ -43,7 +43,7 @@ pub(crate) fn check_numbers(text: &str, file: &str) -> Result<(), ConfigError> {
                         file: file.to_string(),
                         line: f.span().map(|s| line_of(text, s.start)),
                         key: Some(path.to_string()),
-                        message: format!("is {x}; expected a finite number, {what}"),
+                        message: format!("is {}; expected a finite number, {what}", shown(x)),
                     });
                 }
             }
@@ -55,7 +55,7 @@ pub(crate) fn check_numbers(text: &str, file: &str) -> Result<(), ConfigError> {
                         file: file.to_string(),
                         line: i.span().map(|s| line_of(text, s.start)),
                         key: Some(path.to_string()),
-                        message: format!("is {x}; expected {what}"),
+                        message: format!("is {}; expected {what}", shown(x)),
                     });
                 }
             }
@@ -100,4 +100,28 @@ pub(crate) fn check_numbers(text: &str, file: &str) -> Result<(), ConfigError> {
         Ok(())
     }
     table(doc.as_table(), "", "", text, file)
+}
+
+/// A number as a person reads it: as written for ordinary magnitudes, in exponent form
+/// for huge or tiny ones (`1e300`, not its 301 digits).
+pub fn shown(x: f64) -> String {
+    if x == 0.0 || !x.is_finite() || (1e-4..1e15).contains(&x.abs()) {
+        format!("{x}")
+    } else {
+        format!("{x:e}")
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::shown;
+
+    #[test]
+    fn huge_and_tiny_numbers_are_shown_in_exponent_form() {
+        assert_eq!(shown(1e300), "1e300");
+        assert_eq!(shown(-2.5e-9), "-2.5e-9");
+        assert_eq!(shown(60.0), "60");
+        assert_eq!(shown(0.05), "0.05");
+        assert_eq!(shown(0.0), "0");
+    }
 }

@@ -59,7 +59,11 @@ impl From<spacehil_live::LiveError> for RecordError {
 
 impl From<mcap::McapError> for RecordError {
     fn from(e: mcap::McapError) -> Self {
-        RecordError::Write(format!("MCAP: {e}"))
+        // The file system's own reason (no space left, a quota) says what to do.
+        match &e {
+            mcap::McapError::Io(io) => RecordError::Write(format!("writing the log: {io}")),
+            _ => RecordError::Write(format!("MCAP: {e}")),
+        }
     }
 }
 

@@ -148,6 +148,17 @@ fn report_log(sup: &mut Supervisor, path: &Path, outcome: &Supervised) {
             if r["lost"].is_null() { String::new() } else { format!(", {}", r["lost"].as_str().unwrap_or("")) },
             path.display()
         ),
+        // The recorder failed on its own (a full disk, say): its words say why.
+        None if sup.part("recorder").is_some_and(|r| !r.ok() && !r.killed_by_launcher) => {
+            let r = sup.part("recorder").expect("started");
+            let why = r
+                .last_words()
+                .unwrap_or_else(|| format!("recorder: {}", r.describe_status()));
+            println!(
+                "  log        {}: the recorder failed ({why}); `spacehil log info` reads what was flushed",
+                path.display()
+            )
+        }
         None if path.exists() && outcome.recorder_created_file => {
             let r = sup.part("recorder").expect("started");
             let why = r
