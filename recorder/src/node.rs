@@ -65,6 +65,8 @@ enum FromLauncher {
 struct Launcher {
     rx: std::sync::mpsc::Receiver<FromLauncher>,
     verdict: Option<String>,
+    /// Console lines read before the log existed (before the plant's Hello).
+    early: Vec<(ConsoleStream, String)>,
 }
 
 impl Launcher {
@@ -102,11 +104,32 @@ impl Launcher {
                 }
             }
         });
-        Launcher { rx, verdict: None }
+        Launcher {
+            rx,
+            verdict: None,
+            early: Vec::new(),
+        }
+    }
+
+    /// Before the log exists: keeps the console lines (up to the queue's size) and the
+    /// verdict.
+    fn look(&mut self) {
+        while let Ok(l) = self.rx.try_recv() {
+            match l {
+                FromLauncher::Console(stream, text) if self.early.len() < CONSOLE_QUEUE => {
+                    self.early.push((stream, text))
+                }
+                FromLauncher::Console(..) => {}
+                FromLauncher::Verdict(v) => self.verdict = Some(v),
+            }
+        }
     }
 
     /// Logs the console lines that came; keeps the verdict.
     fn pump(&mut self, log: &mut LogWriter) -> Result<(), RecordError> {
+        for (stream, text) in std::mem::take(&mut self.early) {
+            log.push_console(stream, &text)?;
+        }
         while let Ok(l) = self.rx.try_recv() {
             match l {
                 FromLauncher::Console(stream, text) => log.push_console(stream, &text)?,
@@ -222,18 +245,38 @@ impl Inputs {
 
 /// The plant's Hello, checked (same interface, same run, the run's secret, a recorder
 /// expected).
-fn await_hello(hello_rx: &Rx<Hello>, opts: &RecorderOptions) -> Result<Hello, RecordError> {
+/// A launcher that ends the run before the Hello (it was interrupted, a participant died)
+/// says so: the recorder then leaves at once.
+fn await_hello(
+    hello_rx: &Rx<Hello>,
+    opts: &RecorderOptions,
+    mut launcher: Option<&mut Launcher>,
+) -> Result<Hello, RecordError> {
     let policy = WaitPolicy {
         spin: Duration::ZERO,
         stall_timeout: opts.stall_timeout,
     };
     let deadline = Instant::now() + opts.startup_timeout;
-    let hello = wait_until(hello_rx, &policy, deadline, None, || hello_rx.try_recv())?.ok_or_else(
-        || RecordError::NoPlant {
-            run_id: opts.run_id.clone(),
-            waited_ms: opts.startup_timeout.as_millis() as u64,
-        },
-    )?;
+    let hello = loop {
+        let slice = (Instant::now() + Duration::from_millis(50)).min(deadline);
+        if let Some(h) = wait_until(hello_rx, &policy, slice, None, || hello_rx.try_recv())? {
+            break h;
+        }
+        if let Some(l) = launcher.as_deref_mut() {
+            l.look();
+            if let Some(v) = &l.verdict {
+                return Err(RecordError::Incomplete(format!(
+                    "the launcher ended the run before the plant's Hello: {v}"
+                )));
+            }
+        }
+        if Instant::now() >= deadline {
+            return Err(RecordError::NoPlant {
+                run_id: opts.run_id.clone(),
+                waited_ms: opts.startup_timeout.as_millis() as u64,
+            });
+        }
+    };
     check_header(&hello.header, Kind::Hello, &opts.run_id)
         .map_err(|r| RecordError::Hello(r.to_string()))?;
     check_layout(hello.layout_hash).map_err(|r| RecordError::Hello(r.to_string()))?;
@@ -252,7 +295,8 @@ pub fn run_recorder(scenario: &Scenario, opts: &RecorderOptions) -> Result<Recor
     let hello_rx: Rx<Hello> = part.receiver("hello", 1, 1)?;
     let ready_tx = part.sender::<Ready>("ready", 16, 0)?;
     let inputs = Inputs::open(&part)?;
-    let hello = await_hello(&hello_rx, opts)?;
+    let mut launcher = opts.console_stdin.then(Launcher::start);
+    let hello = await_hello(&hello_rx, opts, launcher.as_mut())?;
     let metadata = run_metadata(&hello, scenario, &opts.log_run_id, &opts.metadata);
     let log = LogWriter::create(
         opts.out.as_deref(),
@@ -274,7 +318,7 @@ pub fn run_recorder(scenario: &Scenario, opts: &RecorderOptions) -> Result<Recor
     };
     seal(opts.secret.as_ref(), &mut ready);
     ready_tx.send(&ready)?;
-    record(&inputs, log, &hello, opts)
+    record(&inputs, log, &hello, opts, launcher)
 }
 
 /// The log closed with `end` (`lost`: why the recorder closed it itself).
@@ -298,10 +342,10 @@ fn record(
     mut log: LogWriter,
     hello: &Hello,
     opts: &RecorderOptions,
+    mut launcher: Option<Launcher>,
 ) -> Result<Recorded, RecordError> {
     let mut last_heard = Instant::now();
     let mut top_truth: Option<u64> = None;
-    let mut launcher = opts.console_stdin.then(Launcher::start);
     loop {
         let (got, end) = inputs.drain(&mut log, &mut top_truth)?;
         if let Some(end) = end {

@@ -286,6 +286,8 @@ fn supervise(
                 if let Some(p) = parts.iter_mut().find(|w| w.role == "plant") {
                     p.kill(&format!("stopped by {}", signal_name(sig)));
                 }
+                tell_recorder(&format!("interrupted by {}", signal_name(sig)));
+                told = true;
                 first_exit.get_or_insert(Instant::now());
             }
         }
