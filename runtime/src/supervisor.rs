@@ -306,33 +306,7 @@ fn supervise(
                 tell_recorder(&verdict);
             }
         }
-        // A participant that another one named as dead, stalled or stopped cannot finish
-        // anything: ended at once.
-        let named: Vec<&'static str> = parts
-            .iter()
-            .filter(|w| !w.running() && !w.ok())
-            .filter_map(|w| {
-                let role = w.failure.as_ref()?.role.as_deref()?;
-                ["plant", "gnc", "recorder"]
-                    .into_iter()
-                    .find(|r| *r == role && *r != w.role)
-            })
-            .collect();
-        for role in named {
-            if let Some(w) = parts.iter_mut().find(|w| w.role == role && w.running()) {
-                w.kill("stopped by the launcher (a peer named it as failed)");
-            }
-        }
-        // A participant still stopped (SIGSTOP) once a peer gave up or the plant is gone
-        // cannot finish anything: end it now rather than wait out the bound.
-        let plant_gone = parts.iter().any(|w| w.role == "plant" && !w.running());
-        if plant_gone || failed_now {
-            for w in parts.iter_mut().filter(|w| w.running()) {
-                if w.stopped_longer_than(Duration::from_millis(200)) {
-                    w.kill("stopped by the launcher (it was stopped by a signal after the plant ended)");
-                }
-            }
-        }
+        end_what_cannot_finish(parts, failed_now);
         if let Some(t) = first_exit {
             let bound = if failed_now && !ticking {
                 startup_grace
@@ -381,6 +355,37 @@ fn supervise(
         out.recorder_lines = drain(&rx, deadline);
     }
     out
+}
+
+/// Ends at once the participants that cannot finish anything: one that a peer named as
+/// dead, stalled or stopped, and one still stopped (SIGSTOP) once a peer gave up or the
+/// plant is gone (rather than wait out the bound).
+fn end_what_cannot_finish(parts: &mut [Watched], failed_now: bool) {
+    let named: Vec<&'static str> = parts
+        .iter()
+        .filter(|w| !w.running() && !w.ok())
+        .filter_map(|w| {
+            let role = w.failure.as_ref()?.role.as_deref()?;
+            ["plant", "gnc", "recorder"]
+                .into_iter()
+                .find(|r| *r == role && *r != w.role)
+        })
+        .collect();
+    for role in named {
+        if let Some(w) = parts.iter_mut().find(|w| w.role == role && w.running()) {
+            w.kill("stopped by the launcher (a peer named it as failed)");
+        }
+    }
+    let plant_gone = parts.iter().any(|w| w.role == "plant" && !w.running());
+    if plant_gone || failed_now {
+        for w in parts.iter_mut().filter(|w| w.running()) {
+            if w.stopped_longer_than(Duration::from_millis(200)) {
+                w.kill(
+                    "stopped by the launcher (it was stopped by a signal after the plant ended)",
+                );
+            }
+        }
+    }
 }
 
 /// The first participant that failed, as the launcher sees it now: killed by a signal

@@ -61,6 +61,21 @@ pub fn scratch(tag: &str) -> PathBuf {
     d
 }
 
+/// Makes `dir` a working folder whose `config/iceoryx2.toml` gives iceoryx2 a root
+/// (`dir/iox`) and a `prefix` of their own: a second "host" on this machine, whose
+/// processes never meet the default root's in shared memory.
+pub fn iceoryx2_home(dir: &Path, prefix: &str) {
+    std::fs::create_dir_all(dir.join("config")).expect("a config folder");
+    std::fs::write(
+        dir.join("config/iceoryx2.toml"),
+        format!(
+            "[global]\nroot-path = \"{}/\"\nprefix = \"{prefix}\"\n",
+            dir.join("iox").display()
+        ),
+    )
+    .expect("an iceoryx2.toml");
+}
+
 /// A run id of its own for `tag` (process and time in it: runs of parallel tests and of
 /// earlier test runs never share one).
 pub fn unique(tag: &str) -> String {

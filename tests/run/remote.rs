@@ -42,15 +42,7 @@ fn ip(args: &[&str]) -> Result<(), String> {
 /// A folder whose `config/iceoryx2.toml` gives iceoryx2 a root and prefix of its own.
 fn iceoryx2_home(tag: &str) -> PathBuf {
     let dir = std::env::temp_dir().join(format!("spacehil-host-{tag}"));
-    std::fs::create_dir_all(dir.join("config")).unwrap();
-    std::fs::write(
-        dir.join("config/iceoryx2.toml"),
-        format!(
-            "[global]\nroot-path = \"{}/\"\nprefix = \"{tag}_\"\n",
-            dir.join("iox").display()
-        ),
-    )
-    .unwrap();
+    spacehil_testkit::cli::iceoryx2_home(&dir, &format!("{tag}_"));
     dir
 }
 

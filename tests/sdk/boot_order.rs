@@ -67,15 +67,7 @@ fn secret(cell: usize) -> String {
 /// working folder of a flight side on the bench's host.
 fn flight_home(tag: &str) -> PathBuf {
     let dir = std::env::temp_dir().join(unique(&format!("flighthome-{tag}")));
-    std::fs::create_dir_all(dir.join("config")).unwrap();
-    std::fs::write(
-        dir.join("config/iceoryx2.toml"),
-        format!(
-            "[global]\nroot-path = \"{}/\"\nprefix = \"{tag}_\"\n",
-            dir.join("iox").display()
-        ),
-    )
-    .unwrap();
+    spacehil_testkit::cli::iceoryx2_home(&dir, &format!("{tag}_"));
     dir
 }
 
