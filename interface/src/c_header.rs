@@ -117,7 +117,7 @@ fn comment(out: &mut String, indent: &str, lines: &[String]) {
 }
 
 /// An array length written in Rust (`3 * MAX_CONTACTS`) as C.
-fn c_length(rust: &str) -> String {
+pub(crate) fn c_length(rust: &str) -> String {
     rust.split_whitespace()
         .map(|tok| {
             if tok.chars().all(|c| c.is_ascii_uppercase() || c == '_') {

@@ -1,6 +1,6 @@
 //! spacehil's flight-computer interface, declared once: every message (`#[repr(C)]`,
 //! `bytemuck::Pod`) with its field table, the layouts and their hash, the log schemas'
-//! facts, the generated C header (`include/spacehil.h`) and Python module, the protocol
+//! facts, the generated C header (`include/spacehil.h`), Python module and F´ types, the protocol
 //! checks a receiver makes and the stream digest. Knows nothing of transports, physics or files; the
 //! `iceoryx2` feature adds `ZeroCopySend` to every message.
 
@@ -9,6 +9,7 @@ pub mod check;
 pub mod controller;
 mod declare;
 pub mod digest;
+pub mod fpp;
 pub mod layout;
 pub mod messages;
 pub mod py_module;
