@@ -8,7 +8,7 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 scripts/prereqs.sh
-if ! .venv/bin/python -c "import pinocchio, pytest, numpy, iceoryx2, mcap, mcap_ros2, zstandard, foxglove_schemas_protobuf, setuptools, websockets, maturin, pandas, matplotlib, junitparser" 2>/dev/null; then
+if ! .venv/bin/python -c "import pinocchio, pytest, numpy, iceoryx2, mcap, mcap_ros2, zstandard, foxglove_schemas_protobuf, setuptools, websockets, maturin, pandas, matplotlib, junitparser" 2>/dev/null || [ ! -x .venv/bin/fpp-check ] || [ ! -x .venv/bin/fpp-syntax ]; then
   echo "== creating .venv with the test oracles (scripts/requirements.txt: about 530 MB from PyPI, once)"
   python3 -m venv .venv
   if ! .venv/bin/pip install --disable-pip-version-check -q -r scripts/requirements.txt; then
@@ -25,4 +25,4 @@ cargo test --release --workspace --all-targets
 echo "== the Python API (python/: PyO3 + maturin, into .venv; shares target/ with cargo)"
 PATH="$PWD/.venv/bin:$PATH" CARGO_TARGET_DIR="$PWD/target" .venv/bin/pip install --disable-pip-version-check -q --no-build-isolation --no-deps --force-reinstall ./python
 echo "== python oracle tests"
-SPACEHIL_BIN="$PWD/target/release/spacehil" .venv/bin/python -m pytest -q tests/python
+SPACEHIL_BIN="$PWD/target/release/spacehil" .venv/bin/python -m pytest -q -rs tests/python

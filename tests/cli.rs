@@ -194,8 +194,15 @@ fn the_readme_shows_the_slurm_job_array_that_ci_submits() {
 
 #[test]
 fn the_readme_points_only_inside_the_repository() {
-    for doc in ["README.md", "bridge/README.md", "ARCHITECTURE.md"] {
+    for doc in [
+        "README.md",
+        "bridge/README.md",
+        "ARCHITECTURE.md",
+        "adapters/fprime/README.md",
+        "adapters/cfs/README.md",
+    ] {
         let text = std::fs::read_to_string(repo(doc)).unwrap();
+        let beside = repo(doc).parent().unwrap().to_path_buf();
         assert!(!text.contains("../"), "{doc} points outside the repository");
         // Every `path/with/a/file.ext` in backticks exists.
         for quoted in text.split('`').skip(1).step_by(2) {
@@ -207,7 +214,7 @@ fn the_readme_points_only_inside_the_repository() {
                 && !quoted.contains('{')
                 && [
                     ".toml", ".rs", ".json", ".md", ".h", ".hpp", ".c", ".cpp", ".py", ".sh",
-                    ".urdf", ".txt",
+                    ".urdf", ".txt", ".fpp", ".ini", ".scr", ".cmake",
                 ]
                 .iter()
                 .any(|e| quoted.ends_with(e));
@@ -216,12 +223,12 @@ fn the_readme_points_only_inside_the_repository() {
                 .iter()
                 .any(|o| quoted.starts_with(o));
             if looks_like_path && !output {
-                // From the root, or from the crate a table row is about.
+                // From the root, the doc's folder, or the crate a table row is about.
                 let in_a_crate = std::fs::read_dir(repo(".")).unwrap().flatten().any(|d| {
                     d.path().join(quoted).exists() || d.path().join("src").join(quoted).exists()
                 });
                 assert!(
-                    repo(quoted).exists() || in_a_crate,
+                    repo(quoted).exists() || beside.join(quoted).exists() || in_a_crate,
                     "{doc} names {quoted}, which is not there"
                 );
             }
