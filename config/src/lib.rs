@@ -20,6 +20,7 @@ use numbers::check_numbers;
 pub use overrides::Override;
 pub use schema::*;
 use tables::unknown_table;
+pub use validate::{MAX_FAULTS, MAX_FAULT_DELAY_TICKS};
 
 /// A validated scenario with its source kept for error reporting and for logs.
 #[derive(Clone, Debug)]

@@ -14,6 +14,7 @@ pub(crate) const TABLES: &[&str] = &[
     "limits",
     "sensors",
     "disturbances",
+    "faults",
     "flex",
     "contact",
     "gnc",

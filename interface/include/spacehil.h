@@ -28,18 +28,22 @@
 #define SPACEHIL_MAX_CONTACTS 8
 /* Length of names (NUL-padded UTF-8). */
 #define SPACEHIL_NAME_LEN 32
+/* Sensors of the Measurement (entries of its stale array). */
+#define SPACEHIL_SENSOR_COUNT 9
+/* Most faults a scenario may have (bits of Truth.faults_active). */
+#define SPACEHIL_MAX_FAULTS 64
 /* The contact body index of the target. */
 #define SPACEHIL_CONTACT_BODY_TARGET 0xFFFFFFFFu
 /* "SHIL" little-endian. */
 #define SPACEHIL_MAGIC 0x4C494853u
 /* Bumped on any change of meaning or layout. */
-#define SPACEHIL_INTERFACE_VERSION 6u
+#define SPACEHIL_INTERFACE_VERSION 7u
 /* Hello.flags: a recorder is required. */
 #define SPACEHIL_HELLO_RECORDER 1u
 /* Hello.flags: only holders of the run's secret may join. */
 #define SPACEHIL_HELLO_AUTHENTICATED 2u
 /* Hash of every layout below; sent in Hello and Ready. */
-#define SPACEHIL_LAYOUT_HASH 0xd1cd2749b03e8db1ULL
+#define SPACEHIL_LAYOUT_HASH 0x6febc656eed4d8c2ULL
 
 /* What a message is. */
 enum spacehil_kind {
@@ -96,6 +100,11 @@ enum spacehil_event_kind {
     /* A process without the right to took part (a Ready without the run's secret, a
      * command from another publisher): ignored. index is its pid; the text says what. */
     SPACEHIL_EVENT_INTRUDER = 13,
+    /* A scenario's fault began: index is its [[faults]] entry, value its start
+     * [s], limit its end [s] (-1: the run's end); the text names target and kind. */
+    SPACEHIL_EVENT_FAULT_BEGIN = 14,
+    /* That fault ended: index its entry, value its end [s]. */
+    SPACEHIL_EVENT_FAULT_END = 15,
 };
 
 /* Phases of the flight software's task, in Telemetry.phase; the recorder tells
@@ -117,6 +126,19 @@ enum spacehil_gnc_phase {
     SPACEHIL_PHASE_GRASP_MISSED = 6,
     /* A joint-space task ([gnc] task = "joint"). */
     SPACEHIL_PHASE_JOINT_CONTROL = 7,
+};
+
+/* A sensor of the Measurement: the index of its entry in Measurement::stale. */
+enum spacehil_sensor {
+    SPACEHIL_SENSOR_JOINT_ENCODERS = 0,
+    SPACEHIL_SENSOR_JOINT_RATES = 1,
+    SPACEHIL_SENSOR_JOINT_TORQUES = 2,
+    SPACEHIL_SENSOR_STAR_TRACKER = 3,
+    SPACEHIL_SENSOR_GYRO = 4,
+    SPACEHIL_SENSOR_BASE_POSITION = 5,
+    SPACEHIL_SENSOR_BASE_VELOCITY = 6,
+    SPACEHIL_SENSOR_TARGET_POSITION = 7,
+    SPACEHIL_SENSOR_TARGET_ATTITUDE = 8,
 };
 
 /* The first field of every message.
@@ -223,6 +245,11 @@ typedef struct {
     /* Camera/lidar: target attitude T -> B, [x, y, z, w]. */
     double target_q_t_to_b[4];
     int64_t target_q_t_ns;
+    /* Per sensor (SensorId): bit i set when channel i gave no new sample (a sensor
+     * off, a sample dropped or slowed by a fault), its value the last it gave; a whole
+     * sensor so also shows in its *_t_ns not advancing. */
+    uint32_t stale[SPACEHIL_SENSOR_COUNT];
+    uint32_t _pad;
 } spacehil_Measurement;
 
 /* The true state at a control tick, for logging and analysis only (never for the GNC).
@@ -307,6 +334,8 @@ typedef struct {
     /* The largest normal force of any contact since the previous tick [N] (a short
      * impact between two ticks shows here). */
     double contact_peak_normal_force_n;
+    /* The faults active at this tick: bit i = the scenario's [[faults]] entry i. */
+    uint64_t faults_active;
 } spacehil_Truth;
 
 /* Flight-software telemetry, with every command: its own (estimated) view of the errors.

@@ -37,6 +37,16 @@ fn constants() -> Vec<(&'static str, String, &'static str)> {
             "Length of names (NUL-padded UTF-8).",
         ),
         (
+            "SENSOR_COUNT",
+            SENSOR_COUNT.to_string(),
+            "Sensors of the Measurement (entries of its stale array).",
+        ),
+        (
+            "MAX_FAULTS",
+            MAX_FAULTS.to_string(),
+            "Most faults a scenario may have (bits of Truth.faults_active).",
+        ),
+        (
             "CONTACT_BODY_TARGET",
             format!("0x{CONTACT_BODY_TARGET:08X}u"),
             "The contact body index of the target.",
@@ -213,7 +223,14 @@ pub fn generate() -> String {
         let _ = writeln!(out, "/* {doc} */\n#define SPACEHIL_{name} {value}");
     }
     out.push('\n');
-    for e in [Kind::C, Role::C, EndReason::C, EventKind::C, GncPhase::C] {
+    for e in [
+        Kind::C,
+        Role::C,
+        EndReason::C,
+        EventKind::C,
+        GncPhase::C,
+        SensorId::C,
+    ] {
         c_enum(&mut out, &e);
     }
     for m in MESSAGES {

@@ -88,7 +88,7 @@ mod tests {
     #[test]
     fn the_layout_hash_is_the_published_one() {
         // Changing any layout changes this number; bump INTERFACE_VERSION with it.
-        assert_eq!(layout_hash(), 0xd1cd_2749_b03e_8db1);
+        assert_eq!(layout_hash(), 0x6feb_c656_eed4_d8c2);
     }
 
     #[test]

@@ -24,9 +24,28 @@ pub const CONTACT_BODY_TARGET: u32 = u32::MAX;
 /// `"SHIL"` in little-endian.
 pub const MAGIC: u32 = 0x4C49_4853;
 /// Bumped on any change of meaning or layout.
-pub const INTERFACE_VERSION: u32 = 6;
+pub const INTERFACE_VERSION: u32 = 7;
 /// Length of names (run id, joint names, texts are longer), NUL-padded UTF-8.
 pub const NAME_LEN: usize = 32;
+/// Sensors of the Measurement ([`SensorId`]).
+pub const SENSOR_COUNT: usize = 9;
+/// Most `[[faults]]` a scenario may have (one bit each in [`Truth::faults_active`]).
+pub const MAX_FAULTS: usize = 64;
+
+interface_enum! {
+    /// A sensor of the Measurement: the index of its entry in [`Measurement::stale`].
+    pub enum SensorId (c "spacehil_sensor", "SPACEHIL_SENSOR_") {
+        JointEncoders = 0,
+        JointRates = 1,
+        JointTorques = 2,
+        StarTracker = 3,
+        Gyro = 4,
+        BasePosition = 5,
+        BaseVelocity = 6,
+        TargetPosition = 7,
+        TargetAttitude = 8,
+    }
+}
 
 interface_enum! {
     /// What a message is.
@@ -244,6 +263,11 @@ message! {
         /// Camera/lidar: target attitude T -> B, `[x, y, z, w]`.
         pub target_q_t_to_b: [f64; 4],
         pub target_q_t_ns: i64,
+        /// Per sensor ([`SensorId`]): bit i set when channel i gave no new sample (a sensor
+        /// off, a sample dropped or slowed by a fault), its value the last it gave; a whole
+        /// sensor so also shows in its `*_t_ns` not advancing.
+        pub stale: [u32; SENSOR_COUNT],
+        pub _pad: u32,
     }
 }
 
@@ -350,6 +374,8 @@ message! {
         /// The largest normal force of any contact since the previous tick [N] (a short
         /// impact between two ticks shows here).
         pub contact_peak_normal_force_n: f64,
+        /// The faults active at this tick: bit i = the scenario's `[[faults]]` entry i.
+        pub faults_active: u64,
     }
 }
 
@@ -455,6 +481,11 @@ interface_enum! {
         /// A process without the right to took part (a Ready without the run's secret, a
         /// command from another publisher): ignored. `index` is its pid; the text says what.
         Intruder = 13,
+        /// A scenario's fault began: `index` is its `[[faults]]` entry, `value` its start
+        /// [s], `limit` its end [s] (-1: the run's end); the text names target and kind.
+        FaultBegin = 14,
+        /// That fault ended: `index` its entry, `value` its end [s].
+        FaultEnd = 15,
     }
 }
 

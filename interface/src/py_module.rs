@@ -101,7 +101,14 @@ pub fn generate() -> String {
         let _ = writeln!(out, "{name} = {value}\n\"\"\"{doc}\"\"\"");
     }
     out.push('\n');
-    for e in [Kind::C, Role::C, EndReason::C, EventKind::C, GncPhase::C] {
+    for e in [
+        Kind::C,
+        Role::C,
+        EndReason::C,
+        EventKind::C,
+        GncPhase::C,
+        SensorId::C,
+    ] {
         py_enum(&mut out, &e);
     }
     for m in MESSAGES {

@@ -23,6 +23,6 @@ pub use pose_error::PoseError;
 pub use settle::SettleTracker;
 pub use stats::RunStats;
 pub use summary::{
-    ContactPairSummary, ContactSummary, FinalError, FlexOffset, FlexSummary, IntegrationSummary,
-    Latencies, ReferenceError, RunSummary, TimingSummary, SERIES_PERIOD_NS,
+    ContactPairSummary, ContactSummary, FaultReport, FinalError, FlexOffset, FlexSummary,
+    IntegrationSummary, Latencies, ReferenceError, RunSummary, TimingSummary, SERIES_PERIOD_NS,
 };

@@ -5,7 +5,9 @@ use spacehil_config::Scenario;
 use spacehil_interface::{Event, EventKind, GncPhase, Telemetry, Truth};
 
 use crate::grasp::GraspStats;
-use crate::summary::{ContactSummary, FinalError, FlexOffset, FlexSummary, SERIES_PERIOD_NS};
+use crate::summary::{
+    ContactSummary, FaultReport, FinalError, FlexOffset, FlexSummary, SERIES_PERIOD_NS,
+};
 use crate::{PoseError, RunSummary, SettleTracker};
 
 /// Statistics over a run's Truth messages. Allocates only in [`RunStats::new`].
@@ -73,6 +75,15 @@ impl RunStats {
                     .contact
                     .as_ref()
                     .map(|_| ContactSummary::default()),
+                faults: scenario
+                    .spec
+                    .faults
+                    .iter()
+                    .map(|f| FaultReport {
+                        fault: f.describe(),
+                        ..Default::default()
+                    })
+                    .collect(),
                 ..Default::default()
             },
             peak_ee_flex_offset_rad: 0.0,
@@ -168,7 +179,8 @@ impl RunStats {
         eq7 && held && still
     }
 
-    /// A contact event, or the integrator's statistics at the end (others are ignored):
+    /// A contact or fault event, or the integrator's statistics at the end (others are
+    /// ignored):
     /// the Event stream times contact at the plant's step, as the plant's own statistics
     /// do.
     pub fn observe_event(&mut self, e: &Event) {
@@ -183,10 +195,24 @@ impl RunStats {
                 self.touching_since_ns = t;
             }
             self.touching_pairs += 1;
+        } else if e.kind == EventKind::FaultBegin as u32 || e.kind == EventKind::FaultEnd as u32 {
+            self.observe_fault(e);
         } else if e.kind == EventKind::ContactEnd as u32 && self.touching_pairs > 0 {
             self.touching_pairs -= 1;
             if self.touching_pairs == 0 {
                 self.touched_ns += t - self.touching_since_ns;
+            }
+        }
+    }
+
+    /// A fault's begin or end (other events are ignored): when it was active.
+    pub fn observe_fault(&mut self, e: &Event) {
+        let t_s = e.header.t_ns as f64 * 1e-9;
+        if let Some(f) = self.summary.faults.get_mut(e.index as usize) {
+            if e.kind == EventKind::FaultBegin as u32 {
+                f.began_s = Some(t_s);
+            } else if e.kind == EventKind::FaultEnd as u32 {
+                f.ended_s = Some(t_s);
             }
         }
     }

@@ -58,6 +58,10 @@ pub struct RunSummary {
     /// woke (wall-clock figures: they differ from run to run; absent from old summaries).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub timing: Option<TimingSummary>,
+    /// The scenario's faults, each with when it was active (absent from the JSON when the
+    /// scenario has none).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub faults: Vec<FaultReport>,
     /// The processes that tried to take part without the right to, ignored (absent from
     /// the JSON when there were none).
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
@@ -65,6 +69,25 @@ pub struct RunSummary {
     /// Why the run failed, typed (only in a failed run; absent from the JSON otherwise).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub error: Option<RunError>,
+}
+
+/// A `[[faults]]` entry and when it was active in the run [s] (None: not reached).
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct FaultReport {
+    /// Its target and kind, as `gyro stuck` or `joint_encoders[3] bias 0.01`.
+    pub fault: String,
+    pub began_s: Option<f64>,
+    pub ended_s: Option<f64>,
+}
+
+impl std::fmt::Display for FaultReport {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match (self.began_s, self.ended_s) {
+            (None, _) => write!(f, "{} (not reached)", self.fault),
+            (Some(a), None) => write!(f, "{} from {a:.2} s to the end", self.fault),
+            (Some(a), Some(b)) => write!(f, "{} {a:.2} to {b:.2} s", self.fault),
+        }
+    }
 }
 
 /// Quantiles of a duration measured each tick [us].

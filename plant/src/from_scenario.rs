@@ -5,7 +5,7 @@
 use mb::rpy_deg;
 use nalgebra::{DVector, Matrix3, Vector3};
 use spacehil_config::{Integrator as Method, Scenario, Seg, WrenchFrame};
-use spacehil_interface::{Measurement, Truth, MAX_JOINTS};
+use spacehil_interface::{Measurement, Truth, MAX_FAULTS, MAX_JOINTS};
 use spacehil_mission::{CaptureTask, PoseError};
 use spacehil_multibody as mb;
 
@@ -411,12 +411,13 @@ impl Plant {
             reference_error: Default::default(),
             plant_model,
             state,
-            sensors: Suite::new(scenario, n),
+            sensors: Suite::new(scenario, n)?,
+            faults_active: 0,
             t_ns: 0,
             tick: 0,
             in_position_limit: vec![false; n],
             in_velocity_limit: vec![false; n],
-            events: Vec::with_capacity(4 * MAX_JOINTS + 8),
+            events: Vec::with_capacity(4 * MAX_JOINTS + 8 + MAX_FAULTS),
             limit_count: 0,
             truth: Truth::empty(n),
             measurement: Measurement::empty(n),

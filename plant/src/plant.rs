@@ -47,6 +47,8 @@ pub struct Plant {
     pub(crate) reference_error: spacehil_mission::ReferenceError,
     pub(crate) state: PlantState,
     pub(crate) sensors: Suite,
+    /// The faults active at the last published tick (bit i: `[[faults]]` entry i).
+    pub(crate) faults_active: u64,
     /// Simulation time [ns].
     pub(crate) t_ns: i64,
     pub(crate) tick: u64,
@@ -246,7 +248,7 @@ impl Plant {
     }
 
     /// Records an event at `t_ns` with a sentence for people (allocation-free). Limit
-    /// events are counted in the truth's `limit_events`; contact events are not.
+    /// events are counted in the truth's `limit_events`; contact and fault events are not.
     pub(crate) fn push_event(
         &mut self,
         kind: EventKind,
@@ -255,7 +257,13 @@ impl Plant {
         limit: f64,
         t_ns: i64,
     ) {
-        if !matches!(kind, EventKind::ContactBegin | EventKind::ContactEnd) {
+        if !matches!(
+            kind,
+            EventKind::ContactBegin
+                | EventKind::ContactEnd
+                | EventKind::FaultBegin
+                | EventKind::FaultEnd
+        ) {
             self.limit_count += 1;
         }
         if self.events.len() < self.events.capacity() {
@@ -336,6 +344,24 @@ impl Plant {
                     pair.0, pair.1
                 ),
             ),
+            EventKind::FaultBegin => {
+                let label = self.sensors.fault(index).map_or("?", |f| f.0);
+                if limit < 0.0 {
+                    write_text(
+                        out,
+                        format_args!("fault {index} began: {label}, to the end"),
+                    )
+                } else {
+                    write_text(
+                        out,
+                        format_args!("fault {index} began: {label}, until {limit:.3} s"),
+                    )
+                }
+            }
+            EventKind::FaultEnd => {
+                let label = self.sensors.fault(index).map_or("?", |f| f.0);
+                write_text(out, format_args!("fault {index} ended: {label}"))
+            }
             EventKind::CommandRejected
             | EventKind::DeadlineMiss
             | EventKind::IntegrationStats

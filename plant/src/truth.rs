@@ -2,7 +2,7 @@
 //! its metrics (the Truth).
 
 use nalgebra::{Matrix3, Rotation3, UnitQuaternion, Vector3};
-use spacehil_interface::{Truth, CONTACT_BODY_TARGET, MAX_CONTACTS, MAX_JOINTS};
+use spacehil_interface::{EventKind, Truth, CONTACT_BODY_TARGET, MAX_CONTACTS, MAX_JOINTS};
 use spacehil_mission::PoseError;
 use spacehil_multibody as mb;
 
@@ -75,6 +75,7 @@ impl Plant {
         tr.ee_position_o = v3(&p_ee);
         tr.ee_q_to_o = quat_xyzw(mb::quaternion_of(&r_ee).quaternion());
         tr.limit_events = self.limit_count;
+        tr.faults_active = self.sensors.faults_active(self.tick);
         let r_t = UnitQuaternion::new_unchecked(s.target_quat)
             .to_rotation_matrix()
             .into_inner();
@@ -103,6 +104,34 @@ impl Plant {
         m.header.tick = self.tick;
         m.header.t_ns = t;
         self.sensors.write(t, m);
+        self.fault_events(t);
+    }
+
+    /// A FaultBegin or FaultEnd event for each fault that began or ended at this tick.
+    fn fault_events(&mut self, t_ns: i64) {
+        let now = self.truth.faults_active;
+        let changed = now ^ self.faults_active;
+        self.faults_active = now;
+        if changed == 0 {
+            return;
+        }
+        let cp_s = self.sensors.control_period_s();
+        for i in (0..64).filter(|i| changed & (1u64 << i) != 0) {
+            let Some((_, start, end)) = self.sensors.fault(i) else {
+                continue;
+            };
+            let t_s = t_ns as f64 * 1e-9;
+            let end_s = if end == u64::MAX {
+                -1.0
+            } else {
+                end as f64 * cp_s
+            };
+            if now & (1u64 << i) != 0 {
+                self.push_event(EventKind::FaultBegin, i, start as f64 * cp_s, end_s, t_ns);
+            } else {
+                self.push_event(EventKind::FaultEnd, i, t_s, end_s, t_ns);
+            }
+        }
     }
 }
 

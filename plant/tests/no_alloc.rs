@@ -29,6 +29,85 @@ fn plant_step_does_not_allocate() {
     assert_eq!(allocations() - before, 0, "heap allocations in Plant::step");
 }
 
+/// Ten faults, every kind among them, active from the first stepped tick on (one begins
+/// and one ends inside the counted ticks).
+const TEN_FAULTS: &str = r#"
+[[faults]]
+target = "gyro"
+kind = "stuck"
+at_tick = 1
+[[faults]]
+target = "joint_encoders[2]"
+kind = "off"
+at_tick = 1
+[[faults]]
+target = "joint_rates"
+kind = "garbage"
+at_tick = 1
+[[faults]]
+target = "base_position"
+kind = "bias"
+at_tick = 1
+value = 0.1
+[[faults]]
+target = "joint_torques"
+kind = "scale"
+at_tick = 1
+factor = 2.0
+[[faults]]
+target = "base_velocity"
+kind = "noise"
+at_tick = 1
+std = 0.01
+[[faults]]
+target = "star_tracker"
+kind = "slow"
+at_tick = 1
+rate_hz = 2.0
+[[faults]]
+target = "target_position"
+kind = "delayed"
+at_tick = 1
+ticks = 7
+[[faults]]
+target = "target_attitude"
+kind = "intermittent"
+at_tick = 50
+probability = 0.3
+[[faults]]
+target = "joint_encoders[5]"
+kind = "bias"
+at_tick = 1
+duration_s = 0.5
+value = 0.01
+"#;
+
+#[test]
+fn plant_step_with_ten_active_faults_does_not_allocate() {
+    let s = common::default_scenario("alloc-faults", &|t| t + TEN_FAULTS);
+    assert_eq!(s.spec.faults.len(), 10);
+    let mut plant = Plant::new(&s).unwrap();
+    let cmd = Command::zero(0, plant.robot().n_joints());
+    plant.step(&cmd);
+    let before = allocations();
+    for k in 1..200 {
+        let mut cmd = cmd;
+        cmd.header.tick = k;
+        plant.step(&cmd);
+        std::hint::black_box(plant.measurement());
+    }
+    assert_eq!(
+        allocations() - before,
+        0,
+        "heap allocations in Plant::step with faults"
+    );
+    assert_eq!(
+        plant.truth().faults_active.count_ones(),
+        9,
+        "the last one ended"
+    );
+}
+
 #[test]
 fn flexible_plant_step_does_not_allocate() {
     let text =

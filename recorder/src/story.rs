@@ -96,7 +96,9 @@ fn group(kind: u32) -> u32 {
 fn level_of(kind: u32) -> Level {
     match EventKind::from_u32(kind) {
         Some(EventKind::CommandRejected | EventKind::Intruder) => Level::Error,
-        Some(EventKind::ContactEnd | EventKind::IntegrationStats) => Level::Info,
+        Some(EventKind::ContactEnd | EventKind::IntegrationStats | EventKind::FaultEnd) => {
+            Level::Info
+        }
         _ => Level::Warn,
     }
 }

@@ -364,6 +364,9 @@ impl Run<'_> {
     /// Tick `k`: publish, take the command, step.
     fn tick(&mut self, k: u64) -> Result<(), Box<Failure>> {
         self.stats.observe(self.plant.truth());
+        for e in self.plant.events() {
+            self.stats.observe_fault(e);
+        }
         self.stream_digest = digest_message(self.stream_digest, self.plant.measurement());
         self.stream_digest = digest_message(self.stream_digest, self.plant.truth());
         let published = self.port.publish(
@@ -507,6 +510,9 @@ pub fn run_node(
         let _ = run
             .port
             .publish_events(&i.to_events(&run.plant.truth().header));
+    }
+    for e in run.plant.events() {
+        run.stats.observe_fault(e);
     }
     run.stats.observe_last(run.plant.truth());
     let summary = run.summary(true, "completed".into());

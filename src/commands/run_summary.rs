@@ -17,6 +17,9 @@ pub fn print_summary(run_id: &str, v: &RunSummary) {
         "  faults     {} rejected commands, {} deadline misses; {} limit events",
         v.rejected_commands, v.deadline_misses, v.limit_events
     );
+    for f in &v.faults {
+        println!("  injected   {f}");
+    }
     for i in &v.intruders {
         println!("  intruder   {i}");
     }

@@ -5,6 +5,7 @@
 use serde::Deserialize;
 
 mod contact;
+mod faults;
 mod flex;
 mod gnc;
 mod montecarlo;
@@ -12,6 +13,7 @@ mod servicer;
 mod target;
 
 pub use contact::*;
+pub use faults::*;
 pub use flex::*;
 pub use gnc::*;
 pub use montecarlo::*;
@@ -34,6 +36,9 @@ pub struct ScenarioFile {
     pub sensors: SensorsSpec,
     #[serde(default)]
     pub disturbances: Vec<DisturbanceSpec>,
+    /// Sensors failing on cue.
+    #[serde(default)]
+    pub faults: Vec<FaultSpec>,
     /// Flexible links (every other link is rigid).
     #[serde(default)]
     pub flex: Vec<FlexSpec>,

@@ -2,8 +2,11 @@
 //! resolvable, each error naming the file, the line and the key.
 
 mod contact;
+mod faults;
 mod flex;
 mod montecarlo;
+
+pub use faults::{MAX_FAULTS, MAX_FAULT_DELAY_TICKS};
 
 use crate::{ConfigError, Scenario, Seg, MAX_DURATION_S};
 
@@ -21,6 +24,7 @@ impl Scenario {
         self.validate_actuators()?;
         self.validate_sensors()?;
         self.validate_disturbances()?;
+        self.validate_faults()?;
         for (i, f) in s.flex.iter().enumerate() {
             self.validate_flex(i, f)?;
             if s.flex[..i].iter().any(|g| g.link == f.link) {

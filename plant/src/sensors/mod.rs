@@ -10,6 +10,7 @@
 mod base_position;
 mod base_velocity;
 pub mod channel;
+mod faults;
 mod gyro;
 mod joint_encoders;
 mod joint_rates;
@@ -21,11 +22,13 @@ mod target_position;
 pub use channel::{Channel, Sample};
 
 use nalgebra::{Quaternion, Vector3};
-use spacehil_config::Scenario;
+use spacehil_config::{Scenario, Seg};
 use spacehil_interface::{Measurement, MAX_JOINTS};
 
 use crate::rng::stream;
 use crate::state::{perturb, PlantState};
+use crate::PlantError;
+use faults::{SensorFault, SensorHistory};
 
 pub(crate) use crate::state::quat_xyzw;
 
@@ -69,19 +72,27 @@ pub(crate) const SENSORS: &[&dyn Sensor] = &[
     &target_attitude::TargetAttitude,
 ];
 
-/// The sensor suite of a plant: each sensor with its channel.
+/// The sensor suite of a plant: each sensor with its channel, its faults and what it
+/// last gave.
 pub(crate) struct Suite {
     sensors: Vec<(&'static dyn Sensor, Channel)>,
+    /// Per sensor: the scenario's faults on it, and its history.
+    faults: Vec<Vec<SensorFault>>,
+    histories: Vec<SensorHistory>,
+    /// Each `[[faults]]` entry's sentence (`gyro stuck`), in scenario order.
+    fault_labels: Vec<String>,
     n_joints: usize,
+    control_period_ns: u64,
 }
 
 impl Suite {
     /// Every sensor of [`SENSORS`] with the scenario's performance model and its own
-    /// random stream.
-    pub(crate) fn new(scenario: &Scenario, n_joints: usize) -> Self {
+    /// random stream, and the scenario's faults (a channel the robot lacks is an error at
+    /// its `target`).
+    pub(crate) fn new(scenario: &Scenario, n_joints: usize) -> Result<Self, PlantError> {
         let (seed, cp) = (scenario.spec.run.seed, scenario.spec.run.control_period_ns);
         let specs = &scenario.spec.sensors;
-        let sensors = SENSORS
+        let sensors: Vec<_> = SENSORS
             .iter()
             .map(|&s| {
                 let spec = specs
@@ -91,7 +102,60 @@ impl Suite {
                 (s, Channel::new(spec, s.dims(n_joints), cp, rng))
             })
             .collect();
-        Self { sensors, n_joints }
+        let mut faults: Vec<Vec<SensorFault>> = SENSORS.iter().map(|_| Vec::new()).collect();
+        for (i, spec) in scenario.spec.faults.iter().enumerate() {
+            let (name, channel) = spec.sensor_and_channel().expect("a validated fault target");
+            let sensor = SENSORS
+                .iter()
+                .position(|s| s.name() == name)
+                .expect("a validated sensor");
+            let dims = SENSORS[sensor].dims(n_joints);
+            if let Some(c) = channel.filter(|&c| c >= dims) {
+                return Err(PlantError::Scenario(scenario.error_at(
+                    &[Seg::Key("faults"), Seg::Index(i), Seg::Key("target")],
+                    format!(
+                        "names channel {c} of {name}; this robot's has 0 to {}",
+                        dims - 1
+                    ),
+                )));
+            }
+            let rng = stream(seed, &format!("fault/{i}"));
+            let fault = SensorFault::new(spec, i, name, dims, channel, cp, rng);
+            faults[sensor].push(fault);
+        }
+        let histories = faults
+            .iter()
+            .map(|f| SensorHistory::new(f.iter().any(|f| f.ticks > 0)))
+            .collect();
+        Ok(Self {
+            sensors,
+            faults,
+            histories,
+            fault_labels: scenario.spec.faults.iter().map(|f| f.describe()).collect(),
+            n_joints,
+            control_period_ns: cp,
+        })
+    }
+
+    /// The control period [s].
+    pub(crate) fn control_period_s(&self) -> f64 {
+        self.control_period_ns as f64 * 1e-9
+    }
+
+    /// The faults active at `tick`: bit i = `[[faults]]` entry i.
+    pub(crate) fn faults_active(&self, tick: u64) -> u64 {
+        self.faults
+            .iter()
+            .flatten()
+            .filter(|f| f.active(tick))
+            .fold(0, |mask, f| mask | 1 << f.index)
+    }
+
+    /// `[[faults]]` entry `i`: its sentence and its start and end ticks (end `u64::MAX`:
+    /// the run's end).
+    pub(crate) fn fault(&self, i: usize) -> Option<(&str, u64, u64)> {
+        let f = self.faults.iter().flatten().find(|f| f.index == i)?;
+        Some((self.fault_labels[i].as_str(), f.start_tick, f.end_tick))
     }
 
     /// Samples every sensor due at `t_ns`.
@@ -120,12 +184,19 @@ impl Suite {
             .unwrap_or(i64::MAX)
     }
 
-    /// Writes into `m` each sensor's newest sample available at `t_ns`.
+    /// Writes into `m` each sensor's newest sample available at `t_ns`, as its active
+    /// faults leave it, and which channels are stale.
     pub(crate) fn write(&mut self, t_ns: i64, m: &mut Measurement) {
-        for (sensor, channel) in &mut self.sensors {
-            if let Some(sample) = channel.available(t_ns) {
-                sensor.write(sample, self.n_joints, m);
+        let tick = t_ns as u64 / self.control_period_ns;
+        for (s, (sensor, channel)) in self.sensors.iter_mut().enumerate() {
+            let raw = channel.available(t_ns).copied();
+            let dims = sensor.dims(self.n_joints);
+            let (sample, stale) =
+                faults::apply(&mut self.faults[s], &mut self.histories[s], tick, dims, raw);
+            if let Some(sample) = sample {
+                sensor.write(&sample, self.n_joints, m);
             }
+            m.stale[s] = stale;
         }
     }
 }
@@ -150,6 +221,21 @@ fn with_error(sample: &Sample) -> [f64; 4] {
 mod tests {
     use super::*;
     use spacehil_config::SensorsSpec;
+
+    #[test]
+    fn the_sensors_are_in_the_interface_order() {
+        assert_eq!(SENSORS.len(), spacehil_interface::SENSOR_COUNT);
+        for (variant, value, _) in spacehil_interface::SensorId::C.variants {
+            let mut snake = String::new();
+            for (i, c) in variant.chars().enumerate() {
+                if c.is_ascii_uppercase() && i > 0 {
+                    snake.push('_');
+                }
+                snake.push(c.to_ascii_lowercase());
+            }
+            assert_eq!(SENSORS[*value as usize].name(), snake);
+        }
+    }
 
     #[test]
     fn every_sensor_has_its_scenario_entry_and_every_entry_its_sensor() {

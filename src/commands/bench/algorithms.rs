@@ -67,6 +67,7 @@ pub fn plant(scenario: &Path, as_json: bool, repeats: usize) -> Result<()> {
         plant.step(&cmd);
     }
     let period_ns = t.elapsed().as_nanos() as f64 / periods as f64;
+    let (clean_ns, faulted_ns) = periods_with_and_without_faults(&s, repeats)?;
     let stats = plant.integrator_stats();
     let iterations_per_step = if stats.steps > 0 {
         stats.iterations as f64 / stats.steps as f64
@@ -115,6 +116,8 @@ pub fn plant(scenario: &Path, as_json: bool, repeats: usize) -> Result<()> {
             "step_ns": step_ns,
             "control_period_wall_ns": period_ns,
             "gnc_cycle_ns": gnc_ns,
+            "control_period_clean_ns": clean_ns,
+            "control_period_ten_faults_ns": faulted_ns,
         });
         println!("{}", serde_json::to_string_pretty(&out)?);
     } else {
@@ -136,6 +139,10 @@ pub fn plant(scenario: &Path, as_json: bool, repeats: usize) -> Result<()> {
         };
         println!("  one plant step{fixed}   {step_ns:>9.0} ns (median of {repeats})");
         println!("  one control period ({period_steps}, sensors, truth) {period_ns:>9.0} ns");
+        println!(
+            "  one control period, with ten sensor faults active {faulted_ns:>9.0} ns against {clean_ns:.0} ns without ({:.3}x, medians, alternated)",
+            faulted_ns / clean_ns
+        );
         println!("  one GNC cycle (navigation, guidance, control) {gnc_ns:>9.0} ns (median)");
         println!(
             "  per dt of simulated time in closed loop (20 s of the run) {closed_loop_step_ns:>9.0} ns (mean)"
@@ -148,4 +155,88 @@ pub fn plant(scenario: &Path, as_json: bool, repeats: usize) -> Result<()> {
         }
     }
     Ok(())
+}
+
+/// Ten sensor faults of every kind, active from tick 0 to the end.
+fn ten_faults() -> Vec<spacehil_config::FaultSpec> {
+    use spacehil_config::{FaultKind as K, FaultSpec};
+    let f = |target: &str, kind| FaultSpec {
+        target: target.to_string(),
+        kind,
+        at_s: None,
+        at_tick: Some(0),
+        duration_s: None,
+        value: None,
+        factor: None,
+        std: None,
+        rate_hz: None,
+        ticks: None,
+        probability: None,
+        range: None,
+    };
+    vec![
+        f("gyro", K::Stuck),
+        f("joint_encoders[2]", K::Off),
+        f("joint_rates", K::Garbage),
+        FaultSpec {
+            value: Some(0.1),
+            ..f("base_position", K::Bias)
+        },
+        FaultSpec {
+            factor: Some(2.0),
+            ..f("joint_torques", K::Scale)
+        },
+        FaultSpec {
+            std: Some(0.01),
+            ..f("base_velocity", K::Noise)
+        },
+        FaultSpec {
+            rate_hz: Some(2.0),
+            ..f("star_tracker", K::Slow)
+        },
+        FaultSpec {
+            ticks: Some(7),
+            ..f("target_position", K::Delayed)
+        },
+        FaultSpec {
+            probability: Some(0.3),
+            ..f("target_attitude", K::Intermittent)
+        },
+        FaultSpec {
+            value: Some(0.01),
+            ..f("joint_encoders[5]", K::Bias)
+        },
+    ]
+}
+
+/// The median wall time of a control period [ns] of the scenario as it is and with
+/// [`ten_faults`] in place of its own, the two timed in alternation.
+fn periods_with_and_without_faults(
+    s: &spacehil_config::Scenario,
+    repeats: usize,
+) -> Result<(f64, f64)> {
+    let mut faulted = s.clone();
+    faulted.spec.faults = ten_faults();
+    let mut clean = s.clone();
+    clean.spec.faults.clear();
+    let mut plants = [
+        spacehil_plant::Plant::new(&clean)?,
+        spacehil_plant::Plant::new(&faulted)?,
+    ];
+    let cmd = spacehil_interface::Command::zero(0, plants[0].robot().n_joints());
+    let mut times = [Vec::new(), Vec::new()];
+    for _ in 0..repeats.max(1) {
+        for (p, t) in plants.iter_mut().zip(&mut times) {
+            let start = Instant::now();
+            for _ in 0..20 {
+                p.step(&cmd);
+            }
+            t.push(start.elapsed().as_nanos() as f64 / 20.0);
+        }
+    }
+    let median = |v: &mut Vec<f64>| {
+        v.sort_by(f64::total_cmp);
+        v[v.len() / 2]
+    };
+    Ok((median(&mut times[0]), median(&mut times[1])))
 }

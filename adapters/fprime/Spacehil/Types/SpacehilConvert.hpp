@@ -11,7 +11,7 @@
 #include "Spacehil/Types/MeasurementSerializableAc.hpp"
 #include "Spacehil/Types/CommandSerializableAc.hpp"
 
-static_assert(SPACEHIL_INTERFACE_VERSION == 6u, "spacehil.h and SpacehilTypes.fpp are of different interface versions");
+static_assert(SPACEHIL_INTERFACE_VERSION == 7u, "spacehil.h and SpacehilTypes.fpp are of different interface versions");
 
 namespace Spacehil {
 
@@ -59,6 +59,7 @@ inline void fromC(const spacehil_Measurement& c, Measurement& f) {
     f.settarget_position_t_ns(c.target_position_t_ns);
     for (FwSizeType i = 0; i < 4; i++) f.gettarget_q_t_to_b()[i] = c.target_q_t_to_b[i];
     f.settarget_q_t_ns(c.target_q_t_ns);
+    for (FwSizeType i = 0; i < SPACEHIL_SENSOR_COUNT; i++) f.getstale()[i] = c.stale[i];
 }
 
 //! The FPP struct Measurement as the C struct spacehil_Measurement (padding zeroed).
@@ -83,6 +84,7 @@ inline void toC(const Measurement& f, spacehil_Measurement& c) {
     c.target_position_t_ns = f.gettarget_position_t_ns();
     for (FwSizeType i = 0; i < 4; i++) c.target_q_t_to_b[i] = f.gettarget_q_t_to_b()[i];
     c.target_q_t_ns = f.gettarget_q_t_ns();
+    for (FwSizeType i = 0; i < SPACEHIL_SENSOR_COUNT; i++) c.stale[i] = f.getstale()[i];
 }
 
 //! The C struct spacehil_Command as the FPP struct Command.

@@ -12,7 +12,7 @@ module Spacehil {
   constant NAME_LEN = 32
 
   @ The interface version these types are of.
-  constant INTERFACE_VERSION = 6
+  constant INTERFACE_VERSION = 7
 
   @ Why a run ended.
   enum EndReason : U32 {
@@ -71,6 +71,10 @@ module Spacehil {
     @ Camera/lidar: target attitude T -> B, [x, y, z, w].
     target_q_t_to_b: [4] F64
     target_q_t_ns: I64
+    @ Per sensor (SensorId): bit i set when channel i gave no new sample (a sensor
+    @ off, a sample dropped or slowed by a fault), its value the last it gave; a whole
+    @ sensor so also shows in its *_t_ns not advancing.
+    stale: [SENSOR_COUNT] U32
   }
 
   @ A command from the flight software for header.tick, held for one control period.
