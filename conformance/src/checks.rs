@@ -155,7 +155,42 @@ impl Battery<'_> {
             delay: LATE,
         }))?;
         record(t, "late_measurement", late_measurement(&late));
+        let t = Instant::now();
+        let faulted = self.with_sensor_faults();
+        let f = fly(
+            self.gnc_cmd,
+            self.scenario_path,
+            &faulted,
+            Setup::nominal(self.exit_bound),
+        )?;
+        record(t, "sensor_faults", sensor_faults(&f));
         Ok(Report { checks, response })
+    }
+
+    /// The scenario with the gyro off and every joint encoder giving garbage from
+    /// [`FAULT_TICK`] on.
+    fn with_sensor_faults(&self) -> Scenario {
+        use spacehil_config::{FaultKind, FaultSpec};
+        let mut s = self.scenario.clone();
+        let fault = |target: &str, kind| FaultSpec {
+            target: target.to_string(),
+            kind,
+            at_s: None,
+            at_tick: Some(FAULT_TICK),
+            duration_s: None,
+            value: None,
+            factor: None,
+            std: None,
+            rate_hz: None,
+            ticks: None,
+            probability: None,
+            range: None,
+        };
+        s.spec.faults = vec![
+            fault("gyro", FaultKind::Off),
+            fault("joint_encoders", FaultKind::Garbage),
+        ];
+        s
     }
 
     /// A Hello of another interface version, then one of another layout: refused both.
@@ -483,6 +518,25 @@ fn nan_measurement(f: &Flight) -> (bool, String) {
                 b.error
             ),
         ),
+    }
+}
+
+fn sensor_faults(f: &Flight) -> (bool, String) {
+    let what = format!(
+        "the gyro off (stale) and the joint encoders giving garbage from tick {FAULT_TICK}"
+    );
+    match (&f.result, &f.exit) {
+        (Ok(_), Exit::Exited(s, _)) if s.success() => {
+            (true, format!("flew on with finite commands through {what}"))
+        }
+        (Ok(_), _) => (
+            false,
+            format!(
+                "with {what}, the run completed but the binary {}",
+                f.exit_text(Duration::ZERO)
+            ),
+        ),
+        (Err(b), _) => (false, format!("with {what}: {}", b.error)),
     }
 }
 

@@ -15,7 +15,7 @@ use crate::{CEnum, Field, MessageInfo, Prim};
 const STRUCTS: [&str; 3] = ["Header", "Measurement", "Command"];
 
 /// The constants the FPP module defines, with their doc.
-fn constants() -> [(&'static str, u64, &'static str); 3] {
+fn constants() -> [(&'static str, u64, &'static str); 4] {
     [
         (
             "MAX_JOINTS",
@@ -26,6 +26,11 @@ fn constants() -> [(&'static str, u64, &'static str); 3] {
             "NAME_LEN",
             NAME_LEN as u64,
             "Length of names (NUL-padded UTF-8).",
+        ),
+        (
+            "SENSOR_COUNT",
+            SENSOR_COUNT as u64,
+            "Sensors of the Measurement (entries of its stale array).",
         ),
         (
             "INTERFACE_VERSION",

@@ -7,12 +7,12 @@ compiler F´ v3.5.0 uses, from PyPI), and every FPP file of the F´ adapter pars
 
 With F´ v3.5.0's source (`SPACEHIL_FPRIME_PATH`, or `adapters/fprime/lib/fprime`) and
 `fprime-util` (PATH, or `SPACEHIL_FPRIME_UTIL`): the sample deployment is built in a copy of
-the adapter with the SDK linked shared, passes `spacehil conformance` 14 of 14 (its JUnit
+the adapter with the SDK linked shared, passes `spacehil conformance` 15 of 15 (its JUnit
 read with junitparser) and flies the shipped default scenario to the same stream digest as
 the C example with the same law; linked statically it flies it too.
 
 With a cFS bundle (`SPACEHIL_CFS_PATH`: cFS v7.0.0 with its cfe, osal, psp and tools): the
-mission of adapters/cfs is built and passes conformance 14 of 14 and flies to that digest.
+mission of adapters/cfs is built and passes conformance 15 of 15 and flies to that digest.
 
 The sources come from the frameworks' public repositories, which a CI machine without that
 network cannot fetch: those tests are then skipped, saying so (`pytest -rs`).
@@ -121,12 +121,12 @@ def install_sdk(work):
 
 
 def passes_conformance(gnc_cmd, work):
-    """`spacehil conformance` of `gnc_cmd`: 14 test cases in its JUnit file, all passed."""
+    """`spacehil conformance` of `gnc_cmd`: 15 test cases in its JUnit file, all passed."""
     junit = os.path.join(work, "conformance.xml")
     out = run([BIN, "conformance", "--gnc-cmd", gnc_cmd, "--junit", junit, "--force"])
     assert out.returncode == 0, out.stdout + out.stderr
     cases = [case for suite in JUnitXml.fromfile(junit) for case in suite]
-    assert len(cases) == 14, [c.name for c in cases]
+    assert len(cases) == 15, [c.name for c in cases]
     assert all(c.is_passed for c in cases), [(c.name, c.result) for c in cases if not c.is_passed]
 
 

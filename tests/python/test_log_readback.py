@@ -389,3 +389,57 @@ def test_channels_made_mid_run_are_in_the_summary_and_read_back():
     assert read["/gnc/console"] == counts[topics["/gnc/console"].id] == 2
     by_text = {c["message"]: (c["level"], c["name"]) for c in console}
     assert by_text == {"booting": (2, "gnc.stdout"), "no star tracker yet": (3, "gnc.stderr")}
+
+
+def test_a_faulted_run_logs_its_faults_byte_identically():
+    """A scenario's [[faults]] in the log, read with the mcap package: the begin and end
+    events and their sentences on /log, the stale channels of the Measurement and the
+    active-fault bits of the Truth; and the same seed writes the same bytes."""
+    d = tempfile.mkdtemp(prefix="spacehil-py-faults-")
+    with open(SCENARIO) as f:
+        text = f.read().replace('robot = "../robots/', 'robot = "%s/config/robots/' % ROOT)
+    text += (
+        '\n[[faults]]\ntarget = "gyro"\nkind = "off"\nat_s = 0.5\nduration_s = 0.5\n'
+        '\n[[faults]]\ntarget = "joint_encoders[3]"\nkind = "stuck"\nat_tick = 150\n'
+    )
+    scenario = os.path.join(d, "faults.toml")
+    with open(scenario, "w") as f:
+        f.write(text)
+    paths = [os.path.join(d, f"run{i}.mcap") for i in range(2)]
+    for path in paths:
+        out = subprocess.run(
+            [BIN, "run", scenario, "--duration", "2", "--log", path],
+            capture_output=True,
+            text=True,
+        )
+        assert out.returncode == 0, out.stdout + out.stderr
+        assert "injected   gyro off 0.50 to 1.00 s" in out.stdout, out.stdout
+        assert "injected   joint_encoders[3] stuck from 1.50 s to the end" in out.stdout
+    with open(paths[0], "rb") as a, open(paths[1], "rb") as b:
+        assert a.read() == b.read(), "the same seed, the same bytes"
+    events, stale, active, logs = [], {}, {}, []
+    with open(paths[0], "rb") as f:
+        reader = make_reader(f, decoder_factories=[DecoderFactory()])
+        for schema, channel, message, m in reader.iter_decoded_messages(
+            topics=["/event", "/measurement", "/truth"]
+        ):
+            if channel.topic == "/event" and m.kind in (14, 15):
+                events.append((m.header.tick, m.kind, m.index, bytes(m.text).rstrip(b"\0").decode()))
+            elif channel.topic == "/measurement":
+                stale[m.header.tick] = list(m.stale)
+            elif channel.topic == "/truth":
+                active[m.header.tick] = m.faults_active
+    with open(paths[0], "rb") as f:
+        for schema, channel, message in make_reader(f).iter_messages(topics=["/log"]):
+            logs.append(json.loads(message.data)["message"])
+    assert events == [
+        (50, 14, 0, "fault 0 began: gyro off, until 1.000 s"),
+        (100, 15, 0, "fault 0 ended: gyro off"),
+        (150, 14, 1, "fault 1 began: joint_encoders[3] stuck, to the end"),
+    ]
+    for tick in range(201):
+        gyro_off = 50 <= tick < 100
+        assert stale[tick][4] == (0b111 if gyro_off else 0), tick
+        assert stale[tick][0] == 0, "a stuck sensor is not stale"
+        assert active[tick] == int(gyro_off) | (int(tick >= 150) << 1), tick
+    assert any("fault 0 began: gyro off" in line for line in logs), logs

@@ -21,17 +21,21 @@ MAX_CONTACTS = 8
 """Contacts the truth stream carries at a tick."""
 NAME_LEN = 32
 """Length of names (NUL-padded UTF-8)."""
+SENSOR_COUNT = 9
+"""Sensors of the Measurement (entries of its stale array)."""
+MAX_FAULTS = 64
+"""Most faults a scenario may have (bits of Truth.faults_active)."""
 CONTACT_BODY_TARGET = 0xffffffff
 """The contact body index of the target."""
 MAGIC = 0x4c494853
 """"SHIL" little-endian."""
-INTERFACE_VERSION = 6
+INTERFACE_VERSION = 7
 """Bumped on any change of meaning or layout."""
 HELLO_RECORDER = 1
 """Hello.flags: a recorder is required."""
 HELLO_AUTHENTICATED = 2
 """Hello.flags: only holders of the run's secret may join."""
-LAYOUT_HASH = 0xd1cd2749b03e8db1
+LAYOUT_HASH = 0x6febc656eed4d8c2
 """Hash of every layout below; sent in Hello and Ready."""
 
 
@@ -84,6 +88,10 @@ class EventKind(enum.IntEnum):
     """Realtime: the command was not there by its deadline; the last one was held."""
     INTRUDER = 13
     """A process without the right to took part (a Ready without the run's secret, a command from another publisher): ignored. index is its pid; the text says what."""
+    FAULT_BEGIN = 14
+    """A scenario's fault began: index is its [[faults]] entry, value its start [s], limit its end [s] (-1: the run's end); the text names target and kind."""
+    FAULT_END = 15
+    """That fault ended: index its entry, value its end [s]."""
 
 
 class GncPhase(enum.IntEnum):
@@ -104,6 +112,20 @@ class GncPhase(enum.IntEnum):
     """A finger closed on nothing: the fingers open again, synchronizing."""
     JOINT_CONTROL = 7
     """A joint-space task ([gnc] task = "joint")."""
+
+
+class Sensor(enum.IntEnum):
+    """A sensor of the Measurement: the index of its entry in Measurement::stale."""
+
+    JOINT_ENCODERS = 0
+    JOINT_RATES = 1
+    JOINT_TORQUES = 2
+    STAR_TRACKER = 3
+    GYRO = 4
+    BASE_POSITION = 5
+    BASE_VELOCITY = 6
+    TARGET_POSITION = 7
+    TARGET_ATTITUDE = 8
 
 
 class Header(ctypes.Structure):
@@ -211,8 +233,8 @@ class Command(ctypes.Structure):
 class Measurement(ctypes.Structure):
     """What the sensors report at a control tick (after noise, quantization, rate and delay). Each *_t_ns is the time the value was sampled; -1 means no sample yet."""
 
-    SIZE = 680
-    OFFSETS = (0, 64, 192, 200, 328, 336, 464, 472, 504, 512, 536, 544, 568, 576, 600, 608, 632, 640, 672,)
+    SIZE = 720
+    OFFSETS = (0, 64, 192, 200, 328, 336, 464, 472, 504, 512, 536, 544, 568, 576, 600, 608, 632, 640, 672, 680, 716,)
     _fields_ = [
         ("header", Header),
         # Joint encoders [rad or m].
@@ -242,6 +264,9 @@ class Measurement(ctypes.Structure):
         # Camera/lidar: target attitude T -> B, [x, y, z, w].
         ("target_q_t_to_b", ctypes.c_double * 4),
         ("target_q_t_ns", ctypes.c_int64),
+        # Per sensor (SensorId): bit i set when channel i gave no new sample (a sensor off, a sample dropped or slowed by a fault), its value the last it gave; a whole sensor so also shows in its *_t_ns not advancing.
+        ("stale", ctypes.c_uint32 * SENSOR_COUNT),
+        ("_pad", ctypes.c_uint32),
     ]
 
     @staticmethod
@@ -252,8 +277,8 @@ class Measurement(ctypes.Structure):
 class Truth(ctypes.Structure):
     """The true state at a control tick, for logging and analysis only (never for the GNC)."""
 
-    SIZE = 3960
-    OFFSETS = (0, 64, 96, 120, 144, 168, 296, 424, 552, 576, 600, 632, 656, 680, 712, 720, 728, 736, 744, 752, 776, 800, 808, 816, 824, 832, 856, 888, 984, 1080, 1112, 1120, 1128, 1132, 1136, 2160, 3184, 3208, 3232, 3236, 3240, 3248, 3280, 3312, 3504, 3696, 3760, 3952,)
+    SIZE = 3968
+    OFFSETS = (0, 64, 96, 120, 144, 168, 296, 424, 552, 576, 600, 632, 656, 680, 712, 720, 728, 736, 744, 752, 776, 800, 808, 816, 824, 832, 856, 888, 984, 1080, 1112, 1120, 1128, 1132, 1136, 2160, 3184, 3208, 3232, 3236, 3240, 3248, 3280, 3312, 3504, 3696, 3760, 3952, 3960,)
     _fields_ = [
         ("header", Header),
         # Base attitude B -> O, [x, y, z, w].
@@ -327,6 +352,8 @@ class Truth(ctypes.Structure):
         ("contact_force_o", ctypes.c_double * (3 * MAX_CONTACTS)),
         # The largest normal force of any contact since the previous tick [N] (a short impact between two ticks shows here).
         ("contact_peak_normal_force_n", ctypes.c_double),
+        # The faults active at this tick: bit i = the scenario's [[faults]] entry i.
+        ("faults_active", ctypes.c_uint64),
     ]
 
     @staticmethod

@@ -11,6 +11,9 @@ module Spacehil {
   @ Length of names (NUL-padded UTF-8).
   constant NAME_LEN = 32
 
+  @ Sensors of the Measurement (entries of its stale array).
+  constant SENSOR_COUNT = 9
+
   @ The interface version these types are of.
   constant INTERFACE_VERSION = 7
 
