@@ -729,7 +729,7 @@ fn conformance_passes_good_flight_software_and_fails_each_bad_one_on_its_check()
     ] {
         let (passed, v) = conformance(gnc, &junit);
         assert!(passed, "{gnc}: {:?}\n{v:#}", failed_checks(&v));
-        assert_eq!(v["checks"].as_array().unwrap().len(), 14, "{v}");
+        assert_eq!(v["checks"].as_array().unwrap().len(), 15, "{v}");
         assert!(v["response_time"]["p99_us"].as_f64().unwrap() > 0.0, "{v}");
         // The JUnit file, read by Python's XML parser: a test case per check, none failed.
         let counts = Command::new("python3")
@@ -744,7 +744,7 @@ fn conformance_passes_good_flight_software_and_fails_each_bad_one_on_its_check()
             .unwrap();
         assert_eq!(
             String::from_utf8_lossy(&counts.stdout).trim(),
-            "14 0 0",
+            "15 0 0",
             "{gnc}"
         );
     }
@@ -755,6 +755,7 @@ fn conformance_passes_good_flight_software_and_fails_each_bad_one_on_its_check()
         ),
         ("nondeterministic", &["determinism", "replay"][..]),
         ("late", &["realtime_deadlines", "response_time"][..]),
+        ("trusts_stale", &["sensor_faults"][..]),
     ] {
         let (passed, v) = conformance(&format!("{} {mode}", bad.display()), &junit);
         assert!(!passed, "{mode} fails");

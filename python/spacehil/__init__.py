@@ -37,6 +37,7 @@ __all__ = [
     "RunResult",
     "RunSummary",
     "Failure",
+    "FaultReport",
     "FinalError",
     "FlexOffset",
     "FlexSummary",
@@ -317,6 +318,16 @@ class TimingSummary:
 
 
 @dataclass(frozen=True)
+class FaultReport:
+    """A scenario's ``[[faults]]`` entry (``fault``: its target and kind, as ``"gyro
+    stuck"``) and when it was active [s] (None: not reached, or to the end)."""
+
+    fault: str
+    began_s: Optional[float] = None
+    ended_s: Optional[float] = None
+
+
+@dataclass(frozen=True)
 class Failure:
     """Why a run failed, typed: ``kind`` (``"diverged"``, ``"bad_command"``, ``"stalled"``,
     ...: the kinds of ``spacehil run --error-json``), ``role`` (the participant that failed,
@@ -360,6 +371,8 @@ class RunSummary:
     integration: Optional[IntegrationSummary] = None
     #: Wall-clock figures: they differ from run to run.
     timing: Optional[TimingSummary] = None
+    #: The scenario's faults and when each was active.
+    faults: List[FaultReport] = field(default_factory=list)
     #: Processes that tried to take part without the run's secret, ignored.
     intruders: List[str] = field(default_factory=list)
     #: Why the run failed (None when it did not).
@@ -387,6 +400,7 @@ class RunSummary:
                 if d.get("integration")
                 else None,
                 "timing": TimingSummary.from_dict(d["timing"]) if d.get("timing") else None,
+                "faults": [FaultReport(**f) for f in d.get("faults", [])],
                 "intruders": list(d.get("intruders", [])),
                 "error": Failure(**d["error"]) if d.get("error") else None,
             }

@@ -141,6 +141,8 @@ pub struct LogSummary {
     pub timing: Option<spacehil_mission::TimingSummary>,
     /// Who failed, as the launcher saw it (a failed run under `spacehil run`).
     pub launcher_verdict: Option<String>,
+    /// The scenario's faults and when each was active (`gyro stuck 20.00 to 25.00 s`).
+    pub faults: Vec<String>,
 }
 
 /// The summary metadata (the `spacehil.summary` record) of a finished log, as text.
@@ -214,6 +216,9 @@ pub(crate) fn summary_metadata(s: &LogSummary) -> BTreeMap<String, String> {
     }
     if let Some(v) = &s.launcher_verdict {
         m.insert("launcher_verdict".into(), v.clone());
+    }
+    if !s.faults.is_empty() {
+        m.insert("faults".into(), s.faults.join("; "));
     }
     // Only when the flight software printed: a silent one leaves the log as it was.
     if s.console_lines > 0 {

@@ -593,6 +593,7 @@ impl LogWriter {
             }
             s.grasp = run.grasp.clone();
             s.integration = run.integration.clone();
+            s.faults = run.faults.iter().map(|f| f.to_string()).collect();
             if let Some(c) = &run.contact {
                 s.peak_contact_force_n = Some(c.peak_normal_force_n);
                 s.contact_begins = c.begins;

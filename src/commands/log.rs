@@ -418,6 +418,9 @@ fn print_summary_metadata(s: &std::collections::BTreeMap<String, String>) {
     if let Some(v) = s.get("launcher_verdict") {
         println!("    launcher       {v}");
     }
+    for f in s.get("faults").iter().flat_map(|v| v.split("; ")) {
+        println!("    fault          {f}");
+    }
     println!(
         "    final error    axial {} m, normal {} m, attitude {} deg",
         fixed(&g("final_axial_m"), 4),

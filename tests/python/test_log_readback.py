@@ -430,8 +430,13 @@ def test_a_faulted_run_logs_its_faults_byte_identically():
             elif channel.topic == "/truth":
                 active[m.header.tick] = m.faults_active
     with open(paths[0], "rb") as f:
-        for schema, channel, message in make_reader(f).iter_messages(topics=["/log"]):
+        reader = make_reader(f)
+        for schema, channel, message in reader.iter_messages(topics=["/log"]):
             logs.append(json.loads(message.data)["message"])
+        meta = {m.name: m.metadata for m in reader.iter_metadata()}
+    assert meta["spacehil.summary"]["faults"] == (
+        "gyro off 0.50 to 1.00 s; joint_encoders[3] stuck from 1.50 s to the end"
+    )
     assert events == [
         (50, 14, 0, "fault 0 began: gyro off, until 1.000 s"),
         (100, 15, 0, "fault 0 ended: gyro off"),

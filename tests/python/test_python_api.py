@@ -326,3 +326,18 @@ def test_a_failed_run_raises_its_typed_failure():
     # The ticks may all have run (the writes fail at the last flush): the run failed still.
     assert err.result.summary.error == spacehil.Failure("failed", "recorder", str(err))
     assert spacehil.run(SCENARIO, duration_s=0.5).summary.error is None
+
+
+def test_the_faults_of_a_scenario_are_typed_in_the_summary_and_equal_the_clis():
+    with open(SCENARIO) as f:
+        text = f.read().replace('robot = "../robots/', 'robot = "%s/config/robots/' % ROOT)
+    text += '\n[[faults]]\ntarget = "star_tracker"\nkind = "bias"\nat_s = 1.0\nduration_s = 2.0\nvalue = 0.01\n'
+    with tempfile.TemporaryDirectory() as d:
+        path = os.path.join(d, "faulted.toml")
+        with open(path, "w") as f:
+            f.write(text)
+        r = spacehil.run(path, duration_s=5)
+        ref = cli_summary(path, "--in-process", "--duration", "5")
+    same_summary(r.summary, ref)
+    assert r.summary.faults == [spacehil.FaultReport("star_tracker bias 0.01", 1.0, 3.0)]
+    assert spacehil.run(SCENARIO, duration_s=1).summary.faults == []
