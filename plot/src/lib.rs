@@ -19,6 +19,8 @@ pub struct RunSeries {
     pub points: Vec<[f64; 4]>,
     pub success: bool,
     pub settle_time_s: Option<f64>,
+    /// The faults injected: `(begin_s, end_s, what)`, shaded on a single run's plot.
+    pub faults: Vec<(f64, f64, String)>,
 }
 
 /// Eq. 7's criterion, as the plots mark it: tolerances and the settle-by time.
@@ -34,6 +36,12 @@ const RED: RGBColor = RGBColor(214, 39, 40);
 const ORANGE: RGBColor = RGBColor(230, 100, 0);
 const GREEN: RGBColor = RGBColor(44, 160, 44);
 const GREY: RGBColor = RGBColor(90, 90, 90);
+/// The shades of injected faults' intervals, in turn.
+const FAULT_SHADES: [RGBColor; 3] = [
+    RGBColor(148, 103, 189),
+    RGBColor(140, 86, 75),
+    RGBColor(227, 119, 194),
+];
 
 /// The 5th, 50th and 95th percentiles of `|column|` across the runs at each sample (the
 /// runs of a campaign share their sample times); samples only some runs reached are left
@@ -186,6 +194,17 @@ where
             .label_style(("sans-serif", 14))
             .y_label_formatter(&|v| format!("{v:.0e}"))
             .draw()?;
+        // Under the lines: each injected fault's interval, shaded, named in the legend.
+        for (i, (begin, end, what)) in single.iter().flat_map(|r| &r.faults).enumerate() {
+            let shade = FAULT_SHADES[i % FAULT_SHADES.len()];
+            let band = Rectangle::new([(*begin, p.floor), (*end, y_max)], shade.mix(0.18).filled());
+            let shown = chart.draw_series(std::iter::once(band))?;
+            if p.column == 1 {
+                shown.label(format!("fault: {what}")).legend(move |(x, y)| {
+                    Rectangle::new([(x, y - 5), (x + 20, y + 5)], shade.mix(0.35).filled())
+                });
+            }
+        }
         // Passed runs first and faint, failed ones on top in red.
         for r in runs
             .iter()

@@ -18,6 +18,7 @@ The sources come from the frameworks' public repositories, which a CI machine wi
 network cannot fetch: those tests are then skipped, saying so (`pytest -rs`).
 """
 
+import json
 import os
 import re
 import shutil
@@ -160,6 +161,20 @@ def test_the_fprime_deployment_builds_and_passes_conformance():
     sdk = install_sdk(work)
 
     shared = build_deployment(os.path.join(work, "shared"), fprime, util, sdk, static=False)
+    # F´'s own dictionary of the deployment (what its ground system reads) has the link's
+    # telemetry channels and events.
+    dictionary = os.path.join(
+        os.path.dirname(os.path.dirname(shared)), "dict", "SpacehilDeploymentTopologyDictionary.json"
+    )
+    with open(dictionary, encoding="utf-8") as f:
+        d = json.load(f)
+    link = "SpacehilDeployment.spacehilLink."
+    channels = {c["name"] for c in d["telemetryChannels"] if c["name"].startswith(link)}
+    events = {e["name"] for e in d["events"] if e["name"].startswith(link)}
+    assert channels == {link + n for n in ["Tick", "ResponseTime", "ResponseTimeMax", "CommandsSent"]}
+    assert events == {
+        link + n for n in ["RunJoined", "RunEnded", "LinkFailed", "NoCommand", "ResponseSummary"]
+    }
     passes_conformance(shared, work)
     digest = flies(shared, os.path.join(work, "shared.gnc.txt"))
     # The FPP structs and their copies carry every value: the same law flies the same run.

@@ -7,6 +7,7 @@ attachments, the metadata, and a truncated file read by the streaming reader.
 import datetime
 import json
 import os
+import shutil
 import subprocess
 import tempfile
 
@@ -396,13 +397,16 @@ def test_a_faulted_run_logs_its_faults_byte_identically():
     events and their sentences on /log, the stale channels of the Measurement and the
     active-fault bits of the Truth; and the same seed writes the same bytes."""
     d = tempfile.mkdtemp(prefix="spacehil-py-faults-")
+    # Beside a copy of the robots, as the shipped scenarios are: the log's inputs replay.
+    shutil.copytree(os.path.join(ROOT, "config", "robots"), os.path.join(d, "robots"))
+    os.makedirs(os.path.join(d, "scenarios"))
     with open(SCENARIO) as f:
-        text = f.read().replace('robot = "../robots/', 'robot = "%s/config/robots/' % ROOT)
+        text = f.read()
     text += (
         '\n[[faults]]\ntarget = "gyro"\nkind = "off"\nat_s = 0.5\nduration_s = 0.5\n'
         '\n[[faults]]\ntarget = "joint_encoders[3]"\nkind = "stuck"\nat_tick = 150\n'
     )
-    scenario = os.path.join(d, "faults.toml")
+    scenario = os.path.join(d, "scenarios", "faults.toml")
     with open(scenario, "w") as f:
         f.write(text)
     paths = [os.path.join(d, f"run{i}.mcap") for i in range(2)]
@@ -448,3 +452,10 @@ def test_a_faulted_run_logs_its_faults_byte_identically():
         assert stale[tick][0] == 0, "a stuck sensor is not stale"
         assert active[tick] == int(gyro_off) | (int(tick >= 150) << 1), tick
     assert any("fault 0 began: gyro off" in line for line in logs), logs
+    # `log plot` shades each fault's interval and names it in the legend.
+    plots = os.path.join(d, "plots")
+    out = subprocess.run([BIN, "log", "plot", paths[0], "--out", plots], capture_output=True, text=True)
+    assert out.returncode == 0, out.stdout + out.stderr
+    with open(os.path.join(plots, "errors.svg")) as f:
+        svg = f.read()
+    assert "fault: gyro off" in svg and "fault: joint_encoders[3] stuck" in svg

@@ -373,6 +373,7 @@ pub fn write_outputs(
             points: r.series.clone(),
             success: r.success,
             settle_time_s: r.settle_s,
+            faults: Vec::new(),
         })
         .collect();
     let mut plots = Vec::new();

@@ -30,6 +30,7 @@ pub fn plot(path: &Path, out: Option<&Path>) -> Result<()> {
     let spec = scenario
         .map_err(|e| anyhow!("the log's scenario: {e}"))?
         .spec;
+    let faults = fault_intervals(&truths, &spec.faults);
     let sp = spec.success;
     let points: Vec<[f64; 4]> = truths
         .iter()
@@ -74,6 +75,7 @@ pub fn plot(path: &Path, out: Option<&Path>) -> Result<()> {
         points,
         success,
         settle_time_s,
+        faults,
     };
     let files = plot_errors(&dir, &[series], criterion, &run_id)?;
     let mut files = files;
@@ -256,4 +258,31 @@ fn capture_panels(truths: &[Truth], fingers: &[(String, u32)], run_id: &str) -> 
         ],
         points,
     }
+}
+
+/// Each interval a scenario's fault was active, from the Truth's `faults_active` bits:
+/// `(begin_s, end_s, what)`, an interval still open at the log's end closing there.
+fn fault_intervals(
+    truths: &[Truth],
+    faults: &[spacehil_config::FaultSpec],
+) -> Vec<(f64, f64, String)> {
+    let mut out = Vec::new();
+    for (i, f) in faults.iter().enumerate().take(64) {
+        let mut begin = None;
+        for t in truths {
+            let t_s = t.header.t_ns as f64 * 1e-9;
+            match (t.faults_active & (1 << i) != 0, begin) {
+                (true, None) => begin = Some(t_s),
+                (false, Some(b)) => {
+                    out.push((b, t_s, f.describe()));
+                    begin = None;
+                }
+                _ => {}
+            }
+        }
+        if let (Some(b), Some(last)) = (begin, truths.last()) {
+            out.push((b, last.header.t_ns as f64 * 1e-9, f.describe()));
+        }
+    }
+    out
 }
