@@ -413,6 +413,11 @@ impl Plant {
             state,
             sensors: Suite::new(scenario, n)?,
             faults_active: 0,
+            fault_schedule: crate::faults::FaultSchedule::new(
+                &spec.faults,
+                spec.run.control_period_ns,
+            ),
+            actuator_faults: crate::faults::actuator_faults(scenario, n)?,
             t_ns: 0,
             tick: 0,
             in_position_limit: vec![false; n],

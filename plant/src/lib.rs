@@ -8,6 +8,7 @@ mod checks;
 pub mod contact;
 mod dynamics;
 mod error_estimate;
+mod faults;
 pub mod flex;
 mod from_scenario;
 pub mod integrator;

@@ -49,6 +49,9 @@ pub struct Plant {
     pub(crate) sensors: Suite,
     /// The faults active at the last published tick (bit i: `[[faults]]` entry i).
     pub(crate) faults_active: u64,
+    /// When each `[[faults]]` entry is active, and the actuator faults among them.
+    pub(crate) fault_schedule: crate::faults::FaultSchedule,
+    pub(crate) actuator_faults: Vec<crate::faults::ActuatorFault>,
     /// Simulation time [ns].
     pub(crate) t_ns: i64,
     pub(crate) tick: u64,
@@ -345,7 +348,7 @@ impl Plant {
                 ),
             ),
             EventKind::FaultBegin => {
-                let label = self.sensors.fault(index).map_or("?", |f| f.0);
+                let label = self.fault_schedule.get(index).map_or("?", |f| f.0);
                 if limit < 0.0 {
                     write_text(
                         out,
@@ -359,7 +362,7 @@ impl Plant {
                 }
             }
             EventKind::FaultEnd => {
-                let label = self.sensors.fault(index).map_or("?", |f| f.0);
+                let label = self.fault_schedule.get(index).map_or("?", |f| f.0);
                 write_text(out, format_args!("fault {index} ended: {label}"))
             }
             EventKind::CommandRejected

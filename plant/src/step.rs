@@ -19,7 +19,8 @@ use crate::state::target_motion;
 use crate::Plant;
 
 impl Plant {
-    /// Saturates and holds a command for the next control period.
+    /// Saturates and holds a command for the next control period, as the actuators' faults
+    /// active at this tick leave it.
     pub(crate) fn hold(&mut self, cmd: &Command) {
         let n = self.plant_model.robot.n_joints();
         for i in 0..n {
@@ -63,6 +64,13 @@ impl Plant {
             }
             self.dy.held_torque_b[a] = ts;
         }
+        crate::faults::apply(
+            &self.actuator_faults,
+            self.tick,
+            &mut self.dy.held_effort,
+            self.dy.held_force_b.as_mut_slice(),
+            self.dy.held_torque_b.as_mut_slice(),
+        );
     }
 
     /// Advances one control period under `cmd` (zero-order hold over the period's plant

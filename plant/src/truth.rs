@@ -75,7 +75,7 @@ impl Plant {
         tr.ee_position_o = v3(&p_ee);
         tr.ee_q_to_o = quat_xyzw(mb::quaternion_of(&r_ee).quaternion());
         tr.limit_events = self.limit_count;
-        tr.faults_active = self.sensors.faults_active(self.tick);
+        tr.faults_active = self.fault_schedule.active(self.tick);
         let r_t = UnitQuaternion::new_unchecked(s.target_quat)
             .to_rotation_matrix()
             .into_inner();
@@ -115,9 +115,9 @@ impl Plant {
         if changed == 0 {
             return;
         }
-        let cp_s = self.sensors.control_period_s();
+        let cp_s = (self.plant_model.dt_ns * self.plant_model.steps_per_control) as f64 * 1e-9;
         for i in (0..64).filter(|i| changed & (1u64 << i) != 0) {
-            let Some((_, start, end)) = self.sensors.fault(i) else {
+            let Some((_, start, end)) = self.fault_schedule.get(i) else {
                 continue;
             };
             let t_s = t_ns as f64 * 1e-9;

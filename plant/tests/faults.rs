@@ -20,7 +20,7 @@ struct Flight {
 }
 
 /// The default scenario with `faults` (TOML `[[faults]]` entries) appended, flown for
-/// [`TICKS`] ticks with a fixed, joint-exciting command sequence.
+/// [`TICKS`] ticks with a fixed, joint-exciting command sequence ([`commanded`]).
 fn fly(tag: &str, faults: &str) -> Flight {
     let s = common::default_scenario(tag, &|t| format!("{t}\n{faults}"));
     let mut plant = Plant::new(&s).unwrap_or_else(|e| panic!("{e}"));
@@ -33,7 +33,7 @@ fn fly(tag: &str, faults: &str) -> Flight {
     for k in 0..TICKS {
         let mut cmd = Command::zero(k, n);
         for i in 0..n {
-            cmd.joint_effort[i] = 0.5 * ((k as f64) * 0.05 + i as f64).sin();
+            cmd.joint_effort[i] = commanded(k, i);
         }
         plant.step(&cmd);
         f.measurements.push(*plant.measurement());
@@ -353,4 +353,87 @@ fn a_channel_the_robot_lacks_is_an_error_at_its_target() {
 #[test]
 fn the_scenario_and_the_interface_agree_on_the_fault_limit() {
     assert_eq!(spacehil_config::MAX_FAULTS, spacehil_interface::MAX_FAULTS);
+}
+
+/// The effort each joint was commanded at tick `k` in [`fly`].
+fn commanded(k: u64, i: usize) -> f64 {
+    // Small enough that no joint reaches its 2 rad/s limit (its brake would add effort).
+    0.05 * ((k as f64) * 0.05 + i as f64).sin()
+}
+
+#[test]
+fn joint_motor_faults_change_the_applied_effort_of_their_joints_only() {
+    let faults = format!(
+        "{}{}{}{}",
+        fault("joint_motors[2]", "off", ""),
+        fault("joint_motors[3]", "weak", "factor = 0.5"),
+        fault("joint_motors[4]", "saturation", "value = 0.02"),
+        fault("joint_motors[5]", "stuck_torque", "value = 0.03"),
+    );
+    let f = fly("motors", &faults);
+    // truths[k] holds the effort applied over the period after tick k - 1's command.
+    for k in 1..TICKS as usize {
+        let (tick, applied) = ((k - 1) as u64, &f.truths[k].joint_effort_applied);
+        for (i, applied) in applied.iter().enumerate().take(7) {
+            let c = commanded(tick, i);
+            let expect = match (faulted(tick), i) {
+                (true, 2) => 0.0,
+                (true, 3) => c * 0.5,
+                (true, 4) => c.clamp(-0.02, 0.02),
+                (true, 5) => 0.03,
+                _ => c,
+            };
+            assert_eq!(applied.to_bits(), expect.to_bits(), "tick {tick} joint {i}");
+        }
+    }
+    // The physics follows: the joint with its motor off drifts apart from the clean run's.
+    let clean = fly("motors_clean", "");
+    let k = END as usize;
+    assert_ne!(clean.truths[k].joint_rate[2], f.truths[k].joint_rate[2]);
+    assert_eq!(
+        clean.truths[START as usize].joint_rate[2].to_bits(),
+        f.truths[START as usize].joint_rate[2].to_bits(),
+        "nothing differs before the fault"
+    );
+}
+
+#[test]
+fn base_actuator_faults_act_per_axis() {
+    let faults = format!(
+        "{}{}",
+        fault("base_torque[2]", "stuck_on", "value = 0.1"),
+        fault("base_force", "off", ""),
+    );
+    let f = fly("base", &faults);
+    for k in 1..TICKS as usize {
+        let tick = (k - 1) as u64;
+        let t = &f.truths[k];
+        let torque_z = if faulted(tick) { 0.1 } else { 0.0 };
+        assert_eq!(t.base_torque_applied_b, [0.0, 0.0, torque_z], "tick {tick}");
+        assert_eq!(t.base_force_applied_b, [0.0; 3], "tick {tick}");
+    }
+}
+
+#[test]
+fn a_sensor_kind_on_an_actuator_is_refused() {
+    let dir = common::tempdir("actuator_kind");
+    let text = std::fs::read_to_string(common::repo().join("config/scenarios/motion_sync.toml"))
+        .unwrap()
+        .replace(
+            "robot = \"../robots/servicer.urdf\"",
+            &format!(
+                "robot = \"{}\"",
+                common::repo().join("config/robots/servicer.urdf").display()
+            ),
+        )
+        + &fault("joint_motors", "stuck", "");
+    let path = dir.join("s.toml");
+    std::fs::write(&path, text).unwrap();
+    let e = spacehil_config::Scenario::from_file(&path)
+        .expect_err("refused")
+        .to_string();
+    assert!(
+        e.contains("faults[0].kind") && e.contains("is \"stuck\", which joint_motors cannot have"),
+        "{e}"
+    );
 }

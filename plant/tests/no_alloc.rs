@@ -29,8 +29,8 @@ fn plant_step_does_not_allocate() {
     assert_eq!(allocations() - before, 0, "heap allocations in Plant::step");
 }
 
-/// Ten faults, every kind among them, active from the first stepped tick on (one begins
-/// and one ends inside the counted ticks).
+/// Ten sensor faults, every kind among them, and two actuator faults, active from the first
+/// stepped tick on (one begins and one ends inside the counted ticks).
 const TEN_FAULTS: &str = r#"
 [[faults]]
 target = "gyro"
@@ -80,12 +80,22 @@ kind = "bias"
 at_tick = 1
 duration_s = 0.5
 value = 0.01
+[[faults]]
+target = "joint_motors[1]"
+kind = "weak"
+at_tick = 1
+factor = 0.5
+[[faults]]
+target = "base_torque"
+kind = "stuck_on"
+at_tick = 1
+value = 0.1
 "#;
 
 #[test]
-fn plant_step_with_ten_active_faults_does_not_allocate() {
+fn plant_step_with_twelve_active_faults_does_not_allocate() {
     let s = common::default_scenario("alloc-faults", &|t| t + TEN_FAULTS);
-    assert_eq!(s.spec.faults.len(), 10);
+    assert_eq!(s.spec.faults.len(), 12);
     let mut plant = Plant::new(&s).unwrap();
     let cmd = Command::zero(0, plant.robot().n_joints());
     plant.step(&cmd);
@@ -101,11 +111,7 @@ fn plant_step_with_ten_active_faults_does_not_allocate() {
         0,
         "heap allocations in Plant::step with faults"
     );
-    assert_eq!(
-        plant.truth().faults_active.count_ones(),
-        9,
-        "the last one ended"
-    );
+    assert_eq!(plant.truth().faults_active.count_ones(), 11, "one ended");
 }
 
 #[test]

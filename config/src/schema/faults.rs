@@ -25,6 +25,14 @@ pub enum FaultKind {
     Delayed,
     /// Each new sample dropped (stale) with `probability`.
     Intermittent,
+    /// An actuator giving `factor` of what it is commanded.
+    Weak,
+    /// An actuator saturating at `value` (a lower limit than its own).
+    Saturation,
+    /// A joint motor giving the constant `value` [N m or N], whatever it is commanded.
+    StuckTorque,
+    /// A base actuator giving the constant `value` [N or N m], whatever it is commanded.
+    StuckOn,
 }
 
 impl FaultKind {
@@ -39,7 +47,31 @@ impl FaultKind {
             FaultKind::Slow => "slow",
             FaultKind::Delayed => "delayed",
             FaultKind::Intermittent => "intermittent",
+            FaultKind::Weak => "weak",
+            FaultKind::Saturation => "saturation",
+            FaultKind::StuckTorque => "stuck_torque",
+            FaultKind::StuckOn => "stuck_on",
         }
+    }
+
+    /// Whether the kind is an actuator's (the others are a sensor's; `off` is both).
+    pub fn of_actuator(self) -> bool {
+        matches!(
+            self,
+            FaultKind::Off
+                | FaultKind::Weak
+                | FaultKind::Saturation
+                | FaultKind::StuckTorque
+                | FaultKind::StuckOn
+        )
+    }
+
+    /// Whether the kind is a sensor's.
+    pub fn of_sensor(self) -> bool {
+        !matches!(
+            self,
+            FaultKind::Weak | FaultKind::Saturation | FaultKind::StuckTorque | FaultKind::StuckOn
+        )
     }
 
     /// The parameter the kind needs, if any.
@@ -53,9 +85,16 @@ impl FaultKind {
             FaultKind::Slow => Some("rate_hz"),
             FaultKind::Delayed => Some("ticks"),
             FaultKind::Intermittent => Some("probability"),
+            FaultKind::Weak => Some("factor"),
+            FaultKind::Saturation | FaultKind::StuckTorque | FaultKind::StuckOn => Some("value"),
         }
     }
 }
+
+/// The actuators a fault may target, with their channels: each joint's motor, the base's
+/// force and torque per body axis.
+pub const ACTUATORS: [(&str, usize); 3] =
+    [("joint_motors", 16), ("base_force", 3), ("base_torque", 3)];
 
 /// One fault. Times are simulation times from the run's start.
 #[derive(Clone, Debug, Deserialize, PartialEq)]
@@ -74,10 +113,11 @@ pub struct FaultSpec {
     /// How long [s] (absent: to the run's end).
     #[serde(default)]
     pub duration_s: Option<f64>,
-    /// `bias`: the offset, in the sensor's unit (rad for an attitude sensor's error angle).
+    /// `bias`: the offset, in the sensor's unit (rad for an attitude sensor's error angle);
+    /// `saturation`: the limit; `stuck_torque`, `stuck_on`: the effort given.
     #[serde(default)]
     pub value: Option<f64>,
-    /// `scale`: the factor.
+    /// `scale`, `weak`: the factor.
     #[serde(default)]
     pub factor: Option<f64>,
     /// `noise`: the standard deviation, in the sensor's unit.
@@ -129,6 +169,19 @@ impl FaultSpec {
         .collect()
     }
 
+    /// Its first tick and the first tick it is over (`u64::MAX`: it lasts to the end), for a
+    /// control period of `control_period_ns`; at least one tick long.
+    pub fn window_ticks(&self, control_period_ns: u64) -> (u64, u64) {
+        let cp_s = control_period_ns as f64 * 1e-9;
+        let start = self
+            .at_tick
+            .unwrap_or_else(|| (self.at_s.unwrap_or(0.0) / cp_s).round() as u64);
+        let end = self.duration_s.map_or(u64::MAX, |d| {
+            start.saturating_add(((d / cp_s).round() as u64).max(1))
+        });
+        (start, end)
+    }
+
     /// `gyro stuck`, `joint_encoders[3] bias 0.01`.
     pub fn describe(&self) -> String {
         let p = match self.kind {
@@ -142,6 +195,11 @@ impl FaultSpec {
             FaultKind::Slow => format!(" at {} Hz", self.rate_hz.unwrap_or(0.0)),
             FaultKind::Delayed => format!(" by {} ticks", self.ticks.unwrap_or(0)),
             FaultKind::Intermittent => format!(" p {}", self.probability.unwrap_or(0.0)),
+            FaultKind::Weak => format!(" x{}", self.factor.unwrap_or(1.0)),
+            FaultKind::Saturation => format!(" at {}", self.value.unwrap_or(0.0)),
+            FaultKind::StuckTorque | FaultKind::StuckOn => {
+                format!(" {}", self.value.unwrap_or(0.0))
+            }
         };
         format!("{} {}{p}", self.target, self.kind.name())
     }

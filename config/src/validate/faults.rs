@@ -1,22 +1,25 @@
 //! `[[faults]]`: each target a sensor (or one channel of it), one start, the kind's
 //! parameter and no other.
 
-use crate::{ConfigError, FaultKind, FaultSpec, Scenario, Seg, SensorsSpec};
+use crate::{ConfigError, FaultKind, FaultSpec, Scenario, Seg, SensorsSpec, ACTUATORS};
 
 /// Most `[[faults]]` a scenario may have (the plant reports them in a 64-bit mask).
 pub const MAX_FAULTS: usize = 64;
 /// Most ticks a `delayed` fault may hold a sample back.
 pub const MAX_FAULT_DELAY_TICKS: u64 = 100;
 
-/// How many channels a sensor has: a joint sensor one per joint (up to 16), the others three
-/// (axes, or an attitude's error angles).
-fn channels(sensor: &str) -> usize {
-    if sensor.starts_with("joint_") {
+/// How many channels a sensor or actuator has: a joint sensor or the motors one per joint
+/// (up to 16), the others three (axes, or an attitude's error angles).
+fn channels(target: &str) -> usize {
+    if target.starts_with("joint_") {
         16
     } else {
         3
     }
 }
+
+/// The kinds of an actuator fault, as the errors list them.
+const ACTUATOR_KINDS: &str = "off, weak, saturation, stuck_torque (joint motors), stuck_on (base)";
 
 impl Scenario {
     pub(super) fn validate_faults(&self) -> Result<(), ConfigError> {
@@ -46,17 +49,43 @@ impl Scenario {
             .iter()
             .map(|(n, _)| *n)
             .collect();
+        let actuators: Vec<&str> = ACTUATORS.iter().map(|(n, _)| *n).collect();
         let target = f.sensor_and_channel();
-        let Some((sensor, channel)) = target.filter(|(s, _)| sensors.contains(s)) else {
+        let known = |s: &&str| sensors.contains(s) || actuators.contains(s);
+        let Some((sensor, channel)) = target.filter(|(s, _)| known(s)) else {
             return Err(self.error_at(
                 &at("target"),
                 format!(
-                    "is \"{}\"; expected a sensor ({}) or one channel of it (joint_encoders[3])",
+                    "is \"{}\"; expected a sensor ({}), an actuator ({}) or one channel of \
+                     either (joint_encoders[3], joint_motors[2])",
                     f.target,
-                    sensors.join(", ")
+                    sensors.join(", "),
+                    actuators.join(", ")
                 ),
             ));
         };
+        let actuator = actuators.contains(&sensor);
+        let fits = if actuator {
+            f.kind.of_actuator()
+                && !(f.kind == FaultKind::StuckTorque && sensor != "joint_motors")
+                && !(f.kind == FaultKind::StuckOn && sensor == "joint_motors")
+        } else {
+            f.kind.of_sensor()
+        };
+        if !fits {
+            return Err(self.error_at(
+                &at("kind"),
+                format!(
+                    "is \"{}\", which {sensor} cannot have; expected {}",
+                    f.kind.name(),
+                    if actuator {
+                        ACTUATOR_KINDS
+                    } else {
+                        "off, stuck, garbage, bias, scale, noise, slow, delayed, intermittent"
+                    }
+                ),
+            ));
+        }
         if let Some(c) = channel.filter(|&c| c >= channels(sensor)) {
             return Err(self.error_at(
                 &at("target"),
@@ -135,6 +164,29 @@ impl Scenario {
                 let v = f.factor.ok_or_else(|| missing("factor", "the factor"))?;
                 if !v.is_finite() {
                     return Err(self.error_at(&at("factor"), "is not finite; expected a factor"));
+                }
+            }
+            FaultKind::Weak => {
+                let v = f
+                    .factor
+                    .ok_or_else(|| missing("factor", "the fraction left"))?;
+                if !(0.0..=1.0).contains(&v) {
+                    return Err(self.error_at(
+                        &at("factor"),
+                        format!("is {v}; expected the fraction of its effort left, 0 to 1"),
+                    ));
+                }
+            }
+            FaultKind::Saturation => {
+                let v = f.value.ok_or_else(|| missing("value", "the lower limit"))?;
+                self.positive(v, &at("value"), "a limit")?;
+            }
+            FaultKind::StuckTorque | FaultKind::StuckOn => {
+                let v = f
+                    .value
+                    .ok_or_else(|| missing("value", "the effort it gives"))?;
+                if !v.is_finite() {
+                    return Err(self.error_at(&at("value"), "is not finite; expected an effort"));
                 }
             }
             FaultKind::Noise => {

@@ -26,8 +26,6 @@ pub(crate) fn default_range(sensor: &str) -> [f64; 2] {
 
 /// One fault on one sensor, ready to apply.
 pub(crate) struct SensorFault {
-    /// Its `[[faults]]` entry.
-    pub index: usize,
     /// The channels it affects (bit i: channel i).
     pub mask: u32,
     /// Whether `mask` is every channel of the sensor (the sample's time is affected too).
@@ -54,24 +52,17 @@ pub(crate) struct SensorFault {
 }
 
 impl SensorFault {
-    /// The fault `spec` (entry `index`) on sensor `sensor_name` of `dims` channels (`channel` one of them, or
+    /// The fault `spec` on sensor `sensor_name` of `dims` channels (`channel` one of them, or
     /// all), with the control period and its random stream.
     pub(crate) fn new(
         spec: &FaultSpec,
-        index: usize,
         sensor_name: &str,
         dims: usize,
         channel: Option<usize>,
         control_period_ns: u64,
         rng: ChaCha8Rng,
     ) -> Self {
-        let cp_s = control_period_ns as f64 * 1e-9;
-        let start_tick = spec
-            .at_tick
-            .unwrap_or_else(|| (spec.at_s.unwrap_or(0.0) / cp_s).round() as u64);
-        let end_tick = spec.duration_s.map_or(u64::MAX, |d| {
-            start_tick.saturating_add(((d / cp_s).round() as u64).max(1))
-        });
+        let (start_tick, end_tick) = spec.window_ticks(control_period_ns);
         let all = (1u32 << dims) - 1;
         let amount = match spec.kind {
             FaultKind::Bias => spec.value.unwrap_or(0.0),
@@ -81,7 +72,6 @@ impl SensorFault {
             _ => 0.0,
         };
         Self {
-            index,
             mask: channel.map_or(all, |c| 1 << c),
             whole: channel.is_none() || dims == 1,
             start_tick,
@@ -254,7 +244,14 @@ pub(crate) fn apply(
                     sample.v[i] *= f.amount;
                 }
             }
-            FaultKind::Off | FaultKind::Slow | FaultKind::Intermittent => {}
+            // Held above; the actuator kinds are not a sensor's (the scenario checks).
+            FaultKind::Off
+            | FaultKind::Slow
+            | FaultKind::Intermittent
+            | FaultKind::Weak
+            | FaultKind::Saturation
+            | FaultKind::StuckTorque
+            | FaultKind::StuckOn => {}
         }
     }
     if out.is_some() {

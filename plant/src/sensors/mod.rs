@@ -22,7 +22,7 @@ mod target_position;
 pub use channel::{Channel, Sample};
 
 use nalgebra::{Quaternion, Vector3};
-use spacehil_config::{Scenario, Seg};
+use spacehil_config::Scenario;
 use spacehil_interface::{Measurement, MAX_JOINTS};
 
 use crate::rng::stream;
@@ -79,8 +79,6 @@ pub(crate) struct Suite {
     /// Per sensor: the scenario's faults on it, and its history.
     faults: Vec<Vec<SensorFault>>,
     histories: Vec<SensorHistory>,
-    /// Each `[[faults]]` entry's sentence (`gyro stuck`), in scenario order.
-    fault_labels: Vec<String>,
     n_joints: usize,
     control_period_ns: u64,
 }
@@ -105,22 +103,13 @@ impl Suite {
         let mut faults: Vec<Vec<SensorFault>> = SENSORS.iter().map(|_| Vec::new()).collect();
         for (i, spec) in scenario.spec.faults.iter().enumerate() {
             let (name, channel) = spec.sensor_and_channel().expect("a validated fault target");
-            let sensor = SENSORS
-                .iter()
-                .position(|s| s.name() == name)
-                .expect("a validated sensor");
+            let Some(sensor) = SENSORS.iter().position(|s| s.name() == name) else {
+                continue; // an actuator's
+            };
             let dims = SENSORS[sensor].dims(n_joints);
-            if let Some(c) = channel.filter(|&c| c >= dims) {
-                return Err(PlantError::Scenario(scenario.error_at(
-                    &[Seg::Key("faults"), Seg::Index(i), Seg::Key("target")],
-                    format!(
-                        "names channel {c} of {name}; this robot's has 0 to {}",
-                        dims - 1
-                    ),
-                )));
-            }
+            crate::faults::check_channel(scenario, i, name, channel, dims)?;
             let rng = stream(seed, &format!("fault/{i}"));
-            let fault = SensorFault::new(spec, i, name, dims, channel, cp, rng);
+            let fault = SensorFault::new(spec, name, dims, channel, cp, rng);
             faults[sensor].push(fault);
         }
         let histories = faults
@@ -131,31 +120,9 @@ impl Suite {
             sensors,
             faults,
             histories,
-            fault_labels: scenario.spec.faults.iter().map(|f| f.describe()).collect(),
             n_joints,
             control_period_ns: cp,
         })
-    }
-
-    /// The control period [s].
-    pub(crate) fn control_period_s(&self) -> f64 {
-        self.control_period_ns as f64 * 1e-9
-    }
-
-    /// The faults active at `tick`: bit i = `[[faults]]` entry i.
-    pub(crate) fn faults_active(&self, tick: u64) -> u64 {
-        self.faults
-            .iter()
-            .flatten()
-            .filter(|f| f.active(tick))
-            .fold(0, |mask, f| mask | 1 << f.index)
-    }
-
-    /// `[[faults]]` entry `i`: its sentence and its start and end ticks (end `u64::MAX`:
-    /// the run's end).
-    pub(crate) fn fault(&self, i: usize) -> Option<(&str, u64, u64)> {
-        let f = self.faults.iter().flatten().find(|f| f.index == i)?;
-        Some((self.fault_labels[i].as_str(), f.start_tick, f.end_tick))
     }
 
     /// Samples every sensor due at `t_ns`.
