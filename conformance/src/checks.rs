@@ -172,20 +172,7 @@ impl Battery<'_> {
     fn with_sensor_faults(&self) -> Scenario {
         use spacehil_config::{FaultKind, FaultSpec};
         let mut s = self.scenario.clone();
-        let fault = |target: &str, kind| FaultSpec {
-            target: target.to_string(),
-            kind,
-            at_s: None,
-            at_tick: Some(FAULT_TICK),
-            duration_s: None,
-            value: None,
-            factor: None,
-            std: None,
-            rate_hz: None,
-            ticks: None,
-            probability: None,
-            range: None,
-        };
+        let fault = |target, kind| FaultSpec::starting_at(target, kind, FAULT_TICK);
         s.spec.faults = vec![
             fault("gyro", FaultKind::Off),
             fault("joint_encoders", FaultKind::Garbage),

@@ -223,14 +223,7 @@ pub fn generate() -> String {
         let _ = writeln!(out, "/* {doc} */\n#define SPACEHIL_{name} {value}");
     }
     out.push('\n');
-    for e in [
-        Kind::C,
-        Role::C,
-        EndReason::C,
-        EventKind::C,
-        GncPhase::C,
-        SensorId::C,
-    ] {
+    for e in ENUMS {
         c_enum(&mut out, &e);
     }
     for m in MESSAGES {

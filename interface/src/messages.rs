@@ -9,7 +9,7 @@
 //! rotating the named body frame into its parent (`q_b_to_o` maps B vectors into O).
 //! Joint arrays are in the robot's joint order; the first `header.n` entries are used.
 
-use crate::{interface_enum, message, Elem, Prim};
+use crate::{interface_enum, message, CEnum, Elem, Prim};
 
 /// Most joints a robot may have on this interface.
 pub const MAX_JOINTS: usize = 16;
@@ -31,6 +31,17 @@ pub const NAME_LEN: usize = 32;
 pub const SENSOR_COUNT: usize = 9;
 /// Most `[[faults]]` a scenario may have (one bit each in [`Truth::faults_active`]).
 pub const MAX_FAULTS: usize = 64;
+
+/// Every enum of the interface, in the order the generated C header and Python module
+/// declare them.
+pub const ENUMS: [CEnum; 6] = [
+    Kind::C,
+    Role::C,
+    EndReason::C,
+    EventKind::C,
+    GncPhase::C,
+    SensorId::C,
+];
 
 interface_enum! {
     /// A sensor of the Measurement: the index of its entry in [`Measurement::stale`].

@@ -101,14 +101,7 @@ pub fn generate() -> String {
         let _ = writeln!(out, "{name} = {value}\n\"\"\"{doc}\"\"\"");
     }
     out.push('\n');
-    for e in [
-        Kind::C,
-        Role::C,
-        EndReason::C,
-        EventKind::C,
-        GncPhase::C,
-        SensorId::C,
-    ] {
+    for e in ENUMS {
         py_enum(&mut out, &e);
     }
     for m in MESSAGES {

@@ -138,6 +138,25 @@ pub struct FaultSpec {
 }
 
 impl FaultSpec {
+    /// A fault of `kind` on `target` from control tick `at_tick` to the end, without a
+    /// parameter (set the kind's with struct update syntax).
+    pub fn starting_at(target: &str, kind: FaultKind, at_tick: u64) -> Self {
+        Self {
+            target: target.to_string(),
+            kind,
+            at_s: None,
+            at_tick: Some(at_tick),
+            duration_s: None,
+            value: None,
+            factor: None,
+            std: None,
+            rate_hz: None,
+            ticks: None,
+            probability: None,
+            range: None,
+        }
+    }
+
     /// The target split into the sensor's key and the channel, if one is named:
     /// `joint_encoders[3]` gives `("joint_encoders", Some(3))`; None if malformed.
     pub fn sensor_and_channel(&self) -> Option<(&str, Option<usize>)> {

@@ -42,6 +42,13 @@ impl Scenario {
     }
 
     fn validate_fault(&self, i: usize, f: &FaultSpec) -> Result<(), ConfigError> {
+        self.validate_fault_target(i, f)?;
+        self.validate_fault_start(i, f)?;
+        self.validate_fault_parameter(i, f)
+    }
+
+    /// The target is a sensor or an actuator, the kind one it can have, the channel one it has.
+    fn validate_fault_target(&self, i: usize, f: &FaultSpec) -> Result<(), ConfigError> {
         use Seg::Key as K;
         let at = |k: &'static str| [K("faults"), Seg::Index(i), K(k)];
         let sensors: Vec<&str> = SensorsSpec::default()
@@ -95,6 +102,13 @@ impl Scenario {
                 ),
             ));
         }
+        Ok(())
+    }
+
+    /// One start, within the run; a positive duration.
+    fn validate_fault_start(&self, i: usize, f: &FaultSpec) -> Result<(), ConfigError> {
+        use Seg::Key as K;
+        let at = |k: &'static str| [K("faults"), Seg::Index(i), K(k)];
         let duration_s = self.spec.run.duration_s;
         match (f.at_s, f.at_tick) {
             (None, None) => {
@@ -120,6 +134,13 @@ impl Scenario {
         if let Some(d) = f.duration_s {
             self.positive(d, &at("duration_s"), "a duration [s]")?;
         }
+        Ok(())
+    }
+
+    /// The kind's parameter, in range, and no other.
+    fn validate_fault_parameter(&self, i: usize, f: &FaultSpec) -> Result<(), ConfigError> {
+        use Seg::Key as K;
+        let at = |k: &'static str| [K("faults"), Seg::Index(i), K(k)];
         let wanted = f.kind.parameter();
         for given in f.parameters_given() {
             if Some(given) != wanted {

@@ -160,20 +160,7 @@ pub fn plant(scenario: &Path, as_json: bool, repeats: usize) -> Result<()> {
 /// Ten sensor faults of every kind, active from tick 0 to the end.
 fn ten_faults() -> Vec<spacehil_config::FaultSpec> {
     use spacehil_config::{FaultKind as K, FaultSpec};
-    let f = |target: &str, kind| FaultSpec {
-        target: target.to_string(),
-        kind,
-        at_s: None,
-        at_tick: Some(0),
-        duration_s: None,
-        value: None,
-        factor: None,
-        std: None,
-        rate_hz: None,
-        ticks: None,
-        probability: None,
-        range: None,
-    };
+    let f = |target, kind| FaultSpec::starting_at(target, kind, 0);
     vec![
         f("gyro", K::Stuck),
         f("joint_encoders[2]", K::Off),
